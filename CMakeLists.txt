@@ -1,0 +1,38 @@
+cmake_minimum_required(VERSION 3.18)
+project(superncn_colmap VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(SUPERNCN_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(SUPERNCN_WITH_TORCH "Build the libtorch matcher, trainer and match command" ON)
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(FindDependencies)
+include(SuperncnHelpers)
+
+# The shared data folder (real images with ground truth) lies beside the checkout; tests read it from here.
+set(SUPERNCN_SHARED_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH "Path of shared/data")
+# Where the shipped model is found at run time without a flag.
+set(SUPERNCN_MODEL_DIR "${CMAKE_INSTALL_PREFIX}/share/superncn/models")
+
+if(SUPERNCN_BUILD_TESTS)
+  enable_testing()
+endif()
+
+add_subdirectory(colmap_plugin)
+add_subdirectory(importer)
+add_subdirectory(bench)
+add_subdirectory(examples)
+if(SUPERNCN_WITH_TORCH)
+  add_subdirectory(matcher)
+  add_subdirectory(training)
+endif()
+if(SUPERNCN_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,17 @@
+# Every find_package of the project lives here. All of them come from Debian packages
+# (scripts/install_deps.sh installs them).
+find_package(Threads REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBEXIF REQUIRED IMPORTED_TARGET libexif)
+if(SUPERNCN_WITH_TORCH)
+  find_package(Torch REQUIRED)
+endif()
+if(SUPERNCN_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()

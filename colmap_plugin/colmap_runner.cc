@@ -1,0 +1,186 @@
+#include "colmap_plugin/colmap_runner.h"
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <stdexcept>
+
+#include "colmap_plugin/subprocess.h"
+
+namespace superncn {
+namespace fs = std::filesystem;
+namespace {
+
+std::string Num(double v) {
+  std::ostringstream ss;
+  ss << v;
+  return ss.str();
+}
+
+}  // namespace
+
+ColmapVersion ParseColmapVersion(const std::string& help_output) {
+  static const std::regex kVersion(R"(COLMAP\s+(\d+)\.(\d+))");
+  std::smatch m;
+  const std::string first_line = help_output.substr(0, help_output.find('\n'));
+  if (!std::regex_search(first_line, m, kVersion)) {
+    throw std::runtime_error("cannot read the COLMAP version from '" + first_line + "'");
+  }
+  return ColmapVersion{std::stoi(m[1]), std::stoi(m[2])};
+}
+
+bool VerificationOptions::Check() const {
+  if (!(max_error > 0)) throw std::invalid_argument("VerificationOptions::max_error must be > 0");
+  if (min_num_inliers < 1) throw std::invalid_argument("VerificationOptions::min_num_inliers must be >= 1");
+  if (!(confidence > 0 && confidence < 1)) throw std::invalid_argument("VerificationOptions::confidence must be in (0, 1)");
+  if (max_num_trials < 1) throw std::invalid_argument("VerificationOptions::max_num_trials must be >= 1");
+  if (!(min_inlier_ratio >= 0 && min_inlier_ratio < 1)) {
+    throw std::invalid_argument("VerificationOptions::min_inlier_ratio must be in [0, 1)");
+  }
+  return true;
+}
+
+bool MapperOptions::Check() const {
+  if (min_model_size < 2) throw std::invalid_argument("MapperOptions::min_model_size must be >= 2");
+  return true;
+}
+
+std::string ReconstructionSummary::ToString() const {
+  std::ostringstream ss;
+  ss << "Reconstruction " << model_path << "\n"
+     << "  registered images:   " << num_registered_images << " / " << num_images << "\n"
+     << "  3D points:           " << num_points << "\n"
+     << "  observations:        " << num_observations << "\n"
+     << "  mean track length:   " << mean_track_length << "\n"
+     << "  mean reproj. error:  " << mean_reprojection_error << " px\n";
+  return ss.str();
+}
+
+ReconstructionSummary ParseModelAnalyzerOutput(const std::string& output) {
+  ReconstructionSummary s;
+  bool found = false;
+  std::istringstream in(output);
+  std::string line;
+  static const std::regex kLine(R"(([A-Za-z .]+):\s*([0-9.eE+-]+))");
+  while (std::getline(in, line)) {
+    // glog prefixes ("I1214 ... model_analyzer.cc:12] ") come before the key.
+    const size_t bracket = line.find("] ");
+    if (bracket != std::string::npos) line = line.substr(bracket + 2);
+    std::smatch m;
+    if (!std::regex_search(line, m, kLine)) continue;
+    std::string key = m[1];
+    while (!key.empty() && key.front() == ' ') key.erase(key.begin());
+    const double v = std::stod(m[2]);
+    if (key == "Cameras") s.num_cameras = static_cast<int>(v);
+    else if (key == "Images") s.num_images = static_cast<int>(v);
+    else if (key == "Registered images") { s.num_registered_images = static_cast<int>(v); found = true; }
+    else if (key == "Points") s.num_points = static_cast<int>(v);
+    else if (key == "Observations") s.num_observations = static_cast<int>(v);
+    else if (key == "Mean track length") s.mean_track_length = v;
+    else if (key == "Mean observations per image") s.mean_observations_per_image = v;
+    else if (key == "Mean reprojection error") s.mean_reprojection_error = v;
+  }
+  if (!found) throw std::runtime_error("model_analyzer printed no 'Registered images' line:\n" + output);
+  return s;
+}
+
+ColmapRunner::ColmapRunner(const std::string& colmap_path, bool echo) : echo_(echo) {
+  std::string wanted = colmap_path;
+  if (wanted.empty()) {
+    const char* env = std::getenv("SUPERNCN_COLMAP");
+    wanted = env && *env ? env : "colmap";
+  }
+  binary_ = FindInPath(wanted);
+  if (binary_.empty()) {
+    throw std::runtime_error("cannot find the colmap binary '" + wanted +
+                             "' (install it: scripts/install_deps.sh, or pass its path)");
+  }
+  const ProcessResult help = RunProcess({binary_, "-h"});
+  version_ = ParseColmapVersion(help.output);
+}
+
+std::string ColmapRunner::Run(const std::vector<std::string>& args) const {
+  std::vector<std::string> argv = {binary_};
+  argv.insert(argv.end(), args.begin(), args.end());
+  const ProcessResult result = RunProcess(argv, echo_);
+  if (result.exit_code != 0) {
+    std::string cmd;
+    for (const auto& a : argv) cmd += (cmd.empty() ? "" : " ") + a;
+    throw std::runtime_error("colmap failed (exit code " + std::to_string(result.exit_code) + "): " + cmd +
+                             "\n--- last lines of its output ---\n" + result.Tail(15));
+  }
+  return result.output;
+}
+
+std::vector<std::string> VerificationArgs(const ColmapVersion& version, const std::string& database_path,
+                                          const std::string& pairs_path, const VerificationOptions& o) {
+  // 3.8: RANSAC options live under SiftMatching; 3.9-3.12: TwoViewGeometry, use_gpu stays under SiftMatching;
+  // 3.13+: FeatureMatching.use_gpu.
+  const std::string ransac = version.AtLeast(3, 9) ? "--TwoViewGeometry." : "--SiftMatching.";
+  const std::string gpu = version.AtLeast(3, 13) ? "--FeatureMatching." : "--SiftMatching.";
+  std::vector<std::string> args = {"matches_importer", "--database_path", database_path, "--match_list_path",
+                                   pairs_path, "--match_type", "pairs", gpu + "use_gpu", "0",
+                                   gpu + "num_threads", std::to_string(o.num_threads)};
+  const std::vector<std::pair<std::string, std::string>> ransac_options = {
+      {"min_num_inliers", std::to_string(o.min_num_inliers)}, {"max_error", Num(o.max_error)},
+      {"confidence", Num(o.confidence)}, {"max_num_trials", std::to_string(o.max_num_trials)},
+      {"min_inlier_ratio", Num(o.min_inlier_ratio)}};
+  for (const auto& [name, value] : ransac_options) {
+    args.push_back(ransac + name);
+    args.push_back(value);
+  }
+  return args;
+}
+
+void ColmapRunner::VerifyMatches(const std::string& database_path, const std::string& pairs_path,
+                                 const VerificationOptions& options) const {
+  options.Check();
+  Run(VerificationArgs(version_, database_path, pairs_path, options));
+}
+
+ReconstructionSummary ColmapRunner::Map(const std::string& database_path, const std::string& image_path,
+                                        const std::string& output_path, const MapperOptions& options) const {
+  options.Check();
+  fs::create_directories(output_path);
+  Run({"mapper", "--database_path", database_path, "--image_path", image_path, "--output_path", output_path,
+       "--Mapper.ba_refine_focal_length", options.refine_focal_length ? "1" : "0",
+       "--Mapper.ba_refine_extra_params", options.refine_extra_params ? "1" : "0",
+       "--Mapper.min_model_size", std::to_string(options.min_model_size),
+       "--Mapper.num_threads", std::to_string(options.num_threads)});
+  ReconstructionSummary best;
+  bool any = false;
+  for (const auto& entry : fs::directory_iterator(output_path)) {
+    if (!entry.is_directory() || !fs::exists(entry.path() / "images.bin")) continue;
+    ReconstructionSummary s = Analyze(entry.path().string());
+    if (!any || s.num_registered_images > best.num_registered_images) best = s;
+    any = true;
+  }
+  if (!any) {
+    throw std::runtime_error("colmap mapper produced no model in " + output_path +
+                             " (too few verified matches to initialise)");
+  }
+  return best;
+}
+
+ReconstructionSummary ColmapRunner::Analyze(const std::string& model_path) const {
+  ReconstructionSummary s = ParseModelAnalyzerOutput(Run({"model_analyzer", "--path", model_path}));
+  s.model_path = model_path;
+  return s;
+}
+
+void WritePairsFile(const std::string& path, const std::vector<std::pair<std::string, std::string>>& pairs) {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error(path + ": cannot write pairs file");
+  for (const auto& [a, b] : pairs) {
+    if (a.find(' ') != std::string::npos || b.find(' ') != std::string::npos) {
+      throw std::invalid_argument("image names with spaces cannot be passed to COLMAP's pairs list: '" + a +
+                                  "', '" + b + "'");
+    }
+    out << a << " " << b << "\n";
+  }
+  if (!out) throw std::runtime_error(path + ": write failed");
+}
+
+}  // namespace superncn

@@ -1,0 +1,102 @@
+// Runs the real `colmap` binary: geometric verification of imported matches, mapping and model analysis.
+// Knows the option names of 3.8, 3.9-3.12 and 3.13+ and always runs on the CPU. Thread-safe (holds no mutable state).
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace superncn {
+
+struct ColmapVersion {
+  int major = 0;
+  int minor = 0;
+  bool operator<(const ColmapVersion& o) const { return major != o.major ? major < o.major : minor < o.minor; }
+  bool AtLeast(int ma, int mi) const { return !(*this < ColmapVersion{ma, mi}); }
+  std::string ToString() const { return std::to_string(major) + "." + std::to_string(minor); }
+};
+
+// Parses the first line of `colmap -h` ("COLMAP 3.8 -- Structure-from-Motion ..."); throws when it is not one.
+ColmapVersion ParseColmapVersion(const std::string& help_output);
+
+struct VerificationOptions {
+  // RANSAC inlier threshold in pixels.
+  double max_error = 4.0;
+  // Minimum number of inliers of a verified pair.
+  int min_num_inliers = 15;
+  // RANSAC confidence.
+  double confidence = 0.999;
+  // Maximum RANSAC iterations.
+  int max_num_trials = 10000;
+  // Minimum inlier ratio.
+  double min_inlier_ratio = 0.25;
+  // Threads for COLMAP (-1: all cores).
+  int num_threads = -1;
+
+  bool Check() const;
+};
+
+struct MapperOptions {
+  // Keep the focal length fixed (known intrinsics).
+  bool refine_focal_length = true;
+  // Keep the distortion fixed.
+  bool refine_extra_params = true;
+  // Smallest model COLMAP keeps.
+  int min_model_size = 10;
+  // Threads for COLMAP (-1: all cores).
+  int num_threads = -1;
+
+  bool Check() const;
+};
+
+// The numbers of `colmap model_analyzer`.
+struct ReconstructionSummary {
+  std::string model_path;
+  int num_cameras = 0;
+  int num_images = 0;
+  int num_registered_images = 0;
+  int num_points = 0;
+  int num_observations = 0;
+  double mean_track_length = 0;
+  double mean_observations_per_image = 0;
+  double mean_reprojection_error = 0;
+  std::string ToString() const;
+};
+
+// Parses model_analyzer's output; throws when the registered-image line is missing.
+ReconstructionSummary ParseModelAnalyzerOutput(const std::string& output);
+
+// The `colmap matches_importer` arguments that verify imported matches on the CPU, with the option names of `version`.
+std::vector<std::string> VerificationArgs(const ColmapVersion& version, const std::string& database_path,
+                                          const std::string& pairs_path, const VerificationOptions& options);
+
+class ColmapRunner {
+ public:
+  // `colmap_path`: the binary, or "" to take $SUPERNCN_COLMAP or `colmap` from PATH. Throws when not found or
+  // when its version cannot be read. `echo`: copy COLMAP's output to stderr.
+  explicit ColmapRunner(const std::string& colmap_path = "", bool echo = false);
+
+  const std::string& binary() const { return binary_; }
+  const ColmapVersion& version() const { return version_; }
+
+  // Verifies the matches of the pairs listed in pairs_path (`name1 name2` lines) that have no geometry yet.
+  void VerifyMatches(const std::string& database_path, const std::string& pairs_path,
+                     const VerificationOptions& options) const;
+  // Runs the incremental mapper into output_path (created if needed) and returns the summary of its largest model.
+  ReconstructionSummary Map(const std::string& database_path, const std::string& image_path,
+                            const std::string& output_path, const MapperOptions& options) const;
+  ReconstructionSummary Analyze(const std::string& model_path) const;
+
+ private:
+  // Runs colmap with the arguments; throws with the last output lines on a non-zero exit.
+  std::string Run(const std::vector<std::string>& args) const;
+
+  std::string binary_;
+  ColmapVersion version_;
+  bool echo_ = false;
+};
+
+// Writes `name1 name2` lines for COLMAP's matches_importer.
+void WritePairsFile(const std::string& path, const std::vector<std::pair<std::string, std::string>>& pairs);
+
+}  // namespace superncn

@@ -1,0 +1,264 @@
+#include "colmap_plugin/image_reader.h"
+
+#include <libexif/exif-data.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+#include <stdexcept>
+
+namespace superncn {
+namespace fs = std::filesystem;
+namespace {
+
+std::vector<double> ParseParams(const std::string& text) {
+  std::vector<double> params;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    size_t used = 0;
+    double v = 0;
+    try {
+      v = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    while (used < item.size() && std::isspace(static_cast<unsigned char>(item[used]))) ++used;
+    if (used != item.size() || item.empty()) throw std::invalid_argument("camera_params: '" + item + "' is not a number");
+    params.push_back(v);
+  }
+  return params;
+}
+
+std::optional<double> ReadExifNumber(ExifData* data, ExifTag tag) {
+  ExifEntry* entry = exif_data_get_entry(data, tag);
+  if (!entry || entry->components < 1) return std::nullopt;
+  const ExifByteOrder order = exif_data_get_byte_order(data);
+  if (entry->format == EXIF_FORMAT_RATIONAL) {
+    const ExifRational r = exif_get_rational(entry->data, order);
+    if (r.denominator == 0) return std::nullopt;
+    return static_cast<double>(r.numerator) / r.denominator;
+  }
+  if (entry->format == EXIF_FORMAT_SHORT) return static_cast<double>(exif_get_short(entry->data, order));
+  if (entry->format == EXIF_FORMAT_LONG) return static_cast<double>(exif_get_long(entry->data, order));
+  return std::nullopt;
+}
+
+}  // namespace
+
+bool ImageReaderOptions::Check() const {
+  CameraModelFromName(camera_model);  // throws for unknown names
+  if (!(default_focal_length_factor > 0)) {
+    throw std::invalid_argument("ImageReaderOptions::default_focal_length_factor = " +
+                                std::to_string(default_focal_length_factor) + " must be > 0");
+  }
+  if (!camera_params.empty()) {
+    const auto params = ParseParams(camera_params);
+    const CameraModel model = CameraModelFromName(camera_model);
+    if (static_cast<int>(params.size()) != CameraModelNumParams(model)) {
+      throw std::invalid_argument("camera_params has " + std::to_string(params.size()) + " values, camera model " +
+                                  camera_model + " needs " + std::to_string(CameraModelNumParams(model)));
+    }
+  }
+  return true;
+}
+
+std::vector<std::string> ListImageNames(const std::string& image_root) {
+  if (!fs::is_directory(image_root)) throw std::invalid_argument(image_root + ": image folder does not exist");
+  static const char* kExtensions[] = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"};
+  std::vector<std::string> names;
+  for (const auto& entry : fs::recursive_directory_iterator(image_root)) {
+    if (!entry.is_regular_file()) continue;
+    std::string ext = entry.path().extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+    if (std::find(std::begin(kExtensions), std::end(kExtensions), ext) == std::end(kExtensions)) continue;
+    names.push_back(fs::relative(entry.path(), image_root).generic_string());
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+std::vector<std::string> ReadImageList(const std::string& list_path) {
+  std::ifstream in(list_path);
+  if (!in) throw std::invalid_argument(list_path + ": cannot open image list");
+  std::vector<std::string> names;
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t')) line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    if (line.find_first_of(" \t") != std::string::npos) {
+      throw std::invalid_argument(list_path + ":" + std::to_string(line_no) + ": image names cannot contain spaces");
+    }
+    names.push_back(line);
+  }
+  return names;
+}
+
+std::optional<double> ReadExifFocalLengthPx(const std::string& path, int width, int height) {
+  ExifData* data = exif_data_new_from_file(path.c_str());
+  if (!data) return std::nullopt;
+  std::optional<double> focal_px;
+  const double max_size = std::max(width, height);
+  // 35 mm equivalent: f_px = f35 / 36 mm x max size (COLMAP divides by 35, the nominal film width: keep its rule).
+  if (auto f35 = ReadExifNumber(data, EXIF_TAG_FOCAL_LENGTH_IN_35MM_FILM); f35 && *f35 > 0) {
+    focal_px = *f35 / 35.0 * max_size;
+  } else if (auto f_mm = ReadExifNumber(data, EXIF_TAG_FOCAL_LENGTH); f_mm && *f_mm > 0) {
+    auto res = ReadExifNumber(data, EXIF_TAG_FOCAL_PLANE_X_RESOLUTION);
+    auto unit = ReadExifNumber(data, EXIF_TAG_FOCAL_PLANE_RESOLUTION_UNIT);
+    if (res && *res > 0) {
+      // Resolution unit: 2 inch (default), 3 cm, 4 mm, 5 um.
+      double mm_per_unit = 25.4;
+      if (unit && *unit == 3) mm_per_unit = 10.0;
+      if (unit && *unit == 4) mm_per_unit = 1.0;
+      if (unit && *unit == 5) mm_per_unit = 1e-3;
+      const double px = *f_mm * *res / mm_per_unit;
+      // The resolution refers to the full sensor image; reject values implausible for this image size.
+      if (px > 0.1 * max_size && px < 20 * max_size) focal_px = px;
+    }
+  }
+  exif_data_unref(data);
+  return focal_px;
+}
+
+ImageFileInfo ReadImageFileInfo(const std::string& image_root, const std::string& name) {
+  ImageFileInfo info;
+  info.name = name;
+  info.path = (fs::path(image_root) / name).string();
+  if (!fs::is_regular_file(info.path)) throw std::invalid_argument(info.path + ": image file does not exist");
+  // COLMAP does not apply the EXIF orientation: neither may we, or sizes and keypoints would disagree.
+  const cv::Mat image = cv::imread(info.path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
+  if (image.empty()) throw std::invalid_argument(info.path + ": cannot decode image (corrupt or unsupported format)");
+  info.width = image.cols;
+  info.height = image.rows;
+  info.exif_focal_px = ReadExifFocalLengthPx(info.path, info.width, info.height);
+  return info;
+}
+
+ImagePlan PlanImages(const Database* database, const ImageReaderOptions& options,
+                     const std::vector<ImageFileInfo>& files) {
+  options.Check();
+  const CameraModel model = CameraModelFromName(options.camera_model);
+  const std::vector<double> user_params = options.camera_params.empty() ? std::vector<double>{}
+                                                                          : ParseParams(options.camera_params);
+  const auto cameras = database ? database->ReadAllCameras() : std::vector<Camera>{};
+  auto find_image = [&](const std::string& name) -> std::optional<Image> {
+    return database ? database->ReadImageWithName(name) : std::nullopt;
+  };
+  auto find_camera = [&](camera_t id) -> const Camera* {
+    for (const auto& c : cameras) {
+      if (c.camera_id == id) return &c;
+    }
+    return nullptr;
+  };
+
+  // single_camera on a rerun: the new images share the camera of the listed images that are already in.
+  camera_t shared_existing_camera = -1;
+  if (options.single_camera) {
+    for (const auto& file : files) {
+      if (const auto existing = find_image(file.name)) {
+        shared_existing_camera = existing->camera_id;
+        break;
+      }
+    }
+  }
+
+  ImagePlan plan;
+  for (const auto& file : files) {
+    PlannedImage planned;
+    planned.file = file;
+    if (const auto existing = find_image(file.name)) {
+      const Camera* camera = find_camera(existing->camera_id);
+      if (!camera) {
+        throw DatabaseError(database->path() + ": image '" + file.name + "' refers to missing camera " +
+                            std::to_string(existing->camera_id));
+      }
+      if (camera->width != file.width || camera->height != file.height) {
+        throw DatabaseError(database->path() + ": image '" + file.name + "' is in the database with camera " +
+                            std::to_string(camera->camera_id) + " of size " + std::to_string(camera->width) + "x" +
+                            std::to_string(camera->height) + ", but " + file.path + " is " +
+                            std::to_string(file.width) + "x" + std::to_string(file.height));
+      }
+      if (!user_params.empty() && (camera->model != model || camera->params != user_params)) {
+        throw DatabaseError(database->path() + ": image '" + file.name + "' is in the database with camera " +
+                            std::to_string(camera->camera_id) + " (" + CameraModelName(camera->model) +
+                            "), which differs from --camera_model " + options.camera_model + " --camera_params " +
+                            options.camera_params);
+      }
+      planned.existing_image_id = existing->image_id;
+      planned.existing_camera_id = existing->camera_id;
+      plan.images.push_back(std::move(planned));
+      continue;
+    }
+    if (shared_existing_camera >= 0) {
+      const Camera* shared = find_camera(shared_existing_camera);
+      if (shared->width != file.width || shared->height != file.height) {
+        throw std::invalid_argument(file.path + ": single_camera needs one image size, but this image is " +
+                                    std::to_string(file.width) + "x" + std::to_string(file.height) + " and camera " +
+                                    std::to_string(shared->camera_id) + " is " + std::to_string(shared->width) + "x" +
+                                    std::to_string(shared->height));
+      }
+      planned.existing_camera_id = shared_existing_camera;
+      plan.images.push_back(std::move(planned));
+      continue;
+    }
+    if (options.single_camera && !plan.new_cameras.empty()) {
+      const Camera& shared = plan.new_cameras.front();
+      if (shared.width != file.width || shared.height != file.height) {
+        throw std::invalid_argument(file.path + ": single_camera needs one image size, but this image is " +
+                                    std::to_string(file.width) + "x" + std::to_string(file.height) + " and the first is " +
+                                    std::to_string(shared.width) + "x" + std::to_string(shared.height));
+      }
+      planned.new_camera_index = 0;
+      plan.images.push_back(std::move(planned));
+      continue;
+    }
+    Camera camera;
+    camera.model = model;
+    camera.width = file.width;
+    camera.height = file.height;
+    if (!user_params.empty()) {
+      camera.params = user_params;
+      camera.prior_focal_length = true;
+    } else if (file.exif_focal_px) {
+      camera.params = DefaultCameraParams(model, *file.exif_focal_px, file.width, file.height);
+      camera.prior_focal_length = true;
+    } else {
+      const double focal = options.default_focal_length_factor * std::max(file.width, file.height);
+      camera.params = DefaultCameraParams(model, focal, file.width, file.height);
+      camera.prior_focal_length = false;
+    }
+    planned.new_camera_index = static_cast<int>(plan.new_cameras.size());
+    plan.new_cameras.push_back(std::move(camera));
+    plan.images.push_back(std::move(planned));
+  }
+  return plan;
+}
+
+std::vector<image_t> WritePlannedImages(Database* database, const ImagePlan& plan, size_t begin, size_t end,
+                                        std::vector<camera_t>* written_camera_ids) {
+  written_camera_ids->resize(plan.new_cameras.size(), -1);
+  std::vector<image_t> ids;
+  for (size_t i = begin; i < end; ++i) {
+    const PlannedImage& p = plan.images[i];
+    if (p.existing_image_id >= 0) {
+      ids.push_back(p.existing_image_id);
+      continue;
+    }
+    if (p.existing_camera_id >= 0) {
+      ids.push_back(database->WriteImage(Image{-1, p.file.name, p.existing_camera_id}));
+      continue;
+    }
+    camera_t& camera_id = (*written_camera_ids)[p.new_camera_index];
+    if (camera_id < 0) camera_id = database->WriteCamera(plan.new_cameras[p.new_camera_index]);
+    ids.push_back(database->WriteImage(Image{-1, p.file.name, camera_id}));
+  }
+  return ids;
+}
+
+}  // namespace superncn

@@ -1,0 +1,100 @@
+#include "colmap_plugin/image_reader.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+
+#include "tests/test_support.h"
+
+namespace superncn {
+namespace {
+
+void WriteImage(const std::string& path, int w, int h) {
+  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
+  cv::Mat img(h, w, CV_8UC3, cv::Scalar(10, 20, 30));
+  ASSERT_TRUE(cv::imwrite(path, img));
+}
+
+TEST(ImageReader, ListsImagesRecursivelyAndSorted) {
+  testing::TempDir dir;
+  WriteImage(dir.File("b.png"), 32, 24);
+  WriteImage(dir.File("sub/a.JPG"), 32, 24);
+  std::ofstream(dir.File("notes.txt")) << "x";
+  EXPECT_EQ(ListImageNames(dir.path()), (std::vector<std::string>{"b.png", "sub/a.JPG"}));
+  EXPECT_THROW(ListImageNames(dir.File("missing")), std::invalid_argument);
+}
+
+TEST(ImageReader, NamesACorruptImage) {
+  testing::TempDir dir;
+  std::ofstream(dir.File("bad.jpg")) << "not a jpeg";
+  try {
+    ReadImageFileInfo(dir.path(), "bad.jpg");
+    ADD_FAILURE();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.jpg: cannot decode"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(ReadImageFileInfo(dir.path(), "missing.jpg"), std::invalid_argument);
+}
+
+TEST(ImageReader, PlansCamerasAsColmapDoes) {
+  testing::TempDir dir;
+  WriteImage(dir.File("a.png"), 100, 50);
+  WriteImage(dir.File("b.png"), 80, 60);
+  const std::vector<ImageFileInfo> files = {ReadImageFileInfo(dir.path(), "a.png"),
+                                            ReadImageFileInfo(dir.path(), "b.png")};
+  ImageReaderOptions o;
+  ImagePlan plan = PlanImages(nullptr, o, files);
+  ASSERT_EQ(plan.new_cameras.size(), 2u);
+  EXPECT_EQ(plan.new_cameras[0].params, (std::vector<double>{120, 50, 25, 0}));  // 1.2 x max(w, h)
+  EXPECT_FALSE(plan.new_cameras[0].prior_focal_length);
+
+  o.camera_model = "PINHOLE";
+  o.camera_params = "100, 101, 40, 30";
+  plan = PlanImages(nullptr, o, files);
+  EXPECT_EQ(plan.new_cameras[1].params, (std::vector<double>{100, 101, 40, 30}));
+  EXPECT_TRUE(plan.new_cameras[1].prior_focal_length);
+
+  o.camera_params = "1,2";
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o.camera_params.clear();
+  o.camera_model = "NOT_A_MODEL";
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+
+  ImageReaderOptions single;
+  single.single_camera = true;
+  EXPECT_THROW(PlanImages(nullptr, single, files), std::invalid_argument);  // two sizes
+}
+
+TEST(ImageReader, AnExistingImageOfAnotherSizeIsAnErrorNamingBoth) {
+  testing::TempDir dir;
+  WriteImage(dir.File("a.png"), 100, 50);
+  Database db = Database::Create(dir.File("db.db"));
+  Camera c;
+  c.width = 200;
+  c.height = 100;
+  c.params = {240, 100, 50, 0};
+  db.WriteImage(Image{-1, "a.png", db.WriteCamera(c)});
+  try {
+    PlanImages(&db, ImageReaderOptions{}, {ReadImageFileInfo(dir.path(), "a.png")});
+    ADD_FAILURE();
+  } catch (const DatabaseError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("200x100"), std::string::npos) << what;
+    EXPECT_NE(what.find("100x50"), std::string::npos) << what;
+  }
+}
+
+TEST(ImageReader, ReadsTheExifFocalLengthOfARealPhoto) {
+  SUPERNCN_REQUIRE_SHARED_DATA(folder, "sfm/openmvg_sceaux_castle/images");
+  const auto names = ListImageNames(folder);
+  ASSERT_FALSE(names.empty());
+  const ImageFileInfo info = ReadImageFileInfo(folder, names.front());
+  ASSERT_TRUE(info.exif_focal_px.has_value()) << "no EXIF focal length in " << info.path;
+  // K.txt of this collection: f = 2905.88 px at 2832x2128.
+  EXPECT_NEAR(*info.exif_focal_px, 2905.88, 0.15 * 2905.88);
+}
+
+}  // namespace
+}  // namespace superncn

@@ -1,0 +1,21 @@
+// Which image pairs to match: exhaustive, sequential, or a `name1 name2` pairs file.
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace superncn {
+
+using ImagePairNames = std::vector<std::pair<std::string, std::string>>;
+
+// Every unordered pair, in the order of `names`.
+ImagePairNames ExhaustivePairs(const std::vector<std::string>& names);
+// Each image with its next `overlap` images (names in capture order, as COLMAP's sequential matcher).
+ImagePairNames SequentialPairs(const std::vector<std::string>& names, int overlap);
+// Reads a pairs file (`name1 name2` per line, '#' comments, blank lines ignored). Throws std::invalid_argument
+// naming file and line for a malformed line, a self pair or a name not in `known_names` (when not empty).
+// Duplicates (in either order) are dropped.
+ImagePairNames ReadPairsFile(const std::string& path, const std::vector<std::string>& known_names);
+
+}  // namespace superncn

@@ -1,0 +1,23 @@
+// Runs a child process with its stdout and stderr captured together.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace superncn {
+
+struct ProcessResult {
+  int exit_code = -1;   // exit status, or 128 + signal when killed
+  std::string output;   // stdout and stderr, interleaved as written
+  // The last `n` lines of output, for error messages.
+  std::string Tail(int n) const;
+};
+
+// Runs argv[0] (searched in PATH) with the arguments; when `echo` is true, also copies the output to stderr as it
+// comes. Throws std::runtime_error when the program cannot be started.
+ProcessResult RunProcess(const std::vector<std::string>& argv, bool echo = false);
+
+// Full path of `program` found in PATH, or "" when absent.
+std::string FindInPath(const std::string& program);
+
+}  // namespace superncn

@@ -1,0 +1,244 @@
+#include "importer/importer.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+#include <set>
+#include <sstream>
+
+#include "colmap_plugin/batched_transaction.h"
+#include "colmap_plugin/database.h"
+#include "importer/colmap_text_format.h"
+#include "importer/hloc_h5_format.h"
+
+namespace superncn {
+namespace fs = std::filesystem;
+namespace {
+
+double SecondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Keypoints inside the image: COLMAP's convention puts them in [0, width] x [0, height].
+void CheckKeypointsInImage(const ImageFeatures& f, const ImageFileInfo& file) {
+  const auto& kp = f.keypoints;
+  for (int i = 0; i < kp.rows(); ++i) {
+    const float x = kp.data[static_cast<size_t>(i) * kp.cols], y = kp.data[static_cast<size_t>(i) * kp.cols + 1];
+    if (x < 0 || y < 0 || x > file.width || y > file.height) {
+      throw ImportError(f.source + ": keypoint " + std::to_string(i) + " (" + std::to_string(x) + ", " +
+                        std::to_string(y) + ") lies outside image " + file.path + " of size " +
+                        std::to_string(file.width) + "x" + std::to_string(file.height));
+    }
+  }
+}
+
+ImportData ReadInput(const ImportOptions& o) {
+  std::vector<std::string> listed;
+  if (!o.image_list_path.empty()) listed = ReadImageList(o.image_list_path);
+  if (o.format == "colmap_text") {
+    const auto names = listed.empty() ? ListColmapTextFeatureNames(o.keypoints_dir) : listed;
+    if (names.empty()) throw ImportError(o.keypoints_dir + ": no '<image name>.txt' keypoint files");
+    return ReadColmapText(o.keypoints_dir, names, o.matches_path);
+  }
+  ImportData data = ReadHlocH5(o.features_path, o.matches_path);
+  if (!listed.empty()) {
+    const std::set<std::string> keep(listed.begin(), listed.end());
+    for (const auto& name : listed) {
+      if (!data.features.count(name)) throw ImportError(o.features_path + ": no features for listed image '" + name + "'");
+    }
+    for (auto it = data.features.begin(); it != data.features.end();) {
+      it = keep.count(it->first) ? std::next(it) : data.features.erase(it);
+    }
+    std::vector<PairMatches> pairs;
+    for (auto& p : data.pairs) {
+      if (keep.count(p.name1) && keep.count(p.name2)) pairs.push_back(std::move(p));
+    }
+    data.pairs = std::move(pairs);
+  }
+  return data;
+}
+
+}  // namespace
+
+bool ImportOptions::Check() const {
+  auto need = [](const std::string& v, const char* field) {
+    if (v.empty()) throw std::invalid_argument(std::string("--") + field + " is required");
+  };
+  need(database_path, "database_path");
+  need(image_path, "image_path");
+  need(matches_path, "matches_path");
+  if (format == "colmap_text") {
+    need(keypoints_dir, "keypoints_dir");
+  } else if (format == "hloc_h5") {
+    need(features_path, "features_path");
+  } else {
+    throw std::invalid_argument("--format '" + format + "' is not one of colmap_text, hloc_h5");
+  }
+  if (reconstruct && output_path.empty()) throw std::invalid_argument("--reconstruct needs --output_path");
+  if (reconstruct && skip_verification) throw std::invalid_argument("--reconstruct needs verification (drop --skip_verification)");
+  if (image_batch_size < 1) throw std::invalid_argument("--image_batch_size must be >= 1");
+  if (pair_batch_size < 1) throw std::invalid_argument("--pair_batch_size must be >= 1");
+  camera.Check();
+  verification.Check();
+  return true;
+}
+
+std::string ImportSummary::ToString() const {
+  std::ostringstream ss;
+  ss << "Import summary\n"
+     << "  images added:         " << images_added << "\n"
+     << "  keypoints written:    " << keypoints_written << " images (" << keypoints_unchanged
+     << " already in the database, unchanged)\n"
+     << "  pairs written:        " << pairs_written << " (" << pairs_skipped << " already had matches, kept)\n"
+     << "  matches written:      " << matches_written << "\n"
+     << "  pairs verified:       " << pairs_verified << "\n"
+     << "  time: read " << read_seconds << " s, write " << write_seconds << " s, verify " << verify_seconds
+     << " s, map " << map_seconds << " s\n";
+  if (reconstruction) ss << reconstruction->ToString();
+  return ss.str();
+}
+
+ImportSummary RunImport(const ImportOptions& options) {
+  options.Check();
+  ImportSummary summary;
+  auto t0 = std::chrono::steady_clock::now();
+
+  // ---- 1. Read and validate everything; nothing is written before this block ends.
+  ImportData data = ReadInput(options);
+  ValidateImportData(data);
+  std::vector<ImageFileInfo> files;
+  for (const auto& [name, f] : data.features) {
+    files.push_back(ReadImageFileInfo(options.image_path, name));
+    CheckKeypointsInImage(f, files.back());
+  }
+  const bool db_exists = fs::exists(options.database_path);
+  std::optional<Database> existing;
+  if (db_exists) existing.emplace(Database::Open(options.database_path, Database::Mode::kReadWrite));
+  const ImagePlan plan = PlanImages(existing ? &*existing : nullptr, options.camera, files);
+  const bool float_descriptors_fit = existing ? existing->SupportsFloatDescriptors() : false;
+
+  // Which images get keypoints, which existing ones are replaced (--overwrite), which pairs get matches.
+  std::vector<bool> write_keypoints(plan.images.size(), true), replace_image(plan.images.size(), false);
+  std::set<std::string> replaced_names;
+  for (size_t i = 0; i < plan.images.size(); ++i) {
+    const PlannedImage& p = plan.images[i];
+    if (p.existing_image_id < 0 || !existing->ExistsKeypoints(p.existing_image_id)) continue;
+    const Keypoints stored = existing->ReadKeypoints(p.existing_image_id);
+    const Keypoints& incoming = data.features.at(p.file.name).keypoints;
+    if (stored.cols == incoming.cols && stored.data == incoming.data) {
+      write_keypoints[i] = false;
+      ++summary.keypoints_unchanged;
+    } else if (options.overwrite) {
+      replace_image[i] = true;
+      replaced_names.insert(p.file.name);
+    } else {
+      throw DatabaseError(options.database_path + ": image '" + p.file.name + "' already has " +
+                          std::to_string(stored.rows()) + " different keypoints; " +
+                          data.features.at(p.file.name).source +
+                          " would change them (pass --overwrite to replace them and their matches)");
+    }
+  }
+  std::map<std::string, image_t> existing_ids;
+  for (const auto& p : plan.images) {
+    if (p.existing_image_id >= 0) existing_ids[p.file.name] = p.existing_image_id;
+  }
+  std::vector<bool> write_pair(data.pairs.size(), true), replace_pair(data.pairs.size(), false);
+  for (size_t i = 0; i < data.pairs.size(); ++i) {
+    const auto& pm = data.pairs[i];
+    if (!existing_ids.count(pm.name1) || !existing_ids.count(pm.name2)) continue;
+    if (replaced_names.count(pm.name1) || replaced_names.count(pm.name2)) continue;  // their matches are deleted
+    if (!existing->ExistsMatches(existing_ids[pm.name1], existing_ids[pm.name2])) continue;
+    if (options.overwrite) {
+      replace_pair[i] = true;
+    } else {
+      write_pair[i] = false;
+      ++summary.pairs_skipped;
+    }
+  }
+  summary.read_seconds = SecondsSince(t0);
+
+  // ---- 2. Write in committed batches.
+  t0 = std::chrono::steady_clock::now();
+  Database db = existing ? std::move(*existing) : Database::Create(options.database_path);
+  std::map<std::string, image_t> ids;
+  bool warned_descriptors = false;
+  {
+    std::vector<camera_t> written_cameras;
+    BatchedTransaction batch(&db, options.image_batch_size);
+    for (size_t i = 0; i < plan.images.size(); ++i) {
+      const PlannedImage& p = plan.images[i];
+      const image_t id = WritePlannedImages(&db, plan, i, i + 1, &written_cameras).front();
+      ids[p.file.name] = id;
+      if (p.existing_image_id < 0) ++summary.images_added;
+      if (replace_image[i]) db.DeleteFeaturesAndMatchesOfImage(id);
+      if (write_keypoints[i]) {
+        const ImageFeatures& f = data.features.at(p.file.name);
+        db.WriteKeypoints(id, f.keypoints);
+        const bool has_descriptors = f.descriptors.rows > 0;
+        if (has_descriptors && (!f.descriptors.is_float || float_descriptors_fit)) {
+          if (!db.ExistsDescriptors(id)) db.WriteDescriptors(id, f.descriptors);
+        } else if (has_descriptors && !warned_descriptors) {
+          std::cerr << "note: float descriptors are not stored in a " << SchemaVersionName(db.schema())
+                    << " database (COLMAP needs none for verification and mapping)\n";
+          warned_descriptors = true;
+        }
+        ++summary.keypoints_written;
+      }
+      batch.Step();
+    }
+    batch.Finish();
+  }
+  std::vector<std::pair<std::string, std::string>> verify_pairs;
+  {
+    BatchedTransaction batch(&db, options.pair_batch_size);
+    for (size_t i = 0; i < data.pairs.size(); ++i) {
+      const auto& pm = data.pairs[i];
+      verify_pairs.emplace_back(pm.name1, pm.name2);
+      if (!write_pair[i]) continue;
+      const image_t id1 = ids.at(pm.name1), id2 = ids.at(pm.name2);
+      if (replace_pair[i]) db.DeleteMatchesAndGeometry(id1, id2);
+      db.WriteMatches(id1, id2, pm.matches);
+      ++summary.pairs_written;
+      summary.matches_written += pm.matches.size();
+      batch.Step();
+    }
+    batch.Finish();
+  }
+  summary.write_seconds = SecondsSince(t0);
+
+  // ---- 3. COLMAP's verification of exactly these pairs (it skips the ones verified before).
+  if (!options.skip_verification && !verify_pairs.empty()) {
+    t0 = std::chrono::steady_clock::now();
+    const ColmapRunner colmap(options.colmap_path);
+    const std::string pairs_path =
+        (fs::temp_directory_path() / ("superncn_pairs_" + std::to_string(getpid()) + ".txt")).string();
+    WritePairsFile(pairs_path, verify_pairs);
+    try {
+      colmap.VerifyMatches(options.database_path, pairs_path, options.verification);
+    } catch (...) {
+      fs::remove(pairs_path);
+      throw;
+    }
+    fs::remove(pairs_path);
+    for (const auto& [a, b] : verify_pairs) {
+      const auto g = db.ReadTwoViewGeometry(ids.at(a), ids.at(b));
+      if (g && !g->inlier_matches.empty()) ++summary.pairs_verified;
+    }
+    summary.verify_seconds = SecondsSince(t0);
+  }
+  if (options.reconstruct) {
+    t0 = std::chrono::steady_clock::now();
+    MapperOptions mapper;
+    // Known intrinsics stay fixed, as COLMAP's docs advise.
+    mapper.refine_focal_length = options.camera.camera_params.empty();
+    mapper.refine_extra_params = options.camera.camera_params.empty();
+    summary.reconstruction = ColmapRunner(options.colmap_path).Map(options.database_path, options.image_path,
+                                                                   options.output_path, mapper);
+    summary.map_seconds = SecondsSince(t0);
+  }
+  return summary;
+}
+
+}  // namespace superncn

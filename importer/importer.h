@@ -1,0 +1,68 @@
+// The import pipeline behind `superncn_import`: read external features and matches, validate everything, then write
+// them into a COLMAP database in committed batches and run COLMAP's geometric verification.
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include "colmap_plugin/colmap_runner.h"
+#include "colmap_plugin/image_reader.h"
+
+namespace superncn {
+
+struct ImportOptions {
+  // COLMAP database (created with the 3.8 layout when it does not exist).
+  std::string database_path;
+  // Root folder of the images (names are relative to it).
+  std::string image_path;
+  // Optional list of image names to import (default: every image that has features).
+  std::string image_list_path;
+  // "colmap_text" or "hloc_h5".
+  std::string format = "colmap_text";
+  // colmap_text: folder with `<image name>.txt` keypoint files.
+  std::string keypoints_dir;
+  // hloc_h5: features.h5.
+  std::string features_path;
+  // colmap_text: match list; hloc_h5: matches.h5.
+  std::string matches_path;
+  // Write matches only; do not run COLMAP's verification.
+  bool skip_verification = false;
+  // Replace keypoints and matches that already exist (and their verification) instead of refusing / skipping.
+  bool overwrite = false;
+  // Images per committed transaction.
+  int image_batch_size = 100;
+  // Pairs per committed transaction.
+  int pair_batch_size = 500;
+  // Run `colmap mapper` after verification and print the reconstruction summary.
+  bool reconstruct = false;
+  // Mapper output folder (required with reconstruct).
+  std::string output_path;
+  // Camera setup of new images.
+  ImageReaderOptions camera;
+  // COLMAP's verification.
+  VerificationOptions verification;
+  // The colmap binary ("" = from PATH).
+  std::string colmap_path;
+
+  // Throws std::invalid_argument naming the field.
+  bool Check() const;
+};
+
+struct ImportSummary {
+  int images_added = 0;          // new image rows
+  int keypoints_written = 0;     // images whose keypoints were written
+  int keypoints_unchanged = 0;   // images whose identical keypoints were already in the database
+  int pairs_written = 0;
+  int pairs_skipped = 0;         // pairs that already had matches (kept as they were)
+  size_t matches_written = 0;
+  int pairs_verified = 0;        // pairs with a geometry after verification (of the imported ones)
+  double read_seconds = 0, write_seconds = 0, verify_seconds = 0, map_seconds = 0;
+  std::optional<ReconstructionSummary> reconstruction;  // with --reconstruct
+  std::string ToString() const;
+};
+
+// Runs the import. Throws ImportError / DatabaseError / std::invalid_argument for bad input before anything is
+// written, std::runtime_error when COLMAP fails.
+ImportSummary RunImport(const ImportOptions& options);
+
+}  // namespace superncn

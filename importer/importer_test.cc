@@ -1,0 +1,115 @@
+#include "importer/importer.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+
+#include "colmap_plugin/database.h"
+#include "importer/colmap_text_format.h"
+#include "tests/test_support.h"
+
+namespace superncn {
+namespace {
+
+// Three small images with keypoint files and a match list, without verification.
+class ImporterTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::filesystem::create_directories(dir_.File("images"));
+    for (const char* name : {"a.png", "b.png", "c.png"}) {
+      cv::imwrite(dir_.File(std::string("images/") + name), cv::Mat(48, 64, CV_8UC1, cv::Scalar(100)));
+      ImageFeatures f;
+      f.keypoints = Keypoints{4, {1.5f, 2.5f, 1, 0, 10.5f, 20.5f, 1, 0, 30.5f, 40.5f, 1, 0}};
+      WriteColmapTextFeatures(dir_.File(std::string("kp/") + name + ".txt"), f);
+    }
+    WriteMatches("a.png b.png\n0 0\n1 1\n\nb.png c.png\n2 2\n\n");
+    options_.database_path = dir_.File("db.db");
+    options_.image_path = dir_.File("images");
+    options_.keypoints_dir = dir_.File("kp");
+    options_.matches_path = dir_.File("matches.txt");
+    options_.skip_verification = true;
+  }
+  void WriteMatches(const std::string& text) { std::ofstream(dir_.File("matches.txt")) << text; }
+  std::string DbBytes() { return testing::ReadFileBytes(options_.database_path); }
+
+  testing::TempDir dir_;
+  ImportOptions options_;
+};
+
+TEST_F(ImporterTest, ImportsAndARerunChangesNothing) {
+  const ImportSummary s = RunImport(options_);
+  EXPECT_EQ(s.images_added, 3);
+  EXPECT_EQ(s.pairs_written, 2);
+  EXPECT_EQ(s.matches_written, 3u);
+  const std::string before = DbBytes();
+  const ImportSummary again = RunImport(options_);
+  EXPECT_EQ(again.images_added, 0);
+  EXPECT_EQ(again.keypoints_unchanged, 3);
+  EXPECT_EQ(again.pairs_skipped, 2);
+  EXPECT_EQ(DbBytes(), before);
+  Database db = Database::Open(options_.database_path, Database::Mode::kReadOnly);
+  const auto a = db.ReadImageWithName("a.png"), b = db.ReadImageWithName("b.png");
+  EXPECT_EQ(db.ReadMatches(a->image_id, b->image_id), (FeatureMatches{{0, 0}, {1, 1}}));
+  EXPECT_NEAR(db.ReadKeypoints(a->image_id).data[4], 10.5f, 0);
+}
+
+TEST_F(ImporterTest, BadInputLeavesTheDatabaseByteIdentical) {
+  RunImport(options_);
+  const std::string before = DbBytes();
+  const std::vector<std::pair<std::string, std::string>> bad_inputs = {
+      {"a.png c.png\n0 5\n\n", "out of range"},
+      {"a.png c.png\n0 1\n0 2\n\n", "duplicate correspondence"},
+      {"a.png zz.png\n0 1\n\n", "unknown image 'zz.png'"},
+      {"a.png c.png\n0 x\n", "matches.txt:2"},
+  };
+  for (const auto& [text, expected] : bad_inputs) {
+    WriteMatches(text);
+    try {
+      RunImport(options_);
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const std::exception& e) {
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(DbBytes(), before) << text;
+  }
+  // Changed keypoints of an image already in the database: refused without --overwrite.
+  WriteMatches("a.png c.png\n0 1\n\n");
+  ImageFeatures f;
+  f.keypoints = Keypoints{4, {5.5f, 5.5f, 1, 0}};
+  WriteColmapTextFeatures(dir_.File("kp/a.png.txt"), f);
+  EXPECT_THROW(RunImport(options_), DatabaseError);
+  EXPECT_EQ(DbBytes(), before);
+  // A keypoint outside the image.
+  f.keypoints = Keypoints{4, {500.5f, 5.5f, 1, 0}};
+  WriteColmapTextFeatures(dir_.File("kp/a.png.txt"), f);
+  EXPECT_THROW(RunImport(options_), ImportError);
+  EXPECT_EQ(DbBytes(), before);
+}
+
+TEST_F(ImporterTest, BadInputCreatesNoDatabase) {
+  WriteMatches("a.png c.png\n0 9\n\n");
+  EXPECT_THROW(RunImport(options_), ImportError);
+  EXPECT_FALSE(std::filesystem::exists(options_.database_path));
+}
+
+TEST_F(ImporterTest, OverwriteReplacesKeypointsAndTheirMatches) {
+  RunImport(options_);
+  ImageFeatures f;
+  f.keypoints = Keypoints{4, {5.5f, 5.5f, 1, 0, 6.5f, 6.5f, 1, 0}};
+  WriteColmapTextFeatures(dir_.File("kp/a.png.txt"), f);
+  WriteMatches("a.png b.png\n1 0\n\n");
+  options_.overwrite = true;
+  const ImportSummary s = RunImport(options_);
+  EXPECT_EQ(s.keypoints_written, 1);
+  Database db = Database::Open(options_.database_path, Database::Mode::kReadOnly);
+  const auto a = db.ReadImageWithName("a.png"), b = db.ReadImageWithName("b.png"), c = db.ReadImageWithName("c.png");
+  EXPECT_EQ(db.ReadKeypoints(a->image_id).rows(), 2);
+  EXPECT_EQ(db.ReadMatches(a->image_id, b->image_id), (FeatureMatches{{1, 0}}));
+  // A pair not in this input and not touching a replaced image stays.
+  EXPECT_TRUE(db.ExistsMatches(b->image_id, c->image_id));
+}
+
+}  // namespace
+}  // namespace superncn

@@ -1,0 +1,8 @@
+add_library(superncn_test_support STATIC test_support.cc)
+target_include_directories(superncn_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(superncn_test_support PUBLIC GTest::gtest)
+
+# End-to-end tests with the real colmap binary and real images (label e2e; run alone with ctest -L e2e).
+superncn_add_test(FOLDER tests NAME import_e2e_test SRCS import_e2e_test.cc
+  LINK superncn_bench superncn_importer LABELS e2e TIMEOUT 900)
+superncn_add_test(FOLDER tests NAME example_test SRCS example_test.cc LINK superncn_colmap_plugin LABELS e2e TIMEOUT 900)
