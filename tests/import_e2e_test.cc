@@ -106,24 +106,46 @@ TEST(ImportKill, ASigkilledImportLeavesWholeBatchesThatColmapOpensAndARerunCompl
     execv(argv[0], argv.data());
     _exit(127);
   }
-  // Kill it once a few match batches are committed.
+  // Poll inside short read transactions. Once a few match batches are committed, keep the read lock: the writer
+  // cannot commit its next batch (it waits in its busy handler, mid-transaction), and is killed there.
+  sqlite3* reader = nullptr;
   bool killed = false;
+  int pairs_at_kill = -1;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
   while (std::chrono::steady_clock::now() < deadline) {
-    if (CountRows(db, "matches") >= 3) {
-      kill(pid, SIGKILL);
-      killed = true;
-      break;
-    }
     int status = 0;
     if (waitpid(pid, &status, WNOHANG) == pid) break;
-    std::this_thread::sleep_for(std::chrono::microseconds(200));
+    if (!reader && sqlite3_open_v2(db.c_str(), &reader, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
+      sqlite3_close(reader);
+      reader = nullptr;
+      continue;
+    }
+    sqlite3_stmt* stmt = nullptr;
+    int n = -1;
+    if (sqlite3_exec(reader, "BEGIN", nullptr, nullptr, nullptr) == SQLITE_OK &&
+        sqlite3_prepare_v2(reader, "SELECT COUNT(*) FROM matches", -1, &stmt, nullptr) == SQLITE_OK &&
+        sqlite3_step(stmt) == SQLITE_ROW) {
+      n = sqlite3_column_int(stmt, 0);
+    }
+    sqlite3_finalize(stmt);
+    if (n >= 3) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the writer is now blocked in its commit
+      kill(pid, SIGKILL);
+      killed = true;
+      pairs_at_kill = n;
+      break;
+    }
+    sqlite3_exec(reader, "COMMIT", nullptr, nullptr, nullptr);
   }
   int status = 0;
   waitpid(pid, &status, 0);
+  if (reader) {
+    sqlite3_exec(reader, "COMMIT", nullptr, nullptr, nullptr);
+    sqlite3_close(reader);
+  }
   ASSERT_TRUE(killed) << "the import finished before it could be killed";
   ASSERT_TRUE(WIFSIGNALED(status));
-  const int pairs_at_kill = CountRows(db, "matches");
+  EXPECT_EQ(CountRows(db, "matches"), pairs_at_kill);  // the open batch was rolled back, the committed ones stay
   EXPECT_GE(pairs_at_kill, 3);
   EXPECT_LT(pairs_at_kill, 45);
   EXPECT_EQ(CountRows(db, "keypoints"), 10);  // images come before pairs, each batch whole
