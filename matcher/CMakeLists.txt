@@ -1,0 +1,14 @@
+superncn_add_library(NAME superncn_matcher
+  SRCS coordinates.cc feature_network.cc conv4d.cc neighbourhood_consensus.cc merge.cc superncn_model.cc superncn_matcher.cc
+  PUBLIC_LINK ${OpenCV_LIBS} ${TORCH_LIBRARIES}
+  PRIVATE_LINK nlohmann_json::nlohmann_json)
+target_compile_definitions(superncn_matcher PRIVATE
+  SUPERNCN_MODEL_DIR="${SUPERNCN_MODEL_DIR}" SUPERNCN_SOURCE_MODEL_DIR="${PROJECT_SOURCE_DIR}/models")
+
+superncn_add_test(FOLDER matcher NAME coordinates_test SRCS coordinates_test.cc LINK superncn_matcher)
+superncn_add_test(FOLDER matcher NAME feature_network_test SRCS feature_network_test.cc LINK superncn_matcher)
+superncn_add_test(FOLDER matcher NAME conv4d_test SRCS conv4d_test.cc LINK superncn_matcher)
+superncn_add_test(FOLDER matcher NAME neighbourhood_consensus_test SRCS neighbourhood_consensus_test.cc LINK superncn_matcher)
+superncn_add_test(FOLDER matcher NAME merge_test SRCS merge_test.cc LINK superncn_matcher)
+superncn_add_test(FOLDER matcher NAME superncn_model_test SRCS superncn_model_test.cc LINK superncn_matcher)
+superncn_add_test(FOLDER matcher NAME superncn_matcher_test SRCS superncn_matcher_test.cc LINK superncn_matcher)

@@ -1,0 +1,34 @@
+#include "matcher/coordinates.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace superncn {
+
+ResizeTransform MakeResizeTransform(int width, int height, int max_image_size) {
+  if (width <= 0 || height <= 0) throw std::invalid_argument("image size must be positive");
+  if (max_image_size < 16) throw std::invalid_argument("max_image_size must be >= 16");
+  const double scale = std::min(1.0, static_cast<double>(max_image_size) / std::max(width, height));
+  auto round16 = [](double v) { return std::max(16, static_cast<int>(std::lround(v / 16.0)) * 16); };
+  ResizeTransform t;
+  t.original_width = width;
+  t.original_height = height;
+  t.net_width = round16(width * scale);
+  t.net_height = round16(height * scale);
+  // Rounding must not push the long side over the limit.
+  while (std::max(t.net_width, t.net_height) > std::max(16, max_image_size)) {
+    if (t.net_width >= t.net_height) t.net_width -= 16; else t.net_height -= 16;
+  }
+  return t;
+}
+
+cv::Point2d NetworkToColmap(const ResizeTransform& t, const cv::Point2d& p) {
+  return {(p.x + 0.5) / t.scale_x(), (p.y + 0.5) / t.scale_y()};
+}
+
+cv::Point2d ColmapToNetwork(const ResizeTransform& t, const cv::Point2d& x) {
+  return {x.x * t.scale_x() - 0.5, x.y * t.scale_y() - 0.5};
+}
+
+}  // namespace superncn

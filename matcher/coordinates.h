@@ -1,0 +1,28 @@
+// The one place that converts between the network's pixel grid and COLMAP's convention.
+//
+// The network sees the image resized to net_width x net_height (multiples of 16); its pixel (u, v) has its centre at
+// integer coordinates. COLMAP puts (0, 0) at the top-left corner of the original image, so the first pixel's
+// centre is (0.5, 0.5). A network position p maps to COLMAP's x = (p + 0.5) / scale and back p = x * scale - 0.5.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+namespace superncn {
+
+struct ResizeTransform {
+  int original_width = 0;
+  int original_height = 0;
+  int net_width = 0;   // multiple of 16
+  int net_height = 0;  // multiple of 16
+  double scale_x() const { return static_cast<double>(net_width) / original_width; }
+  double scale_y() const { return static_cast<double>(net_height) / original_height; }
+};
+
+// The network size for an image: long side max_image_size (never upscaled), both sides rounded to multiples of 16
+// (at least 16).
+ResizeTransform MakeResizeTransform(int width, int height, int max_image_size);
+
+cv::Point2d NetworkToColmap(const ResizeTransform& t, const cv::Point2d& network_pixel);
+cv::Point2d ColmapToNetwork(const ResizeTransform& t, const cv::Point2d& colmap_xy);
+
+}  // namespace superncn

@@ -1,0 +1,116 @@
+#include "matcher/feature_network.h"
+
+#include <sstream>
+#include <stdexcept>
+
+namespace superncn {
+namespace {
+
+torch::nn::Conv2d Conv(int in, int out, int k) {
+  return torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, k).padding(k / 2));
+}
+
+std::string ShapeString(const torch::Tensor& t) {
+  std::ostringstream ss;
+  ss << t.sizes();
+  return ss.str();
+}
+
+}  // namespace
+
+bool FeatureNetworkOptions::Check() const {
+  if (stem_channels < 1 || stem_channels > 256) {
+    throw std::invalid_argument("FeatureNetworkOptions::stem_channels = " + std::to_string(stem_channels) +
+                                " must be in [1, 256]");
+  }
+  return true;
+}
+
+void CheckShape(const torch::Tensor& t, const std::vector<int64_t>& sizes, const char* what) {
+  bool ok = t.defined() && t.dim() == static_cast<int64_t>(sizes.size());
+  for (size_t i = 0; ok && i < sizes.size(); ++i) ok = sizes[i] < 0 || t.size(i) == sizes[i];
+  if (!ok) {
+    std::ostringstream want;
+    want << "[";
+    for (size_t i = 0; i < sizes.size(); ++i) want << (i ? ", " : "") << (sizes[i] < 0 ? std::string("*") : std::to_string(sizes[i]));
+    want << "]";
+    throw std::invalid_argument(std::string(what) + ": expected shape " + want.str() + ", got " +
+                                (t.defined() ? ShapeString(t) : "undefined"));
+  }
+}
+
+EncoderImpl::EncoderImpl(const FeatureNetworkOptions& o) {
+  o.Check();
+  const int s = o.stem_channels;
+  conv1a = register_module("conv1a", Conv(1, s, 3));
+  conv1b = register_module("conv1b", Conv(s, s, 3));
+  conv2a = register_module("conv2a", Conv(s, 64, 3));
+  conv2b = register_module("conv2b", Conv(64, 64, 3));
+  conv3a = register_module("conv3a", Conv(64, 128, 3));
+  conv3b = register_module("conv3b", Conv(128, 128, 3));
+  conv4a = register_module("conv4a", Conv(128, 256, 3));
+  conv4b = register_module("conv4b", Conv(256, 256, 3));
+}
+
+EncoderOutput EncoderImpl::forward(const torch::Tensor& image) {
+  CheckShape(image, {-1, 1, -1, -1}, "Encoder input");
+  if (image.size(2) % 16 != 0 || image.size(3) % 16 != 0) {
+    throw std::invalid_argument("Encoder input: H and W must be multiples of 16");
+  }
+  namespace F = torch::nn::functional;
+  auto x = torch::relu(conv1b(torch::relu(conv1a(image))));
+  x = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));
+  x = torch::relu(conv2b(torch::relu(conv2a(x))));
+  x = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));
+  x = torch::relu(conv3b(torch::relu(conv3a(x))));
+  EncoderOutput out;
+  out.features_8 = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));  // [B,128,H/8,W/8]
+  x = torch::relu(conv4b(torch::relu(conv4a(out.features_8))));
+  out.features_16 = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));  // [B,256,H/16,W/16]
+  return out;
+}
+
+KeypointDecoderImpl::KeypointDecoderImpl() {
+  conv_a = register_module("conv_a", Conv(128, 256, 3));
+  conv_b = register_module("conv_b", Conv(256, 65, 1));
+}
+
+torch::Tensor KeypointDecoderImpl::forward(const torch::Tensor& features_8) {
+  CheckShape(features_8, {-1, 128, -1, -1}, "KeypointDecoder input");
+  return conv_b(torch::relu(conv_a(features_8)));
+}
+
+torch::Tensor KeypointLogitsToProbability(const torch::Tensor& logits) {
+  CheckShape(logits, {-1, 65, -1, -1}, "keypoint logits");
+  const auto prob = torch::softmax(logits, 1).slice(1, 0, 64);  // [B,64,h,w], dustbin dropped
+  return torch::pixel_shuffle(prob, 8);                          // [B,1,8h,8w]
+}
+
+DescriptorDecoderImpl::DescriptorDecoderImpl() {
+  conv_a = register_module("conv_a", Conv(256, 256, 3));
+  conv_b = register_module("conv_b", Conv(256, 256, 1));
+}
+
+torch::Tensor DescriptorDecoderImpl::forward(const torch::Tensor& features_16) {
+  CheckShape(features_16, {-1, 256, -1, -1}, "DescriptorDecoder input");
+  const auto d = conv_b(torch::relu(conv_a(features_16)));
+  return torch::nn::functional::normalize(d, torch::nn::functional::NormalizeFuncOptions().dim(1));
+}
+
+FeatureNetworkImpl::FeatureNetworkImpl(const FeatureNetworkOptions& options) : options_(options) {
+  encoder = register_module("encoder", Encoder(options));
+  keypoint_decoder = register_module("keypoint_decoder", KeypointDecoder());
+  descriptor_decoder = register_module("descriptor_decoder", DescriptorDecoder());
+}
+
+FeatureNetworkOutput FeatureNetworkImpl::forward(const torch::Tensor& image) {
+  const EncoderOutput e = encoder(image);
+  FeatureNetworkOutput out;
+  out.features_8 = e.features_8;
+  out.features_16 = e.features_16;
+  out.keypoint_logits = keypoint_decoder(e.features_8);
+  out.descriptors = descriptor_decoder(e.features_16);
+  return out;
+}
+
+}  // namespace superncn

@@ -1,0 +1,85 @@
+// Stage 1 of SuperNCN: a VGG-style encoder with a keypoint decoder at 1/8 and a descriptor decoder at 1/16.
+// Thread-safety: a module may run forward passes from one thread at a time.
+#pragma once
+
+#include <torch/torch.h>
+
+namespace superncn {
+
+struct FeatureNetworkOptions {
+  // Width of the full-resolution stem (conv1a/b); the paper uses 64, 32 costs half (BUDGET.md).
+  int stem_channels = 32;
+
+  bool Check() const;
+};
+
+// conv1a/b (1->s->s), pool, conv2a/b (s->64->64), pool, conv3a/b (64->128->128), pool  -> features_8  [B,128,H/8,W/8]
+// conv4a/b (128->256->256), pool                                                    -> features_16 [B,256,H/16,W/16]
+struct EncoderOutput {
+  torch::Tensor features_8;
+  torch::Tensor features_16;
+};
+
+class EncoderImpl : public torch::nn::Module {
+ public:
+  explicit EncoderImpl(const FeatureNetworkOptions& options);
+  // image: [B, 1, H, W] grey in [0, 1], H and W multiples of 16.
+  EncoderOutput forward(const torch::Tensor& image);
+
+ private:
+  torch::nn::Conv2d conv1a{nullptr}, conv1b{nullptr}, conv2a{nullptr}, conv2b{nullptr};
+  torch::nn::Conv2d conv3a{nullptr}, conv3b{nullptr}, conv4a{nullptr}, conv4b{nullptr};
+};
+TORCH_MODULE(Encoder);
+
+// From features_8 [B,128,H/8,W/8]: conv 3x3 128->256 + ReLU, conv 1x1 256->65.
+class KeypointDecoderImpl : public torch::nn::Module {
+ public:
+  KeypointDecoderImpl();
+  // Logits over the 64 pixels of each 8x8 cell + dustbin: [B, 65, H/8, W/8].
+  torch::Tensor forward(const torch::Tensor& features_8);
+
+ private:
+  torch::nn::Conv2d conv_a{nullptr}, conv_b{nullptr};
+};
+TORCH_MODULE(KeypointDecoder);
+
+// Softmax over the 65 channels, dustbin dropped, depth-to-space: [B,65,h,w] logits -> [B,1,8h,8w] probabilities.
+torch::Tensor KeypointLogitsToProbability(const torch::Tensor& logits);
+
+// From features_16 [B,256,H/16,W/16]: conv 3x3 256->256 + ReLU, conv 1x1 256->256, L2-normalised over channels.
+class DescriptorDecoderImpl : public torch::nn::Module {
+ public:
+  DescriptorDecoderImpl();
+  torch::Tensor forward(const torch::Tensor& features_16);  // [B, 256, H/16, W/16], unit norm per cell
+
+ private:
+  torch::nn::Conv2d conv_a{nullptr}, conv_b{nullptr};
+};
+TORCH_MODULE(DescriptorDecoder);
+
+struct FeatureNetworkOutput {
+  torch::Tensor keypoint_logits;  // [B, 65, H/8, W/8]
+  torch::Tensor features_8;       // [B, 128, H/8, W/8] (encoder, for the domain classifier and fine matching)
+  torch::Tensor features_16;      // [B, 256, H/16, W/16] (encoder output)
+  torch::Tensor descriptors;      // [B, 256, H/16, W/16], unit norm
+};
+
+class FeatureNetworkImpl : public torch::nn::Module {
+ public:
+  explicit FeatureNetworkImpl(const FeatureNetworkOptions& options);
+  FeatureNetworkOutput forward(const torch::Tensor& image);  // image [B, 1, H, W]
+  const FeatureNetworkOptions& options() const { return options_; }
+
+ private:
+  FeatureNetworkOptions options_;
+  Encoder encoder{nullptr};
+  KeypointDecoder keypoint_decoder{nullptr};
+  DescriptorDecoder descriptor_decoder{nullptr};
+};
+TORCH_MODULE(FeatureNetwork);
+
+// Throws std::invalid_argument naming `what` unless t has `dims` dimensions and the given sizes (-1 = any).
+void CheckShape(const torch::Tensor& t, const std::vector<int64_t>& sizes, const char* what);
+
+}  // namespace superncn

@@ -1,0 +1,122 @@
+#include "matcher/merge.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace superncn {
+
+bool MergeOptions::Check() const {
+  if (neighbour_radius < 0 || neighbour_radius > 3) throw std::invalid_argument("MergeOptions::neighbour_radius must be in [0, 3]");
+  return true;
+}
+
+CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, float threshold) {
+  if (H % 16 != 0 || W % 16 != 0 || prob.size() != static_cast<size_t>(H) * W) {
+    throw std::invalid_argument("SelectCellKeypoints: prob must be H x W with H, W multiples of 16");
+  }
+  CellKeypoints k;
+  k.cells_h = H / 16;
+  k.cells_w = W / 16;
+  k.by_cell.resize(static_cast<size_t>(k.cells_h) * k.cells_w);
+  for (int cr = 0; cr < k.cells_h; ++cr) {
+    for (int cc = 0; cc < k.cells_w; ++cc) {
+      const int cell = cr * k.cells_w + cc;
+      for (int q = 0; q < 4; ++q) {
+        const int y0 = cr * 16 + (q / 2) * 8, x0 = cc * 16 + (q % 2) * 8;
+        int best_y = y0, best_x = x0;
+        float best = -1;
+        for (int y = y0; y < y0 + 8; ++y) {
+          for (int x = x0; x < x0 + 8; ++x) {
+            const float p = prob[static_cast<size_t>(y) * W + x];
+            if (p > best) {  // strict: the first maximum in raster order wins, deterministically
+              best = p;
+              best_y = y;
+              best_x = x;
+            }
+          }
+        }
+        if (best < threshold) continue;
+        k.by_cell[cell].push_back(k.size());
+        k.xy.insert(k.xy.end(), {static_cast<float>(best_x), static_cast<float>(best_y)});
+        k.score.push_back(best);
+        k.cell.push_back(cell);
+      }
+    }
+  }
+  return k;
+}
+
+CellKeypoints CellCentreKeypoints(int cells_h, int cells_w) {
+  CellKeypoints k;
+  k.cells_h = cells_h;
+  k.cells_w = cells_w;
+  k.by_cell.resize(static_cast<size_t>(cells_h) * cells_w);
+  for (int cr = 0; cr < cells_h; ++cr) {
+    for (int cc = 0; cc < cells_w; ++cc) {
+      const int cell = cr * cells_w + cc;
+      k.by_cell[cell].push_back(k.size());
+      k.xy.insert(k.xy.end(), {cc * 16 + 7.5f, cr * 16 + 7.5f});  // centre of pixels 0..15
+      k.score.push_back(1.0f);
+      k.cell.push_back(cell);
+    }
+  }
+  return k;
+}
+
+std::vector<KeypointMatch> MergeCellMatches(const std::vector<CellMatch>& cell_matches, const CellKeypoints& a,
+                                            const CellKeypoints& b, const MergeOptions& options) {
+  options.Check();
+  if (a.dim != b.dim || a.dim <= 0) throw std::invalid_argument("MergeCellMatches: descriptor dimensions differ or are 0");
+  const int d = a.dim, r = options.neighbour_radius;
+  auto dot = [d](const float* x, const float* y) {
+    float s = 0;
+    for (int i = 0; i < d; ++i) s += x[i] * y[i];
+    return s;
+  };
+  std::vector<KeypointMatch> proposals;
+  std::vector<int> cand_b;
+  std::vector<float> sim;
+  for (const CellMatch& m : cell_matches) {
+    const auto& cand_a = a.by_cell[m.a_row * a.cells_w + m.a_col];
+    cand_b.clear();
+    for (int dr = -r; dr <= r; ++dr) {
+      for (int dc = -r; dc <= r; ++dc) {
+        const int br = m.b_row + dr, bc = m.b_col + dc;
+        if (br < 0 || bc < 0 || br >= b.cells_h || bc >= b.cells_w) continue;
+        const auto& kb = b.by_cell[br * b.cells_w + bc];
+        cand_b.insert(cand_b.end(), kb.begin(), kb.end());
+      }
+    }
+    if (cand_a.empty() || cand_b.empty()) continue;
+    const size_t na = cand_a.size(), nb = cand_b.size();
+    sim.assign(na * nb, 0);
+    for (size_t i = 0; i < na; ++i) {
+      for (size_t j = 0; j < nb; ++j) {
+        sim[i * nb + j] = dot(&a.descriptors[static_cast<size_t>(cand_a[i]) * d], &b.descriptors[static_cast<size_t>(cand_b[j]) * d]);
+      }
+    }
+    for (size_t i = 0; i < na; ++i) {
+      const size_t j = std::max_element(sim.begin() + i * nb, sim.begin() + (i + 1) * nb) - (sim.begin() + i * nb);
+      size_t best_i = 0;
+      for (size_t ii = 1; ii < na; ++ii) {
+        if (sim[ii * nb + j] > sim[best_i * nb + j]) best_i = ii;
+      }
+      if (best_i != i || sim[i * nb + j] < options.min_similarity) continue;  // mutual nearest neighbours only
+      proposals.push_back({static_cast<uint32_t>(cand_a[i]), static_cast<uint32_t>(cand_b[j]), m.score * sim[i * nb + j]});
+    }
+  }
+  // One-to-one over the whole pair: a keypoint can be proposed by several cell matches (neighbour search).
+  std::stable_sort(proposals.begin(), proposals.end(),
+                   [](const KeypointMatch& x, const KeypointMatch& y) { return x.score > y.score; });
+  std::vector<bool> used_a(a.size(), false), used_b(b.size(), false);
+  std::vector<KeypointMatch> out;
+  for (const auto& p : proposals) {
+    if (used_a[p.idx_a] || used_b[p.idx_b]) continue;
+    used_a[p.idx_a] = used_b[p.idx_b] = true;
+    out.push_back(p);
+  }
+  std::sort(out.begin(), out.end(), [](const KeypointMatch& x, const KeypointMatch& y) { return x.idx_a < y.idx_a; });
+  return out;
+}
+
+}  // namespace superncn

@@ -1,0 +1,51 @@
+// Stage 3 of SuperNCN: from coarse NC cell matches to pixel-accurate keypoint matches.
+//
+// Each image gets a fixed keypoint set (the same for every pair it is in, so COLMAP tracks can form): per 16x16
+// cell, the argmax of the keypoint map in each of its four 8x8 quadrants (optionally thresholded). For each NC cell
+// match, the keypoints of the two cells (and, optionally, of the matched cell's neighbours in B) are matched by mutual
+// nearest neighbour in descriptor space; each keypoint is used at most once per pair. Torch-free: plain arrays.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "matcher/neighbourhood_consensus.h"
+
+namespace superncn {
+
+// An image's keypoints on the network's pixel grid, grouped by 16x16 cell.
+struct CellKeypoints {
+  int cells_h = 0, cells_w = 0;            // grid of 16x16 cells
+  std::vector<float> xy;                   // [N, 2] network pixel coordinates (centres at integers)
+  std::vector<float> score;                // [N] keypoint probability
+  std::vector<int> cell;                   // [N] cell index row * cells_w + col
+  std::vector<std::vector<int>> by_cell;   // cell index -> keypoint indices
+  std::vector<float> descriptors;          // [N, dim], unit norm
+  int dim = 0;
+  int size() const { return static_cast<int>(score.size()); }
+};
+
+// Picks 4 keypoints per 16x16 cell, one per 8x8 quadrant: prob is [H, W] row-major (H, W multiples of 16). Keypoints
+// with probability < threshold are dropped.
+CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, float threshold);
+// One keypoint per cell at its centre (the "plain cell-centre" variant).
+CellKeypoints CellCentreKeypoints(int cells_h, int cells_w);
+
+struct MergeOptions {
+  // Cells around the matched cell of B whose keypoints are candidates (0: the matched cell only, 1: 3x3).
+  int neighbour_radius = 0;
+  // Minimum cosine similarity of a keypoint match.
+  float min_similarity = 0.0f;
+  bool Check() const;
+};
+
+struct KeypointMatch {
+  uint32_t idx_a = 0, idx_b = 0;
+  float score = 0;  // NC cell score x descriptor similarity
+};
+
+// Matches keypoints inside the matched cells; one-to-one over the pair (greedy by score).
+std::vector<KeypointMatch> MergeCellMatches(const std::vector<CellMatch>& cell_matches, const CellKeypoints& a,
+                                            const CellKeypoints& b, const MergeOptions& options);
+
+}  // namespace superncn

@@ -1,0 +1,89 @@
+#include "matcher/merge.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+namespace superncn {
+namespace {
+
+TEST(Merge, SelectsTheArgmaxOfEachQuadrant) {
+  const int H = 32, W = 48;
+  std::vector<float> prob(H * W, 0.001f);
+  prob[3 * W + 5] = 0.9f;     // cell (0,0), quadrant 0
+  prob[12 * W + 13] = 0.8f;   // cell (0,0), quadrant 3
+  prob[20 * W + 40] = 0.7f;   // cell (1,2), quadrant 1
+  const CellKeypoints k = SelectCellKeypoints(prob, H, W, 0.0f);
+  EXPECT_EQ(k.size(), 4 * 2 * 3);
+  EXPECT_EQ(k.xy[0], 5);
+  EXPECT_EQ(k.xy[1], 3);
+  EXPECT_EQ(k.xy[2 * 3], 13);
+  EXPECT_EQ(k.xy[2 * 3 + 1], 12);
+  const CellKeypoints strict = SelectCellKeypoints(prob, H, W, 0.5f);
+  EXPECT_EQ(strict.size(), 3);
+  EXPECT_EQ(strict.by_cell[1 * 3 + 2].size(), 1u);
+}
+
+// Image B is image A shifted right by one cell (16 px): keypoints and their descriptors move with it.
+TEST(Merge, RecoversAKnownShiftWithinMatchedCells) {
+  std::mt19937 rng(5);
+  std::normal_distribution<float> n(0, 1);
+  const int cells_h = 3, cells_w = 4, dim = 8;
+  CellKeypoints a, b;
+  for (CellKeypoints* k : {&a, &b}) {
+    k->cells_h = cells_h;
+    k->cells_w = cells_w;
+    k->dim = dim;
+    k->by_cell.resize(cells_h * cells_w);
+  }
+  std::vector<std::vector<float>> descs;
+  for (int cell = 0; cell < cells_h * cells_w; ++cell) {
+    for (int q = 0; q < 4; ++q) {
+      std::vector<float> d(dim);
+      float norm = 0;
+      for (float& v : d) norm += (v = n(rng)) * v;
+      for (float& v : d) v /= std::sqrt(norm);
+      const int r = cell / cells_w, c = cell % cells_w;
+      a.by_cell[cell].push_back(a.size());
+      a.xy.insert(a.xy.end(), {c * 16.f + (q % 2) * 8 + 2, r * 16.f + (q / 2) * 8 + 3});
+      a.score.push_back(1);
+      a.cell.push_back(cell);
+      a.descriptors.insert(a.descriptors.end(), d.begin(), d.end());
+      if (c + 1 < cells_w) {
+        const int bcell = r * cells_w + c + 1;
+        b.by_cell[bcell].push_back(b.size());
+        b.xy.insert(b.xy.end(), {a.xy[a.xy.size() - 2] + 16, a.xy.back()});
+        b.score.push_back(1);
+        b.cell.push_back(bcell);
+        b.descriptors.insert(b.descriptors.end(), d.begin(), d.end());
+      }
+    }
+  }
+  std::vector<CellMatch> cells;
+  for (int r = 0; r < cells_h; ++r) {
+    for (int c = 0; c + 1 < cells_w; ++c) cells.push_back({r, c, r, c + 1, 0.9f});
+  }
+  for (int radius : {0, 1}) {
+    const auto matches = MergeCellMatches(cells, a, b, MergeOptions{radius, 0.0f});
+    EXPECT_EQ(matches.size(), 36u);
+    for (const auto& m : matches) {
+      EXPECT_FLOAT_EQ(b.xy[2 * m.idx_b] - a.xy[2 * m.idx_a], 16.0f);
+      EXPECT_FLOAT_EQ(b.xy[2 * m.idx_b + 1], a.xy[2 * m.idx_a + 1]);
+    }
+  }
+}
+
+TEST(Merge, UsesEachKeypointOncePerPair) {
+  CellKeypoints a = CellCentreKeypoints(2, 2), b = CellCentreKeypoints(2, 2);
+  a.dim = b.dim = 1;
+  a.descriptors.assign(4, 1.0f);
+  b.descriptors.assign(4, 1.0f);
+  // Two cells of A claim the same cell of B.
+  const auto matches = MergeCellMatches({{0, 0, 1, 1, 0.9f}, {0, 1, 1, 1, 0.5f}}, a, b, MergeOptions{});
+  ASSERT_EQ(matches.size(), 1u);
+  EXPECT_EQ(matches[0].idx_a, 0u);
+}
+
+}  // namespace
+}  // namespace superncn

@@ -1,0 +1,186 @@
+#include "matcher/superncn_matcher.h"
+
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+#include "matcher/merge.h"
+#include "matcher/superncn_model.h"
+
+#ifndef SUPERNCN_MODEL_DIR
+#define SUPERNCN_MODEL_DIR ""
+#endif
+#ifndef SUPERNCN_SOURCE_MODEL_DIR
+#define SUPERNCN_SOURCE_MODEL_DIR ""
+#endif
+
+namespace superncn {
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Bilinear samples of a [1, C, h, w] map at network pixel positions xy [N, 2] of an image of W x H pixels
+// ("fixed" sampling, align_corners = false), L2-normalised: -> [N, C].
+torch::Tensor SampleDescriptors(const torch::Tensor& map, const std::vector<float>& xy, int W, int H) {
+  const int64_t n = static_cast<int64_t>(xy.size() / 2);
+  if (n == 0) return torch::zeros({0, map.size(1)});
+  auto grid = torch::from_blob(const_cast<float*>(xy.data()), {1, 1, n, 2}, torch::kFloat).clone().to(map.device());
+  grid.select(3, 0).add_(0.5).div_(W).mul_(2).sub_(1);
+  grid.select(3, 1).add_(0.5).div_(H).mul_(2).sub_(1);
+  namespace F = torch::nn::functional;
+  auto d = F::grid_sample(map, grid, F::GridSampleFuncOptions().mode(torch::kBilinear).align_corners(false));
+  d = d.view({map.size(1), n}).t();  // [N, C]
+  return F::normalize(d, F::NormalizeFuncOptions().dim(1)).contiguous().cpu();
+}
+
+}  // namespace
+
+struct ExtractedFeatures::Internal {
+  torch::Tensor descriptors_16;  // [1, 256, h16, w16] on the matcher's device
+  CellKeypoints keypoints;       // network grid, with merge descriptors
+};
+
+struct SuperNCNMatcher::Impl {
+  SuperNCNModel model{nullptr};
+  ModelProvenance provenance;
+  bool trained = false;
+  torch::Device device{torch::kCPU};
+};
+
+bool SuperNCNMatcherOptions::Check() const {
+  if (max_image_size < 64) throw std::invalid_argument("SuperNCNMatcherOptions::max_image_size must be >= 64");
+  if (keypoint_threshold < 0 || keypoint_threshold >= 1) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_threshold must be in [0, 1)");
+  }
+  if (min_cell_score < 0 || min_cell_score > 1) throw std::invalid_argument("SuperNCNMatcherOptions::min_cell_score must be in [0, 1]");
+  if (keypoint_mode != "keypoints" && keypoint_mode != "cell_centres") {
+    throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_mode must be keypoints or cell_centres");
+  }
+  if (merge_descriptor != "fine" && merge_descriptor != "coarse") {
+    throw std::invalid_argument("SuperNCNMatcherOptions::merge_descriptor must be fine or coarse");
+  }
+  MergeOptions{neighbour_radius}.Check();
+  if (num_threads < 1) throw std::invalid_argument("SuperNCNMatcherOptions::num_threads must be >= 1");
+  if (device != "cpu" && device != "cuda") throw std::invalid_argument("SuperNCNMatcherOptions::device must be cpu or cuda");
+  return true;
+}
+
+std::string DefaultWeightsPath() {
+  const char* env = std::getenv("SUPERNCN_WEIGHTS");
+  if (env && *env) return env;
+  for (const std::string dir : {SUPERNCN_MODEL_DIR, SUPERNCN_SOURCE_MODEL_DIR}) {
+    if (dir.empty()) continue;
+    const auto p = std::filesystem::path(dir) / "superncn_v1.pt";
+    if (std::filesystem::is_regular_file(p)) return p.string();
+  }
+  return "";
+}
+
+SuperNCNMatcher::SuperNCNMatcher(const SuperNCNMatcherOptions& options, const std::string& weights_path,
+                                 bool allow_untrained)
+    : options_(options), impl_(std::make_unique<Impl>()) {
+  options.Check();
+  at::set_num_threads(options.num_threads);  // Debian's libtorch starts with 1 thread
+  if (options.device == "cuda") {
+    if (!torch::cuda::is_available()) throw std::invalid_argument("device cuda requested but this libtorch has no CUDA device");
+    impl_->device = torch::Device(torch::kCUDA);
+  }
+  if (weights_path.empty()) {
+    if (!allow_untrained) {
+      throw std::invalid_argument("no trained weights found (pass --weights, set SUPERNCN_WEIGHTS, or install "
+                                  "models/superncn_v1.pt); an untrained model needs --allow_untrained");
+    }
+    torch::manual_seed(0);  // a reproducible random model
+    impl_->model = SuperNCNModel(ModelArchitecture{});
+  } else {
+    LoadedModel loaded = LoadCheckpoint(weights_path);
+    if (!loaded.trained && !allow_untrained) {
+      throw CheckpointError(weights_path + ": these weights are marked untrained; pass --allow_untrained to use them");
+    }
+    impl_->model = loaded.model;
+    impl_->provenance = loaded.provenance;
+    impl_->trained = loaded.trained;
+  }
+  impl_->model->to(impl_->device);
+  impl_->model->eval();
+}
+
+SuperNCNMatcher::~SuperNCNMatcher() = default;
+
+std::string SuperNCNMatcher::ModelDescription() const {
+  if (!impl_->trained) return "untrained (random weights, for tests only)";
+  return impl_->provenance.notes.empty() ? impl_->provenance.command : impl_->provenance.notes;
+}
+
+ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
+  if (gray.empty() || gray.type() != CV_8UC1) throw std::invalid_argument("Extract needs an 8-bit single-channel image");
+  torch::NoGradGuard no_grad;
+  auto t0 = std::chrono::steady_clock::now();
+  ExtractedFeatures out;
+  out.transform = MakeResizeTransform(gray.cols, gray.rows, options_.max_image_size);
+  const int W = out.transform.net_width, H = out.transform.net_height;
+  cv::Mat resized;
+  cv::resize(gray, resized, cv::Size(W, H), 0, 0, W < gray.cols ? cv::INTER_AREA : cv::INTER_LINEAR);
+  resized.convertTo(resized, CV_32F, 1.0 / 255.0);
+  const torch::Tensor image = torch::from_blob(resized.data, {1, 1, H, W}, torch::kFloat).clone().to(impl_->device);
+  times_.resize += Seconds(t0);
+
+  t0 = std::chrono::steady_clock::now();
+  const FeatureNetworkOutput net = impl_->model->features->forward(image);
+  auto internal = std::make_shared<ExtractedFeatures::Internal>();
+  internal->descriptors_16 = net.descriptors;  // [1, 256, H/16, W/16]
+  CellKeypoints& k = internal->keypoints;
+  if (options_.keypoint_mode == "cell_centres") {
+    k = CellCentreKeypoints(H / 16, W / 16);
+  } else {
+    const torch::Tensor prob = KeypointLogitsToProbability(net.keypoint_logits).view({H, W}).contiguous().cpu();
+    k = SelectCellKeypoints(std::vector<float>(prob.data_ptr<float>(), prob.data_ptr<float>() + H * W), H, W,
+                            options_.keypoint_threshold);
+  }
+  const torch::Tensor& source = options_.merge_descriptor == "fine" && options_.keypoint_mode == "keypoints"
+                                    ? net.features_8 : net.descriptors;
+  const torch::Tensor d = SampleDescriptors(source, k.xy, W, H);
+  k.dim = static_cast<int>(d.size(1));
+  k.descriptors.assign(d.data_ptr<float>(), d.data_ptr<float>() + d.numel());
+  times_.encoder += Seconds(t0);
+
+  out.keypoints.reserve(k.xy.size());
+  for (int i = 0; i < k.size(); ++i) {
+    const cv::Point2d p = NetworkToColmap(out.transform, {k.xy[2 * i], k.xy[2 * i + 1]});
+    out.keypoints.push_back(static_cast<float>(p.x));
+    out.keypoints.push_back(static_cast<float>(p.y));
+  }
+  out.scores = k.score;
+  out.internal = internal;
+  return out;
+}
+
+MatchedKeypoints SuperNCNMatcher::Match(const ExtractedFeatures& a, const ExtractedFeatures& b) {
+  if (!a.internal || !b.internal) throw std::invalid_argument("Match needs features from Extract()");
+  torch::NoGradGuard no_grad;
+  auto t0 = std::chrono::steady_clock::now();
+  const torch::Tensor corr =
+      ConsensusCorrelation(impl_->model->nc, a.internal->descriptors_16, b.internal->descriptors_16);
+  const std::vector<CellMatch> cells = MutualCellMatches(corr, options_.min_cell_score);
+  times_.nc += Seconds(t0);
+
+  t0 = std::chrono::steady_clock::now();
+  MatchedKeypoints out;
+  out.num_cell_matches = static_cast<int>(cells.size());
+  MergeOptions merge;
+  merge.neighbour_radius = options_.keypoint_mode == "cell_centres" ? 0 : options_.neighbour_radius;
+  for (const KeypointMatch& m : MergeCellMatches(cells, a.internal->keypoints, b.internal->keypoints, merge)) {
+    out.matches.emplace_back(m.idx_a, m.idx_b);
+    out.scores.push_back(m.score);
+  }
+  times_.merge += Seconds(t0);
+  return out;
+}
+
+}  // namespace superncn

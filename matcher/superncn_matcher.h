@@ -1,0 +1,87 @@
+// The SuperNCN matcher facade: Extract() once per image (cacheable), Match() per pair.
+// Torch-free header, so the database and command code never see libtorch. Not thread-safe: one instance per thread
+// (libtorch itself uses num_threads for its kernels).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "matcher/coordinates.h"
+
+namespace superncn {
+
+struct SuperNCNMatcherOptions {
+  // Long side of the image the network sees (never upscaled; both sides rounded to multiples of 16).
+  int max_image_size = 1024;
+  // Keypoints whose probability is below this are dropped (0: keep all 4 per 16x16 cell).
+  float keypoint_threshold = 0.0f;
+  // NC cell matches whose softmax score is below this are dropped.
+  float min_cell_score = 0.0f;
+  // "keypoints": 4 per cell by argmax and merge; "cell_centres": the plain coarse matches at cell centres.
+  std::string keypoint_mode = "keypoints";
+  // Descriptor of the merge step: "fine" (encoder features at 1/8, bilinear) or "coarse" (the 1/16 descriptor map).
+  std::string merge_descriptor = "fine";
+  // Cells around the matched cell of B searched in the merge (0: matched cell only, 1: 3x3 block).
+  int neighbour_radius = 1;
+  // Threads of libtorch's kernels.
+  int num_threads = 2;
+  // "cpu" or "cuda" (a CUDA build of libtorch).
+  std::string device = "cpu";
+
+  // Throws std::invalid_argument naming the field.
+  bool Check() const;
+};
+
+// Per-image features; opaque tensors stay inside the matcher.
+struct ExtractedFeatures {
+  ResizeTransform transform;
+  std::vector<float> keypoints;  // [N, 2] in COLMAP's convention ((0,0) = top-left corner of the original image)
+  std::vector<float> scores;     // [N]
+  struct Internal;
+  std::shared_ptr<const Internal> internal;
+  int num_keypoints() const { return static_cast<int>(scores.size()); }
+};
+
+struct MatchedKeypoints {
+  std::vector<std::pair<uint32_t, uint32_t>> matches;  // keypoint indices in a and b
+  std::vector<float> scores;
+  int num_cell_matches = 0;  // mutual NC cell matches before the merge
+};
+
+// Accumulated wall time per stage, in seconds.
+struct StageTimes {
+  double resize = 0, encoder = 0, nc = 0, merge = 0;
+};
+
+class SuperNCNMatcher {
+ public:
+  // Loads the weights (a SuperNCN checkpoint). weights_path "" builds a randomly initialised model, which is refused
+  // unless allow_untrained (tests only). Throws CheckpointError / std::invalid_argument with the reason.
+  SuperNCNMatcher(const SuperNCNMatcherOptions& options, const std::string& weights_path, bool allow_untrained);
+  ~SuperNCNMatcher();
+  SuperNCNMatcher(const SuperNCNMatcher&) = delete;
+  SuperNCNMatcher& operator=(const SuperNCNMatcher&) = delete;
+
+  // gray: 8-bit single channel, any size.
+  ExtractedFeatures Extract(const cv::Mat& gray);
+  MatchedKeypoints Match(const ExtractedFeatures& a, const ExtractedFeatures& b);
+
+  const SuperNCNMatcherOptions& options() const { return options_; }
+  const StageTimes& stage_times() const { return times_; }
+  // The model's provenance line ("untrained" for a random model).
+  std::string ModelDescription() const;
+
+ private:
+  struct Impl;
+  SuperNCNMatcherOptions options_;
+  std::unique_ptr<Impl> impl_;
+  StageTimes times_;
+};
+
+// The default weights: $SUPERNCN_WEIGHTS, else models/superncn_v1.pt of the install or source tree; "" if none.
+std::string DefaultWeightsPath();
+
+}  // namespace superncn

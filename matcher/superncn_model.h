@@ -1,0 +1,61 @@
+// The whole SuperNCN model (stage 1 feature network + stage 2 neighbourhood consensus) and its checkpoint file.
+//
+// Checkpoint format (version 1): a libtorch archive (torch::serialize::OutputArchive, a zip) holding
+//  - "metadata": a JSON string {"format": "superncn-checkpoint", "format_version": 1, "architecture": {...},
+//    "provenance": {...}, "trained": bool}
+//  - one tensor per parameter, named as in the module tree ("features.encoder.conv1a.weight", "nc.conv0.weight", ...).
+// Loading reads the architecture from the metadata, builds the model, and checks every name and shape.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <string>
+
+#include "matcher/feature_network.h"
+#include "matcher/neighbourhood_consensus.h"
+
+namespace superncn {
+
+struct ModelArchitecture {
+  FeatureNetworkOptions features;
+  NeighbourhoodConsensusOptions nc;
+  bool Check() const;
+};
+
+// Where the weights came from (the model card repeats it).
+struct ModelProvenance {
+  std::string command;       // the exact training command
+  std::string data;          // folders and image counts
+  std::string commit;        // git commit of the trainer
+  std::string notes;         // iterations, wall time, hardware
+};
+
+class SuperNCNModelImpl : public torch::nn::Module {
+ public:
+  explicit SuperNCNModelImpl(const ModelArchitecture& architecture);
+  const ModelArchitecture& architecture() const { return architecture_; }
+
+  FeatureNetwork features{nullptr};
+  NeighbourhoodConsensus nc{nullptr};
+
+ private:
+  ModelArchitecture architecture_;
+};
+TORCH_MODULE(SuperNCNModel);
+
+struct LoadedModel {
+  SuperNCNModel model{nullptr};
+  ModelProvenance provenance;
+  bool trained = false;  // false for a randomly initialised model saved by tests
+};
+
+class CheckpointError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+void SaveCheckpoint(const std::string& path, SuperNCNModel& model, const ModelProvenance& provenance, bool trained);
+// Throws CheckpointError naming the file and what is wrong (missing/unexpected tensor, shape, format).
+LoadedModel LoadCheckpoint(const std::string& path);
+
+}  // namespace superncn
