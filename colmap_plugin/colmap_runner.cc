@@ -1,5 +1,7 @@
 #include "colmap_plugin/colmap_runner.h"
 
+#include <unistd.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -7,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "colmap_plugin/database.h"
 #include "colmap_plugin/subprocess.h"
 
 namespace superncn {
@@ -181,6 +184,34 @@ void WritePairsFile(const std::string& path, const std::vector<std::pair<std::st
     out << a << " " << b << "\n";
   }
   if (!out) throw std::runtime_error(path + ": write failed");
+}
+
+}  // namespace superncn
+
+namespace superncn {
+
+int VerifyPairs(const ColmapRunner& colmap, const std::string& database_path,
+                const std::vector<std::pair<std::string, std::string>>& pairs, const VerificationOptions& options) {
+  if (pairs.empty()) return 0;
+  const std::string pairs_path =
+      (fs::temp_directory_path() / ("superncn_pairs_" + std::to_string(getpid()) + ".txt")).string();
+  WritePairsFile(pairs_path, pairs);
+  try {
+    colmap.VerifyMatches(database_path, pairs_path, options);
+  } catch (...) {
+    fs::remove(pairs_path);
+    throw;
+  }
+  fs::remove(pairs_path);
+  const Database db = Database::Open(database_path, Database::Mode::kReadOnly);
+  int verified = 0;
+  for (const auto& [a, b] : pairs) {
+    const auto ia = db.ReadImageWithName(a), ib = db.ReadImageWithName(b);
+    if (!ia || !ib) continue;
+    const auto g = db.ReadTwoViewGeometry(ia->image_id, ib->image_id);
+    if (g && !g->inlier_matches.empty()) ++verified;
+  }
+  return verified;
 }
 
 }  // namespace superncn

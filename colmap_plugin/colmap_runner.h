@@ -96,6 +96,10 @@ class ColmapRunner {
   bool echo_ = false;
 };
 
+// Verifies the named pairs (writes a temporary pairs file, runs COLMAP) and returns how many have inliers.
+int VerifyPairs(const ColmapRunner& colmap, const std::string& database_path,
+                const std::vector<std::pair<std::string, std::string>>& pairs, const VerificationOptions& options);
+
 // Writes `name1 name2` lines for COLMAP's matches_importer.
 void WritePairsFile(const std::string& path, const std::vector<std::pair<std::string, std::string>>& pairs);
 

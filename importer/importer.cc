@@ -1,7 +1,5 @@
 #include "importer/importer.h"
 
-#include <unistd.h>
-
 #include <chrono>
 #include <filesystem>
 #include <iostream>
@@ -211,21 +209,8 @@ ImportSummary RunImport(const ImportOptions& options) {
   // ---- 3. COLMAP's verification of exactly these pairs (it skips the ones verified before).
   if (!options.skip_verification && !verify_pairs.empty()) {
     t0 = std::chrono::steady_clock::now();
-    const ColmapRunner colmap(options.colmap_path);
-    const std::string pairs_path =
-        (fs::temp_directory_path() / ("superncn_pairs_" + std::to_string(getpid()) + ".txt")).string();
-    WritePairsFile(pairs_path, verify_pairs);
-    try {
-      colmap.VerifyMatches(options.database_path, pairs_path, options.verification);
-    } catch (...) {
-      fs::remove(pairs_path);
-      throw;
-    }
-    fs::remove(pairs_path);
-    for (const auto& [a, b] : verify_pairs) {
-      const auto g = db.ReadTwoViewGeometry(ids.at(a), ids.at(b));
-      if (g && !g->inlier_matches.empty()) ++summary.pairs_verified;
-    }
+    summary.pairs_verified =
+        VerifyPairs(ColmapRunner(options.colmap_path), options.database_path, verify_pairs, options.verification);
     summary.verify_seconds = SecondsSince(t0);
   }
   if (options.reconstruct) {

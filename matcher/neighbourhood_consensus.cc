@@ -51,6 +51,10 @@ NeighbourhoodConsensusImpl::NeighbourhoodConsensusImpl(const NeighbourhoodConsen
   int in = 1;
   for (size_t i = 0; i < options.kernel_sizes.size(); ++i) {
     layers_.push_back(register_module("conv" + std::to_string(i), Conv4d(in, options.channels[i], options.kernel_sizes[i])));
+    // A small positive bias keeps the ReLU stack alive at initialisation, so the weakly supervised loss has a
+    // gradient from the first step (with PyTorch's default init the last ReLU can be dead everywhere).
+    torch::NoGradGuard no_grad;
+    layers_.back()->bias.fill_(0.1);
     in = options.channels[i];
   }
 }

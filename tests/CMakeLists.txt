@@ -1,8 +1,11 @@
 add_library(superncn_test_support STATIC test_support.cc)
 target_include_directories(superncn_test_support PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(superncn_test_support PUBLIC GTest::gtest)
+target_link_libraries(superncn_test_support PUBLIC GTest::gtest SQLite::SQLite3)
 
 # End-to-end tests with the real colmap binary and real images (label e2e; run alone with ctest -L e2e).
 superncn_add_test(FOLDER tests NAME import_e2e_test SRCS import_e2e_test.cc
   LINK superncn_bench superncn_importer LABELS e2e TIMEOUT 900)
 superncn_add_test(FOLDER tests NAME example_test SRCS example_test.cc LINK superncn_colmap_plugin LABELS e2e TIMEOUT 900)
+superncn_add_test(FOLDER tests NAME match_e2e_test SRCS match_e2e_test.cc LINK superncn_colmap_plugin LABELS e2e TIMEOUT 900)
+superncn_add_test(FOLDER tests NAME trained_model_test SRCS trained_model_test.cc
+  LINK superncn_colmap_plugin superncn_training LABELS e2e TIMEOUT 900)

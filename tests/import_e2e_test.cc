@@ -68,22 +68,7 @@ TEST_P(ImportEndToEnd, ReconstructsSacreCoeurFromImportedSiftMatches) {
 
 INSTANTIATE_TEST_SUITE_P(Formats, ImportEndToEnd, ::testing::Values("colmap_text", "hloc_h5"));
 
-int CountRows(const std::string& db_path, const std::string& table) {
-  sqlite3* db = nullptr;
-  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
-    sqlite3_close(db);
-    return -1;
-  }
-  sqlite3_stmt* stmt = nullptr;
-  int n = -1;
-  if (sqlite3_prepare_v2(db, ("SELECT COUNT(*) FROM " + table).c_str(), -1, &stmt, nullptr) == SQLITE_OK &&
-      sqlite3_step(stmt) == SQLITE_ROW) {
-    n = sqlite3_column_int(stmt, 0);
-  }
-  sqlite3_finalize(stmt);
-  sqlite3_close(db);
-  return n;
-}
+using testing::CountRows;
 
 TEST(ImportKill, ASigkilledImportLeavesWholeBatchesThatColmapOpensAndARerunCompletes) {
   SUPERNCN_REQUIRE_SHARED_DATA(images, "sfm/hloc_sacre_coeur/images");
@@ -97,54 +82,9 @@ TEST(ImportKill, ASigkilledImportLeavesWholeBatchesThatColmapOpensAndARerunCompl
   auto args = ImportArgs("colmap_text", db, images, o.output_dir);
   args.insert(args.end(), {"--image_batch_size", "1", "--pair_batch_size", "1", "--skip_verification"});
 
-  const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  // Poll inside short read transactions. Once a few match batches are committed, keep the read lock: the writer
-  // cannot commit its next batch (it waits in its busy handler, mid-transaction), and is killed there.
-  sqlite3* reader = nullptr;
-  bool killed = false;
-  int pairs_at_kill = -1;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (std::chrono::steady_clock::now() < deadline) {
-    int status = 0;
-    if (waitpid(pid, &status, WNOHANG) == pid) break;
-    if (!reader && sqlite3_open_v2(db.c_str(), &reader, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
-      sqlite3_close(reader);
-      reader = nullptr;
-      continue;
-    }
-    sqlite3_stmt* stmt = nullptr;
-    int n = -1;
-    if (sqlite3_exec(reader, "BEGIN", nullptr, nullptr, nullptr) == SQLITE_OK &&
-        sqlite3_prepare_v2(reader, "SELECT COUNT(*) FROM matches", -1, &stmt, nullptr) == SQLITE_OK &&
-        sqlite3_step(stmt) == SQLITE_ROW) {
-      n = sqlite3_column_int(stmt, 0);
-    }
-    sqlite3_finalize(stmt);
-    if (n >= 3) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the writer is now blocked in its commit
-      kill(pid, SIGKILL);
-      killed = true;
-      pairs_at_kill = n;
-      break;
-    }
-    sqlite3_exec(reader, "COMMIT", nullptr, nullptr, nullptr);
-  }
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (reader) {
-    sqlite3_exec(reader, "COMMIT", nullptr, nullptr, nullptr);
-    sqlite3_close(reader);
-  }
-  ASSERT_TRUE(killed) << "the import finished before it could be killed";
-  ASSERT_TRUE(WIFSIGNALED(status));
+  const pid_t pid = testing::Spawn(args);
+  const int pairs_at_kill = testing::KillWhenRowsReach(pid, db, "matches", 3);
+  ASSERT_GE(pairs_at_kill, 0) << "the import finished before it could be killed";
   EXPECT_EQ(CountRows(db, "matches"), pairs_at_kill);  // the open batch was rolled back, the committed ones stay
   EXPECT_GE(pairs_at_kill, 3);
   EXPECT_LT(pairs_at_kill, 45);

@@ -1,6 +1,12 @@
 #include "tests/test_support.h"
 
+#include <signal.h>
+#include <sqlite3.h>
+#include <sys/wait.h>
 #include <unistd.h>
+
+#include <chrono>
+#include <thread>
 
 #include <algorithm>
 #include <cstdlib>
@@ -68,6 +74,73 @@ void CopyImages(const std::string& src, const std::string& dest, int max_files) 
   for (size_t i = 0; i < files.size() && (max_files < 0 || static_cast<int>(i) < max_files); ++i) {
     fs::copy_file(files[i], fs::path(dest) / files[i].filename(), fs::copy_options::overwrite_existing);
   }
+}
+
+int CountRows(const std::string& db_path, const std::string& table) {
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
+    sqlite3_close(db);
+    return -1;
+  }
+  sqlite3_stmt* stmt = nullptr;
+  int n = -1;
+  if (sqlite3_prepare_v2(db, ("SELECT COUNT(*) FROM " + table).c_str(), -1, &stmt, nullptr) == SQLITE_OK &&
+      sqlite3_step(stmt) == SQLITE_ROW) {
+    n = sqlite3_column_int(stmt, 0);
+  }
+  sqlite3_finalize(stmt);
+  sqlite3_close(db);
+  return n;
+}
+
+int Spawn(const std::vector<std::string>& args) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int KillWhenRowsReach(int pid, const std::string& db_path, const std::string& table, int min_rows) {
+  sqlite3* reader = nullptr;
+  int rows_at_kill = -1;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (std::chrono::steady_clock::now() < deadline) {
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) return -1;
+    if (!reader && sqlite3_open_v2(db_path.c_str(), &reader, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
+      sqlite3_close(reader);
+      reader = nullptr;
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      continue;
+    }
+    sqlite3_stmt* stmt = nullptr;
+    int n = -1;
+    if (sqlite3_exec(reader, "BEGIN", nullptr, nullptr, nullptr) == SQLITE_OK &&
+        sqlite3_prepare_v2(reader, ("SELECT COUNT(*) FROM " + table).c_str(), -1, &stmt, nullptr) == SQLITE_OK &&
+        sqlite3_step(stmt) == SQLITE_ROW) {
+      n = sqlite3_column_int(stmt, 0);
+    }
+    sqlite3_finalize(stmt);
+    if (n >= min_rows) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the writer is now blocked in its commit
+      kill(pid, SIGKILL);
+      rows_at_kill = n;
+      break;
+    }
+    sqlite3_exec(reader, "COMMIT", nullptr, nullptr, nullptr);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (reader) {
+    sqlite3_exec(reader, "COMMIT", nullptr, nullptr, nullptr);
+    sqlite3_close(reader);
+  }
+  return rows_at_kill;
 }
 
 }  // namespace superncn::testing

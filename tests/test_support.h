@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <vector>
 
 namespace superncn::testing {
 
@@ -32,6 +33,15 @@ std::string BinaryDir();
 std::string SourceDir();
 // Copies a folder's regular files (not recursive) into `dest`.
 void CopyImages(const std::string& src, const std::string& dest, int max_files = -1);
+
+// Rows of a table, read with a fresh read-only connection (-1 when it cannot be read).
+int CountRows(const std::string& db_path, const std::string& table);
+// Starts argv[0] with the arguments (stdout/stderr inherited) and returns its pid.
+int Spawn(const std::vector<std::string>& args);
+// Polls `table` of the database at db_path inside short read transactions; once it has >= min_rows rows, keeps the
+// read lock (so the writer cannot commit its next batch and waits mid-transaction), SIGKILLs pid, reaps it and returns
+// the row count at the kill. Returns -1 when the process ended on its own first or 120 s passed.
+int KillWhenRowsReach(int pid, const std::string& db_path, const std::string& table, int min_rows);
 
 }  // namespace superncn::testing
 

@@ -1,0 +1,156 @@
+#include "bench/homography_eval.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+
+#include "colmap_plugin/image_reader.h"
+#include "training/augment.h"
+
+namespace superncn {
+namespace fs = std::filesystem;
+namespace {
+
+cv::Mat LoadGray(const std::string& path, int max_size) {
+  cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
+  if (img.empty()) throw std::runtime_error(path + ": cannot decode image");
+  const double s = std::min(1.0, static_cast<double>(max_size) / std::max(img.cols, img.rows));
+  if (s < 1.0) cv::resize(img, img, cv::Size(), s, s, cv::INTER_AREA);
+  return img;
+}
+
+HomographyPair Warped(const std::string& name, const cv::Mat& a, const cv::Mat& b0, std::mt19937* rng) {
+  HomographyPair p;
+  p.name = name;
+  p.gray_a = a;
+  p.H = RandomHomography(rng, b0.cols, b0.rows, HomographyOptions{});
+  cv::warpPerspective(b0, p.gray_b, p.H, b0.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  return p;
+}
+
+}  // namespace
+
+std::string BrightnessCondition(const cv::Mat& gray) {
+  const double mean = cv::mean(gray)[0];
+  return mean < 85 ? "night" : mean < 120 ? "twilight" : "day";
+}
+
+std::vector<HomographyPair> MakeWebcamDayNightPairs(const std::string& folder, const HomographyPairsOptions& o) {
+  std::vector<std::pair<double, std::pair<std::string, cv::Mat>>> by_brightness;
+  for (const auto& name : ListImageNames(folder)) {
+    cv::Mat g = LoadGray((fs::path(folder) / name).string(), o.max_image_size);
+    by_brightness.push_back({cv::mean(g)[0], {name, g}});
+  }
+  std::sort(by_brightness.begin(), by_brightness.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<std::pair<std::string, cv::Mat>> day, night;
+  for (const auto& [b, img] : by_brightness) {
+    if (b < 85) night.push_back(img);
+    if (b >= 120) day.push_back(img);
+  }
+  // A camera whose nights are lit above the thresholds: its darkest quarter against its brightest half.
+  const size_t n = by_brightness.size();
+  if (night.size() < 3) {
+    night.clear();
+    for (size_t i = 0; i < n / 4; ++i) night.push_back(by_brightness[i].second);
+  }
+  if (day.size() < 3) {
+    day.clear();
+    for (size_t i = n - n / 2; i < n; ++i) day.push_back(by_brightness[i].second);
+  }
+  std::vector<std::pair<size_t, size_t>> combos;
+  for (size_t i = 0; i < day.size(); ++i) {
+    for (size_t j = 0; j < night.size(); ++j) combos.emplace_back(i, j);
+  }
+  std::mt19937 rng(o.seed);
+  std::shuffle(combos.begin(), combos.end(), rng);
+  if (o.max_pairs > 0 && static_cast<int>(combos.size()) > o.max_pairs) combos.resize(o.max_pairs);
+  std::sort(combos.begin(), combos.end());
+  std::vector<HomographyPair> pairs;
+  for (const auto& [i, j] : combos) {
+    pairs.push_back(Warped(day[i].first + "|" + night[j].first, day[i].second, night[j].second, &rng));
+  }
+  return pairs;
+}
+
+std::vector<HomographyPair> MakeSyntheticNightPairs(const std::vector<std::string>& photo_paths,
+                                                    const HomographyPairsOptions& o) {
+  std::mt19937 rng(o.seed);
+  std::vector<HomographyPair> pairs;
+  for (const auto& path : photo_paths) {
+    cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
+    if (bgr.empty()) throw std::runtime_error(path + ": cannot decode image");
+    const double s = std::min(1.0, static_cast<double>(o.max_image_size) / std::max(bgr.cols, bgr.rows));
+    if (s < 1.0) cv::resize(bgr, bgr, cv::Size(), s, s, cv::INTER_AREA);
+    cv::Mat night = bgr.clone();
+    ApplySyntheticDomain(&night, Domain::kNight, &rng);
+    cv::Mat a, b0;
+    cv::cvtColor(bgr, a, cv::COLOR_BGR2GRAY);
+    cv::cvtColor(night, b0, cv::COLOR_BGR2GRAY);
+    pairs.push_back(Warped(fs::path(path).filename().string(), a, b0, &rng));
+    if (o.max_pairs > 0 && static_cast<int>(pairs.size()) >= o.max_pairs) break;
+  }
+  return pairs;
+}
+
+double MeanCornerError(const cv::Matx33d& H_gt, const cv::Mat& H_est, const cv::Size& size) {
+  if (H_est.empty()) return std::numeric_limits<double>::infinity();
+  const cv::Matx33d He(H_est);
+  double total = 0;
+  for (const cv::Vec3d c : {cv::Vec3d(0, 0, 1), cv::Vec3d(size.width - 1, 0, 1),
+                            cv::Vec3d(size.width - 1, size.height - 1, 1), cv::Vec3d(0, size.height - 1, 1)}) {
+    const cv::Vec3d g = H_gt * c, e = He * c;
+    total += std::hypot(g[0] / g[2] - e[0] / e[2], g[1] / g[2] - e[1] / e[2]);
+  }
+  return total / 4;
+}
+
+HomographyMetrics EvaluateHomography(const std::vector<HomographyPair>& pairs, const PointMatcher& matcher) {
+  HomographyMetrics m;
+  m.num_pairs = static_cast<int>(pairs.size());
+  const std::vector<int> thresholds = {3, 4, 5, 6, 7, 8, 9, 10};
+  for (int t : thresholds) m.precision[t] = 0;
+  double seconds = 0;
+  for (const auto& p : pairs) {
+    std::vector<cv::Point2f> pa, pb;
+    const auto t0 = std::chrono::steady_clock::now();
+    matcher(p.gray_a, p.gray_b, &pa, &pb);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    // COLMAP convention -> pixel centres at integers (the frame of H).
+    for (auto* pts : {&pa, &pb}) {
+      for (auto& q : *pts) q -= cv::Point2f(0.5f, 0.5f);
+    }
+    m.mean_matches += pa.size();
+    if (!pa.empty()) {
+      std::vector<int> within(thresholds.size(), 0);
+      for (size_t i = 0; i < pa.size(); ++i) {
+        const cv::Vec3d g = p.H * cv::Vec3d(pa[i].x, pa[i].y, 1);
+        const double e = std::hypot(g[0] / g[2] - pb[i].x, g[1] / g[2] - pb[i].y);
+        for (size_t k = 0; k < thresholds.size(); ++k) within[k] += e < thresholds[k];
+      }
+      for (size_t k = 0; k < thresholds.size(); ++k) m.precision[thresholds[k]] += static_cast<double>(within[k]) / pa.size();
+    }
+    cv::Mat H_est;
+    if (pa.size() >= 4) H_est = cv::findHomography(pa, pb, cv::RANSAC, 3.0, cv::noArray(), 2000, 0.995);
+    const double err = MeanCornerError(p.H, H_est, p.gray_a.size());
+    m.success_3 += err < 3;
+    m.success_5 += err < 5;
+    m.success_10 += err < 10;
+  }
+  if (m.num_pairs > 0) {
+    m.success_3 /= m.num_pairs;
+    m.success_5 /= m.num_pairs;
+    m.success_10 /= m.num_pairs;
+    for (auto& [t, v] : m.precision) v /= m.num_pairs;
+    m.mean_matches /= m.num_pairs;
+    m.seconds_per_pair = seconds / m.num_pairs;
+  }
+  return m;
+}
+
+}  // namespace superncn

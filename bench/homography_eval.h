@@ -1,0 +1,58 @@
+// The cross-condition homography protocol: pairs (A, B) of one static camera or an image and itself, where B is
+// additionally warped by a seeded random homography H (training/augment's generator), so H is the ground truth.
+// Metrics per method: share of pairs whose RANSAC homography has mean corner error < 3 / 5 / 10 px, matching
+// precision (share of matches within t px under H) at 3..10 px, and the number of matches. A pair where a method finds
+// fewer than 4 matches or RANSAC fails counts as a failure (infinite corner error), never dropped.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+namespace superncn {
+
+struct HomographyPair {
+  std::string name;      // "a.jpg|b.jpg"
+  cv::Mat gray_a, gray_b;  // 8-bit, the same size; B already warped
+  cv::Matx33d H;           // A pixel -> B pixel (centres at integer coordinates)
+};
+
+// Brightness condition of an image as in webcam_frankfurt's conditions.txt: night < 85 <= twilight < 120 <= day.
+std::string BrightnessCondition(const cv::Mat& gray);
+
+struct HomographyPairsOptions {
+  // Long side the images are resized to.
+  int max_image_size = 640;
+  // Pairs drawn (seeded) from all (day, night) combinations; <= 0: all.
+  int max_pairs = 60;
+  // Seed of the draw and of the homographies.
+  unsigned seed = 2024;
+};
+
+// (day, night) pairs of a static-camera folder by brightness (day >= 120 > night < 85; a camera with fewer than 3
+// such images uses its brightest half and darkest quarter), the night image warped.
+std::vector<HomographyPair> MakeWebcamDayNightPairs(const std::string& folder, const HomographyPairsOptions& options);
+// Each listed photo against its own warp with a synthetic night condition.
+std::vector<HomographyPair> MakeSyntheticNightPairs(const std::vector<std::string>& photo_paths,
+                                                    const HomographyPairsOptions& options);
+
+// A matcher under test: two 8-bit images -> matched points (COLMAP convention, (0,0) = top-left corner).
+using PointMatcher = std::function<void(const cv::Mat& a, const cv::Mat& b, std::vector<cv::Point2f>* pa,
+                                        std::vector<cv::Point2f>* pb)>;
+
+struct HomographyMetrics {
+  int num_pairs = 0;
+  double success_3 = 0, success_5 = 0, success_10 = 0;      // share of pairs, mean corner error below t px
+  std::map<int, double> precision;                          // t -> mean over pairs of the share of matches within t px
+  double mean_matches = 0;
+  double seconds_per_pair = 0;
+};
+
+// Mean distance of the image corners mapped by H_est and H_gt (infinity when H_est is empty).
+double MeanCornerError(const cv::Matx33d& H_gt, const cv::Mat& H_est, const cv::Size& size);
+
+HomographyMetrics EvaluateHomography(const std::vector<HomographyPair>& pairs, const PointMatcher& matcher);
+
+}  // namespace superncn

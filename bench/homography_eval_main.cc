@@ -1,0 +1,95 @@
+// superncn_homography_eval: the cross-condition homography protocol for SuperNCN and the classical baselines.
+// --set webcam:<folder> (day-vs-night pairs of a static camera) or --set photos:<list file> (photos vs. their own
+// synthetic-night warp). Prints a markdown table.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+
+#include "bench/classical_features.h"
+#include "bench/homography_eval.h"
+#include "colmap_plugin/image_reader.h"
+#include "matcher/superncn_matcher.h"
+
+namespace superncn {
+namespace {
+
+PointMatcher ClassicalMatcher(ClassicalMethod method) {
+  return [method](const cv::Mat& a, const cv::Mat& b, std::vector<cv::Point2f>* pa, std::vector<cv::Point2f>* pb) {
+    ClassicalOptions o;
+    o.method = method;
+    const auto fa = DetectClassical(a, o), fb = DetectClassical(b, o);
+    for (const auto& m : MatchClassical(fa, fb, o)) {
+      pa->push_back(fa.keypoints[m.idx1].pt + cv::Point2f(0.5f, 0.5f));  // COLMAP convention, as SuperNCN's
+      pb->push_back(fb.keypoints[m.idx2].pt + cv::Point2f(0.5f, 0.5f));
+    }
+  };
+}
+
+PointMatcher SuperNCN(SuperNCNMatcher* matcher) {
+  return [matcher](const cv::Mat& a, const cv::Mat& b, std::vector<cv::Point2f>* pa, std::vector<cv::Point2f>* pb) {
+    const auto fa = matcher->Extract(a), fb = matcher->Extract(b);
+    for (const auto& [ia, ib] : matcher->Match(fa, fb).matches) {
+      pa->emplace_back(fa.keypoints[2 * ia], fa.keypoints[2 * ia + 1]);
+      pb->emplace_back(fb.keypoints[2 * ib], fb.keypoints[2 * ib + 1]);
+    }
+  };
+}
+
+int Run(int argc, char** argv) {
+  std::vector<std::string> sets, weights_list;
+  std::vector<std::string> methods = {"superncn", "superncn_cell_centres", "sift", "akaze", "orb_gms"};
+  HomographyPairsOptions pairs_options;
+  bool allow_untrained = false;
+  CLI::App app{"Cross-condition homography benchmark."};
+  app.add_option("--set", sets, "webcam:<folder> | photos:<image list file>")->required();
+  app.add_option("--methods", methods)->capture_default_str();
+  app.add_option("--weights", weights_list, "SuperNCN checkpoints (each evaluated; default: the installed model)");
+  app.add_option("--max_image_size", pairs_options.max_image_size)->capture_default_str();
+  app.add_option("--max_pairs", pairs_options.max_pairs)->capture_default_str();
+  app.add_option("--seed", pairs_options.seed)->capture_default_str();
+  app.add_flag("--allow_untrained", allow_untrained);
+  CLI11_PARSE(app, argc, argv);
+  if (weights_list.empty()) weights_list.push_back(DefaultWeightsPath());
+  std::printf("| set | method | pairs | H err<3px | <5px | <10px | MMA@3 | MMA@5 | MMA@10 | matches | s/pair |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const auto& set : sets) {
+    std::vector<HomographyPair> pairs;
+    if (set.rfind("webcam:", 0) == 0) {
+      pairs = MakeWebcamDayNightPairs(set.substr(7), pairs_options);
+    } else if (set.rfind("photos:", 0) == 0) {
+      pairs = MakeSyntheticNightPairs(ReadImageList(set.substr(7)), pairs_options);
+    } else {
+      std::cerr << "error: --set " << set << " is neither webcam:<folder> nor photos:<list>\n";
+      return EXIT_FAILURE;
+    }
+    for (const auto& method : methods) {
+      auto report = [&](const std::string& label, const HomographyMetrics& m) {
+        std::printf("| %s | %s | %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.0f | %.2f |\n", set.c_str(),
+                    label.c_str(), m.num_pairs, m.success_3, m.success_5, m.success_10, m.precision.at(3),
+                    m.precision.at(5), m.precision.at(10), m.mean_matches, m.seconds_per_pair);
+        std::fflush(stdout);
+      };
+      if (method.rfind("superncn", 0) == 0) {
+        for (const auto& w : weights_list) {
+          SuperNCNMatcherOptions o;
+          o.max_image_size = pairs_options.max_image_size;
+          if (method == "superncn_cell_centres") o.keypoint_mode = "cell_centres";
+          if (method == "superncn_coarse") o.merge_descriptor = "coarse";
+          if (method == "superncn_radius0") o.neighbour_radius = 0;
+          SuperNCNMatcher matcher(o, w, allow_untrained);
+          report(method + " (" + (w.empty() ? std::string("untrained") : w.substr(w.find_last_of('/') + 1)) + ")",
+                 EvaluateHomography(pairs, SuperNCN(&matcher)));
+        }
+      } else {
+        report(method, EvaluateHomography(pairs, ClassicalMatcher(ClassicalMethodFromName(method))));
+      }
+    }
+  }
+  return EXIT_SUCCESS;
+}
+
+}  // namespace
+}  // namespace superncn
+
+int main(int argc, char** argv) { return superncn::Run(argc, argv); }

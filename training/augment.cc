@@ -1,0 +1,110 @@
+#include "training/augment.h"
+
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+
+namespace superncn {
+
+cv::Matx33d RandomHomography(std::mt19937* rng, int width, int height, const HomographyOptions& o) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double cx = width / 2.0, cy = height / 2.0;
+  const double angle = u(*rng) * o.max_rotation_deg * M_PI / 180.0;
+  const double scale = std::exp(u(*rng) * std::log(o.max_scale));
+  const cv::Matx33d to_centre(1, 0, -cx, 0, 1, -cy, 0, 0, 1), from_centre(1, 0, cx, 0, 1, cy, 0, 0, 1);
+  const cv::Matx33d rot(scale * std::cos(angle), -scale * std::sin(angle), 0, scale * std::sin(angle),
+                        scale * std::cos(angle), 0, 0, 0, 1);
+  // Perspective: move the four corners independently, then fit.
+  std::vector<cv::Point2f> src = {{0, 0}, {static_cast<float>(width), 0},
+                                  {static_cast<float>(width), static_cast<float>(height)}, {0, static_cast<float>(height)}};
+  std::vector<cv::Point2f> dst = src;
+  for (auto& p : dst) {
+    p.x += static_cast<float>(u(*rng) * o.max_perspective * width);
+    p.y += static_cast<float>(u(*rng) * o.max_perspective * height);
+  }
+  const cv::Matx33d persp(cv::getPerspectiveTransform(src, dst));
+  const cv::Matx33d shift(1, 0, u(*rng) * o.max_translation * width, 0, 1, u(*rng) * o.max_translation * height, 0, 0, 1);
+  cv::Matx33d H = shift * from_centre * rot * to_centre * persp;
+  return H * (1.0 / H(2, 2));
+}
+
+std::string DomainName(Domain d) {
+  switch (d) {
+    case Domain::kDay: return "day";
+    case Domain::kTwilight: return "twilight";
+    case Domain::kNight: return "night";
+    case Domain::kFog: return "fog";
+    case Domain::kSnow: return "snow";
+  }
+  return "?";
+}
+
+bool DomainFromCaptureTime(const std::string& file_name, Domain* domain) {
+  // Digits of the base name: YYYYMMDDHHMM... (both naming schemes give the hour at digits 8..9).
+  std::string digits;
+  for (char c : file_name.substr(file_name.find_last_of('/') + 1)) {
+    if (c == '.') break;
+    if (std::isdigit(static_cast<unsigned char>(c))) digits += c;
+  }
+  if (digits.size() < 10) return false;
+  const int hour = std::stoi(digits.substr(8, 2));
+  if (hour >= 8 && hour < 17) *domain = Domain::kDay;
+  else if ((hour >= 6 && hour < 8) || (hour >= 17 && hour < 20)) *domain = Domain::kTwilight;
+  else *domain = Domain::kNight;
+  return true;
+}
+
+void PhotometricDistortion(cv::Mat* bgr, std::mt19937* rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  cv::Mat f;
+  bgr->convertTo(f, CV_32FC3, 1.0 / 255.0);
+  const double gamma = std::exp((u(*rng) - 0.5) * 0.8);
+  cv::pow(cv::max(f, 0.0), gamma, f);
+  const double contrast = 0.7 + 0.6 * u(*rng), brightness = (u(*rng) - 0.5) * 0.3;
+  f = (f - 0.5) * contrast + 0.5 + brightness;
+  const cv::Scalar cast(0.9 + 0.2 * u(*rng), 0.9 + 0.2 * u(*rng), 0.9 + 0.2 * u(*rng));
+  cv::multiply(f, cast, f);
+  if (u(*rng) < 0.3) cv::GaussianBlur(f, f, cv::Size(0, 0), 0.5 + 1.0 * u(*rng));
+  cv::Mat noise(f.size(), f.type());
+  cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(0.02 * u(*rng)));
+  f += noise;
+  f.convertTo(*bgr, CV_8UC3, 255.0);
+}
+
+void ApplySyntheticDomain(cv::Mat* bgr, Domain domain, std::mt19937* rng) {
+  if (domain == Domain::kDay || domain == Domain::kTwilight) return;
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  cv::Mat f;
+  bgr->convertTo(f, CV_32FC3, 1.0 / 255.0);
+  if (domain == Domain::kNight) {
+    cv::pow(f, 1.8 + 1.2 * u(*rng), f);
+    f *= 0.25 + 0.3 * u(*rng);
+    cv::multiply(f, cv::Scalar(1.1 + 0.3 * u(*rng), 0.9, 0.7 + 0.3 * u(*rng)), f);  // sodium / blue cast
+    const int glares = 1 + static_cast<int>(4 * u(*rng));
+    for (int i = 0; i < glares; ++i) {  // street lights: bright blobs with halos
+      const cv::Point c(static_cast<int>(u(*rng) * f.cols), static_cast<int>(u(*rng) * f.rows));
+      cv::Mat glare(f.size(), f.type(), cv::Scalar::all(0));
+      cv::circle(glare, c, 2 + static_cast<int>(6 * u(*rng)), cv::Scalar(0.8, 0.9, 1.0), cv::FILLED);
+      cv::GaussianBlur(glare, glare, cv::Size(0, 0), 6 + 10 * u(*rng));
+      f += glare * 3.0;
+    }
+    cv::Mat noise(f.size(), f.type());
+    cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(0.02 + 0.03 * u(*rng)));
+    f += noise;
+  } else if (domain == Domain::kFog) {
+    cv::GaussianBlur(f, f, cv::Size(0, 0), 1.0 + 2.0 * u(*rng));
+    const double density = 0.3 + 0.4 * u(*rng);
+    f = f * (1 - density) + density * 0.8;
+  } else if (domain == Domain::kSnow) {
+    f = f * 0.8 + 0.15;
+    cv::Mat speckle(f.rows, f.cols, CV_32F);
+    cv::randu(speckle, 0, 1);
+    cv::threshold(speckle, speckle, 0.985, 1.0, cv::THRESH_BINARY);
+    cv::GaussianBlur(speckle, speckle, cv::Size(0, 0), 0.8);
+    cv::Mat speckle3;
+    cv::merge(std::vector<cv::Mat>{speckle, speckle, speckle}, speckle3);
+    f += speckle3 * 1.5;
+  }
+  f.convertTo(*bgr, CV_8UC3, 255.0);
+}
+
+}  // namespace superncn

@@ -1,0 +1,210 @@
+#include "training/dataset.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <iostream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+#include "colmap_plugin/image_reader.h"
+
+namespace superncn {
+namespace fs = std::filesystem;
+namespace {
+
+cv::Mat LoadResized(const std::string& path, int max_side) {
+  cv::Mat img = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
+  if (img.empty()) throw std::runtime_error(path + ": cannot decode image");
+  const double s = std::min(1.0, static_cast<double>(max_side) / std::max(img.cols, img.rows));
+  if (s < 1.0) cv::resize(img, img, cv::Size(), s, s, cv::INTER_AREA);
+  return img;
+}
+
+std::vector<cv::Point2f> Transform(const std::vector<cv::Point2f>& pts, const cv::Matx33d& H, const cv::Size& size) {
+  std::vector<cv::Point2f> out;
+  for (const auto& p : pts) {
+    const cv::Vec3d q = H * cv::Vec3d(p.x, p.y, 1.0);
+    const cv::Point2f r(static_cast<float>(q[0] / q[2]), static_cast<float>(q[1] / q[2]));
+    if (r.x >= 0 && r.y >= 0 && r.x <= size.width - 1 && r.y <= size.height - 1) out.push_back(r);
+  }
+  return out;
+}
+
+cv::Mat ToGray(const cv::Mat& bgr) {
+  cv::Mat g;
+  cv::cvtColor(bgr, g, cv::COLOR_BGR2GRAY);
+  g.convertTo(g, CV_32F, 1.0 / 255.0);
+  return g;
+}
+
+// A random crop (with the image scaled up first when it is smaller than the crop): returns the crop and the affine
+// map from image pixels to crop pixels.
+cv::Mat RandomCrop(const cv::Mat& img, int w, int h, std::mt19937* rng, cv::Matx33d* image_to_crop) {
+  const double s = std::max({1.0, static_cast<double>(w) / img.cols, static_cast<double>(h) / img.rows});
+  cv::Mat scaled = img;
+  if (s > 1.0) cv::resize(img, scaled, cv::Size(), s, s, cv::INTER_LINEAR);
+  std::uniform_int_distribution<int> x(0, scaled.cols - w), y(0, scaled.rows - h);
+  const int x0 = x(*rng), y0 = y(*rng);
+  // Scaling maps pixel centres: p' = (p + 0.5) s - 0.5.
+  *image_to_crop = cv::Matx33d(s, 0, 0.5 * s - 0.5 - x0, 0, s, 0.5 * s - 0.5 - y0, 0, 0, 1);
+  return scaled(cv::Rect(x0, y0, w, h)).clone();
+}
+
+}  // namespace
+
+bool DatasetOptions::Check() const {
+  if (photo_dirs.empty() && webcam_dirs.empty()) throw std::invalid_argument("DatasetOptions: no image folders");
+  if (validation_fraction < 0 || validation_fraction >= 1) throw std::invalid_argument("DatasetOptions::validation_fraction must be in [0, 1)");
+  if (crop_width % 16 || crop_height % 16) throw std::invalid_argument("DatasetOptions: crop size must be multiples of 16");
+  if (max_side < std::max(crop_width, crop_height)) throw std::invalid_argument("DatasetOptions::max_side must be >= the crop");
+  return true;
+}
+
+std::vector<std::string> ValidationSplit(const std::vector<std::string>& names, double fraction, unsigned seed) {
+  std::vector<std::string> shuffled = names;
+  std::sort(shuffled.begin(), shuffled.end());
+  std::mt19937 rng(seed);
+  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  shuffled.resize(static_cast<size_t>(std::lround(fraction * shuffled.size())));
+  std::sort(shuffled.begin(), shuffled.end());
+  return shuffled;
+}
+
+std::vector<cv::Point2f> TeacherKeypoints(const cv::Mat& gray, int max_keypoints, int warps, std::mt19937* rng) {
+  cv::Mat acc(gray.size(), CV_32F, cv::Scalar(0)), count(gray.size(), CV_32F, cv::Scalar(0));
+  HomographyOptions mild;
+  mild.max_rotation_deg = 15;
+  mild.max_scale = 1.2;
+  mild.max_perspective = 0.08;
+  for (int w = 0; w <= warps; ++w) {
+    const cv::Matx33d H = w == 0 ? cv::Matx33d::eye() : RandomHomography(rng, gray.cols, gray.rows, mild);
+    cv::Mat warped, response, back, mask;
+    cv::warpPerspective(gray, warped, H, gray.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+    cv::cornerMinEigenVal(warped, response, 3, 3);
+    cv::warpPerspective(response, back, H.inv(), gray.size(), cv::INTER_LINEAR | cv::WARP_FILL_OUTLIERS, cv::BORDER_CONSTANT);
+    cv::warpPerspective(cv::Mat(gray.size(), CV_32F, cv::Scalar(1)), mask, H.inv(), gray.size(), cv::INTER_NEAREST);
+    acc += back;
+    count += mask;
+  }
+  cv::divide(acc, cv::max(count, 1.0), acc);
+  cv::Mat dilated;
+  cv::dilate(acc, dilated, cv::Mat::ones(9, 9, CV_8U));
+  double max_value = 0;
+  cv::minMaxLoc(acc, nullptr, &max_value);
+  std::vector<std::pair<float, cv::Point2f>> candidates;
+  for (int y = 4; y < acc.rows - 4; ++y) {
+    for (int x = 4; x < acc.cols - 4; ++x) {
+      const float v = acc.at<float>(y, x);
+      if (v >= dilated.at<float>(y, x) && v > 0.01 * max_value) candidates.push_back({v, cv::Point2f(x, y)});
+    }
+  }
+  std::sort(candidates.begin(), candidates.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<cv::Point2f> out;
+  for (size_t i = 0; i < candidates.size() && static_cast<int>(i) < max_keypoints; ++i) out.push_back(candidates[i].second);
+  return out;
+}
+
+TrainingSet::TrainingSet(const DatasetOptions& options) : options_(options) {
+  options.Check();
+  std::mt19937 rng(options.split_seed + 1);
+  for (const auto& dir : options.photo_dirs) {
+    const auto names = ListImageNames(dir);
+    const auto held_out = ValidationSplit(names, options.validation_fraction, options.split_seed);
+    for (const auto& name : held_out) validation_.push_back((fs::path(dir) / name).string());
+    for (const auto& name : names) {
+      if (std::binary_search(held_out.begin(), held_out.end(), name)) continue;
+      TrainingImage img;
+      img.name = (fs::path(dir) / name).string();
+      img.bgr = LoadResized(img.name, options.max_side);
+      images_.push_back(std::move(img));
+    }
+  }
+  num_photos_ = static_cast<int>(images_.size());
+  for (size_t c = 0; c < options.webcam_dirs.size(); ++c) {
+    cameras_.emplace_back();
+    for (const auto& name : ListImageNames(options.webcam_dirs[c])) {
+      TrainingImage img;
+      img.name = (fs::path(options.webcam_dirs[c]) / name).string();
+      img.bgr = LoadResized(img.name, options.max_side);
+      img.camera = static_cast<int>(c);
+      if (!DomainFromCaptureTime(name, &img.domain)) img.domain = Domain::kDay;
+      cameras_.back().push_back(static_cast<int>(images_.size()));
+      images_.push_back(std::move(img));
+    }
+  }
+  for (auto& img : images_) {
+    cv::Mat gray;
+    cv::cvtColor(img.bgr, gray, cv::COLOR_BGR2GRAY);
+    img.keypoints = TeacherKeypoints(gray, options.max_teacher_keypoints, options.adaptation_warps, &rng);
+  }
+}
+
+PairSample TrainingSet::PhotoPair(const TrainingImage& image, std::mt19937* rng) const {
+  const int w = options_.crop_width, h = options_.crop_height;
+  cv::Matx33d to_crop;
+  cv::Mat a = RandomCrop(image.bgr, w, h, rng, &to_crop);
+  PairSample s;
+  s.H = RandomHomography(rng, w, h, options_.homography);
+  cv::Mat b;
+  cv::warpPerspective(a, b, s.H, a.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  cv::warpPerspective(cv::Mat(a.size(), CV_32F, cv::Scalar(1)), s.valid_b, s.H, a.size(), cv::INTER_NEAREST);
+  std::uniform_real_distribution<double> u(0, 1);
+  s.domain_a = Domain::kDay;
+  s.domain_b = Domain::kDay;
+  if (u(*rng) < options_.synthetic_domain_probability) {
+    const Domain choices[] = {Domain::kNight, Domain::kFog, Domain::kSnow};
+    s.domain_b = choices[std::uniform_int_distribution<int>(0, 2)(*rng)];
+  }
+  PhotometricDistortion(&a, rng);
+  PhotometricDistortion(&b, rng);
+  ApplySyntheticDomain(&b, s.domain_b, rng);
+  s.gray_a = ToGray(a);
+  s.gray_b = ToGray(b);
+  s.keypoints_a = Transform(image.keypoints, to_crop, a.size());
+  s.keypoints_b = Transform(s.keypoints_a, s.H, a.size());
+  return s;
+}
+
+PairSample TrainingSet::WebcamPair(const TrainingImage& ia, const TrainingImage& ib, std::mt19937* rng) const {
+  const int w = options_.crop_width, h = options_.crop_height;
+  // The same crop of both captures (static camera: identity ground truth), then B warped.
+  cv::Matx33d to_crop;
+  std::mt19937 crop_rng((*rng)());
+  std::mt19937 crop_rng_b = crop_rng;
+  cv::Mat a = RandomCrop(ia.bgr, w, h, &crop_rng, &to_crop);
+  cv::Matx33d to_crop_b;
+  cv::Mat b0 = RandomCrop(ib.bgr, w, h, &crop_rng_b, &to_crop_b);
+  PairSample s;
+  s.H = RandomHomography(rng, w, h, options_.homography);
+  cv::Mat b;
+  cv::warpPerspective(b0, b, s.H, b0.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  cv::warpPerspective(cv::Mat(a.size(), CV_32F, cv::Scalar(1)), s.valid_b, s.H, a.size(), cv::INTER_NEAREST);
+  PhotometricDistortion(&a, rng);
+  PhotometricDistortion(&b, rng);
+  s.gray_a = ToGray(a);
+  s.gray_b = ToGray(b);
+  s.domain_a = ia.domain;
+  s.domain_b = ib.domain;
+  s.keypoints_a = Transform(ia.keypoints, to_crop, a.size());
+  s.keypoints_b = Transform(Transform(ib.keypoints, to_crop_b, a.size()), s.H, a.size());
+  return s;
+}
+
+PairSample TrainingSet::Sample(std::mt19937* rng) const {
+  std::uniform_real_distribution<double> u(0, 1);
+  // Half the pairs from webcams (real cross-condition pairs) when there are any.
+  if (!cameras_.empty() && (num_photos_ == 0 || u(*rng) < 0.5)) {
+    const auto& cam = cameras_[std::uniform_int_distribution<size_t>(0, cameras_.size() - 1)(*rng)];
+    if (cam.size() >= 2) {
+      std::uniform_int_distribution<size_t> pick(0, cam.size() - 1);
+      const size_t i = pick(*rng);
+      size_t j = pick(*rng);
+      while (j == i) j = pick(*rng);
+      return WebcamPair(images_[cam[i]], images_[cam[j]], rng);
+    }
+  }
+  return PhotoPair(images_[std::uniform_int_distribution<int>(0, std::max(0, num_photos_ - 1))(*rng)], rng);
+}
+
+}  // namespace superncn

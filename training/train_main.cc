@@ -1,0 +1,82 @@
+// superncn_train: the project's trainer. Sub-commands `features` (stage 1) and `nc` (stage 2).
+#include <CLI/CLI.hpp>
+#include <cstdlib>
+#include <iostream>
+
+#include "colmap_plugin/subprocess.h"
+#include "training/trainer.h"
+
+namespace superncn {
+
+int RunTrainCommand(int argc, char** argv) {
+  std::string command_line;
+  for (int i = 0; i < argc; ++i) command_line += (i ? " " : "") + std::string(argv[i]);
+  CLI::App app{"Train SuperNCN: stage 1 (features) and stage 2 (nc)."};
+  app.require_subcommand(1);
+  DatasetOptions data;
+  auto add_data = [&data](CLI::App* sub) {
+    sub->add_option("--photo_dirs", data.photo_dirs, "Folders of photos (self-supervised pairs)");
+    sub->add_option("--webcam_dirs", data.webcam_dirs, "Folders of static-camera captures (one camera each)");
+    sub->add_option("--validation_fraction", data.validation_fraction, "Photos held out")->capture_default_str();
+    sub->add_option("--split_seed", data.split_seed, "Seed of the held-out draw")->capture_default_str();
+    sub->add_option("--crop_width", data.crop_width)->capture_default_str();
+    sub->add_option("--crop_height", data.crop_height)->capture_default_str();
+  };
+  Stage1Options s1;
+  CLI::App* features = app.add_subcommand("features", "Stage 1: detector + descriptor with domain adaptation");
+  add_data(features);
+  features->add_option("--run_dir", s1.run_dir, "Checkpoints and logs (resumes when present)")->required();
+  features->add_option("--steps", s1.steps)->capture_default_str();
+  features->add_option("--batch_pairs", s1.batch_pairs)->capture_default_str();
+  features->add_option("--learning_rate", s1.learning_rate)->capture_default_str();
+  features->add_option("--domain_adaptation", s1.domain_adaptation, "0: the ablation without the domain classifier")->capture_default_str();
+  features->add_option("--reversal_weight", s1.reversal_weight)->capture_default_str();
+  features->add_option("--stem_channels", s1.stem_channels)->capture_default_str();
+  features->add_option("--checkpoint_every", s1.checkpoint_every)->capture_default_str();
+  features->add_option("--num_threads", s1.num_threads)->capture_default_str();
+  features->add_option("--seed", s1.seed)->capture_default_str();
+  features->add_option("--device", s1.device)->capture_default_str();
+  NcOptions nc;
+  CLI::App* nc_cmd = app.add_subcommand("nc", "Stage 2: neighbourhood consensus on frozen stage-1 descriptors");
+  add_data(nc_cmd);
+  nc_cmd->add_option("--features_checkpoint", nc.features_checkpoint, "stage1.pt of a stage-1 run")->required();
+  nc_cmd->add_option("--run_dir", nc.run_dir)->required();
+  nc_cmd->add_option("--output_model", nc.output_model, "The final model file")->required();
+  nc_cmd->add_option("--num_pairs", nc.num_pairs)->capture_default_str();
+  nc_cmd->add_option("--steps", nc.steps)->capture_default_str();
+  nc_cmd->add_option("--batch", nc.batch)->capture_default_str();
+  nc_cmd->add_option("--learning_rate", nc.learning_rate)->capture_default_str();
+  nc_cmd->add_option("--num_threads", nc.num_threads)->capture_default_str();
+  nc_cmd->add_option("--seed", nc.seed)->capture_default_str();
+  nc_cmd->add_option("--device", nc.device)->capture_default_str();
+  nc_cmd->add_option("--notes", nc.provenance.notes, "Free text recorded in the model (hardware, wall time)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    if (features->parsed()) {
+      s1.data = data;
+      TrainStage1(s1);
+    } else {
+      nc.data = data;
+      nc.provenance.command = command_line;
+      std::string folders;
+      for (const auto& d : data.photo_dirs) folders += "photos:" + d + " ";
+      for (const auto& d : data.webcam_dirs) folders += "webcam:" + d + " ";
+      nc.provenance.data = folders;
+      const ProcessResult git = RunProcess({"git", "rev-parse", "HEAD"});
+      nc.provenance.commit = git.exit_code == 0 ? git.output.substr(0, 40) : "unknown";
+      TrainNeighbourhoodConsensus(nc);
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return EXIT_FAILURE;
+  }
+  return EXIT_SUCCESS;
+}
+
+}  // namespace superncn
+
+int main(int argc, char** argv) { return superncn::RunTrainCommand(argc, argv); }

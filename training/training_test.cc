@@ -1,0 +1,127 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+#include <sstream>
+
+#include "tests/test_support.h"
+#include "training/augment.h"
+#include "training/dataset.h"
+#include "training/losses.h"
+#include "training/trainer.h"
+
+namespace superncn {
+namespace {
+
+void WriteTexturedImages(const std::string& dir, int n, int w, int h) {
+  std::filesystem::create_directories(dir);
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> c(0, 255), x(0, w - 1), y(0, h - 1), r(3, 12);
+  for (int i = 0; i < n; ++i) {
+    cv::Mat img(h, w, CV_8UC3, cv::Scalar(c(rng), c(rng), c(rng)));
+    for (int k = 0; k < 60; ++k) {
+      cv::rectangle(img, cv::Rect(x(rng), y(rng), r(rng) * 2, r(rng)), cv::Scalar(c(rng), c(rng), c(rng)), cv::FILLED);
+    }
+    cv::imwrite(dir + "/img_" + std::to_string(i) + ".png", img);
+  }
+}
+
+TEST(Augment, HomographyAndDomainsFromCaptureTimes) {
+  std::mt19937 rng(1);
+  const cv::Matx33d H = RandomHomography(&rng, 320, 240, HomographyOptions{});
+  EXPECT_NEAR(H(2, 2), 1.0, 1e-12);
+  EXPECT_GT(cv::determinant(H), 0.2);
+  Domain d;
+  ASSERT_TRUE(DomainFromCaptureTime("20130502_071500.jpg", &d));
+  EXPECT_EQ(d, Domain::kTwilight);
+  ASSERT_TRUE(DomainFromCaptureTime("cam/20130519_142000.jpg", &d));
+  EXPECT_EQ(d, Domain::kDay);
+  ASSERT_TRUE(DomainFromCaptureTime("2012_0104_23400.jpg", &d));
+  EXPECT_EQ(d, Domain::kNight);
+  EXPECT_FALSE(DomainFromCaptureTime("photo.jpg", &d));
+}
+
+TEST(Losses, GradientReversalFlipsTheGradient) {
+  auto x = torch::ones({3}, torch::requires_grad());
+  GradientReversal(x, 0.5).sum().backward();
+  EXPECT_TRUE(torch::allclose(x.grad(), torch::full({3}, -0.5)));
+  const auto t = DetectorTargets({{10.2f, 3.0f}}, 16, 24);
+  EXPECT_EQ(t[0][1].item<int64_t>(), 3 * 8 + 2);
+  EXPECT_EQ(t[1][1].item<int64_t>(), 64);
+}
+
+TEST(Losses, DescriptorLossPrefersCorrespondingCells) {
+  torch::manual_seed(0);
+  const auto d = torch::nn::functional::normalize(torch::randn({16, 3, 4}), torch::nn::functional::NormalizeFuncOptions().dim(0));
+  const auto valid = torch::ones({3, 4});
+  const double same = DescriptorHingeLoss(d, d, cv::Matx33d::eye(), 16, valid).item<double>();
+  const double shuffled = DescriptorHingeLoss(d, d.flip(2), cv::Matx33d::eye(), 16, valid).item<double>();
+  EXPECT_LT(same, shuffled);
+}
+
+// A few iterations on tiny images: the losses are finite and go down.
+TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
+  testing::TempDir dir;
+  WriteTexturedImages(dir.File("photos"), 6, 160, 128);
+  WriteTexturedImages(dir.File("webcam/cam0"), 3, 160, 128);
+  Stage1Options o;
+  o.data.photo_dirs = {dir.File("photos")};
+  o.data.webcam_dirs = {dir.File("webcam/cam0")};
+  o.data.crop_width = 96;
+  o.data.crop_height = 64;
+  o.data.max_side = 160;
+  o.data.adaptation_warps = 2;
+  o.steps = 24;
+  o.batch_pairs = 2;
+  o.learning_rate = 1e-3;
+  o.checkpoint_every = 12;
+  o.stem_channels = 8;
+  o.run_dir = dir.File("run");
+  TrainStage1(o);
+  std::ifstream log(dir.File("run/log.csv"));
+  std::string line;
+  std::getline(log, line);
+  std::vector<double> losses;
+  while (std::getline(log, line)) losses.push_back(std::stod(line.substr(line.find(',') + 1)));
+  ASSERT_EQ(losses.size(), 24u);
+  for (double l : losses) EXPECT_TRUE(std::isfinite(l));
+  const double first = (losses[0] + losses[1] + losses[2] + losses[3]) / 4;
+  const double last = (losses[20] + losses[21] + losses[22] + losses[23]) / 4;
+  EXPECT_LT(last, first);
+  // Resuming continues from the saved step.
+  o.steps = 26;
+  TrainStage1(o);
+  EXPECT_TRUE(std::filesystem::exists(dir.File("run/stage1_optimizer.pt")));
+
+  // Stage 2 on a random stage-1 network (24 steps on tiny images can collapse the descriptors to one vector, and
+  // then no NC can tell positives from negatives); random descriptors still carry the image structure.
+  torch::manual_seed(5);
+  ModelArchitecture arch;
+  arch.features.stem_channels = 8;
+  SuperNCNModel random_features(arch);
+  SaveCheckpoint(dir.File("random_stage1.pt"), random_features, {}, false);
+  NcOptions nc;
+  nc.data = o.data;
+  nc.features_checkpoint = dir.File("random_stage1.pt");
+  nc.num_pairs = 8;
+  nc.steps = 20;
+  nc.batch = 4;
+  nc.learning_rate = 1e-2;
+  nc.run_dir = dir.File("nc");
+  nc.output_model = dir.File("model.pt");
+  TrainNeighbourhoodConsensus(nc);
+  std::ifstream nc_log(dir.File("nc/nc_log.csv"));
+  std::getline(nc_log, line);
+  std::vector<double> nc_losses;
+  while (std::getline(nc_log, line)) nc_losses.push_back(std::stod(line.substr(line.find(',') + 1)));
+  ASSERT_EQ(nc_losses.size(), 20u);
+  EXPECT_LT(nc_losses.back() + nc_losses[18], nc_losses[0] + nc_losses[1]);
+  const LoadedModel m = LoadCheckpoint(dir.File("model.pt"));
+  EXPECT_TRUE(m.trained);
+}
+
+}  // namespace
+}  // namespace superncn
