@@ -41,6 +41,8 @@ int Run(int argc, char** argv) {
   std::vector<std::string> methods = {"superncn", "superncn_cell_centres", "sift", "akaze", "orb_gms"};
   HomographyPairsOptions pairs_options;
   bool allow_untrained = false;
+  float keypoint_threshold = SuperNCNMatcherOptions{}.keypoint_threshold;
+  float min_cell_score = SuperNCNMatcherOptions{}.min_cell_score;
   CLI::App app{"Cross-condition homography benchmark."};
   app.add_option("--set", sets, "webcam:<folder> | photos:<image list file>")->required();
   app.add_option("--methods", methods)->capture_default_str();
@@ -49,6 +51,8 @@ int Run(int argc, char** argv) {
   app.add_option("--max_pairs", pairs_options.max_pairs)->capture_default_str();
   app.add_option("--seed", pairs_options.seed)->capture_default_str();
   app.add_flag("--allow_untrained", allow_untrained);
+  app.add_option("--keypoint_threshold", keypoint_threshold)->capture_default_str();
+  app.add_option("--min_cell_score", min_cell_score)->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   if (weights_list.empty()) weights_list.push_back(DefaultWeightsPath());
   std::printf("| set | method | pairs | H err<3px | <5px | <10px | MMA@3 | MMA@5 | MMA@10 | matches | s/pair |\n");
@@ -74,6 +78,8 @@ int Run(int argc, char** argv) {
         for (const auto& w : weights_list) {
           SuperNCNMatcherOptions o;
           o.max_image_size = pairs_options.max_image_size;
+          o.keypoint_threshold = keypoint_threshold;
+          o.min_cell_score = min_cell_score;
           if (method == "superncn_cell_centres") o.keypoint_mode = "cell_centres";
           if (method == "superncn_coarse") o.merge_descriptor = "coarse";
           if (method == "superncn_radius0") o.neighbour_radius = 0;

@@ -17,7 +17,7 @@ common=(--photo_dirs "$data/photos" --webcam_dirs "${webcams[@]}" --crop_width 2
 "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps 3000 \
   --batch_pairs 2 --domain_adaptation "$da" --stem_channels 32 --checkpoint_every 100 --num_threads 2
 "$root/build/training/superncn_train" nc "${common[@]}" --features_checkpoint "$run/stage1/stage1.pt" \
-  --run_dir "$run/nc" --output_model "$run/$name.pt" --num_pairs 400 --steps 600 --batch 8 --num_threads 2 \
+  --run_dir "$run/nc" --output_model "$run/$name.pt" --num_pairs 400 --steps 300 --batch 8 --num_threads 2 \
   --notes "stage 1: 3000 steps x 2 pairs at 256x192, CPU (2 cores)"
 cp "$run/$name.pt" "$root/models/$name.pt"
 echo "wrote models/$name.pt"

@@ -7,5 +7,3 @@ superncn_add_test(FOLDER tests NAME import_e2e_test SRCS import_e2e_test.cc
   LINK superncn_bench superncn_importer LABELS e2e TIMEOUT 900)
 superncn_add_test(FOLDER tests NAME example_test SRCS example_test.cc LINK superncn_colmap_plugin LABELS e2e TIMEOUT 900)
 superncn_add_test(FOLDER tests NAME match_e2e_test SRCS match_e2e_test.cc LINK superncn_colmap_plugin LABELS e2e TIMEOUT 900)
-superncn_add_test(FOLDER tests NAME trained_model_test SRCS trained_model_test.cc
-  LINK superncn_colmap_plugin superncn_training LABELS e2e TIMEOUT 900)

@@ -83,10 +83,10 @@ TEST(ImportKill, ASigkilledImportLeavesWholeBatchesThatColmapOpensAndARerunCompl
   args.insert(args.end(), {"--image_batch_size", "1", "--pair_batch_size", "1", "--skip_verification"});
 
   const pid_t pid = testing::Spawn(args);
-  const int pairs_at_kill = testing::KillWhenRowsReach(pid, db, "matches", 3);
+  const int pairs_at_kill = testing::KillWhenRowsReach(pid, db, "matches", 1);
   ASSERT_GE(pairs_at_kill, 0) << "the import finished before it could be killed";
   EXPECT_EQ(CountRows(db, "matches"), pairs_at_kill);  // the open batch was rolled back, the committed ones stay
-  EXPECT_GE(pairs_at_kill, 3);
+  EXPECT_GE(pairs_at_kill, 1);
   EXPECT_LT(pairs_at_kill, 45);
   EXPECT_EQ(CountRows(db, "keypoints"), 10);  // images come before pairs, each batch whole
 

@@ -126,6 +126,13 @@ int KillWhenRowsReach(int pid, const std::string& db_path, const std::string& ta
       n = sqlite3_column_int(stmt, 0);
     }
     sqlite3_finalize(stmt);
+    if (n < 0) {
+      // Opened before the writer created the table: a fresh connection reads the new schema.
+      sqlite3_exec(reader, "COMMIT", nullptr, nullptr, nullptr);
+      sqlite3_close(reader);
+      reader = nullptr;
+      continue;
+    }
     if (n >= min_rows) {
       std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the writer is now blocked in its commit
       kill(pid, SIGKILL);
