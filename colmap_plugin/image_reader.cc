@@ -1,5 +1,7 @@
 #include "colmap_plugin/image_reader.h"
 
+#include "colmap_plugin/batched_transaction.h"
+
 #include <libexif/exif-data.h>
 
 #include <algorithm>
@@ -258,6 +260,24 @@ std::vector<image_t> WritePlannedImages(Database* database, const ImagePlan& pla
     if (camera_id < 0) camera_id = database->WriteCamera(plan.new_cameras[p.new_camera_index]);
     ids.push_back(database->WriteImage(Image{-1, p.file.name, camera_id}));
   }
+  return ids;
+}
+
+std::map<std::string, image_t> WritePlannedImagesInBatches(
+    Database* database, const ImagePlan& plan, int batch_size,
+    const std::function<void(size_t index, image_t image_id)>& write_features, int* images_added) {
+  std::map<std::string, image_t> ids;
+  std::vector<camera_t> written_cameras;
+  BatchedTransaction batch(database, batch_size);
+  for (size_t i = 0; i < plan.images.size(); ++i) {
+    const PlannedImage& p = plan.images[i];
+    const image_t id = WritePlannedImages(database, plan, i, i + 1, &written_cameras).front();
+    ids[p.file.name] = id;
+    if (p.existing_image_id < 0) ++*images_added;
+    write_features(i, id);
+    batch.Step();
+  }
+  batch.Finish();
   return ids;
 }
 

@@ -5,6 +5,8 @@
 // plan inside the caller's transaction.
 #pragma once
 
+#include <functional>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -69,5 +71,12 @@ ImagePlan PlanImages(const Database* database, const ImageReaderOptions& options
 // written by earlier calls (size of plan.new_cameras, -1 = not written yet).
 std::vector<image_t> WritePlannedImages(Database* database, const ImagePlan& plan, size_t begin, size_t end,
                                         std::vector<camera_t>* written_camera_ids);
+
+// Writes every planned image (its camera once, new image rows) in committed batches of `batch_size` images; for
+// image i, write_features(i, image_id) writes its features inside the same batch, so an image and its keypoints are
+// committed together. Returns the image id by name; counts the new image rows in *images_added.
+std::map<std::string, image_t> WritePlannedImagesInBatches(
+    Database* database, const ImagePlan& plan, int batch_size,
+    const std::function<void(size_t index, image_t image_id)>& write_features, int* images_added);
 
 }  // namespace superncn

@@ -139,23 +139,14 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   // ---- 3. Write images (cameras, image rows, keypoints) in batches.
   auto t0 = std::chrono::steady_clock::now();
   Database db = existing ? std::move(*existing) : Database::Create(o.database_path);
-  std::map<std::string, image_t> ids;
-  {
-    std::vector<camera_t> written_cameras;
-    BatchedTransaction batch(&db, o.image_batch_size);
-    for (size_t i = 0; i < plan.images.size(); ++i) {
-      const PlannedImage& p = plan.images[i];
-      const image_t id = WritePlannedImages(&db, plan, i, i + 1, &written_cameras).front();
-      ids[p.file.name] = id;
-      if (p.existing_image_id < 0) ++summary.images_added;
-      if (replace_keypoints.count(p.file.name)) db.DeleteFeaturesAndMatchesOfImage(id);
-      if (!has_keypoints.count(p.file.name) || replace_keypoints.count(p.file.name)) {
-        db.WriteKeypoints(id, ToKeypoints(features.at(p.file.name)));
-      }
-      batch.Step();
-    }
-    batch.Finish();
-  }
+  const std::map<std::string, image_t> ids = WritePlannedImagesInBatches(
+      &db, plan, o.image_batch_size,
+      [&](size_t i, image_t id) {
+        const std::string& name = plan.images[i].file.name;
+        if (replace_keypoints.count(name)) db.DeleteFeaturesAndMatchesOfImage(id);
+        if (!has_keypoints.count(name) || replace_keypoints.count(name)) db.WriteKeypoints(id, ToKeypoints(features.at(name)));
+      },
+      &summary.images_added);
   summary.seconds_write += SecondsSince(t0);
 
   // ---- 4. Match the pending pairs, committing every pair_batch_size pairs.

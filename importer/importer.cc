@@ -160,19 +160,14 @@ ImportSummary RunImport(const ImportOptions& options) {
   // ---- 2. Write in committed batches.
   t0 = std::chrono::steady_clock::now();
   Database db = existing ? std::move(*existing) : Database::Create(options.database_path);
-  std::map<std::string, image_t> ids;
   bool warned_descriptors = false;
-  {
-    std::vector<camera_t> written_cameras;
-    BatchedTransaction batch(&db, options.image_batch_size);
-    for (size_t i = 0; i < plan.images.size(); ++i) {
-      const PlannedImage& p = plan.images[i];
-      const image_t id = WritePlannedImages(&db, plan, i, i + 1, &written_cameras).front();
-      ids[p.file.name] = id;
-      if (p.existing_image_id < 0) ++summary.images_added;
-      if (replace_image[i]) db.DeleteFeaturesAndMatchesOfImage(id);
-      if (write_keypoints[i]) {
-        const ImageFeatures& f = data.features.at(p.file.name);
+  const std::map<std::string, image_t> ids = WritePlannedImagesInBatches(
+      &db, plan, options.image_batch_size,
+      [&](size_t i, image_t id) {
+        const std::string& name = plan.images[i].file.name;
+        if (replace_image[i]) db.DeleteFeaturesAndMatchesOfImage(id);
+        if (!write_keypoints[i]) return;
+        const ImageFeatures& f = data.features.at(name);
         db.WriteKeypoints(id, f.keypoints);
         const bool has_descriptors = f.descriptors.rows > 0;
         if (has_descriptors && (!f.descriptors.is_float || float_descriptors_fit)) {
@@ -183,11 +178,8 @@ ImportSummary RunImport(const ImportOptions& options) {
           warned_descriptors = true;
         }
         ++summary.keypoints_written;
-      }
-      batch.Step();
-    }
-    batch.Finish();
-  }
+      },
+      &summary.images_added);
   std::vector<std::pair<std::string, std::string>> verify_pairs;
   {
     BatchedTransaction batch(&db, options.pair_batch_size);
