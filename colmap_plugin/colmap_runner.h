@@ -47,6 +47,13 @@ struct MapperOptions {
   int num_threads = -1;
 
   bool Check() const;
+  // Known intrinsics (the user gave camera_params) stay fixed in bundle adjustment, as COLMAP's docs advise.
+  static MapperOptions ForIntrinsics(bool intrinsics_known) {
+    MapperOptions o;
+    o.refine_focal_length = !intrinsics_known;
+    o.refine_extra_params = !intrinsics_known;
+    return o;
+  }
 };
 
 // The numbers of `colmap model_analyzer`.

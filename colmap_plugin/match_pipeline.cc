@@ -191,10 +191,8 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
     summary.seconds_verify = SecondsSince(t0);
     if (o.reconstruct) {
       t0 = std::chrono::steady_clock::now();
-      MapperOptions mapper;
-      mapper.refine_focal_length = o.camera.camera_params.empty();
-      mapper.refine_extra_params = o.camera.camera_params.empty();
-      summary.reconstruction = colmap.Map(o.database_path, o.image_path, o.output_path, mapper);
+      summary.reconstruction = colmap.Map(o.database_path, o.image_path, o.output_path,
+                                          MapperOptions::ForIntrinsics(!o.camera.camera_params.empty()));
       summary.seconds_map = SecondsSince(t0);
     }
   }

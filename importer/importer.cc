@@ -207,12 +207,10 @@ ImportSummary RunImport(const ImportOptions& options) {
   }
   if (options.reconstruct) {
     t0 = std::chrono::steady_clock::now();
-    MapperOptions mapper;
-    // Known intrinsics stay fixed, as COLMAP's docs advise.
-    mapper.refine_focal_length = options.camera.camera_params.empty();
-    mapper.refine_extra_params = options.camera.camera_params.empty();
-    summary.reconstruction = ColmapRunner(options.colmap_path).Map(options.database_path, options.image_path,
-                                                                   options.output_path, mapper);
+    summary.reconstruction =
+        ColmapRunner(options.colmap_path)
+            .Map(options.database_path, options.image_path, options.output_path,
+                 MapperOptions::ForIntrinsics(!options.camera.camera_params.empty()));
     summary.map_seconds = SecondsSince(t0);
   }
   return summary;
