@@ -4,11 +4,13 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
+#include <sstream>
 
 #include "colmap_plugin/image_reader.h"
 #include "training/augment.h"
@@ -17,24 +19,50 @@ namespace superncn {
 namespace fs = std::filesystem;
 namespace {
 
-cv::Mat LoadGray(const std::string& path, int max_size) {
+// B warped by a seeded homography; A keeps its key (its features are cached across pairs), B is unique to the pair.
+HomographyPair Warped(const std::string& name, const std::string& key_a, const cv::Mat& a, const cv::Mat& b0,
+                      std::mt19937* rng) {
+  HomographyPair p;
+  p.name = name;
+  p.a = {key_a, a};
+  p.b.key = name + "/warped";
+  p.H = RandomHomography(rng, b0.cols, b0.rows, HomographyOptions{});
+  cv::warpPerspective(b0, p.b.gray, p.H, b0.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  return p;
+}
+
+// Pixel-centre coordinates of an image resized by s: x' = s (x + 0.5) - 0.5.
+cv::Matx33d CentreScale(double sx, double sy) { return {sx, 0, 0.5 * sx - 0.5, 0, sy, 0.5 * sy - 0.5, 0, 0, 1}; }
+
+std::vector<HomographyPair> DrawPairs(const std::vector<std::pair<std::string, cv::Mat>>& day,
+                                      const std::vector<std::pair<std::string, cv::Mat>>& night,
+                                      const std::string& folder, const HomographyPairsOptions& o) {
+  std::vector<std::pair<size_t, size_t>> combos;
+  for (size_t i = 0; i < day.size(); ++i) {
+    for (size_t j = 0; j < night.size(); ++j) combos.emplace_back(i, j);
+  }
+  std::mt19937 rng(o.seed);
+  std::shuffle(combos.begin(), combos.end(), rng);
+  if (o.max_pairs > 0 && static_cast<int>(combos.size()) > o.max_pairs) combos.resize(o.max_pairs);
+  std::sort(combos.begin(), combos.end());
+  std::vector<HomographyPair> pairs;
+  for (const auto& [i, j] : combos) {
+    pairs.push_back(Warped(day[i].first + "|" + night[j].first, folder + "/" + day[i].first, day[i].second,
+                           night[j].second, &rng));
+  }
+  return pairs;
+}
+
+}  // namespace
+
+cv::Mat LoadGray(const std::string& path, int max_size, cv::Size* original_size) {
   cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
   if (img.empty()) throw std::runtime_error(path + ": cannot decode image");
+  if (original_size) *original_size = img.size();
   const double s = std::min(1.0, static_cast<double>(max_size) / std::max(img.cols, img.rows));
   if (s < 1.0) cv::resize(img, img, cv::Size(), s, s, cv::INTER_AREA);
   return img;
 }
-
-HomographyPair Warped(const std::string& name, const cv::Mat& a, const cv::Mat& b0, std::mt19937* rng) {
-  HomographyPair p;
-  p.name = name;
-  p.gray_a = a;
-  p.H = RandomHomography(rng, b0.cols, b0.rows, HomographyOptions{});
-  cv::warpPerspective(b0, p.gray_b, p.H, b0.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
-  return p;
-}
-
-}  // namespace
 
 std::string BrightnessCondition(const cv::Mat& gray) {
   const double mean = cv::mean(gray)[0];
@@ -63,18 +91,53 @@ std::vector<HomographyPair> MakeWebcamDayNightPairs(const std::string& folder, c
     day.clear();
     for (size_t i = n - n / 2; i < n; ++i) day.push_back(by_brightness[i].second);
   }
-  std::vector<std::pair<size_t, size_t>> combos;
-  for (size_t i = 0; i < day.size(); ++i) {
-    for (size_t j = 0; j < night.size(); ++j) combos.emplace_back(i, j);
+  return DrawPairs(day, night, folder, o);
+}
+
+std::vector<HomographyPair> MakeConditionPairs(const std::string& folder, const std::string& conditions_file,
+                                               const HomographyPairsOptions& o) {
+  std::ifstream in(conditions_file);
+  if (!in) throw std::runtime_error(conditions_file + ": cannot open");
+  std::vector<std::pair<std::string, cv::Mat>> day, night;
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream ss(line);
+    std::string name, condition;
+    if (!(ss >> name >> condition)) throw std::runtime_error(conditions_file + ":" + std::to_string(line_no) + ": expected `name condition`");
+    if (condition == "day") day.emplace_back(name, LoadGray((fs::path(folder) / name).string(), o.max_image_size));
+    if (condition == "night") night.emplace_back(name, LoadGray((fs::path(folder) / name).string(), o.max_image_size));
   }
-  std::mt19937 rng(o.seed);
-  std::shuffle(combos.begin(), combos.end(), rng);
-  if (o.max_pairs > 0 && static_cast<int>(combos.size()) > o.max_pairs) combos.resize(o.max_pairs);
-  std::sort(combos.begin(), combos.end());
+  if (day.empty() || night.empty()) throw std::runtime_error(conditions_file + ": needs day and night images");
+  return DrawPairs(day, night, folder, o);
+}
+
+std::vector<HomographyPair> MakeEvdPairs(const std::string& folder, const HomographyPairsOptions& o) {
   std::vector<HomographyPair> pairs;
-  for (const auto& [i, j] : combos) {
-    pairs.push_back(Warped(day[i].first + "|" + night[j].first, day[i].second, night[j].second, &rng));
+  for (const auto& name : ListImageNames((fs::path(folder) / "1").string())) {
+    const std::string stem = fs::path(name).stem().string();
+    const std::string h_path = (fs::path(folder) / "h" / (stem + ".txt")).string();
+    std::ifstream in(h_path);
+    cv::Matx33d H;
+    for (double& v : H.val) {
+      if (!(in >> v)) throw std::runtime_error(h_path + ": expected 9 numbers (x2 ~ H x1)");
+    }
+    const std::string path_a = (fs::path(folder) / "1" / name).string(), path_b = (fs::path(folder) / "2" / name).string();
+    cv::Size full_a, full_b;
+    HomographyPair p;
+    p.name = stem;
+    p.a = {path_a, LoadGray(path_a, o.max_image_size, &full_a)};
+    p.b = {path_b, LoadGray(path_b, o.max_image_size, &full_b)};
+    const cv::Matx33d Sa = CentreScale(static_cast<double>(p.a.gray.cols) / full_a.width,
+                                       static_cast<double>(p.a.gray.rows) / full_a.height);
+    const cv::Matx33d Sb = CentreScale(static_cast<double>(p.b.gray.cols) / full_b.width,
+                                       static_cast<double>(p.b.gray.rows) / full_b.height);
+    p.H = Sb * H * Sa.inv();
+    pairs.push_back(p);
   }
+  if (pairs.empty()) throw std::runtime_error(folder + "/1: no images");
   return pairs;
 }
 
@@ -92,7 +155,7 @@ std::vector<HomographyPair> MakeSyntheticNightPairs(const std::vector<std::strin
     cv::Mat a, b0;
     cv::cvtColor(bgr, a, cv::COLOR_BGR2GRAY);
     cv::cvtColor(night, b0, cv::COLOR_BGR2GRAY);
-    pairs.push_back(Warped(fs::path(path).filename().string(), a, b0, &rng));
+    pairs.push_back(Warped(fs::path(path).filename().string(), path, a, b0, &rng));
     if (o.max_pairs > 0 && static_cast<int>(pairs.size()) >= o.max_pairs) break;
   }
   return pairs;
@@ -110,7 +173,11 @@ double MeanCornerError(const cv::Matx33d& H_gt, const cv::Mat& H_est, const cv::
   return total / 4;
 }
 
-HomographyMetrics EvaluateHomography(const std::vector<HomographyPair>& pairs, const PointMatcher& matcher) {
+HomographyMetrics EvaluateHomography(const std::string& set_id, const std::vector<HomographyPair>& pairs,
+                                     EvalMethod* method, std::vector<HomographyPairResult>* per_pair) {
+  std::vector<ViewPair> views;
+  for (const auto& p : pairs) views.emplace_back(&p.a, &p.b);
+  method->Prepare(set_id, views);
   HomographyMetrics m;
   m.num_pairs = static_cast<int>(pairs.size());
   const std::vector<int> thresholds = {3, 4, 5, 6, 7, 8, 9, 10};
@@ -119,13 +186,16 @@ HomographyMetrics EvaluateHomography(const std::vector<HomographyPair>& pairs, c
   for (const auto& p : pairs) {
     std::vector<cv::Point2f> pa, pb;
     const auto t0 = std::chrono::steady_clock::now();
-    matcher(p.gray_a, p.gray_b, &pa, &pb);
+    method->Match(p.a, p.b, &pa, &pb);
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     // COLMAP convention -> pixel centres at integers (the frame of H).
     for (auto* pts : {&pa, &pb}) {
       for (auto& q : *pts) q -= cv::Point2f(0.5f, 0.5f);
     }
     m.mean_matches += pa.size();
+    HomographyPairResult result;
+    result.name = p.name;
+    result.num_matches = static_cast<int>(pa.size());
     if (!pa.empty()) {
       std::vector<int> within(thresholds.size(), 0);
       for (size_t i = 0; i < pa.size(); ++i) {
@@ -134,10 +204,13 @@ HomographyMetrics EvaluateHomography(const std::vector<HomographyPair>& pairs, c
         for (size_t k = 0; k < thresholds.size(); ++k) within[k] += e < thresholds[k];
       }
       for (size_t k = 0; k < thresholds.size(); ++k) m.precision[thresholds[k]] += static_cast<double>(within[k]) / pa.size();
+      result.precision_3 = static_cast<double>(within[0]) / pa.size();
     }
     cv::Mat H_est;
     if (pa.size() >= 4) H_est = cv::findHomography(pa, pb, cv::RANSAC, 3.0, cv::noArray(), 2000, 0.995);
-    const double err = MeanCornerError(p.H, H_est, p.gray_a.size());
+    const double err = MeanCornerError(p.H, H_est, p.a.gray.size());
+    result.corner_error = err;
+    if (per_pair) per_pair->push_back(result);
     m.success_3 += err < 3;
     m.success_5 += err < 5;
     m.success_10 += err < 10;

@@ -5,19 +5,24 @@
 // fewer than 4 matches or RANSAC fails counts as a failure (infinite corner error), never dropped.
 #pragma once
 
-#include <functional>
 #include <map>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 
+#include "bench/eval_method.h"
+
 namespace superncn {
 
 struct HomographyPair {
-  std::string name;      // "a.jpg|b.jpg"
-  cv::Mat gray_a, gray_b;  // 8-bit, the same size; B already warped
-  cv::Matx33d H;           // A pixel -> B pixel (centres at integer coordinates)
+  std::string name;  // "a.jpg|b.jpg"
+  EvalView a, b;     // 8-bit; B already warped
+  cv::Matx33d H;     // A pixel -> B pixel (centres at integer coordinates)
 };
+
+// Decodes an image as 8-bit gray (EXIF orientation ignored, as COLMAP) and shrinks its long side to max_size
+// (INTER_AREA, never upscaled); original_size receives the decoded size. Throws naming the file.
+cv::Mat LoadGray(const std::string& path, int max_size, cv::Size* original_size = nullptr);
 
 // Brightness condition of an image as in webcam_frankfurt's conditions.txt: night < 85 <= twilight < 120 <= day.
 std::string BrightnessCondition(const cv::Mat& gray);
@@ -34,13 +39,15 @@ struct HomographyPairsOptions {
 // (day, night) pairs of a static-camera folder by brightness (day >= 120 > night < 85; a camera with fewer than 3
 // such images uses its brightest half and darkest quarter), the night image warped.
 std::vector<HomographyPair> MakeWebcamDayNightPairs(const std::string& folder, const HomographyPairsOptions& options);
+// (day, night) pairs of a static camera labelled by a conditions file (`name day|twilight|night` lines, as
+// webcam_frankfurt's conditions.txt): a seeded sample of max_pairs of all day x night combinations, night warped.
+std::vector<HomographyPair> MakeConditionPairs(const std::string& folder, const std::string& conditions_file,
+                                               const HomographyPairsOptions& options);
+// EVD layout: 1/<name>, 2/<name>, h/<stem>.txt with x2 ~ H x1 (original pixels); H is rescaled to the resized images.
+std::vector<HomographyPair> MakeEvdPairs(const std::string& folder, const HomographyPairsOptions& options);
 // Each listed photo against its own warp with a synthetic night condition.
 std::vector<HomographyPair> MakeSyntheticNightPairs(const std::vector<std::string>& photo_paths,
                                                     const HomographyPairsOptions& options);
-
-// A matcher under test: two 8-bit images -> matched points (COLMAP convention, (0,0) = top-left corner).
-using PointMatcher = std::function<void(const cv::Mat& a, const cv::Mat& b, std::vector<cv::Point2f>* pa,
-                                        std::vector<cv::Point2f>* pb)>;
 
 struct HomographyMetrics {
   int num_pairs = 0;
@@ -53,6 +60,15 @@ struct HomographyMetrics {
 // Mean distance of the image corners mapped by H_est and H_gt (infinity when H_est is empty).
 double MeanCornerError(const cv::Matx33d& H_gt, const cv::Mat& H_est, const cv::Size& size);
 
-HomographyMetrics EvaluateHomography(const std::vector<HomographyPair>& pairs, const PointMatcher& matcher);
+struct HomographyPairResult {
+  std::string name;
+  double corner_error = 0;  // infinity on failure
+  double precision_3 = 0;   // share of matches within 3 px
+  int num_matches = 0;
+};
+
+// Runs the method on every pair (after method.Prepare(set_id, ...)); per-pair results appended to `per_pair` if given.
+HomographyMetrics EvaluateHomography(const std::string& set_id, const std::vector<HomographyPair>& pairs,
+                                     EvalMethod* method, std::vector<HomographyPairResult>* per_pair = nullptr);
 
 }  // namespace superncn

@@ -7,34 +7,13 @@
 #include <iostream>
 
 #include "bench/classical_features.h"
+#include "bench/eval_method.h"
 #include "bench/homography_eval.h"
 #include "colmap_plugin/image_reader.h"
 #include "matcher/superncn_matcher.h"
 
 namespace superncn {
 namespace {
-
-PointMatcher ClassicalMatcher(ClassicalMethod method) {
-  return [method](const cv::Mat& a, const cv::Mat& b, std::vector<cv::Point2f>* pa, std::vector<cv::Point2f>* pb) {
-    ClassicalOptions o;
-    o.method = method;
-    const auto fa = DetectClassical(a, o), fb = DetectClassical(b, o);
-    for (const auto& m : MatchClassical(fa, fb, o)) {
-      pa->push_back(fa.keypoints[m.idx1].pt + cv::Point2f(0.5f, 0.5f));  // COLMAP convention, as SuperNCN's
-      pb->push_back(fb.keypoints[m.idx2].pt + cv::Point2f(0.5f, 0.5f));
-    }
-  };
-}
-
-PointMatcher SuperNCN(SuperNCNMatcher* matcher) {
-  return [matcher](const cv::Mat& a, const cv::Mat& b, std::vector<cv::Point2f>* pa, std::vector<cv::Point2f>* pb) {
-    const auto fa = matcher->Extract(a), fb = matcher->Extract(b);
-    for (const auto& [ia, ib] : matcher->Match(fa, fb).matches) {
-      pa->emplace_back(fa.keypoints[2 * ia], fa.keypoints[2 * ia + 1]);
-      pb->emplace_back(fb.keypoints[2 * ib], fb.keypoints[2 * ib + 1]);
-    }
-  };
-}
 
 int Run(int argc, char** argv) {
   std::vector<std::string> sets, weights_list;
@@ -76,6 +55,8 @@ int Run(int argc, char** argv) {
       };
       if (method.rfind("superncn", 0) == 0) {
         for (const auto& w : weights_list) {
+          const std::string label =
+              method + " (" + (w.empty() ? std::string("untrained") : w.substr(w.find_last_of('/') + 1)) + ")";
           SuperNCNMatcherOptions o;
           o.max_image_size = pairs_options.max_image_size;
           o.keypoint_threshold = keypoint_threshold;
@@ -83,12 +64,15 @@ int Run(int argc, char** argv) {
           if (method == "superncn_cell_centres") o.keypoint_mode = "cell_centres";
           if (method == "superncn_coarse") o.merge_descriptor = "coarse";
           if (method == "superncn_radius0") o.neighbour_radius = 0;
-          SuperNCNMatcher matcher(o, w, allow_untrained);
-          report(method + " (" + (w.empty() ? std::string("untrained") : w.substr(w.find_last_of('/') + 1)) + ")",
-                 EvaluateHomography(pairs, SuperNCN(&matcher)));
+          if (w.empty() && !allow_untrained) throw std::invalid_argument("no trained weights (pass --weights)");
+          const auto superncn = MakeSuperNCNMethod(label, w, o, method != "superncn_no_nc", allow_untrained);
+          report(label, EvaluateHomography(set, pairs, superncn.get()));
         }
       } else {
-        report(method, EvaluateHomography(pairs, ClassicalMatcher(ClassicalMethodFromName(method))));
+        ClassicalOptions o;
+        o.method = ClassicalMethodFromName(method);
+        const auto classical = MakeClassicalMethod(o);
+        report(method, EvaluateHomography(set, pairs, classical.get()));
       }
     }
   }

@@ -11,12 +11,13 @@ namespace {
 // Exact matches under a known homography score perfectly; a constant 4 px offset fails at 3 px and passes at 5.
 TEST(HomographyEval, KnownAnswers) {
   HomographyPair p;
-  p.gray_a = cv::Mat(100, 120, CV_8UC1, cv::Scalar(0));
-  p.gray_b = p.gray_a.clone();
+  p.a = {"a", cv::Mat(100, 120, CV_8UC1, cv::Scalar(0))};
+  p.b = {"b", p.a.gray.clone()};
   p.H = cv::Matx33d(1.1, 0.05, 3, -0.02, 0.95, 4, 1e-4, 0, 1);
   const std::vector<HomographyPair> pairs = {p};
   auto exact = [&](double offset) {
-    return [&p, offset](const cv::Mat&, const cv::Mat&, std::vector<cv::Point2f>* pa, std::vector<cv::Point2f>* pb) {
+    return MakeFunctionMethod("exact", [&p, offset](const EvalView&, const EvalView&, std::vector<cv::Point2f>* pa,
+                                                    std::vector<cv::Point2f>* pb) {
       for (int y = 5; y < 100; y += 10) {
         for (int x = 5; x < 120; x += 10) {
           const cv::Vec3d q = p.H * cv::Vec3d(x, y, 1);
@@ -24,20 +25,24 @@ TEST(HomographyEval, KnownAnswers) {
           pb->emplace_back(static_cast<float>(q[0] / q[2] + 0.5 + offset), static_cast<float>(q[1] / q[2] + 0.5));
         }
       }
-    };
+    });
   };
-  const HomographyMetrics perfect = EvaluateHomography(pairs, exact(0.0));
+  const HomographyMetrics perfect = EvaluateHomography("known", pairs, exact(0.0).get());
   EXPECT_DOUBLE_EQ(perfect.success_3, 1.0);
   EXPECT_DOUBLE_EQ(perfect.precision.at(3), 1.0);
-  const HomographyMetrics shifted = EvaluateHomography(pairs, exact(4.0));
+  const HomographyMetrics shifted = EvaluateHomography("known", pairs, exact(4.0).get());
   EXPECT_DOUBLE_EQ(shifted.success_3, 0.0);
   EXPECT_DOUBLE_EQ(shifted.success_5, 1.0);
   EXPECT_DOUBLE_EQ(shifted.precision.at(3), 0.0);
-  const HomographyMetrics none = EvaluateHomography(
-      pairs, [](const cv::Mat&, const cv::Mat&, std::vector<cv::Point2f>*, std::vector<cv::Point2f>*) {});
+  const auto nothing = MakeFunctionMethod(
+      "none", [](const EvalView&, const EvalView&, std::vector<cv::Point2f>*, std::vector<cv::Point2f>*) {});
+  std::vector<HomographyPairResult> per_pair;
+  const HomographyMetrics none = EvaluateHomography("known", pairs, nothing.get(), &per_pair);
+  ASSERT_EQ(per_pair.size(), 1u);
+  EXPECT_EQ(per_pair[0].corner_error, std::numeric_limits<double>::infinity());
   EXPECT_DOUBLE_EQ(none.success_10, 0.0);  // a failure, not dropped
   EXPECT_EQ(none.num_pairs, 1);
-  EXPECT_EQ(MeanCornerError(p.H, cv::Mat(), p.gray_a.size()), std::numeric_limits<double>::infinity());
+  EXPECT_EQ(MeanCornerError(p.H, cv::Mat(), p.a.gray.size()), std::numeric_limits<double>::infinity());
 }
 
 }  // namespace

@@ -143,6 +143,44 @@ void ColmapRunner::VerifyMatches(const std::string& database_path, const std::st
   Run(VerificationArgs(version_, database_path, pairs_path, options));
 }
 
+void ColmapRunner::ExtractSift(const std::string& database_path, const std::string& image_path, int num_threads,
+                               int max_image_size) const {
+  const std::string prefix = version_.AtLeast(3, 13) ? "--FeatureExtraction." : "--SiftExtraction.";
+  std::vector<std::string> args = {"feature_extractor", "--database_path", database_path, "--image_path", image_path,
+                                   prefix + "use_gpu", "0", prefix + "num_threads", std::to_string(num_threads)};
+  if (max_image_size > 0) {
+    args.push_back(prefix + "max_image_size");
+    args.push_back(std::to_string(max_image_size));
+  }
+  Run(args);
+}
+
+void ColmapRunner::MatchSift(const std::string& database_path, const std::string& pairing,
+                             const std::string& pairs_path, int sequential_overlap, int num_threads) const {
+  const std::string gpu = version_.AtLeast(3, 13) ? "--FeatureMatching." : "--SiftMatching.";
+  std::vector<std::string> args;
+  if (pairing == "exhaustive") {
+    args = {"exhaustive_matcher", "--database_path", database_path};
+  } else if (pairing == "sequential") {
+    args = {"sequential_matcher", "--database_path", database_path, "--SequentialMatching.overlap",
+            std::to_string(sequential_overlap)};
+  } else if (pairing == "pairs") {
+    args = {"matches_importer", "--database_path", database_path, "--match_list_path", pairs_path,
+            "--match_type", "pairs"};
+  } else {
+    throw std::invalid_argument("MatchSift: pairing must be exhaustive, sequential or pairs, not " + pairing);
+  }
+  for (const std::string& a : {gpu + "use_gpu", std::string("0"), gpu + "num_threads", std::to_string(num_threads)}) {
+    args.push_back(a);
+  }
+  Run(args);
+}
+
+void ColmapRunner::ExportModelText(const std::string& model_path, const std::string& output_path) const {
+  fs::create_directories(output_path);
+  Run({"model_converter", "--input_path", model_path, "--output_path", output_path, "--output_type", "TXT"});
+}
+
 ReconstructionSummary ColmapRunner::Map(const std::string& database_path, const std::string& image_path,
                                         const std::string& output_path, const MapperOptions& options) const {
   options.Check();

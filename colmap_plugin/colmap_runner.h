@@ -93,6 +93,15 @@ class ColmapRunner {
   ReconstructionSummary Map(const std::string& database_path, const std::string& image_path,
                             const std::string& output_path, const MapperOptions& options) const;
   ReconstructionSummary Analyze(const std::string& model_path) const;
+  // COLMAP's own SIFT pipeline on the CPU (the evaluation's baseline): SIFT extraction of every image under image_path.
+  // max_image_size > 0 caps the long side COLMAP extracts at (keypoints stay in original pixels).
+  void ExtractSift(const std::string& database_path, const std::string& image_path, int num_threads,
+                   int max_image_size = 0) const;
+  // SIFT matching + verification: pairing "exhaustive", "sequential" (with overlap) or "pairs" (pairs_path).
+  void MatchSift(const std::string& database_path, const std::string& pairing, const std::string& pairs_path,
+                 int sequential_overlap, int num_threads) const;
+  // Writes cameras.txt, images.txt and points3D.txt of a binary model into output_path (created).
+  void ExportModelText(const std::string& model_path, const std::string& output_path) const;
 
  private:
   // Runs colmap with the arguments; throws with the last output lines on a non-zero exit.

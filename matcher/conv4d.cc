@@ -1,5 +1,6 @@
 #include "matcher/conv4d.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -21,6 +22,13 @@ Conv4dImpl::Conv4dImpl(int in_channels, int out_channels, int kernel_size, int64
 
 torch::Tensor Conv4dImpl::forward(const torch::Tensor& x) {
   CheckShape(x, {-1, in_channels_, -1, -1, -1, -1}, "Conv4d input");
+  // Inference takes the conv2d path (about 2x faster on CPU); training keeps the conv3d path, whose backward has
+  // been trained with.
+  const bool needs_grad = torch::GradMode::is_enabled() && (x.requires_grad() || weight.requires_grad());
+  return needs_grad ? ForwardConv3d(x) : ForwardConv2d(x);
+}
+
+torch::Tensor Conv4dImpl::ForwardConv3d(const torch::Tensor& x) const {
   const int64_t B = x.size(0), hA = x.size(2), wA = x.size(3), hB = x.size(4), wB = x.size(5);
   const int k = kernel_size_, p = k / 2;
   // [B, hA, Cin, wA, hB, wB]: hA becomes part of the conv3d batch.
@@ -47,6 +55,64 @@ torch::Tensor Conv4dImpl::forward(const torch::Tensor& x) {
   }
   out.add_(bias.view({1, 1, out_channels_, 1, 1, 1}));
   return out.permute({0, 2, 1, 3, 4, 5}).contiguous();
+}
+
+torch::Tensor Conv4dImpl::ForwardConv2d(const torch::Tensor& x) const {
+  torch::NoGradGuard no_grad;
+  const int64_t B = x.size(0), hA = x.size(2), wA = x.size(3), hB = x.size(4), wB = x.size(5);
+  const int64_t k = kernel_size_, p = k / 2, cin = in_channels_, cout = out_channels_;
+  const int64_t plane = hB * wB;
+  torch::Tensor out = torch::empty({B, cout, hA, wA, hB, wB}, x.options());
+  if (cin <= cout) {
+    // The k^2 shifts over (hA, wA) become input channels, so one conv2d over (hB, wB) applies the whole kernel:
+    // weight [Cout, (a, c, Cin), e, g].
+    const torch::Tensor w = weight.permute({0, 2, 3, 1, 4, 5}).reshape({cout, k * k * cin, k, k}).contiguous();
+    const int64_t chunk = std::clamp<int64_t>(max_chunk_elements_ / std::max<int64_t>(1, wA * k * k * cin * plane), 1, hA);
+    for (int64_t b = 0; b < B; ++b) {
+      const torch::Tensor padded = torch::constant_pad_nd(x[b], {0, 0, 0, 0, p, p, p, p});  // [Cin, hA+2p, wA+2p, hB, wB]
+      for (int64_t i0 = 0; i0 < hA; i0 += chunk) {
+        const int64_t n = std::min(hA, i0 + chunk) - i0;
+        torch::Tensor cols = torch::empty({n, wA, k * k, cin, hB, wB}, x.options());
+        for (int64_t a = 0; a < k; ++a) {
+          for (int64_t c = 0; c < k; ++c) {
+            cols.select(2, a * k + c)
+                .copy_(padded.slice(1, i0 + a, i0 + a + n).slice(2, c, c + wA).permute({1, 2, 0, 3, 4}));
+          }
+        }
+        const torch::Tensor y = torch::conv2d(cols.view({n * wA, k * k * cin, hB, wB}), w, {}, 1, p);
+        out[b].slice(1, i0, i0 + n).copy_(y.view({n, wA, cout, hB, wB}).permute({2, 0, 1, 3, 4}));
+      }
+    }
+  } else {
+    // One conv2d over (hB, wB) whose output channels are the k^2 (a, c) taps of every output channel, then k^2
+    // shifted sums over (hA, wA): weight [(a, c, Cout), Cin, e, g].
+    const torch::Tensor w = weight.permute({2, 3, 0, 1, 4, 5}).reshape({k * k * cout, cin, k, k}).contiguous();
+    const int64_t chunk =
+        std::clamp<int64_t>(max_chunk_elements_ / std::max<int64_t>(1, wA * k * k * cout * plane) - 2 * p, 1, hA);
+    for (int64_t b = 0; b < B; ++b) {
+      const torch::Tensor rows = x[b].permute({1, 2, 0, 3, 4});  // [hA, wA, Cin, hB, wB]
+      for (int64_t i0 = 0; i0 < hA; i0 += chunk) {
+        const int64_t i1 = std::min(hA, i0 + chunk);
+        const int64_t r0 = std::max<int64_t>(0, i0 - p), r1 = std::min(hA, i1 + p), m = r1 - r0;
+        const torch::Tensor z =
+            torch::conv2d(rows.slice(0, r0, r1).reshape({m * wA, cin, hB, wB}), w, {}, 1, p).view({m, wA, k, k, cout, hB, wB});
+        const torch::Tensor zp = torch::constant_pad_nd(z, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, p, p});  // zero wA borders
+        torch::Tensor acc = torch::zeros({i1 - i0, wA, cout, hB, wB}, x.options());
+        for (int64_t a = 0; a < k; ++a) {
+          // Output row o reads input row o + a - p; keep the rows where that row lies in [r0, r1).
+          const int64_t o0 = std::max(i0, r0 - (a - p)), o1 = std::min(i1, r1 - (a - p));
+          if (o0 >= o1) continue;
+          const int64_t z0 = o0 + a - p - r0;
+          for (int64_t c = 0; c < k; ++c) {
+            acc.slice(0, o0 - i0, o1 - i0).add_(zp.slice(0, z0, z0 + (o1 - o0)).slice(1, c, c + wA).select(2, a).select(2, c));
+          }
+        }
+        out[b].slice(1, i0, i1).copy_(acc.permute({2, 0, 1, 3, 4}));
+      }
+    }
+  }
+  out.add_(bias.view({1, cout, 1, 1, 1, 1}));
+  return out;
 }
 
 torch::Tensor Conv4dReference(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {

@@ -1,8 +1,11 @@
 // A 4D convolution ("same" zero padding, odd kernel) for correlation volumes [B, C, hA, wA, hB, wB].
 //
-// Computed as k batched conv3d calls over (wA, hB, wB) with the hA rows as batch, whose outputs are summed with a
-// shift along hA: no padded copy of the input, and the input is processed in chunks of hA rows so that the
-// temporaries stay bounded (NCNet's reference loops over slices and copies a padded input).
+// Inference: one conv2d over (hB, wB) with (hA, wA) in the batch. Cin <= Cout: the k^2 shifts over (hA, wA) are
+// stacked as input channels; Cin > Cout: the k^2 (a, c) taps are output channels, summed with shifts afterwards
+// (each about 2x faster than conv3d with libtorch 1.13 on CPU, where 1- or 16-channel conv3d is slow). Both run in
+// chunks of hA rows so the temporaries stay below max_chunk_elements.
+// Training (autograd on): k batched conv3d calls over (wA, hB, wB) with the hA rows as batch, summed with a shift
+// along hA, whose backward is libtorch's own (NCNet's reference loops over slices and copies a padded input).
 #pragma once
 
 #include <torch/torch.h>
@@ -19,8 +22,11 @@ class Conv4dImpl : public torch::nn::Module {
   torch::Tensor bias;    // [Cout]
 
  private:
+  torch::Tensor ForwardConv3d(const torch::Tensor& x) const;
+  torch::Tensor ForwardConv2d(const torch::Tensor& x) const;
+
   int in_channels_, out_channels_, kernel_size_;
-  int64_t max_chunk_elements_;  // bound on the elements of one chunk's output
+  int64_t max_chunk_elements_;  // bound on the elements of one chunk's temporaries
 };
 TORCH_MODULE(Conv4d);
 

@@ -183,4 +183,30 @@ MatchedKeypoints SuperNCNMatcher::Match(const ExtractedFeatures& a, const Extrac
   return out;
 }
 
+MatchedKeypoints SuperNCNMatcher::MatchMutualNearest(const ExtractedFeatures& a, const ExtractedFeatures& b) {
+  if (!a.internal || !b.internal) throw std::invalid_argument("MatchMutualNearest needs features from Extract()");
+  torch::NoGradGuard no_grad;
+  const auto t0 = std::chrono::steady_clock::now();
+  const CellKeypoints& ka = a.internal->keypoints;
+  const CellKeypoints& kb = b.internal->keypoints;
+  MatchedKeypoints out;
+  if (ka.size() == 0 || kb.size() == 0) return out;
+  if (ka.dim != kb.dim) throw std::invalid_argument("MatchMutualNearest: descriptor dimensions differ");
+  const auto da = torch::from_blob(const_cast<float*>(ka.descriptors.data()), {ka.size(), ka.dim}, torch::kFloat);
+  const auto db = torch::from_blob(const_cast<float*>(kb.descriptors.data()), {kb.size(), kb.dim}, torch::kFloat);
+  const torch::Tensor sim = torch::matmul(da, db.t());  // [Na, Nb], cosine similarity of unit descriptors
+  const auto [best_ab_score, best_ab] = sim.max(1);
+  const torch::Tensor best_ba = std::get<1>(sim.max(0));
+  const auto ab = best_ab.accessor<int64_t, 1>();
+  const auto ba = best_ba.accessor<int64_t, 1>();
+  const auto score = best_ab_score.accessor<float, 1>();
+  for (int64_t i = 0; i < ab.size(0); ++i) {
+    if (ba[ab[i]] != i) continue;
+    out.matches.emplace_back(static_cast<uint32_t>(i), static_cast<uint32_t>(ab[i]));
+    out.scores.push_back(score[i]);
+  }
+  times_.merge += Seconds(t0);
+  return out;
+}
+
 }  // namespace superncn

@@ -68,6 +68,9 @@ class SuperNCNMatcher {
   // gray: 8-bit single channel, any size.
   ExtractedFeatures Extract(const cv::Mat& gray);
   MatchedKeypoints Match(const ExtractedFeatures& a, const ExtractedFeatures& b);
+  // The "no NC" ablation (the paper's SuperPoint+KNN with this project's stage-1 network): the same keypoints and
+  // merge descriptors, matched by mutual nearest neighbour over the whole image, no consensus filtering.
+  MatchedKeypoints MatchMutualNearest(const ExtractedFeatures& a, const ExtractedFeatures& b);
 
   const SuperNCNMatcherOptions& options() const { return options_; }
   const StageTimes& stage_times() const { return times_; }

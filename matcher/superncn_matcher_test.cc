@@ -51,5 +51,19 @@ TEST(SuperNCNMatcher, ExtractsAFixedKeypointSetInColmapCoordinatesAndMatchesOneT
   EXPECT_GT(matcher.stage_times().encoder, 0);
 }
 
+TEST(SuperNCNMatcher, MutualNearestAblationMatchesAnImageToItselfAtTheSameKeypoints) {
+  SuperNCNMatcherOptions o;
+  o.max_image_size = 160;
+  SuperNCNMatcher matcher(o, "", true);
+  cv::Mat noise(150, 200, CV_8UC1);
+  cv::randu(noise, 0, 255);
+  cv::GaussianBlur(noise, noise, cv::Size(5, 5), 1.5);
+  const ExtractedFeatures a = matcher.Extract(noise);
+  const MatchedKeypoints m = matcher.MatchMutualNearest(a, a);
+  // Every descriptor of a noise image is distinct, so each keypoint's mutual nearest neighbour is itself.
+  EXPECT_GT(m.matches.size(), static_cast<size_t>(a.num_keypoints() * 9 / 10));
+  for (const auto& [ia, ib] : m.matches) EXPECT_EQ(ia, ib);
+}
+
 }  // namespace
 }  // namespace superncn

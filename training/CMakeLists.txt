@@ -1,5 +1,5 @@
 superncn_add_library(NAME superncn_training
-  SRCS augment.cc dataset.cc losses.cc trainer.cc
+  SRCS augment.cc dataset.cc losses.cc trainer.cc domain_probe.cc
   PUBLIC_LINK superncn_matcher superncn_colmap_plugin ${OpenCV_LIBS}
   PRIVATE_LINK nlohmann_json::nlohmann_json)
 

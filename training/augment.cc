@@ -4,6 +4,16 @@
 #include <opencv2/imgproc.hpp>
 
 namespace superncn {
+namespace {
+
+// Noise drawn from the caller's generator: cv::randn / cv::randu use OpenCV's global RNG, which cv::findHomography's
+// RANSAC also advances, so seeded pairs would depend on what ran before them.
+cv::RNG SeededNoise(std::mt19937* rng) {
+  const uint64_t hi = (*rng)(), lo = (*rng)();
+  return cv::RNG((hi << 32) | lo);
+}
+
+}  // namespace
 
 cv::Matx33d RandomHomography(std::mt19937* rng, int width, int height, const HomographyOptions& o) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -65,7 +75,7 @@ void PhotometricDistortion(cv::Mat* bgr, std::mt19937* rng) {
   cv::multiply(f, cast, f);
   if (u(*rng) < 0.3) cv::GaussianBlur(f, f, cv::Size(0, 0), 0.5 + 1.0 * u(*rng));
   cv::Mat noise(f.size(), f.type());
-  cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(0.02 * u(*rng)));
+  SeededNoise(rng).fill(noise, cv::RNG::NORMAL, cv::Scalar::all(0), cv::Scalar::all(0.02 * u(*rng)));
   f += noise;
   f.convertTo(*bgr, CV_8UC3, 255.0);
 }
@@ -88,7 +98,7 @@ void ApplySyntheticDomain(cv::Mat* bgr, Domain domain, std::mt19937* rng) {
       f += glare * 3.0;
     }
     cv::Mat noise(f.size(), f.type());
-    cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(0.02 + 0.03 * u(*rng)));
+    SeededNoise(rng).fill(noise, cv::RNG::NORMAL, cv::Scalar::all(0), cv::Scalar::all(0.02 + 0.03 * u(*rng)));
     f += noise;
   } else if (domain == Domain::kFog) {
     cv::GaussianBlur(f, f, cv::Size(0, 0), 1.0 + 2.0 * u(*rng));
@@ -97,7 +107,7 @@ void ApplySyntheticDomain(cv::Mat* bgr, Domain domain, std::mt19937* rng) {
   } else if (domain == Domain::kSnow) {
     f = f * 0.8 + 0.15;
     cv::Mat speckle(f.rows, f.cols, CV_32F);
-    cv::randu(speckle, 0, 1);
+    SeededNoise(rng).fill(speckle, cv::RNG::UNIFORM, 0, 1);
     cv::threshold(speckle, speckle, 0.985, 1.0, cv::THRESH_BINARY);
     cv::GaussianBlur(speckle, speckle, cv::Size(0, 0), 0.8);
     cv::Mat speckle3;

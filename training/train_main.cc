@@ -1,9 +1,11 @@
-// superncn_train: the project's trainer. Sub-commands `features` (stage 1) and `nc` (stage 2).
+// superncn_train: the project's trainer. Sub-commands `features` (stage 1), `nc` (stage 2) and `probe` (the
+// frozen-feature domain probe of the ablation).
 #include <CLI/CLI.hpp>
 #include <cstdlib>
 #include <iostream>
 
 #include "colmap_plugin/subprocess.h"
+#include "training/domain_probe.h"
 #include "training/trainer.h"
 
 namespace superncn {
@@ -50,13 +52,32 @@ int RunTrainCommand(int argc, char** argv) {
   nc_cmd->add_option("--seed", nc.seed)->capture_default_str();
   nc_cmd->add_option("--device", nc.device)->capture_default_str();
   nc_cmd->add_option("--notes", nc.provenance.notes, "Free text recorded in the model (hardware, wall time)");
+  DomainProbeOptions probe;
+  CLI::App* probe_cmd = app.add_subcommand("probe", "Domain probe: a fresh domain classifier on frozen encoder features");
+  probe_cmd->add_option("--model", probe.model_path, "SuperNCN checkpoint")->required();
+  probe_cmd->add_option("--photo_dirs", probe.photo_dirs, "Photos (train split trains, held-out split tests)");
+  probe_cmd->add_option("--train_webcam_dirs", probe.train_webcam_dirs, "Static cameras that train the probe");
+  probe_cmd->add_option("--test_webcam_dirs", probe.test_webcam_dirs, "Static cameras that test it");
+  probe_cmd->add_option("--max_train_photos", probe.max_train_photos)->capture_default_str();
+  probe_cmd->add_option("--epochs", probe.epochs)->capture_default_str();
+  probe_cmd->add_option("--num_threads", probe.num_threads)->capture_default_str();
+  probe_cmd->add_option("--seed", probe.seed)->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
   try {
-    if (features->parsed()) {
+    if (probe_cmd->parsed()) {
+      const DomainProbeResult r = RunDomainProbe(probe);
+      std::cout << "domain probe of " << probe.model_path << ": train " << r.num_train << " images, accuracy "
+                << r.train_accuracy << "; test " << r.num_test << " images, accuracy " << r.test_accuracy
+                << " (chance = most frequent test label: " << r.chance << "; test images per domain";
+      for (size_t d = 0; d < r.test_counts.size(); ++d) {
+        std::cout << " " << DomainName(static_cast<Domain>(d)) << " " << r.test_counts[d];
+      }
+      std::cout << ")\n";
+    } else if (features->parsed()) {
       s1.data = data;
       TrainStage1(s1);
     } else {

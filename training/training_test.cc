@@ -44,6 +44,22 @@ TEST(Augment, HomographyAndDomainsFromCaptureTimes) {
   EXPECT_FALSE(DomainFromCaptureTime("photo.jpg", &d));
 }
 
+// Seeded conditions depend only on the caller's generator, not on OpenCV's global RNG (which RANSAC advances).
+TEST(Augment, SyntheticDomainsAreReproducibleFromTheirSeed) {
+  const cv::Mat base(48, 64, CV_8UC3, cv::Scalar(120, 140, 160));
+  for (const Domain d : {Domain::kNight, Domain::kSnow}) {
+    cv::Mat first = base.clone(), second = base.clone();
+    std::mt19937 rng1(7), rng2(7);
+    ApplySyntheticDomain(&first, d, &rng1);
+    PhotometricDistortion(&first, &rng1);
+    cv::theRNG().next();  // what a RANSAC call in between does
+    ApplySyntheticDomain(&second, d, &rng2);
+    PhotometricDistortion(&second, &rng2);
+    EXPECT_EQ(cv::norm(first, second, cv::NORM_INF), 0) << DomainName(d);
+    EXPECT_GT(cv::norm(first, base, cv::NORM_INF), 0) << DomainName(d);
+  }
+}
+
 TEST(Losses, GradientReversalFlipsTheGradient) {
   auto x = torch::ones({3}, torch::requires_grad());
   GradientReversal(x, 0.5).sum().backward();

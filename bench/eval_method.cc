@@ -1,0 +1,181 @@
+#include "bench/eval_method.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <stdexcept>
+
+#include "colmap_plugin/colmap_runner.h"
+#include "colmap_plugin/database.h"
+
+namespace superncn {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double SecondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+class FunctionMethod : public EvalMethod {
+ public:
+  FunctionMethod(std::string name, PointMatchFunction match) : name_(std::move(name)), match_(std::move(match)) {}
+  std::string name() const override { return name_; }
+  void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa, std::vector<cv::Point2f>* pb) override {
+    const auto t0 = Clock::now();
+    match_(a, b, pa, pb);
+    times_.matching += SecondsSince(t0);
+    ++times_.pairs;
+  }
+
+ private:
+  std::string name_;
+  PointMatchFunction match_;
+};
+
+// Per-image features computed once: the cache every learned and classical method shares.
+template <typename Features>
+class CachingMethod : public EvalMethod {
+ protected:
+  const Features& FeaturesOf(const EvalView& v) {
+    auto it = cache_.find(v.key);
+    if (it == cache_.end()) {
+      const auto t0 = Clock::now();
+      it = cache_.emplace(v.key, Compute(v.gray)).first;
+      times_.features += SecondsSince(t0);
+      ++times_.images;
+    }
+    return it->second;
+  }
+  virtual Features Compute(const cv::Mat& gray) = 0;
+
+ private:
+  std::map<std::string, Features> cache_;
+};
+
+class ClassicalEvalMethod : public CachingMethod<ClassicalFeatures> {
+ public:
+  explicit ClassicalEvalMethod(const ClassicalOptions& options) : options_(options) { options.Check(); }
+  std::string name() const override { return ClassicalMethodName(options_.method); }
+  void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa, std::vector<cv::Point2f>* pb) override {
+    const ClassicalFeatures& fa = FeaturesOf(a);
+    const ClassicalFeatures& fb = FeaturesOf(b);
+    const auto t0 = Clock::now();
+    for (const auto& m : MatchClassical(fa, fb, options_)) {
+      pa->push_back(fa.keypoints[m.idx1].pt + cv::Point2f(0.5f, 0.5f));  // OpenCV -> COLMAP convention
+      pb->push_back(fb.keypoints[m.idx2].pt + cv::Point2f(0.5f, 0.5f));
+    }
+    times_.matching += SecondsSince(t0);
+    ++times_.pairs;
+  }
+
+ private:
+  ClassicalFeatures Compute(const cv::Mat& gray) override { return DetectClassical(gray, options_); }
+  ClassicalOptions options_;
+};
+
+class SuperNCNMethod : public CachingMethod<ExtractedFeatures> {
+ public:
+  SuperNCNMethod(std::string label, const std::string& weights, const SuperNCNMatcherOptions& options, bool use_nc,
+                 bool allow_untrained)
+      : label_(std::move(label)), matcher_(options, weights, allow_untrained), use_nc_(use_nc) {}
+  std::string name() const override { return label_; }
+  void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa, std::vector<cv::Point2f>* pb) override {
+    const ExtractedFeatures& fa = FeaturesOf(a);
+    const ExtractedFeatures& fb = FeaturesOf(b);
+    const auto t0 = Clock::now();
+    const MatchedKeypoints m = use_nc_ ? matcher_.Match(fa, fb) : matcher_.MatchMutualNearest(fa, fb);
+    for (const auto& [ia, ib] : m.matches) {
+      pa->emplace_back(fa.keypoints[2 * ia], fa.keypoints[2 * ia + 1]);
+      pb->emplace_back(fb.keypoints[2 * ib], fb.keypoints[2 * ib + 1]);
+    }
+    times_.matching += SecondsSince(t0);
+    ++times_.pairs;
+  }
+
+ private:
+  ExtractedFeatures Compute(const cv::Mat& gray) override { return matcher_.Extract(gray); }
+  std::string label_;
+  SuperNCNMatcher matcher_;
+  bool use_nc_;
+};
+
+class ColmapSiftMethod : public EvalMethod {
+ public:
+  ColmapSiftMethod(std::string work_dir, int num_threads) : work_dir_(std::move(work_dir)), threads_(num_threads) {}
+  std::string name() const override { return "colmap_sift"; }
+
+  void Prepare(const std::string& set_id, const std::vector<ViewPair>& pairs) override {
+    const fs::path dir = fs::path(work_dir_) / set_id;
+    fs::remove_all(dir);
+    fs::create_directories(dir / "images");
+    std::map<std::string, std::string> file_of_key;
+    std::vector<std::pair<std::string, std::string>> pair_names;
+    auto file_for = [&](const EvalView& v) {
+      auto it = file_of_key.find(v.key);
+      if (it != file_of_key.end()) return it->second;
+      char name[32];
+      std::snprintf(name, sizeof(name), "%05zu.png", file_of_key.size());
+      if (!cv::imwrite((dir / "images" / name).string(), v.gray)) {
+        throw std::runtime_error((dir / "images" / name).string() + ": cannot write");
+      }
+      return file_of_key.emplace(v.key, name).first->second;
+    };
+    for (const auto& [a, b] : pairs) pair_names.emplace_back(file_for(*a), file_for(*b));
+    const std::string db_path = (dir / "database.db").string(), pairs_path = (dir / "pairs.txt").string();
+    WritePairsFile(pairs_path, pair_names);
+    const ColmapRunner colmap;
+    auto t0 = Clock::now();
+    colmap.ExtractSift(db_path, (dir / "images").string(), threads_);
+    times_.features += SecondsSince(t0);
+    times_.images += static_cast<int>(file_of_key.size());
+    t0 = Clock::now();
+    colmap.MatchSift(db_path, "pairs", pairs_path, 0, threads_);
+    times_.matching += SecondsSince(t0);
+    // Read everything back: raw matches in the image coordinates COLMAP stored (its convention, as ours).
+    const Database db = Database::Open(db_path, Database::Mode::kReadOnly);
+    std::map<std::string, image_t> id_of_file;
+    for (const auto& image : db.ReadAllImages()) id_of_file[image.name] = image.image_id;
+    matches_.clear();
+    for (const auto& [a, b] : pairs) {
+      const image_t ia = id_of_file.at(file_of_key.at(a->key)), ib = id_of_file.at(file_of_key.at(b->key));
+      const Keypoints ka = db.ReadKeypoints(ia), kb = db.ReadKeypoints(ib);
+      auto& [pa, pb] = matches_[{a->key, b->key}];
+      for (const FeatureMatch& m : db.ReadMatches(ia, ib)) {
+        pa.emplace_back(ka.data[m.idx1 * ka.cols], ka.data[m.idx1 * ka.cols + 1]);
+        pb.emplace_back(kb.data[m.idx2 * kb.cols], kb.data[m.idx2 * kb.cols + 1]);
+      }
+    }
+    times_.pairs += static_cast<int>(pairs.size());
+  }
+
+  void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa, std::vector<cv::Point2f>* pb) override {
+    const auto it = matches_.find({a.key, b.key});
+    if (it == matches_.end()) throw std::logic_error("colmap_sift: pair " + a.key + " / " + b.key + " was not prepared");
+    *pa = it->second.first;
+    *pb = it->second.second;
+  }
+
+ private:
+  std::string work_dir_;
+  int threads_;
+  std::map<std::pair<std::string, std::string>, std::pair<std::vector<cv::Point2f>, std::vector<cv::Point2f>>> matches_;
+};
+
+}  // namespace
+
+std::unique_ptr<EvalMethod> MakeFunctionMethod(const std::string& name, PointMatchFunction match) {
+  return std::make_unique<FunctionMethod>(name, std::move(match));
+}
+std::unique_ptr<EvalMethod> MakeClassicalMethod(const ClassicalOptions& options) {
+  return std::make_unique<ClassicalEvalMethod>(options);
+}
+std::unique_ptr<EvalMethod> MakeSuperNCNMethod(const std::string& label, const std::string& weights,
+                                               const SuperNCNMatcherOptions& options, bool use_nc,
+                                               bool allow_untrained) {
+  return std::make_unique<SuperNCNMethod>(label, weights, options, use_nc, allow_untrained);
+}
+std::unique_ptr<EvalMethod> MakeColmapSiftMethod(const std::string& work_dir, int num_threads) {
+  return std::make_unique<ColmapSiftMethod>(work_dir, num_threads);
+}
+
+}  // namespace superncn

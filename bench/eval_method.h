@@ -1,0 +1,61 @@
+// The matchers under evaluation behind one interface, each computing per-image features once and caching them across
+// pairs (keyed by EvalView::key). All see the same 8-bit images at the evaluation resolution and return matched points
+// in COLMAP's convention ((0,0) = top-left corner of that image).
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "bench/classical_features.h"
+#include "matcher/superncn_matcher.h"
+
+namespace superncn {
+
+struct EvalView {
+  std::string key;  // identifies the image for the caches (a file path, or a name for a synthetic warp)
+  cv::Mat gray;     // 8-bit, evaluation resolution
+};
+using ViewPair = std::pair<const EvalView*, const EvalView*>;
+
+// Wall time of a method, by stage.
+struct MethodTimes {
+  double features = 0;  // per-image work: detection / description / encoder
+  double matching = 0;  // per-pair work: matching / NC / merge
+  int images = 0, pairs = 0;
+};
+
+class EvalMethod {
+ public:
+  virtual ~EvalMethod() = default;
+  virtual std::string name() const = 0;
+  // Called once per set before Match with every pair of the set (COLMAP's pipeline runs here).
+  virtual void Prepare(const std::string& set_id, const std::vector<ViewPair>& pairs) {}
+  virtual void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa,
+                     std::vector<cv::Point2f>* pb) = 0;
+  const MethodTimes& times() const { return times_; }
+
+ protected:
+  MethodTimes times_;
+};
+
+using PointMatchFunction =
+    std::function<void(const EvalView&, const EvalView&, std::vector<cv::Point2f>*, std::vector<cv::Point2f>*)>;
+// Wraps a function (tests, known answers).
+std::unique_ptr<EvalMethod> MakeFunctionMethod(const std::string& name, PointMatchFunction match);
+// SIFT / AKAZE + KNN ratio test, ORB + GMS (OpenCV).
+std::unique_ptr<EvalMethod> MakeClassicalMethod(const ClassicalOptions& options);
+// SuperNCN through the SuperNCNMatcher facade that superncn_colmap_match uses; use_nc false gives the "no NC"
+// ablation (stage-1 keypoints + mutual nearest neighbour). label names the weights in the report.
+std::unique_ptr<EvalMethod> MakeSuperNCNMethod(const std::string& label, const std::string& weights,
+                                               const SuperNCNMatcherOptions& options, bool use_nc,
+                                               bool allow_untrained = false);
+// COLMAP's own SIFT (colmap feature_extractor + matches_importer on the CPU, work_dir for its images and database);
+// the raw matches (before COLMAP's verification) are read back from the database.
+std::unique_ptr<EvalMethod> MakeColmapSiftMethod(const std::string& work_dir, int num_threads);
+
+}  // namespace superncn
