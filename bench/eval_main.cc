@@ -49,6 +49,8 @@ struct EvalOptions {
   double pose_ransac_px = 1.0;
   // Methods to run (empty: all).
   std::vector<std::string> methods;
+  // Reconstruction collections to run (empty: all), e.g. sfm/opensfm_berlin.
+  std::vector<std::string> collections;
   // Protocols to run.
   std::vector<std::string> protocols = {"pose", "homography", "reconstruction"};
   // CPU threads.
@@ -274,6 +276,7 @@ int Run(int argc, char** argv) {
   app.add_option("--protocols", o.protocols)->capture_default_str();
   app.add_option("--methods", o.methods, "subset of superncn superncn_no_nc superncn_no_da sift akaze orb_gms colmap_sift");
   app.add_option("--num_threads", o.num_threads)->capture_default_str();
+  app.add_option("--collections", o.collections, "subset of the reconstruction collections (sfm/<name>, strecha/<scene>)");
   CLI11_PARSE(app, argc, argv);
   try {
     o.Check();
@@ -287,6 +290,12 @@ int Run(int argc, char** argv) {
     const SuperNCNMatcher probe(SuperNCNMatcherOptions{}, o.weights.empty() ? DefaultWeightsPath() : o.weights, false);
 
     std::ostringstream report;
+    // Written after every protocol, so an interrupted evaluation still leaves what it measured.
+    auto write_report = [&](const std::string& suffix) {
+      std::ofstream out(o.output_dir + "/REPORT.md");
+      out << report.str() << suffix;
+      if (!out) throw std::runtime_error(o.output_dir + "/REPORT.md: cannot write");
+    };
     const std::time_t now = std::time(nullptr);
     char date[32];
     std::strftime(date, sizeof(date), "%Y-%m-%d", std::gmtime(&now));
@@ -339,6 +348,7 @@ int Run(int argc, char** argv) {
         report << "![" << s.name << "](" << png << ")\n";
       }
       report << "\nPer-pair errors: `pose_pairs.csv`. Protocol time: " << Fmt("%.0f", SecondsSince(t0)) << " s.\n\n";
+      write_report("(evaluation in progress)\n");
     }
 
     // ---- homographies
@@ -399,6 +409,7 @@ int Run(int argc, char** argv) {
       }
       report << "\nPer-pair results: `homography_pairs.csv`. Protocol time: " << Fmt("%.0f", SecondsSince(t0))
              << " s.\n\n";
+      write_report("(evaluation in progress)\n");
     }
 
     // ---- per-stage timings of the matching protocols
@@ -419,12 +430,12 @@ int Run(int argc, char** argv) {
     if (has("reconstruction")) {
       std::vector<CollectionSpec> collections;
       for (const std::string c : {"hloc_sacre_coeur", "openmvg_sceaux_castle", "opensfm_berlin"}) {
-        collections.push_back({"sfm/" + c, sfm + "/" + c + "/images", "exhaustive", 0, {}});
+        collections.push_back({"sfm/" + c, sfm + "/" + c + "/images", "exhaustive", 3, {}});
       }
       collections.push_back({"sfm/opensfm_lund", sfm + "/opensfm_lund/images", "sequential", 3, {}});
       for (const std::string scene : {"fountain-P11", "Herz-Jesus-P8"}) {
         const std::string dir = eval + "/strecha/" + scene;
-        collections.push_back({"strecha/" + scene, dir + "/images", "exhaustive", 0, LoadStrechaCentres(dir)});
+        collections.push_back({"strecha/" + scene, dir + "/images", "exhaustive", 3, LoadStrechaCentres(dir)});
       }
       ReconstructionEvalOptions ro;
       ro.max_image_size = o.reconstruction_image_size;
@@ -436,16 +447,27 @@ int Run(int argc, char** argv) {
                 "sequential_matcher), both at a long side of "
              << o.reconstruction_image_size
              << " px, the same pairing (exhaustive; opensfm_lund sequential with 3 neighbours), then `colmap mapper` "
-                "with default options (camera model SIMPLE_RADIAL, focal from EXIF or 1.2 x max side). strecha: camera "
+                "with default options except a minimum model size of 3 images (camera model SIMPLE_RADIAL, focal from "
+                "EXIF or 1.2 x max side); the largest model is reported. strecha: camera "
                 "centre error in metres after a similarity alignment (Umeyama) of the registered images to the ground "
                 "truth.\n\n"
              << "| collection | method | images | registered | 3D points | track length | reproj. err (px) | "
                 "centre err mean / median (m) | time (s) |\n|---|---|---|---|---|---|---|---|---|\n";
       for (const auto& c : collections) {
+        if (!o.collections.empty() &&
+            std::find(o.collections.begin(), o.collections.end(), c.name) == o.collections.end()) {
+          continue;
+        }
         for (const bool superncn : {true, false}) {
           const std::string dir = o.work_dir + "/reconstruction/" + SafeName(c.name) + (superncn ? "_superncn" : "_sift");
-          const ReconstructionResult r =
-              superncn ? ReconstructWithSuperNCN(c, dir, ro) : ReconstructWithColmapSift(c, dir, ro);
+          ReconstructionResult r;
+          try {
+            r = superncn ? ReconstructWithSuperNCN(c, dir, ro) : ReconstructWithColmapSift(c, dir, ro);
+          } catch (const std::exception& e) {  // one broken collection must not cost the rest of the report
+            r.collection = c.name;
+            r.method = superncn ? "superncn" : "colmap_sift";
+            r.error = std::string(e.what()).substr(0, std::string(e.what()).find('\n'));
+          }
           report << "| " << c.name << " | " << r.method << " | " << r.num_images << " | "
                  << (r.ok ? std::to_string(r.registered) : "0 (" + r.error + ")") << " | " << r.points << " | "
                  << Fmt("%.2f", r.track_length) << " | " << Fmt("%.2f", r.reprojection_error) << " | "
@@ -454,14 +476,13 @@ int Run(int argc, char** argv) {
                  << " | " << Fmt("%.0f", r.seconds) << " |\n";
           std::cerr << "reconstruction " << c.name << " " << r.method << ": " << r.registered << "/" << r.num_images
                     << " in " << Fmt("%.0f", r.seconds) << " s\n";
+          write_report("(evaluation in progress)\n");
         }
       }
       report << "\n";
     }
     report << "Total evaluation time: " << Fmt("%.0f", SecondsSince(t_total)) << " s.\n";
-    std::ofstream out(o.output_dir + "/REPORT.md");
-    out << report.str();
-    if (!out) throw std::runtime_error(o.output_dir + "/REPORT.md: cannot write");
+    write_report("");
     std::cout << "wrote " << o.output_dir << "/REPORT.md\n";
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
@@ -26,6 +27,7 @@ void MapAndScore(const CollectionSpec& spec, const std::string& db_path, const s
   const ColmapRunner colmap;
   MapperOptions mapper = MapperOptions::ForIntrinsics(false);
   mapper.num_threads = o.num_threads;
+  mapper.min_model_size = 3;  // partial models count (COLMAP's default 10 would drop a 9-image model of 10)
   try {
     const ReconstructionSummary s = colmap.Map(db_path, spec.image_path, sparse_dir, mapper);
     r->ok = true;
@@ -46,8 +48,9 @@ void MapAndScore(const CollectionSpec& spec, const std::string& db_path, const s
       }
     }
   } catch (const std::exception& e) {
-    r->error = e.what();
-    r->error = r->error.substr(0, r->error.find('\n'));
+    // The table gets a short reason; the full COLMAP message goes to the log.
+    r->error = r->ok ? "model export failed" : "mapper built no model";
+    std::cerr << spec.name << ": " << e.what() << "\n";
   }
 }
 
