@@ -12,6 +12,7 @@
 #include <random>
 #include <sstream>
 
+#include "bench/data_lines.h"
 #include "colmap_plugin/image_reader.h"
 #include "training/augment.h"
 
@@ -96,20 +97,13 @@ std::vector<HomographyPair> MakeWebcamDayNightPairs(const std::string& folder, c
 
 std::vector<HomographyPair> MakeConditionPairs(const std::string& folder, const std::string& conditions_file,
                                                const HomographyPairsOptions& o) {
-  std::ifstream in(conditions_file);
-  if (!in) throw std::runtime_error(conditions_file + ": cannot open");
   std::vector<std::pair<std::string, cv::Mat>> day, night;
-  std::string line;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream ss(line);
+  ForEachDataLine(conditions_file, [&](std::istringstream& ss, const std::string& where) {
     std::string name, condition;
-    if (!(ss >> name >> condition)) throw std::runtime_error(conditions_file + ":" + std::to_string(line_no) + ": expected `name condition`");
+    if (!(ss >> name >> condition)) throw std::runtime_error(where + ": expected `name condition`");
     if (condition == "day") day.emplace_back(name, LoadGray((fs::path(folder) / name).string(), o.max_image_size));
     if (condition == "night") night.emplace_back(name, LoadGray((fs::path(folder) / name).string(), o.max_image_size));
-  }
+  });
   if (day.empty() || night.empty()) throw std::runtime_error(conditions_file + ": needs day and night images");
   return DrawPairs(day, night, folder, o);
 }

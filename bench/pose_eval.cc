@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "bench/data_lines.h"
 #include "colmap_plugin/image_reader.h"
 
 namespace superncn {
@@ -136,17 +137,10 @@ std::vector<PosePair> LoadMiddleburyPairs(const std::string& dir, const std::str
 
 std::vector<PosePair> LoadSuperGluePairs(const std::string& pairs_file, const std::string& image_dir,
                                          const std::string& set_name) {
-  std::ifstream in = OpenOrThrow(pairs_file);
   std::vector<PosePair> pairs;
-  std::string line;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream ss(line);
+  ForEachDataLine(pairs_file, [&](std::istringstream& ss, const std::string& where) {
     std::string n0, n1;
     ss >> n0 >> n1;
-    const std::string where = pairs_file + ":" + std::to_string(line_no);
     const auto v = ReadNumbers(ss, 2 + 9 + 9 + 16, where);
     if (v[0] != 0 || v[1] != 0) throw std::runtime_error(where + ": rotated images (rot0/rot1 != 0) are not supported");
     PosePair p;
@@ -160,24 +154,17 @@ std::vector<PosePair> LoadSuperGluePairs(const std::string& pairs_file, const st
       p.t[r] = v[20 + 4 * r + 3];
     }
     pairs.push_back(p);
-  }
+  });
   if (pairs.empty()) throw std::runtime_error(pairs_file + ": no pairs");
   return pairs;
 }
 
 std::vector<PosePair> LoadColmapPosePairs(const std::string& poses_file, const std::string& image_dir,
                                           const std::string& set_name) {
-  std::ifstream in = OpenOrThrow(poses_file);
   std::vector<WorldToCamera> cams;
-  std::string line;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream ss(line);
+  ForEachDataLine(poses_file, [&](std::istringstream& ss, const std::string& where) {
     std::string name, model;
     ss >> name >> model;
-    const std::string where = poses_file + ":" + std::to_string(line_no);
     if (model != "SIMPLE_RADIAL") throw std::runtime_error(where + ": only SIMPLE_RADIAL cameras are supported");
     const auto v = ReadNumbers(ss, 13, where);  // W H f cx cy k qw qx qy qz tx ty tz
     WorldToCamera c;
@@ -191,7 +178,7 @@ std::vector<PosePair> LoadColmapPosePairs(const std::string& poses_file, const s
                       2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y));
     c.t = cv::Vec3d(v[10], v[11], v[12]);
     cams.push_back(c);
-  }
+  });
   std::vector<PosePair> pairs;
   for (size_t i = 0; i < cams.size(); ++i) {
     for (size_t j = i + 1; j < cams.size(); ++j) pairs.push_back(Relative(set_name, cams[i], cams[j]));

@@ -54,6 +54,19 @@ void MapAndScore(const CollectionSpec& spec, const std::string& db_path, const s
   }
 }
 
+// A fresh result and an emptied work folder for one pipeline run.
+ReconstructionResult StartRun(const CollectionSpec& spec, const std::string& method, const std::string& work_dir,
+                              const ReconstructionEvalOptions& o) {
+  o.Check();
+  ReconstructionResult r;
+  r.collection = spec.name;
+  r.method = method;
+  r.num_images = static_cast<int>(ListImageNames(spec.image_path).size());
+  fs::remove_all(work_dir);
+  fs::create_directories(work_dir);
+  return r;
+}
+
 }  // namespace
 
 bool ReconstructionEvalOptions::Check() const {
@@ -64,13 +77,7 @@ bool ReconstructionEvalOptions::Check() const {
 
 ReconstructionResult ReconstructWithSuperNCN(const CollectionSpec& spec, const std::string& work_dir,
                                              const ReconstructionEvalOptions& o) {
-  o.Check();
-  ReconstructionResult r;
-  r.collection = spec.name;
-  r.method = "superncn";
-  r.num_images = static_cast<int>(ListImageNames(spec.image_path).size());
-  fs::remove_all(work_dir);
-  fs::create_directories(work_dir);
+  ReconstructionResult r = StartRun(spec, "superncn", work_dir, o);
   const auto t0 = Clock::now();
   MatchPipelineOptions m;
   m.database_path = work_dir + "/database.db";
@@ -89,13 +96,7 @@ ReconstructionResult ReconstructWithSuperNCN(const CollectionSpec& spec, const s
 
 ReconstructionResult ReconstructWithColmapSift(const CollectionSpec& spec, const std::string& work_dir,
                                                const ReconstructionEvalOptions& o) {
-  o.Check();
-  ReconstructionResult r;
-  r.collection = spec.name;
-  r.method = "colmap_sift";
-  r.num_images = static_cast<int>(ListImageNames(spec.image_path).size());
-  fs::remove_all(work_dir);
-  fs::create_directories(work_dir);
+  ReconstructionResult r = StartRun(spec, "colmap_sift", work_dir, o);
   const auto t0 = Clock::now();
   const ColmapRunner colmap;
   const std::string db_path = work_dir + "/database.db";

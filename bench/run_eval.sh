@@ -3,7 +3,7 @@
 # its ablations and the baselines -> bench/results/<date>/REPORT.md with PNG plots and per-pair CSVs.
 # Usage: bench/run_eval.sh [OUTPUT_DIR] [extra superncn_eval flags, e.g. --protocols pose]
 # Needs ../shared/data (or SUPERNCN_SHARED_DATA_DIR) and a build (made with scripts/build.sh when missing).
-# About 45 minutes on 2 cores.
+# About 32 minutes on 2 cores.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${SUPERNCN_BUILD_DIR:-$root/build}
