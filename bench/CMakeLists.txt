@@ -12,3 +12,4 @@ superncn_add_test(FOLDER bench NAME classical_features_test SRCS classical_featu
 superncn_add_test(FOLDER bench NAME homography_eval_test SRCS homography_eval_test.cc LINK superncn_bench)
 superncn_add_test(FOLDER bench NAME pose_eval_test SRCS pose_eval_test.cc LINK superncn_bench superncn_test_support)
 superncn_add_test(FOLDER bench NAME reconstruction_eval_test SRCS reconstruction_eval_test.cc LINK superncn_bench superncn_test_support)
+superncn_add_test(FOLDER bench NAME plot_test SRCS plot_test.cc LINK superncn_bench superncn_test_support)

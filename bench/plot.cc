@@ -16,9 +16,10 @@ void WritePlot(const std::string& path, const std::vector<PlotPanel>& panels) {
                                 {0, 140, 160}, {90, 90, 90},  {0, 110, 255}, {140, 90, 0}};
   size_t num_series = 0;
   for (const auto& p : panels) num_series = std::max(num_series, p.series.size());
-  const int legend_rows = static_cast<int>((num_series + 3) / 4);
-  cv::Mat img(panel_h + legend_h * legend_rows + 10, panel_w * static_cast<int>(panels.size()), CV_8UC3,
-              cv::Scalar(255, 255, 255));
+  const int width = panel_w * static_cast<int>(panels.size()), legend_w = 260;
+  const int per_row = std::max(1, width / legend_w);  // legend entries that fit side by side
+  const int legend_rows = static_cast<int>((num_series + per_row - 1) / per_row);
+  cv::Mat img(panel_h + legend_h * legend_rows + 10, width, CV_8UC3, cv::Scalar(255, 255, 255));
   const auto font = cv::FONT_HERSHEY_SIMPLEX;
   for (size_t k = 0; k < panels.size(); ++k) {
     const PlotPanel& p = panels[k];
@@ -63,7 +64,7 @@ void WritePlot(const std::string& path, const std::vector<PlotPanel>& panels) {
   }
   const PlotPanel& first = panels.front();
   for (size_t s = 0; s < first.series.size(); ++s) {
-    const cv::Point at(20 + static_cast<int>(s % 4) * 260, panel_h + 15 + legend_h * static_cast<int>(s / 4));
+    const cv::Point at(20 + static_cast<int>(s % per_row) * legend_w, panel_h + 15 + legend_h * static_cast<int>(s / per_row));
     cv::line(img, at, at + cv::Point(30, 0), colours[s % 8], 3);
     cv::putText(img, first.series[s].label, at + cv::Point(38, 5), font, 0.5, colours[s % 8], 1, cv::LINE_AA);
   }
