@@ -159,7 +159,7 @@ double MeanCornerError(const cv::Matx33d& H_gt, const cv::Mat& H_est, const cv::
   if (H_est.empty()) return std::numeric_limits<double>::infinity();
   const cv::Matx33d He(H_est);
   double total = 0;
-  for (const cv::Vec3d c : {cv::Vec3d(0, 0, 1), cv::Vec3d(size.width - 1, 0, 1),
+  for (const cv::Vec3d& c : {cv::Vec3d(0, 0, 1), cv::Vec3d(size.width - 1, 0, 1),
                             cv::Vec3d(size.width - 1, size.height - 1, 1), cv::Vec3d(0, size.height - 1, 1)}) {
     const cv::Vec3d g = H_gt * c, e = He * c;
     total += std::hypot(g[0] / g[2] - e[0] / e[2], g[1] / g[2] - e[1] / e[2]);

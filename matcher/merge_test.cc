@@ -42,7 +42,10 @@ TEST(Merge, RecoversAKnownShiftWithinMatchedCells) {
     for (int q = 0; q < 4; ++q) {
       std::vector<float> d(dim);
       float norm = 0;
-      for (float& v : d) norm += (v = n(rng)) * v;
+      for (float& v : d) {
+        v = n(rng);
+        norm += v * v;
+      }
       for (float& v : d) v /= std::sqrt(norm);
       const int r = cell / cells_w, c = cell % cells_w;
       a.by_cell[cell].push_back(a.size());
