@@ -135,10 +135,16 @@ class ColmapSiftMethod : public EvalMethod {
     const Database db = Database::Open(db_path, Database::Mode::kReadOnly);
     std::map<std::string, image_t> id_of_file;
     for (const auto& image : db.ReadAllImages()) id_of_file[image.name] = image.image_id;
+    std::map<image_t, Keypoints> keypoints;  // each image's keypoints read once, not once per pair
+    auto keypoints_of = [&](image_t id) -> const Keypoints& {
+      auto it = keypoints.find(id);
+      return it != keypoints.end() ? it->second : keypoints.emplace(id, db.ReadKeypoints(id)).first->second;
+    };
     matches_.clear();
     for (const auto& [a, b] : pairs) {
       const image_t ia = id_of_file.at(file_of_key.at(a->key)), ib = id_of_file.at(file_of_key.at(b->key));
-      const Keypoints ka = db.ReadKeypoints(ia), kb = db.ReadKeypoints(ib);
+      const Keypoints& ka = keypoints_of(ia);
+      const Keypoints& kb = keypoints_of(ib);
       auto& [pa, pb] = matches_[{a->key, b->key}];
       for (const FeatureMatch& m : db.ReadMatches(ia, ib)) {
         pa.emplace_back(ka.data[m.idx1 * ka.cols], ka.data[m.idx1 * ka.cols + 1]);

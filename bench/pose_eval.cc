@@ -73,24 +73,26 @@ std::vector<cv::Point2d> Normalise(const std::vector<cv::Point2d>& pts, const Po
   return out;
 }
 
-}  // namespace
+// One strecha camera: 26 numbers, K; 3 zeros; R (camera-to-world: its columns are the camera axes in the world); C.
+struct StrechaCamera {
+  std::string name;
+  cv::Matx33d K, camera_to_world;
+  cv::Vec3d centre;
+};
 
-std::vector<PosePair> LoadStrechaPairs(const std::string& scene_dir, const std::string& set_name) {
-  std::vector<WorldToCamera> cams;
+std::vector<StrechaCamera> ReadStrechaCameras(const std::string& scene_dir) {
+  std::vector<StrechaCamera> cams;
   for (const auto& name : ListImageNames((fs::path(scene_dir) / "images").string())) {
     const std::string cam_path = (fs::path(scene_dir) / "gt_dense_cameras" / (name + ".camera")).string();
     std::ifstream in = OpenOrThrow(cam_path);
     const auto v = ReadNumbers(in, 26, cam_path);
-    WorldToCamera c;
-    c.view.path = (fs::path(scene_dir) / "images" / name).string();
-    c.view.K = Mat33(v, 0);
-    const cv::Matx33d camera_to_world = Mat33(v, 12);  // strecha's R: columns are the camera axes in the world
-    const cv::Vec3d centre(v[21], v[22], v[23]);
-    c.R = camera_to_world.t();
-    c.t = -(c.R * centre);
-    cams.push_back(c);
+    cams.push_back({name, Mat33(v, 0), Mat33(v, 12), cv::Vec3d(v[21], v[22], v[23])});
   }
-  if (cams.size() < 2) throw std::runtime_error(scene_dir + ": fewer than 2 images with cameras");
+  return cams;
+}
+
+// Every unordered pair (i < j) of the cameras.
+std::vector<PosePair> AllPairs(const std::string& set_name, const std::vector<WorldToCamera>& cams) {
   std::vector<PosePair> pairs;
   for (size_t i = 0; i < cams.size(); ++i) {
     for (size_t j = i + 1; j < cams.size(); ++j) pairs.push_back(Relative(set_name, cams[i], cams[j]));
@@ -98,14 +100,25 @@ std::vector<PosePair> LoadStrechaPairs(const std::string& scene_dir, const std::
   return pairs;
 }
 
+}  // namespace
+
+std::vector<PosePair> LoadStrechaPairs(const std::string& scene_dir, const std::string& set_name) {
+  std::vector<WorldToCamera> cams;
+  for (const StrechaCamera& s : ReadStrechaCameras(scene_dir)) {
+    WorldToCamera c;
+    c.view.path = (fs::path(scene_dir) / "images" / s.name).string();
+    c.view.K = s.K;
+    c.R = s.camera_to_world.t();
+    c.t = -(c.R * s.centre);
+    cams.push_back(c);
+  }
+  if (cams.size() < 2) throw std::runtime_error(scene_dir + ": fewer than 2 images with cameras");
+  return AllPairs(set_name, cams);
+}
+
 std::map<std::string, cv::Vec3d> LoadStrechaCentres(const std::string& scene_dir) {
   std::map<std::string, cv::Vec3d> centres;
-  for (const auto& name : ListImageNames((fs::path(scene_dir) / "images").string())) {
-    const std::string cam_path = (fs::path(scene_dir) / "gt_dense_cameras" / (name + ".camera")).string();
-    std::ifstream in = OpenOrThrow(cam_path);
-    const auto v = ReadNumbers(in, 26, cam_path);
-    centres[name] = cv::Vec3d(v[21], v[22], v[23]);
-  }
+  for (const StrechaCamera& s : ReadStrechaCameras(scene_dir)) centres[s.name] = s.centre;
   return centres;
 }
 
@@ -179,12 +192,8 @@ std::vector<PosePair> LoadColmapPosePairs(const std::string& poses_file, const s
     c.t = cv::Vec3d(v[10], v[11], v[12]);
     cams.push_back(c);
   });
-  std::vector<PosePair> pairs;
-  for (size_t i = 0; i < cams.size(); ++i) {
-    for (size_t j = i + 1; j < cams.size(); ++j) pairs.push_back(Relative(set_name, cams[i], cams[j]));
-  }
-  if (pairs.empty()) throw std::runtime_error(poses_file + ": fewer than 2 images");
-  return pairs;
+  if (cams.size() < 2) throw std::runtime_error(poses_file + ": fewer than 2 images");
+  return AllPairs(set_name, cams);
 }
 
 void RelativePoseErrors(const cv::Matx33d& R_gt, const cv::Vec3d& t_gt, const cv::Matx33d& R_est,
