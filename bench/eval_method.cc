@@ -67,6 +67,10 @@ class ClassicalEvalMethod : public CachingMethod<ClassicalFeatures> {
     times_.matching += SecondsSince(t0);
     ++times_.pairs;
   }
+  bool ImageKeypoints(const EvalView& view, std::vector<cv::Point2f>* keypoints) override {
+    for (const auto& k : FeaturesOf(view).keypoints) keypoints->push_back(k.pt + cv::Point2f(0.5f, 0.5f));
+    return true;
+  }
 
  private:
   ClassicalFeatures Compute(const cv::Mat& gray) override { return DetectClassical(gray, options_); }
@@ -90,6 +94,11 @@ class SuperNCNMethod : public CachingMethod<ExtractedFeatures> {
     }
     times_.matching += SecondsSince(t0);
     ++times_.pairs;
+  }
+  bool ImageKeypoints(const EvalView& view, std::vector<cv::Point2f>* keypoints) override {
+    const ExtractedFeatures& f = FeaturesOf(view);
+    for (int i = 0; i < f.num_keypoints(); ++i) keypoints->emplace_back(f.keypoints[2 * i], f.keypoints[2 * i + 1]);
+    return true;
   }
 
  private:

@@ -37,6 +37,8 @@ class EvalMethod {
   virtual void Prepare(const std::string& set_id, const std::vector<ViewPair>& pairs) {}
   virtual void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa,
                      std::vector<cv::Point2f>* pb) = 0;
+  // The image's keypoints (COLMAP's convention), for repeatability; false when the method has no per-image keypoints.
+  virtual bool ImageKeypoints(const EvalView& view, std::vector<cv::Point2f>* keypoints) { return false; }
   const MethodTimes& times() const { return times_; }
 
  protected:

@@ -135,8 +135,8 @@ std::vector<HomographyPair> MakeEvdPairs(const std::string& folder, const Homogr
   return pairs;
 }
 
-std::vector<HomographyPair> MakeSyntheticNightPairs(const std::vector<std::string>& photo_paths,
-                                                    const HomographyPairsOptions& o) {
+std::vector<HomographyPair> MakePhotoWarpPairs(const std::vector<std::string>& photo_paths,
+                                               const HomographyPairsOptions& o, bool with_night) {
   std::mt19937 rng(o.seed);
   std::vector<HomographyPair> pairs;
   for (const auto& path : photo_paths) {
@@ -145,7 +145,7 @@ std::vector<HomographyPair> MakeSyntheticNightPairs(const std::vector<std::strin
     const double s = std::min(1.0, static_cast<double>(o.max_image_size) / std::max(bgr.cols, bgr.rows));
     if (s < 1.0) cv::resize(bgr, bgr, cv::Size(), s, s, cv::INTER_AREA);
     cv::Mat night = bgr.clone();
-    ApplySyntheticDomain(&night, Domain::kNight, &rng);
+    if (with_night) ApplySyntheticDomain(&night, Domain::kNight, &rng);
     cv::Mat a, b0;
     cv::cvtColor(bgr, a, cv::COLOR_BGR2GRAY);
     cv::cvtColor(night, b0, cv::COLOR_BGR2GRAY);
@@ -167,6 +167,30 @@ double MeanCornerError(const cv::Matx33d& H_gt, const cv::Mat& H_est, const cv::
   return total / 4;
 }
 
+double Repeatability(const std::vector<cv::Point2f>& ka, const std::vector<cv::Point2f>& kb, const cv::Matx33d& H,
+                     const cv::Size& size_a, const cv::Size& size_b, double threshold) {
+  // Keypoints of `from` mapped by M that land inside `to_size`, and how many have a keypoint of `to` within threshold.
+  auto count = [threshold](const std::vector<cv::Point2f>& from, const std::vector<cv::Point2f>& to,
+                           const cv::Matx33d& M, const cv::Size& to_size, int* inside, int* repeated) {
+    for (const auto& p : from) {
+      const cv::Vec3d q = M * cv::Vec3d(p.x, p.y, 1);
+      const double x = q[0] / q[2], y = q[1] / q[2];
+      if (!(x >= 0 && y >= 0 && x <= to_size.width - 1 && y <= to_size.height - 1)) continue;
+      ++*inside;
+      for (const auto& o : to) {
+        if (std::hypot(o.x - x, o.y - y) <= threshold) {
+          ++*repeated;
+          break;
+        }
+      }
+    }
+  };
+  int inside = 0, repeated = 0;
+  count(ka, kb, H, size_b, &inside, &repeated);
+  count(kb, ka, H.inv(), size_a, &inside, &repeated);
+  return inside > 0 ? static_cast<double>(repeated) / inside : 0.0;
+}
+
 HomographyMetrics EvaluateHomography(const std::string& set_id, const std::vector<HomographyPair>& pairs,
                                      EvalMethod* method, std::vector<HomographyPairResult>* per_pair) {
   std::vector<ViewPair> views;
@@ -176,12 +200,21 @@ HomographyMetrics EvaluateHomography(const std::string& set_id, const std::vecto
   m.num_pairs = static_cast<int>(pairs.size());
   const std::vector<int> thresholds = {3, 4, 5, 6, 7, 8, 9, 10};
   for (int t : thresholds) m.precision[t] = 0;
-  double seconds = 0;
+  double seconds = 0, repeatability = 0;
+  bool has_keypoints = true;
   for (const auto& p : pairs) {
     std::vector<cv::Point2f> pa, pb;
     const auto t0 = std::chrono::steady_clock::now();
     method->Match(p.a, p.b, &pa, &pb);
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::vector<cv::Point2f> ka, kb;  // cached by Match: not timed twice
+    has_keypoints = has_keypoints && method->ImageKeypoints(p.a, &ka) && method->ImageKeypoints(p.b, &kb);
+    if (has_keypoints) {
+      for (auto* pts : {&ka, &kb}) {
+        for (auto& q : *pts) q -= cv::Point2f(0.5f, 0.5f);  // COLMAP convention -> the frame of H
+      }
+      repeatability += Repeatability(ka, kb, p.H, p.a.gray.size(), p.b.gray.size(), 3.0);
+    }
     // COLMAP convention -> pixel centres at integers (the frame of H).
     for (auto* pts : {&pa, &pb}) {
       for (auto& q : *pts) q -= cv::Point2f(0.5f, 0.5f);
@@ -216,6 +249,7 @@ HomographyMetrics EvaluateHomography(const std::string& set_id, const std::vecto
     for (auto& [t, v] : m.precision) v /= m.num_pairs;
     m.mean_matches /= m.num_pairs;
     m.seconds_per_pair = seconds / m.num_pairs;
+    if (has_keypoints) m.repeatability_3 = repeatability / m.num_pairs;
   }
   return m;
 }

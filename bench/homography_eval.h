@@ -45,9 +45,9 @@ std::vector<HomographyPair> MakeConditionPairs(const std::string& folder, const 
                                                const HomographyPairsOptions& options);
 // EVD layout: 1/<name>, 2/<name>, h/<stem>.txt with x2 ~ H x1 (original pixels); H is rescaled to the resized images.
 std::vector<HomographyPair> MakeEvdPairs(const std::string& folder, const HomographyPairsOptions& options);
-// Each listed photo against its own warp with a synthetic night condition.
-std::vector<HomographyPair> MakeSyntheticNightPairs(const std::vector<std::string>& photo_paths,
-                                                    const HomographyPairsOptions& options);
+// Each listed photo against its own seeded warp; with_night also gives the warp a synthetic night condition.
+std::vector<HomographyPair> MakePhotoWarpPairs(const std::vector<std::string>& photo_paths,
+                                               const HomographyPairsOptions& options, bool with_night);
 
 struct HomographyMetrics {
   int num_pairs = 0;
@@ -55,7 +55,15 @@ struct HomographyMetrics {
   std::map<int, double> precision;                          // t -> mean over pairs of the share of matches within t px
   double mean_matches = 0;
   double seconds_per_pair = 0;
+  // SuperPoint's repeatability at 3 px, mean over pairs: the share of keypoints (of A warped into B and of B warped
+  // back into A, those that land inside the other image) with a keypoint of the other image within 3 px; -1 when the
+  // method has no per-image keypoints.
+  double repeatability_3 = -1;
 };
+
+// Repeatability at `threshold` px of two keypoint sets (pixel centres at integers) under H (A -> B); see above.
+double Repeatability(const std::vector<cv::Point2f>& ka, const std::vector<cv::Point2f>& kb, const cv::Matx33d& H,
+                     const cv::Size& size_a, const cv::Size& size_b, double threshold);
 
 // Mean distance of the image corners mapped by H_est and H_gt (infinity when H_est is empty).
 double MeanCornerError(const cv::Matx33d& H_gt, const cv::Mat& H_est, const cv::Size& size);

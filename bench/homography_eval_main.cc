@@ -1,6 +1,6 @@
 // superncn_homography_eval: the cross-condition homography protocol for SuperNCN and the classical baselines.
-// --set webcam:<folder> (day-vs-night pairs of a static camera) or --set photos:<list file> (photos vs. their own
-// synthetic-night warp). Prints a markdown table.
+// --set webcam:<folder> (day-vs-night pairs of a static camera), --set photos:<list file> (photos vs. their own
+// synthetic-night warp) or --set photos_warp:<list file> (photos vs. their own warp). Prints a markdown table.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <fstream>
@@ -23,7 +23,7 @@ int Run(int argc, char** argv) {
   float keypoint_threshold = SuperNCNMatcherOptions{}.keypoint_threshold;
   float min_cell_score = SuperNCNMatcherOptions{}.min_cell_score;
   CLI::App app{"Cross-condition homography benchmark."};
-  app.add_option("--set", sets, "webcam:<folder> | photos:<image list file>")->required();
+  app.add_option("--set", sets, "webcam:<folder> | photos:<image list> (vs own warp + synthetic night) | photos_warp:<image list> (vs own warp)")->required();
   app.add_option("--methods", methods)->capture_default_str();
   app.add_option("--weights", weights_list, "SuperNCN checkpoints (each evaluated; default: the installed model)");
   app.add_option("--max_image_size", pairs_options.max_image_size)->capture_default_str();
@@ -34,23 +34,25 @@ int Run(int argc, char** argv) {
   app.add_option("--min_cell_score", min_cell_score)->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   if (weights_list.empty()) weights_list.push_back(DefaultWeightsPath());
-  std::printf("| set | method | pairs | H err<3px | <5px | <10px | MMA@3 | MMA@5 | MMA@10 | matches | s/pair |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| set | method | pairs | H err<3px | <5px | <10px | MMA@3 | MMA@5 | MMA@10 | matches | rep@3 | s/pair |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& set : sets) {
     std::vector<HomographyPair> pairs;
     if (set.rfind("webcam:", 0) == 0) {
       pairs = MakeWebcamDayNightPairs(set.substr(7), pairs_options);
     } else if (set.rfind("photos:", 0) == 0) {
-      pairs = MakeSyntheticNightPairs(ReadImageList(set.substr(7)), pairs_options);
+      pairs = MakePhotoWarpPairs(ReadImageList(set.substr(7)), pairs_options, /*with_night=*/true);
+    } else if (set.rfind("photos_warp:", 0) == 0) {
+      pairs = MakePhotoWarpPairs(ReadImageList(set.substr(12)), pairs_options, /*with_night=*/false);
     } else {
-      std::cerr << "error: --set " << set << " is neither webcam:<folder> nor photos:<list>\n";
+      std::cerr << "error: --set " << set << " is not webcam:<folder>, photos:<list> or photos_warp:<list>\n";
       return EXIT_FAILURE;
     }
     for (const auto& method : methods) {
       auto report = [&](const std::string& label, const HomographyMetrics& m) {
-        std::printf("| %s | %s | %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.0f | %.2f |\n", set.c_str(),
+        std::printf("| %s | %s | %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.0f | %.3f | %.2f |\n", set.c_str(),
                     label.c_str(), m.num_pairs, m.success_3, m.success_5, m.success_10, m.precision.at(3),
-                    m.precision.at(5), m.precision.at(10), m.mean_matches, m.seconds_per_pair);
+                    m.precision.at(5), m.precision.at(10), m.mean_matches, m.repeatability_3, m.seconds_per_pair);
         std::fflush(stdout);
       };
       if (method.rfind("superncn", 0) == 0) {

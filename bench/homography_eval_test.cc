@@ -42,7 +42,25 @@ TEST(HomographyEval, KnownAnswers) {
   EXPECT_EQ(per_pair[0].corner_error, std::numeric_limits<double>::infinity());
   EXPECT_DOUBLE_EQ(none.success_10, 0.0);  // a failure, not dropped
   EXPECT_EQ(none.num_pairs, 1);
+  EXPECT_EQ(none.repeatability_3, -1);  // a function method has no per-image keypoints
   EXPECT_EQ(MeanCornerError(p.H, cv::Mat(), p.a.gray.size()), std::numeric_limits<double>::infinity());
+}
+
+}  // namespace
+}  // namespace superncn
+
+namespace superncn {
+namespace {
+
+TEST(Repeatability, CountsKeypointsWithAPartnerWithinThresholdOverThoseThatLandInside) {
+  const cv::Matx33d right5(1, 0, 5, 0, 1, 0, 0, 0, 1);  // B = A moved 5 px right
+  const cv::Size size(100, 100);
+  // A(10,10) -> (15,10): B has (15.5,10); A(20,20) -> (25,20): nothing near; A(97,50) -> (102,50): outside B.
+  // B(15.5,10) -> (10.5,10): A has (10,10).  Inside: 3, repeated: 2.
+  const std::vector<cv::Point2f> ka = {{10, 10}, {20, 20}, {97, 50}}, kb = {{15.5f, 10}};
+  EXPECT_NEAR(Repeatability(ka, kb, right5, size, size, 3.0), 2.0 / 3.0, 1e-9);
+  EXPECT_NEAR(Repeatability(ka, kb, right5, size, size, 0.4), 0.0, 1e-9);  // 0.5 px off: not within 0.4
+  EXPECT_EQ(Repeatability({}, {}, right5, size, size, 3.0), 0.0);
 }
 
 }  // namespace

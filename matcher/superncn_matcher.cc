@@ -76,7 +76,7 @@ std::string DefaultWeightsPath() {
   if (env && *env) return env;
   for (const std::string dir : {SUPERNCN_MODEL_DIR, SUPERNCN_SOURCE_MODEL_DIR}) {
     if (dir.empty()) continue;
-    const auto p = std::filesystem::path(dir) / "superncn_v1.pt";
+    const auto p = std::filesystem::path(dir) / kDefaultModelFile;
     if (std::filesystem::is_regular_file(p)) return p.string();
   }
   return "";
@@ -94,7 +94,7 @@ SuperNCNMatcher::SuperNCNMatcher(const SuperNCNMatcherOptions& options, const st
   if (weights_path.empty()) {
     if (!allow_untrained) {
       throw std::invalid_argument("no trained weights found (pass --weights, set SUPERNCN_WEIGHTS, or install "
-                                  "models/superncn_v1.pt); an untrained model needs --allow_untrained");
+                                  "models/" + std::string(kDefaultModelFile) + "); an untrained model needs --allow_untrained");
     }
     torch::manual_seed(0);  // a reproducible random model
     impl_->model = SuperNCNModel(ModelArchitecture{});

@@ -84,7 +84,9 @@ class SuperNCNMatcher {
   StageTimes times_;
 };
 
-// The default weights: $SUPERNCN_WEIGHTS, else models/superncn_v1.pt of the install or source tree; "" if none.
+// File name of the shipped default model (models/ of the install or source tree).
+inline constexpr const char* kDefaultModelFile = "superncn_v2.pt";
+// The default weights: $SUPERNCN_WEIGHTS, else models/<kDefaultModelFile> of the install or source tree; "" if none.
 std::string DefaultWeightsPath();
 
 }  // namespace superncn

@@ -6,13 +6,14 @@
 #include <regex>
 
 #include "colmap_plugin/subprocess.h"
+#include "matcher/superncn_matcher.h"
 #include "tests/test_support.h"
 
 namespace superncn {
 namespace {
 
 TEST(Example, ReconstructsTheSyntheticDayNightScene) {
-  ASSERT_TRUE(std::filesystem::exists(testing::SourceDir() + "/models/superncn_v1.pt"));
+  ASSERT_TRUE(std::filesystem::exists(testing::SourceDir() + "/models/" + kDefaultModelFile));
   testing::TempDir dir;
   const ProcessResult r =
       RunProcess({"bash", testing::SourceDir() + "/examples/run_example.sh", testing::BinaryDir(), dir.path()});

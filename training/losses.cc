@@ -52,24 +52,54 @@ torch::Tensor DetectorLoss(const torch::Tensor& logits, const torch::Tensor& tar
   return (ce * valid).sum() / valid.sum().clamp_min(1.0);
 }
 
-torch::Tensor DescriptorHingeLoss(const torch::Tensor& dA, const torch::Tensor& dB, const cv::Matx33d& H, int cell,
-                                  const torch::Tensor& valid_b_cells, double lambda_d) {
-  const int64_t C = dA.size(0), h = dA.size(1), w = dA.size(2);
-  // Cell centres (pixel centres at integers: cell c covers pixels c*cell .. c*cell+cell-1).
-  torch::Tensor warped = torch::empty({h * w, 2});
-  torch::Tensor centres = torch::empty({h * w, 2});
-  auto wa = warped.accessor<float, 2>();
-  auto ca = centres.accessor<float, 2>();
+namespace {
+
+// Cell-centre coordinates of an h x w grid of `cell`-pixel cells and their images under H: [h w, 2] each.
+void CellCentres(int64_t h, int64_t w, int cell, const cv::Matx33d& H, torch::Tensor* centres, torch::Tensor* warped) {
+  *centres = torch::empty({h * w, 2});
+  *warped = torch::empty({h * w, 2});
+  auto ca = centres->accessor<float, 2>();
+  auto wa = warped->accessor<float, 2>();
   for (int64_t r = 0; r < h; ++r) {
     for (int64_t c = 0; c < w; ++c) {
       const double x = c * cell + (cell - 1) / 2.0, y = r * cell + (cell - 1) / 2.0;
       const cv::Vec3d q = H * cv::Vec3d(x, y, 1);
-      wa[r * w + c][0] = static_cast<float>(q[0] / q[2]);
-      wa[r * w + c][1] = static_cast<float>(q[1] / q[2]);
       ca[r * w + c][0] = static_cast<float>(x);
       ca[r * w + c][1] = static_cast<float>(y);
+      wa[r * w + c][0] = static_cast<float>(q[0] / q[2]);
+      wa[r * w + c][1] = static_cast<float>(q[1] / q[2]);
     }
   }
+}
+
+// One direction of DescriptorNceLoss: valid cells of `from` pick among the cells of `to`; their targets (the cell
+// that contains the mapped centre) must lie inside `to` and be valid there.
+torch::Tensor CellNceDirection(const torch::Tensor& from, const torch::Tensor& to, const cv::Matx33d& H, int cell,
+                               const torch::Tensor& valid_from, const torch::Tensor& valid_to, double temperature) {
+  const int64_t C = from.size(0), h = from.size(1), w = from.size(2);
+  torch::Tensor centres, warped;
+  CellCentres(h, w, cell, H, &centres, &warped);
+  const auto col = torch::floor(warped.select(1, 0) / cell).to(torch::kLong);
+  const auto row = torch::floor(warped.select(1, 1) / cell).to(torch::kLong);
+  auto inside = (col >= 0) & (col < w) & (row >= 0) & (row < h);
+  const auto target = (row.clamp(0, h - 1) * w + col.clamp(0, w - 1));
+  inside = inside & (valid_to.reshape({h * w}).cpu().index_select(0, target) > 0.5) &
+           (valid_from.reshape({h * w}).cpu() > 0.5);
+  const auto rows = inside.nonzero().squeeze(1);
+  if (rows.numel() == 0) return torch::zeros({}, from.options());
+  const auto device = from.device();
+  const auto logits = torch::mm(from.reshape({C, h * w}).t().index_select(0, rows.to(device)), to.reshape({C, h * w})) /
+                      temperature;  // [n, h w]
+  return torch::nn::functional::cross_entropy(logits, target.index_select(0, rows).to(device));
+}
+
+}  // namespace
+
+torch::Tensor DescriptorHingeLoss(const torch::Tensor& dA, const torch::Tensor& dB, const cv::Matx33d& H, int cell,
+                                  const torch::Tensor& valid_b_cells, double lambda_d) {
+  const int64_t C = dA.size(0), h = dA.size(1), w = dA.size(2);
+  torch::Tensor centres, warped;  // pixel centres at integers: cell c covers pixels c*cell .. c*cell+cell-1
+  CellCentres(h, w, cell, H, &centres, &warped);
   const auto dist = torch::cdist(warped, centres);                       // [nA, nB]
   const auto positive = (dist <= static_cast<double>(cell)).to(torch::kFloat).to(dA.device());
   const auto dot = torch::mm(dA.reshape({C, h * w}).t(), dB.reshape({C, h * w}));  // [nA, nB]
@@ -77,6 +107,49 @@ torch::Tensor DescriptorHingeLoss(const torch::Tensor& dA, const torch::Tensor& 
   const auto loss = lambda_d * positive * torch::relu(1.0 - dot) + (1.0 - positive) * torch::relu(dot - 0.2);
   const auto valid = valid_b_cells.reshape({1, h * w});
   return (loss * valid).sum() / (valid.sum() * h * w).clamp_min(1.0);
+}
+
+torch::Tensor DescriptorNceLoss(const torch::Tensor& dA, const torch::Tensor& dB, const cv::Matx33d& H, int cell,
+                                const torch::Tensor& valid_b_cells, double temperature) {
+  CheckShape(dA, {-1, -1, -1}, "DescriptorNceLoss dA");
+  CheckShape(dB, {dA.size(0), dA.size(1), dA.size(2)}, "DescriptorNceLoss dB");
+  CheckShape(valid_b_cells, {dA.size(1), dA.size(2)}, "DescriptorNceLoss valid_b_cells");
+  if (!(temperature > 0)) throw std::invalid_argument("DescriptorNceLoss: temperature must be > 0");
+  const torch::Tensor valid_a = torch::ones_like(valid_b_cells);  // A is the unwarped image
+  return 0.5 * (CellNceDirection(dA, dB, H, cell, valid_a, valid_b_cells, temperature) +
+                CellNceDirection(dB, dA, H.inv(), cell, valid_b_cells, valid_a, temperature));
+}
+
+torch::Tensor KeypointNceLoss(const torch::Tensor& fA, const torch::Tensor& fB, const std::vector<cv::Point2f>& kps_a,
+                              const cv::Matx33d& Hab, const cv::Mat& valid_b, double temperature) {
+  CheckShape(fA, {-1, -1, -1}, "KeypointNceLoss fA");
+  CheckShape(fB, {fA.size(0), fA.size(1), fA.size(2)}, "KeypointNceLoss fB");
+  if (valid_b.type() != CV_32F) throw std::invalid_argument("KeypointNceLoss: valid_b must be CV_32F");
+  if (!(temperature > 0)) throw std::invalid_argument("KeypointNceLoss: temperature must be > 0");
+  const int W = valid_b.cols, H = valid_b.rows;
+  std::vector<float> grid_a, grid_b;
+  for (const auto& p : kps_a) {
+    const cv::Vec3d q = Hab * cv::Vec3d(p.x, p.y, 1);
+    const double x = q[0] / q[2], y = q[1] / q[2];
+    if (!(x >= 0 && y >= 0 && x <= W - 1 && y <= H - 1)) continue;
+    if (valid_b.at<float>(static_cast<int>(std::lround(y)), static_cast<int>(std::lround(x))) < 0.5f) continue;
+    // Pixel centres at integers -> grid_sample's [-1, 1] with align_corners = false.
+    grid_a.insert(grid_a.end(), {static_cast<float>((p.x + 0.5) / W * 2 - 1), static_cast<float>((p.y + 0.5) / H * 2 - 1)});
+    grid_b.insert(grid_b.end(), {static_cast<float>((x + 0.5) / W * 2 - 1), static_cast<float>((y + 0.5) / H * 2 - 1)});
+  }
+  const int64_t n = static_cast<int64_t>(grid_a.size() / 2);
+  if (n < 2) return torch::zeros({}, fA.options());
+  namespace F = torch::nn::functional;
+  auto sample = [&](const torch::Tensor& map, std::vector<float>& g) {
+    const auto grid = torch::from_blob(g.data(), {1, 1, n, 2}, torch::kFloat).clone().to(map.device());
+    const auto d = F::grid_sample(map.unsqueeze(0), grid,
+                                  F::GridSampleFuncOptions().mode(torch::kBilinear).align_corners(false));  // [1,C,1,n]
+    return F::normalize(d.view({map.size(0), n}).t(), F::NormalizeFuncOptions().dim(1));  // [n, C]
+  };
+  const auto da = sample(fA, grid_a), db = sample(fB, grid_b);
+  const auto logits = torch::mm(da, db.t()) / temperature;  // [n, n]
+  const auto target = torch::arange(n, torch::TensorOptions().dtype(torch::kLong).device(fA.device()));
+  return 0.5 * (F::cross_entropy(logits, target) + F::cross_entropy(logits.t(), target));
 }
 
 }  // namespace superncn

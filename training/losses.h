@@ -39,4 +39,19 @@ torch::Tensor DetectorLoss(const torch::Tensor& logits, const torch::Tensor& tar
 torch::Tensor DescriptorHingeLoss(const torch::Tensor& dA, const torch::Tensor& dB, const cv::Matx33d& H, int cell,
                                   const torch::Tensor& valid_b_cells, double lambda_d = 0.0);
 
+// InfoNCE over cells: each cell of A whose centre H maps inside B (and onto a valid B cell) must pick the B cell that
+// contains the mapped centre among all B cells, by softmax(dA . dB / temperature); and the same from B to A under
+// H^-1. Unlike the hinge loss it trains exactly what NC and the merge read (which cell wins), has no margins to
+// balance and no collapsed minimum. dA, dB: [C, h, w] unit descriptors of cells of `cell` pixels; valid_b_cells [h, w].
+torch::Tensor DescriptorNceLoss(const torch::Tensor& dA, const torch::Tensor& dB, const cv::Matx33d& H, int cell,
+                                const torch::Tensor& valid_b_cells, double temperature);
+
+// InfoNCE at keypoints: the maps fA, fB [C, h, w] of an image of W x H pixels are sampled bilinearly ("fixed"
+// sampling, as the matcher does) at A's keypoints and at their images under Hab, L2-normalised, and each keypoint must
+// pick its own image among all of them (both directions). Keypoints that leave B or land on invalid B pixels
+// (valid_b [H, W] CV_32F) are skipped; fewer than 2 left gives 0. This trains the merge descriptor at the pixel,
+// where the cell hinge loss only asks for +-`cell` px.
+torch::Tensor KeypointNceLoss(const torch::Tensor& fA, const torch::Tensor& fB, const std::vector<cv::Point2f>& kps_a,
+                              const cv::Matx33d& Hab, const cv::Mat& valid_b, double temperature);
+
 }  // namespace superncn

@@ -34,6 +34,8 @@ int RunTrainCommand(int argc, char** argv) {
   features->add_option("--domain_adaptation", s1.domain_adaptation, "0: the ablation without the domain classifier")->capture_default_str();
   features->add_option("--reversal_weight", s1.reversal_weight)->capture_default_str();
   features->add_option("--stem_channels", s1.stem_channels)->capture_default_str();
+  features->add_option("--descriptor_loss", s1.descriptor_loss, "nce (v2) | hinge (v1)")->capture_default_str();
+  features->add_option("--nce_temperature", s1.nce_temperature)->capture_default_str();
   features->add_option("--checkpoint_every", s1.checkpoint_every)->capture_default_str();
   features->add_option("--num_threads", s1.num_threads)->capture_default_str();
   features->add_option("--seed", s1.seed)->capture_default_str();

@@ -14,11 +14,13 @@ namespace superncn {
 namespace fs = std::filesystem;
 namespace {
 
-int ReadStep(const std::string& state_path) {
-  if (!fs::exists(state_path)) return 0;
+nlohmann::json ReadState(const std::string& state_path) {
+  if (!fs::exists(state_path)) return {{"step", 0}};
   std::ifstream in(state_path);
-  return nlohmann::json::parse(in).at("step").get<int>();
+  return nlohmann::json::parse(in);
 }
+
+int ReadStep(const std::string& state_path) { return ReadState(state_path).at("step").get<int>(); }
 
 void WriteStep(const std::string& state_path, int step, const nlohmann::json& extra) {
   nlohmann::json j = extra;
@@ -55,6 +57,10 @@ bool Stage1Options::Check() const {
   if (steps < 1 || batch_pairs < 1 || checkpoint_every < 1) throw std::invalid_argument("Stage1Options: steps, batch_pairs, checkpoint_every must be >= 1");
   if (!(learning_rate > 0)) throw std::invalid_argument("Stage1Options::learning_rate must be > 0");
   if (run_dir.empty()) throw std::invalid_argument("Stage1Options::run_dir is required");
+  if (descriptor_loss != "nce" && descriptor_loss != "hinge") {
+    throw std::invalid_argument("Stage1Options::descriptor_loss must be nce or hinge, not " + descriptor_loss);
+  }
+  if (!(nce_temperature > 0)) throw std::invalid_argument("Stage1Options::nce_temperature must be > 0");
   return true;
 }
 
@@ -80,7 +86,12 @@ void TrainStage1(const Stage1Options& o) {
   arch.features.stem_channels = o.stem_channels;
   SuperNCNModel model(arch);
   DomainClassifier classifier(256, kNumDomains);
-  int step = ReadStep(state_path);
+  const nlohmann::json state = ReadState(state_path);
+  int step = state.at("step").get<int>();
+  if (step > 0 && state.value("descriptor_loss", std::string("hinge")) != o.descriptor_loss) {
+    throw std::invalid_argument(state_path + ": the run to resume used descriptor_loss " +
+                                state.value("descriptor_loss", std::string("hinge")) + ", not " + o.descriptor_loss);
+  }
   if (step > 0) {
     LoadedModel loaded = LoadCheckpoint(model_path);
     if (loaded.model->architecture().features.stem_channels != o.stem_channels) {
@@ -133,9 +144,16 @@ void TrainStage1(const Stage1Options& o) {
     const auto fine = torch::nn::functional::normalize(out.features_8, torch::nn::functional::NormalizeFuncOptions().dim(1));
     const int P = o.batch_pairs;
     for (int i = 0; i < P; ++i) {
-      desc16 = desc16 + DescriptorHingeLoss(out.descriptors[i], out.descriptors[P + i], batch[i].H, 16,
-                                            ValidCells(batch[i].valid_b, 16).to(device));
-      desc8 = desc8 + DescriptorHingeLoss(fine[i], fine[P + i], batch[i].H, 8, ValidCells(batch[i].valid_b, 8).to(device));
+      const auto valid16 = ValidCells(batch[i].valid_b, 16).to(device);
+      if (o.descriptor_loss == "nce") {
+        desc16 = desc16 + DescriptorNceLoss(out.descriptors[i], out.descriptors[P + i], batch[i].H, 16, valid16,
+                                            o.nce_temperature);
+        desc8 = desc8 + KeypointNceLoss(out.features_8[i], out.features_8[P + i], batch[i].keypoints_a, batch[i].H,
+                                        batch[i].valid_b, o.nce_temperature);
+      } else {
+        desc16 = desc16 + DescriptorHingeLoss(out.descriptors[i], out.descriptors[P + i], batch[i].H, 16, valid16);
+        desc8 = desc8 + DescriptorHingeLoss(fine[i], fine[P + i], batch[i].H, 8, ValidCells(batch[i].valid_b, 8).to(device));
+      }
     }
     desc16 = desc16 / P;
     desc8 = desc8 / P;
@@ -172,7 +190,8 @@ void TrainStage1(const Stage1Options& o) {
       fs::rename(optim_path + ".tmp", optim_path);
       torch::save(classifier, domain_path + ".tmp");
       fs::rename(domain_path + ".tmp", domain_path);
-      WriteStep(state_path, step, {{"domain_adaptation", o.domain_adaptation}, {"stem_channels", o.stem_channels}});
+      WriteStep(state_path, step, {{"domain_adaptation", o.domain_adaptation}, {"stem_channels", o.stem_channels},
+                                   {"descriptor_loss", o.descriptor_loss}});
     }
   }
 }

@@ -28,6 +28,11 @@ struct Stage1Options {
   double reversal_weight = 0.1;
   // Weight of the 1/8 descriptor loss (the merge descriptor).
   double fine_descriptor_weight = 1.0;
+  // "nce": InfoNCE over 1/16 cells and at the teacher keypoints on the 1/8 map (v2); "hinge": SuperPoint's hinge
+  // loss over 1/16 and 1/8 cells (v1).
+  std::string descriptor_loss = "nce";
+  // Softmax temperature of the InfoNCE losses.
+  double nce_temperature = 0.1;
   // Width of the full-resolution stem.
   int stem_channels = 32;
   // Save every this many steps.

@@ -78,6 +78,45 @@ TEST(Losses, DescriptorLossPrefersCorrespondingCells) {
   EXPECT_LT(same, shuffled);
 }
 
+// One-hot (orthogonal) cell descriptors: the loss has a closed form, -log(e^(1/t) / (e^(1/t) + n - 1)).
+TEST(Losses, CellNceLossHasItsClosedFormAndFollowsTheWarp) {
+  const int h = 3, w = 4, n = h * w;
+  const auto d = torch::eye(n).view({n, h, w});  // cell k has descriptor e_k
+  const auto valid = torch::ones({h, w});
+  const double t = 0.1;
+  const double expected = -std::log(std::exp(1 / t) / (std::exp(1 / t) + n - 1));
+  EXPECT_NEAR(DescriptorNceLoss(d, d, cv::Matx33d::eye(), 16, valid, t).item<double>(), expected, 1e-4);
+  // B is A moved one cell (16 px) to the right: with that H the loss is at its minimum on the cells that stay inside;
+  // with the identity it is not.
+  const auto shifted = torch::roll(d, 1, 2);
+  const cv::Matx33d right(1, 0, 16, 0, 1, 0, 0, 0, 1);
+  auto valid_shifted = torch::ones({h, w});
+  valid_shifted.select(1, 0).zero_();  // the column that came in from outside
+  EXPECT_NEAR(DescriptorNceLoss(d, shifted, right, 16, valid_shifted, t).item<double>(), expected, 1e-4);
+  EXPECT_GT(DescriptorNceLoss(d, shifted, cv::Matx33d::eye(), 16, valid_shifted, t).item<double>(), expected + 1);
+  EXPECT_THROW(DescriptorNceLoss(d, d, cv::Matx33d::eye(), 16, valid, 0.0), std::invalid_argument);
+}
+
+TEST(Losses, KeypointNceLossIsLowestUnderTheTrueWarp) {
+  torch::manual_seed(1);
+  const int W = 64, H = 48;
+  const auto fa = torch::randn({32, H / 8, W / 8});
+  const auto fb = torch::roll(fa, 1, 2);  // B = A moved one 1/8 cell = 8 px to the right
+  const cv::Matx33d right(1, 0, 8, 0, 1, 0, 0, 0, 1);
+  const cv::Mat valid(H, W, CV_32F, cv::Scalar(1));
+  std::vector<cv::Point2f> kps;
+  for (int y = 10; y < 40; y += 9) {
+    for (int x = 10; x < 48; x += 7) kps.emplace_back(static_cast<float>(x), static_cast<float>(y));
+  }
+  const double truth = KeypointNceLoss(fa, fb, kps, right, valid, 0.1).item<double>();
+  const double wrong = KeypointNceLoss(fa, fb, kps, cv::Matx33d::eye(), valid, 0.1).item<double>();
+  EXPECT_LT(truth, wrong);
+  // Keypoints warped outside B (or onto invalid pixels) are skipped: none left gives 0.
+  const cv::Matx33d away(1, 0, 1000, 0, 1, 0, 0, 0, 1);
+  EXPECT_EQ(KeypointNceLoss(fa, fb, kps, away, valid, 0.1).item<double>(), 0.0);
+  EXPECT_EQ(KeypointNceLoss(fa, fb, kps, right, cv::Mat(H, W, CV_32F, cv::Scalar(0)), 0.1).item<double>(), 0.0);
+}
+
 // A few iterations on tiny images: the losses are finite and go down.
 TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   testing::TempDir dir;

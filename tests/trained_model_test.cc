@@ -1,0 +1,65 @@
+// The shipped model's quality (issue 4's acceptance tests): these need the trained weights and fail on a model that
+// does not match well. (The other end-to-end tests use random weights, so they test the plumbing, not the model.)
+//  - Each of the first 5 held-out validation photos against a seeded homographic warp of itself: >= 200 matches,
+//    >= 60 % of them within 3 px of the true position.
+//  - superncn_colmap_match --reconstruct --max_image_size 640 on sfm/hloc_sacre_coeur: >= 8 of 10 images
+//    registered, mean reprojection error < 2 px, mean track length > 2.5.
+#include <gtest/gtest.h>
+
+#include <regex>
+
+#include "bench/eval_method.h"
+#include "bench/homography_eval.h"
+#include "colmap_plugin/image_reader.h"
+#include "colmap_plugin/subprocess.h"
+#include "tests/test_support.h"
+
+namespace superncn {
+namespace {
+
+TEST(TrainedModel, MatchesHeldOutPhotosAgainstTheirOwnWarpWithinThreePixels) {
+  SUPERNCN_REQUIRE_SHARED_DATA(photos, "train/photos");
+  const std::string weights = DefaultWeightsPath();
+  ASSERT_FALSE(weights.empty()) << "no shipped model found";
+  // The held-out split is written by the trainer with paths relative to the repository root (../shared/data/...).
+  const std::string prefix = "../shared/data/train/photos/";
+  std::vector<std::string> paths;
+  for (const auto& line : ReadImageList(testing::SourceDir() + "/models/superncn_validation_photos.txt")) {
+    ASSERT_EQ(line.rfind(prefix, 0), 0u) << line;
+    paths.push_back(photos + "/" + line.substr(prefix.size()));
+    if (paths.size() == 5) break;
+  }
+  ASSERT_EQ(paths.size(), 5u);
+  HomographyPairsOptions pairs_options;  // 640 px, seeded homographies
+  const auto pairs = MakePhotoWarpPairs(paths, pairs_options, /*with_night=*/false);
+  SuperNCNMatcherOptions matcher;
+  matcher.max_image_size = pairs_options.max_image_size;
+  auto method = MakeSuperNCNMethod("superncn", weights, matcher, /*use_nc=*/true);
+  std::vector<HomographyPairResult> results;
+  EvaluateHomography("validation photos vs warp", pairs, method.get(), &results);
+  ASSERT_EQ(results.size(), 5u);
+  for (const auto& r : results) {
+    EXPECT_GE(r.num_matches, 200) << r.name;
+    EXPECT_GE(r.precision_3, 0.6) << r.name << ": " << r.num_matches << " matches";
+  }
+}
+
+TEST(TrainedModel, ReconstructsSacreCoeurAt640Pixels) {
+  SUPERNCN_REQUIRE_SHARED_DATA(images, "sfm/hloc_sacre_coeur/images");
+  testing::TempDir dir;
+  const ProcessResult r = RunProcess({testing::BinaryDir() + "/colmap_plugin/superncn_colmap_match", "--database_path",
+                                      dir.File("db.db"), "--image_path", images, "--output_path", dir.File("sparse"),
+                                      "--reconstruct", "--max_image_size", "640"});
+  ASSERT_EQ(r.exit_code, 0) << r.Tail(30);
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(r.output, m, std::regex(R"(registered images:\s+(\d+) / (\d+))"))) << r.Tail(30);
+  EXPECT_EQ(std::stoi(m[2]), 10);
+  EXPECT_GE(std::stoi(m[1]), 8);
+  ASSERT_TRUE(std::regex_search(r.output, m, std::regex(R"(mean track length:\s+([0-9.]+))"))) << r.Tail(30);
+  EXPECT_GT(std::stod(m[1]), 2.5);
+  ASSERT_TRUE(std::regex_search(r.output, m, std::regex(R"(mean reproj. error:\s+([0-9.]+))"))) << r.Tail(30);
+  EXPECT_LT(std::stod(m[1]), 2.0);
+}
+
+}  // namespace
+}  // namespace superncn
