@@ -209,16 +209,11 @@ HomographyMetrics EvaluateHomography(const std::string& set_id, const std::vecto
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::vector<cv::Point2f> ka, kb;  // cached by Match: not timed twice
     has_keypoints = has_keypoints && method->ImageKeypoints(p.a, &ka) && method->ImageKeypoints(p.b, &kb);
-    if (has_keypoints) {
-      for (auto* pts : {&ka, &kb}) {
-        for (auto& q : *pts) q -= cv::Point2f(0.5f, 0.5f);  // COLMAP convention -> the frame of H
-      }
-      repeatability += Repeatability(ka, kb, p.H, p.a.gray.size(), p.b.gray.size(), 3.0);
-    }
     // COLMAP convention -> pixel centres at integers (the frame of H).
-    for (auto* pts : {&pa, &pb}) {
+    for (auto* pts : {&pa, &pb, &ka, &kb}) {
       for (auto& q : *pts) q -= cv::Point2f(0.5f, 0.5f);
     }
+    if (has_keypoints) repeatability += Repeatability(ka, kb, p.H, p.a.gray.size(), p.b.gray.size(), 3.0);
     m.mean_matches += pa.size();
     HomographyPairResult result;
     result.name = p.name;

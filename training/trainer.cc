@@ -141,8 +141,12 @@ void TrainStage1(const Stage1Options& o) {
     const FeatureNetworkOutput out = model->features->forward(x);
     const auto det = DetectorLoss(out.keypoint_logits, torch::stack(targets).to(device), torch::stack(valid8).to(device));
     torch::Tensor desc16 = torch::zeros({}, x.options()), desc8 = torch::zeros({}, x.options());
-    const auto fine = torch::nn::functional::normalize(out.features_8, torch::nn::functional::NormalizeFuncOptions().dim(1));
     const int P = o.batch_pairs;
+    // The hinge variant's 1/8 descriptor: the unit-normalised encoder map (the NCE loss normalises its samples).
+    const torch::Tensor fine =
+        o.descriptor_loss == "hinge"
+            ? torch::nn::functional::normalize(out.features_8, torch::nn::functional::NormalizeFuncOptions().dim(1))
+            : torch::Tensor();
     for (int i = 0; i < P; ++i) {
       const auto valid16 = ValidCells(batch[i].valid_b, 16).to(device);
       if (o.descriptor_loss == "nce") {
