@@ -118,6 +118,9 @@ int KillWhenRowsReach(int pid, const std::string& db_path, const std::string& ta
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
       continue;
     }
+    // Wait for the writer's lock instead of failing at once: without it every read during the writer's stream of
+    // short transactions can return SQLITE_BUSY, and the first successful count comes only after the last commit.
+    sqlite3_busy_timeout(reader, 2000);
     sqlite3_stmt* stmt = nullptr;
     int n = -1;
     if (sqlite3_exec(reader, "BEGIN", nullptr, nullptr, nullptr) == SQLITE_OK &&
