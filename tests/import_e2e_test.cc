@@ -82,16 +82,11 @@ TEST(ImportKill, ASigkilledImportLeavesWholeBatchesThatColmapOpensAndARerunCompl
   auto args = ImportArgs("colmap_text", db, images, o.output_dir);
   args.insert(args.end(), {"--image_batch_size", "1", "--pair_batch_size", "1", "--skip_verification"});
 
-  // The poller has to be scheduled between two of the import's commits; on a loaded machine it can miss the whole
-  // run (the import is fast), so a missed kill is retried on a fresh database, up to 3 times.
-  int pairs_at_kill = -1;
-  for (int attempt = 0; attempt < 3 && !(pairs_at_kill >= 1 && pairs_at_kill < 45); ++attempt) {
-    std::filesystem::remove(db);
-    std::filesystem::remove(db + "-journal");
-    const pid_t pid = testing::Spawn(args);
-    pairs_at_kill = testing::KillWhenRowsReach(pid, db, "matches", 1);
-  }
-  ASSERT_GE(pairs_at_kill, 0) << "the import finished before it could be killed, 3 times";
+  // Niced, so that on a loaded machine the poller is scheduled before the import's next commit, not after it.
+  const pid_t pid = testing::Spawn(args, /*niceness=*/10);
+  const int pairs_at_kill = testing::KillWhenRowsReach(pid, db, "matches", 1);
+  ASSERT_GE(pairs_at_kill, 0) << "the import finished before it could be killed";
+  std::cerr << "killed with " << pairs_at_kill << " of 45 pairs committed\n";
   EXPECT_EQ(CountRows(db, "matches"), pairs_at_kill);  // the open batch was rolled back, the committed ones stay
   EXPECT_GE(pairs_at_kill, 1);
   EXPECT_LT(pairs_at_kill, 45);

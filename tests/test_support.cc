@@ -93,9 +93,10 @@ int CountRows(const std::string& db_path, const std::string& table) {
   return n;
 }
 
-int Spawn(const std::vector<std::string>& args) {
+int Spawn(const std::vector<std::string>& args, int niceness) {
   const pid_t pid = fork();
   if (pid == 0) {
+    if (niceness != 0 && nice(niceness) == -1) _exit(126);
     std::vector<char*> argv;
     for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);
@@ -105,47 +106,73 @@ int Spawn(const std::vector<std::string>& args) {
   return pid;
 }
 
+namespace {
+
+// Rows of `table` through an open connection, without waiting for locks: -1 when the table cannot be read now
+// (missing, or a writer holds the lock).
+int CountRowsNow(sqlite3* db, const std::string& table) {
+  sqlite3_stmt* stmt = nullptr;
+  int n = -1;
+  if (sqlite3_prepare_v2(db, ("SELECT COUNT(*) FROM " + table).c_str(), -1, &stmt, nullptr) == SQLITE_OK &&
+      sqlite3_step(stmt) == SQLITE_ROW) {
+    n = sqlite3_column_int(stmt, 0);
+  }
+  sqlite3_finalize(stmt);
+  return n;
+}
+
+}  // namespace
+
 int KillWhenRowsReach(int pid, const std::string& db_path, const std::string& table, int min_rows) {
+  // A poller that only reads between the writer's commits loses the race on a loaded machine: the writer holds the
+  // exclusive lock for most of each commit (its fsyncs), so the poller's retries keep landing in the next one and its
+  // first count came after the last commit (CI). So the gate is turned around: the poller holds a read lock nearly
+  // all the time, which the writer's commit has to wait for (with its pending lock, no new reader gets in), and
+  // releases it for a moment every kHold. Counts are taken, and the kill is sent, with the lock held, so the count is
+  // exactly what the kill leaves committed, and the writer commits about one batch per release.
+  constexpr auto kHold = std::chrono::milliseconds(5);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(300);
   sqlite3* reader = nullptr;
   int rows_at_kill = -1;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  bool ended = false;
   while (std::chrono::steady_clock::now() < deadline) {
     int status = 0;
-    if (waitpid(pid, &status, WNOHANG) == pid) return -1;
+    if (waitpid(pid, &status, WNOHANG) == pid) {
+      ended = true;
+      break;
+    }
     if (!reader && sqlite3_open_v2(db_path.c_str(), &reader, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
       sqlite3_close(reader);
       reader = nullptr;
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
       continue;
     }
-    // Wait for the writer's lock instead of failing at once: without it every read during the writer's stream of
-    // short transactions can return SQLITE_BUSY, and the first successful count comes only after the last commit.
-    sqlite3_busy_timeout(reader, 2000);
-    sqlite3_stmt* stmt = nullptr;
-    int n = -1;
-    if (sqlite3_exec(reader, "BEGIN", nullptr, nullptr, nullptr) == SQLITE_OK &&
-        sqlite3_prepare_v2(reader, ("SELECT COUNT(*) FROM " + table).c_str(), -1, &stmt, nullptr) == SQLITE_OK &&
-        sqlite3_step(stmt) == SQLITE_ROW) {
-      n = sqlite3_column_int(stmt, 0);
-    }
-    sqlite3_finalize(stmt);
+    // No busy timeout: retry at once, so the lock is back the moment the writer's commit releases it.
+    const int n = sqlite3_exec(reader, "BEGIN", nullptr, nullptr, nullptr) == SQLITE_OK ? CountRowsNow(reader, table) : -1;
     if (n < 0) {
-      // Opened before the writer created the table: a fresh connection reads the new schema.
-      sqlite3_exec(reader, "COMMIT", nullptr, nullptr, nullptr);
-      sqlite3_close(reader);
-      reader = nullptr;
+      const int error = sqlite3_errcode(reader);
+      sqlite3_exec(reader, "ROLLBACK", nullptr, nullptr, nullptr);
+      if (error != SQLITE_BUSY) {  // no table yet: a fresh connection reads the new schema
+        sqlite3_close(reader);
+        reader = nullptr;
+      }
+      // A short sleep, not a yield: on a loaded machine a waking sleeper preempts promptly, a yielder queues last.
+      std::this_thread::sleep_for(std::chrono::microseconds(50));
       continue;
     }
     if (n >= min_rows) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the writer is now blocked in its commit
       kill(pid, SIGKILL);
       rows_at_kill = n;
       break;
     }
+    std::this_thread::sleep_for(kHold);
     sqlite3_exec(reader, "COMMIT", nullptr, nullptr, nullptr);
   }
-  int status = 0;
-  waitpid(pid, &status, 0);
+  if (!ended) {
+    kill(pid, SIGKILL);
+    int status = 0;
+    waitpid(pid, &status, 0);
+  }
   if (reader) {
     sqlite3_exec(reader, "COMMIT", nullptr, nullptr, nullptr);
     sqlite3_close(reader);

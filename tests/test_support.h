@@ -36,11 +36,11 @@ void CopyImages(const std::string& src, const std::string& dest, int max_files =
 
 // Rows of a table, read with a fresh read-only connection (-1 when it cannot be read).
 int CountRows(const std::string& db_path, const std::string& table);
-// Starts argv[0] with the arguments (stdout/stderr inherited) and returns its pid.
-int Spawn(const std::vector<std::string>& args);
-// Polls `table` of the database at db_path inside short read transactions; once it has >= min_rows rows, keeps the
-// read lock (so the writer cannot commit its next batch and waits mid-transaction), SIGKILLs pid, reaps it and returns
-// the row count at the kill. Returns -1 when the process ended on its own first or 120 s passed.
+// Starts argv[0] with the arguments (stdout/stderr inherited) at the given nice level and returns its pid.
+int Spawn(const std::vector<std::string>& args, int niceness = 0);
+// Holds a read lock on the database at db_path nearly all the time (the writer's commits wait for it) and counts
+// `table` under it; once it has >= min_rows rows, SIGKILLs pid with the lock held, reaps it and returns that count
+// (exactly what the kill leaves committed). Returns -1 when the process ended on its own first or 300 s passed.
 int KillWhenRowsReach(int pid, const std::string& db_path, const std::string& table, int min_rows);
 
 }  // namespace superncn::testing
