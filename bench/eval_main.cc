@@ -374,9 +374,9 @@ int Run(int argc, char** argv) {
                 "warped by a seeded random homography from the trainer's generator (the ground truth; the static "
                 "camera itself is good to ~2 px). EVD: 15 extreme-viewpoint pairs, H rescaled to the resized images. "
                 "RANSAC homography (3 px); share of pairs with mean corner error below 3 / 5 / 10 px; MMA = share of "
-                "matches within t px of the ground truth, averaged over pairs.\n\n"
-             << "| set | method | pairs | H err<3px | <5px | <10px | MMA@3 | MMA@5 | MMA@10 | matches |\n"
-             << "|---|---|---|---|---|---|---|---|---|---|\n";
+                "matches within t px of the ground truth, averaged over pairs; rep@3 = the detector's repeatability at 3 px.\n\n"
+             << "| set | method | pairs | H err<3px | <5px | <10px | MMA@3 | MMA@5 | MMA@10 | matches | rep@3 |\n"
+             << "|---|---|---|---|---|---|---|---|---|---|---|\n";
       for (size_t s = 0; s < sets.size(); ++s) {
         PlotPanel mma{sets[s].first + ": matching precision", "threshold (px)", "MMA", {}};
         for (auto& method : methods) {
@@ -390,7 +390,8 @@ int Run(int argc, char** argv) {
           report << "| " << sets[s].first << " | " << method->name() << " | " << m.num_pairs << " | "
                  << Fmt("%.3f", m.success_3) << " | " << Fmt("%.3f", m.success_5) << " | " << Fmt("%.3f", m.success_10)
                  << " | " << Fmt("%.3f", m.precision.at(3)) << " | " << Fmt("%.3f", m.precision.at(5)) << " | "
-                 << Fmt("%.3f", m.precision.at(10)) << " | " << Fmt("%.0f", m.mean_matches) << " |\n";
+                 << Fmt("%.3f", m.precision.at(10)) << " | " << Fmt("%.0f", m.mean_matches) << " | "
+                 << Fmt("%.3f", m.repeatability_3) << " |\n";
           PlotSeries series{method->name(), {}, {}};
           for (const auto& [t, v] : m.precision) {
             series.x.push_back(t);

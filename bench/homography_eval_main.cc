@@ -22,6 +22,7 @@ int Run(int argc, char** argv) {
   bool allow_untrained = false;
   float keypoint_threshold = SuperNCNMatcherOptions{}.keypoint_threshold;
   float min_cell_score = SuperNCNMatcherOptions{}.min_cell_score;
+  float merge_max_ratio = SuperNCNMatcherOptions{}.merge_max_ratio;
   CLI::App app{"Cross-condition homography benchmark."};
   app.add_option("--set", sets, "webcam:<folder> | photos:<image list> (vs own warp + synthetic night) | photos_warp:<image list> (vs own warp)")->required();
   app.add_option("--methods", methods)->capture_default_str();
@@ -32,6 +33,7 @@ int Run(int argc, char** argv) {
   app.add_flag("--allow_untrained", allow_untrained);
   app.add_option("--keypoint_threshold", keypoint_threshold)->capture_default_str();
   app.add_option("--min_cell_score", min_cell_score)->capture_default_str();
+  app.add_option("--merge_max_ratio", merge_max_ratio)->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   if (weights_list.empty()) weights_list.push_back(DefaultWeightsPath());
   std::printf("| set | method | pairs | H err<3px | <5px | <10px | MMA@3 | MMA@5 | MMA@10 | matches | rep@3 | s/pair |\n");
@@ -63,6 +65,7 @@ int Run(int argc, char** argv) {
           o.max_image_size = pairs_options.max_image_size;
           o.keypoint_threshold = keypoint_threshold;
           o.min_cell_score = min_cell_score;
+          o.merge_max_ratio = merge_max_ratio;
           if (method == "superncn_cell_centres") o.keypoint_mode = "cell_centres";
           if (method == "superncn_coarse") o.merge_descriptor = "coarse";
           if (method == "superncn_radius0") o.neighbour_radius = 0;

@@ -24,6 +24,7 @@ int RunMatchCommand(int argc, char** argv) {
   app.add_option("--keypoint_mode", o.matcher.keypoint_mode, "keypoints | cell_centres")->capture_default_str();
   app.add_option("--merge_descriptor", o.matcher.merge_descriptor, "fine | coarse")->capture_default_str();
   app.add_option("--neighbour_radius", o.matcher.neighbour_radius, "Cells searched around a coarse match")->capture_default_str();
+  app.add_option("--merge_max_ratio", o.matcher.merge_max_ratio, "Ratio test among a keypoint's merge candidates (1: off)")->capture_default_str();
   app.add_option("--num_threads", o.matcher.num_threads, "Threads")->capture_default_str();
   app.add_option("--device", o.matcher.device, "cpu | cuda")->capture_default_str();
   app.add_option("--camera_model", o.camera.camera_model, "COLMAP camera model of new cameras")->capture_default_str();

@@ -26,6 +26,20 @@ bool FeatureNetworkOptions::Check() const {
   return true;
 }
 
+torch::Tensor SampleUnitDescriptors(const torch::Tensor& map, const std::vector<float>& xy, int W, int H) {
+  CheckShape(map, {1, -1, -1, -1}, "SampleUnitDescriptors map");
+  if (xy.size() % 2 != 0 || W < 1 || H < 1) throw std::invalid_argument("SampleUnitDescriptors: xy must be [N, 2], W, H >= 1");
+  const int64_t n = static_cast<int64_t>(xy.size() / 2);
+  if (n == 0) return torch::zeros({0, map.size(1)}, map.options());
+  auto grid = torch::from_blob(const_cast<float*>(xy.data()), {1, 1, n, 2}, torch::kFloat).clone();
+  grid.select(3, 0).add_(0.5).div_(W).mul_(2).sub_(1);
+  grid.select(3, 1).add_(0.5).div_(H).mul_(2).sub_(1);
+  namespace F = torch::nn::functional;
+  const auto d = F::grid_sample(map, grid.to(map.device()),
+                                F::GridSampleFuncOptions().mode(torch::kBilinear).align_corners(false));  // [1, C, 1, N]
+  return F::normalize(d.view({map.size(1), n}).t(), F::NormalizeFuncOptions().dim(1));  // [N, C]
+}
+
 void CheckShape(const torch::Tensor& t, const std::vector<int64_t>& sizes, const char* what) {
   bool ok = t.defined() && t.dim() == static_cast<int64_t>(sizes.size());
   for (size_t i = 0; ok && i < sizes.size(); ++i) ok = sizes[i] < 0 || t.size(i) == sizes[i];

@@ -79,6 +79,12 @@ class FeatureNetworkImpl : public torch::nn::Module {
 };
 TORCH_MODULE(FeatureNetwork);
 
+// Bilinear samples of a [1, C, h, w] map of a W x H image at network pixel positions xy ([N, 2] row-major, pixel
+// centres at integers; grid_sample with align_corners = false), L2-normalised: -> [N, C] on map's device,
+// differentiable. The one sampler of the merge descriptors, shared by the matcher and the training loss that trains
+// them, so the loss reads exactly what the merge reads.
+torch::Tensor SampleUnitDescriptors(const torch::Tensor& map, const std::vector<float>& xy, int W, int H);
+
 // Throws std::invalid_argument naming `what` unless t has `dims` dimensions and the given sizes (-1 = any).
 void CheckShape(const torch::Tensor& t, const std::vector<int64_t>& sizes, const char* what);
 

@@ -28,6 +28,25 @@ TEST(FeatureNetwork, PixelShuffleOrderMatchesTheCellLayout) {
   EXPECT_GT(prob[3][5].item<float>(), 0.99f);
 }
 
+// A 1/8 map of a 32 x 16 image: cell (row 1, col 2) covers pixels x 16..23, y 8..15, whose centre is (19.5, 11.5)
+// (pixel centres at integers); half way between two cells the sample is their mean. Unit length, differentiable.
+TEST(FeatureNetwork, SampleUnitDescriptorsReadsCellCentresAndInterpolatesBetween) {
+  auto map = torch::zeros({1, 2, 2, 4});
+  map[0][0][1][2] = 3.0;
+  map[0][1][1][3] = 4.0;
+  map.requires_grad_(true);
+  const auto d = SampleUnitDescriptors(map, {19.5f, 11.5f, 23.5f, 11.5f}, 32, 16);
+  ASSERT_EQ(d.sizes(), (std::vector<int64_t>{2, 2}));
+  EXPECT_NEAR(d[0][0].item<float>(), 1.0f, 1e-6);
+  EXPECT_NEAR(d[0][1].item<float>(), 0.0f, 1e-6);
+  EXPECT_NEAR(d[1][0].item<float>(), 0.6f, 1e-6);  // (1.5, 2) / 2.5
+  EXPECT_NEAR(d[1][1].item<float>(), 0.8f, 1e-6);
+  d.sum().backward();
+  EXPECT_TRUE(map.grad().defined());
+  EXPECT_EQ(SampleUnitDescriptors(map, {}, 32, 16).size(0), 0);
+  EXPECT_THROW(SampleUnitDescriptors(torch::zeros({2, 4}), {1, 1}, 32, 16), std::invalid_argument);
+}
+
 TEST(FeatureNetwork, RejectsBadShapes) {
   FeatureNetwork net(FeatureNetworkOptions{});
   EXPECT_THROW(net->forward(torch::rand({1, 3, 64, 64})), std::invalid_argument);

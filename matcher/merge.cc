@@ -1,12 +1,14 @@
 #include "matcher/merge.h"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace superncn {
 
 bool MergeOptions::Check() const {
   if (neighbour_radius < 0 || neighbour_radius > 3) throw std::invalid_argument("MergeOptions::neighbour_radius must be in [0, 3]");
+  if (!(max_ratio > 0 && max_ratio <= 1)) throw std::invalid_argument("MergeOptions::max_ratio must be in (0, 1]");
   return true;
 }
 
@@ -102,6 +104,15 @@ std::vector<KeypointMatch> MergeCellMatches(const std::vector<CellMatch>& cell_m
         if (sim[ii * nb + j] > sim[best_i * nb + j]) best_i = ii;
       }
       if (best_i != i || sim[i * nb + j] < options.min_similarity) continue;  // mutual nearest neighbours only
+      if (options.max_ratio < 1 && nb > 1) {
+        float second = -2;
+        for (size_t jj = 0; jj < nb; ++jj) {
+          if (jj != j) second = std::max(second, sim[i * nb + jj]);
+        }
+        // Unit descriptors: distance^2 = 2 - 2 similarity.
+        const float d1 = std::sqrt(std::max(0.0f, 2 - 2 * sim[i * nb + j])), d2 = std::sqrt(std::max(0.0f, 2 - 2 * second));
+        if (d1 >= options.max_ratio * d2) continue;
+      }
       proposals.push_back({static_cast<uint32_t>(cand_a[i]), static_cast<uint32_t>(cand_b[j]), m.score * sim[i * nb + j]});
     }
   }

@@ -36,6 +36,10 @@ struct MergeOptions {
   int neighbour_radius = 0;
   // Minimum cosine similarity of a keypoint match.
   float min_similarity = 0.0f;
+  // Lowe's ratio inside the merge: an A keypoint's best candidate in B must be closer (descriptor distance) than
+  // max_ratio x the second best; 1 keeps every mutual match. Rejects the A keypoints whose true match is not among
+  // the candidates (not detected in B, or outside the searched cells), which mutual matching alone cannot.
+  float max_ratio = 1.0f;
   bool Check() const;
 };
 

@@ -77,6 +77,47 @@ TEST(Merge, RecoversAKnownShiftWithinMatchedCells) {
   }
 }
 
+// A keypoint whose true match was not detected in B still has a mutual nearest neighbour there (the least
+// unlike candidate); the ratio test drops it and keeps the distinctive match.
+TEST(Merge, RatioTestDropsAMutualMatchWithoutADistinctiveCandidate) {
+  auto unit = [](std::vector<float> v) {
+    float n = 0;
+    for (float x : v) n += x * x;
+    for (float& x : v) x /= std::sqrt(n);
+    return v;
+  };
+  const std::vector<float> e1 = {1, 0, 0, 0}, e2 = {0, 1, 0, 0};
+  CellKeypoints a, b;
+  for (CellKeypoints* k : {&a, &b}) {
+    k->cells_h = k->cells_w = 1;
+    k->dim = 4;
+    k->by_cell.resize(1);
+  }
+  auto add = [](CellKeypoints* k, const std::vector<float>& d) {
+    k->by_cell[0].push_back(k->size());
+    k->xy.insert(k->xy.end(), {4.f * k->size(), 4});
+    k->score.push_back(1);
+    k->cell.push_back(0);
+    k->descriptors.insert(k->descriptors.end(), d.begin(), d.end());
+  };
+  add(&a, e1);
+  add(&a, e2);
+  add(&b, e1);                           // a0's true match
+  add(&b, unit({0, 0.30f, 1, 0}));       // a1's best, by a hair
+  add(&b, unit({0, 0.28f, 0, 1}));
+  const std::vector<CellMatch> cells = {{0, 0, 0, 0, 1.0f}};
+  MergeOptions mutual_only;
+  EXPECT_EQ(MergeCellMatches(cells, a, b, mutual_only).size(), 2u);
+  MergeOptions ratio;
+  ratio.max_ratio = 0.9f;
+  const auto kept = MergeCellMatches(cells, a, b, ratio);
+  ASSERT_EQ(kept.size(), 1u);
+  EXPECT_EQ(kept[0].idx_a, 0u);
+  EXPECT_EQ(kept[0].idx_b, 0u);
+  ratio.max_ratio = 0.0f;
+  EXPECT_THROW(ratio.Check(), std::invalid_argument);
+}
+
 TEST(Merge, UsesEachKeypointOncePerPair) {
   CellKeypoints a = CellCentreKeypoints(2, 2), b = CellCentreKeypoints(2, 2);
   a.dim = b.dim = 1;

@@ -25,20 +25,6 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Bilinear samples of a [1, C, h, w] map at network pixel positions xy [N, 2] of an image of W x H pixels
-// ("fixed" sampling, align_corners = false), L2-normalised: -> [N, C].
-torch::Tensor SampleDescriptors(const torch::Tensor& map, const std::vector<float>& xy, int W, int H) {
-  const int64_t n = static_cast<int64_t>(xy.size() / 2);
-  if (n == 0) return torch::zeros({0, map.size(1)});
-  auto grid = torch::from_blob(const_cast<float*>(xy.data()), {1, 1, n, 2}, torch::kFloat).clone().to(map.device());
-  grid.select(3, 0).add_(0.5).div_(W).mul_(2).sub_(1);
-  grid.select(3, 1).add_(0.5).div_(H).mul_(2).sub_(1);
-  namespace F = torch::nn::functional;
-  auto d = F::grid_sample(map, grid, F::GridSampleFuncOptions().mode(torch::kBilinear).align_corners(false));
-  d = d.view({map.size(1), n}).t();  // [N, C]
-  return F::normalize(d, F::NormalizeFuncOptions().dim(1)).contiguous().cpu();
-}
-
 }  // namespace
 
 struct ExtractedFeatures::Internal {
@@ -65,7 +51,10 @@ bool SuperNCNMatcherOptions::Check() const {
   if (merge_descriptor != "fine" && merge_descriptor != "coarse") {
     throw std::invalid_argument("SuperNCNMatcherOptions::merge_descriptor must be fine or coarse");
   }
-  MergeOptions{neighbour_radius}.Check();
+  MergeOptions merge;
+  merge.neighbour_radius = neighbour_radius;
+  merge.max_ratio = merge_max_ratio;
+  merge.Check();
   if (num_threads < 1) throw std::invalid_argument("SuperNCNMatcherOptions::num_threads must be >= 1");
   if (device != "cpu" && device != "cuda") throw std::invalid_argument("SuperNCNMatcherOptions::device must be cpu or cuda");
   return true;
@@ -145,7 +134,7 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   }
   const torch::Tensor& source = options_.merge_descriptor == "fine" && options_.keypoint_mode == "keypoints"
                                     ? net.features_8 : net.descriptors;
-  const torch::Tensor d = SampleDescriptors(source, k.xy, W, H);
+  const torch::Tensor d = SampleUnitDescriptors(source, k.xy, W, H).contiguous().cpu();
   k.dim = static_cast<int>(d.size(1));
   k.descriptors.assign(d.data_ptr<float>(), d.data_ptr<float>() + d.numel());
   times_.encoder += Seconds(t0);
@@ -175,6 +164,7 @@ MatchedKeypoints SuperNCNMatcher::Match(const ExtractedFeatures& a, const Extrac
   out.num_cell_matches = static_cast<int>(cells.size());
   MergeOptions merge;
   merge.neighbour_radius = options_.keypoint_mode == "cell_centres" ? 0 : options_.neighbour_radius;
+  merge.max_ratio = options_.merge_max_ratio;
   for (const KeypointMatch& m : MergeCellMatches(cells, a.internal->keypoints, b.internal->keypoints, merge)) {
     out.matches.emplace_back(m.idx_a, m.idx_b);
     out.scores.push_back(m.score);

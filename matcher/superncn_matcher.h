@@ -26,6 +26,9 @@ struct SuperNCNMatcherOptions {
   std::string merge_descriptor = "fine";
   // Cells around the matched cell of B searched in the merge (0: matched cell only, 1: 3x3 block).
   int neighbour_radius = 1;
+  // Lowe's ratio among a keypoint's merge candidates (1: off, mutual nearest neighbours only). 0.9 on the dev sets
+  // (v4, 480 px): MMA@3 +0.05-0.08 and more pairs within 10 px, with a third to a half of the matches.
+  float merge_max_ratio = 0.9f;
   // Threads of libtorch's kernels.
   int num_threads = 2;
   // "cpu" or "cuda" (a CUDA build of libtorch).
@@ -85,7 +88,7 @@ class SuperNCNMatcher {
 };
 
 // File name of the shipped default model (models/ of the install or source tree).
-inline constexpr const char* kDefaultModelFile = "superncn_v2.pt";
+inline constexpr const char* kDefaultModelFile = "superncn_v4.pt";
 // The default weights: $SUPERNCN_WEIGHTS, else models/<kDefaultModelFile> of the install or source tree; "" if none.
 std::string DefaultWeightsPath();
 

@@ -5,15 +5,22 @@
 # Usage: scripts/train.sh VERSION [DA=1|0] [REVERSAL_WEIGHT]   (from the repository root, after scripts/build.sh)
 #   v1: SuperPoint's hinge descriptor losses, reversal weight 0.1.
 #   v2: InfoNCE descriptor losses (1/16 cells, keypoints on the 1/8 map), reversal weight 1.0.
+#   v3: v2's 3000 steps, then 1500 more with a cosine learning-rate decay to 0.1x and (with DA) reversal weight 3.0
+#       against an adversary that takes 3 extra steps per step. A v2 run folder copied to training_runs/superncn_v3*
+#       (stage1/ only) skips the first phase, which is how v3 was trained.
+#   v4: v3's 4500 steps, then 1500 more (cosine from 2e-4 to 5e-5) with (DA) a class-balanced domain loss, reversal
+#       weight 3.0 and the 3 extra adversary steps: unbalanced, the adversary never beat predicting "day".
 # A reversal weight other than the version's is an experiment: it trains into training_runs/<name>_rev<w> and
 # ships nothing.
 set -euo pipefail
-version=${1:?usage: scripts/train.sh v1|v2 [DA=1|0] [REVERSAL_WEIGHT]}
+version=${1:?usage: scripts/train.sh v1|v2|v3|v4 [DA=1|0] [REVERSAL_WEIGHT]}
 da=${2:-1}
+second_reversal=
 case "$version" in
   v1) descriptor_loss=hinge; default_reversal=0.1 ;;
   v2) descriptor_loss=nce; default_reversal=1.0 ;;
-  *) echo "scripts/train.sh: unknown version $version (v1 or v2)" >&2; exit 2 ;;
+  v3|v4) descriptor_loss=nce; default_reversal=1.0; second_reversal=3.0 ;;
+  *) echo "scripts/train.sh: unknown version $version (v1, v2, v3 or v4)" >&2; exit 2 ;;
 esac
 reversal=${3:-$default_reversal}
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -29,11 +36,26 @@ done
 common=(--photo_dirs "$data/photos" --webcam_dirs "${webcams[@]}" --crop_width 256 --crop_height 192)
 "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps 3000 \
   --batch_pairs 2 --domain_adaptation "$da" --reversal_weight "$reversal" --descriptor_loss "$descriptor_loss" \
-  --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}"
+  --balanced_domain_loss 0 --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}"
+steps=3000
+if [ "$version" = v3 ] || [ "$version" = v4 ]; then
+  steps=4500
+  "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps $steps \
+    --batch_pairs 2 --domain_adaptation "$da" --reversal_weight "$second_reversal" --descriptor_loss "$descriptor_loss" \
+    --domain_steps 3 --lr_decay_start 3000 --lr_final_fraction 0.1 --balanced_domain_loss 0 \
+    --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}"
+fi
+if [ "$version" = v4 ]; then
+  steps=6000
+  "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps $steps \
+    --batch_pairs 2 --domain_adaptation "$da" --reversal_weight "$second_reversal" --descriptor_loss "$descriptor_loss" \
+    --domain_steps 3 --learning_rate 2e-4 --lr_decay_start 4500 --lr_final_fraction 0.25 --balanced_domain_loss 1 \
+    --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}"
+fi
 "$root/build/training/superncn_train" nc "${common[@]}" --features_checkpoint "$run/stage1/stage1.pt" \
   --run_dir "$run/nc" --output_model "$run/$name.pt" --num_pairs 400 --steps 300 --batch 8 \
   --num_threads "${SUPERNCN_TRAIN_THREADS:-2}" \
-  --notes "$version stage 1: 3000 steps x 2 pairs at 256x192, $descriptor_loss descriptor loss, reversal weight $reversal, CPU"
+  --notes "$version stage 1: $steps steps x 2 pairs at 256x192, $descriptor_loss descriptor loss, reversal weight $reversal${second_reversal:+ then $second_reversal with 3 adversary steps and a cosine lr decay from step 3000}$([ "$version" = v4 ] && echo ", from 4500 a class-balanced domain loss and a second cosine from 2e-4"), CPU"
 plot=$root/build/training/superncn_plot_log
 out=$root/models
 [ "$reversal" = "$default_reversal" ] || out=$run

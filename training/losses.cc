@@ -127,26 +127,20 @@ torch::Tensor KeypointNceLoss(const torch::Tensor& fA, const torch::Tensor& fB, 
   if (valid_b.type() != CV_32F) throw std::invalid_argument("KeypointNceLoss: valid_b must be CV_32F");
   if (!(temperature > 0)) throw std::invalid_argument("KeypointNceLoss: temperature must be > 0");
   const int W = valid_b.cols, H = valid_b.rows;
-  std::vector<float> grid_a, grid_b;
+  std::vector<float> xy_a, xy_b;
   for (const auto& p : kps_a) {
     const cv::Vec3d q = Hab * cv::Vec3d(p.x, p.y, 1);
     const double x = q[0] / q[2], y = q[1] / q[2];
     if (!(x >= 0 && y >= 0 && x <= W - 1 && y <= H - 1)) continue;
     if (valid_b.at<float>(static_cast<int>(std::lround(y)), static_cast<int>(std::lround(x))) < 0.5f) continue;
-    // Pixel centres at integers -> grid_sample's [-1, 1] with align_corners = false.
-    grid_a.insert(grid_a.end(), {static_cast<float>((p.x + 0.5) / W * 2 - 1), static_cast<float>((p.y + 0.5) / H * 2 - 1)});
-    grid_b.insert(grid_b.end(), {static_cast<float>((x + 0.5) / W * 2 - 1), static_cast<float>((y + 0.5) / H * 2 - 1)});
+    xy_a.insert(xy_a.end(), {p.x, p.y});
+    xy_b.insert(xy_b.end(), {static_cast<float>(x), static_cast<float>(y)});
   }
-  const int64_t n = static_cast<int64_t>(grid_a.size() / 2);
+  const int64_t n = static_cast<int64_t>(xy_a.size() / 2);
   if (n < 2) return torch::zeros({}, fA.options());
   namespace F = torch::nn::functional;
-  auto sample = [&](const torch::Tensor& map, std::vector<float>& g) {
-    const auto grid = torch::from_blob(g.data(), {1, 1, n, 2}, torch::kFloat).clone().to(map.device());
-    const auto d = F::grid_sample(map.unsqueeze(0), grid,
-                                  F::GridSampleFuncOptions().mode(torch::kBilinear).align_corners(false));  // [1,C,1,n]
-    return F::normalize(d.view({map.size(0), n}).t(), F::NormalizeFuncOptions().dim(1));  // [n, C]
-  };
-  const auto da = sample(fA, grid_a), db = sample(fB, grid_b);
+  // Sampled exactly as the matcher samples its merge descriptors.
+  const auto da = SampleUnitDescriptors(fA.unsqueeze(0), xy_a, W, H), db = SampleUnitDescriptors(fB.unsqueeze(0), xy_b, W, H);
   const auto logits = torch::mm(da, db.t()) / temperature;  // [n, n]
   const auto target = torch::arange(n, torch::TensorOptions().dtype(torch::kLong).device(fA.device()));
   return 0.5 * (F::cross_entropy(logits, target) + F::cross_entropy(logits.t(), target));

@@ -42,6 +42,15 @@ torch::Tensor ValidCells(const cv::Mat& valid, int cell) {
 }
 
 // DANN's schedule: 0 at the start, ~1 at the end.
+// Inverse-frequency class weights, mean 1 over the classes: [K] float.
+torch::Tensor DomainBalanceWeights(const std::vector<double>& counts) {
+  double total = 0;
+  for (double c : counts) total += c;
+  std::vector<float> w;
+  for (double c : counts) w.push_back(static_cast<float>(total / (counts.size() * c)));
+  return torch::tensor(w);
+}
+
 double ReversalRamp(double progress) { return 2.0 / (1.0 + std::exp(-10.0 * progress)) - 1.0; }
 
 std::vector<PairSample> SampleBatch(const TrainingSet& data, int n, std::mt19937* rng) {
@@ -52,6 +61,13 @@ std::vector<PairSample> SampleBatch(const TrainingSet& data, int n, std::mt19937
 
 }  // namespace
 
+double LearningRateAt(int step, int steps, double learning_rate, int decay_start, double final_fraction) {
+  if (decay_start <= 0 || step < decay_start) return learning_rate;
+  const double t = std::min(1.0, static_cast<double>(step - decay_start) / std::max(1, steps - decay_start));
+  return learning_rate * (final_fraction + (1.0 - final_fraction) * 0.5 * (1.0 + std::cos(M_PI * t)));
+}
+
+
 bool Stage1Options::Check() const {
   data.Check();
   if (steps < 1 || batch_pairs < 1 || checkpoint_every < 1) throw std::invalid_argument("Stage1Options: steps, batch_pairs, checkpoint_every must be >= 1");
@@ -61,6 +77,12 @@ bool Stage1Options::Check() const {
     throw std::invalid_argument("Stage1Options::descriptor_loss must be nce or hinge, not " + descriptor_loss);
   }
   if (!(nce_temperature > 0)) throw std::invalid_argument("Stage1Options::nce_temperature must be > 0");
+  if (domain_steps < 0 || !(domain_learning_rate > 0)) {
+    throw std::invalid_argument("Stage1Options: domain_steps must be >= 0 and domain_learning_rate > 0");
+  }
+  if (lr_decay_start < 0 || lr_decay_start >= steps || !(lr_final_fraction > 0 && lr_final_fraction <= 1)) {
+    throw std::invalid_argument("Stage1Options: lr_decay_start must be in [0, steps) and lr_final_fraction in (0, 1]");
+  }
   return true;
 }
 
@@ -106,6 +128,10 @@ void TrainStage1(const Stage1Options& o) {
   for (const auto& p : classifier->parameters()) params.push_back(p);
   torch::optim::Adam optimizer(params, torch::optim::AdamOptions(o.learning_rate));
   if (step > 0 && fs::exists(optim_path)) torch::load(optimizer, optim_path);
+  // The adversary's own optimiser for its extra steps (a run that did not have it starts one fresh).
+  const std::string domain_optim_path = o.run_dir + "/domain_optimizer.pt";
+  torch::optim::Adam domain_optimizer(classifier->parameters(), torch::optim::AdamOptions(o.domain_learning_rate));
+  if (step > 0 && fs::exists(domain_optim_path)) torch::load(domain_optimizer, domain_optim_path);
 
   std::cerr << "stage 1: loading images and teacher keypoints...\n";
   const TrainingSet data(o.data);
@@ -116,6 +142,7 @@ void TrainStage1(const Stage1Options& o) {
     for (const auto& name : data.validation_photos()) split << name << "\n";
   }
   std::mt19937 rng(o.seed * 7919u + static_cast<unsigned>(step));
+  std::vector<double> domain_counts(kNumDomains, 1.0);  // running label counts (Laplace prior) for the balance
   std::ofstream log(log_path, std::ios::app);
   if (step == 0) log << "step,loss,detector,descriptor16,descriptor8,domain,domain_accuracy,reversal,seconds\n";
   model->features->train();
@@ -123,6 +150,8 @@ void TrainStage1(const Stage1Options& o) {
   const auto start = std::chrono::steady_clock::now();
   while (step < o.steps) {
     const auto t0 = std::chrono::steady_clock::now();
+    const double lr = LearningRateAt(step, o.steps, o.learning_rate, o.lr_decay_start, o.lr_final_fraction);
+    for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
     const auto batch = SampleBatch(data, o.batch_pairs, &rng);
     std::vector<torch::Tensor> images, targets, valid8, domains;
     for (const auto& s : batch) {
@@ -163,11 +192,16 @@ void TrainStage1(const Stage1Options& o) {
     desc8 = desc8 / P;
     torch::Tensor loss = det + desc16 + o.fine_descriptor_weight * desc8;
     double domain_loss = 0, domain_accuracy = 0, reversal = 0;
+    auto domain_ce = torch::nn::functional::CrossEntropyFuncOptions();
+    if (o.balanced_domain_loss) {
+      for (const auto& d : domains) domain_counts[d.item<int64_t>()] += 1;
+      domain_ce.weight(DomainBalanceWeights(domain_counts).to(device));
+    }
     if (o.domain_adaptation) {
       reversal = o.reversal_weight * ReversalRamp(static_cast<double>(step) / o.steps);
       const auto logits = classifier->forward(GradientReversal(out.features_16, reversal));
       const auto labels = torch::cat(domains).to(device);
-      const auto ce = torch::nn::functional::cross_entropy(logits, labels);
+      const auto ce = torch::nn::functional::cross_entropy(logits, labels, domain_ce);
       loss = loss + ce;
       domain_loss = ce.item<double>();
       domain_accuracy = (logits.argmax(1) == labels).to(torch::kFloat).mean().item<double>();
@@ -176,6 +210,16 @@ void TrainStage1(const Stage1Options& o) {
     loss.backward();
     torch::nn::utils::clip_grad_norm_(params, 10.0);  // one bad batch must not wreck the run
     optimizer.step();
+    if (o.domain_adaptation && o.domain_steps > 0) {
+      // The encoder moved: the adversary catches up on the same features, detached, before the next step.
+      const auto features = out.features_16.detach();
+      const auto labels = torch::cat(domains).to(device);
+      for (int k = 0; k < o.domain_steps; ++k) {
+        domain_optimizer.zero_grad();
+        torch::nn::functional::cross_entropy(classifier->forward(features), labels, domain_ce).backward();
+        domain_optimizer.step();
+      }
+    }
     ++step;
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log << step << "," << loss.item<double>() << "," << det.item<double>() << "," << desc16.item<double>() << ","
@@ -194,6 +238,8 @@ void TrainStage1(const Stage1Options& o) {
       fs::rename(optim_path + ".tmp", optim_path);
       torch::save(classifier, domain_path + ".tmp");
       fs::rename(domain_path + ".tmp", domain_path);
+      torch::save(domain_optimizer, domain_optim_path + ".tmp");
+      fs::rename(domain_optim_path + ".tmp", domain_optim_path);
       WriteStep(state_path, step, {{"domain_adaptation", o.domain_adaptation}, {"stem_channels", o.stem_channels},
                                    {"descriptor_loss", o.descriptor_loss}});
     }

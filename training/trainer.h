@@ -26,6 +26,17 @@ struct Stage1Options {
   bool domain_adaptation = true;
   // Final weight of the reversed gradient (ramped up as in DANN: 2 / (1 + exp(-10 p)) - 1).
   double reversal_weight = 0.1;
+  // Extra updates of the domain classifier per step, on the step's detached features with its own Adam (rate
+  // domain_learning_rate): an adversary that keeps up with an encoder pushed hard by the reversed gradient.
+  int domain_steps = 0;
+  double domain_learning_rate = 1e-3;
+  // Weight the domain cross-entropy by inverse label frequency (running counts). Unweighted, an adversary that
+  // predicts the majority domain (day: every photo's A side) is already at its optimum and reverses no signal.
+  bool balanced_domain_loss = true;
+  // From this step on the learning rate follows a cosine from learning_rate down to lr_final_fraction of it at
+  // `steps` (0: constant throughout).
+  int lr_decay_start = 0;
+  double lr_final_fraction = 0.1;
   // Weight of the 1/8 descriptor loss (the merge descriptor).
   double fine_descriptor_weight = 1.0;
   // "nce": InfoNCE over 1/16 cells and at the teacher keypoints on the 1/8 map (v2); "hinge": SuperPoint's hinge
@@ -74,6 +85,10 @@ struct NcOptions {
 
   bool Check() const;
 };
+
+// Stage 1's learning rate at `step` (0-based) of `steps`: constant before decay_start (0: never decays), then a cosine
+// down to final_fraction x learning_rate at the last step.
+double LearningRateAt(int step, int steps, double learning_rate, int decay_start, double final_fraction);
 
 // Runs (or resumes) stage 1; writes <run_dir>/stage1.pt, stage1_optimizer.pt, domain_classifier.pt, state.json, log.csv.
 void TrainStage1(const Stage1Options& options);

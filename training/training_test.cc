@@ -117,6 +117,16 @@ TEST(Losses, KeypointNceLossIsLowestUnderTheTrueWarp) {
   EXPECT_EQ(KeypointNceLoss(fa, fb, kps, right, cv::Mat(H, W, CV_32F, cv::Scalar(0)), 0.1).item<double>(), 0.0);
 }
 
+TEST(Training, LearningRateIsConstantUntilTheDecayThenFollowsACosineToItsFinalFraction) {
+  EXPECT_DOUBLE_EQ(LearningRateAt(0, 100, 1e-3, 0, 0.1), 1e-3);  // no decay
+  EXPECT_DOUBLE_EQ(LearningRateAt(99, 100, 1e-3, 0, 0.1), 1e-3);
+  EXPECT_DOUBLE_EQ(LearningRateAt(59, 100, 1e-3, 60, 0.1), 1e-3);
+  EXPECT_DOUBLE_EQ(LearningRateAt(60, 100, 1e-3, 60, 0.1), 1e-3);
+  EXPECT_NEAR(LearningRateAt(80, 100, 1e-3, 60, 0.1), 0.55e-3, 1e-12);  // half way: the mean of start and end
+  EXPECT_NEAR(LearningRateAt(100, 100, 1e-3, 60, 0.1), 1e-4, 1e-12);
+  for (int s = 60; s < 100; ++s) EXPECT_LT(LearningRateAt(s + 1, 100, 1e-3, 60, 0.1), LearningRateAt(s, 100, 1e-3, 60, 0.1));
+}
+
 // A few iterations on tiny images: the losses are finite and go down.
 TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   testing::TempDir dir;
@@ -146,10 +156,13 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   const double first = (losses[0] + losses[1] + losses[2] + losses[3]) / 4;
   const double last = (losses[20] + losses[21] + losses[22] + losses[23]) / 4;
   EXPECT_LT(last, first);
-  // Resuming continues from the saved step.
+  // Resuming continues from the saved step, here with the adversary's extra steps and the decay switched on.
   o.steps = 26;
+  o.domain_steps = 2;
+  o.lr_decay_start = 24;
   TrainStage1(o);
   EXPECT_TRUE(std::filesystem::exists(dir.File("run/stage1_optimizer.pt")));
+  EXPECT_TRUE(std::filesystem::exists(dir.File("run/domain_optimizer.pt")));
 
   // Stage 2 on a random stage-1 network (24 steps on tiny images can collapse the descriptors to one vector, and
   // then no NC can tell positives from negatives); random descriptors still carry the image structure.
