@@ -26,9 +26,10 @@ struct SuperNCNMatcherOptions {
   std::string merge_descriptor = "fine";
   // Cells around the matched cell of B searched in the merge (0: matched cell only, 1: 3x3 block).
   int neighbour_radius = 1;
-  // Lowe's ratio among a keypoint's merge candidates (1: off, mutual nearest neighbours only). 0.9 on the dev sets
-  // (v4, 480 px): MMA@3 +0.05-0.08 and more pairs within 10 px, with a third to a half of the matches.
-  float merge_max_ratio = 0.9f;
+  // Lowe's ratio among a keypoint's merge candidates (1: off, mutual nearest neighbours only). Off by default: on the
+  // dev sets (v4, 480 px) 0.9 raises MMA@3 by 0.05-0.08 but keeps 40 % of the correct matches, which verification and
+  // the mapper's initialisation (>= 100 inliers) need; 0.9 suits precision-first uses (homographies, localisation).
+  float merge_max_ratio = 1.0f;
   // Threads of libtorch's kernels.
   int num_threads = 2;
   // "cpu" or "cuda" (a CUDA build of libtorch).
