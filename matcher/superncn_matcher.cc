@@ -25,6 +25,14 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// The merge's options from the matcher's (the plain cell-centre variant has no neighbours to search).
+MergeOptions MergeOptionsOf(const SuperNCNMatcherOptions& o) {
+  MergeOptions merge;
+  merge.neighbour_radius = o.keypoint_mode == "cell_centres" ? 0 : o.neighbour_radius;
+  merge.max_ratio = o.merge_max_ratio;
+  return merge;
+}
+
 }  // namespace
 
 struct ExtractedFeatures::Internal {
@@ -51,7 +59,7 @@ bool SuperNCNMatcherOptions::Check() const {
   if (merge_descriptor != "fine" && merge_descriptor != "coarse") {
     throw std::invalid_argument("SuperNCNMatcherOptions::merge_descriptor must be fine or coarse");
   }
-  MergeOptions merge;
+  MergeOptions merge;  // checked with the radius as given, which the cell-centre variant then ignores
   merge.neighbour_radius = neighbour_radius;
   merge.max_ratio = merge_max_ratio;
   merge.Check();
@@ -162,10 +170,7 @@ MatchedKeypoints SuperNCNMatcher::Match(const ExtractedFeatures& a, const Extrac
   t0 = std::chrono::steady_clock::now();
   MatchedKeypoints out;
   out.num_cell_matches = static_cast<int>(cells.size());
-  MergeOptions merge;
-  merge.neighbour_radius = options_.keypoint_mode == "cell_centres" ? 0 : options_.neighbour_radius;
-  merge.max_ratio = options_.merge_max_ratio;
-  for (const KeypointMatch& m : MergeCellMatches(cells, a.internal->keypoints, b.internal->keypoints, merge)) {
+  for (const KeypointMatch& m : MergeCellMatches(cells, a.internal->keypoints, b.internal->keypoints, MergeOptionsOf(options_))) {
     out.matches.emplace_back(m.idx_a, m.idx_b);
     out.scores.push_back(m.score);
   }

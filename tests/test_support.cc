@@ -76,36 +76,6 @@ void CopyImages(const std::string& src, const std::string& dest, int max_files) 
   }
 }
 
-int CountRows(const std::string& db_path, const std::string& table) {
-  sqlite3* db = nullptr;
-  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
-    sqlite3_close(db);
-    return -1;
-  }
-  sqlite3_stmt* stmt = nullptr;
-  int n = -1;
-  if (sqlite3_prepare_v2(db, ("SELECT COUNT(*) FROM " + table).c_str(), -1, &stmt, nullptr) == SQLITE_OK &&
-      sqlite3_step(stmt) == SQLITE_ROW) {
-    n = sqlite3_column_int(stmt, 0);
-  }
-  sqlite3_finalize(stmt);
-  sqlite3_close(db);
-  return n;
-}
-
-int Spawn(const std::vector<std::string>& args, int niceness) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    if (niceness != 0 && nice(niceness) == -1) _exit(126);
-    std::vector<char*> argv;
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  return pid;
-}
-
 namespace {
 
 // Rows of `table` through an open connection, without waiting for locks: -1 when the table cannot be read now
@@ -122,6 +92,30 @@ int CountRowsNow(sqlite3* db, const std::string& table) {
 }
 
 }  // namespace
+
+int CountRows(const std::string& db_path, const std::string& table) {
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
+    sqlite3_close(db);
+    return -1;
+  }
+  const int n = CountRowsNow(db, table);
+  sqlite3_close(db);
+  return n;
+}
+
+int Spawn(const std::vector<std::string>& args, int niceness) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    if (niceness != 0 && nice(niceness) == -1) _exit(126);
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
 
 int KillWhenRowsReach(int pid, const std::string& db_path, const std::string& table, int min_rows) {
   // A poller that only reads between the writer's commits loses the race on a loaded machine: the writer holds the

@@ -193,14 +193,14 @@ void TrainStage1(const Stage1Options& o) {
     torch::Tensor loss = det + desc16 + o.fine_descriptor_weight * desc8;
     double domain_loss = 0, domain_accuracy = 0, reversal = 0;
     auto domain_ce = torch::nn::functional::CrossEntropyFuncOptions();
-    if (o.balanced_domain_loss) {
+    const torch::Tensor labels = o.domain_adaptation ? torch::cat(domains).to(device) : torch::Tensor();
+    if (o.domain_adaptation && o.balanced_domain_loss) {
       for (const auto& d : domains) domain_counts[d.item<int64_t>()] += 1;
       domain_ce.weight(DomainBalanceWeights(domain_counts).to(device));
     }
     if (o.domain_adaptation) {
       reversal = o.reversal_weight * ReversalRamp(static_cast<double>(step) / o.steps);
       const auto logits = classifier->forward(GradientReversal(out.features_16, reversal));
-      const auto labels = torch::cat(domains).to(device);
       const auto ce = torch::nn::functional::cross_entropy(logits, labels, domain_ce);
       loss = loss + ce;
       domain_loss = ce.item<double>();
@@ -213,7 +213,6 @@ void TrainStage1(const Stage1Options& o) {
     if (o.domain_adaptation && o.domain_steps > 0) {
       // The encoder moved: the adversary catches up on the same features, detached, before the next step.
       const auto features = out.features_16.detach();
-      const auto labels = torch::cat(domains).to(device);
       for (int k = 0; k < o.domain_steps; ++k) {
         domain_optimizer.zero_grad();
         torch::nn::functional::cross_entropy(classifier->forward(features), labels, domain_ce).backward();
