@@ -10,6 +10,13 @@ endif()
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(SUPERNCN_BUILD_TESTS "Build the GoogleTest suite" ON)
+# The libtorch-only build (GPU machines without OpenCV): the network, the stage-1 loop and superncn_train_packed.
+option(SUPERNCN_TORCH_ONLY "Build only what needs libtorch alone (superncn_train_packed)" OFF)
+# Link libtorch's CUDA libraries so --device cuda works (needs a CUDA build of libtorch, e.g. PyTorch's bundled one).
+option(SUPERNCN_CUDA "Build against a CUDA libtorch" OFF)
+if(SUPERNCN_TORCH_ONLY)
+  set(SUPERNCN_BUILD_TESTS OFF)
+endif()
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(FindDependencies)
@@ -24,6 +31,11 @@ if(SUPERNCN_BUILD_TESTS)
   enable_testing()
 endif()
 
+if(SUPERNCN_TORCH_ONLY)
+  add_subdirectory(matcher)
+  add_subdirectory(training)
+  return()
+endif()
 add_subdirectory(matcher)
 add_subdirectory(colmap_plugin)
 add_subdirectory(importer)

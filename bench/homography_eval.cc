@@ -27,7 +27,7 @@ HomographyPair Warped(const std::string& name, const std::string& key_a, const c
   p.name = name;
   p.a = {key_a, a};
   p.b.key = name + "/warped";
-  p.H = RandomHomography(rng, b0.cols, b0.rows, HomographyOptions{});
+  p.H = ToMatx(RandomHomography(rng, b0.cols, b0.rows, HomographyOptions{}));
   cv::warpPerspective(b0, p.b.gray, p.H, b0.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
   return p;
 }

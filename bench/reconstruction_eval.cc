@@ -27,7 +27,8 @@ void MapAndScore(const CollectionSpec& spec, const std::string& db_path, const s
   const ColmapRunner colmap;
   MapperOptions mapper = MapperOptions::ForIntrinsics(false);
   mapper.num_threads = o.num_threads;
-  mapper.min_model_size = 3;  // partial models count (COLMAP's default 10 would drop a 9-image model of 10)
+  mapper.min_model_size = 3;  // the protocol of every report: partial models count (no second run)
+  mapper.fallback_min_model_size = 0;
   try {
     const ReconstructionSummary s = colmap.Map(db_path, spec.image_path, sparse_dir, mapper);
     r->ok = true;

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <regex>
 #include <sstream>
 #include <stdexcept>
@@ -47,6 +48,9 @@ bool VerificationOptions::Check() const {
 
 bool MapperOptions::Check() const {
   if (min_model_size < 2) throw std::invalid_argument("MapperOptions::min_model_size must be >= 2");
+  if (fallback_min_model_size != 0 && (fallback_min_model_size < 2 || fallback_min_model_size >= min_model_size)) {
+    throw std::invalid_argument("MapperOptions::fallback_min_model_size must be 0 or in [2, min_model_size)");
+  }
   return true;
 }
 
@@ -181,15 +185,37 @@ void ColmapRunner::ExportModelText(const std::string& model_path, const std::str
   Run({"model_converter", "--input_path", model_path, "--output_path", output_path, "--output_type", "TXT"});
 }
 
+namespace {
+
+bool HasModel(const std::string& output_path) {
+  for (const auto& entry : fs::directory_iterator(output_path)) {
+    if (entry.is_directory() && fs::exists(entry.path() / "images.bin")) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
 ReconstructionSummary ColmapRunner::Map(const std::string& database_path, const std::string& image_path,
                                         const std::string& output_path, const MapperOptions& options) const {
   options.Check();
   fs::create_directories(output_path);
-  Run({"mapper", "--database_path", database_path, "--image_path", image_path, "--output_path", output_path,
-       "--Mapper.ba_refine_focal_length", options.refine_focal_length ? "1" : "0",
-       "--Mapper.ba_refine_extra_params", options.refine_extra_params ? "1" : "0",
-       "--Mapper.min_model_size", std::to_string(options.min_model_size),
-       "--Mapper.num_threads", std::to_string(options.num_threads)});
+  auto run_mapper = [&](int min_model_size) {
+    Run({"mapper", "--database_path", database_path, "--image_path", image_path, "--output_path", output_path,
+         "--Mapper.ba_refine_focal_length", options.refine_focal_length ? "1" : "0",
+         "--Mapper.ba_refine_extra_params", options.refine_extra_params ? "1" : "0",
+         "--Mapper.min_model_size", std::to_string(min_model_size),
+         "--Mapper.num_threads", std::to_string(options.num_threads)});
+  };
+  try {
+    run_mapper(options.min_model_size);
+  } catch (const std::runtime_error& first) {
+    // COLMAP exits 1 when it keeps no model; anything else (or no fallback) is the error itself.
+    if (options.fallback_min_model_size == 0 || HasModel(output_path)) throw;
+    std::cerr << "colmap mapper kept no model of >= " << options.min_model_size
+              << " images; mapping again, keeping models of >= " << options.fallback_min_model_size << "\n";
+    run_mapper(options.fallback_min_model_size);
+  }
   ReconstructionSummary best;
   bool any = false;
   for (const auto& entry : fs::directory_iterator(output_path)) {

@@ -41,8 +41,13 @@ struct MapperOptions {
   bool refine_focal_length = true;
   // Keep the distortion fixed.
   bool refine_extra_params = true;
-  // Smallest model COLMAP keeps.
+  // Smallest model COLMAP keeps (COLMAP's default). Dropping small models makes COLMAP retry other initial pairs
+  // with their images, which usually ends in a bigger model.
   int min_model_size = 10;
+  // When that keeps no model at all (COLMAP drops every model below min(min_model_size, number of images), so on a
+  // collection of 10 a model of 9 is thrown away and the run fails), map again keeping models of this size (0: no
+  // second run): a partial model rather than none.
+  int fallback_min_model_size = 3;
   // Threads for COLMAP (-1: all cores).
   int num_threads = -1;
 

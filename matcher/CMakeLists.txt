@@ -1,6 +1,15 @@
+# The network alone (libtorch only: what the GPU trainer builds) and the matcher around it (OpenCV pre/post-processing).
+superncn_add_library(NAME superncn_network
+  SRCS feature_network.cc conv4d.cc neighbourhood_consensus.cc superncn_model.cc
+  PUBLIC_LINK ${TORCH_LIBRARIES}
+  PRIVATE_LINK nlohmann_json::nlohmann_json)
+if(SUPERNCN_TORCH_ONLY)
+  return()
+endif()
+
 superncn_add_library(NAME superncn_matcher
-  SRCS coordinates.cc feature_network.cc conv4d.cc neighbourhood_consensus.cc merge.cc superncn_model.cc superncn_matcher.cc
-  PUBLIC_LINK ${OpenCV_LIBS} ${TORCH_LIBRARIES}
+  SRCS coordinates.cc merge.cc superncn_matcher.cc
+  PUBLIC_LINK superncn_network ${OpenCV_LIBS} ${TORCH_LIBRARIES}
   PRIVATE_LINK nlohmann_json::nlohmann_json)
 target_compile_definitions(superncn_matcher PRIVATE
   SUPERNCN_MODEL_DIR="${SUPERNCN_MODEL_DIR}" SUPERNCN_SOURCE_MODEL_DIR="${PROJECT_SOURCE_DIR}/models")

@@ -7,3 +7,6 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/scripts/build.sh"
 cd "$root/build"
 ctest --output-on-failure -j 2 -LE model "$@"
+# The libtorch-only configuration that GPU machines build (scripts/gpu_train.sh) must keep compiling without OpenCV.
+cmake -S "$root" -B "$root/build-torch-only" -G Ninja -DCMAKE_BUILD_TYPE=Release -DSUPERNCN_TORCH_ONLY=ON > /dev/null
+cmake --build "$root/build-torch-only" --target superncn_train_packed -j "$(nproc)"

@@ -10,3 +10,4 @@ superncn_add_test(FOLDER tests NAME match_e2e_test SRCS match_e2e_test.cc LINK s
 # The shipped model's acceptance tests (issue 4): they need the trained weights.
 superncn_add_test(FOLDER tests NAME trained_model_test SRCS trained_model_test.cc
   LINK superncn_bench LABELS "e2e;model" TIMEOUT 900)
+superncn_add_test(FOLDER tests NAME mapper_e2e_test SRCS mapper_e2e_test.cc LINK superncn_colmap_plugin LABELS e2e TIMEOUT 900)

@@ -46,6 +46,15 @@ bool RunningInCI() {
   return ci && std::string(ci) == "true";
 }
 
+std::vector<double> ReadLossColumn(const std::string& csv_path) {
+  std::ifstream csv(csv_path);
+  std::string line;
+  std::getline(csv, line);  // header
+  std::vector<double> values;
+  while (std::getline(csv, line)) values.push_back(std::stod(line.substr(line.find(',') + 1)));
+  return values;
+}
+
 std::string ReadFileBytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::ostringstream ss;

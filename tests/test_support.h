@@ -26,6 +26,8 @@ class TempDir {
 std::string SharedDataPath(const std::string& relative);
 // True under CI (CI=true): a missing data folder is then a failure, not a skip.
 bool RunningInCI();
+// The second column (a training log's loss) of every row of a CSV file after its header line.
+std::vector<double> ReadLossColumn(const std::string& csv_path);
 // The whole file as bytes ("" when missing).
 std::string ReadFileBytes(const std::string& path);
 // The project's build folder (for executables) and source folder.

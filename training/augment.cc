@@ -15,54 +15,6 @@ cv::RNG SeededNoise(std::mt19937* rng) {
 
 }  // namespace
 
-cv::Matx33d RandomHomography(std::mt19937* rng, int width, int height, const HomographyOptions& o) {
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const double cx = width / 2.0, cy = height / 2.0;
-  const double angle = u(*rng) * o.max_rotation_deg * M_PI / 180.0;
-  const double scale = std::exp(u(*rng) * std::log(o.max_scale));
-  const cv::Matx33d to_centre(1, 0, -cx, 0, 1, -cy, 0, 0, 1), from_centre(1, 0, cx, 0, 1, cy, 0, 0, 1);
-  const cv::Matx33d rot(scale * std::cos(angle), -scale * std::sin(angle), 0, scale * std::sin(angle),
-                        scale * std::cos(angle), 0, 0, 0, 1);
-  // Perspective: move the four corners independently, then fit.
-  std::vector<cv::Point2f> src = {{0, 0}, {static_cast<float>(width), 0},
-                                  {static_cast<float>(width), static_cast<float>(height)}, {0, static_cast<float>(height)}};
-  std::vector<cv::Point2f> dst = src;
-  for (auto& p : dst) {
-    p.x += static_cast<float>(u(*rng) * o.max_perspective * width);
-    p.y += static_cast<float>(u(*rng) * o.max_perspective * height);
-  }
-  const cv::Matx33d persp(cv::getPerspectiveTransform(src, dst));
-  const cv::Matx33d shift(1, 0, u(*rng) * o.max_translation * width, 0, 1, u(*rng) * o.max_translation * height, 0, 0, 1);
-  cv::Matx33d H = shift * from_centre * rot * to_centre * persp;
-  return H * (1.0 / H(2, 2));
-}
-
-std::string DomainName(Domain d) {
-  switch (d) {
-    case Domain::kDay: return "day";
-    case Domain::kTwilight: return "twilight";
-    case Domain::kNight: return "night";
-    case Domain::kFog: return "fog";
-    case Domain::kSnow: return "snow";
-  }
-  return "?";
-}
-
-bool DomainFromCaptureTime(const std::string& file_name, Domain* domain) {
-  // Digits of the base name: YYYYMMDDHHMM... (both naming schemes give the hour at digits 8..9).
-  std::string digits;
-  for (char c : file_name.substr(file_name.find_last_of('/') + 1)) {
-    if (c == '.') break;
-    if (std::isdigit(static_cast<unsigned char>(c))) digits += c;
-  }
-  if (digits.size() < 10) return false;
-  const int hour = std::stoi(digits.substr(8, 2));
-  if (hour >= 8 && hour < 17) *domain = Domain::kDay;
-  else if ((hour >= 6 && hour < 8) || (hour >= 17 && hour < 20)) *domain = Domain::kTwilight;
-  else *domain = Domain::kNight;
-  return true;
-}
-
 void PhotometricDistortion(cv::Mat* bgr, std::mt19937* rng) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   cv::Mat f;

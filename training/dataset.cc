@@ -1,6 +1,7 @@
 #include "training/dataset.h"
 
 #include <algorithm>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <opencv2/imgcodecs.hpp>
@@ -53,14 +54,6 @@ cv::Mat RandomCrop(const cv::Mat& img, int w, int h, std::mt19937* rng, cv::Matx
 
 }  // namespace
 
-bool DatasetOptions::Check() const {
-  if (photo_dirs.empty() && webcam_dirs.empty()) throw std::invalid_argument("DatasetOptions: no image folders");
-  if (validation_fraction < 0 || validation_fraction >= 1) throw std::invalid_argument("DatasetOptions::validation_fraction must be in [0, 1)");
-  if (crop_width % 16 || crop_height % 16) throw std::invalid_argument("DatasetOptions: crop size must be multiples of 16");
-  if (max_side < std::max(crop_width, crop_height)) throw std::invalid_argument("DatasetOptions::max_side must be >= the crop");
-  return true;
-}
-
 std::vector<std::string> ValidationSplit(const std::vector<std::string>& names, double fraction, unsigned seed) {
   std::vector<std::string> shuffled = names;
   std::sort(shuffled.begin(), shuffled.end());
@@ -78,7 +71,7 @@ std::vector<cv::Point2f> TeacherKeypoints(const cv::Mat& gray, int max_keypoints
   mild.max_scale = 1.2;
   mild.max_perspective = 0.08;
   for (int w = 0; w <= warps; ++w) {
-    const cv::Matx33d H = w == 0 ? cv::Matx33d::eye() : RandomHomography(rng, gray.cols, gray.rows, mild);
+    const cv::Matx33d H = w == 0 ? cv::Matx33d::eye() : ToMatx(RandomHomography(rng, gray.cols, gray.rows, mild));
     cv::Mat warped, response, back, mask;
     cv::warpPerspective(gray, warped, H, gray.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
     cv::cornerMinEigenVal(warped, response, 3, 3);
@@ -105,33 +98,95 @@ std::vector<cv::Point2f> TeacherKeypoints(const cv::Mat& gray, int max_keypoints
   return out;
 }
 
-TrainingSet::TrainingSet(const DatasetOptions& options) : options_(options) {
-  options.Check();
-  std::mt19937 rng(options.split_seed + 1);
+cv::Mat LoadCentreCrop(const std::string& path, int w, int h) {
+  cv::Mat img = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
+  if (img.empty()) throw std::runtime_error(path + ": cannot decode image");
+  const double s = std::max(static_cast<double>(w) / img.cols, static_cast<double>(h) / img.rows);
+  cv::resize(img, img, cv::Size(), s, s, s < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  return img(cv::Rect((img.cols - w) / 2, (img.rows - h) / 2, w, h)).clone();
+}
+
+std::vector<TrainingImageEntry> ListTrainingImages(const DatasetOptions& options, std::vector<std::string>* validation) {
+  std::vector<TrainingImageEntry> entries;
   for (const auto& dir : options.photo_dirs) {
     const auto names = ListImageNames(dir);
     const auto held_out = ValidationSplit(names, options.validation_fraction, options.split_seed);
-    for (const auto& name : held_out) validation_.push_back((fs::path(dir) / name).string());
+    for (const auto& name : held_out) {
+      if (validation) validation->push_back((fs::path(dir) / name).string());
+    }
     for (const auto& name : names) {
       if (std::binary_search(held_out.begin(), held_out.end(), name)) continue;
-      TrainingImage img;
-      img.name = (fs::path(dir) / name).string();
-      img.bgr = LoadResized(img.name, options.max_side);
-      images_.push_back(std::move(img));
+      entries.push_back({(fs::path(dir) / name).string(), Domain::kDay, -1});
     }
   }
-  num_photos_ = static_cast<int>(images_.size());
   for (size_t c = 0; c < options.webcam_dirs.size(); ++c) {
-    cameras_.emplace_back();
     for (const auto& name : ListImageNames(options.webcam_dirs[c])) {
-      TrainingImage img;
-      img.name = (fs::path(options.webcam_dirs[c]) / name).string();
-      img.bgr = LoadResized(img.name, options.max_side);
-      img.camera = static_cast<int>(c);
-      if (!DomainFromCaptureTime(name, &img.domain)) img.domain = Domain::kDay;
-      cameras_.back().push_back(static_cast<int>(images_.size()));
-      images_.push_back(std::move(img));
+      Domain d = Domain::kDay;
+      if (!DomainFromCaptureTime(name, &d)) d = Domain::kDay;
+      entries.push_back({(fs::path(options.webcam_dirs[c]) / name).string(), d, static_cast<int>(c)});
     }
+  }
+  return entries;
+}
+
+PackedTrainingSet PackTrainingSet(const DatasetOptions& options, int width, int height, int max_keypoints) {
+  options.Check();
+  if (width < 64 || height < 64 || max_keypoints < 1) {
+    throw std::invalid_argument("PackTrainingSet: width and height must be >= 64, max_keypoints >= 1");
+  }
+  const std::vector<TrainingImageEntry> entries = ListTrainingImages(options, nullptr);
+  int num_photos = 0;
+  for (const auto& e : entries) num_photos += e.camera < 0;
+  if (entries.empty()) throw std::invalid_argument("PackTrainingSet: no training images in the folders");
+  const int64_t n = static_cast<int64_t>(entries.size());
+  PackedTrainingSet set;
+  set.images = torch::empty({n, height, width}, torch::kUInt8);
+  set.keypoints = torch::full({n, max_keypoints, 2}, -1, torch::kInt16);
+  set.num_keypoints = torch::zeros({n}, torch::kLong);
+  set.domains = torch::empty({n}, torch::kLong);
+  set.cameras = torch::empty({n}, torch::kLong);
+  std::mt19937 rng(options.split_seed + 1);
+  for (int64_t i = 0; i < n; ++i) {
+    cv::Mat gray;
+    cv::cvtColor(LoadCentreCrop(entries[i].path, width, height), gray, cv::COLOR_BGR2GRAY);
+    std::memcpy(set.images[i].data_ptr<uint8_t>(), gray.data, static_cast<size_t>(width) * height);
+    const auto keypoints = TeacherKeypoints(gray, max_keypoints, options.adaptation_warps, &rng);
+    const torch::Tensor row = set.keypoints[i];  // a view: written through
+    auto k = row.accessor<int16_t, 2>();
+    for (size_t j = 0; j < keypoints.size(); ++j) {
+      k[j][0] = static_cast<int16_t>(std::lround(keypoints[j].x));
+      k[j][1] = static_cast<int16_t>(std::lround(keypoints[j].y));
+    }
+    set.num_keypoints[i] = static_cast<int64_t>(keypoints.size());
+    set.domains[i] = static_cast<int64_t>(entries[i].domain);
+    set.cameras[i] = entries[i].camera;
+  }
+  set.description = std::to_string(num_photos) + " photos (validation held out: fraction " +
+                    std::to_string(options.validation_fraction) + ", seed " + std::to_string(options.split_seed) +
+                    ") and " + std::to_string(n - num_photos) + " webcam images of " +
+                    std::to_string(options.webcam_dirs.size()) + " cameras, " + std::to_string(width) + " x " +
+                    std::to_string(height) + " gray, " + std::to_string(max_keypoints) + " teacher keypoints; folders:";
+  for (const auto& d : options.photo_dirs) set.description += " photos:" + d;
+  for (const auto& d : options.webcam_dirs) set.description += " webcam:" + d;
+  return set;
+}
+
+TrainingSet::TrainingSet(const DatasetOptions& options) : options_(options) {
+  options.Check();
+  std::mt19937 rng(options.split_seed + 1);
+  for (const auto& entry : ListTrainingImages(options, &validation_)) {
+    TrainingImage img;
+    img.name = entry.path;
+    img.bgr = LoadResized(img.name, options.max_side);
+    img.domain = entry.domain;
+    img.camera = entry.camera;
+    if (img.camera < 0) {
+      ++num_photos_;
+    } else {
+      if (cameras_.size() <= static_cast<size_t>(img.camera)) cameras_.resize(img.camera + 1);
+      cameras_[img.camera].push_back(static_cast<int>(images_.size()));
+    }
+    images_.push_back(std::move(img));
   }
   for (auto& img : images_) {
     cv::Mat gray;
@@ -147,8 +202,8 @@ PairSample TrainingSet::PhotoPair(const TrainingImage& image, std::mt19937* rng)
   PairSample s;
   s.H = RandomHomography(rng, w, h, options_.homography);
   cv::Mat b;
-  cv::warpPerspective(a, b, s.H, a.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
-  cv::warpPerspective(cv::Mat(a.size(), CV_32F, cv::Scalar(1)), s.valid_b, s.H, a.size(), cv::INTER_NEAREST);
+  cv::warpPerspective(a, b, ToMatx(s.H), a.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  cv::warpPerspective(cv::Mat(a.size(), CV_32F, cv::Scalar(1)), s.valid_b, ToMatx(s.H), a.size(), cv::INTER_NEAREST);
   std::uniform_real_distribution<double> u(0, 1);
   s.domain_a = Domain::kDay;
   s.domain_b = Domain::kDay;
@@ -162,7 +217,7 @@ PairSample TrainingSet::PhotoPair(const TrainingImage& image, std::mt19937* rng)
   s.gray_a = ToGray(a);
   s.gray_b = ToGray(b);
   s.keypoints_a = Transform(image.keypoints, to_crop, a.size());
-  s.keypoints_b = Transform(s.keypoints_a, s.H, a.size());
+  s.keypoints_b = Transform(s.keypoints_a, ToMatx(s.H), a.size());
   return s;
 }
 
@@ -178,8 +233,8 @@ PairSample TrainingSet::WebcamPair(const TrainingImage& ia, const TrainingImage&
   PairSample s;
   s.H = RandomHomography(rng, w, h, options_.homography);
   cv::Mat b;
-  cv::warpPerspective(b0, b, s.H, b0.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
-  cv::warpPerspective(cv::Mat(a.size(), CV_32F, cv::Scalar(1)), s.valid_b, s.H, a.size(), cv::INTER_NEAREST);
+  cv::warpPerspective(b0, b, ToMatx(s.H), b0.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  cv::warpPerspective(cv::Mat(a.size(), CV_32F, cv::Scalar(1)), s.valid_b, ToMatx(s.H), a.size(), cv::INTER_NEAREST);
   PhotometricDistortion(&a, rng);
   PhotometricDistortion(&b, rng);
   s.gray_a = ToGray(a);
@@ -187,7 +242,7 @@ PairSample TrainingSet::WebcamPair(const TrainingImage& ia, const TrainingImage&
   s.domain_a = ia.domain;
   s.domain_b = ib.domain;
   s.keypoints_a = Transform(ia.keypoints, to_crop, a.size());
-  s.keypoints_b = Transform(Transform(ib.keypoints, to_crop_b, a.size()), s.H, a.size());
+  s.keypoints_b = Transform(Transform(ib.keypoints, to_crop_b, a.size()), ToMatx(s.H), a.size());
   return s;
 }
 

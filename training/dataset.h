@@ -10,34 +10,10 @@
 #include <vector>
 
 #include "training/augment.h"
+#include "training/dataset_options.h"
+#include "training/packed_set.h"
 
 namespace superncn {
-
-struct DatasetOptions {
-  // Folders of unrelated photos (searched recursively).
-  std::vector<std::string> photo_dirs;
-  // Folders of static cameras: one camera per folder.
-  std::vector<std::string> webcam_dirs;
-  // Share of the photos held out for validation (a seeded draw), never trained on.
-  double validation_fraction = 0.1;
-  // Seed of the validation draw.
-  unsigned split_seed = 42;
-  // Long side the images are kept at in memory.
-  int max_side = 480;
-  // Training crop size.
-  int crop_width = 320;
-  int crop_height = 240;
-  // Teacher keypoints per image (Shi-Tomasi with homographic adaptation).
-  int max_teacher_keypoints = 400;
-  // Random homographies of the teacher's homographic adaptation.
-  int adaptation_warps = 8;
-  // Probability that the warped image of a photo pair gets a synthetic night / fog / snow condition.
-  double synthetic_domain_probability = 0.6;
-  // Random warp of the pairs.
-  HomographyOptions homography;
-
-  bool Check() const;
-};
 
 struct TrainingImage {
   std::string name;
@@ -51,7 +27,7 @@ struct TrainingImage {
 struct PairSample {
   cv::Mat gray_a, gray_b;                        // CV_32F in [0, 1], crop_height x crop_width
   cv::Mat valid_b;                               // CV_32F, 1 where B has warped content
-  cv::Matx33d H;
+  Homography H;                                  // A pixel -> B pixel
   std::vector<cv::Point2f> keypoints_a, keypoints_b;
   Domain domain_a = Domain::kDay, domain_b = Domain::kDay;
 };
@@ -62,6 +38,23 @@ std::vector<std::string> ValidationSplit(const std::vector<std::string>& names, 
 // Shi-Tomasi response averaged over random homographies (homographic adaptation), non-maximum suppressed, strongest
 // `max_keypoints`. gray: CV_8U.
 std::vector<cv::Point2f> TeacherKeypoints(const cv::Mat& gray, int max_keypoints, int warps, std::mt19937* rng);
+
+// One training image before loading: photos (validation split excluded) first, then the webcam captures.
+struct TrainingImageEntry {
+  std::string path;
+  Domain domain = Domain::kDay;  // photos: day; webcams: from the capture time
+  int camera = -1;               // webcam folder index, -1 for photos
+};
+// The training images of options; the held-out photos' paths go to *validation (optional).
+std::vector<TrainingImageEntry> ListTrainingImages(const DatasetOptions& options, std::vector<std::string>* validation);
+
+// An image resized to cover width x height and centre-cropped to it (8-bit BGR). Throws naming the file.
+cv::Mat LoadCentreCrop(const std::string& path, int width, int height);
+
+// The training images of options (validation photos excluded, as TrainingSet) packed for the libtorch-only trainer:
+// each resized to cover width x height and centre-cropped, in gray, with max_keypoints teacher keypoints computed on
+// the packed image (homographic adaptation, options.adaptation_warps) and the webcam domains from capture times.
+PackedTrainingSet PackTrainingSet(const DatasetOptions& options, int width, int height, int max_keypoints);
 
 class TrainingSet {
  public:

@@ -25,14 +25,6 @@ struct Labelled {
   Domain domain;
 };
 
-cv::Mat LoadCentreCrop(const std::string& path, int w, int h) {
-  cv::Mat img = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
-  if (img.empty()) throw std::runtime_error(path + ": cannot decode image");
-  const double s = std::max(static_cast<double>(w) / img.cols, static_cast<double>(h) / img.rows);
-  cv::resize(img, img, cv::Size(), s, s, s < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
-  return img(cv::Rect((img.cols - w) / 2, (img.rows - h) / 2, w, h)).clone();
-}
-
 // Every photo in four conditions (day with photometric distortion, synthetic night, fog, snow).
 void AddPhotos(const std::vector<std::string>& paths, const DomainProbeOptions& o, std::mt19937* rng,
                std::vector<Labelled>* out) {

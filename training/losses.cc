@@ -33,11 +33,11 @@ torch::Tensor DomainClassifierImpl::forward(const torch::Tensor& features) {
   return linear(torch::relu(conv(unit)).mean({2, 3}));
 }
 
-torch::Tensor DetectorTargets(const std::vector<cv::Point2f>& keypoints, int H, int W) {
+torch::Tensor DetectorTargets(const std::vector<float>& keypoints_xy, int H, int W) {
   torch::Tensor t = torch::full({H / 8, W / 8}, 64, torch::kLong);
   auto a = t.accessor<int64_t, 2>();
-  for (const auto& p : keypoints) {
-    const int x = static_cast<int>(std::lround(p.x)), y = static_cast<int>(std::lround(p.y));
+  for (size_t i = 0; i + 1 < keypoints_xy.size(); i += 2) {
+    const int x = static_cast<int>(std::lround(keypoints_xy[i])), y = static_cast<int>(std::lround(keypoints_xy[i + 1]));
     if (x < 0 || y < 0 || x >= W || y >= H) continue;
     if (a[y / 8][x / 8] != 64) continue;
     a[y / 8][x / 8] = (y % 8) * 8 + (x % 8);
@@ -55,7 +55,7 @@ torch::Tensor DetectorLoss(const torch::Tensor& logits, const torch::Tensor& tar
 namespace {
 
 // Cell-centre coordinates of an h x w grid of `cell`-pixel cells and their images under H: [h w, 2] each.
-void CellCentres(int64_t h, int64_t w, int cell, const cv::Matx33d& H, torch::Tensor* centres, torch::Tensor* warped) {
+void CellCentres(int64_t h, int64_t w, int cell, const Homography& H, torch::Tensor* centres, torch::Tensor* warped) {
   *centres = torch::empty({h * w, 2});
   *warped = torch::empty({h * w, 2});
   auto ca = centres->accessor<float, 2>();
@@ -63,18 +63,19 @@ void CellCentres(int64_t h, int64_t w, int cell, const cv::Matx33d& H, torch::Te
   for (int64_t r = 0; r < h; ++r) {
     for (int64_t c = 0; c < w; ++c) {
       const double x = c * cell + (cell - 1) / 2.0, y = r * cell + (cell - 1) / 2.0;
-      const cv::Vec3d q = H * cv::Vec3d(x, y, 1);
+      double u = -1e9, v = -1e9;  // a centre sent to infinity matches nothing
+      ApplyHomography(H, x, y, &u, &v);
       ca[r * w + c][0] = static_cast<float>(x);
       ca[r * w + c][1] = static_cast<float>(y);
-      wa[r * w + c][0] = static_cast<float>(q[0] / q[2]);
-      wa[r * w + c][1] = static_cast<float>(q[1] / q[2]);
+      wa[r * w + c][0] = static_cast<float>(u);
+      wa[r * w + c][1] = static_cast<float>(v);
     }
   }
 }
 
 // One direction of DescriptorNceLoss: valid cells of `from` pick among the cells of `to`; their targets (the cell
 // that contains the mapped centre) must lie inside `to` and be valid there.
-torch::Tensor CellNceDirection(const torch::Tensor& from, const torch::Tensor& to, const cv::Matx33d& H, int cell,
+torch::Tensor CellNceDirection(const torch::Tensor& from, const torch::Tensor& to, const Homography& H, int cell,
                                const torch::Tensor& valid_from, const torch::Tensor& valid_to, double temperature) {
   const int64_t C = from.size(0), h = from.size(1), w = from.size(2);
   torch::Tensor centres, warped;
@@ -95,7 +96,7 @@ torch::Tensor CellNceDirection(const torch::Tensor& from, const torch::Tensor& t
 
 }  // namespace
 
-torch::Tensor DescriptorHingeLoss(const torch::Tensor& dA, const torch::Tensor& dB, const cv::Matx33d& H, int cell,
+torch::Tensor DescriptorHingeLoss(const torch::Tensor& dA, const torch::Tensor& dB, const Homography& H, int cell,
                                   const torch::Tensor& valid_b_cells, double lambda_d) {
   const int64_t C = dA.size(0), h = dA.size(1), w = dA.size(2);
   torch::Tensor centres, warped;  // pixel centres at integers: cell c covers pixels c*cell .. c*cell+cell-1
@@ -109,7 +110,7 @@ torch::Tensor DescriptorHingeLoss(const torch::Tensor& dA, const torch::Tensor& 
   return (loss * valid).sum() / (valid.sum() * h * w).clamp_min(1.0);
 }
 
-torch::Tensor DescriptorNceLoss(const torch::Tensor& dA, const torch::Tensor& dB, const cv::Matx33d& H, int cell,
+torch::Tensor DescriptorNceLoss(const torch::Tensor& dA, const torch::Tensor& dB, const Homography& H, int cell,
                                 const torch::Tensor& valid_b_cells, double temperature) {
   CheckShape(dA, {-1, -1, -1}, "DescriptorNceLoss dA");
   CheckShape(dB, {dA.size(0), dA.size(1), dA.size(2)}, "DescriptorNceLoss dB");
@@ -117,23 +118,26 @@ torch::Tensor DescriptorNceLoss(const torch::Tensor& dA, const torch::Tensor& dB
   if (!(temperature > 0)) throw std::invalid_argument("DescriptorNceLoss: temperature must be > 0");
   const torch::Tensor valid_a = torch::ones_like(valid_b_cells);  // A is the unwarped image
   return 0.5 * (CellNceDirection(dA, dB, H, cell, valid_a, valid_b_cells, temperature) +
-                CellNceDirection(dB, dA, H.inv(), cell, valid_b_cells, valid_a, temperature));
+                CellNceDirection(dB, dA, Inverse(H), cell, valid_b_cells, valid_a, temperature));
 }
 
-torch::Tensor KeypointNceLoss(const torch::Tensor& fA, const torch::Tensor& fB, const std::vector<cv::Point2f>& kps_a,
-                              const cv::Matx33d& Hab, const cv::Mat& valid_b, double temperature) {
+torch::Tensor KeypointNceLoss(const torch::Tensor& fA, const torch::Tensor& fB, const std::vector<float>& keypoints_a_xy,
+                              const Homography& Hab, const torch::Tensor& valid_b, double temperature) {
   CheckShape(fA, {-1, -1, -1}, "KeypointNceLoss fA");
   CheckShape(fB, {fA.size(0), fA.size(1), fA.size(2)}, "KeypointNceLoss fB");
-  if (valid_b.type() != CV_32F) throw std::invalid_argument("KeypointNceLoss: valid_b must be CV_32F");
+  CheckShape(valid_b, {-1, -1}, "KeypointNceLoss valid_b");
   if (!(temperature > 0)) throw std::invalid_argument("KeypointNceLoss: temperature must be > 0");
-  const int W = valid_b.cols, H = valid_b.rows;
+  const int W = static_cast<int>(valid_b.size(1)), H = static_cast<int>(valid_b.size(0));
+  const torch::Tensor valid = valid_b.to(torch::kCPU, torch::kFloat).contiguous();
+  const auto va = valid.accessor<float, 2>();
   std::vector<float> xy_a, xy_b;
-  for (const auto& p : kps_a) {
-    const cv::Vec3d q = Hab * cv::Vec3d(p.x, p.y, 1);
-    const double x = q[0] / q[2], y = q[1] / q[2];
+  for (size_t i = 0; i + 1 < keypoints_a_xy.size(); i += 2) {
+    const float px = keypoints_a_xy[i], py = keypoints_a_xy[i + 1];
+    double x = -1, y = -1;
+    if (!ApplyHomography(Hab, px, py, &x, &y)) continue;
     if (!(x >= 0 && y >= 0 && x <= W - 1 && y <= H - 1)) continue;
-    if (valid_b.at<float>(static_cast<int>(std::lround(y)), static_cast<int>(std::lround(x))) < 0.5f) continue;
-    xy_a.insert(xy_a.end(), {p.x, p.y});
+    if (va[std::lround(y)][std::lround(x)] < 0.5f) continue;
+    xy_a.insert(xy_a.end(), {px, py});
     xy_b.insert(xy_b.end(), {static_cast<float>(x), static_cast<float>(y)});
   }
   const int64_t n = static_cast<int64_t>(xy_a.size() / 2);

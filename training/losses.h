@@ -3,8 +3,9 @@
 
 #include <torch/torch.h>
 
-#include <opencv2/core.hpp>
 #include <vector>
+
+#include "training/homography.h"
 
 namespace superncn {
 
@@ -25,8 +26,9 @@ class DomainClassifierImpl : public torch::nn::Module {
 TORCH_MODULE(DomainClassifier);
 
 // SuperPoint's detector target: per 8x8 cell the class of its keypoint (0..63, y * 8 + x inside the cell) or 64
-// (dustbin). keypoints in pixel coordinates of an H x W image; one keypoint per cell (the first one wins).
-torch::Tensor DetectorTargets(const std::vector<cv::Point2f>& keypoints, int H, int W);  // [H/8, W/8] int64
+// (dustbin). keypoints_xy: [N, 2] flattened pixel coordinates of an H x W image; one keypoint per cell (the first
+// one wins).
+torch::Tensor DetectorTargets(const std::vector<float>& keypoints_xy, int H, int W);  // [H/8, W/8] int64
 
 // Cross-entropy of [B,65,h,w] logits against [B,h,w] targets, cells weighted by valid [B,h,w] (0/1).
 torch::Tensor DetectorLoss(const torch::Tensor& logits, const torch::Tensor& targets, const torch::Tensor& valid);
@@ -36,22 +38,22 @@ torch::Tensor DetectorLoss(const torch::Tensor& logits, const torch::Tensor& tar
 // negative margin 0.2; mean over all cell pairs whose B cell is valid. Positives are weighted lambda_d; SuperPoint's
 // 250 balances ~4 positives among its 1200 cells (lambda_d x positive share ~ 1). With other grids that weight makes
 // collapse (every descriptor equal) the easy minimum, so lambda_d <= 0 means "number of cells / 5", the same balance.
-torch::Tensor DescriptorHingeLoss(const torch::Tensor& dA, const torch::Tensor& dB, const cv::Matx33d& H, int cell,
+torch::Tensor DescriptorHingeLoss(const torch::Tensor& dA, const torch::Tensor& dB, const Homography& H, int cell,
                                   const torch::Tensor& valid_b_cells, double lambda_d = 0.0);
 
 // InfoNCE over cells: each cell of A whose centre H maps inside B (and onto a valid B cell) must pick the B cell that
 // contains the mapped centre among all B cells, by softmax(dA . dB / temperature); and the same from B to A under
 // H^-1. Unlike the hinge loss it trains exactly what NC and the merge read (which cell wins), has no margins to
 // balance and no collapsed minimum. dA, dB: [C, h, w] unit descriptors of cells of `cell` pixels; valid_b_cells [h, w].
-torch::Tensor DescriptorNceLoss(const torch::Tensor& dA, const torch::Tensor& dB, const cv::Matx33d& H, int cell,
+torch::Tensor DescriptorNceLoss(const torch::Tensor& dA, const torch::Tensor& dB, const Homography& H, int cell,
                                 const torch::Tensor& valid_b_cells, double temperature);
 
 // InfoNCE at keypoints: the maps fA, fB [C, h, w] of an image of W x H pixels are sampled bilinearly ("fixed"
 // sampling, as the matcher does) at A's keypoints and at their images under Hab, L2-normalised, and each keypoint must
-// pick its own image among all of them (both directions). Keypoints that leave B or land on invalid B pixels
-// (valid_b [H, W] CV_32F) are skipped; fewer than 2 left gives 0. This trains the merge descriptor at the pixel,
-// where the cell hinge loss only asks for +-`cell` px.
-torch::Tensor KeypointNceLoss(const torch::Tensor& fA, const torch::Tensor& fB, const std::vector<cv::Point2f>& kps_a,
-                              const cv::Matx33d& Hab, const cv::Mat& valid_b, double temperature);
+// pick its own image among all of them (both directions). keypoints_a_xy: [N, 2] flattened. Keypoints that leave B
+// or land on invalid B pixels (valid_b [H, W] float, on the CPU) are skipped; fewer than 2 left gives 0. This trains
+// the merge descriptor at the pixel, where the cell hinge loss only asks for +-`cell` px.
+torch::Tensor KeypointNceLoss(const torch::Tensor& fA, const torch::Tensor& fB, const std::vector<float>& keypoints_a_xy,
+                              const Homography& Hab, const torch::Tensor& valid_b, double temperature);
 
 }  // namespace superncn

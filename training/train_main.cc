@@ -1,5 +1,5 @@
-// superncn_train: the project's trainer. Sub-commands `features` (stage 1), `nc` (stage 2) and `probe` (the
-// frozen-feature domain probe of the ablation).
+// superncn_train: the project's trainer. Sub-commands `features` (stage 1), `nc` (stage 2), `probe` (the
+// frozen-feature domain probe of the ablation) and `pack` (the training set for the libtorch-only GPU trainer).
 #include <CLI/CLI.hpp>
 #include <cstdlib>
 #include <iostream>
@@ -35,6 +35,8 @@ int RunTrainCommand(int argc, char** argv) {
   features->add_option("--reversal_weight", s1.reversal_weight)->capture_default_str();
   features->add_option("--domain_steps", s1.domain_steps, "Extra domain-classifier updates per step")->capture_default_str();
   features->add_option("--domain_learning_rate", s1.domain_learning_rate)->capture_default_str();
+  features->add_option("--domain_replay_size", s1.domain_replay_size, "Recent images the adversary's extra steps draw from")->capture_default_str();
+  features->add_option("--domain_replay_batch", s1.domain_replay_batch)->capture_default_str();
   features->add_option("--balanced_domain_loss", s1.balanced_domain_loss, "Inverse-frequency weights in the domain loss")->capture_default_str();
   features->add_option("--lr_decay_start", s1.lr_decay_start, "Cosine decay from this step (0: constant)")->capture_default_str();
   features->add_option("--lr_final_fraction", s1.lr_final_fraction)->capture_default_str();
@@ -45,6 +47,17 @@ int RunTrainCommand(int argc, char** argv) {
   features->add_option("--num_threads", s1.num_threads)->capture_default_str();
   features->add_option("--seed", s1.seed)->capture_default_str();
   features->add_option("--device", s1.device)->capture_default_str();
+  features->add_option("--max_seconds", s1.max_seconds, "Stop (saved) after this wall time (0: no limit)")->capture_default_str();
+  features->add_option("--checkpoint_every_seconds", s1.checkpoint_every_seconds)->capture_default_str();
+
+  std::string pack_output;
+  int pack_width = 288, pack_height = 216, pack_keypoints = 150;
+  CLI::App* pack_cmd = app.add_subcommand("pack", "Pack the training images for superncn_train_packed (libtorch only)");
+  add_data(pack_cmd);
+  pack_cmd->add_option("--output", pack_output, "The packed set (.pt)")->required();
+  pack_cmd->add_option("--width", pack_width, "Packed image width")->capture_default_str();
+  pack_cmd->add_option("--height", pack_height, "Packed image height")->capture_default_str();
+  pack_cmd->add_option("--max_keypoints", pack_keypoints, "Teacher keypoints per packed image")->capture_default_str();
   NcOptions nc;
   CLI::App* nc_cmd = app.add_subcommand("nc", "Stage 2: neighbourhood consensus on frozen stage-1 descriptors");
   add_data(nc_cmd);
@@ -84,6 +97,10 @@ int RunTrainCommand(int argc, char** argv) {
         std::cout << " " << DomainName(static_cast<Domain>(d)) << " " << r.test_counts[d];
       }
       std::cout << ")\n";
+    } else if (pack_cmd->parsed()) {
+      const PackedTrainingSet set = PackTrainingSet(data, pack_width, pack_height, pack_keypoints);
+      SavePackedTrainingSet(set, pack_output);
+      std::cout << "packed " << set.size() << " images into " << pack_output << ": " << set.description << "\n";
     } else if (features->parsed()) {
       s1.data = data;
       TrainStage1(s1);

@@ -31,9 +31,20 @@ void WriteTexturedImages(const std::string& dir, int n, int w, int h) {
 
 TEST(Augment, HomographyAndDomainsFromCaptureTimes) {
   std::mt19937 rng(1);
-  const cv::Matx33d H = RandomHomography(&rng, 320, 240, HomographyOptions{});
-  EXPECT_NEAR(H(2, 2), 1.0, 1e-12);
-  EXPECT_GT(cv::determinant(H), 0.2);
+  const Homography H = RandomHomography(&rng, 320, 240, HomographyOptions{});
+  EXPECT_NEAR(H[8], 1.0, 1e-12);
+  EXPECT_GT(cv::determinant(ToMatx(H)), 0.2);
+  // Inverse and the 4-point fit agree with OpenCV.
+  const cv::Matx33d inv = ToMatx(Inverse(H)), cv_inv = ToMatx(H).inv();
+  for (int i = 0; i < 9; ++i) EXPECT_NEAR(inv.val[i], cv_inv.val[i], 1e-9 * (1 + std::abs(cv_inv.val[i])));
+  const std::array<double, 8> from{0, 0, 320, 0, 320, 240, 0, 240}, to{10, -5, 300, 12, 330, 250, -8, 230};
+  std::vector<cv::Point2f> cv_from, cv_to;
+  for (int i = 0; i < 4; ++i) {
+    cv_from.emplace_back(from[2 * i], from[2 * i + 1]);
+    cv_to.emplace_back(to[2 * i], to[2 * i + 1]);
+  }
+  const cv::Matx33d fit = ToMatx(HomographyFromCorners(from, to)), cv_fit(cv::getPerspectiveTransform(cv_from, cv_to));
+  for (int i = 0; i < 9; ++i) EXPECT_NEAR(fit.val[i], cv_fit.val[i], 1e-9 * (1 + std::abs(cv_fit.val[i])));
   Domain d;
   ASSERT_TRUE(DomainFromCaptureTime("20130502_071500.jpg", &d));
   EXPECT_EQ(d, Domain::kTwilight);
@@ -64,7 +75,7 @@ TEST(Losses, GradientReversalFlipsTheGradient) {
   auto x = torch::ones({3}, torch::requires_grad());
   GradientReversal(x, 0.5).sum().backward();
   EXPECT_TRUE(torch::allclose(x.grad(), torch::full({3}, -0.5)));
-  const auto t = DetectorTargets({{10.2f, 3.0f}}, 16, 24);
+  const auto t = DetectorTargets({10.2f, 3.0f}, 16, 24);
   EXPECT_EQ(t[0][1].item<int64_t>(), 3 * 8 + 2);
   EXPECT_EQ(t[1][1].item<int64_t>(), 64);
 }
@@ -73,8 +84,8 @@ TEST(Losses, DescriptorLossPrefersCorrespondingCells) {
   torch::manual_seed(0);
   const auto d = torch::nn::functional::normalize(torch::randn({16, 3, 4}), torch::nn::functional::NormalizeFuncOptions().dim(0));
   const auto valid = torch::ones({3, 4});
-  const double same = DescriptorHingeLoss(d, d, cv::Matx33d::eye(), 16, valid).item<double>();
-  const double shuffled = DescriptorHingeLoss(d, d.flip(2), cv::Matx33d::eye(), 16, valid).item<double>();
+  const double same = DescriptorHingeLoss(d, d, IdentityHomography(), 16, valid).item<double>();
+  const double shuffled = DescriptorHingeLoss(d, d.flip(2), IdentityHomography(), 16, valid).item<double>();
   EXPECT_LT(same, shuffled);
 }
 
@@ -85,16 +96,16 @@ TEST(Losses, CellNceLossHasItsClosedFormAndFollowsTheWarp) {
   const auto valid = torch::ones({h, w});
   const double t = 0.1;
   const double expected = -std::log(std::exp(1 / t) / (std::exp(1 / t) + n - 1));
-  EXPECT_NEAR(DescriptorNceLoss(d, d, cv::Matx33d::eye(), 16, valid, t).item<double>(), expected, 1e-4);
+  EXPECT_NEAR(DescriptorNceLoss(d, d, IdentityHomography(), 16, valid, t).item<double>(), expected, 1e-4);
   // B is A moved one cell (16 px) to the right: with that H the loss is at its minimum on the cells that stay inside;
   // with the identity it is not.
   const auto shifted = torch::roll(d, 1, 2);
-  const cv::Matx33d right(1, 0, 16, 0, 1, 0, 0, 0, 1);
+  const Homography right{1, 0, 16, 0, 1, 0, 0, 0, 1};
   auto valid_shifted = torch::ones({h, w});
   valid_shifted.select(1, 0).zero_();  // the column that came in from outside
   EXPECT_NEAR(DescriptorNceLoss(d, shifted, right, 16, valid_shifted, t).item<double>(), expected, 1e-4);
-  EXPECT_GT(DescriptorNceLoss(d, shifted, cv::Matx33d::eye(), 16, valid_shifted, t).item<double>(), expected + 1);
-  EXPECT_THROW(DescriptorNceLoss(d, d, cv::Matx33d::eye(), 16, valid, 0.0), std::invalid_argument);
+  EXPECT_GT(DescriptorNceLoss(d, shifted, IdentityHomography(), 16, valid_shifted, t).item<double>(), expected + 1);
+  EXPECT_THROW(DescriptorNceLoss(d, d, IdentityHomography(), 16, valid, 0.0), std::invalid_argument);
 }
 
 TEST(Losses, KeypointNceLossIsLowestUnderTheTrueWarp) {
@@ -102,19 +113,19 @@ TEST(Losses, KeypointNceLossIsLowestUnderTheTrueWarp) {
   const int W = 64, H = 48;
   const auto fa = torch::randn({32, H / 8, W / 8});
   const auto fb = torch::roll(fa, 1, 2);  // B = A moved one 1/8 cell = 8 px to the right
-  const cv::Matx33d right(1, 0, 8, 0, 1, 0, 0, 0, 1);
-  const cv::Mat valid(H, W, CV_32F, cv::Scalar(1));
-  std::vector<cv::Point2f> kps;
+  const Homography right{1, 0, 8, 0, 1, 0, 0, 0, 1};
+  const auto valid = torch::ones({H, W});
+  std::vector<float> kps;
   for (int y = 10; y < 40; y += 9) {
-    for (int x = 10; x < 48; x += 7) kps.emplace_back(static_cast<float>(x), static_cast<float>(y));
+    for (int x = 10; x < 48; x += 7) kps.insert(kps.end(), {static_cast<float>(x), static_cast<float>(y)});
   }
   const double truth = KeypointNceLoss(fa, fb, kps, right, valid, 0.1).item<double>();
-  const double wrong = KeypointNceLoss(fa, fb, kps, cv::Matx33d::eye(), valid, 0.1).item<double>();
+  const double wrong = KeypointNceLoss(fa, fb, kps, IdentityHomography(), valid, 0.1).item<double>();
   EXPECT_LT(truth, wrong);
   // Keypoints warped outside B (or onto invalid pixels) are skipped: none left gives 0.
-  const cv::Matx33d away(1, 0, 1000, 0, 1, 0, 0, 0, 1);
+  const Homography away{1, 0, 1000, 0, 1, 0, 0, 0, 1};
   EXPECT_EQ(KeypointNceLoss(fa, fb, kps, away, valid, 0.1).item<double>(), 0.0);
-  EXPECT_EQ(KeypointNceLoss(fa, fb, kps, right, cv::Mat(H, W, CV_32F, cv::Scalar(0)), 0.1).item<double>(), 0.0);
+  EXPECT_EQ(KeypointNceLoss(fa, fb, kps, right, torch::zeros({H, W}), 0.1).item<double>(), 0.0);
 }
 
 TEST(Training, LearningRateIsConstantUntilTheDecayThenFollowsACosineToItsFinalFraction) {
@@ -146,11 +157,7 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   o.stem_channels = 8;
   o.run_dir = dir.File("run");
   TrainStage1(o);
-  std::ifstream log(dir.File("run/log.csv"));
-  std::string line;
-  std::getline(log, line);
-  std::vector<double> losses;
-  while (std::getline(log, line)) losses.push_back(std::stod(line.substr(line.find(',') + 1)));
+  const std::vector<double> losses = testing::ReadLossColumn(dir.File("run/log.csv"));
   ASSERT_EQ(losses.size(), 24u);
   for (double l : losses) EXPECT_TRUE(std::isfinite(l));
   const double first = (losses[0] + losses[1] + losses[2] + losses[3]) / 4;
@@ -161,7 +168,8 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   o.domain_steps = 2;
   o.lr_decay_start = 24;
   TrainStage1(o);
-  EXPECT_TRUE(std::filesystem::exists(dir.File("run/stage1_optimizer.pt")));
+  EXPECT_TRUE(std::filesystem::exists(dir.File("run/stage1_adam_a.pt")));
+  EXPECT_TRUE(std::filesystem::exists(dir.File("run/stage1_adam_b.pt")));
   EXPECT_TRUE(std::filesystem::exists(dir.File("run/domain_optimizer.pt")));
 
   // Stage 2 on a random stage-1 network (24 steps on tiny images can collapse the descriptors to one vector, and
@@ -181,10 +189,7 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   nc.run_dir = dir.File("nc");
   nc.output_model = dir.File("model.pt");
   TrainNeighbourhoodConsensus(nc);
-  std::ifstream nc_log(dir.File("nc/nc_log.csv"));
-  std::getline(nc_log, line);
-  std::vector<double> nc_losses;
-  while (std::getline(nc_log, line)) nc_losses.push_back(std::stod(line.substr(line.find(',') + 1)));
+  const std::vector<double> nc_losses = testing::ReadLossColumn(dir.File("nc/nc_log.csv"));
   ASSERT_EQ(nc_losses.size(), 20u);
   EXPECT_LT(nc_losses.back() + nc_losses[18], nc_losses[0] + nc_losses[1]);
   const LoadedModel m = LoadCheckpoint(dir.File("model.pt"));

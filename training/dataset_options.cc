@@ -1,0 +1,16 @@
+#include "training/dataset_options.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace superncn {
+
+bool DatasetOptions::Check() const {
+  if (photo_dirs.empty() && webcam_dirs.empty()) throw std::invalid_argument("DatasetOptions: no image folders");
+  if (validation_fraction < 0 || validation_fraction >= 1) throw std::invalid_argument("DatasetOptions::validation_fraction must be in [0, 1)");
+  if (crop_width % 16 || crop_height % 16) throw std::invalid_argument("DatasetOptions: crop size must be multiples of 16");
+  if (max_side < std::max(crop_width, crop_height)) throw std::invalid_argument("DatasetOptions::max_side must be >= the crop");
+  return true;
+}
+
+}  // namespace superncn

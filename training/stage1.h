@@ -1,0 +1,124 @@
+// Stage 1 of SuperNCN's training (paper section 4) on batches of tensors: detector cross-entropy against teacher
+// keypoints, descriptor losses at 1/16 (the NC input) and 1/8 (the merge descriptor), and a domain classifier
+// behind a gradient reversal layer. Needs only libtorch: the OpenCV pipeline (trainer.h, TrainingSet) and the
+// libtorch-only packed set (packed_set.h, for GPU machines without OpenCV) both feed it Stage1Batch samplers.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "training/dataset_options.h"
+#include "training/domain.h"
+#include "training/homography.h"
+
+namespace superncn {
+
+struct Stage1Options {
+  // Training images (the OpenCV pipeline reads the folders; both pipelines read crop size, warps, domain share).
+  DatasetOptions data;
+  // Total optimiser steps (a resumed run continues up to this).
+  int steps = 3000;
+  // Image pairs per step (each pair is two images).
+  int batch_pairs = 2;
+  // Adam learning rate.
+  double learning_rate = 5e-4;
+  // Train the domain classifier behind the gradient reversal layer (false: the ablation without it).
+  bool domain_adaptation = true;
+  // Final weight of the reversed gradient (ramped up as in DANN: 2 / (1 + exp(-10 p)) - 1).
+  double reversal_weight = 0.1;
+  // Extra updates of the domain classifier per step, on the step's detached features with its own Adam (rate
+  // domain_learning_rate): an adversary that keeps up with an encoder pushed hard by the reversed gradient.
+  int domain_steps = 0;
+  double domain_learning_rate = 1e-3;
+  // Features (detached, with labels) of this many recent images kept for the adversary's extra steps, which then
+  // train on a draw of domain_replay_batch of them instead of the step's 4: closer to the converged classifier the
+  // probe is (0: the step's own features only).
+  int domain_replay_size = 0;
+  int domain_replay_batch = 32;
+  // Weight the domain cross-entropy by inverse label frequency (running counts). Unweighted, an adversary that
+  // predicts the majority domain (day: every photo's A side) is already at its optimum and reverses no signal.
+  bool balanced_domain_loss = true;
+  // From this step on the learning rate follows a cosine from learning_rate down to lr_final_fraction of it at
+  // `steps` (0: constant throughout).
+  int lr_decay_start = 0;
+  double lr_final_fraction = 0.1;
+  // Weight of the 1/8 descriptor loss (the merge descriptor).
+  double fine_descriptor_weight = 1.0;
+  // "nce": InfoNCE over 1/16 cells and at the teacher keypoints on the 1/8 map (v2); "hinge": SuperPoint's hinge
+  // loss over 1/16 and 1/8 cells (v1).
+  std::string descriptor_loss = "nce";
+  // Softmax temperature of the InfoNCE losses.
+  double nce_temperature = 0.1;
+  // Width of the full-resolution stem.
+  int stem_channels = 32;
+  // Save every this many steps.
+  int checkpoint_every = 100;
+  // Also save every this many seconds of wall time (0: off; the GPU script saves every minute).
+  double checkpoint_every_seconds = 0;
+  // Stop (after saving) once this session has trained this many seconds (0: no limit; `steps` still applies).
+  double max_seconds = 0;
+  // Folder of checkpoints, the CSV log and state.json.
+  std::string run_dir;
+  // libtorch threads.
+  int num_threads = 2;
+  // Seed of sampling and initialisation.
+  unsigned seed = 1;
+  // "cpu" or "cuda".
+  std::string device = "cpu";
+
+  bool Check() const;
+};
+
+// One stage-1 batch of P pairs (B = a warp of A or of another capture of A's camera).
+struct Stage1Batch {
+  torch::Tensor images;                         // [2P, 1, H, W] float in [0, 1]: all A, then all B
+  torch::Tensor detector_targets;               // [2P, H/8, W/8] int64 (DetectorTargets)
+  torch::Tensor detector_valid;                 // [2P, H/8, W/8] float 0/1
+  torch::Tensor valid_b;                        // [P, H, W] float 0/1: B pixels with warped content
+  std::vector<Homography> homographies;         // P: A pixel -> B pixel
+  std::vector<std::vector<float>> keypoints_a;  // P: A's teacher keypoints, [N, 2] flattened
+  torch::Tensor domains;                        // [2P] int64 (Domain)
+
+  int pairs() const { return static_cast<int>(homographies.size()); }
+  // Throws std::invalid_argument naming the first tensor whose shape does not fit.
+  void Check(int height, int width) const;
+};
+
+// One pair before batching.
+struct Stage1Pair {
+  torch::Tensor a, b;                           // [H, W] float in [0, 1]
+  torch::Tensor valid_b;                        // [H, W] float 0/1
+  Homography H;                                 // A pixel -> B pixel
+  std::vector<float> keypoints_a, keypoints_b;  // teacher keypoints, [N, 2] flattened
+  Domain domain_a = Domain::kDay, domain_b = Domain::kDay;
+};
+// Stacks pairs (all of one size) into a batch: detector targets from the keypoints, B's detector cells valid where
+// wholly on warped content.
+Stage1Batch MakeStage1Batch(const std::vector<Stage1Pair>& pairs);
+
+// Draws one batch of `pairs` pairs.
+using Stage1Sampler = std::function<Stage1Batch(int pairs, std::mt19937* rng)>;
+
+// Cells of `cell` pixels that lie wholly on valid pixels: valid [N, H, W] -> [N, H/cell, W/cell] of 0/1.
+torch::Tensor ValidCells(const torch::Tensor& valid, int cell);
+
+// Stage 1's learning rate at `step` (0-based) of `steps`: constant before decay_start (0: never decays), then a cosine
+// down to final_fraction x learning_rate at the last step.
+double LearningRateAt(int step, int steps, double learning_rate, int decay_start, double final_fraction);
+
+// Runs (or resumes) stage 1 on batches from `sampler`; writes <run_dir>/stage1.pt, the Adam state in two halves
+// (stage1_adam_a.pt, stage1_adam_b.pt: each under 16 MB, what a GPU session may bring back), domain_classifier.pt,
+// domain_optimizer.pt, state.json, log.csv.
+// Returns the step reached.
+int RunStage1(const Stage1Options& options, const Stage1Sampler& sampler);
+
+// The run folders' state.json ({"step": 0} when missing) and its atomic rewrite.
+nlohmann::json ReadRunState(const std::string& state_path);
+void WriteRunState(const std::string& state_path, int step, const nlohmann::json& extra);
+
+}  // namespace superncn
