@@ -32,6 +32,8 @@ int Run(int argc, char** argv) {
   app.add_option("--seed", pairs_options.seed)->capture_default_str();
   app.add_flag("--allow_untrained", allow_untrained);
   app.add_option("--keypoint_threshold", keypoint_threshold)->capture_default_str();
+  std::string keypoint_refinement = SuperNCNMatcherOptions{}.keypoint_refinement;
+  app.add_option("--keypoint_refinement", keypoint_refinement, "none | parabola | centroid")->capture_default_str();
   app.add_option("--min_cell_score", min_cell_score)->capture_default_str();
   app.add_option("--merge_max_ratio", merge_max_ratio)->capture_default_str();
   CLI11_PARSE(app, argc, argv);
@@ -64,6 +66,7 @@ int Run(int argc, char** argv) {
           SuperNCNMatcherOptions o;
           o.max_image_size = pairs_options.max_image_size;
           o.keypoint_threshold = keypoint_threshold;
+          o.keypoint_refinement = keypoint_refinement;
           o.min_cell_score = min_cell_score;
           o.merge_max_ratio = merge_max_ratio;
           if (method == "superncn_cell_centres") o.keypoint_mode = "cell_centres";

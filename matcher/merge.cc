@@ -12,7 +12,52 @@ bool MergeOptions::Check() const {
   return true;
 }
 
-CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, float threshold) {
+KeypointRefinement ParseKeypointRefinement(const std::string& name) {
+  if (name == "none") return KeypointRefinement::kNone;
+  if (name == "parabola") return KeypointRefinement::kParabola;
+  if (name == "centroid") return KeypointRefinement::kCentroid;
+  throw std::invalid_argument("keypoint refinement must be none, parabola or centroid, not '" + name + "'");
+}
+
+namespace {
+
+// The sub-pixel offset (dx, dy) of the argmax pixel (x, y) of prob [H, W].
+void RefineOffset(const std::vector<float>& prob, int H, int W, int x, int y, KeypointRefinement refinement,
+                  float* dx, float* dy) {
+  *dx = *dy = 0;
+  auto p = [&](int xx, int yy) { return prob[static_cast<size_t>(std::clamp(yy, 0, H - 1)) * W + std::clamp(xx, 0, W - 1)]; };
+  if (refinement == KeypointRefinement::kParabola) {
+    auto peak = [](float before, float at, float after) {
+      const double l0 = std::log(std::max(before, 1e-12f)), l1 = std::log(std::max(at, 1e-12f)),
+                   l2 = std::log(std::max(after, 1e-12f));
+      const double curvature = l0 - 2 * l1 + l2;
+      if (!(curvature < 0)) return 0.0f;  // not a peak along this axis
+      return static_cast<float>(std::clamp(0.5 * (l0 - l2) / curvature, -0.5, 0.5));
+    };
+    *dx = peak(p(x - 1, y), p(x, y), p(x + 1, y));
+    *dy = peak(p(x, y - 1), p(x, y), p(x, y + 1));
+  } else if (refinement == KeypointRefinement::kCentroid) {
+    double sum = 0, sx = 0, sy = 0;
+    for (int oy = -1; oy <= 1; ++oy) {
+      for (int ox = -1; ox <= 1; ++ox) {
+        if (x + ox < 0 || x + ox >= W || y + oy < 0 || y + oy >= H) continue;
+        const double v = p(x + ox, y + oy);
+        sum += v;
+        sx += v * ox;
+        sy += v * oy;
+      }
+    }
+    if (sum > 0) {
+      *dx = static_cast<float>(sx / sum);
+      *dy = static_cast<float>(sy / sum);
+    }
+  }
+}
+
+}  // namespace
+
+CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, float threshold,
+                                  KeypointRefinement refinement) {
   if (H % 16 != 0 || W % 16 != 0 || prob.size() != static_cast<size_t>(H) * W) {
     throw std::invalid_argument("SelectCellKeypoints: prob must be H x W with H, W multiples of 16");
   }
@@ -38,8 +83,10 @@ CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, 
           }
         }
         if (best < threshold) continue;
+        float dx = 0, dy = 0;
+        RefineOffset(prob, H, W, best_x, best_y, refinement, &dx, &dy);
         k.by_cell[cell].push_back(k.size());
-        k.xy.insert(k.xy.end(), {static_cast<float>(best_x), static_cast<float>(best_y)});
+        k.xy.insert(k.xy.end(), {best_x + dx, best_y + dy});
         k.score.push_back(best);
         k.cell.push_back(cell);
       }

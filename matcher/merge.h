@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "matcher/neighbourhood_consensus.h"
@@ -25,9 +26,17 @@ struct CellKeypoints {
   int size() const { return static_cast<int>(score.size()); }
 };
 
+// Sub-pixel position of a keypoint around its argmax pixel: none (the pixel), parabola (per axis, the peak of the
+// parabola through the log-probabilities at -1, 0, +1: within half a pixel), centroid (probability-weighted mean of
+// the 3x3 window).
+enum class KeypointRefinement { kNone, kParabola, kCentroid };
+// "none" | "parabola" | "centroid"; throws std::invalid_argument otherwise.
+KeypointRefinement ParseKeypointRefinement(const std::string& name);
+
 // Picks 4 keypoints per 16x16 cell, one per 8x8 quadrant: prob is [H, W] row-major (H, W multiples of 16). Keypoints
 // with probability < threshold are dropped.
-CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, float threshold);
+CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, float threshold,
+                                  KeypointRefinement refinement = KeypointRefinement::kNone);
 // One keypoint per cell at its centre (the "plain cell-centre" variant).
 CellKeypoints CellCentreKeypoints(int cells_h, int cells_w);
 

@@ -25,6 +25,30 @@ TEST(Merge, SelectsTheArgmaxOfEachQuadrant) {
   EXPECT_EQ(strict.by_cell[1 * 3 + 2].size(), 1u);
 }
 
+// A Gaussian peak centred between pixels: the parabola on the log-probabilities finds its centre exactly, the 3x3
+// centroid moves towards it, and a refined keypoint never leaves its pixel's half-pixel neighbourhood.
+TEST(Merge, RefinesKeypointsToTheSubPixelPeak) {
+  const int H = 16, W = 16;
+  const float cx = 5.3f, cy = 9.8f;
+  std::vector<float> prob(H * W);
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) prob[y * W + x] = 0.5f * std::exp(-((x - cx) * (x - cx) + (y - cy) * (y - cy)) / 2.0f);
+  }
+  const CellKeypoints plain = SelectCellKeypoints(prob, H, W, 0.1f);
+  const CellKeypoints parabola = SelectCellKeypoints(prob, H, W, 0.1f, KeypointRefinement::kParabola);
+  const CellKeypoints centroid = SelectCellKeypoints(prob, H, W, 0.1f, KeypointRefinement::kCentroid);
+  ASSERT_EQ(plain.size(), 1);  // only the quadrant holding the peak passes the threshold
+  ASSERT_EQ(parabola.size(), 1);
+  EXPECT_EQ(plain.xy[0], 5);
+  EXPECT_EQ(plain.xy[1], 10);
+  EXPECT_NEAR(parabola.xy[0], cx, 1e-3);
+  EXPECT_NEAR(parabola.xy[1], cy, 1e-3);
+  EXPECT_LT(std::abs(centroid.xy[0] - cx), std::abs(plain.xy[0] - cx));
+  EXPECT_LT(std::abs(centroid.xy[1] - cy), std::abs(plain.xy[1] - cy));
+  EXPECT_EQ(ParseKeypointRefinement("parabola"), KeypointRefinement::kParabola);
+  EXPECT_THROW(ParseKeypointRefinement("bicubic"), std::invalid_argument);
+}
+
 // Image B is image A shifted right by one cell (16 px): keypoints and their descriptors move with it.
 TEST(Merge, RecoversAKnownShiftWithinMatchedCells) {
   std::mt19937 rng(5);

@@ -52,6 +52,7 @@ bool SuperNCNMatcherOptions::Check() const {
   if (keypoint_threshold < 0 || keypoint_threshold >= 1) {
     throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_threshold must be in [0, 1)");
   }
+  ParseKeypointRefinement(keypoint_refinement);
   if (min_cell_score < 0 || min_cell_score > 1) throw std::invalid_argument("SuperNCNMatcherOptions::min_cell_score must be in [0, 1]");
   if (keypoint_mode != "keypoints" && keypoint_mode != "cell_centres") {
     throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_mode must be keypoints or cell_centres");
@@ -138,7 +139,7 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   } else {
     const torch::Tensor prob = KeypointLogitsToProbability(net.keypoint_logits).view({H, W}).contiguous().cpu();
     k = SelectCellKeypoints(std::vector<float>(prob.data_ptr<float>(), prob.data_ptr<float>() + H * W), H, W,
-                            options_.keypoint_threshold);
+                            options_.keypoint_threshold, ParseKeypointRefinement(options_.keypoint_refinement));
   }
   const torch::Tensor& source = options_.merge_descriptor == "fine" && options_.keypoint_mode == "keypoints"
                                     ? net.features_8 : net.descriptors;

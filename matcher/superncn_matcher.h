@@ -18,6 +18,9 @@ struct SuperNCNMatcherOptions {
   int max_image_size = 1024;
   // Keypoints whose probability is below this are dropped (0: keep all 4 per 16x16 cell).
   float keypoint_threshold = 0.0f;
+  // Sub-pixel keypoint position around the argmax: "none", "parabola" or "centroid" (merge.h). Off: on the dev sets
+  // (v4, 480 px) both moved MMA@3 by +0.000..0.004 (noise): the errors are whole pixels, not quantisation.
+  std::string keypoint_refinement = "none";
   // NC cell matches whose softmax score is below this are dropped.
   float min_cell_score = 0.0f;
   // "keypoints": 4 per cell by argmax and merge; "cell_centres": the plain coarse matches at cell centres.
