@@ -26,6 +26,12 @@ std::vector<float> CropKeypoints(const PackedTrainingSet& set, int64_t index, in
   return xy;
 }
 
+// A random crop origin of a w x h crop inside the packed images.
+void RandomCropOrigin(const PackedTrainingSet& set, int w, int h, std::mt19937* rng, int* x0, int* y0) {
+  *x0 = std::uniform_int_distribution<int>(0, static_cast<int>(set.images.size(2)) - w)(*rng);
+  *y0 = std::uniform_int_distribution<int>(0, static_cast<int>(set.images.size(1)) - h)(*rng);
+}
+
 torch::Tensor Crop(const PackedTrainingSet& set, int64_t index, int x0, int y0, int w, int h) {
   return set.images[index].narrow(0, y0, h).narrow(1, x0, w).to(torch::kFloat) / 255.0;
 }
@@ -116,8 +122,8 @@ PackedSampler::PackedSampler(PackedTrainingSet set, const DatasetOptions& option
 
 Stage1Pair PackedSampler::PhotoPair(int64_t index, std::mt19937* rng) const {
   const int w = options_.crop_width, h = options_.crop_height;
-  const int x0 = std::uniform_int_distribution<int>(0, static_cast<int>(set_.images.size(2)) - w)(*rng);
-  const int y0 = std::uniform_int_distribution<int>(0, static_cast<int>(set_.images.size(1)) - h)(*rng);
+  int x0, y0;
+  RandomCropOrigin(set_, w, h, rng, &x0, &y0);
   Stage1Pair p;
   p.H = RandomHomography(rng, w, h, options_.homography);
   p.a = Crop(set_, index, x0, y0, w, h);
@@ -137,8 +143,8 @@ Stage1Pair PackedSampler::PhotoPair(int64_t index, std::mt19937* rng) const {
 Stage1Pair PackedSampler::WebcamPair(int64_t ia, int64_t ib, std::mt19937* rng) const {
   const int w = options_.crop_width, h = options_.crop_height;
   // The same crop of both captures (static camera: identity ground truth), then B warped.
-  const int x0 = std::uniform_int_distribution<int>(0, static_cast<int>(set_.images.size(2)) - w)(*rng);
-  const int y0 = std::uniform_int_distribution<int>(0, static_cast<int>(set_.images.size(1)) - h)(*rng);
+  int x0, y0;
+  RandomCropOrigin(set_, w, h, rng, &x0, &y0);
   Stage1Pair p;
   p.H = RandomHomography(rng, w, h, options_.homography);
   p.a = PhotometricDistortionGray(Crop(set_, ia, x0, y0, w, h), rng);

@@ -276,6 +276,7 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
       // The encoder moved: the adversary catches up, on the step's features (detached) or on a draw from the
       // replay buffer of recent ones, before the next step.
       torch::Tensor features = out.features_16.detach(), targets = labels;
+      torch::Tensor replay_features, replay_labels;  // the whole buffer, concatenated once per step
       if (o.domain_replay_size > 0) {
         replay.push_back({features, labels});
         int64_t kept = 0;
@@ -284,19 +285,22 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
           kept -= replay.front().first.size(0);
           replay.pop_front();
         }
+        std::vector<torch::Tensor> f, l;
+        for (const auto& r : replay) {
+          f.push_back(r.first);
+          l.push_back(r.second);
+        }
+        replay_features = torch::cat(f);
+        replay_labels = torch::cat(l);
       }
       for (int k = 0; k < o.domain_steps; ++k) {
         if (o.domain_replay_size > 0) {
-          std::vector<torch::Tensor> f, l;
-          for (const auto& r : replay) {
-            f.push_back(r.first);
-            l.push_back(r.second);
-          }
-          const auto all_f = torch::cat(f), all_l = torch::cat(l);
-          const int64_t n = std::min<int64_t>(o.domain_replay_batch, all_f.size(0));
-          const auto pick = torch::randperm(all_f.size(0), torch::TensorOptions().dtype(torch::kLong)).narrow(0, 0, n).to(device);
-          features = all_f.index_select(0, pick);
-          targets = all_l.index_select(0, pick);
+          const int64_t n = std::min<int64_t>(o.domain_replay_batch, replay_features.size(0));
+          const auto pick = torch::randperm(replay_features.size(0), torch::TensorOptions().dtype(torch::kLong))
+                                .narrow(0, 0, n)
+                                .to(device);
+          features = replay_features.index_select(0, pick);
+          targets = replay_labels.index_select(0, pick);
         }
         domain_optimizer.zero_grad();
         torch::nn::functional::cross_entropy(classifier->forward(features), targets, domain_ce).backward();
