@@ -36,6 +36,16 @@ int Run(int argc, char** argv) {
   app.add_option("--keypoint_refinement", keypoint_refinement, "none | parabola | centroid")->capture_default_str();
   app.add_option("--min_cell_score", min_cell_score)->capture_default_str();
   app.add_option("--merge_max_ratio", merge_max_ratio)->capture_default_str();
+  LocalConsistencyOptions local_consistency = SuperNCNMatcherOptions{}.local_consistency;
+  app.add_option("--local_consistency_px", local_consistency.max_residual, "0: off")->capture_default_str();
+  app.add_option("--local_consistency_neighbours", local_consistency.num_neighbours)->capture_default_str();
+  app.add_option("--local_consistency_radius", local_consistency.radius)->capture_default_str();
+  app.add_option("--local_consistency_min_support", local_consistency.min_support)->capture_default_str();
+  app.add_option("--local_consistency_hypotheses", local_consistency.num_hypotheses)->capture_default_str();
+  float guided_min_similarity = SuperNCNMatcherOptions{}.guided_min_similarity;
+  app.add_option("--guided_min_similarity", guided_min_similarity, "> 1: off")->capture_default_str();
+  bool print_pairs = false;
+  app.add_flag("--print_pairs", print_pairs, "a line per pair (SuperNCN methods)");
   CLI11_PARSE(app, argc, argv);
   if (weights_list.empty()) weights_list.push_back(DefaultWeightsPath());
   std::printf("| set | method | pairs | H err<3px | <5px | <10px | MMA@3 | MMA@5 | MMA@10 | matches | rep@3 | s/pair |\n");
@@ -69,12 +79,22 @@ int Run(int argc, char** argv) {
           o.keypoint_refinement = keypoint_refinement;
           o.min_cell_score = min_cell_score;
           o.merge_max_ratio = merge_max_ratio;
+          o.local_consistency = local_consistency;
+          o.guided_min_similarity = guided_min_similarity;
           if (method == "superncn_cell_centres") o.keypoint_mode = "cell_centres";
           if (method == "superncn_coarse") o.merge_descriptor = "coarse";
           if (method == "superncn_radius0") o.neighbour_radius = 0;
+          if (method == "superncn_no_lc") o.local_consistency.max_residual = 0;
           if (w.empty() && !allow_untrained) throw std::invalid_argument("no trained weights (pass --weights)");
           const auto superncn = MakeSuperNCNMethod(label, w, o, method != "superncn_no_nc", allow_untrained);
-          report(label, EvaluateHomography(set, pairs, superncn.get()));
+          std::vector<HomographyPairResult> per_pair;
+          report(label, EvaluateHomography(set, pairs, superncn.get(), &per_pair));
+          if (print_pairs) {
+            for (const auto& r : per_pair) {
+              std::printf("|   %s | corner error %.2f px | %d matches | MMA@3 %.3f |\n", r.name.c_str(), r.corner_error,
+                          r.num_matches, r.precision_3);
+            }
+          }
         }
       } else {
         ClassicalOptions o;

@@ -26,6 +26,14 @@ int RunMatchCommand(int argc, char** argv) {
   app.add_option("--merge_descriptor", o.matcher.merge_descriptor, "fine | coarse")->capture_default_str();
   app.add_option("--neighbour_radius", o.matcher.neighbour_radius, "Cells searched around a coarse match")->capture_default_str();
   app.add_option("--merge_max_ratio", o.matcher.merge_max_ratio, "Ratio test among a keypoint's merge candidates (1: off)")->capture_default_str();
+  app.add_option("--local_consistency_px", o.matcher.local_consistency.max_residual,
+                 "Keep a keypoint match only if a local affine fit to its neighbouring matches predicts it within this many px (0: off)")
+      ->capture_default_str();
+  app.add_option("--local_consistency_neighbours", o.matcher.local_consistency.num_neighbours)->capture_default_str();
+  app.add_option("--local_consistency_radius", o.matcher.local_consistency.radius)->capture_default_str();
+  app.add_option("--guided_min_similarity", o.matcher.guided_min_similarity,
+                 "Guided matching of unmatched keypoints by the local affine map: minimum descriptor similarity (> 1: off)")
+      ->capture_default_str();
   app.add_option("--num_threads", o.matcher.num_threads, "Threads")->capture_default_str();
   app.add_option("--device", o.matcher.device, "cpu | cuda")->capture_default_str();
   app.add_option("--camera_model", o.camera.camera_model, "COLMAP camera model of new cameras")->capture_default_str();

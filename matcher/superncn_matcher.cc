@@ -64,6 +64,8 @@ bool SuperNCNMatcherOptions::Check() const {
   merge.neighbour_radius = neighbour_radius;
   merge.max_ratio = merge_max_ratio;
   merge.Check();
+  local_consistency.Check();
+  if (!(guided_min_similarity >= -1)) throw std::invalid_argument("SuperNCNMatcherOptions::guided_min_similarity must be >= -1 (> 1: off)");
   if (num_threads < 1) throw std::invalid_argument("SuperNCNMatcherOptions::num_threads must be >= 1");
   if (device != "cpu" && device != "cuda") throw std::invalid_argument("SuperNCNMatcherOptions::device must be cpu or cuda");
   return true;
@@ -171,9 +173,28 @@ MatchedKeypoints SuperNCNMatcher::Match(const ExtractedFeatures& a, const Extrac
   t0 = std::chrono::steady_clock::now();
   MatchedKeypoints out;
   out.num_cell_matches = static_cast<int>(cells.size());
-  for (const KeypointMatch& m : MergeCellMatches(cells, a.internal->keypoints, b.internal->keypoints, MergeOptionsOf(options_))) {
-    out.matches.emplace_back(m.idx_a, m.idx_b);
-    out.scores.push_back(m.score);
+  const CellKeypoints& ka = a.internal->keypoints;
+  const CellKeypoints& kb = b.internal->keypoints;
+  const std::vector<KeypointMatch> merged = MergeCellMatches(cells, ka, kb, MergeOptionsOf(options_));
+  std::vector<float> xy_a, xy_b;  // [N, 2] network grid
+  for (const KeypointMatch& m : merged) {
+    xy_a.insert(xy_a.end(), {ka.xy[2 * m.idx_a], ka.xy[2 * m.idx_a + 1]});
+    xy_b.insert(xy_b.end(), {kb.xy[2 * m.idx_b], kb.xy[2 * m.idx_b + 1]});
+  }
+  const std::vector<bool> consistent = LocallyConsistentMatches(xy_a, xy_b, options_.local_consistency);
+  std::vector<std::pair<int, int>> kept;
+  for (size_t i = 0; i < merged.size(); ++i) {
+    if (!consistent[i]) continue;
+    out.matches.emplace_back(merged[i].idx_a, merged[i].idx_b);
+    out.scores.push_back(merged[i].score);
+    kept.emplace_back(static_cast<int>(merged[i].idx_a), static_cast<int>(merged[i].idx_b));
+  }
+  if (options_.local_consistency.enabled() && options_.guided_min_similarity <= 1) {
+    for (const GuidedMatch& g : GuidedMatches(ka.xy, kb.xy, kept, ka.descriptors.data(), kb.descriptors.data(), ka.dim,
+                                              options_.local_consistency, options_.guided_min_similarity)) {
+      out.matches.emplace_back(static_cast<uint32_t>(g.idx_a), static_cast<uint32_t>(g.idx_b));
+      out.scores.push_back(g.similarity);
+    }
   }
   times_.merge += Seconds(t0);
   return out;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "matcher/coordinates.h"
+#include "matcher/local_consistency.h"
 
 namespace superncn {
 
@@ -33,6 +34,14 @@ struct SuperNCNMatcherOptions {
   // dev sets (v4, 480 px) 0.9 raises MMA@3 by 0.05-0.08 but keeps 40 % of the correct matches, which verification and
   // the mapper's initialisation (>= 100 inliers) need; 0.9 suits precision-first uses (homographies, localisation).
   float merge_max_ratio = 1.0f;
+  // Keypoint matches must agree with a local affine map fitted to their neighbouring matches (local_consistency.h);
+  // max_residual 0 turns it off.
+  LocalConsistencyOptions local_consistency;
+  // Guided matching after the filter (local_consistency.h GuidedMatches): unmatched keypoints of A predicted into B
+  // by the local affine map, paired with a B keypoint within local_consistency.max_residual px whose descriptor
+  // similarity is >= guided_min_similarity (> 1: off). 0.6 on the dev sets (v4, 480 px): 1.9-2.2x the correct
+  // matches of the paper's merge and the most homographies within 10 px; off (2) keeps the filter's precision.
+  float guided_min_similarity = 0.6f;
   // Threads of libtorch's kernels.
   int num_threads = 2;
   // "cpu" or "cuda" (a CUDA build of libtorch).

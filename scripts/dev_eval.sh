@@ -10,5 +10,5 @@ data=${SUPERNCN_TRAIN_DATA:-$root/../shared/data/train}
 photos=$root/models/superncn_validation_photos.txt
 cd "$root"  # the photo list holds paths relative to the repository root
 "$root/build/bench/superncn_homography_eval" --set "webcam:$data/webcam/courbevoie" --set "photos:$photos" \
-  --set "photos_warp:$photos" --methods superncn superncn_no_nc sift --weights "$@" --max_pairs "$pairs" \
+  --set "photos_warp:$photos" --methods superncn superncn_no_lc superncn_no_nc sift --weights "$@" --max_pairs "$pairs" \
   --max_image_size 480

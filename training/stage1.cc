@@ -60,6 +60,9 @@ bool Stage1Options::Check() const {
     throw std::invalid_argument("Stage1Options::descriptor_loss must be nce or hinge, not " + descriptor_loss);
   }
   if (!(nce_temperature > 0)) throw std::invalid_argument("Stage1Options::nce_temperature must be > 0");
+  if (domain_objective != "reversal" && domain_objective != "confusion") {
+    throw std::invalid_argument("Stage1Options::domain_objective must be reversal or confusion, not " + domain_objective);
+  }
   if (domain_steps < 0 || !(domain_learning_rate > 0)) {
     throw std::invalid_argument("Stage1Options: domain_steps must be >= 0 and domain_learning_rate > 0");
   }
@@ -211,7 +214,7 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
     SaveAtomically(classifier, domain_path);
     SaveAtomically(domain_optimizer, domain_optim_path);
     WriteRunState(state_path, step, {{"domain_adaptation", o.domain_adaptation}, {"stem_channels", o.stem_channels},
-                                     {"descriptor_loss", o.descriptor_loss}});
+                                     {"descriptor_loss", o.descriptor_loss}, {"domain_objective", o.domain_objective}});
   };
   const auto start = std::chrono::steady_clock::now();
   auto elapsed = [&start]() { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
@@ -260,9 +263,21 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
     }
     if (o.domain_adaptation) {
       reversal = o.reversal_weight * ReversalRamp(static_cast<double>(step) / o.steps);
-      const auto logits = classifier->forward(GradientReversal(out.features_16, reversal));
-      const auto ce = torch::nn::functional::cross_entropy(logits, labels, domain_ce);
-      loss = loss + ce;
+      torch::Tensor logits, ce;
+      if (o.domain_objective == "reversal") {
+        logits = classifier->forward(GradientReversal(out.features_16, reversal));
+        ce = torch::nn::functional::cross_entropy(logits, labels, domain_ce);
+        loss = loss + ce;
+      } else {
+        // The classifier learns the labels on detached features; the encoder sees the classifier frozen and is
+        // pulled towards a uniform output (cross-entropy against 1/K per class).
+        logits = classifier->forward(out.features_16.detach());
+        ce = torch::nn::functional::cross_entropy(logits, labels, domain_ce);
+        for (auto& p : classifier->parameters()) p.requires_grad_(false);
+        const torch::Tensor confusion = -torch::log_softmax(classifier->forward(out.features_16), 1).mean();
+        for (auto& p : classifier->parameters()) p.requires_grad_(true);
+        loss = loss + ce + reversal * confusion;
+      }
       domain_loss = ce.item<double>();
       domain_accuracy = (logits.argmax(1) == labels).to(torch::kFloat).mean().item<double>();
     }

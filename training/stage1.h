@@ -31,6 +31,12 @@ struct Stage1Options {
   bool domain_adaptation = true;
   // Final weight of the reversed gradient (ramped up as in DANN: 2 / (1 + exp(-10 p)) - 1).
   double reversal_weight = 0.1;
+  // How the encoder is pushed by the domain classifier: "reversal" (the paper: the reversed gradient of its
+  // cross-entropy, DANN) or "confusion" (Tzeng et al. 2015: the encoder minimises the cross-entropy of the
+  // classifier's output against the uniform distribution, the classifier only learns the true labels; a reversed
+  // gradient can be satisfied by flipping the condition, a uniform target only by removing it). Weight:
+  // reversal_weight, with the same ramp.
+  std::string domain_objective = "reversal";
   // Extra updates of the domain classifier per step, on the step's detached features with its own Adam (rate
   // domain_learning_rate): an adversary that keeps up with an encoder pushed hard by the reversed gradient.
   int domain_steps = 0;
