@@ -82,10 +82,11 @@ std::vector<std::unique_ptr<EvalMethod>> MakeMethods(const EvalOptions& o) {
   const std::string weights = o.weights.empty() ? DefaultWeightsPath() : o.weights;
   std::vector<std::unique_ptr<EvalMethod>> methods;
   methods.push_back(MakeSuperNCNMethod("superncn", weights, m, true));
-  methods.push_back(MakeSuperNCNMethod("superncn_no_nc", weights, m, false));
   SuperNCNMatcherOptions paper_merge = m;  // the paper's merge: no local-consistency filter on the keypoint matches
   paper_merge.local_consistency.max_residual = 0;  // (and so no guided matching)
+  methods.push_back(MakeSuperNCNMethod("superncn_no_nc", weights, paper_merge, false));
   methods.push_back(MakeSuperNCNMethod("superncn_no_lc", weights, paper_merge, true));
+  methods.push_back(MakeSuperNCNMethod("superncn_no_nc_lc", weights, m, false));
   if (!o.weights_noda.empty()) methods.push_back(MakeSuperNCNMethod("superncn_no_da", o.weights_noda, m, true));
   for (const ClassicalMethod c : {ClassicalMethod::kSift, ClassicalMethod::kAkaze, ClassicalMethod::kOrbGms}) {
     ClassicalOptions co;
@@ -277,7 +278,7 @@ int Run(int argc, char** argv) {
   app.add_option("--frankfurt_pairs", o.frankfurt_pairs)->capture_default_str();
   app.add_option("--seed", o.seed)->capture_default_str();
   app.add_option("--protocols", o.protocols)->capture_default_str();
-  app.add_option("--methods", o.methods, "subset of superncn superncn_no_nc superncn_no_lc superncn_no_da sift akaze orb_gms colmap_sift");
+  app.add_option("--methods", o.methods, "subset of superncn superncn_no_nc superncn_no_lc superncn_no_nc_lc superncn_no_da sift akaze orb_gms colmap_sift");
   app.add_option("--num_threads", o.num_threads)->capture_default_str();
   app.add_option("--collections", o.collections, "subset of the reconstruction collections (sfm/<name>, strecha/<scene>)");
   CLI11_PARSE(app, argc, argv);
@@ -312,6 +313,8 @@ int Run(int argc, char** argv) {
            << "Methods: `superncn` (the shipped model through SuperNCNMatcher, the code path of superncn_colmap_match), "
               "`superncn_no_nc` (its stage-1 keypoints + mutual nearest neighbour: the paper's SuperPoint+KNN), "
               "`superncn_no_lc` (the paper's merge, without the local-consistency filter on keypoint matches), "
+              "`superncn_no_nc_lc` (mutual nearest neighbour + the local-consistency filter and guided matching: NC "
+              "alone ablated from the shipped pipeline), "
               "`superncn_no_da` (the same schedule without the domain classifier), `sift` / `akaze` (OpenCV, 1000 "
               "strongest keypoints, KNN + Lowe ratio 0.75), `orb_gms` (10000 ORB + the project's GMS: Debian's OpenCV "
               "has no xfeatures2d), `colmap_sift` (colmap feature_extractor + matches_importer, CPU, its raw matches "

@@ -84,9 +84,10 @@ int Run(int argc, char** argv) {
           if (method == "superncn_cell_centres") o.keypoint_mode = "cell_centres";
           if (method == "superncn_coarse") o.merge_descriptor = "coarse";
           if (method == "superncn_radius0") o.neighbour_radius = 0;
-          if (method == "superncn_no_lc") o.local_consistency.max_residual = 0;
+          // superncn_no_nc is the paper's SuperPoint+KNN (raw mutual NN); superncn_no_nc_lc keeps the filter.
+          if (method == "superncn_no_lc" || method == "superncn_no_nc") o.local_consistency.max_residual = 0;
           if (w.empty() && !allow_untrained) throw std::invalid_argument("no trained weights (pass --weights)");
-          const auto superncn = MakeSuperNCNMethod(label, w, o, method != "superncn_no_nc", allow_untrained);
+          const auto superncn = MakeSuperNCNMethod(label, w, o, method.rfind("superncn_no_nc", 0) != 0, allow_untrained);
           std::vector<HomographyPairResult> per_pair;
           report(label, EvaluateHomography(set, pairs, superncn.get(), &per_pair));
           if (print_pairs) {

@@ -175,29 +175,41 @@ MatchedKeypoints SuperNCNMatcher::Match(const ExtractedFeatures& a, const Extrac
   out.num_cell_matches = static_cast<int>(cells.size());
   const CellKeypoints& ka = a.internal->keypoints;
   const CellKeypoints& kb = b.internal->keypoints;
-  const std::vector<KeypointMatch> merged = MergeCellMatches(cells, ka, kb, MergeOptionsOf(options_));
+  for (const KeypointMatch& m : MergeCellMatches(cells, ka, kb, MergeOptionsOf(options_))) {
+    out.matches.emplace_back(m.idx_a, m.idx_b);
+    out.scores.push_back(m.score);
+  }
+  KeepLocallyConsistent(ka, kb, &out);
+  times_.merge += Seconds(t0);
+  return out;
+}
+
+void SuperNCNMatcher::KeepLocallyConsistent(const CellKeypoints& ka, const CellKeypoints& kb,
+                                            MatchedKeypoints* matches) const {
+  if (!options_.local_consistency.enabled()) return;
   std::vector<float> xy_a, xy_b;  // [N, 2] network grid
-  for (const KeypointMatch& m : merged) {
-    xy_a.insert(xy_a.end(), {ka.xy[2 * m.idx_a], ka.xy[2 * m.idx_a + 1]});
-    xy_b.insert(xy_b.end(), {kb.xy[2 * m.idx_b], kb.xy[2 * m.idx_b + 1]});
+  for (const auto& [ia, ib] : matches->matches) {
+    xy_a.insert(xy_a.end(), {ka.xy[2 * ia], ka.xy[2 * ia + 1]});
+    xy_b.insert(xy_b.end(), {kb.xy[2 * ib], kb.xy[2 * ib + 1]});
   }
   const std::vector<bool> consistent = LocallyConsistentMatches(xy_a, xy_b, options_.local_consistency);
+  MatchedKeypoints out;
+  out.num_cell_matches = matches->num_cell_matches;
   std::vector<std::pair<int, int>> kept;
-  for (size_t i = 0; i < merged.size(); ++i) {
+  for (size_t i = 0; i < consistent.size(); ++i) {
     if (!consistent[i]) continue;
-    out.matches.emplace_back(merged[i].idx_a, merged[i].idx_b);
-    out.scores.push_back(merged[i].score);
-    kept.emplace_back(static_cast<int>(merged[i].idx_a), static_cast<int>(merged[i].idx_b));
+    out.matches.push_back(matches->matches[i]);
+    out.scores.push_back(matches->scores[i]);
+    kept.emplace_back(static_cast<int>(matches->matches[i].first), static_cast<int>(matches->matches[i].second));
   }
-  if (options_.local_consistency.enabled() && options_.guided_min_similarity <= 1) {
+  if (options_.guided_min_similarity <= 1) {
     for (const GuidedMatch& g : GuidedMatches(ka.xy, kb.xy, kept, ka.descriptors.data(), kb.descriptors.data(), ka.dim,
                                               options_.local_consistency, options_.guided_min_similarity)) {
       out.matches.emplace_back(static_cast<uint32_t>(g.idx_a), static_cast<uint32_t>(g.idx_b));
       out.scores.push_back(g.similarity);
     }
   }
-  times_.merge += Seconds(t0);
-  return out;
+  *matches = std::move(out);
 }
 
 MatchedKeypoints SuperNCNMatcher::MatchMutualNearest(const ExtractedFeatures& a, const ExtractedFeatures& b) {
@@ -222,6 +234,7 @@ MatchedKeypoints SuperNCNMatcher::MatchMutualNearest(const ExtractedFeatures& a,
     out.matches.emplace_back(static_cast<uint32_t>(i), static_cast<uint32_t>(ab[i]));
     out.scores.push_back(score[i]);
   }
+  KeepLocallyConsistent(ka, kb, &out);
   times_.merge += Seconds(t0);
   return out;
 }

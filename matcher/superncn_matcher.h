@@ -14,6 +14,8 @@
 
 namespace superncn {
 
+struct CellKeypoints;  // matcher/merge.h
+
 struct SuperNCNMatcherOptions {
   // Long side of the image the network sees (never upscaled; both sides rounded to multiples of 16).
   int max_image_size = 1024;
@@ -84,8 +86,9 @@ class SuperNCNMatcher {
   // gray: 8-bit single channel, any size.
   ExtractedFeatures Extract(const cv::Mat& gray);
   MatchedKeypoints Match(const ExtractedFeatures& a, const ExtractedFeatures& b);
-  // The "no NC" ablation (the paper's SuperPoint+KNN with this project's stage-1 network): the same keypoints and
-  // merge descriptors, matched by mutual nearest neighbour over the whole image, no consensus filtering.
+  // The "no NC" ablation: the same keypoints and merge descriptors, matched by mutual nearest neighbour over the
+  // whole image, then the same local-consistency filter and guided matching as Match() (so only NC differs); with
+  // local_consistency.max_residual 0 it is the paper's SuperPoint+KNN with this project's stage-1 network.
   MatchedKeypoints MatchMutualNearest(const ExtractedFeatures& a, const ExtractedFeatures& b);
 
   const SuperNCNMatcherOptions& options() const { return options_; }
@@ -94,6 +97,9 @@ class SuperNCNMatcher {
   std::string ModelDescription() const;
 
  private:
+  // The local-consistency filter and guided matching of `matches` (options_), in place.
+  void KeepLocallyConsistent(const CellKeypoints& ka, const CellKeypoints& kb, MatchedKeypoints* matches) const;
+
   struct Impl;
   SuperNCNMatcherOptions options_;
   std::unique_ptr<Impl> impl_;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <set>
@@ -21,6 +22,12 @@ TEST(SuperNCNMatcher, RefusesAnUntrainedModelUnlessAllowed) {
   EXPECT_THROW(SuperNCNMatcher(SuperNCNMatcherOptions{}, "", false), std::invalid_argument);
   SuperNCNMatcherOptions bad;
   bad.max_image_size = 10;
+  EXPECT_THROW(SuperNCNMatcher(bad, "", true), std::invalid_argument);
+  bad = SuperNCNMatcherOptions{};
+  bad.local_consistency.max_residual = -1;
+  EXPECT_THROW(SuperNCNMatcher(bad, "", true), std::invalid_argument);
+  bad = SuperNCNMatcherOptions{};
+  bad.guided_min_similarity = std::nanf("");
   EXPECT_THROW(SuperNCNMatcher(bad, "", true), std::invalid_argument);
 }
 
@@ -63,6 +70,42 @@ TEST(SuperNCNMatcher, MutualNearestAblationMatchesAnImageToItselfAtTheSameKeypoi
   // Every descriptor of a noise image is distinct, so each keypoint's mutual nearest neighbour is itself.
   EXPECT_GT(m.matches.size(), static_cast<size_t>(a.num_keypoints() * 9 / 10));
   for (const auto& [ia, ib] : m.matches) EXPECT_EQ(ia, ib);
+}
+
+// The filter only removes matches, and keeps those an image-to-itself pair makes at the same keypoint (the identity
+// map is locally affine); guided matching only adds, one-to-one. On the mutual-NN path: with random weights NC's
+// cell matches mean nothing, while mutual NN of a blurred-noise image's descriptors pairs each keypoint with itself.
+TEST(SuperNCNMatcher, LocalConsistencyOnlyFiltersAndGuidedMatchingOnlyAdds) {
+  SuperNCNMatcherOptions paper, filter_only, shipped;
+  paper.max_image_size = filter_only.max_image_size = shipped.max_image_size = 160;
+  paper.local_consistency.max_residual = 0;
+  filter_only.guided_min_similarity = 2;
+  SuperNCNMatcher paper_matcher(paper, "", true), filter_matcher(filter_only, "", true), matcher(shipped, "", true);
+  cv::Mat noise(150, 200, CV_8UC1);
+  cv::randu(noise, 0, 255);
+  cv::GaussianBlur(noise, noise, cv::Size(5, 5), 1.5);
+  const ExtractedFeatures a = matcher.Extract(noise);
+  const MatchedKeypoints merged = paper_matcher.MatchMutualNearest(a, a);
+  const MatchedKeypoints filtered = filter_matcher.MatchMutualNearest(a, a);
+  const MatchedKeypoints full = matcher.MatchMutualNearest(a, a);
+  const std::set<std::pair<uint32_t, uint32_t>> merged_set(merged.matches.begin(), merged.matches.end());
+  const std::set<std::pair<uint32_t, uint32_t>> full_set(full.matches.begin(), full.matches.end());
+  size_t same_keypoint = 0;
+  for (const auto& [ia, ib] : merged.matches) same_keypoint += ia == ib ? 1 : 0;
+  ASSERT_GT(same_keypoint, 100u);
+  size_t kept_same = 0;
+  for (const auto& m : filtered.matches) {
+    EXPECT_TRUE(merged_set.count(m)) << "the filter added a match";
+    EXPECT_TRUE(full_set.count(m)) << "guided matching dropped a kept match";
+    kept_same += m.first == m.second ? 1 : 0;
+  }
+  EXPECT_GE(kept_same, same_keypoint * 9 / 10);
+  EXPECT_GE(full.matches.size(), filtered.matches.size());
+  std::set<uint32_t> used_a, used_b;
+  for (const auto& [ia, ib] : full.matches) {
+    EXPECT_TRUE(used_a.insert(ia).second);
+    EXPECT_TRUE(used_b.insert(ib).second);
+  }
 }
 
 }  // namespace

@@ -2,16 +2,12 @@
 // does not match well. (The other end-to-end tests use random weights, so they test the plumbing, not the model.)
 //  - Each of the first 5 held-out validation photos against a seeded homographic warp of itself: >= 200 matches,
 //    >= 60 % of them within 3 px of the true position.
-//  - superncn_colmap_match --reconstruct --max_image_size 640 on sfm/hloc_sacre_coeur: >= 8 of 10 images
-//    registered, mean reprojection error < 2 px, mean track length > 2.5.
+// (The reconstruction test is tests/trained_model_reconstruction_test.cc, in the default suite since it passes.)
 #include <gtest/gtest.h>
-
-#include <regex>
 
 #include "bench/eval_method.h"
 #include "bench/homography_eval.h"
 #include "colmap_plugin/image_reader.h"
-#include "colmap_plugin/subprocess.h"
 #include "tests/test_support.h"
 
 namespace superncn {
@@ -42,23 +38,6 @@ TEST(TrainedModel, MatchesHeldOutPhotosAgainstTheirOwnWarpWithinThreePixels) {
     EXPECT_GE(r.num_matches, 200) << r.name;
     EXPECT_GE(r.precision_3, 0.6) << r.name << ": " << r.num_matches << " matches";
   }
-}
-
-TEST(TrainedModel, ReconstructsSacreCoeurAt640Pixels) {
-  SUPERNCN_REQUIRE_SHARED_DATA(images, "sfm/hloc_sacre_coeur/images");
-  testing::TempDir dir;
-  const ProcessResult r = RunProcess({testing::BinaryDir() + "/colmap_plugin/superncn_colmap_match", "--database_path",
-                                      dir.File("db.db"), "--image_path", images, "--output_path", dir.File("sparse"),
-                                      "--reconstruct", "--max_image_size", "640"});
-  ASSERT_EQ(r.exit_code, 0) << r.Tail(30);
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(r.output, m, std::regex(R"(registered images:\s+(\d+) / (\d+))"))) << r.Tail(30);
-  EXPECT_EQ(std::stoi(m[2]), 10);
-  EXPECT_GE(std::stoi(m[1]), 8);
-  ASSERT_TRUE(std::regex_search(r.output, m, std::regex(R"(mean track length:\s+([0-9.]+))"))) << r.Tail(30);
-  EXPECT_GT(std::stod(m[1]), 2.5);
-  ASSERT_TRUE(std::regex_search(r.output, m, std::regex(R"(mean reproj. error:\s+([0-9.]+))"))) << r.Tail(30);
-  EXPECT_LT(std::stod(m[1]), 2.0);
 }
 
 }  // namespace
