@@ -467,6 +467,10 @@ int Run(int argc, char** argv) {
           continue;
         }
         for (const bool superncn : {true, false}) {
+          const std::string method_name = superncn ? "superncn" : "colmap_sift";
+          if (!o.methods.empty() && std::find(o.methods.begin(), o.methods.end(), method_name) == o.methods.end()) {
+            continue;  // --methods without it
+          }
           const std::string dir = o.work_dir + "/reconstruction/" + SafeName(c.name) + (superncn ? "_superncn" : "_sift");
           ReconstructionResult r;
           try {

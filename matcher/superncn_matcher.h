@@ -65,7 +65,7 @@ struct ExtractedFeatures {
 
 struct MatchedKeypoints {
   std::vector<std::pair<uint32_t, uint32_t>> matches;  // keypoint indices in a and b
-  std::vector<float> scores;
+  std::vector<float> scores;  // merge: NC cell score x descriptor similarity; guided and mutual-NN matches: similarity
   int num_cell_matches = 0;  // mutual NC cell matches before the merge
 };
 

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# README command 2: installs the dependencies, builds, and runs the test suite (unit + end to end). The shipped
-# model's acceptance tests (label model) run on their own: ctest -L model (see README).
+# README command 2: installs the dependencies, builds, and runs the test suite (unit + end to end, including the
+# shipped model's Sacre-Coeur reconstruction). Its warp-precision acceptance test (label model), which the model
+# still fails, runs on its own: ctest -L model (see README).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/scripts/install_deps.sh"

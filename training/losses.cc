@@ -21,6 +21,18 @@ struct GradReverse : public torch::autograd::Function<GradReverse> {
 
 torch::Tensor GradientReversal(const torch::Tensor& x, double lambda) { return GradReverse::apply(x, lambda); }
 
+torch::Tensor DomainConfusionLoss(DomainClassifier& classifier, const torch::Tensor& features) {
+  std::vector<bool> had_grad;
+  for (auto& p : classifier->parameters()) {
+    had_grad.push_back(p.requires_grad());
+    p.requires_grad_(false);
+  }
+  const torch::Tensor loss = -torch::log_softmax(classifier->forward(features), 1).mean();
+  size_t i = 0;
+  for (auto& p : classifier->parameters()) p.requires_grad_(had_grad[i++]);
+  return loss;
+}
+
 DomainClassifierImpl::DomainClassifierImpl(int in_channels, int num_domains) {
   conv = register_module("conv", torch::nn::Conv2d(torch::nn::Conv2dOptions(in_channels, 64, 3).padding(1)));
   linear = register_module("linear", torch::nn::Linear(64, num_domains));

@@ -25,6 +25,11 @@ class DomainClassifierImpl : public torch::nn::Module {
 };
 TORCH_MODULE(DomainClassifier);
 
+// The confusion loss of the encoder (Tzeng et al. 2015): cross-entropy of the classifier's output on features
+// [B, C, h, w] against the uniform distribution over its classes (minimal, ln K, when it cannot tell them apart).
+// The classifier is held fixed: the gradient reaches the features only, never its parameters.
+torch::Tensor DomainConfusionLoss(DomainClassifier& classifier, const torch::Tensor& features);
+
 // SuperPoint's detector target: per 8x8 cell the class of its keypoint (0..63, y * 8 + x inside the cell) or 64
 // (dustbin). keypoints_xy: [N, 2] flattened pixel coordinates of an H x W image; one keypoint per cell (the first
 // one wins).

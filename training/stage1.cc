@@ -273,10 +273,7 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
         // pulled towards a uniform output (cross-entropy against 1/K per class).
         logits = classifier->forward(out.features_16.detach());
         ce = torch::nn::functional::cross_entropy(logits, labels, domain_ce);
-        for (auto& p : classifier->parameters()) p.requires_grad_(false);
-        const torch::Tensor confusion = -torch::log_softmax(classifier->forward(out.features_16), 1).mean();
-        for (auto& p : classifier->parameters()) p.requires_grad_(true);
-        loss = loss + ce + reversal * confusion;
+        loss = loss + ce + reversal * DomainConfusionLoss(classifier, out.features_16);
       }
       domain_loss = ce.item<double>();
       domain_accuracy = (logits.argmax(1) == labels).to(torch::kFloat).mean().item<double>();

@@ -80,6 +80,29 @@ TEST(Losses, GradientReversalFlipsTheGradient) {
   EXPECT_EQ(t[1][1].item<int64_t>(), 64);
 }
 
+TEST(Losses, ConfusionLossMovesTheFeaturesNotTheClassifier) {
+  torch::manual_seed(3);
+  DomainClassifier classifier(16, 5);
+  const torch::Tensor features = torch::randn({4, 16, 3, 4}, torch::requires_grad());
+  const torch::Tensor loss = DomainConfusionLoss(classifier, features);
+  EXPECT_GE(loss.item<double>(), std::log(5.0) - 1e-6);  // cross-entropy against uniform >= its entropy
+  loss.backward();
+  ASSERT_TRUE(features.grad().defined());
+  EXPECT_GT(features.grad().abs().sum().item<double>(), 0);
+  for (const auto& p : classifier->parameters()) {
+    EXPECT_TRUE(p.requires_grad());  // restored for the classifier's own updates
+    EXPECT_FALSE(p.grad().defined());
+  }
+  // A classifier whose output is uniform is at the minimum, ln 5.
+  for (auto& p : classifier->parameters()) p.data().zero_();
+  EXPECT_NEAR(DomainConfusionLoss(classifier, features).item<double>(), std::log(5.0), 1e-6);
+  Stage1Options o;
+  o.run_dir = "run";
+  EXPECT_TRUE(o.Check());
+  o.domain_objective = "flip";
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+}
+
 TEST(Losses, DescriptorLossPrefersCorrespondingCells) {
   torch::manual_seed(0);
   const auto d = torch::nn::functional::normalize(torch::randn({16, 3, 4}), torch::nn::functional::NormalizeFuncOptions().dim(0));
