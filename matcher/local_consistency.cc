@@ -55,10 +55,16 @@ bool FitAffine(const std::vector<float>& xy_a, const std::vector<float>& xy_b, c
   return true;
 }
 
+// Where m sends the A point (x, y).
+void Apply(const Affine& m, double x, double y, double* px, double* py) {
+  *px = m[0] * x + m[1] * y + m[2];
+  *py = m[3] * x + m[4] * y + m[5];
+}
+
 double Residual(const Affine& m, const std::vector<float>& xy_a, const std::vector<float>& xy_b, int i) {
-  const double x = xy_a[2 * i], y = xy_a[2 * i + 1];
-  const double dx = m[0] * x + m[1] * y + m[2] - xy_b[2 * i];
-  const double dy = m[3] * x + m[4] * y + m[5] - xy_b[2 * i + 1];
+  double px, py;
+  Apply(m, xy_a[2 * i], xy_a[2 * i + 1], &px, &py);
+  const double dx = px - xy_b[2 * i], dy = py - xy_b[2 * i + 1];
   return std::sqrt(dx * dx + dy * dy);
 }
 
@@ -194,8 +200,8 @@ std::vector<GuidedMatch> GuidedMatches(const std::vector<float>& xy_a, const std
     if (used_a[i]) continue;
     by_a.Nearest(xy_a[2 * i], xy_a[2 * i + 1], options.num_neighbours, -1, &neighbours);
     if (!FitLocalAffine(match_a, match_b, neighbours, options, options.seed + static_cast<uint32_t>(i), &m)) continue;
-    const double px = m[0] * xy_a[2 * i] + m[1] * xy_a[2 * i + 1] + m[2];
-    const double py = m[3] * xy_a[2 * i] + m[4] * xy_a[2 * i + 1] + m[5];
+    double px, py;
+    Apply(m, xy_a[2 * i], xy_a[2 * i + 1], &px, &py);
     const int cx = static_cast<int>(std::floor(px / cell)), cy = static_cast<int>(std::floor(py / cell));
     int best = -1;
     float best_sim = min_similarity;

@@ -263,18 +263,14 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
     }
     if (o.domain_adaptation) {
       reversal = o.reversal_weight * ReversalRamp(static_cast<double>(step) / o.steps);
-      torch::Tensor logits, ce;
-      if (o.domain_objective == "reversal") {
-        logits = classifier->forward(GradientReversal(out.features_16, reversal));
-        ce = torch::nn::functional::cross_entropy(logits, labels, domain_ce);
-        loss = loss + ce;
-      } else {
-        // The classifier learns the labels on detached features; the encoder sees the classifier frozen and is
-        // pulled towards a uniform output (cross-entropy against 1/K per class).
-        logits = classifier->forward(out.features_16.detach());
-        ce = torch::nn::functional::cross_entropy(logits, labels, domain_ce);
-        loss = loss + ce + reversal * DomainConfusionLoss(classifier, out.features_16);
-      }
+      // Reversal: the classifier's cross-entropy reaches the encoder reversed. Confusion: the classifier learns the
+      // labels on detached features, and the encoder, with the classifier frozen, is pulled towards a uniform output.
+      const bool reversed = o.domain_objective == "reversal";
+      const torch::Tensor logits = classifier->forward(
+          reversed ? GradientReversal(out.features_16, reversal) : out.features_16.detach());
+      const torch::Tensor ce = torch::nn::functional::cross_entropy(logits, labels, domain_ce);
+      loss = loss + ce;
+      if (!reversed) loss = loss + reversal * DomainConfusionLoss(classifier, out.features_16);
       domain_loss = ce.item<double>();
       domain_accuracy = (logits.argmax(1) == labels).to(torch::kFloat).mean().item<double>();
     }
