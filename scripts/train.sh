@@ -10,17 +10,21 @@
 #       (stage1/ only) skips the first phase, which is how v3 was trained.
 #   v4: v3's 4500 steps, then 1500 more (cosine from 2e-4 to 5e-5) with (DA) a class-balanced domain loss, reversal
 #       weight 3.0 and the 3 extra adversary steps: unbalanced, the adversary never beat predicting "day".
+#   v5: v4's 6000 steps, then to 8800 at a constant 1e-4 with (DA) the confusion objective (the encoder pulled to a
+#       uniform domain output; Tzeng et al. 2015) against an adversary taking 5 extra steps on a replay of 256 recent
+#       images (batches of 32): weight 2.0 to 6800, then 4.0. Without DA one command from 6000 to 8800. A v4 run
+#       folder copied to training_runs/superncn_v5* (stage1/ only) skips v4's phases, which is how v5 was trained.
 # A reversal weight other than the version's is an experiment: it trains into training_runs/<name>_rev<w> and
 # ships nothing.
 set -euo pipefail
-version=${1:?usage: scripts/train.sh v1|v2|v3|v4 [DA=1|0] [REVERSAL_WEIGHT]}
+version=${1:?usage: scripts/train.sh v1|v2|v3|v4|v5 [DA=1|0] [REVERSAL_WEIGHT]}
 da=${2:-1}
 second_reversal=
 case "$version" in
   v1) descriptor_loss=hinge; default_reversal=0.1 ;;
   v2) descriptor_loss=nce; default_reversal=1.0 ;;
-  v3|v4) descriptor_loss=nce; default_reversal=1.0; second_reversal=3.0 ;;
-  *) echo "scripts/train.sh: unknown version $version (v1, v2, v3 or v4)" >&2; exit 2 ;;
+  v3|v4|v5) descriptor_loss=nce; default_reversal=1.0; second_reversal=3.0 ;;
+  *) echo "scripts/train.sh: unknown version $version (v1, v2, v3, v4 or v5)" >&2; exit 2 ;;
 esac
 reversal=${3:-$default_reversal}
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -38,24 +42,39 @@ common=(--photo_dirs "$data/photos" --webcam_dirs "${webcams[@]}" --crop_width 2
   --batch_pairs 2 --domain_adaptation "$da" --reversal_weight "$reversal" --descriptor_loss "$descriptor_loss" \
   --balanced_domain_loss 0 --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}"
 steps=3000
-if [ "$version" = v3 ] || [ "$version" = v4 ]; then
+if [ "$version" != v1 ] && [ "$version" != v2 ]; then
   steps=4500
   "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps $steps \
     --batch_pairs 2 --domain_adaptation "$da" --reversal_weight "$second_reversal" --descriptor_loss "$descriptor_loss" \
     --domain_steps 3 --lr_decay_start 3000 --lr_final_fraction 0.1 --balanced_domain_loss 0 \
     --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}"
 fi
-if [ "$version" = v4 ]; then
+if [ "$version" = v4 ] || [ "$version" = v5 ]; then
   steps=6000
   "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps $steps \
     --batch_pairs 2 --domain_adaptation "$da" --reversal_weight "$second_reversal" --descriptor_loss "$descriptor_loss" \
     --domain_steps 3 --learning_rate 2e-4 --lr_decay_start 4500 --lr_final_fraction 0.25 --balanced_domain_loss 1 \
     --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}"
 fi
+notes="$version stage 1: $steps steps x 2 pairs at 256x192, $descriptor_loss descriptor loss, reversal weight $reversal${second_reversal:+ then $second_reversal with 3 adversary steps and a cosine lr decay from step 3000}$([ "$version" = v1 ] || [ "$version" = v2 ] || [ "$version" = v3 ] || echo ", from 4500 a class-balanced domain loss and a second cosine from 2e-4")"
+if [ "$version" = v5 ]; then
+  # The confusion objective (DA) or the same steps without a domain classifier (DA=0), constant learning rate.
+  v5_flags=(--batch_pairs 2 --domain_adaptation "$da" --domain_objective confusion --descriptor_loss "$descriptor_loss"
+    --domain_steps 5 --domain_replay_size 256 --domain_replay_batch 32 --learning_rate 1e-4 --balanced_domain_loss 1
+    --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}")
+  if [ "$da" = 1 ]; then
+    "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps 6800 \
+      --reversal_weight 2.0 "${v5_flags[@]}"
+  fi
+  steps=8800
+  "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps $steps \
+    --reversal_weight 4.0 "${v5_flags[@]}"
+  notes="$notes; then to 8800 at 1e-4$([ "$da" = 1 ] && echo " with the confusion objective (weight 2.0 to 6800, then 4.0; 5 adversary steps on a replay of 256)")"
+fi
 "$root/build/training/superncn_train" nc "${common[@]}" --features_checkpoint "$run/stage1/stage1.pt" \
   --run_dir "$run/nc" --output_model "$run/$name.pt" --num_pairs 400 --steps 300 --batch 8 \
   --num_threads "${SUPERNCN_TRAIN_THREADS:-2}" \
-  --notes "$version stage 1: $steps steps x 2 pairs at 256x192, $descriptor_loss descriptor loss, reversal weight $reversal${second_reversal:+ then $second_reversal with 3 adversary steps and a cosine lr decay from step 3000}$([ "$version" = v4 ] && echo ", from 4500 a class-balanced domain loss and a second cosine from 2e-4"), CPU"
+  --notes "$notes, CPU"
 plot=$root/build/training/superncn_plot_log
 out=$root/models
 [ "$reversal" = "$default_reversal" ] || out=$run

@@ -4,6 +4,7 @@
 // pipeline) that does not match well. COLMAP's mapper is multithreaded, so the counts vary a little from run to run.
 #include <gtest/gtest.h>
 
+#include <iostream>
 #include <regex>
 
 #include "colmap_plugin/subprocess.h"
@@ -23,10 +24,15 @@ TEST(TrainedModel, ReconstructsSacreCoeurAt640Pixels) {
   ASSERT_TRUE(std::regex_search(r.output, m, std::regex(R"(registered images:\s+(\d+) / (\d+))"))) << r.Tail(30);
   EXPECT_EQ(std::stoi(m[2]), 10);
   EXPECT_GE(std::stoi(m[1]), 8);
+  const std::string registered = m[1];
   ASSERT_TRUE(std::regex_search(r.output, m, std::regex(R"(mean track length:\s+([0-9.]+))"))) << r.Tail(30);
   EXPECT_GT(std::stod(m[1]), 2.5);
+  const std::string track = m[1];
   ASSERT_TRUE(std::regex_search(r.output, m, std::regex(R"(mean reproj. error:\s+([0-9.]+))"))) << r.Tail(30);
   EXPECT_LT(std::stod(m[1]), 2.0);
+  // The numbers behind the verdict, for the log (the model card quotes them).
+  std::cout << "sacre_coeur at 640 px: " << registered << " / 10 registered, mean track length " << track
+            << ", mean reprojection error " << m[1] << " px\n";
 }
 
 }  // namespace

@@ -55,6 +55,9 @@ bool Stage1Options::Check() const {
   }
   if (steps < 1 || batch_pairs < 1 || checkpoint_every < 1) throw std::invalid_argument("Stage1Options: steps, batch_pairs, checkpoint_every must be >= 1");
   if (!(learning_rate > 0)) throw std::invalid_argument("Stage1Options::learning_rate must be > 0");
+  if (!(detector_weight >= 0) || !(fine_descriptor_weight >= 0)) {
+    throw std::invalid_argument("Stage1Options: detector_weight and fine_descriptor_weight must be >= 0");
+  }
   if (run_dir.empty()) throw std::invalid_argument("Stage1Options::run_dir is required");
   if (descriptor_loss != "nce" && descriptor_loss != "hinge") {
     throw std::invalid_argument("Stage1Options::descriptor_loss must be nce or hinge, not " + descriptor_loss);
@@ -252,7 +255,7 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
     }
     desc16 = desc16 / P;
     desc8 = desc8 / P;
-    torch::Tensor loss = det + desc16 + o.fine_descriptor_weight * desc8;
+    torch::Tensor loss = o.detector_weight * det + desc16 + o.fine_descriptor_weight * desc8;
     double domain_loss = 0, domain_accuracy = 0, reversal = 0;
     auto domain_ce = torch::nn::functional::CrossEntropyFuncOptions();
     const torch::Tensor labels = o.domain_adaptation ? batch.domains.to(device) : torch::Tensor();

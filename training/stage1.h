@@ -53,6 +53,8 @@ struct Stage1Options {
   // `steps` (0: constant throughout).
   int lr_decay_start = 0;
   double lr_final_fraction = 0.1;
+  // Weight of the detector cross-entropy.
+  double detector_weight = 1.0;
   // Weight of the 1/8 descriptor loss (the merge descriptor).
   double fine_descriptor_weight = 1.0;
   // "nce": InfoNCE over 1/16 cells and at the teacher keypoints on the 1/8 map (v2); "hinge": SuperPoint's hinge

@@ -33,6 +33,7 @@ int RunTrainCommand(int argc, char** argv) {
   features->add_option("--learning_rate", s1.learning_rate)->capture_default_str();
   features->add_option("--domain_adaptation", s1.domain_adaptation, "0: the ablation without the domain classifier")->capture_default_str();
   features->add_option("--reversal_weight", s1.reversal_weight)->capture_default_str();
+  features->add_option("--detector_weight", s1.detector_weight, "Weight of the detector cross-entropy")->capture_default_str();
   features->add_option("--domain_objective", s1.domain_objective, "reversal | confusion")->capture_default_str();
   features->add_option("--domain_steps", s1.domain_steps, "Extra domain-classifier updates per step")->capture_default_str();
   features->add_option("--domain_learning_rate", s1.domain_learning_rate)->capture_default_str();

@@ -23,6 +23,7 @@ int RunTrainPacked(int argc, char** argv) {
       {"--learning_rate", [&](const std::string& v) { o.learning_rate = std::stod(v); }},
       {"--domain_adaptation", [&](const std::string& v) { o.domain_adaptation = std::stoi(v) != 0; }},
       {"--reversal_weight", [&](const std::string& v) { o.reversal_weight = std::stod(v); }},
+      {"--detector_weight", [&](const std::string& v) { o.detector_weight = std::stod(v); }},
       {"--domain_objective", [&](const std::string& v) { o.domain_objective = v; }},
       {"--domain_steps", [&](const std::string& v) { o.domain_steps = std::stoi(v); }},
       {"--domain_replay_size", [&](const std::string& v) { o.domain_replay_size = std::stoi(v); }},

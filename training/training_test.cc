@@ -101,6 +101,9 @@ TEST(Losses, ConfusionLossMovesTheFeaturesNotTheClassifier) {
   EXPECT_TRUE(o.Check());
   o.domain_objective = "flip";
   EXPECT_THROW(o.Check(), std::invalid_argument);
+  o.domain_objective = "confusion";
+  o.detector_weight = -1;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
 }
 
 TEST(Losses, DescriptorLossPrefersCorrespondingCells) {
