@@ -38,6 +38,7 @@ bool MatchPipelineOptions::Check() const {
   matcher.Check();
   camera.Check();
   verification.Check();
+  if (colmap_threads != -1 && colmap_threads < 1) throw std::invalid_argument("--colmap_threads must be -1 or >= 1");
   return true;
 }
 
@@ -187,12 +188,15 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   if (!o.skip_verification) {
     t0 = std::chrono::steady_clock::now();
     const ColmapRunner colmap(o.colmap_path);
-    summary.pairs_verified = VerifyPairs(colmap, o.database_path, pairs, o.verification);
+    VerificationOptions verification = o.verification;
+    verification.num_threads = o.colmap_threads;
+    summary.pairs_verified = VerifyPairs(colmap, o.database_path, pairs, verification);
     summary.seconds_verify = SecondsSince(t0);
     if (o.reconstruct) {
       t0 = std::chrono::steady_clock::now();
-      summary.reconstruction = colmap.Map(o.database_path, o.image_path, o.output_path,
-                                          MapperOptions::ForIntrinsics(!o.camera.camera_params.empty()));
+      MapperOptions mapper = MapperOptions::ForIntrinsics(!o.camera.camera_params.empty());
+      mapper.num_threads = o.colmap_threads;
+      summary.reconstruction = colmap.Map(o.database_path, o.image_path, o.output_path, mapper);
       summary.seconds_map = SecondsSince(t0);
     }
   }

@@ -48,8 +48,13 @@ struct MatchPipelineOptions {
   int image_batch_size = 20;
   // Pairs per committed transaction.
   int pair_batch_size = 50;
-  // COLMAP's verification.
+  // COLMAP's verification (its num_threads is replaced by colmap_threads).
   VerificationOptions verification;
+  // Threads of COLMAP's verification and mapper. 1 makes both reproducible: COLMAP 3.8's RANSAC draws from a
+  // generator shared by its worker threads in whatever order they run, and Ceres sums in thread order, so with more
+  // threads the same matches verify and map differently from run to run (Sacre-Coeur: 10 or 3 images registered).
+  // -1: all cores.
+  int colmap_threads = 1;
   // colmap binary ("" = from PATH).
   std::string colmap_path;
 

@@ -35,6 +35,8 @@ int RunMatchCommand(int argc, char** argv) {
                  "Guided matching of unmatched keypoints by the local affine map: minimum descriptor similarity (> 1: off)")
       ->capture_default_str();
   app.add_option("--num_threads", o.matcher.num_threads, "Threads")->capture_default_str();
+  app.add_option("--colmap_threads", o.colmap_threads,
+                 "Threads of COLMAP's verification and mapper (1: reproducible results; -1: all cores)")->capture_default_str();
   app.add_option("--device", o.matcher.device, "cpu | cuda")->capture_default_str();
   app.add_option("--camera_model", o.camera.camera_model, "COLMAP camera model of new cameras")->capture_default_str();
   app.add_option("--single_camera", o.camera.single_camera, "One camera for all new images (0|1)");

@@ -103,6 +103,10 @@ TEST_F(MatchCommand, BadInputGetsOneClearErrorAndLeavesTheDatabaseUntouched) {
   pairs.insert(pairs.end(), {"--pairs_path", dir_.File("pairs.txt")});
   expect_error(pairs, "pairs.txt:1: unknown image 'nope.jpg'");
 
+  auto threads = Args(db);
+  threads.insert(threads.end(), {"--colmap_threads", "0"});
+  expect_error(threads, "--colmap_threads must be -1 or >= 1");
+
   std::ofstream(dir_.File("bad.pt")) << "not a checkpoint";
   auto weights = Args(db);
   weights.back() = dir_.File("bad.pt");
