@@ -1,7 +1,8 @@
 // The shipped model's reconstruction acceptance test (issue 4), in the default suite:
 // superncn_colmap_match --reconstruct --max_image_size 640 on sfm/hloc_sacre_coeur registers >= 8 of 10 images with
 // a mean reprojection error < 2 px and a mean track length > 2.5. Needs the trained weights; fails on a model (or a
-// pipeline) that does not match well. COLMAP's mapper is multithreaded, so the counts vary a little from run to run.
+// pipeline) that does not match well. COLMAP verifies and maps on one thread (--colmap_threads 1, the default), so
+// the numbers are the same from run to run; with more threads they were not (10 or 3 images registered).
 #include <gtest/gtest.h>
 
 #include <iostream>
