@@ -49,27 +49,31 @@ if [ "$version" != v1 ] && [ "$version" != v2 ]; then
     --domain_steps 3 --lr_decay_start 3000 --lr_final_fraction 0.1 --balanced_domain_loss 0 \
     --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}"
 fi
+phase3_notes=
 if [ "$version" = v4 ] || [ "$version" = v5 ]; then
   steps=6000
+  phase3_notes=", from 4500 a class-balanced domain loss and a second cosine from 2e-4"
   "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps $steps \
     --batch_pairs 2 --domain_adaptation "$da" --reversal_weight "$second_reversal" --descriptor_loss "$descriptor_loss" \
     --domain_steps 3 --learning_rate 2e-4 --lr_decay_start 4500 --lr_final_fraction 0.25 --balanced_domain_loss 1 \
     --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}"
 fi
-notes="$version stage 1: $steps steps x 2 pairs at 256x192, $descriptor_loss descriptor loss, reversal weight $reversal${second_reversal:+ then $second_reversal with 3 adversary steps and a cosine lr decay from step 3000}$([ "$version" = v1 ] || [ "$version" = v2 ] || [ "$version" = v3 ] || echo ", from 4500 a class-balanced domain loss and a second cosine from 2e-4")"
+notes="$version stage 1: $steps steps x 2 pairs at 256x192, $descriptor_loss descriptor loss, reversal weight $reversal${second_reversal:+ then $second_reversal with 3 adversary steps and a cosine lr decay from step 3000}$phase3_notes"
 if [ "$version" = v5 ]; then
   # The confusion objective (DA) or the same steps without a domain classifier (DA=0), constant learning rate.
   v5_flags=(--batch_pairs 2 --domain_adaptation "$da" --domain_objective confusion --descriptor_loss "$descriptor_loss"
     --domain_steps 5 --domain_replay_size 256 --domain_replay_batch 32 --learning_rate 1e-4 --balanced_domain_loss 1
     --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}")
+  confusion_notes=
   if [ "$da" = 1 ]; then
     "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps 6800 \
       --reversal_weight 2.0 "${v5_flags[@]}"
+    confusion_notes=" with the confusion objective (weight 2.0 to 6800, then 4.0; 5 adversary steps on a replay of 256)"
   fi
   steps=8800
   "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps $steps \
     --reversal_weight 4.0 "${v5_flags[@]}"
-  notes="$notes; then to 8800 at 1e-4$([ "$da" = 1 ] && echo " with the confusion objective (weight 2.0 to 6800, then 4.0; 5 adversary steps on a replay of 256)")"
+  notes="$notes; then to 8800 at 1e-4$confusion_notes"
 fi
 "$root/build/training/superncn_train" nc "${common[@]}" --features_checkpoint "$run/stage1/stage1.pt" \
   --run_dir "$run/nc" --output_model "$run/$name.pt" --num_pairs 400 --steps 300 --batch 8 \
