@@ -14,17 +14,19 @@
 #       uniform domain output; Tzeng et al. 2015) against an adversary taking 5 extra steps on a replay of 256 recent
 #       images (batches of 32): weight 2.0 to 6800, then 4.0. Without DA one command from 6000 to 8800. A v4 run
 #       folder copied to training_runs/superncn_v5* (stage1/ only) skips v4's phases, which is how v5 was trained.
+#   v6: v5's 8800 steps, then 2000 more (to 10800) with v5's last settings: (DA) confusion weight 4.0, 1e-4. A v5 run
+#       folder copied to training_runs/superncn_v6* (stage1/ only) skips v5's phases, which is how v6 was trained.
 # A reversal weight other than the version's is an experiment: it trains into training_runs/<name>_rev<w> and
 # ships nothing.
 set -euo pipefail
-version=${1:?usage: scripts/train.sh v1|v2|v3|v4|v5 [DA=1|0] [REVERSAL_WEIGHT]}
+version=${1:?usage: scripts/train.sh v1|v2|v3|v4|v5|v6 [DA=1|0] [REVERSAL_WEIGHT]}
 da=${2:-1}
 second_reversal=
 case "$version" in
   v1) descriptor_loss=hinge; default_reversal=0.1 ;;
   v2) descriptor_loss=nce; default_reversal=1.0 ;;
-  v3|v4|v5) descriptor_loss=nce; default_reversal=1.0; second_reversal=3.0 ;;
-  *) echo "scripts/train.sh: unknown version $version (v1, v2, v3, v4 or v5)" >&2; exit 2 ;;
+  v3|v4|v5|v6) descriptor_loss=nce; default_reversal=1.0; second_reversal=3.0 ;;
+  *) echo "scripts/train.sh: unknown version $version (v1, v2, v3, v4, v5 or v6)" >&2; exit 2 ;;
 esac
 reversal=${3:-$default_reversal}
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -50,7 +52,7 @@ if [ "$version" != v1 ] && [ "$version" != v2 ]; then
     --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}"
 fi
 phase3_notes=
-if [ "$version" = v4 ] || [ "$version" = v5 ]; then
+if [ "$version" = v4 ] || [ "$version" = v5 ] || [ "$version" = v6 ]; then
   steps=6000
   phase3_notes=", from 4500 a class-balanced domain loss and a second cosine from 2e-4"
   "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps $steps \
@@ -59,7 +61,7 @@ if [ "$version" = v4 ] || [ "$version" = v5 ]; then
     --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}"
 fi
 notes="$version stage 1: $steps steps x 2 pairs at 256x192, $descriptor_loss descriptor loss, reversal weight $reversal${second_reversal:+ then $second_reversal with 3 adversary steps and a cosine lr decay from step 3000}$phase3_notes"
-if [ "$version" = v5 ]; then
+if [ "$version" = v5 ] || [ "$version" = v6 ]; then
   # The confusion objective (DA) or the same steps without a domain classifier (DA=0), constant learning rate.
   v5_flags=(--batch_pairs 2 --domain_adaptation "$da" --domain_objective confusion --descriptor_loss "$descriptor_loss"
     --domain_steps 5 --domain_replay_size 256 --domain_replay_batch 32 --learning_rate 1e-4 --balanced_domain_loss 1
@@ -74,6 +76,12 @@ if [ "$version" = v5 ]; then
   "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps $steps \
     --reversal_weight 4.0 "${v5_flags[@]}"
   notes="$notes; then to 8800 at 1e-4$confusion_notes"
+  if [ "$version" = v6 ]; then
+    steps=10800
+    "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps $steps \
+      --reversal_weight 4.0 "${v5_flags[@]}"
+    notes="$notes; then to 10800 with the same settings"
+  fi
 fi
 "$root/build/training/superncn_train" nc "${common[@]}" --features_checkpoint "$run/stage1/stage1.pt" \
   --run_dir "$run/nc" --output_model "$run/$name.pt" --num_pairs 400 --steps 300 --batch 8 \

@@ -5,6 +5,8 @@
 // (The reconstruction test is tests/trained_model_reconstruction_test.cc, in the default suite since it passes.)
 #include <gtest/gtest.h>
 
+#include <iostream>
+
 #include "bench/eval_method.h"
 #include "bench/homography_eval.h"
 #include "colmap_plugin/image_reader.h"
@@ -37,6 +39,8 @@ TEST(TrainedModel, MatchesHeldOutPhotosAgainstTheirOwnWarpWithinThreePixels) {
   for (const auto& r : results) {
     EXPECT_GE(r.num_matches, 200) << r.name;
     EXPECT_GE(r.precision_3, 0.6) << r.name << ": " << r.num_matches << " matches";
+    // The numbers behind the verdict, passing or not, for the log (the model card quotes them).
+    std::cout << r.name << ": " << r.num_matches << " matches, " << r.precision_3 << " within 3 px\n";
   }
 }
 
