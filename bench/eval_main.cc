@@ -21,6 +21,7 @@
 #include "bench/pose_eval.h"
 #include "bench/reconstruction_eval.h"
 #include "colmap_plugin/colmap_runner.h"
+#include "matcher/process_memory.h"
 
 namespace superncn {
 namespace {
@@ -506,4 +507,7 @@ int Run(int argc, char** argv) {
 }  // namespace
 }  // namespace superncn
 
-int main(int argc, char** argv) { return superncn::Run(argc, argv); }
+int main(int argc, char** argv) {
+  superncn::KeepFreedMemoryForReuse();  // 4.5x faster matching on the CPU (matcher/process_memory.h)
+  return superncn::Run(argc, argv);
+}

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "colmap_plugin/match_pipeline.h"
+#include "matcher/process_memory.h"
 
 namespace superncn {
 
@@ -64,4 +65,7 @@ int RunMatchCommand(int argc, char** argv) {
 
 }  // namespace superncn
 
-int main(int argc, char** argv) { return superncn::RunMatchCommand(argc, argv); }
+int main(int argc, char** argv) {
+  superncn::KeepFreedMemoryForReuse();  // 4.5x faster matching on the CPU (matcher/process_memory.h)
+  return superncn::RunMatchCommand(argc, argv);
+}

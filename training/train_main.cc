@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "colmap_plugin/subprocess.h"
+#include "matcher/process_memory.h"
 #include "training/domain_probe.h"
 #include "training/trainer.h"
 
@@ -126,4 +127,7 @@ int RunTrainCommand(int argc, char** argv) {
 
 }  // namespace superncn
 
-int main(int argc, char** argv) { return superncn::RunTrainCommand(argc, argv); }
+int main(int argc, char** argv) {
+  superncn::KeepFreedMemoryForReuse();  // a stage-1 step 0.96 -> 0.70 s on one thread (matcher/process_memory.h)
+  return superncn::RunTrainCommand(argc, argv);
+}

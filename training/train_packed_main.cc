@@ -9,6 +9,7 @@
 
 #include "training/packed_set.h"
 #include "training/stage1.h"
+#include "matcher/process_memory.h"
 
 namespace superncn {
 
@@ -65,4 +66,7 @@ int RunTrainPacked(int argc, char** argv) {
 
 }  // namespace superncn
 
-int main(int argc, char** argv) { return superncn::RunTrainPacked(argc, argv); }
+int main(int argc, char** argv) {
+  superncn::KeepFreedMemoryForReuse();  // 4.5x faster matching on the CPU (matcher/process_memory.h)
+  return superncn::RunTrainPacked(argc, argv);
+}
