@@ -10,8 +10,8 @@
 #include "bench/eval_method.h"
 #include "bench/homography_eval.h"
 #include "colmap_plugin/image_reader.h"
-#include "matcher/superncn_matcher.h"
 #include "matcher/process_memory.h"
+#include "matcher/superncn_matcher.h"
 
 namespace superncn {
 namespace {
@@ -113,6 +113,6 @@ int Run(int argc, char** argv) {
 }  // namespace superncn
 
 int main(int argc, char** argv) {
-  superncn::KeepFreedMemoryForReuse();  // 4.5x faster matching on the CPU (matcher/process_memory.h)
+  superncn::KeepFreedMemoryForReuse();  // freed buffers reused, not faulted in again (matcher/process_memory.h)
   return superncn::Run(argc, argv);
 }

@@ -12,8 +12,8 @@
 
 #include "colmap_plugin/colmap_runner.h"
 #include "colmap_plugin/subprocess.h"
-#include "matcher/superncn_matcher.h"
 #include "matcher/process_memory.h"
+#include "matcher/superncn_matcher.h"
 
 namespace superncn {
 namespace {
@@ -91,6 +91,6 @@ int Run(int argc, char** argv) {
 }  // namespace superncn
 
 int main(int argc, char** argv) {
-  superncn::KeepFreedMemoryForReuse();  // 4.5x faster matching on the CPU (matcher/process_memory.h)
+  superncn::KeepFreedMemoryForReuse();  // freed buffers reused, not faulted in again (matcher/process_memory.h)
   return superncn::Run(argc, argv);
 }

@@ -128,6 +128,6 @@ int RunTrainCommand(int argc, char** argv) {
 }  // namespace superncn
 
 int main(int argc, char** argv) {
-  superncn::KeepFreedMemoryForReuse();  // a stage-1 step 0.96 -> 0.70 s on one thread (matcher/process_memory.h)
+  superncn::KeepFreedMemoryForReuse();  // freed buffers reused, not faulted in again (matcher/process_memory.h)
   return superncn::RunTrainCommand(argc, argv);
 }

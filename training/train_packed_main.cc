@@ -67,6 +67,6 @@ int RunTrainPacked(int argc, char** argv) {
 }  // namespace superncn
 
 int main(int argc, char** argv) {
-  superncn::KeepFreedMemoryForReuse();  // 4.5x faster matching on the CPU (matcher/process_memory.h)
+  superncn::KeepFreedMemoryForReuse();  // freed buffers reused, not faulted in again (matcher/process_memory.h)
   return superncn::RunTrainPacked(argc, argv);
 }
