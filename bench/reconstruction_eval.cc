@@ -88,7 +88,7 @@ ReconstructionResult ReconstructWithSuperNCN(const CollectionSpec& spec, const s
   m.weights = o.weights.empty() ? DefaultWeightsPath() : o.weights;
   m.matcher.max_image_size = o.max_image_size;
   m.matcher.num_threads = o.num_threads;
-  m.verification.num_threads = o.num_threads;
+  // COLMAP verifies and maps on one thread (MatchPipelineOptions::colmap_threads' default): reproducible runs.
   RunMatchPipeline(m);  // what `superncn_colmap_match` runs; its --reconstruct step is MapAndScore's mapper call
   MapAndScore(spec, m.database_path, work_dir + "/sparse", o, &r);
   r.seconds = SecondsSince(t0);

@@ -10,6 +10,18 @@ torch::nn::Conv2d Conv(int in, int out, int k) {
   return torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, k).padding(k / 2));
 }
 
+// A BatchNorm2d registered as `name` when `on`, else an empty holder (the module tree, and so the checkpoint, of a
+// network without BatchNorm is unchanged).
+torch::nn::BatchNorm2d MaybeBatchNorm(torch::nn::Module* owner, const std::string& name, int channels, bool on) {
+  return on ? owner->register_module(name, torch::nn::BatchNorm2d(channels)) : torch::nn::BatchNorm2d{nullptr};
+}
+
+// conv, then its BatchNorm when there is one, then ReLU.
+torch::Tensor ConvRelu(torch::nn::Conv2d& conv, torch::nn::BatchNorm2d& bn, const torch::Tensor& x) {
+  const auto y = conv(x);
+  return torch::relu(bn.is_empty() ? y : bn(y));
+}
+
 std::string ShapeString(const torch::Tensor& t) {
   std::ostringstream ss;
   ss << t.sizes();
@@ -64,6 +76,15 @@ EncoderImpl::EncoderImpl(const FeatureNetworkOptions& o) {
   conv3b = register_module("conv3b", Conv(128, 128, 3));
   conv4a = register_module("conv4a", Conv(128, 256, 3));
   conv4b = register_module("conv4b", Conv(256, 256, 3));
+  const bool bn = o.batch_norm;
+  bn1a = MaybeBatchNorm(this, "bn1a", s, bn);
+  bn1b = MaybeBatchNorm(this, "bn1b", s, bn);
+  bn2a = MaybeBatchNorm(this, "bn2a", 64, bn);
+  bn2b = MaybeBatchNorm(this, "bn2b", 64, bn);
+  bn3a = MaybeBatchNorm(this, "bn3a", 128, bn);
+  bn3b = MaybeBatchNorm(this, "bn3b", 128, bn);
+  bn4a = MaybeBatchNorm(this, "bn4a", 256, bn);
+  bn4b = MaybeBatchNorm(this, "bn4b", 256, bn);
 }
 
 EncoderOutput EncoderImpl::forward(const torch::Tensor& image) {
@@ -72,26 +93,27 @@ EncoderOutput EncoderImpl::forward(const torch::Tensor& image) {
     throw std::invalid_argument("Encoder input: H and W must be multiples of 16");
   }
   namespace F = torch::nn::functional;
-  auto x = torch::relu(conv1b(torch::relu(conv1a(image))));
+  auto x = ConvRelu(conv1b, bn1b, ConvRelu(conv1a, bn1a, image));
   x = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));
-  x = torch::relu(conv2b(torch::relu(conv2a(x))));
+  x = ConvRelu(conv2b, bn2b, ConvRelu(conv2a, bn2a, x));
   x = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));
-  x = torch::relu(conv3b(torch::relu(conv3a(x))));
+  x = ConvRelu(conv3b, bn3b, ConvRelu(conv3a, bn3a, x));
   EncoderOutput out;
   out.features_8 = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));  // [B,128,H/8,W/8]
-  x = torch::relu(conv4b(torch::relu(conv4a(out.features_8))));
+  x = ConvRelu(conv4b, bn4b, ConvRelu(conv4a, bn4a, out.features_8));
   out.features_16 = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));  // [B,256,H/16,W/16]
   return out;
 }
 
-KeypointDecoderImpl::KeypointDecoderImpl() {
+KeypointDecoderImpl::KeypointDecoderImpl(bool batch_norm) {
   conv_a = register_module("conv_a", Conv(128, 256, 3));
   conv_b = register_module("conv_b", Conv(256, 65, 1));
+  bn_a = MaybeBatchNorm(this, "bn_a", 256, batch_norm);
 }
 
 torch::Tensor KeypointDecoderImpl::forward(const torch::Tensor& features_8) {
   CheckShape(features_8, {-1, 128, -1, -1}, "KeypointDecoder input");
-  return conv_b(torch::relu(conv_a(features_8)));
+  return conv_b(ConvRelu(conv_a, bn_a, features_8));
 }
 
 torch::Tensor KeypointLogitsToProbability(const torch::Tensor& logits) {
@@ -100,21 +122,22 @@ torch::Tensor KeypointLogitsToProbability(const torch::Tensor& logits) {
   return torch::pixel_shuffle(prob, 8);                          // [B,1,8h,8w]
 }
 
-DescriptorDecoderImpl::DescriptorDecoderImpl() {
+DescriptorDecoderImpl::DescriptorDecoderImpl(bool batch_norm) {
   conv_a = register_module("conv_a", Conv(256, 256, 3));
   conv_b = register_module("conv_b", Conv(256, 256, 1));
+  bn_a = MaybeBatchNorm(this, "bn_a", 256, batch_norm);
 }
 
 torch::Tensor DescriptorDecoderImpl::forward(const torch::Tensor& features_16) {
   CheckShape(features_16, {-1, 256, -1, -1}, "DescriptorDecoder input");
-  const auto d = conv_b(torch::relu(conv_a(features_16)));
+  const auto d = conv_b(ConvRelu(conv_a, bn_a, features_16));
   return torch::nn::functional::normalize(d, torch::nn::functional::NormalizeFuncOptions().dim(1));
 }
 
 FeatureNetworkImpl::FeatureNetworkImpl(const FeatureNetworkOptions& options) : options_(options) {
   encoder = register_module("encoder", Encoder(options));
-  keypoint_decoder = register_module("keypoint_decoder", KeypointDecoder());
-  descriptor_decoder = register_module("descriptor_decoder", DescriptorDecoder());
+  keypoint_decoder = register_module("keypoint_decoder", KeypointDecoder(options.batch_norm));
+  descriptor_decoder = register_module("descriptor_decoder", DescriptorDecoder(options.batch_norm));
 }
 
 FeatureNetworkOutput FeatureNetworkImpl::forward(const torch::Tensor& image) {

@@ -9,12 +9,17 @@ namespace superncn {
 struct FeatureNetworkOptions {
   // Width of the full-resolution stem (conv1a/b); the paper uses 64, 32 costs half (BUDGET.md).
   int stem_channels = 32;
+  // BatchNorm after every 3x3 conv (encoder and both decoders' first conv; the output 1x1 convs stay free), as in
+  // SuperPoint's training: without it a detector trained from scratch does not localise (model card). Off in
+  // checkpoints from before v7.
+  bool batch_norm = false;
 
   bool Check() const;
 };
 
 // conv1a/b (1->s->s), pool, conv2a/b (s->64->64), pool, conv3a/b (64->128->128), pool  -> features_8  [B,128,H/8,W/8]
 // conv4a/b (128->256->256), pool                                                    -> features_16 [B,256,H/16,W/16]
+// Every conv is followed (with batch_norm, by a BatchNorm2d named bn<conv>, then) by a ReLU.
 struct EncoderOutput {
   torch::Tensor features_8;
   torch::Tensor features_16;
@@ -29,32 +34,38 @@ class EncoderImpl : public torch::nn::Module {
  private:
   torch::nn::Conv2d conv1a{nullptr}, conv1b{nullptr}, conv2a{nullptr}, conv2b{nullptr};
   torch::nn::Conv2d conv3a{nullptr}, conv3b{nullptr}, conv4a{nullptr}, conv4b{nullptr};
+  // Empty holders without batch_norm.
+  torch::nn::BatchNorm2d bn1a{nullptr}, bn1b{nullptr}, bn2a{nullptr}, bn2b{nullptr};
+  torch::nn::BatchNorm2d bn3a{nullptr}, bn3b{nullptr}, bn4a{nullptr}, bn4b{nullptr};
 };
 TORCH_MODULE(Encoder);
 
-// From features_8 [B,128,H/8,W/8]: conv 3x3 128->256 + ReLU, conv 1x1 256->65.
+// From features_8 [B,128,H/8,W/8]: conv 3x3 128->256 (+ BatchNorm) + ReLU, conv 1x1 256->65.
 class KeypointDecoderImpl : public torch::nn::Module {
  public:
-  KeypointDecoderImpl();
+  explicit KeypointDecoderImpl(bool batch_norm);
   // Logits over the 64 pixels of each 8x8 cell + dustbin: [B, 65, H/8, W/8].
   torch::Tensor forward(const torch::Tensor& features_8);
 
  private:
   torch::nn::Conv2d conv_a{nullptr}, conv_b{nullptr};
+  torch::nn::BatchNorm2d bn_a{nullptr};
 };
 TORCH_MODULE(KeypointDecoder);
 
 // Softmax over the 65 channels, dustbin dropped, depth-to-space: [B,65,h,w] logits -> [B,1,8h,8w] probabilities.
 torch::Tensor KeypointLogitsToProbability(const torch::Tensor& logits);
 
-// From features_16 [B,256,H/16,W/16]: conv 3x3 256->256 + ReLU, conv 1x1 256->256, L2-normalised over channels.
+// From features_16 [B,256,H/16,W/16]: conv 3x3 256->256 (+ BatchNorm) + ReLU, conv 1x1 256->256, L2-normalised over
+// channels.
 class DescriptorDecoderImpl : public torch::nn::Module {
  public:
-  DescriptorDecoderImpl();
+  explicit DescriptorDecoderImpl(bool batch_norm);
   torch::Tensor forward(const torch::Tensor& features_16);  // [B, 256, H/16, W/16], unit norm per cell
 
  private:
   torch::nn::Conv2d conv_a{nullptr}, conv_b{nullptr};
+  torch::nn::BatchNorm2d bn_a{nullptr};
 };
 TORCH_MODULE(DescriptorDecoder);
 
@@ -65,6 +76,8 @@ struct FeatureNetworkOutput {
   torch::Tensor descriptors;      // [B, 256, H/16, W/16], unit norm
 };
 
+// With batch_norm, train() normalises by each batch's statistics and updates the running ones; eval() (inference, and
+// stage 2 on frozen features) uses the running statistics.
 class FeatureNetworkImpl : public torch::nn::Module {
  public:
   explicit FeatureNetworkImpl(const FeatureNetworkOptions& options);

@@ -47,6 +47,36 @@ TEST(FeatureNetwork, SampleUnitDescriptorsReadsCellCentresAndInterpolatesBetween
   EXPECT_THROW(SampleUnitDescriptors(torch::zeros({2, 4}), {1, 1}, 32, 16), std::invalid_argument);
 }
 
+// Without batch_norm the module tree is the one of the checkpoints before v7 (no buffers, no bn* modules); with it,
+// each 3x3 conv has a BatchNorm whose running statistics move in train() and are what eval() uses.
+TEST(FeatureNetwork, BatchNormIsOptionalAndEvalUsesRunningStatistics) {
+  torch::manual_seed(3);
+  FeatureNetwork plain(FeatureNetworkOptions{});
+  EXPECT_TRUE(plain->named_buffers().is_empty());
+  FeatureNetworkOptions with_bn;
+  with_bn.batch_norm = true;
+  FeatureNetwork net(with_bn);
+  const auto buffers = net->named_buffers();
+  ASSERT_TRUE(buffers.contains("encoder.bn1a.running_mean"));
+  ASSERT_TRUE(buffers.contains("keypoint_decoder.bn_a.running_var"));
+  ASSERT_TRUE(buffers.contains("descriptor_decoder.bn_a.running_mean"));
+  EXPECT_EQ(buffers["encoder.bn4b.running_mean"].size(0), 256);
+  // 8 encoder convs + the two decoders' 3x3 convs, 3 buffers each; the 1x1 output convs have none.
+  EXPECT_EQ(buffers.size(), 30u);
+  EXPECT_EQ(net->named_parameters().size(), plain->named_parameters().size() + 20);
+
+  const auto image = torch::rand({2, 1, 32, 48}) * 0.5 + 0.25;
+  net->train();
+  const auto before = buffers["encoder.bn1a.running_mean"].clone();
+  const auto train_out = net->forward(image);
+  EXPECT_FALSE(torch::equal(before, buffers["encoder.bn1a.running_mean"]));
+  net->eval();
+  const auto eval_a = net->forward(image), eval_b = net->forward(image);
+  EXPECT_TRUE(torch::equal(eval_a.keypoint_logits, eval_b.keypoint_logits));  // eval() no longer updates statistics
+  EXPECT_FALSE(torch::allclose(eval_a.keypoint_logits, train_out.keypoint_logits));
+  EXPECT_TRUE(torch::allclose(eval_a.descriptors.norm(2, 1), torch::ones({2, 2, 3}), 1e-4, 1e-5));
+}
+
 TEST(FeatureNetwork, RejectsBadShapes) {
   FeatureNetwork net(FeatureNetworkOptions{});
   EXPECT_THROW(net->forward(torch::rand({1, 3, 64, 64})), std::invalid_argument);

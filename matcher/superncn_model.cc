@@ -35,6 +35,7 @@ void SaveCheckpoint(const std::string& path, SuperNCNModel& model, const ModelPr
       {"trained", trained},
       {"architecture",
        {{"stem_channels", a.features.stem_channels},
+        {"batch_norm", a.features.batch_norm},
         {"nc_kernel_sizes", a.nc.kernel_sizes},
         {"nc_channels", a.nc.channels},
         {"nc_symmetric", a.nc.symmetric}}},
@@ -78,6 +79,7 @@ LoadedModel LoadCheckpoint(const std::string& path) {
   try {
     const auto& arch = meta.at("architecture");
     a.features.stem_channels = arch.at("stem_channels").get<int>();
+    a.features.batch_norm = arch.value("batch_norm", false);  // absent in checkpoints from before v7
     a.nc.kernel_sizes = arch.at("nc_kernel_sizes").get<std::vector<int>>();
     a.nc.channels = arch.at("nc_channels").get<std::vector<int>>();
     a.nc.symmetric = arch.at("nc_symmetric").get<bool>();
@@ -96,21 +98,26 @@ LoadedModel LoadCheckpoint(const std::string& path) {
   loaded.model = SuperNCNModel(a);
   torch::NoGradGuard no_grad;
   std::vector<std::string> problems;
-  for (auto& item : loaded.model->named_parameters()) {
-    torch::Tensor t;
-    if (!archive.try_read(item.key(), t)) {
-      problems.push_back("missing tensor '" + item.key() + "'");
-      continue;
-    }
-    if (t.sizes() != item.value().sizes()) {
-      problems.push_back("tensor '" + item.key() + "' has shape " + Shape(t) + ", the architecture needs " +
-                         Shape(item.value()));
-      continue;
-    }
-    item.value().copy_(t);
-  }
   std::set<std::string> expected;
-  for (const auto& item : loaded.model->named_parameters()) expected.insert(item.key());
+  // Parameters, then buffers (BatchNorm's running statistics): every one must be in the file with its shape.
+  auto read_all = [&](torch::OrderedDict<std::string, torch::Tensor> tensors, bool buffers) {
+    for (auto& item : tensors) {
+      expected.insert(item.key());
+      torch::Tensor t;
+      if (!archive.try_read(item.key(), t, buffers)) {
+        problems.push_back("missing tensor '" + item.key() + "'");
+        continue;
+      }
+      if (t.sizes() != item.value().sizes()) {
+        problems.push_back("tensor '" + item.key() + "' has shape " + Shape(t) + ", the architecture needs " +
+                           Shape(item.value()));
+        continue;
+      }
+      item.value().copy_(t);
+    }
+  };
+  read_all(loaded.model->named_parameters(), false);
+  read_all(loaded.model->named_buffers(), true);
   for (const auto& key : archive.keys()) {
     if (key != "metadata" && !expected.count(key)) problems.push_back("unexpected tensor '" + key + "'");
   }

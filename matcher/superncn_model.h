@@ -3,7 +3,8 @@
 // Checkpoint format (version 1): a libtorch archive (torch::serialize::OutputArchive, a zip) holding
 //  - "metadata": a JSON string {"format": "superncn-checkpoint", "format_version": 1, "architecture": {...},
 //    "provenance": {...}, "trained": bool}
-//  - one tensor per parameter, named as in the module tree ("features.encoder.conv1a.weight", "nc.conv0.weight", ...).
+//  - one tensor per parameter and per buffer (BatchNorm's running statistics, architecture "batch_norm": true), named
+//    as in the module tree ("features.encoder.conv1a.weight", "features.encoder.bn1a.running_mean", ...).
 // Loading reads the architecture from the metadata, builds the model, and checks every name and shape.
 #pragma once
 

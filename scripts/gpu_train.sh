@@ -18,11 +18,22 @@ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DSUPERNCN_TORCH_ONLY=ON
   -DCMAKE_PREFIX_PATH="$torch_prefix" -DSUPERNCN_NLOHMANN_INCLUDE_DIR="$root/gpu_carry/include" > "$out/cmake.log" 2>&1 \
   || { tail -30 "$out/cmake.log"; exit 1; }
 cmake --build "$build" --target superncn_train_packed -j "$(nproc)" > "$out/build.log" 2>&1 || { tail -40 "$out/build.log"; exit 1; }
-# v4's stage-1 recipe (InfoNCE losses; with DA a class-balanced domain loss, reversal 3.0, 3 extra adversary steps),
-# 16 pairs a step instead of 2; the steps are a guess at what the time allows (the log says what it did).
-"$build/training/superncn_train_packed" --pack "$root/gpu_carry/train_pack.pt" --run_dir "$out/stage1" --device cuda \
-  --steps "${TRAIN_STEPS:-3000}" --batch_pairs 16 --crop_width 256 --crop_height 192 --learning_rate 5e-4 \
-  --lr_decay_start "${TRAIN_DECAY_START:-2000}" --lr_final_fraction 0.1 --domain_adaptation "$da" --reversal_weight 3.0 \
-  --domain_steps 3 --balanced_domain_loss 1 --checkpoint_every 500 --checkpoint_every_seconds 60 \
-  --max_seconds "$seconds" --num_threads "$(nproc)" --seed 1 2>&1 | tee "$out/train.log" | grep -E "step [0-9]*00/|stopped|error"
+# v7's stage-1 recipe (scripts/train.sh), 16 pairs a step instead of 2 (4): phase A, the detector alone (BatchNorm,
+# from scratch, Adam 1e-3), for at most a quarter of the time; then phase B in the same folder, all losses with the
+# detector weighted 4, a cosine decay over its second half and, with DA, the confusion objective against an adversary
+# with 5 extra steps on a replay of 256 images. The step counts are guesses at what the time allows (the log says
+# what it did).
+detector_steps=${TRAIN_DETECTOR_STEPS:-1200}
+steps=${TRAIN_STEPS:-5000}
+common=(--pack "$root/gpu_carry/train_pack.pt" --run_dir "$out/stage1" --device cuda --crop_width 256 --crop_height 192
+  --batch_norm 1 --learning_rate 1e-3 --checkpoint_every 500 --checkpoint_every_seconds 60 --num_threads "$(nproc)"
+  --seed 1)
+"$build/training/superncn_train_packed" "${common[@]}" --steps "$detector_steps" --batch_pairs 16 \
+  --descriptor_weight 0 --fine_descriptor_weight 0 --domain_adaptation 0 --max_seconds $((seconds / 4)) 2>&1 \
+  | tee "$out/train_detector.log" | grep -E "step [0-9]*00/|stopped|error"
+"$build/training/superncn_train_packed" "${common[@]}" --steps "$steps" --batch_pairs 16 --detector_weight 4 \
+  --lr_decay_start "${TRAIN_DECAY_START:-$(((detector_steps + steps) / 2))}" --lr_final_fraction 0.05 \
+  --domain_adaptation "$da" --domain_objective confusion --reversal_weight 4.0 --domain_steps 5 \
+  --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1 --max_seconds $((seconds * 3 / 4)) 2>&1 \
+  | tee "$out/train.log" | grep -E "step [0-9]*00/|stopped|error"
 ls -la "$out/stage1"

@@ -16,17 +16,23 @@
 #       folder copied to training_runs/superncn_v5* (stage1/ only) skips v4's phases, which is how v5 was trained.
 #   v6: v5's 8800 steps, then 2000 more (to 10800) with v5's last settings: (DA) confusion weight 4.0, 1e-4. A v5 run
 #       folder copied to training_runs/superncn_v6* (stage1/ only) skips v5's phases, which is how v6 was trained.
+#   v7: from scratch with BatchNorm after every 3x3 conv. Phase A (shared by v7 and v7_noda): 1200 steps of the
+#       detector loss alone, 4 pairs a step, Adam 1e-3 (trained jointly from the start, the detector loss stayed at
+#       ~1.0 for 1000 steps: it never learnt where in a cell the corner is). Phase B, to V7_STEPS (default 5000): all
+#       losses, the detector weighted 4, 2 pairs a step, a cosine decay to 0.05x from 3000, and (DA) v5's confusion
+#       objective (weight 4.0 on the DANN ramp, 5 adversary steps on a replay of 256 images, class-balanced).
 # A reversal weight other than the version's is an experiment: it trains into training_runs/<name>_rev<w> and
 # ships nothing.
 set -euo pipefail
-version=${1:?usage: scripts/train.sh v1|v2|v3|v4|v5|v6 [DA=1|0] [REVERSAL_WEIGHT]}
+version=${1:?usage: scripts/train.sh v1|v2|v3|v4|v5|v6|v7 [DA=1|0] [REVERSAL_WEIGHT]}
 da=${2:-1}
 second_reversal=
 case "$version" in
   v1) descriptor_loss=hinge; default_reversal=0.1 ;;
   v2) descriptor_loss=nce; default_reversal=1.0 ;;
   v3|v4|v5|v6) descriptor_loss=nce; default_reversal=1.0; second_reversal=3.0 ;;
-  *) echo "scripts/train.sh: unknown version $version (v1, v2, v3, v4, v5 or v6)" >&2; exit 2 ;;
+  v7) descriptor_loss=nce; default_reversal=4.0 ;;
+  *) echo "scripts/train.sh: unknown version $version (v1 ... v7)" >&2; exit 2 ;;
 esac
 reversal=${3:-$default_reversal}
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -40,6 +46,24 @@ for d in "$data"/webcam/*/; do
   case "$d" in */courbevoie/) ;; *) webcams+=("${d%/}") ;; esac
 done
 common=(--photo_dirs "$data/photos" --webcam_dirs "${webcams[@]}" --crop_width 256 --crop_height 192)
+threads=${SUPERNCN_TRAIN_THREADS:-2}
+if [ "$version" = v7 ]; then
+  # Phase A, shared by v7 and v7_noda (no domain classifier yet): the detector alone, from scratch.
+  detector_run=$root/training_runs/superncn_v7_detector/stage1
+  "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$detector_run" --steps 1200 \
+    --batch_norm 1 --batch_pairs 4 --learning_rate 1e-3 --descriptor_weight 0 --fine_descriptor_weight 0 \
+    --domain_adaptation 0 --descriptor_loss "$descriptor_loss" --stem_channels 32 --checkpoint_every 100 \
+    --num_threads "$threads"
+  [ -d "$run/stage1" ] || { mkdir -p "$run" && cp -r "$detector_run" "$run/stage1"; }
+  # Phase B: everything, the detector weighted 4x so the descriptor losses do not wash its localisation out.
+  steps=${V7_STEPS:-5000}
+  "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps "$steps" \
+    --batch_norm 1 --batch_pairs 2 --learning_rate 1e-3 --lr_decay_start 3000 --lr_final_fraction 0.05 \
+    --detector_weight 4 --domain_adaptation "$da" --domain_objective confusion --reversal_weight "$reversal" \
+    --domain_steps 5 --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1 \
+    --descriptor_loss "$descriptor_loss" --stem_channels 32 --checkpoint_every 100 --num_threads "$threads"
+  notes="v7 stage 1: from scratch with BatchNorm; 1200 steps of the detector alone (4 pairs, 1e-3), then to $steps with all losses (2 pairs at 256x192, detector weight 4, cosine to 0.05x from 3000), $descriptor_loss descriptor loss$([ "$da" = 1 ] && echo ", confusion objective weight $reversal (5 adversary steps on a replay of 256)" || echo ", no domain classifier")"
+else
 "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps 3000 \
   --batch_pairs 2 --domain_adaptation "$da" --reversal_weight "$reversal" --descriptor_loss "$descriptor_loss" \
   --balanced_domain_loss 0 --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}"
@@ -83,6 +107,7 @@ if [ "$version" = v5 ] || [ "$version" = v6 ]; then
     notes="$notes; then to 10800 with the same settings"
   fi
 fi
+fi  # v1 ... v6
 "$root/build/training/superncn_train" nc "${common[@]}" --features_checkpoint "$run/stage1/stage1.pt" \
   --run_dir "$run/nc" --output_model "$run/$name.pt" --num_pairs 400 --steps 300 --batch 8 \
   --num_threads "${SUPERNCN_TRAIN_THREADS:-2}" \

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -94,6 +95,18 @@ class PackedSetTest : public ::testing::Test {
     options_.validation_fraction = 0.2;  // 1 of 6 held out
     options_.adaptation_warps = 2;
   }
+  // A tiny stage-1 run on the pack: 96x64 crops, 2 pairs a step, stem 8, lr 1e-3, in dir_/run.
+  Stage1Options SmallRun(int steps) {
+    Stage1Options o;
+    o.data.crop_width = 96;
+    o.data.crop_height = 64;
+    o.steps = steps;
+    o.batch_pairs = 2;
+    o.learning_rate = 1e-3;
+    o.stem_channels = 8;
+    o.run_dir = dir_.File("run");
+    return o;
+  }
   testing::TempDir dir_;
   std::string train_;
   DatasetOptions options_;
@@ -150,19 +163,12 @@ TEST_F(PackedSetTest, SamplerDrawsConsistentPairs) {
 
 TEST_F(PackedSetTest, Stage1OnThePackLearnsAndItsCheckpointsLoadInTheCpuBuild) {
   SavePackedTrainingSet(PackTrainingSet(options_, 112, 80, 60), dir_.File("pack.pt"));
-  Stage1Options o;
-  o.data.crop_width = 96;
-  o.data.crop_height = 64;
-  o.steps = 30;
-  o.batch_pairs = 2;
-  o.learning_rate = 1e-3;
+  Stage1Options o = SmallRun(30);
   o.checkpoint_every = 1000;       // only the timed and final saves
   o.checkpoint_every_seconds = 1;  // the GPU script's per-minute save, faster
-  o.stem_channels = 8;
   o.domain_steps = 1;
   o.domain_replay_size = 12;  // the adversary draws from the last 3 steps' 12 images
   o.domain_replay_batch = 8;
-  o.run_dir = dir_.File("run");
   const PackedSampler sampler(LoadPackedTrainingSet(dir_.File("pack.pt")), o.data);
   const auto draw = [&sampler](int pairs, std::mt19937* rng) { return sampler.Sample(pairs, rng); };
   EXPECT_EQ(RunStage1(o, draw), 30);
@@ -182,6 +188,44 @@ TEST_F(PackedSetTest, Stage1OnThePackLearnsAndItsCheckpointsLoadInTheCpuBuild) {
   EXPECT_GT(reached, 30);
   EXPECT_LT(reached, 1000);
   EXPECT_EQ(ReadRunState(dir_.File("run/state.json")).at("step").get<int>(), reached);
+}
+
+// v7's first phase: with both descriptor weights 0 only the detector trains: the descriptor losses are not computed
+// (their log columns read 0, the loss is the detector's) and the descriptor decoder does not move, the keypoint
+// decoder does.
+TEST_F(PackedSetTest, DetectorOnlyPhaseTrainsTheDetectorAlone) {
+  SavePackedTrainingSet(PackTrainingSet(options_, 112, 80, 60), dir_.File("pack.pt"));
+  Stage1Options o = SmallRun(2);
+  o.batch_norm = true;
+  o.descriptor_weight = 0;
+  o.fine_descriptor_weight = 0;
+  o.domain_adaptation = false;
+  const PackedSampler sampler(LoadPackedTrainingSet(dir_.File("pack.pt")), o.data);
+  const auto draw = [&sampler](int pairs, std::mt19937* rng) { return sampler.Sample(pairs, rng); };
+  RunStage1(o, draw);
+  const auto before = LoadCheckpoint(dir_.File("run/stage1.pt")).model->named_parameters();
+  o.steps = 4;
+  RunStage1(o, draw);
+  const auto after = LoadCheckpoint(dir_.File("run/stage1.pt")).model->named_parameters();
+  EXPECT_TRUE(torch::equal(before["features.descriptor_decoder.conv_b.weight"], after["features.descriptor_decoder.conv_b.weight"]));
+  EXPECT_FALSE(torch::equal(before["features.keypoint_decoder.conv_b.weight"], after["features.keypoint_decoder.conv_b.weight"]));
+  std::ifstream csv(dir_.File("run/log.csv"));
+  std::string line;
+  std::getline(csv, line);
+  ASSERT_EQ(line.rfind("step,loss,detector,descriptor16,descriptor8", 0), 0u) << line;
+  int rows = 0;
+  while (std::getline(csv, line)) {
+    std::stringstream fields(line);
+    std::vector<double> v;
+    for (std::string f; std::getline(fields, f, ',');) v.push_back(std::stod(f));
+    ASSERT_GE(v.size(), 5u);
+    EXPECT_GT(v[2], 0) << line;
+    EXPECT_DOUBLE_EQ(v[1], v[2]) << line;
+    EXPECT_EQ(v[3], 0) << line;
+    EXPECT_EQ(v[4], 0) << line;
+    ++rows;
+  }
+  EXPECT_EQ(rows, 4);
 }
 
 // The full-size model's files stay under what a GPU session brings back (16 MB each).

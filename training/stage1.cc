@@ -55,8 +55,8 @@ bool Stage1Options::Check() const {
   }
   if (steps < 1 || batch_pairs < 1 || checkpoint_every < 1) throw std::invalid_argument("Stage1Options: steps, batch_pairs, checkpoint_every must be >= 1");
   if (!(learning_rate > 0)) throw std::invalid_argument("Stage1Options::learning_rate must be > 0");
-  if (!(detector_weight >= 0) || !(fine_descriptor_weight >= 0)) {
-    throw std::invalid_argument("Stage1Options: detector_weight and fine_descriptor_weight must be >= 0");
+  if (!(detector_weight >= 0) || !(descriptor_weight >= 0) || !(fine_descriptor_weight >= 0)) {
+    throw std::invalid_argument("Stage1Options: detector_weight, descriptor_weight and fine_descriptor_weight must be >= 0");
   }
   if (run_dir.empty()) throw std::invalid_argument("Stage1Options::run_dir is required");
   if (descriptor_loss != "nce" && descriptor_loss != "hinge") {
@@ -169,6 +169,7 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
   torch::manual_seed(o.seed);
   ModelArchitecture arch;
   arch.features.stem_channels = o.stem_channels;
+  arch.features.batch_norm = o.batch_norm;
   SuperNCNModel model(arch);
   DomainClassifier classifier(256, kNumDomains);
   const nlohmann::json state = ReadRunState(state_path);
@@ -181,6 +182,11 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
     LoadedModel loaded = LoadCheckpoint(model_path);
     if (loaded.model->architecture().features.stem_channels != o.stem_channels) {
       throw std::invalid_argument(model_path + ": resumed run has another stem width");
+    }
+    if (loaded.model->architecture().features.batch_norm != o.batch_norm) {
+      throw std::invalid_argument(model_path + ": resumed run was trained with batch_norm " +
+                                  (o.batch_norm ? "off" : "on") + ", this command asks for it " +
+                                  (o.batch_norm ? "on" : "off"));
     }
     model = loaded.model;
     torch::load(classifier, domain_path);
@@ -217,6 +223,7 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
     SaveAtomically(classifier, domain_path);
     SaveAtomically(domain_optimizer, domain_optim_path);
     WriteRunState(state_path, step, {{"domain_adaptation", o.domain_adaptation}, {"stem_channels", o.stem_channels},
+                                     {"batch_norm", o.batch_norm},
                                      {"descriptor_loss", o.descriptor_loss}, {"domain_objective", o.domain_objective}});
   };
   const auto start = std::chrono::steady_clock::now();
@@ -240,22 +247,30 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
             ? torch::nn::functional::normalize(out.features_8, torch::nn::functional::NormalizeFuncOptions().dim(1))
             : torch::Tensor();
     const torch::Tensor valid16 = ValidCells(batch.valid_b, 16).to(device);
+    // A loss whose weight is 0 is not computed (its column in the log reads 0).
+    const bool coarse = o.descriptor_weight > 0, fine_loss = o.fine_descriptor_weight > 0;
     for (int i = 0; i < P; ++i) {
       const Homography& Hab = batch.homographies[i];
       if (o.descriptor_loss == "nce") {
-        desc16 = desc16 + DescriptorNceLoss(out.descriptors[i], out.descriptors[P + i], Hab, 16, valid16[i],
-                                            o.nce_temperature);
-        desc8 = desc8 + KeypointNceLoss(out.features_8[i], out.features_8[P + i], batch.keypoints_a[i], Hab,
-                                        batch.valid_b[i], o.nce_temperature);
+        if (coarse) {
+          desc16 = desc16 + DescriptorNceLoss(out.descriptors[i], out.descriptors[P + i], Hab, 16, valid16[i],
+                                              o.nce_temperature);
+        }
+        if (fine_loss) {
+          desc8 = desc8 + KeypointNceLoss(out.features_8[i], out.features_8[P + i], batch.keypoints_a[i], Hab,
+                                          batch.valid_b[i], o.nce_temperature);
+        }
       } else {
-        desc16 = desc16 + DescriptorHingeLoss(out.descriptors[i], out.descriptors[P + i], Hab, 16, valid16[i]);
-        desc8 = desc8 + DescriptorHingeLoss(fine[i], fine[P + i], Hab, 8,
-                                            ValidCells(batch.valid_b.slice(0, i, i + 1), 8)[0].to(device));
+        if (coarse) desc16 = desc16 + DescriptorHingeLoss(out.descriptors[i], out.descriptors[P + i], Hab, 16, valid16[i]);
+        if (fine_loss) {
+          desc8 = desc8 + DescriptorHingeLoss(fine[i], fine[P + i], Hab, 8,
+                                              ValidCells(batch.valid_b.slice(0, i, i + 1), 8)[0].to(device));
+        }
       }
     }
     desc16 = desc16 / P;
     desc8 = desc8 / P;
-    torch::Tensor loss = o.detector_weight * det + desc16 + o.fine_descriptor_weight * desc8;
+    torch::Tensor loss = o.detector_weight * det + o.descriptor_weight * desc16 + o.fine_descriptor_weight * desc8;
     double domain_loss = 0, domain_accuracy = 0, reversal = 0;
     auto domain_ce = torch::nn::functional::CrossEntropyFuncOptions();
     const torch::Tensor labels = o.domain_adaptation ? batch.domains.to(device) : torch::Tensor();

@@ -55,6 +55,9 @@ struct Stage1Options {
   double lr_final_fraction = 0.1;
   // Weight of the detector cross-entropy.
   double detector_weight = 1.0;
+  // Weight of the 1/16 descriptor loss (the NC input); 0 with fine_descriptor_weight 0 trains the detector alone
+  // (v7's first phase: an encoder pulled by the descriptor losses from the start does not learn to localise).
+  double descriptor_weight = 1.0;
   // Weight of the 1/8 descriptor loss (the merge descriptor).
   double fine_descriptor_weight = 1.0;
   // "nce": InfoNCE over 1/16 cells and at the teacher keypoints on the 1/8 map (v2); "hinge": SuperPoint's hinge
@@ -64,6 +67,8 @@ struct Stage1Options {
   double nce_temperature = 0.1;
   // Width of the full-resolution stem.
   int stem_channels = 32;
+  // BatchNorm after every 3x3 conv (FeatureNetworkOptions::batch_norm); fixed for the life of a run.
+  bool batch_norm = false;
   // Save every this many steps.
   int checkpoint_every = 100;
   // Also save every this many seconds of wall time (0: off; the GPU script saves every minute).

@@ -35,6 +35,8 @@ int RunTrainCommand(int argc, char** argv) {
   features->add_option("--domain_adaptation", s1.domain_adaptation, "0: the ablation without the domain classifier")->capture_default_str();
   features->add_option("--reversal_weight", s1.reversal_weight)->capture_default_str();
   features->add_option("--detector_weight", s1.detector_weight, "Weight of the detector cross-entropy")->capture_default_str();
+  features->add_option("--descriptor_weight", s1.descriptor_weight, "Weight of the 1/16 descriptor loss")->capture_default_str();
+  features->add_option("--fine_descriptor_weight", s1.fine_descriptor_weight, "Weight of the 1/8 descriptor loss")->capture_default_str();
   features->add_option("--domain_objective", s1.domain_objective, "reversal | confusion")->capture_default_str();
   features->add_option("--domain_steps", s1.domain_steps, "Extra domain-classifier updates per step")->capture_default_str();
   features->add_option("--domain_learning_rate", s1.domain_learning_rate)->capture_default_str();
@@ -44,6 +46,7 @@ int RunTrainCommand(int argc, char** argv) {
   features->add_option("--lr_decay_start", s1.lr_decay_start, "Cosine decay from this step (0: constant)")->capture_default_str();
   features->add_option("--lr_final_fraction", s1.lr_final_fraction)->capture_default_str();
   features->add_option("--stem_channels", s1.stem_channels)->capture_default_str();
+  features->add_option("--batch_norm", s1.batch_norm, "BatchNorm after every 3x3 conv (v7 on)")->capture_default_str();
   features->add_option("--descriptor_loss", s1.descriptor_loss, "nce (v2) | hinge (v1)")->capture_default_str();
   features->add_option("--nce_temperature", s1.nce_temperature)->capture_default_str();
   features->add_option("--checkpoint_every", s1.checkpoint_every)->capture_default_str();

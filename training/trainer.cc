@@ -82,8 +82,11 @@ void TrainNeighbourhoodConsensus(const NcOptions& o) {
   SuperNCNModel model(arch);
   {
     torch::NoGradGuard no_grad;
+    // Weights and BatchNorm running statistics: stage 2 reads the features exactly as inference will.
     auto src = stage1.model->features->named_parameters();
     for (auto& item : model->features->named_parameters()) item.value().copy_(src[item.key()]);
+    auto src_buffers = stage1.model->features->named_buffers();
+    for (auto& item : model->features->named_buffers()) item.value().copy_(src_buffers[item.key()]);
   }
   model->to(device);
   model->features->eval();

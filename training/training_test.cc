@@ -181,6 +181,7 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   o.learning_rate = 1e-3;
   o.checkpoint_every = 12;
   o.stem_channels = 8;
+  o.batch_norm = true;  // the v7 recipe
   o.run_dir = dir.File("run");
   TrainStage1(o);
   const std::vector<double> losses = testing::ReadLossColumn(dir.File("run/log.csv"));
@@ -197,13 +198,20 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   EXPECT_TRUE(std::filesystem::exists(dir.File("run/stage1_adam_a.pt")));
   EXPECT_TRUE(std::filesystem::exists(dir.File("run/stage1_adam_b.pt")));
   EXPECT_TRUE(std::filesystem::exists(dir.File("run/domain_optimizer.pt")));
+  // A resume that asks for another architecture is refused, not silently retrained.
+  o.batch_norm = false;
+  o.steps = 28;
+  EXPECT_THROW(TrainStage1(o), std::invalid_argument);
+  EXPECT_EQ(ReadRunState(dir.File("run/state.json")).at("step").get<int>(), 26);
 
   // Stage 2 on a random stage-1 network (24 steps on tiny images can collapse the descriptors to one vector, and
   // then no NC can tell positives from negatives); random descriptors still carry the image structure.
   torch::manual_seed(5);
   ModelArchitecture arch;
   arch.features.stem_channels = 8;
+  arch.features.batch_norm = true;
   SuperNCNModel random_features(arch);
+  random_features->features->forward(torch::rand({2, 1, 64, 96}));  // running statistics off their initial values
   SaveCheckpoint(dir.File("random_stage1.pt"), random_features, {}, false);
   NcOptions nc;
   nc.data = o.data;
@@ -220,6 +228,10 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   EXPECT_LT(nc_losses.back() + nc_losses[18], nc_losses[0] + nc_losses[1]);
   const LoadedModel m = LoadCheckpoint(dir.File("model.pt"));
   EXPECT_TRUE(m.trained);
+  // Stage 1's BatchNorm statistics travel into the final model with its weights.
+  const auto stage1_buffers = random_features->named_buffers(), final_buffers = m.model->named_buffers();
+  ASSERT_EQ(final_buffers.size(), stage1_buffers.size());
+  for (const auto& item : stage1_buffers) EXPECT_TRUE(torch::equal(item.value(), final_buffers[item.key()])) << item.key();
 }
 
 }  // namespace
