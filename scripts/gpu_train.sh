@@ -26,12 +26,12 @@ cmake --build "$build" --target superncn_train_packed -j "$(nproc)" > "$out/buil
 detector_steps=${TRAIN_DETECTOR_STEPS:-1200}
 steps=${TRAIN_STEPS:-5000}
 common=(--pack "$root/gpu_carry/train_pack.pt" --run_dir "$out/stage1" --device cuda --crop_width 256 --crop_height 192
-  --batch_norm 1 --learning_rate 1e-3 --checkpoint_every 500 --checkpoint_every_seconds 60 --num_threads "$(nproc)"
+  --batch_pairs 16 --batch_norm 1 --learning_rate 1e-3 --checkpoint_every 500 --checkpoint_every_seconds 60 --num_threads "$(nproc)"
   --seed 1)
-"$build/training/superncn_train_packed" "${common[@]}" --steps "$detector_steps" --batch_pairs 16 \
+"$build/training/superncn_train_packed" "${common[@]}" --steps "$detector_steps" \
   --descriptor_weight 0 --fine_descriptor_weight 0 --domain_adaptation 0 --max_seconds $((seconds / 4)) 2>&1 \
   | tee "$out/train_detector.log" | grep -E "step [0-9]*00/|stopped|error"
-"$build/training/superncn_train_packed" "${common[@]}" --steps "$steps" --batch_pairs 16 --detector_weight 4 \
+"$build/training/superncn_train_packed" "${common[@]}" --steps "$steps" --detector_weight 4 \
   --lr_decay_start "${TRAIN_DECAY_START:-$(((detector_steps + steps) / 2))}" --lr_final_fraction 0.05 \
   --domain_adaptation "$da" --domain_objective confusion --reversal_weight 4.0 --domain_steps 5 \
   --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1 --max_seconds $((seconds * 3 / 4)) 2>&1 \

@@ -48,32 +48,33 @@ done
 common=(--photo_dirs "$data/photos" --webcam_dirs "${webcams[@]}" --crop_width 256 --crop_height 192)
 threads=${SUPERNCN_TRAIN_THREADS:-2}
 if [ "$version" = v7 ]; then
+  detector_steps=1200
+  decay_start=3000
+  steps=${V7_STEPS:-5000}
+  v7_flags=(--batch_norm 1 --learning_rate 1e-3 --descriptor_loss "$descriptor_loss" --stem_channels 32
+    --checkpoint_every 100 --num_threads "$threads")
   # Phase A, shared by v7 and v7_noda (no domain classifier yet): the detector alone, from scratch.
   detector_run=$root/training_runs/superncn_v7_detector/stage1
-  "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$detector_run" --steps 1200 \
-    --batch_norm 1 --batch_pairs 4 --learning_rate 1e-3 --descriptor_weight 0 --fine_descriptor_weight 0 \
-    --domain_adaptation 0 --descriptor_loss "$descriptor_loss" --stem_channels 32 --checkpoint_every 100 \
-    --num_threads "$threads"
+  "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$detector_run" --steps $detector_steps \
+    --batch_pairs 4 --descriptor_weight 0 --fine_descriptor_weight 0 --domain_adaptation 0 "${v7_flags[@]}"
   [ -d "$run/stage1" ] || { mkdir -p "$run" && cp -r "$detector_run" "$run/stage1"; }
   # Phase B: everything, the detector weighted 4x so the descriptor losses do not wash its localisation out.
-  steps=${V7_STEPS:-5000}
   "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps "$steps" \
-    --batch_norm 1 --batch_pairs 2 --learning_rate 1e-3 --lr_decay_start 3000 --lr_final_fraction 0.05 \
-    --detector_weight 4 --domain_adaptation "$da" --domain_objective confusion --reversal_weight "$reversal" \
-    --domain_steps 5 --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1 \
-    --descriptor_loss "$descriptor_loss" --stem_channels 32 --checkpoint_every 100 --num_threads "$threads"
-  notes="v7 stage 1: from scratch with BatchNorm; 1200 steps of the detector alone (4 pairs, 1e-3), then to $steps with all losses (2 pairs at 256x192, detector weight 4, cosine to 0.05x from 3000), $descriptor_loss descriptor loss$([ "$da" = 1 ] && echo ", confusion objective weight $reversal (5 adversary steps on a replay of 256)" || echo ", no domain classifier")"
+    --batch_pairs 2 --lr_decay_start $decay_start --lr_final_fraction 0.05 --detector_weight 4 \
+    --domain_adaptation "$da" --domain_objective confusion --reversal_weight "$reversal" --domain_steps 5 \
+    --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1 "${v7_flags[@]}"
+  notes="v7 stage 1: from scratch with BatchNorm; $detector_steps steps of the detector alone (4 pairs, 1e-3), then to $steps with all losses (2 pairs at 256x192, detector weight 4, cosine to 0.05x from $decay_start), $descriptor_loss descriptor loss$([ "$da" = 1 ] && echo ", confusion objective weight $reversal (5 adversary steps on a replay of 256)" || echo ", no domain classifier")"
 else
 "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps 3000 \
   --batch_pairs 2 --domain_adaptation "$da" --reversal_weight "$reversal" --descriptor_loss "$descriptor_loss" \
-  --balanced_domain_loss 0 --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}"
+  --balanced_domain_loss 0 --stem_channels 32 --checkpoint_every 100 --num_threads "$threads"
 steps=3000
 if [ "$version" != v1 ] && [ "$version" != v2 ]; then
   steps=4500
   "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps $steps \
     --batch_pairs 2 --domain_adaptation "$da" --reversal_weight "$second_reversal" --descriptor_loss "$descriptor_loss" \
     --domain_steps 3 --lr_decay_start 3000 --lr_final_fraction 0.1 --balanced_domain_loss 0 \
-    --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}"
+    --stem_channels 32 --checkpoint_every 100 --num_threads "$threads"
 fi
 phase3_notes=
 if [ "$version" = v4 ] || [ "$version" = v5 ] || [ "$version" = v6 ]; then
@@ -82,14 +83,14 @@ if [ "$version" = v4 ] || [ "$version" = v5 ] || [ "$version" = v6 ]; then
   "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps $steps \
     --batch_pairs 2 --domain_adaptation "$da" --reversal_weight "$second_reversal" --descriptor_loss "$descriptor_loss" \
     --domain_steps 3 --learning_rate 2e-4 --lr_decay_start 4500 --lr_final_fraction 0.25 --balanced_domain_loss 1 \
-    --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}"
+    --stem_channels 32 --checkpoint_every 100 --num_threads "$threads"
 fi
 notes="$version stage 1: $steps steps x 2 pairs at 256x192, $descriptor_loss descriptor loss, reversal weight $reversal${second_reversal:+ then $second_reversal with 3 adversary steps and a cosine lr decay from step 3000}$phase3_notes"
 if [ "$version" = v5 ] || [ "$version" = v6 ]; then
   # The confusion objective (DA) or the same steps without a domain classifier (DA=0), constant learning rate.
   v5_flags=(--batch_pairs 2 --domain_adaptation "$da" --domain_objective confusion --descriptor_loss "$descriptor_loss"
     --domain_steps 5 --domain_replay_size 256 --domain_replay_batch 32 --learning_rate 1e-4 --balanced_domain_loss 1
-    --stem_channels 32 --checkpoint_every 100 --num_threads "${SUPERNCN_TRAIN_THREADS:-2}")
+    --stem_channels 32 --checkpoint_every 100 --num_threads "$threads")
   confusion_notes=
   if [ "$da" = 1 ]; then
     "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps 6800 \
@@ -110,7 +111,7 @@ fi
 fi  # v1 ... v6
 "$root/build/training/superncn_train" nc "${common[@]}" --features_checkpoint "$run/stage1/stage1.pt" \
   --run_dir "$run/nc" --output_model "$run/$name.pt" --num_pairs 400 --steps 300 --batch 8 \
-  --num_threads "${SUPERNCN_TRAIN_THREADS:-2}" \
+  --num_threads "$threads" \
   --notes "$notes, CPU"
 plot=$root/build/training/superncn_plot_log
 out=$root/models
