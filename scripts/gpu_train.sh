@@ -18,13 +18,15 @@ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DSUPERNCN_TORCH_ONLY=ON
   -DCMAKE_PREFIX_PATH="$torch_prefix" -DSUPERNCN_NLOHMANN_INCLUDE_DIR="$root/gpu_carry/include" > "$out/cmake.log" 2>&1 \
   || { tail -30 "$out/cmake.log"; exit 1; }
 cmake --build "$build" --target superncn_train_packed -j "$(nproc)" > "$out/build.log" 2>&1 || { tail -40 "$out/build.log"; exit 1; }
-# v7's stage-1 recipe (scripts/train.sh), 16 pairs a step instead of 2 (4): phase A, the detector alone (BatchNorm,
-# from scratch, Adam 1e-3), for at most a quarter of the time; then phase B in the same folder, all losses with the
+# v8's stage-1 recipe (scripts/train.sh), 16 pairs a step instead of 2 (4): phase A, the detector alone (BatchNorm,
+# from scratch, Adam 1e-3), for at most a quarter of the time; phase B in the same folder, all losses with the
 # detector weighted 4, a cosine decay over its second half and, with DA, the confusion objective against an adversary
-# with 5 extra steps on a replay of 256 images. The step counts are guesses at what the time allows (the log says
-# what it did).
+# with 5 extra steps on a replay of 256 images, for half of it; phase C, the last quarter, the same losses at a
+# constant 1e-4 with the BatchNorm statistics frozen (the adversary then sees inference's features). The step counts
+# are guesses at what the time allows (the log says what it did).
 detector_steps=${TRAIN_DETECTOR_STEPS:-1200}
 steps=${TRAIN_STEPS:-5000}
+final_steps=${TRAIN_FINAL_STEPS:-7000}
 common=(--pack "$root/gpu_carry/train_pack.pt" --run_dir "$out/stage1" --device cuda --crop_width 256 --crop_height 192
   --batch_pairs 16 --batch_norm 1 --learning_rate 1e-3 --checkpoint_every 500 --checkpoint_every_seconds 60 --num_threads "$(nproc)"
   --seed 1)
@@ -34,6 +36,10 @@ common=(--pack "$root/gpu_carry/train_pack.pt" --run_dir "$out/stage1" --device 
 "$build/training/superncn_train_packed" "${common[@]}" --steps "$steps" --detector_weight 4 \
   --lr_decay_start "${TRAIN_DECAY_START:-$(((detector_steps + steps) / 2))}" --lr_final_fraction 0.05 \
   --domain_adaptation "$da" --domain_objective confusion --reversal_weight 4.0 --domain_steps 5 \
-  --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1 --max_seconds $((seconds * 3 / 4)) 2>&1 \
+  --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1 --max_seconds $((seconds / 2)) 2>&1 \
   | tee "$out/train.log" | grep -E "step [0-9]*00/|stopped|error"
+"$build/training/superncn_train_packed" "${common[@]}" --steps "$final_steps" --detector_weight 4 --learning_rate 1e-4 \
+  --freeze_batch_norm 1 --domain_adaptation "$da" --domain_objective confusion --reversal_weight 4.0 --domain_steps 5 \
+  --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1 --max_seconds $((seconds / 4)) 2>&1 \
+  | tee "$out/train_frozen.log" | grep -E "step [0-9]*00/|stopped|error"
 ls -la "$out/stage1"

@@ -21,18 +21,23 @@
 #       ~1.0 for 1000 steps: it never learnt where in a cell the corner is). Phase B, to V7_STEPS (default 5000): all
 #       losses, the detector weighted 4, 2 pairs a step, a cosine decay to 0.05x from 3000, and (DA) v5's confusion
 #       objective (weight 4.0 on the DANN ramp, 5 adversary steps on a replay of 256 images, class-balanced).
+#   v8: v7's 5000 steps, then to V8_STEPS (default 7000) at a constant 1e-4 with the BatchNorm statistics frozen
+#       (--freeze_batch_norm): in training mode each layer normalised by its batch of 4 images, which hid a
+#       condition's global shift from v7's adversary (its accuracy ~0.25, chance 0.2) while the probe on inference
+#       features read 0.65. A v7 run folder copied to training_runs/superncn_v8* (stage1/ only) skips v7's phases,
+#       which is how v8 was trained.
 # A reversal weight other than the version's is an experiment: it trains into training_runs/<name>_rev<w> and
 # ships nothing.
 set -euo pipefail
-version=${1:?usage: scripts/train.sh v1|v2|v3|v4|v5|v6|v7 [DA=1|0] [REVERSAL_WEIGHT]}
+version=${1:?usage: scripts/train.sh v1|v2|v3|v4|v5|v6|v7|v8 [DA=1|0] [REVERSAL_WEIGHT]}
 da=${2:-1}
 second_reversal=
 case "$version" in
   v1) descriptor_loss=hinge; default_reversal=0.1 ;;
   v2) descriptor_loss=nce; default_reversal=1.0 ;;
   v3|v4|v5|v6) descriptor_loss=nce; default_reversal=1.0; second_reversal=3.0 ;;
-  v7) descriptor_loss=nce; default_reversal=4.0 ;;
-  *) echo "scripts/train.sh: unknown version $version (v1 ... v7)" >&2; exit 2 ;;
+  v7|v8) descriptor_loss=nce; default_reversal=4.0 ;;
+  *) echo "scripts/train.sh: unknown version $version (v1 ... v8)" >&2; exit 2 ;;
 esac
 reversal=${3:-$default_reversal}
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -47,7 +52,7 @@ for d in "$data"/webcam/*/; do
 done
 common=(--photo_dirs "$data/photos" --webcam_dirs "${webcams[@]}" --crop_width 256 --crop_height 192)
 threads=${SUPERNCN_TRAIN_THREADS:-2}
-if [ "$version" = v7 ]; then
+if [ "$version" = v7 ] || [ "$version" = v8 ]; then
   detector_steps=1200
   decay_start=3000
   steps=${V7_STEPS:-5000}
@@ -63,7 +68,17 @@ if [ "$version" = v7 ]; then
     --batch_pairs 2 --lr_decay_start $decay_start --lr_final_fraction 0.05 --detector_weight 4 \
     --domain_adaptation "$da" --domain_objective confusion --reversal_weight "$reversal" --domain_steps 5 \
     --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1 "${v7_flags[@]}"
-  notes="v7 stage 1: from scratch with BatchNorm; $detector_steps steps of the detector alone (4 pairs, 1e-3), then to $steps with all losses (2 pairs at 256x192, detector weight 4, cosine to 0.05x from $decay_start), $descriptor_loss descriptor loss$([ "$da" = 1 ] && echo ", confusion objective weight $reversal (5 adversary steps on a replay of 256)" || echo ", no domain classifier")"
+  notes="$version stage 1: from scratch with BatchNorm; $detector_steps steps of the detector alone (4 pairs, 1e-3), then to $steps with all losses (2 pairs at 256x192, detector weight 4, cosine to 0.05x from $decay_start), $descriptor_loss descriptor loss$([ "$da" = 1 ] && echo ", confusion objective weight $reversal (5 adversary steps on a replay of 256)" || echo ", no domain classifier")"
+  if [ "$version" = v8 ]; then
+    # Phase C: the same losses with the BatchNorm statistics frozen, so the adversary sees inference's features.
+    steps=${V8_STEPS:-7000}
+    "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps "$steps" \
+      --batch_pairs 2 --learning_rate 1e-4 --lr_decay_start 0 --freeze_batch_norm 1 --detector_weight 4 \
+      --domain_adaptation "$da" --domain_objective confusion --reversal_weight "$reversal" --domain_steps 5 \
+      --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1 --batch_norm 1 \
+      --descriptor_loss "$descriptor_loss" --stem_channels 32 --checkpoint_every 100 --num_threads "$threads"
+    notes="$notes; then to $steps at a constant 1e-4 with the BatchNorm statistics frozen"
+  fi
 else
 "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps 3000 \
   --batch_pairs 2 --domain_adaptation "$da" --reversal_weight "$reversal" --descriptor_loss "$descriptor_loss" \

@@ -78,6 +78,9 @@ bool Stage1Options::Check() const {
   if (checkpoint_every_seconds < 0 || max_seconds < 0) {
     throw std::invalid_argument("Stage1Options: checkpoint_every_seconds and max_seconds must be >= 0");
   }
+  if (freeze_batch_norm && !batch_norm) {
+    throw std::invalid_argument("Stage1Options::freeze_batch_norm needs batch_norm");
+  }
   if (device != "cpu" && device != "cuda") throw std::invalid_argument("Stage1Options::device must be cpu or cuda");
   return true;
 }
@@ -153,6 +156,22 @@ void WriteRunState(const std::string& state_path, int step, const nlohmann::json
   fs::rename(state_path + ".tmp", state_path);
 }
 
+int CheckStage1Resume(const Stage1Options& o) {
+  const std::string state_path = o.run_dir + "/state.json";
+  const nlohmann::json state = ReadRunState(state_path);
+  const int step = state.at("step").get<int>();
+  const std::string descriptor_loss = state.value("descriptor_loss", std::string("hinge"));
+  if (step > 0 && descriptor_loss != o.descriptor_loss) {
+    throw std::invalid_argument(state_path + ": the run to resume used descriptor_loss " + descriptor_loss + ", not " +
+                                o.descriptor_loss);
+  }
+  if (o.freeze_batch_norm && step == 0) {
+    throw std::invalid_argument(o.run_dir + ": freeze_batch_norm keeps a trained run's BatchNorm statistics; this run "
+                                "has none yet (step 0)");
+  }
+  return step;
+}
+
 int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
   o.Check();
   at::set_num_threads(o.num_threads);
@@ -160,7 +179,6 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
     throw std::runtime_error("Stage1Options::device is cuda, but this libtorch sees no CUDA device");
   }
   const torch::Device device(o.device == "cuda" ? torch::kCUDA : torch::kCPU);
-  fs::create_directories(o.run_dir);
   const std::string model_path = o.run_dir + "/stage1.pt", legacy_optim_path = o.run_dir + "/stage1_optimizer.pt",
                     adam_a_path = o.run_dir + "/stage1_adam_a.pt", adam_b_path = o.run_dir + "/stage1_adam_b.pt",
                     domain_path = o.run_dir + "/domain_classifier.pt",
@@ -172,12 +190,8 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
   arch.features.batch_norm = o.batch_norm;
   SuperNCNModel model(arch);
   DomainClassifier classifier(256, kNumDomains);
-  const nlohmann::json state = ReadRunState(state_path);
-  int step = state.at("step").get<int>();
-  if (step > 0 && state.value("descriptor_loss", std::string("hinge")) != o.descriptor_loss) {
-    throw std::invalid_argument(state_path + ": the run to resume used descriptor_loss " +
-                                state.value("descriptor_loss", std::string("hinge")) + ", not " + o.descriptor_loss);
-  }
+  int step = CheckStage1Resume(o);
+  fs::create_directories(o.run_dir);
   if (step > 0) {
     LoadedModel loaded = LoadCheckpoint(model_path);
     if (loaded.model->architecture().features.stem_channels != o.stem_channels) {
@@ -215,6 +229,11 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
   std::ofstream log(log_path, std::ios::app);
   if (step == 0) log << "step,loss,detector,descriptor16,descriptor8,domain,domain_accuracy,reversal,seconds\n";
   model->features->train();
+  if (o.freeze_batch_norm) {
+    for (const auto& module : model->features->modules(/*include_self=*/false)) {
+      if (auto* bn = module->as<torch::nn::BatchNorm2d>()) bn->eval();
+    }
+  }
   const int H = o.data.crop_height, W = o.data.crop_width, P = o.batch_pairs;
   auto save = [&]() {
     SaveCheckpoint(model_path, model, {"stage 1 checkpoint", "", "", "step " + std::to_string(step)}, false);

@@ -69,6 +69,11 @@ struct Stage1Options {
   int stem_channels = 32;
   // BatchNorm after every 3x3 conv (FeatureNetworkOptions::batch_norm); fixed for the life of a run.
   bool batch_norm = false;
+  // Keep the BatchNorm layers in inference mode (their running statistics fixed; their scales and shifts still
+  // train). In training mode each layer normalises by its batch of 2 x batch_pairs images, which hides a condition's
+  // global shift from the domain classifier that inference then shows; frozen, the classifier and the confusion loss
+  // see the features inference computes. Needs batch_norm and a resumed run whose statistics it keeps.
+  bool freeze_batch_norm = false;
   // Save every this many steps.
   int checkpoint_every = 100;
   // Also save every this many seconds of wall time (0: off; the GPU script saves every minute).
@@ -132,6 +137,9 @@ int RunStage1(const Stage1Options& options, const Stage1Sampler& sampler);
 
 // The run folders' state.json ({"step": 0} when missing) and its atomic rewrite.
 nlohmann::json ReadRunState(const std::string& state_path);
+// Checks, from <run_dir>/state.json alone, that the options can start or resume that run (its descriptor loss;
+// freeze_batch_norm only on a trained run), before any data is loaded or file written. Returns the saved step.
+int CheckStage1Resume(const Stage1Options& options);
 void WriteRunState(const std::string& state_path, int step, const nlohmann::json& extra);
 
 }  // namespace superncn

@@ -47,6 +47,7 @@ int RunTrainCommand(int argc, char** argv) {
   features->add_option("--lr_final_fraction", s1.lr_final_fraction)->capture_default_str();
   features->add_option("--stem_channels", s1.stem_channels)->capture_default_str();
   features->add_option("--batch_norm", s1.batch_norm, "BatchNorm after every 3x3 conv (v7 on)")->capture_default_str();
+  features->add_option("--freeze_batch_norm", s1.freeze_batch_norm, "BatchNorm in inference mode (a resumed run's statistics kept)")->capture_default_str();
   features->add_option("--descriptor_loss", s1.descriptor_loss, "nce (v2) | hinge (v1)")->capture_default_str();
   features->add_option("--nce_temperature", s1.nce_temperature)->capture_default_str();
   features->add_option("--checkpoint_every", s1.checkpoint_every)->capture_default_str();

@@ -35,6 +35,7 @@ int RunTrainPacked(int argc, char** argv) {
       {"--lr_decay_start", [&](const std::string& v) { o.lr_decay_start = std::stoi(v); }},
       {"--lr_final_fraction", [&](const std::string& v) { o.lr_final_fraction = std::stod(v); }},
       {"--batch_norm", [&](const std::string& v) { o.batch_norm = std::stoi(v) != 0; }},
+      {"--freeze_batch_norm", [&](const std::string& v) { o.freeze_batch_norm = std::stoi(v) != 0; }},
       {"--crop_width", [&](const std::string& v) { o.data.crop_width = std::stoi(v); }},
       {"--crop_height", [&](const std::string& v) { o.data.crop_height = std::stoi(v); }},
       {"--checkpoint_every", [&](const std::string& v) { o.checkpoint_every = std::stoi(v); }},

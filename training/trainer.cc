@@ -54,6 +54,7 @@ bool NcOptions::Check() const {
 void TrainStage1(const Stage1Options& o) {
   o.Check();
   o.data.Check();
+  CheckStage1Resume(o);  // a command that cannot resume fails before minutes of loading
   std::cerr << "stage 1: loading images and teacher keypoints...\n";
   const TrainingSet data(o.data);
   std::cerr << "stage 1: " << data.num_photos() << " photos, " << data.num_webcam_images() << " webcam images, "

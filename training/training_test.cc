@@ -203,6 +203,28 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   o.steps = 28;
   EXPECT_THROW(TrainStage1(o), std::invalid_argument);
   EXPECT_EQ(ReadRunState(dir.File("run/state.json")).at("step").get<int>(), 26);
+  // A continuation with the BatchNorm statistics frozen trains the weights and keeps the statistics.
+  o.batch_norm = true;
+  o.freeze_batch_norm = true;
+  const LoadedModel before = LoadCheckpoint(dir.File("run/stage1.pt"));
+  TrainStage1(o);
+  const LoadedModel after = LoadCheckpoint(dir.File("run/stage1.pt"));
+  const auto after_buffers = after.model->named_buffers(), after_parameters = after.model->named_parameters();
+  int running_statistics = 0;
+  for (const auto& item : before.model->named_buffers()) {
+    if (item.key().find("running_") == std::string::npos) continue;
+    ++running_statistics;
+    EXPECT_TRUE(torch::equal(item.value(), after_buffers[item.key()])) << item.key();
+  }
+  EXPECT_GT(running_statistics, 0);
+  EXPECT_FALSE(torch::equal(before.model->named_parameters()["features.encoder.conv1a.weight"],
+                            after_parameters["features.encoder.conv1a.weight"]));
+  // Freezing statistics a run does not have yet is refused before anything is written.
+  o.run_dir = dir.File("fresh_run");
+  EXPECT_THROW(TrainStage1(o), std::invalid_argument);
+  EXPECT_FALSE(std::filesystem::exists(dir.File("fresh_run")));
+  o.run_dir = dir.File("run");
+  o.freeze_batch_norm = false;
 
   // Stage 2 on a random stage-1 network (24 steps on tiny images can collapse the descriptors to one vector, and
   // then no NC can tell positives from negatives); random descriptors still carry the image structure.
