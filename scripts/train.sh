@@ -56,27 +56,28 @@ if [ "$version" = v7 ] || [ "$version" = v8 ]; then
   detector_steps=1200
   decay_start=3000
   steps=${V7_STEPS:-5000}
-  v7_flags=(--batch_norm 1 --learning_rate 1e-3 --descriptor_loss "$descriptor_loss" --stem_channels 32
-    --checkpoint_every 100 --num_threads "$threads")
+  v7_flags=(--batch_norm 1 --descriptor_loss "$descriptor_loss" --stem_channels 32 --checkpoint_every 100
+    --num_threads "$threads")
+  # Phases B and C: (DA) v5's confusion objective against an adversary with 5 extra steps on a replay of 256 images.
+  domain_flags=(--domain_adaptation "$da" --domain_objective confusion --reversal_weight "$reversal" --domain_steps 5
+    --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1)
   # Phase A, shared by v7 and v7_noda (no domain classifier yet): the detector alone, from scratch.
   detector_run=$root/training_runs/superncn_v7_detector/stage1
   "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$detector_run" --steps $detector_steps \
-    --batch_pairs 4 --descriptor_weight 0 --fine_descriptor_weight 0 --domain_adaptation 0 "${v7_flags[@]}"
+    --batch_pairs 4 --learning_rate 1e-3 --descriptor_weight 0 --fine_descriptor_weight 0 --domain_adaptation 0 \
+    "${v7_flags[@]}"
   [ -d "$run/stage1" ] || { mkdir -p "$run" && cp -r "$detector_run" "$run/stage1"; }
   # Phase B: everything, the detector weighted 4x so the descriptor losses do not wash its localisation out.
   "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps "$steps" \
-    --batch_pairs 2 --lr_decay_start $decay_start --lr_final_fraction 0.05 --detector_weight 4 \
-    --domain_adaptation "$da" --domain_objective confusion --reversal_weight "$reversal" --domain_steps 5 \
-    --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1 "${v7_flags[@]}"
+    --batch_pairs 2 --learning_rate 1e-3 --lr_decay_start $decay_start --lr_final_fraction 0.05 --detector_weight 4 \
+    "${domain_flags[@]}" "${v7_flags[@]}"
   notes="$version stage 1: from scratch with BatchNorm; $detector_steps steps of the detector alone (4 pairs, 1e-3), then to $steps with all losses (2 pairs at 256x192, detector weight 4, cosine to 0.05x from $decay_start), $descriptor_loss descriptor loss$([ "$da" = 1 ] && echo ", confusion objective weight $reversal (5 adversary steps on a replay of 256)" || echo ", no domain classifier")"
   if [ "$version" = v8 ]; then
     # Phase C: the same losses with the BatchNorm statistics frozen, so the adversary sees inference's features.
     steps=${V8_STEPS:-7000}
     "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps "$steps" \
       --batch_pairs 2 --learning_rate 1e-4 --lr_decay_start 0 --freeze_batch_norm 1 --detector_weight 4 \
-      --domain_adaptation "$da" --domain_objective confusion --reversal_weight "$reversal" --domain_steps 5 \
-      --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1 --batch_norm 1 \
-      --descriptor_loss "$descriptor_loss" --stem_channels 32 --checkpoint_every 100 --num_threads "$threads"
+      "${domain_flags[@]}" "${v7_flags[@]}"
     notes="$notes; then to $steps at a constant 1e-4 with the BatchNorm statistics frozen"
   fi
 else
