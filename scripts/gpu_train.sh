@@ -33,13 +33,14 @@ common=(--pack "$root/gpu_carry/train_pack.pt" --run_dir "$out/stage1" --device 
 "$build/training/superncn_train_packed" "${common[@]}" --steps "$detector_steps" \
   --descriptor_weight 0 --fine_descriptor_weight 0 --domain_adaptation 0 --max_seconds $((seconds / 4)) 2>&1 \
   | tee "$out/train_detector.log" | grep -E "step [0-9]*00/|stopped|error"
-"$build/training/superncn_train_packed" "${common[@]}" --steps "$steps" --detector_weight 4 \
+# Phases B and C: all losses, the detector weighted 4, and (DA) the confusion objective.
+all_losses=(--detector_weight 4 --domain_adaptation "$da" --domain_objective confusion --reversal_weight 4.0
+  --domain_steps 5 --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1)
+"$build/training/superncn_train_packed" "${common[@]}" --steps "$steps" "${all_losses[@]}" \
   --lr_decay_start "${TRAIN_DECAY_START:-$(((detector_steps + steps) / 2))}" --lr_final_fraction 0.05 \
-  --domain_adaptation "$da" --domain_objective confusion --reversal_weight 4.0 --domain_steps 5 \
-  --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1 --max_seconds $((seconds / 2)) 2>&1 \
+  --max_seconds $((seconds / 2)) 2>&1 \
   | tee "$out/train.log" | grep -E "step [0-9]*00/|stopped|error"
-"$build/training/superncn_train_packed" "${common[@]}" --steps "$final_steps" --detector_weight 4 --learning_rate 1e-4 \
-  --freeze_batch_norm 1 --domain_adaptation "$da" --domain_objective confusion --reversal_weight 4.0 --domain_steps 5 \
-  --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1 --max_seconds $((seconds / 4)) 2>&1 \
+"$build/training/superncn_train_packed" "${common[@]}" --steps "$final_steps" "${all_losses[@]}" --learning_rate 1e-4 \
+  --freeze_batch_norm 1 --max_seconds $((seconds / 4)) 2>&1 \
   | tee "$out/train_frozen.log" | grep -E "step [0-9]*00/|stopped|error"
 ls -la "$out/stage1"
