@@ -456,8 +456,9 @@ int Run(int argc, char** argv) {
                 "sequential_matcher), both at a long side of "
              << o.reconstruction_image_size
              << " px, the same pairing (exhaustive; opensfm_lund sequential with 3 neighbours), then `colmap mapper` "
-                "with default options except a minimum model size of 3 images (camera model SIMPLE_RADIAL, focal from "
-                "EXIF or 1.2 x max side); the largest model is reported. strecha: camera "
+                "as `superncn_colmap_match --reconstruct` runs it: COLMAP's defaults (minimum model size 10), and when that "
+                "keeps no model a second run keeping models of >= 3 images (camera model SIMPLE_RADIAL, focal from EXIF "
+                "or 1.2 x max side); the largest model is reported. strecha: camera "
                 "centre error in metres after a similarity alignment (Umeyama) of the registered images to the ground "
                 "truth.\n\n"
              << "| collection | method | images | registered | 3D points | track length | reproj. err (px) | "

@@ -25,10 +25,10 @@ double SecondsSince(Clock::time_point t0) { return std::chrono::duration<double>
 void MapAndScore(const CollectionSpec& spec, const std::string& db_path, const std::string& sparse_dir,
                  const ReconstructionEvalOptions& o, ReconstructionResult* r) {
   const ColmapRunner colmap;
+  // The mapper exactly as `superncn_colmap_match --reconstruct` runs it (COLMAP's minimum model size 10; when that
+  // keeps no model, a second run keeping models of >= 3), so the report shows what a user gets.
   MapperOptions mapper = MapperOptions::ForIntrinsics(false);
   mapper.num_threads = o.num_threads;
-  mapper.min_model_size = 3;  // the protocol of every report: partial models count (no second run)
-  mapper.fallback_min_model_size = 0;
   try {
     const ReconstructionSummary s = colmap.Map(db_path, spec.image_path, sparse_dir, mapper);
     r->ok = true;

@@ -13,7 +13,7 @@ out=${1:-$root/bench/results/$(date -u +%F)}
 [ -x "$build/bench/superncn_eval" ] || bash "$root/scripts/build.sh"
 [ -d "$data/eval" ] || { echo "error: $data/eval not found (set SUPERNCN_SHARED_DATA_DIR)" >&2; exit 1; }
 extra=()
-[ -f "$root/models/superncn_v8_noda.pt" ] && extra+=(--weights_noda "$root/models/superncn_v8_noda.pt")
+[ -f "$root/models/superncn_v9_noda.pt" ] && extra+=(--weights_noda "$root/models/superncn_v9_noda.pt")
 mkdir -p "$out"
 "$build/bench/superncn_eval" --data_dir "$data" --output_dir "$out" --work_dir "$build/eval_work" \
-  --weights "$root/models/superncn_v8.pt" "${extra[@]}" "$@" 2>&1 | tee "$out/eval.log"
+  --weights "$root/models/superncn_v9.pt" "${extra[@]}" "$@" 2>&1 | tee "$out/eval.log"

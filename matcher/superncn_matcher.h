@@ -107,7 +107,7 @@ class SuperNCNMatcher {
 };
 
 // File name of the shipped default model (models/ of the install or source tree).
-inline constexpr const char* kDefaultModelFile = "superncn_v8.pt";
+inline constexpr const char* kDefaultModelFile = "superncn_v9.pt";
 // The default weights: $SUPERNCN_WEIGHTS, else models/<kDefaultModelFile> of the install or source tree; "" if none.
 std::string DefaultWeightsPath();
 

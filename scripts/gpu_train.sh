@@ -18,7 +18,7 @@ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DSUPERNCN_TORCH_ONLY=ON
   -DCMAKE_PREFIX_PATH="$torch_prefix" -DSUPERNCN_NLOHMANN_INCLUDE_DIR="$root/gpu_carry/include" > "$out/cmake.log" 2>&1 \
   || { tail -30 "$out/cmake.log"; exit 1; }
 cmake --build "$build" --target superncn_train_packed -j "$(nproc)" > "$out/build.log" 2>&1 || { tail -40 "$out/build.log"; exit 1; }
-# v8's stage-1 recipe (scripts/train.sh), 16 pairs a step instead of 2 (4): phase A, the detector alone (BatchNorm,
+# v9's stage-1 recipe (scripts/train.sh), 16 pairs a step instead of 2 (4): phase A, the detector alone (BatchNorm,
 # from scratch, Adam 1e-3), for at most a quarter of the time; phase B in the same folder, all losses with the
 # detector weighted 4, a cosine decay over its second half and, with DA, the confusion objective against an adversary
 # with 5 extra steps on a replay of 256 images, for half of it; phase C, the last quarter, the same losses at a
@@ -26,7 +26,7 @@ cmake --build "$build" --target superncn_train_packed -j "$(nproc)" > "$out/buil
 # are guesses at what the time allows (the log says what it did).
 detector_steps=${TRAIN_DETECTOR_STEPS:-1200}
 steps=${TRAIN_STEPS:-5000}
-final_steps=${TRAIN_FINAL_STEPS:-7000}
+final_steps=${TRAIN_FINAL_STEPS:-8000}
 common=(--pack "$root/gpu_carry/train_pack.pt" --run_dir "$out/stage1" --device cuda --crop_width 256 --crop_height 192
   --batch_pairs 16 --batch_norm 1 --learning_rate 1e-3 --checkpoint_every 500 --checkpoint_every_seconds 60 --num_threads "$(nproc)"
   --seed 1)

@@ -26,18 +26,21 @@
 #       condition's global shift from v7's adversary (its accuracy ~0.25, chance 0.2) while the probe on inference
 #       features read 0.65. A v7 run folder copied to training_runs/superncn_v8* (stage1/ only) skips v7's phases,
 #       which is how v8 was trained.
+#   v9: v8 with phase C to V9_STEPS (default 8000): on the validation probe 0.458 -> 0.405 with the dev sets level.
+#       A v8 run folder copied to training_runs/superncn_v9* (stage1/ only) skips to the last 1000 steps, which is how
+#       v9 was trained.
 # A reversal weight other than the version's is an experiment: it trains into training_runs/<name>_rev<w> and
 # ships nothing.
 set -euo pipefail
-version=${1:?usage: scripts/train.sh v1|v2|v3|v4|v5|v6|v7|v8 [DA=1|0] [REVERSAL_WEIGHT]}
+version=${1:?usage: scripts/train.sh v1|v2|v3|v4|v5|v6|v7|v8|v9 [DA=1|0] [REVERSAL_WEIGHT]}
 da=${2:-1}
 second_reversal=
 case "$version" in
   v1) descriptor_loss=hinge; default_reversal=0.1 ;;
   v2) descriptor_loss=nce; default_reversal=1.0 ;;
   v3|v4|v5|v6) descriptor_loss=nce; default_reversal=1.0; second_reversal=3.0 ;;
-  v7|v8) descriptor_loss=nce; default_reversal=4.0 ;;
-  *) echo "scripts/train.sh: unknown version $version (v1 ... v8)" >&2; exit 2 ;;
+  v7|v8|v9) descriptor_loss=nce; default_reversal=4.0 ;;
+  *) echo "scripts/train.sh: unknown version $version (v1 ... v9)" >&2; exit 2 ;;
 esac
 reversal=${3:-$default_reversal}
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -52,7 +55,7 @@ for d in "$data"/webcam/*/; do
 done
 common=(--photo_dirs "$data/photos" --webcam_dirs "${webcams[@]}" --crop_width 256 --crop_height 192)
 threads=${SUPERNCN_TRAIN_THREADS:-2}
-if [ "$version" = v7 ] || [ "$version" = v8 ]; then
+if [ "$version" = v7 ] || [ "$version" = v8 ] || [ "$version" = v9 ]; then
   detector_steps=1200
   decay_start=3000
   steps=${V7_STEPS:-5000}
@@ -72,9 +75,9 @@ if [ "$version" = v7 ] || [ "$version" = v8 ]; then
     --batch_pairs 2 --learning_rate 1e-3 --lr_decay_start $decay_start --lr_final_fraction 0.05 --detector_weight 4 \
     "${domain_flags[@]}" "${v7_flags[@]}"
   notes="$version stage 1: from scratch with BatchNorm; $detector_steps steps of the detector alone (4 pairs, 1e-3), then to $steps with all losses (2 pairs at 256x192, detector weight 4, cosine to 0.05x from $decay_start), $descriptor_loss descriptor loss$([ "$da" = 1 ] && echo ", confusion objective weight $reversal (5 adversary steps on a replay of 256)" || echo ", no domain classifier")"
-  if [ "$version" = v8 ]; then
+  if [ "$version" = v8 ] || [ "$version" = v9 ]; then
     # Phase C: the same losses with the BatchNorm statistics frozen, so the adversary sees inference's features.
-    steps=${V8_STEPS:-7000}
+    if [ "$version" = v8 ]; then steps=${V8_STEPS:-7000}; else steps=${V9_STEPS:-8000}; fi
     "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps "$steps" \
       --batch_pairs 2 --learning_rate 1e-4 --lr_decay_start 0 --freeze_batch_norm 1 --detector_weight 4 \
       "${domain_flags[@]}" "${v7_flags[@]}"
