@@ -39,6 +39,9 @@ bool MatchPipelineOptions::Check() const {
   camera.Check();
   verification.Check();
   if (colmap_threads != -1 && colmap_threads < 1) throw std::invalid_argument("--colmap_threads must be -1 or >= 1");
+  if (verification.num_threads != VerificationOptions{}.num_threads) {  // it would be silently replaced
+    throw std::invalid_argument("MatchPipelineOptions: set colmap_threads, not verification.num_threads");
+  }
   return true;
 }
 

@@ -48,7 +48,8 @@ struct MatchPipelineOptions {
   int image_batch_size = 20;
   // Pairs per committed transaction.
   int pair_batch_size = 50;
-  // COLMAP's verification (its num_threads is replaced by colmap_threads).
+  // COLMAP's verification; its num_threads must stay at the default (Check() refuses another value): colmap_threads
+  // sets it.
   VerificationOptions verification;
   // Threads of COLMAP's verification and mapper. 1 makes both reproducible: COLMAP 3.8's RANSAC draws from a
   // generator shared by its worker threads in whatever order they run, and Ceres sums in thread order, so with more

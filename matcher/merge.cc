@@ -54,13 +54,35 @@ void RefineOffset(const std::vector<float>& prob, int H, int W, int x, int y, Ke
   }
 }
 
+// The maximum of prob [H, W] over the (2r+1) x (2r+1) window around each pixel (clipped at the border); separable.
+std::vector<float> WindowMaximum(const std::vector<float>& prob, int H, int W, int r) {
+  std::vector<float> rows(prob.size()), out(prob.size());
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) {
+      float m = prob[static_cast<size_t>(y) * W + x];
+      for (int xx = std::max(0, x - r); xx <= std::min(W - 1, x + r); ++xx) m = std::max(m, prob[static_cast<size_t>(y) * W + xx]);
+      rows[static_cast<size_t>(y) * W + x] = m;
+    }
+  }
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) {
+      float m = rows[static_cast<size_t>(y) * W + x];
+      for (int yy = std::max(0, y - r); yy <= std::min(H - 1, y + r); ++yy) m = std::max(m, rows[static_cast<size_t>(yy) * W + x]);
+      out[static_cast<size_t>(y) * W + x] = m;
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, float threshold,
-                                  KeypointRefinement refinement) {
+                                  KeypointRefinement refinement, int nms_radius) {
   if (H % 16 != 0 || W % 16 != 0 || prob.size() != static_cast<size_t>(H) * W) {
     throw std::invalid_argument("SelectCellKeypoints: prob must be H x W with H, W multiples of 16");
   }
+  if (nms_radius < 0 || nms_radius > 8) throw std::invalid_argument("SelectCellKeypoints: nms_radius must be in [0, 8]");
+  const std::vector<float> window_max = nms_radius > 0 ? WindowMaximum(prob, H, W, nms_radius) : std::vector<float>();
   CellKeypoints k;
   k.cells_h = H / 16;
   k.cells_w = W / 16;
@@ -75,6 +97,7 @@ CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, 
         for (int y = y0; y < y0 + 8; ++y) {
           for (int x = x0; x < x0 + 8; ++x) {
             const float p = prob[static_cast<size_t>(y) * W + x];
+            if (nms_radius > 0 && p < window_max[static_cast<size_t>(y) * W + x]) continue;  // not a local maximum
             if (p > best) {  // strict: the first maximum in raster order wins, deterministically
               best = p;
               best_y = y;
@@ -82,7 +105,7 @@ CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, 
             }
           }
         }
-        if (best < threshold) continue;
+        if (best < 0 || best < threshold) continue;  // best < 0: no local maximum in the quadrant
         float dx = 0, dy = 0;
         RefineOffset(prob, H, W, best_x, best_y, refinement, &dx, &dy);
         k.by_cell[cell].push_back(k.size());

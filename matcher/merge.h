@@ -1,9 +1,10 @@
 // Stage 3 of SuperNCN: from coarse NC cell matches to pixel-accurate keypoint matches.
 //
 // Each image gets a fixed keypoint set (the same for every pair it is in, so COLMAP tracks can form): per 16x16
-// cell, the argmax of the keypoint map in each of its four 8x8 quadrants (optionally thresholded). For each NC cell
-// match, the keypoints of the two cells (and, optionally, of the matched cell's neighbours in B) are matched by mutual
-// nearest neighbour in descriptor space; each keypoint is used at most once per pair. Torch-free: plain arrays.
+// cell, the argmax of the keypoint map in each of its four 8x8 quadrants (optionally thresholded, optionally only a
+// local maximum of the map). For each NC cell match, the keypoints of the two cells (and, optionally, of the matched
+// cell's neighbours in B) are matched by mutual nearest neighbour in descriptor space; each keypoint is used at most
+// once per pair. Torch-free: plain arrays.
 #pragma once
 
 #include <cstdint>
@@ -33,10 +34,13 @@ enum class KeypointRefinement { kNone, kParabola, kCentroid };
 // "none" | "parabola" | "centroid"; throws std::invalid_argument otherwise.
 KeypointRefinement ParseKeypointRefinement(const std::string& name);
 
-// Picks 4 keypoints per 16x16 cell, one per 8x8 quadrant: prob is [H, W] row-major (H, W multiples of 16). Keypoints
-// with probability < threshold are dropped.
+// Picks up to 4 keypoints per 16x16 cell, one per 8x8 quadrant: prob is [H, W] row-major (H, W multiples of 16).
+// Keypoints with probability < threshold are dropped. nms_radius 0: the quadrant's argmax (the paper). nms_radius r > 0:
+// the quadrant's strongest pixel that is a maximum of the whole map's (2r+1) x (2r+1) window around it, or none; a
+// quadrant's argmax that sits on the flank of a peak across the quadrant border is a product of the fixed grid, which
+// does not move with the scene, so it is not repeatable.
 CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, float threshold,
-                                  KeypointRefinement refinement = KeypointRefinement::kNone);
+                                  KeypointRefinement refinement = KeypointRefinement::kNone, int nms_radius = 0);
 // One keypoint per cell at its centre (the "plain cell-centre" variant).
 CellKeypoints CellCentreKeypoints(int cells_h, int cells_w);
 

@@ -25,6 +25,31 @@ TEST(Merge, SelectsTheArgmaxOfEachQuadrant) {
   EXPECT_EQ(strict.by_cell[1 * 3 + 2].size(), 1u);
 }
 
+// One broad peak near a quadrant border: without NMS every quadrant's argmax lies on the peak's flank at the border
+// nearest it (where the fixed grid, not the scene, puts it); with NMS only the peak itself is a keypoint.
+TEST(Merge, NmsKeepsOnlyLocalMaxima) {
+  const int H = 16, W = 16;
+  std::vector<float> prob(H * W);
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) prob[y * W + x] = 0.5f * std::exp(-((x - 7) * (x - 7) + (y - 3) * (y - 3)) / 18.0f);
+  }
+  const CellKeypoints plain = SelectCellKeypoints(prob, H, W, 0.0f);
+  ASSERT_EQ(plain.size(), 4);
+  EXPECT_EQ(plain.xy[2 * 1], 8);  // quadrant 1's argmax: the border column next to the peak
+  EXPECT_EQ(plain.xy[2 * 1 + 1], 3);
+  const CellKeypoints nms = SelectCellKeypoints(prob, H, W, 0.0f, KeypointRefinement::kNone, 2);
+  ASSERT_EQ(nms.size(), 1);
+  EXPECT_EQ(nms.xy[0], 7);
+  EXPECT_EQ(nms.xy[1], 3);
+  // A second peak 3 px from the first survives radius 2, not radius 3.
+  prob[3 * W + 10] = 0.6f;
+  EXPECT_EQ(SelectCellKeypoints(prob, H, W, 0.0f, KeypointRefinement::kNone, 2).size(), 2);
+  const CellKeypoints wide = SelectCellKeypoints(prob, H, W, 0.0f, KeypointRefinement::kNone, 3);
+  ASSERT_EQ(wide.size(), 1);
+  EXPECT_EQ(wide.xy[0], 10);
+  EXPECT_THROW(SelectCellKeypoints(prob, H, W, 0.0f, KeypointRefinement::kNone, 9), std::invalid_argument);
+}
+
 // A Gaussian peak centred between pixels: the parabola on the log-probabilities finds its centre exactly, the 3x3
 // centroid moves towards it, and a refined keypoint never leaves its pixel's half-pixel neighbourhood.
 TEST(Merge, RefinesKeypointsToTheSubPixelPeak) {

@@ -53,6 +53,9 @@ bool SuperNCNMatcherOptions::Check() const {
     throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_threshold must be in [0, 1)");
   }
   ParseKeypointRefinement(keypoint_refinement);
+  if (keypoint_nms_radius < 0 || keypoint_nms_radius > 8) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_nms_radius must be in [0, 8]");
+  }
   if (min_cell_score < 0 || min_cell_score > 1) throw std::invalid_argument("SuperNCNMatcherOptions::min_cell_score must be in [0, 1]");
   if (keypoint_mode != "keypoints" && keypoint_mode != "cell_centres") {
     throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_mode must be keypoints or cell_centres");
@@ -141,7 +144,8 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   } else {
     const torch::Tensor prob = KeypointLogitsToProbability(net.keypoint_logits).view({H, W}).contiguous().cpu();
     k = SelectCellKeypoints(std::vector<float>(prob.data_ptr<float>(), prob.data_ptr<float>() + H * W), H, W,
-                            options_.keypoint_threshold, ParseKeypointRefinement(options_.keypoint_refinement));
+                            options_.keypoint_threshold, ParseKeypointRefinement(options_.keypoint_refinement),
+                            options_.keypoint_nms_radius);
   }
   const torch::Tensor& source = options_.merge_descriptor == "fine" && options_.keypoint_mode == "keypoints"
                                     ? net.features_8 : net.descriptors;

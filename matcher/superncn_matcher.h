@@ -22,8 +22,15 @@ struct SuperNCNMatcherOptions {
   // Keypoints whose probability is below this are dropped (0: keep all 4 per 16x16 cell).
   float keypoint_threshold = 0.0f;
   // Sub-pixel keypoint position around the argmax: "none", "parabola" or "centroid" (merge.h). Off: on the dev sets
-  // (v4, 480 px) both moved MMA@3 by +0.000..0.004 (noise): the errors are whole pixels, not quantisation.
+  // (v4, 480 px) both moved MMA@3 by +0.000..0.004 (noise): the errors are whole pixels, not quantisation; with v9's
+  // localising detector (two samples of 15 and 35-40 pairs) -0.003..+0.016, and homographies within 10 px from
+  // -0.200 to +0.067 per set.
   std::string keypoint_refinement = "none";
+  // Keypoints must be maxima of the keypoint map within this radius (merge.h SelectCellKeypoints; 0: the paper's
+  // quadrant argmax). Off by default: on the dev sets (v9, 480 px) 4 (SuperPoint's NMS) raises MMA@3 by 0.12-0.17
+  // with 39-48 % of the matches, but Sacre-Coeur then registers 6 of 10 images instead of 10; 4 suits
+  // precision-first uses (homographies, localisation), as merge_max_ratio 0.9 does.
+  int keypoint_nms_radius = 0;
   // NC cell matches whose softmax score is below this are dropped.
   float min_cell_score = 0.0f;
   // "keypoints": 4 per cell by argmax and merge; "cell_centres": the plain coarse matches at cell centres.

@@ -5,6 +5,9 @@
 # Adam state in two halves, the domain classifier, state.json and log.csv, each file under 16 MB. Back here,
 # `superncn_train nc --features_checkpoint <that folder>/stage1.pt ...` trains stage 2 on the CPU (minutes).
 # Usage: bash scripts/gpu_train.sh [DA=1|0]
+# With TRAIN_INIT_MODEL=models/superncn_v9.pt (a model file of the checkout) it fine-tunes that model instead: one
+# phase, phase C's losses and frozen BatchNorm at 1e-4, 16 pairs a step, TRAIN_FINETUNE_STEPS (default 4000) or the
+# whole time, with a fresh adversary: what the CPU's batches of 2 pairs could not give the domain adversary.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 out=${OUT:?OUT must name the output folder}
@@ -24,18 +27,26 @@ cmake --build "$build" --target superncn_train_packed -j "$(nproc)" > "$out/buil
 # with 5 extra steps on a replay of 256 images, for half of it; phase C, the last quarter, the same losses at a
 # constant 1e-4 with the BatchNorm statistics frozen (the adversary then sees inference's features). The step counts
 # are guesses at what the time allows (the log says what it did).
+# Phases B and C: all losses, the detector weighted 4, and (DA) the confusion objective.
+all_losses=(--detector_weight 4 --domain_adaptation "$da" --domain_objective confusion --reversal_weight 4.0
+  --domain_steps 5 --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1)
 detector_steps=${TRAIN_DETECTOR_STEPS:-1200}
 steps=${TRAIN_STEPS:-5000}
 final_steps=${TRAIN_FINAL_STEPS:-8000}
 common=(--pack "$root/gpu_carry/train_pack.pt" --run_dir "$out/stage1" --device cuda --crop_width 256 --crop_height 192
   --batch_pairs 16 --batch_norm 1 --learning_rate 1e-3 --checkpoint_every 500 --checkpoint_every_seconds 60 --num_threads "$(nproc)"
   --seed 1)
+if [ -n "${TRAIN_INIT_MODEL:-}" ]; then
+  [ -f "$root/$TRAIN_INIT_MODEL" ] || { echo "error: TRAIN_INIT_MODEL $TRAIN_INIT_MODEL is not a file of the checkout" >&2; exit 1; }
+  "$build/training/superncn_train_packed" "${common[@]}" --init_model "$root/$TRAIN_INIT_MODEL" \
+    --steps "${TRAIN_FINETUNE_STEPS:-4000}" "${all_losses[@]}" --learning_rate 1e-4 --freeze_batch_norm 1 \
+    --max_seconds "$seconds" 2>&1 | tee "$out/train_finetune.log" | grep -E "step [0-9]*00/|stopped|starts from|error"
+  ls -la "$out/stage1"
+  exit 0
+fi
 "$build/training/superncn_train_packed" "${common[@]}" --steps "$detector_steps" \
   --descriptor_weight 0 --fine_descriptor_weight 0 --domain_adaptation 0 --max_seconds $((seconds / 4)) 2>&1 \
   | tee "$out/train_detector.log" | grep -E "step [0-9]*00/|stopped|error"
-# Phases B and C: all losses, the detector weighted 4, and (DA) the confusion objective.
-all_losses=(--detector_weight 4 --domain_adaptation "$da" --domain_objective confusion --reversal_weight 4.0
-  --domain_steps 5 --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1)
 "$build/training/superncn_train_packed" "${common[@]}" --steps "$steps" "${all_losses[@]}" \
   --lr_decay_start "${TRAIN_DECAY_START:-$(((detector_steps + steps) / 2))}" --lr_final_fraction 0.05 \
   --max_seconds $((seconds / 2)) 2>&1 \

@@ -228,6 +228,47 @@ TEST_F(PackedSetTest, DetectorOnlyPhaseTrainsTheDetectorAlone) {
   EXPECT_EQ(rows, 4);
 }
 
+// A fine-tune of a model file (init_model): the new run starts from its feature network and, with frozen BatchNorm,
+// keeps its statistics; an init_model of another architecture is refused, naming the file.
+TEST_F(PackedSetTest, InitModelStartsANewRunFromAModelFile) {
+  SavePackedTrainingSet(PackTrainingSet(options_, 112, 80, 60), dir_.File("pack.pt"));
+  const PackedSampler sampler(LoadPackedTrainingSet(dir_.File("pack.pt")), SmallRun(1).data);
+  const auto draw = [&sampler](int pairs, std::mt19937* rng) { return sampler.Sample(pairs, rng); };
+  Stage1Options o = SmallRun(3);
+  o.batch_norm = true;
+  RunStage1(o, draw);
+  const auto init = LoadCheckpoint(dir_.File("run/stage1.pt")).model;
+  Stage1Options fine = SmallRun(2);
+  fine.batch_norm = true;
+  fine.freeze_batch_norm = true;  // allowed at step 0: the init model's statistics are trained
+  fine.descriptor_weight = fine.fine_descriptor_weight = 0;  // the descriptor decoder then stays as loaded
+  fine.domain_adaptation = false;
+  fine.init_model = dir_.File("run/stage1.pt");
+  fine.run_dir = dir_.File("fine");
+  EXPECT_EQ(RunStage1(fine, draw), 2);
+  const auto tuned = LoadCheckpoint(dir_.File("fine/stage1.pt")).model;
+  auto init_params = init->named_parameters(), tuned_params = tuned->named_parameters();
+  EXPECT_TRUE(torch::equal(init_params["features.descriptor_decoder.conv_b.weight"], tuned_params["features.descriptor_decoder.conv_b.weight"]));
+  EXPECT_FALSE(torch::equal(init_params["features.keypoint_decoder.conv_b.weight"], tuned_params["features.keypoint_decoder.conv_b.weight"]));
+  auto init_buffers = init->named_buffers(), tuned_buffers = tuned->named_buffers();
+  int statistics = 0;
+  for (const auto& b : init_buffers) {
+    if (b.key().find("running_mean") == std::string::npos) continue;
+    EXPECT_TRUE(torch::equal(b.value(), tuned_buffers[b.key()])) << b.key();
+    ++statistics;
+  }
+  EXPECT_GT(statistics, 0);
+  Stage1Options other = fine;
+  other.run_dir = dir_.File("other");
+  other.stem_channels = 16;
+  try {
+    RunStage1(other, draw);
+    ADD_FAILURE() << "an init_model of another stem width was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("run/stage1.pt: init_model has stem_channels 8"), std::string::npos) << e.what();
+  }
+}
+
 // The full-size model's files stay under what a GPU session brings back (16 MB each).
 TEST(PackedTraining, FullSizeCheckpointFilesAreEachUnder16MB) {
   testing::TempDir dir;

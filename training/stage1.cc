@@ -165,9 +165,9 @@ int CheckStage1Resume(const Stage1Options& o) {
     throw std::invalid_argument(state_path + ": the run to resume used descriptor_loss " + descriptor_loss + ", not " +
                                 o.descriptor_loss);
   }
-  if (o.freeze_batch_norm && step == 0) {
+  if (o.freeze_batch_norm && step == 0 && o.init_model.empty()) {
     throw std::invalid_argument(o.run_dir + ": freeze_batch_norm keeps a trained run's BatchNorm statistics; this run "
-                                "has none yet (step 0)");
+                                "has none yet (step 0) and no init_model");
   }
   return step;
 }
@@ -204,6 +204,16 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
     }
     model = loaded.model;
     torch::load(classifier, domain_path);
+  } else if (!o.init_model.empty()) {
+    LoadedModel loaded = LoadCheckpoint(o.init_model);
+    const FeatureNetworkOptions& init = loaded.model->architecture().features;
+    if (init.stem_channels != o.stem_channels || init.batch_norm != o.batch_norm) {
+      throw std::invalid_argument(o.init_model + ": init_model has stem_channels " + std::to_string(init.stem_channels) +
+                                  " and batch_norm " + (init.batch_norm ? "on" : "off") + "; this run asks for " +
+                                  std::to_string(o.stem_channels) + " and " + (o.batch_norm ? "on" : "off"));
+    }
+    model = loaded.model;
+    std::cerr << "stage 1: " << o.run_dir << " starts from the feature network of " << o.init_model << "\n";
   }
   model->to(device);
   classifier->to(device);

@@ -72,8 +72,13 @@ struct Stage1Options {
   // Keep the BatchNorm layers in inference mode (their running statistics fixed; their scales and shifts still
   // train). In training mode each layer normalises by its batch of 2 x batch_pairs images, which hides a condition's
   // global shift from the domain classifier that inference then shows; frozen, the classifier and the confusion loss
-  // see the features inference computes. Needs batch_norm and a resumed run whose statistics it keeps.
+  // see the features inference computes. Needs batch_norm and trained statistics: a resumed run's or init_model's.
   bool freeze_batch_norm = false;
+  // A SuperNCN model file (a shipped model, or another run's stage1.pt) whose feature network starts a new run (step
+  // 0) instead of a random one: a fine-tune when the model's own run folder is gone. Its stem_channels and batch_norm
+  // must equal the options'; its BatchNorm statistics count as trained (so freeze_batch_norm may be set at step 0);
+  // the domain classifier and Adam start fresh. Ignored when the run resumes ("": random initialisation).
+  std::string init_model;
   // Save every this many steps.
   int checkpoint_every = 100;
   // Also save every this many seconds of wall time (0: off; the GPU script saves every minute).

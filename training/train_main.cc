@@ -54,6 +54,7 @@ int RunTrainCommand(int argc, char** argv) {
   features->add_option("--num_threads", s1.num_threads)->capture_default_str();
   features->add_option("--seed", s1.seed)->capture_default_str();
   features->add_option("--device", s1.device)->capture_default_str();
+  features->add_option("--init_model", s1.init_model, "Model file whose feature network starts a new run (a fine-tune)");
   features->add_option("--max_seconds", s1.max_seconds, "Stop (saved) after this wall time (0: no limit)")->capture_default_str();
   features->add_option("--checkpoint_every_seconds", s1.checkpoint_every_seconds)->capture_default_str();
 

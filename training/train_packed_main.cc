@@ -44,6 +44,7 @@ int RunTrainPacked(int argc, char** argv) {
       {"--num_threads", [&](const std::string& v) { o.num_threads = std::stoi(v); }},
       {"--seed", [&](const std::string& v) { o.seed = static_cast<unsigned>(std::stoul(v)); }},
       {"--device", [&](const std::string& v) { o.device = v; }},
+      {"--init_model", [&](const std::string& v) { o.init_model = v; }},
   };
   try {
     for (int i = 1; i < argc; i += 2) {
