@@ -7,7 +7,8 @@
 # Usage: bash scripts/gpu_train.sh [DA=1|0]
 # With TRAIN_INIT_MODEL=models/superncn_v9.pt (a model file of the checkout) it fine-tunes that model instead: one
 # phase, phase C's losses and frozen BatchNorm at 1e-4, 16 pairs a step, TRAIN_FINETUNE_STEPS (default 4000) or the
-# whole time, with a fresh adversary: what the CPU's batches of 2 pairs could not give the domain adversary.
+# whole time, with a fresh adversary (on the CPU, 1000 steps of 8 pairs so moved the domain probe away from chance,
+# 0.405 -> 0.442: models/MODEL_CARD.md "Domain probe"; the default, the whole recipe, is the first thing to run).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 out=${OUT:?OUT must name the output folder}
