@@ -81,7 +81,9 @@ CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, 
   if (H % 16 != 0 || W % 16 != 0 || prob.size() != static_cast<size_t>(H) * W) {
     throw std::invalid_argument("SelectCellKeypoints: prob must be H x W with H, W multiples of 16");
   }
-  if (nms_radius < 0 || nms_radius > 8) throw std::invalid_argument("SelectCellKeypoints: nms_radius must be in [0, 8]");
+  if (nms_radius < 0 || nms_radius > kMaxKeypointNmsRadius) {
+    throw std::invalid_argument("SelectCellKeypoints: nms_radius must be in [0, " + std::to_string(kMaxKeypointNmsRadius) + "]");
+  }
   const std::vector<float> window_max = nms_radius > 0 ? WindowMaximum(prob, H, W, nms_radius) : std::vector<float>();
   CellKeypoints k;
   k.cells_h = H / 16;

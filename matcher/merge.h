@@ -39,6 +39,7 @@ KeypointRefinement ParseKeypointRefinement(const std::string& name);
 // the quadrant's strongest pixel that is a maximum of the whole map's (2r+1) x (2r+1) window around it, or none; a
 // quadrant's argmax that sits on the flank of a peak across the quadrant border is a product of the fixed grid, which
 // does not move with the scene, so it is not repeatable.
+inline constexpr int kMaxKeypointNmsRadius = 8;
 CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, float threshold,
                                   KeypointRefinement refinement = KeypointRefinement::kNone, int nms_radius = 0);
 // One keypoint per cell at its centre (the "plain cell-centre" variant).

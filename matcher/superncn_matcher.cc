@@ -53,8 +53,9 @@ bool SuperNCNMatcherOptions::Check() const {
     throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_threshold must be in [0, 1)");
   }
   ParseKeypointRefinement(keypoint_refinement);
-  if (keypoint_nms_radius < 0 || keypoint_nms_radius > 8) {
-    throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_nms_radius must be in [0, 8]");
+  if (keypoint_nms_radius < 0 || keypoint_nms_radius > kMaxKeypointNmsRadius) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_nms_radius must be in [0, " +
+                                std::to_string(kMaxKeypointNmsRadius) + "]");
   }
   if (min_cell_score < 0 || min_cell_score > 1) throw std::invalid_argument("SuperNCNMatcherOptions::min_cell_score must be in [0, 1]");
   if (keypoint_mode != "keypoints" && keypoint_mode != "cell_centres") {

@@ -172,6 +172,23 @@ int CheckStage1Resume(const Stage1Options& o) {
   return step;
 }
 
+namespace {
+
+// The model of `path` (a resumed run's stage1.pt or init_model: `role`), refused unless its architecture is the one
+// the options ask for.
+SuperNCNModel LoadStage1Model(const std::string& path, const std::string& role, const Stage1Options& o) {
+  LoadedModel loaded = LoadCheckpoint(path);
+  const FeatureNetworkOptions& found = loaded.model->architecture().features;
+  if (found.stem_channels != o.stem_channels || found.batch_norm != o.batch_norm) {
+    throw std::invalid_argument(path + ": " + role + " has stem_channels " + std::to_string(found.stem_channels) +
+                                " and batch_norm " + (found.batch_norm ? "on" : "off") + "; this run asks for " +
+                                std::to_string(o.stem_channels) + " and " + (o.batch_norm ? "on" : "off"));
+  }
+  return loaded.model;
+}
+
+}  // namespace
+
 int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
   o.Check();
   at::set_num_threads(o.num_threads);
@@ -193,26 +210,10 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
   int step = CheckStage1Resume(o);
   fs::create_directories(o.run_dir);
   if (step > 0) {
-    LoadedModel loaded = LoadCheckpoint(model_path);
-    if (loaded.model->architecture().features.stem_channels != o.stem_channels) {
-      throw std::invalid_argument(model_path + ": resumed run has another stem width");
-    }
-    if (loaded.model->architecture().features.batch_norm != o.batch_norm) {
-      throw std::invalid_argument(model_path + ": resumed run was trained with batch_norm " +
-                                  (o.batch_norm ? "off" : "on") + ", this command asks for it " +
-                                  (o.batch_norm ? "on" : "off"));
-    }
-    model = loaded.model;
+    model = LoadStage1Model(model_path, "the run to resume", o);
     torch::load(classifier, domain_path);
   } else if (!o.init_model.empty()) {
-    LoadedModel loaded = LoadCheckpoint(o.init_model);
-    const FeatureNetworkOptions& init = loaded.model->architecture().features;
-    if (init.stem_channels != o.stem_channels || init.batch_norm != o.batch_norm) {
-      throw std::invalid_argument(o.init_model + ": init_model has stem_channels " + std::to_string(init.stem_channels) +
-                                  " and batch_norm " + (init.batch_norm ? "on" : "off") + "; this run asks for " +
-                                  std::to_string(o.stem_channels) + " and " + (o.batch_norm ? "on" : "off"));
-    }
-    model = loaded.model;
+    model = LoadStage1Model(o.init_model, "init_model", o);
     std::cerr << "stage 1: " << o.run_dir << " starts from the feature network of " << o.init_model << "\n";
   }
   model->to(device);
