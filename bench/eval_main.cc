@@ -89,7 +89,11 @@ std::vector<std::unique_ptr<EvalMethod>> MakeMethods(const EvalOptions& o) {
   methods.push_back(MakeSuperNCNMethod("superncn_no_lc", weights, paper_merge, true));
   methods.push_back(MakeSuperNCNMethod("superncn_no_nc_lc", weights, m, false));
   if (!o.weights_noda.empty()) methods.push_back(MakeSuperNCNMethod("superncn_no_da", o.weights_noda, m, true));
-  SuperNCNMatcherOptions precision_first = m;  // keypoint NMS (models/MODEL_CARD.md "Keypoint NMS")
+  SuperNCNMatcherOptions paper_keypoints = m;  // no homographic adaptation, quadrant argmax (MODEL_CARD.md)
+  paper_keypoints.keypoint_adaptation_warps = 0;
+  paper_keypoints.keypoint_nms_radius = 0;
+  methods.push_back(MakeSuperNCNMethod("superncn_no_ha", weights, paper_keypoints, true));
+  SuperNCNMatcherOptions precision_first = paper_keypoints;  // keypoint NMS alone (MODEL_CARD.md "Keypoint NMS")
   precision_first.keypoint_nms_radius = 4;
   methods.push_back(MakeSuperNCNMethod("superncn_nms4", weights, precision_first, true));
   for (const ClassicalMethod c : {ClassicalMethod::kSift, ClassicalMethod::kAkaze, ClassicalMethod::kOrbGms}) {
@@ -282,7 +286,7 @@ int Run(int argc, char** argv) {
   app.add_option("--frankfurt_pairs", o.frankfurt_pairs)->capture_default_str();
   app.add_option("--seed", o.seed)->capture_default_str();
   app.add_option("--protocols", o.protocols)->capture_default_str();
-  app.add_option("--methods", o.methods, "subset of superncn superncn_no_nc superncn_no_lc superncn_no_nc_lc superncn_no_da superncn_nms4 sift akaze orb_gms colmap_sift");
+  app.add_option("--methods", o.methods, "subset of superncn superncn_no_nc superncn_no_lc superncn_no_nc_lc superncn_no_da superncn_no_ha superncn_nms4 sift akaze orb_gms colmap_sift");
   app.add_option("--num_threads", o.num_threads)->capture_default_str();
   app.add_option("--collections", o.collections, "subset of the reconstruction collections (sfm/<name>, strecha/<scene>)");
   CLI11_PARSE(app, argc, argv);
@@ -319,8 +323,9 @@ int Run(int argc, char** argv) {
               "`superncn_no_lc` (the paper's merge, without the local-consistency filter on keypoint matches), "
               "`superncn_no_nc_lc` (mutual nearest neighbour + the local-consistency filter and guided matching: NC "
               "alone ablated from the shipped pipeline), "
-              "`superncn_no_da` (the same schedule without the domain classifier), `superncn_nms4` (the shipped "
-              "pipeline with keypoint NMS of radius 4, the precision-first setting), `sift` / `akaze` (OpenCV, 1000 "
+              "`superncn_no_da` (the same schedule without the domain classifier), `superncn_no_ha` (the shipped "
+              "pipeline with the paper's keypoints: no homographic adaptation, quadrant argmax), `superncn_nms4` "
+              "(superncn_no_ha with keypoint NMS of radius 4, the precision-first setting), `sift` / `akaze` (OpenCV, 1000 "
               "strongest keypoints, KNN + Lowe ratio 0.75), `orb_gms` (10000 ORB + the project's GMS: Debian's OpenCV "
               "has no xfeatures2d), `colmap_sift` (colmap feature_extractor + matches_importer, CPU, its raw matches "
               "read back from the database).\n\n"

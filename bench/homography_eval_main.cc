@@ -37,6 +37,8 @@ int Run(int argc, char** argv) {
   app.add_option("--keypoint_refinement", keypoint_refinement, "none | parabola | centroid")->capture_default_str();
   int keypoint_nms_radius = SuperNCNMatcherOptions{}.keypoint_nms_radius;
   app.add_option("--keypoint_nms_radius", keypoint_nms_radius, "0: quadrant argmax")->capture_default_str();
+  int keypoint_adaptation_warps = SuperNCNMatcherOptions{}.keypoint_adaptation_warps;
+  app.add_option("--keypoint_adaptation_warps", keypoint_adaptation_warps, "0: off")->capture_default_str();
   app.add_option("--min_cell_score", min_cell_score)->capture_default_str();
   app.add_option("--merge_max_ratio", merge_max_ratio)->capture_default_str();
   LocalConsistencyOptions local_consistency = SuperNCNMatcherOptions{}.local_consistency;
@@ -81,6 +83,7 @@ int Run(int argc, char** argv) {
           o.keypoint_threshold = keypoint_threshold;
           o.keypoint_refinement = keypoint_refinement;
           o.keypoint_nms_radius = keypoint_nms_radius;
+          o.keypoint_adaptation_warps = keypoint_adaptation_warps;
           o.min_cell_score = min_cell_score;
           o.merge_max_ratio = merge_max_ratio;
           o.local_consistency = local_consistency;

@@ -53,6 +53,7 @@ int Run(int argc, char** argv) {
   std::vector<int> sizes = {640, 1024, 1600};
   bool allow_untrained = false;
   int threads = 2;
+  int adaptation_warps = SuperNCNMatcherOptions{}.keypoint_adaptation_warps;
   CLI::App app{"Time SuperNCN per stage on one pair at several sizes, beside COLMAP SIFT."};
   app.add_option("--image_a", image_a)->required();
   app.add_option("--image_b", image_b)->required();
@@ -60,6 +61,7 @@ int Run(int argc, char** argv) {
   app.add_option("--weights", weights);
   app.add_flag("--allow_untrained", allow_untrained);
   app.add_option("--num_threads", threads)->capture_default_str();
+  app.add_option("--keypoint_adaptation_warps", adaptation_warps, "0: off")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   const cv::Mat a = cv::imread(image_a, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
   const cv::Mat b = cv::imread(image_b, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
@@ -73,6 +75,7 @@ int Run(int argc, char** argv) {
     SuperNCNMatcherOptions o;
     o.max_image_size = size;
     o.num_threads = threads;
+    o.keypoint_adaptation_warps = adaptation_warps;
     SuperNCNMatcher matcher(o, weights.empty() ? DefaultWeightsPath() : weights, allow_untrained);
     const ExtractedFeatures fa = matcher.Extract(a), fb = matcher.Extract(b);
     const MatchedKeypoints m = matcher.Match(fa, fb);

@@ -23,6 +23,7 @@ int RunMatchCommand(int argc, char** argv) {
   app.add_option("--keypoint_threshold", o.matcher.keypoint_threshold, "Drop keypoints below this probability")->capture_default_str();
   app.add_option("--keypoint_refinement", o.matcher.keypoint_refinement, "Sub-pixel keypoints: none | parabola | centroid")->capture_default_str();
   app.add_option("--keypoint_nms_radius", o.matcher.keypoint_nms_radius, "Keypoints must be maxima of the keypoint map within this radius (0: quadrant argmax)")->capture_default_str();
+  app.add_option("--keypoint_adaptation_warps", o.matcher.keypoint_adaptation_warps, "Average the keypoint map over this many seeded warps of the image (0: off)")->capture_default_str();
   app.add_option("--min_cell_score", o.matcher.min_cell_score, "Drop NC cell matches below this score")->capture_default_str();
   app.add_option("--keypoint_mode", o.matcher.keypoint_mode, "keypoints | cell_centres")->capture_default_str();
   app.add_option("--merge_descriptor", o.matcher.merge_descriptor, "fine | coarse")->capture_default_str();

@@ -87,7 +87,7 @@ EncoderImpl::EncoderImpl(const FeatureNetworkOptions& o) {
   bn4b = MaybeBatchNorm(this, "bn4b", 256, bn);
 }
 
-EncoderOutput EncoderImpl::forward(const torch::Tensor& image) {
+torch::Tensor EncoderImpl::features_8(const torch::Tensor& image) {
   CheckShape(image, {-1, 1, -1, -1}, "Encoder input");
   if (image.size(2) % 16 != 0 || image.size(3) % 16 != 0) {
     throw std::invalid_argument("Encoder input: H and W must be multiples of 16");
@@ -98,9 +98,14 @@ EncoderOutput EncoderImpl::forward(const torch::Tensor& image) {
   x = ConvRelu(conv2b, bn2b, ConvRelu(conv2a, bn2a, x));
   x = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));
   x = ConvRelu(conv3b, bn3b, ConvRelu(conv3a, bn3a, x));
+  return F::max_pool2d(x, F::MaxPool2dFuncOptions(2));  // [B,128,H/8,W/8]
+}
+
+EncoderOutput EncoderImpl::forward(const torch::Tensor& image) {
+  namespace F = torch::nn::functional;
   EncoderOutput out;
-  out.features_8 = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));  // [B,128,H/8,W/8]
-  x = ConvRelu(conv4b, bn4b, ConvRelu(conv4a, bn4a, out.features_8));
+  out.features_8 = features_8(image);
+  const auto x = ConvRelu(conv4b, bn4b, ConvRelu(conv4a, bn4a, out.features_8));
   out.features_16 = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));  // [B,256,H/16,W/16]
   return out;
 }
@@ -148,6 +153,10 @@ FeatureNetworkOutput FeatureNetworkImpl::forward(const torch::Tensor& image) {
   out.keypoint_logits = keypoint_decoder(e.features_8);
   out.descriptors = descriptor_decoder(e.features_16);
   return out;
+}
+
+torch::Tensor FeatureNetworkImpl::keypoint_logits(const torch::Tensor& image) {
+  return keypoint_decoder(encoder->features_8(image));
 }
 
 }  // namespace superncn

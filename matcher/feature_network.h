@@ -30,6 +30,8 @@ class EncoderImpl : public torch::nn::Module {
   explicit EncoderImpl(const FeatureNetworkOptions& options);
   // image: [B, 1, H, W] grey in [0, 1], H and W multiples of 16.
   EncoderOutput forward(const torch::Tensor& image);
+  // features_8 alone (conv1-conv3: what the keypoint decoder needs), [B, 128, H/8, W/8].
+  torch::Tensor features_8(const torch::Tensor& image);
 
  private:
   torch::nn::Conv2d conv1a{nullptr}, conv1b{nullptr}, conv2a{nullptr}, conv2b{nullptr};
@@ -82,6 +84,9 @@ class FeatureNetworkImpl : public torch::nn::Module {
  public:
   explicit FeatureNetworkImpl(const FeatureNetworkOptions& options);
   FeatureNetworkOutput forward(const torch::Tensor& image);  // image [B, 1, H, W]
+  // The keypoint logits alone, [B, 65, H/8, W/8], without the 1/16 layers (~30 % less compute): the extra passes of
+  // homographic adaptation need nothing else.
+  torch::Tensor keypoint_logits(const torch::Tensor& image);
   const FeatureNetworkOptions& options() const { return options_; }
 
  private:

@@ -20,6 +20,17 @@ TEST(FeatureNetwork, OutputShapesAndNormalisation) {
   EXPECT_LT(cell_sums.max().item<float>(), 1.0f + 1e-5f);
 }
 
+TEST(FeatureNetwork, KeypointLogitsAloneEqualTheFullPass) {
+  torch::manual_seed(2);
+  FeatureNetworkOptions options;
+  options.batch_norm = true;
+  FeatureNetwork net(options);
+  net->eval();
+  const auto image = torch::rand({1, 1, 48, 64});
+  EXPECT_TRUE(torch::equal(net->keypoint_logits(image), net->forward(image).keypoint_logits));
+  EXPECT_THROW(net->keypoint_logits(torch::rand({1, 1, 40, 64})), std::invalid_argument);
+}
+
 TEST(FeatureNetwork, PixelShuffleOrderMatchesTheCellLayout) {
   // Logit channel c of cell (0, 0) must land at pixel (c / 8, c % 8).
   auto logits = torch::full({1, 65, 1, 1}, -20.0);

@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
+#include "matcher/keypoint_adaptation.h"
 #include "matcher/merge.h"
 #include "matcher/superncn_model.h"
 
@@ -56,6 +57,9 @@ bool SuperNCNMatcherOptions::Check() const {
   if (keypoint_nms_radius < 0 || keypoint_nms_radius > kMaxKeypointNmsRadius) {
     throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_nms_radius must be in [0, " +
                                 std::to_string(kMaxKeypointNmsRadius) + "]");
+  }
+  if (keypoint_adaptation_warps < 0 || keypoint_adaptation_warps > 64) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_adaptation_warps must be in [0, 64]");
   }
   if (min_cell_score < 0 || min_cell_score > 1) throw std::invalid_argument("SuperNCNMatcherOptions::min_cell_score must be in [0, 1]");
   if (keypoint_mode != "keypoints" && keypoint_mode != "cell_centres") {
@@ -143,8 +147,19 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   if (options_.keypoint_mode == "cell_centres") {
     k = CellCentreKeypoints(H / 16, W / 16);
   } else {
-    const torch::Tensor prob = KeypointLogitsToProbability(net.keypoint_logits).view({H, W}).contiguous().cpu();
-    k = SelectCellKeypoints(std::vector<float>(prob.data_ptr<float>(), prob.data_ptr<float>() + H * W), H, W,
+    const auto probability_of = [H, W](const torch::Tensor& logits) {
+      const torch::Tensor p = KeypointLogitsToProbability(logits).view({H, W}).contiguous().cpu();
+      return cv::Mat(H, W, CV_32F, p.data_ptr<float>()).clone();
+    };
+    cv::Mat prob = probability_of(net.keypoint_logits);
+    if (options_.keypoint_adaptation_warps > 0) {
+      const auto warps = AdaptationHomographies(options_.keypoint_adaptation_warps, W, H, /*seed=*/0);
+      prob = AdaptedMap(resized, prob, warps, [&](const cv::Mat& warped) {
+        const torch::Tensor t = torch::from_blob(warped.data, {1, 1, H, W}, torch::kFloat).to(impl_->device);
+        return probability_of(impl_->model->features->keypoint_logits(t));
+      });
+    }
+    k = SelectCellKeypoints(std::vector<float>(prob.ptr<float>(), prob.ptr<float>() + H * W), H, W,
                             options_.keypoint_threshold, ParseKeypointRefinement(options_.keypoint_refinement),
                             options_.keypoint_nms_radius);
   }

@@ -39,8 +39,10 @@ TEST(SuperNCNMatcher, ExtractsAFixedKeypointSetInColmapCoordinatesAndMatchesOneT
   const ExtractedFeatures a = matcher.Extract(img), again = matcher.Extract(img);
   EXPECT_EQ(a.transform.net_width, 160);
   EXPECT_EQ(a.transform.net_height, 128);
-  EXPECT_EQ(a.num_keypoints(), 4 * 10 * 8);
-  EXPECT_EQ(a.keypoints, again.keypoints);  // deterministic: the same for every pair
+  // The defaults (homographic adaptation, NMS radius 2) keep at most the paper's 4 per 16x16 cell.
+  EXPECT_GT(a.num_keypoints(), 0);
+  EXPECT_LE(a.num_keypoints(), 4 * 10 * 8);
+  EXPECT_EQ(a.keypoints, again.keypoints);  // deterministic (seeded warps): the same for every pair
   for (int i = 0; i < a.num_keypoints(); ++i) {
     EXPECT_GE(a.keypoints[2 * i], 0);
     EXPECT_LE(a.keypoints[2 * i], 200);
@@ -56,6 +58,23 @@ TEST(SuperNCNMatcher, ExtractsAFixedKeypointSetInColmapCoordinatesAndMatchesOneT
     EXPECT_LT(ia, static_cast<uint32_t>(a.num_keypoints()));
   }
   EXPECT_GT(matcher.stage_times().encoder, 0);
+}
+
+TEST(SuperNCNMatcher, PaperSelectionKeepsFourPerCellAndAdaptationMovesThem) {
+  SuperNCNMatcherOptions paper;
+  paper.max_image_size = 160;
+  paper.keypoint_adaptation_warps = 0;
+  paper.keypoint_nms_radius = 0;
+  SuperNCNMatcherOptions adapted = paper;
+  adapted.keypoint_adaptation_warps = 4;
+  SuperNCNMatcher plain_matcher(paper, "", true), adapted_matcher(adapted, "", true);
+  const cv::Mat img = Textured(200, 150);
+  const ExtractedFeatures plain = plain_matcher.Extract(img), averaged = adapted_matcher.Extract(img);
+  EXPECT_EQ(plain.num_keypoints(), 4 * 10 * 8);  // the quadrant argmax: one keypoint per 8x8 quadrant
+  EXPECT_EQ(averaged.num_keypoints(), 4 * 10 * 8);
+  // Both models are seeded alike, so only the averaged keypoint map can move the keypoints.
+  EXPECT_NE(plain.keypoints, averaged.keypoints);
+  EXPECT_EQ(averaged.keypoints, adapted_matcher.Extract(img).keypoints);
 }
 
 TEST(SuperNCNMatcher, MutualNearestAblationMatchesAnImageToItselfAtTheSameKeypoints) {

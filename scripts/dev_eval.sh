@@ -2,6 +2,8 @@
 # The dev-set table of models/MODEL_CARD.md: validation data only (train/webcam/courbevoie and the held-out photos,
 # never eval/ or sfm/). Every choice (schedule, loss, thresholds) is made on these numbers.
 # Usage: scripts/dev_eval.sh MAX_PAIRS MODEL.pt [MODEL.pt ...]   (from the repository root, after scripts/build.sh)
+# DEV_EVAL_FLAGS adds matcher flags, e.g. DEV_EVAL_FLAGS="--keypoint_adaptation_warps 0 --keypoint_nms_radius 0"
+# (the paper's keypoint selection, the defaults before 2026-12-16).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 pairs=${1:?usage: scripts/dev_eval.sh MAX_PAIRS MODEL.pt [MODEL.pt ...]}
@@ -11,4 +13,4 @@ photos=$root/models/superncn_validation_photos.txt
 cd "$root"  # the photo list holds paths relative to the repository root
 "$root/build/bench/superncn_homography_eval" --set "webcam:$data/webcam/courbevoie" --set "photos:$photos" \
   --set "photos_warp:$photos" --methods superncn superncn_no_lc superncn_no_nc sift --weights "$@" --max_pairs "$pairs" \
-  --max_image_size 480
+  --max_image_size 480 ${DEV_EVAL_FLAGS:-}

@@ -1,0 +1,24 @@
+// Homographic adaptation of the keypoint map at inference (SuperPoint, DeTone et al. 2018, section 5): the map of an
+// image is averaged with the maps of seeded random warps of it, each warped back. A peak that a warp moves, blurs or
+// removes is weakened; one that follows the scene is kept, so the average's maxima are the repeatable points.
+// Torch-free: the network is a callback.
+#pragma once
+
+#include <functional>
+#include <opencv2/core.hpp>
+#include <vector>
+
+namespace superncn {
+
+// num_warps seeded random homographies of a width x height image (pixel centres at integers), each a rotation of up
+// to 15 degrees, a scale in [1/1.2, 1.2] and a perspective of up to 0.08 about the image centre, with a shift of up
+// to 5 % of the image (the teacher's mild warps in training). The same arguments give the same warps.
+std::vector<cv::Matx33d> AdaptationHomographies(int num_warps, int width, int height, unsigned seed);
+
+// The mean of map (map_of(image), which the caller has already computed) and of map_of(warp of image by H), warped
+// back, for each H (image pixel -> warped pixel), over the warps that see each pixel. image, map and what map_of
+// returns: CV_32F of the image's size.
+cv::Mat AdaptedMap(const cv::Mat& image, const cv::Mat& map, const std::vector<cv::Matx33d>& homographies,
+                   const std::function<cv::Mat(const cv::Mat&)>& map_of);
+
+}  // namespace superncn
