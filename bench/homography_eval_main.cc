@@ -10,7 +10,7 @@
 #include "bench/eval_method.h"
 #include "bench/homography_eval.h"
 #include "colmap_plugin/image_reader.h"
-#include "matcher/process_memory.h"
+#include "matcher/command_main.h"
 #include "matcher/superncn_matcher.h"
 
 namespace superncn {
@@ -118,7 +118,4 @@ int Run(int argc, char** argv) {
 }  // namespace
 }  // namespace superncn
 
-int main(int argc, char** argv) {
-  superncn::KeepFreedMemoryForReuse();  // freed buffers reused, not faulted in again (matcher/process_memory.h)
-  return superncn::Run(argc, argv);
-}
+int main(int argc, char** argv) { return superncn::RunCommandMain(argc, argv, superncn::Run); }

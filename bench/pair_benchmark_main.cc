@@ -12,7 +12,7 @@
 
 #include "colmap_plugin/colmap_runner.h"
 #include "colmap_plugin/subprocess.h"
-#include "matcher/process_memory.h"
+#include "matcher/command_main.h"
 #include "matcher/superncn_matcher.h"
 
 namespace superncn {
@@ -93,7 +93,4 @@ int Run(int argc, char** argv) {
 }  // namespace
 }  // namespace superncn
 
-int main(int argc, char** argv) {
-  superncn::KeepFreedMemoryForReuse();  // freed buffers reused, not faulted in again (matcher/process_memory.h)
-  return superncn::Run(argc, argv);
-}
+int main(int argc, char** argv) { return superncn::RunCommandMain(argc, argv, superncn::Run); }

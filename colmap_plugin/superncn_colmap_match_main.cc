@@ -4,7 +4,7 @@
 #include <iostream>
 
 #include "colmap_plugin/match_pipeline.h"
-#include "matcher/process_memory.h"
+#include "matcher/command_main.h"
 
 namespace superncn {
 
@@ -56,18 +56,10 @@ int RunMatchCommand(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
-  try {
-    std::cout << RunMatchPipeline(o).ToString();
-  } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return EXIT_FAILURE;
-  }
+  std::cout << RunMatchPipeline(o).ToString();
   return EXIT_SUCCESS;
 }
 
 }  // namespace superncn
 
-int main(int argc, char** argv) {
-  superncn::KeepFreedMemoryForReuse();  // freed buffers reused, not faulted in again (matcher/process_memory.h)
-  return superncn::RunMatchCommand(argc, argv);
-}
+int main(int argc, char** argv) { return superncn::RunCommandMain(argc, argv, superncn::RunMatchCommand); }

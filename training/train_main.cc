@@ -5,7 +5,7 @@
 #include <iostream>
 
 #include "colmap_plugin/subprocess.h"
-#include "matcher/process_memory.h"
+#include "matcher/command_main.h"
 #include "training/domain_probe.h"
 #include "training/trainer.h"
 
@@ -95,44 +95,36 @@ int RunTrainCommand(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
-  try {
-    if (probe_cmd->parsed()) {
-      const DomainProbeResult r = RunDomainProbe(probe);
-      std::cout << "domain probe of " << probe.model_path << ": train " << r.num_train << " images, accuracy "
-                << r.train_accuracy << "; test " << r.num_test << " images, accuracy " << r.test_accuracy
-                << " (chance = most frequent test label: " << r.chance << "; test images per domain";
-      for (size_t d = 0; d < r.test_counts.size(); ++d) {
-        std::cout << " " << DomainName(static_cast<Domain>(d)) << " " << r.test_counts[d];
-      }
-      std::cout << ")\n";
-    } else if (pack_cmd->parsed()) {
-      const PackedTrainingSet set = PackTrainingSet(data, pack_width, pack_height, pack_keypoints);
-      SavePackedTrainingSet(set, pack_output);
-      std::cout << "packed " << set.size() << " images into " << pack_output << ": " << set.description << "\n";
-    } else if (features->parsed()) {
-      s1.data = data;
-      TrainStage1(s1);
-    } else {
-      nc.data = data;
-      nc.provenance.command = command_line;
-      std::string folders;
-      for (const auto& d : data.photo_dirs) folders += "photos:" + d + " ";
-      for (const auto& d : data.webcam_dirs) folders += "webcam:" + d + " ";
-      nc.provenance.data = folders;
-      const ProcessResult git = RunProcess({"git", "rev-parse", "HEAD"});
-      nc.provenance.commit = git.exit_code == 0 ? git.output.substr(0, 40) : "unknown";
-      TrainNeighbourhoodConsensus(nc);
+  if (probe_cmd->parsed()) {
+    const DomainProbeResult r = RunDomainProbe(probe);
+    std::cout << "domain probe of " << probe.model_path << ": train " << r.num_train << " images, accuracy "
+              << r.train_accuracy << "; test " << r.num_test << " images, accuracy " << r.test_accuracy
+              << " (chance = most frequent test label: " << r.chance << "; test images per domain";
+    for (size_t d = 0; d < r.test_counts.size(); ++d) {
+      std::cout << " " << DomainName(static_cast<Domain>(d)) << " " << r.test_counts[d];
     }
-  } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return EXIT_FAILURE;
+    std::cout << ")\n";
+  } else if (pack_cmd->parsed()) {
+    const PackedTrainingSet set = PackTrainingSet(data, pack_width, pack_height, pack_keypoints);
+    SavePackedTrainingSet(set, pack_output);
+    std::cout << "packed " << set.size() << " images into " << pack_output << ": " << set.description << "\n";
+  } else if (features->parsed()) {
+    s1.data = data;
+    TrainStage1(s1);
+  } else {
+    nc.data = data;
+    nc.provenance.command = command_line;
+    std::string folders;
+    for (const auto& d : data.photo_dirs) folders += "photos:" + d + " ";
+    for (const auto& d : data.webcam_dirs) folders += "webcam:" + d + " ";
+    nc.provenance.data = folders;
+    const ProcessResult git = RunProcess({"git", "rev-parse", "HEAD"});
+    nc.provenance.commit = git.exit_code == 0 ? git.output.substr(0, 40) : "unknown";
+    TrainNeighbourhoodConsensus(nc);
   }
   return EXIT_SUCCESS;
 }
 
 }  // namespace superncn
 
-int main(int argc, char** argv) {
-  superncn::KeepFreedMemoryForReuse();  // freed buffers reused, not faulted in again (matcher/process_memory.h)
-  return superncn::RunTrainCommand(argc, argv);
-}
+int main(int argc, char** argv) { return superncn::RunCommandMain(argc, argv, superncn::RunTrainCommand); }

@@ -9,7 +9,7 @@
 
 #include "training/packed_set.h"
 #include "training/stage1.h"
-#include "matcher/process_memory.h"
+#include "matcher/command_main.h"
 
 namespace superncn {
 
@@ -46,33 +46,25 @@ int RunTrainPacked(int argc, char** argv) {
       {"--device", [&](const std::string& v) { o.device = v; }},
       {"--init_model", [&](const std::string& v) { o.init_model = v; }},
   };
-  try {
-    for (int i = 1; i < argc; i += 2) {
-      const auto it = flags.find(argv[i]);
-      if (it == flags.end() || i + 1 >= argc) {
-        std::cerr << "error: unknown flag or missing value: " << argv[i] << "\nflags:";
-        for (const auto& [name, set] : flags) std::cerr << " " << name;
-        std::cerr << "\n";
-        return EXIT_FAILURE;
-      }
-      it->second(argv[i + 1]);
+  for (int i = 1; i < argc; i += 2) {
+    const auto it = flags.find(argv[i]);
+    if (it == flags.end() || i + 1 >= argc) {
+      std::cerr << "error: unknown flag or missing value: " << argv[i] << "\nflags:";
+      for (const auto& [name, set] : flags) std::cerr << " " << name;
+      std::cerr << "\n";
+      return EXIT_FAILURE;
     }
-    if (pack_path.empty()) throw std::invalid_argument("--pack is required");
-    PackedTrainingSet set = LoadPackedTrainingSet(pack_path);
-    std::cerr << "stage 1 (packed): " << set.size() << " images: " << set.description << "\n";
-    const PackedSampler sampler(std::move(set), o.data);
-    const int step = RunStage1(o, [&sampler](int pairs, std::mt19937* rng) { return sampler.Sample(pairs, rng); });
-    std::cerr << "stage 1 (packed): stopped at step " << step << " in " << o.run_dir << "\n";
-  } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return EXIT_FAILURE;
+    it->second(argv[i + 1]);
   }
+  if (pack_path.empty()) throw std::invalid_argument("--pack is required");
+  PackedTrainingSet set = LoadPackedTrainingSet(pack_path);
+  std::cerr << "stage 1 (packed): " << set.size() << " images: " << set.description << "\n";
+  const PackedSampler sampler(std::move(set), o.data);
+  const int step = RunStage1(o, [&sampler](int pairs, std::mt19937* rng) { return sampler.Sample(pairs, rng); });
+  std::cerr << "stage 1 (packed): stopped at step " << step << " in " << o.run_dir << "\n";
   return EXIT_SUCCESS;
 }
 
 }  // namespace superncn
 
-int main(int argc, char** argv) {
-  superncn::KeepFreedMemoryForReuse();  // freed buffers reused, not faulted in again (matcher/process_memory.h)
-  return superncn::RunTrainPacked(argc, argv);
-}
+int main(int argc, char** argv) { return superncn::RunCommandMain(argc, argv, superncn::RunTrainPacked); }
