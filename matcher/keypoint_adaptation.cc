@@ -42,6 +42,10 @@ cv::Mat AdaptedMap(const cv::Mat& image, const cv::Mat& map, const std::vector<c
   };
   cv::Mat sum = checked(map).clone();
   cv::Mat count(image.size(), CV_32F, cv::Scalar(1));
+  // Pixels of a warp that count: inside it with a margin of 8 px, since the network sees the black border as an edge.
+  cv::Mat inside(image.size(), CV_32F, cv::Scalar(0));
+  const int m = std::min({8, image.cols / 4, image.rows / 4});
+  inside(cv::Rect(m, m, image.cols - 2 * m, image.rows - 2 * m)).setTo(1);
   for (const auto& H : homographies) {
     cv::Mat warped, back, seen;
     // Border pixels of the warp are black, not reflected: a reflection's mirrored structure would add false peaks.
@@ -50,11 +54,7 @@ cv::Mat AdaptedMap(const cv::Mat& image, const cv::Mat& map, const std::vector<c
     // back(x) = warped_map(H x): WARP_INVERSE_MAP samples the source at H applied to each destination pixel.
     cv::warpPerspective(warped_map, back, H, image.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT,
                         cv::Scalar(0));
-    // Pixels whose warped position lies inside the warp, with a margin of 8 px: the network sees the black border
-    // as an edge.
-    cv::Mat inside(image.size(), CV_32F, cv::Scalar(0));
-    const int m = std::min({8, image.cols / 4, image.rows / 4});
-    inside(cv::Rect(m, m, image.cols - 2 * m, image.rows - 2 * m)).setTo(1);
+    // The image pixels whose warped position counts.
     cv::warpPerspective(inside, seen, H, image.size(), cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT,
                         cv::Scalar(0));
     sum += back.mul(seen);

@@ -10,6 +10,9 @@
 
 namespace superncn {
 
+// The most warps SuperNCNMatcherOptions::keypoint_adaptation_warps accepts (each is one more detector pass).
+inline constexpr int kMaxKeypointAdaptationWarps = 64;
+
 // num_warps seeded random homographies of a width x height image (pixel centres at integers), each a rotation of up
 // to 15 degrees, a scale in [1/1.2, 1.2] and a perspective of up to 0.08 about the image centre, with a shift of up
 // to 5 % of the image (the teacher's mild warps in training). The same arguments give the same warps.

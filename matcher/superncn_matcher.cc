@@ -58,8 +58,9 @@ bool SuperNCNMatcherOptions::Check() const {
     throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_nms_radius must be in [0, " +
                                 std::to_string(kMaxKeypointNmsRadius) + "]");
   }
-  if (keypoint_adaptation_warps < 0 || keypoint_adaptation_warps > 64) {
-    throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_adaptation_warps must be in [0, 64]");
+  if (keypoint_adaptation_warps < 0 || keypoint_adaptation_warps > kMaxKeypointAdaptationWarps) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_adaptation_warps must be in [0, " +
+                                std::to_string(kMaxKeypointAdaptationWarps) + "]");
   }
   if (min_cell_score < 0 || min_cell_score > 1) throw std::invalid_argument("SuperNCNMatcherOptions::min_cell_score must be in [0, 1]");
   if (keypoint_mode != "keypoints" && keypoint_mode != "cell_centres") {
