@@ -8,7 +8,7 @@ if(SUPERNCN_TORCH_ONLY)
 endif()
 
 superncn_add_library(NAME superncn_matcher
-  SRCS coordinates.cc keypoint_adaptation.cc local_consistency.cc merge.cc superncn_matcher.cc
+  SRCS coordinates.cc keypoint_adaptation.cc keypoint_map.cc local_consistency.cc merge.cc superncn_matcher.cc
   PUBLIC_LINK superncn_network ${OpenCV_LIBS} ${TORCH_LIBRARIES}
   PRIVATE_LINK nlohmann_json::nlohmann_json)
 target_compile_definitions(superncn_matcher PRIVATE
@@ -20,6 +20,7 @@ superncn_add_test(FOLDER matcher NAME conv4d_test SRCS conv4d_test.cc LINK super
 superncn_add_test(FOLDER matcher NAME neighbourhood_consensus_test SRCS neighbourhood_consensus_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME local_consistency_test SRCS local_consistency_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME keypoint_adaptation_test SRCS keypoint_adaptation_test.cc LINK superncn_matcher)
+superncn_add_test(FOLDER matcher NAME keypoint_map_test SRCS keypoint_map_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME merge_test SRCS merge_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME superncn_model_test SRCS superncn_model_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME process_memory_test SRCS process_memory_test.cc LINK superncn_matcher)

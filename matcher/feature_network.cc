@@ -159,4 +159,13 @@ torch::Tensor FeatureNetworkImpl::keypoint_logits(const torch::Tensor& image) {
   return keypoint_decoder(encoder->features_8(image));
 }
 
+torch::Tensor FeatureNetworkImpl::keypoint_logits_on_frozen_encoder(const torch::Tensor& image) {
+  torch::Tensor features_8;
+  {
+    torch::NoGradGuard no_grad;
+    features_8 = encoder->features_8(image);
+  }
+  return keypoint_decoder(features_8);
+}
+
 }  // namespace superncn

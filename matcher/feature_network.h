@@ -87,6 +87,8 @@ class FeatureNetworkImpl : public torch::nn::Module {
   // The keypoint logits alone, [B, 65, H/8, W/8], without the 1/16 layers (~30 % less compute): the extra passes of
   // homographic adaptation need nothing else.
   torch::Tensor keypoint_logits(const torch::Tensor& image);
+  // The same with no gradient into the encoder: training the keypoint decoder alone on a trained encoder.
+  torch::Tensor keypoint_logits_on_frozen_encoder(const torch::Tensor& image);
   const FeatureNetworkOptions& options() const { return options_; }
 
  private:

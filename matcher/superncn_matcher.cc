@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "matcher/keypoint_adaptation.h"
+#include "matcher/keypoint_map.h"
 #include "matcher/merge.h"
 #include "matcher/superncn_model.h"
 
@@ -148,18 +149,8 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   if (options_.keypoint_mode == "cell_centres") {
     k = CellCentreKeypoints(H / 16, W / 16);
   } else {
-    const auto probability_of = [H, W](const torch::Tensor& logits) {
-      const torch::Tensor p = KeypointLogitsToProbability(logits).view({H, W}).contiguous().cpu();
-      return cv::Mat(H, W, CV_32F, p.data_ptr<float>()).clone();
-    };
-    cv::Mat prob = probability_of(net.keypoint_logits);
-    if (options_.keypoint_adaptation_warps > 0) {
-      const auto warps = AdaptationHomographies(options_.keypoint_adaptation_warps, W, H, /*seed=*/0);
-      prob = AdaptedMap(resized, prob, warps, [&](const cv::Mat& warped) {
-        const torch::Tensor t = torch::from_blob(warped.data, {1, 1, H, W}, torch::kFloat).to(impl_->device);
-        return probability_of(impl_->model->features->keypoint_logits(t));
-      });
-    }
+    const cv::Mat prob = KeypointProbabilityMap(impl_->model->features, resized, options_.keypoint_adaptation_warps,
+                                                /*seed=*/0, net.keypoint_logits);
     k = SelectCellKeypoints(std::vector<float>(prob.ptr<float>(), prob.ptr<float>() + H * W), H, W,
                             options_.keypoint_threshold, ParseKeypointRefinement(options_.keypoint_refinement),
                             options_.keypoint_nms_radius);

@@ -27,15 +27,16 @@ struct SuperNCNMatcherOptions {
   // -0.200 to +0.067 per set.
   std::string keypoint_refinement = "none";
   // Keypoints must be maxima of the keypoint map within this radius (merge.h SelectCellKeypoints; 0: the paper's
-  // quadrant argmax). 2, with keypoint_adaptation_warps 8: chosen together on the dev sets (v9, 480 px; models/
-  // MODEL_CARD.md "Homographic adaptation"). Without adaptation 4 (SuperPoint's NMS distance) is precision first: MMA@3
-  // +0.12-0.17 with 39-48 % of the matches, too few for Sacre-Coeur (6 of 10 images).
-  int keypoint_nms_radius = 2;
+  // quadrant argmax). 3, with keypoint_adaptation_warps 4: the best dev-set score among the settings that pass the
+  // issue's warp-precision bound on the validation photos (models/MODEL_CARD.md "Homographic adaptation"). Without
+  // adaptation 4 (SuperPoint's NMS distance) is precision first: MMA@3 +0.12-0.17 with 39-48 % of the matches, too
+  // few for Sacre-Coeur (6 of 10 images).
+  int keypoint_nms_radius = 3;
   // Homographic adaptation of the keypoint map (keypoint_adaptation.h): the map is averaged over the image and this
-  // many seeded warps of it before the keypoints are picked (0: off). 8 (with radius 2) tripled the dev homographies
-  // within 3 px on courbevoie and raised MMA@3 by 0.08-0.17, with 60-72 % of the matches; each warp is one more pass
-  // of the encoder's first three blocks (about 4x the extraction time at 8).
-  int keypoint_adaptation_warps = 8;
+  // many seeded warps of it before the keypoints are picked (0: off). 4 (with radius 3) tripled the dev homographies
+  // within 3 px on courbevoie and raised MMA@3 by 0.11-0.21, with 50-60 % of the matches; each warp is one more pass
+  // of the encoder's first three blocks (8 warps scored no better and cost twice the passes).
+  int keypoint_adaptation_warps = 4;
   // NC cell matches whose softmax score is below this are dropped.
   float min_cell_score = 0.0f;
   // "keypoints": 4 per cell by argmax and merge; "cell_centres": the plain coarse matches at cell centres.

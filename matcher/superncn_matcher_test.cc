@@ -39,7 +39,7 @@ TEST(SuperNCNMatcher, ExtractsAFixedKeypointSetInColmapCoordinatesAndMatchesOneT
   const ExtractedFeatures a = matcher.Extract(img), again = matcher.Extract(img);
   EXPECT_EQ(a.transform.net_width, 160);
   EXPECT_EQ(a.transform.net_height, 128);
-  // The defaults (homographic adaptation, NMS radius 2) keep at most the paper's 4 per 16x16 cell.
+  // The defaults (homographic adaptation, NMS radius 3) keep at most the paper's 4 per 16x16 cell.
   EXPECT_GT(a.num_keypoints(), 0);
   EXPECT_LE(a.num_keypoints(), 4 * 10 * 8);
   EXPECT_EQ(a.keypoints, again.keypoints);  // deterministic (seeded warps): the same for every pair

@@ -7,10 +7,10 @@ superncn_add_test(FOLDER tests NAME import_e2e_test SRCS import_e2e_test.cc
   LINK superncn_bench superncn_importer LABELS e2e TIMEOUT 900)
 superncn_add_test(FOLDER tests NAME example_test SRCS example_test.cc LINK superncn_colmap_plugin LABELS e2e TIMEOUT 900)
 superncn_add_test(FOLDER tests NAME match_e2e_test SRCS match_e2e_test.cc LINK superncn_colmap_plugin LABELS e2e TIMEOUT 900)
-# The shipped model's acceptance tests (issue 4): they need the trained weights. The warp-precision one (label model)
-# stays out of the default suite while it fails; the Sacre-Coeur reconstruction passes and runs by default.
+# The shipped model's acceptance tests (issue 4; label model, `ctest -L model` runs both): they need the trained
+# weights. Both pass with the shipped defaults and run in the default suite.
 superncn_add_test(FOLDER tests NAME trained_model_test SRCS trained_model_test.cc
   LINK superncn_bench LABELS "e2e;model" TIMEOUT 900)
 superncn_add_test(FOLDER tests NAME trained_model_reconstruction_test SRCS trained_model_reconstruction_test.cc
-  LINK superncn_colmap_plugin LABELS e2e TIMEOUT 900)
+  LINK superncn_colmap_plugin LABELS "e2e;model" TIMEOUT 900)
 superncn_add_test(FOLDER tests NAME mapper_e2e_test SRCS mapper_e2e_test.cc LINK superncn_colmap_plugin LABELS e2e TIMEOUT 900)

@@ -9,6 +9,8 @@
 #include <stdexcept>
 
 #include "colmap_plugin/image_reader.h"
+#include "matcher/keypoint_map.h"
+#include "matcher/superncn_model.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
@@ -81,20 +83,53 @@ std::vector<cv::Point2f> TeacherKeypoints(const cv::Mat& gray, int max_keypoints
     count += mask;
   }
   cv::divide(acc, cv::max(count, 1.0), acc);
+  return StrongestLocalMaxima(acc, max_keypoints);
+}
+
+std::vector<cv::Point2f> StrongestLocalMaxima(const cv::Mat& response, int max_keypoints) {
+  if (response.type() != CV_32F) throw std::invalid_argument("StrongestLocalMaxima needs a CV_32F map");
   cv::Mat dilated;
-  cv::dilate(acc, dilated, cv::Mat::ones(9, 9, CV_8U));
+  cv::dilate(response, dilated, cv::Mat::ones(9, 9, CV_8U));
   double max_value = 0;
-  cv::minMaxLoc(acc, nullptr, &max_value);
+  cv::minMaxLoc(response, nullptr, &max_value);
   std::vector<std::pair<float, cv::Point2f>> candidates;
-  for (int y = 4; y < acc.rows - 4; ++y) {
-    for (int x = 4; x < acc.cols - 4; ++x) {
-      const float v = acc.at<float>(y, x);
+  for (int y = 4; y < response.rows - 4; ++y) {
+    for (int x = 4; x < response.cols - 4; ++x) {
+      const float v = response.at<float>(y, x);
       if (v >= dilated.at<float>(y, x) && v > 0.01 * max_value) candidates.push_back({v, cv::Point2f(x, y)});
     }
   }
   std::sort(candidates.begin(), candidates.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
   std::vector<cv::Point2f> out;
   for (size_t i = 0; i < candidates.size() && static_cast<int>(i) < max_keypoints; ++i) out.push_back(candidates[i].second);
+  return out;
+}
+
+KeypointTeacher::KeypointTeacher(const DatasetOptions& options) : warps_(options.adaptation_warps) {
+  if (options.teacher_model.empty()) return;
+  // Any checkpoint: a shipped model or a run's stage1.pt (saved unmarked, as every unfinished model).
+  model_features_ = LoadCheckpoint(options.teacher_model).model->features;
+  model_features_->eval();
+}
+
+std::vector<cv::Point2f> KeypointTeacher::Keypoints(const cv::Mat& gray, int max_keypoints, std::mt19937* rng) const {
+  if (!model_features_) return TeacherKeypoints(gray, max_keypoints, warps_, rng);
+  // The network's grid: both sides rounded to multiples of 16; pixel centres scale about the image corner.
+  const int W = std::max(16, static_cast<int>(std::lround(gray.cols / 16.0)) * 16);
+  const int H = std::max(16, static_cast<int>(std::lround(gray.rows / 16.0)) * 16);
+  cv::Mat image;
+  cv::resize(gray, image, cv::Size(W, H), 0, 0, cv::INTER_AREA);
+  image.convertTo(image, CV_32F, 1.0 / 255.0);
+  const unsigned seed = (*rng)();
+  const std::vector<cv::Point2f> on_grid =
+      StrongestLocalMaxima(KeypointProbabilityMap(model_features_, image, warps_, seed), max_keypoints);
+  const double sx = static_cast<double>(gray.cols) / W, sy = static_cast<double>(gray.rows) / H;
+  std::vector<cv::Point2f> out;
+  for (const auto& p : on_grid) {
+    const float x = static_cast<float>(std::lround((p.x + 0.5) * sx - 0.5));
+    const float y = static_cast<float>(std::lround((p.y + 0.5) * sy - 0.5));
+    out.emplace_back(std::clamp(x, 0.f, gray.cols - 1.f), std::clamp(y, 0.f, gray.rows - 1.f));
+  }
   return out;
 }
 
@@ -145,12 +180,13 @@ PackedTrainingSet PackTrainingSet(const DatasetOptions& options, int width, int 
   set.num_keypoints = torch::zeros({n}, torch::kLong);
   set.domains = torch::empty({n}, torch::kLong);
   set.cameras = torch::empty({n}, torch::kLong);
+  const KeypointTeacher teacher(options);
   std::mt19937 rng(options.split_seed + 1);
   for (int64_t i = 0; i < n; ++i) {
     cv::Mat gray;
     cv::cvtColor(LoadCentreCrop(entries[i].path, width, height), gray, cv::COLOR_BGR2GRAY);
     std::memcpy(set.images[i].data_ptr<uint8_t>(), gray.data, static_cast<size_t>(width) * height);
-    const auto keypoints = TeacherKeypoints(gray, max_keypoints, options.adaptation_warps, &rng);
+    const auto keypoints = teacher.Keypoints(gray, max_keypoints, &rng);
     const torch::Tensor row = set.keypoints[i];  // a view: written through
     auto k = row.accessor<int16_t, 2>();
     for (size_t j = 0; j < keypoints.size(); ++j) {
@@ -173,6 +209,7 @@ PackedTrainingSet PackTrainingSet(const DatasetOptions& options, int width, int 
 
 TrainingSet::TrainingSet(const DatasetOptions& options) : options_(options) {
   options.Check();
+  const KeypointTeacher teacher(options);  // a teacher model that cannot load fails before the images do
   std::mt19937 rng(options.split_seed + 1);
   for (const auto& entry : ListTrainingImages(options, &validation_)) {
     TrainingImage img;
@@ -188,10 +225,12 @@ TrainingSet::TrainingSet(const DatasetOptions& options) : options_(options) {
     }
     images_.push_back(std::move(img));
   }
-  for (auto& img : images_) {
+  for (size_t i = 0; i < images_.size(); ++i) {
     cv::Mat gray;
-    cv::cvtColor(img.bgr, gray, cv::COLOR_BGR2GRAY);
-    img.keypoints = TeacherKeypoints(gray, options.max_teacher_keypoints, options.adaptation_warps, &rng);
+    cv::cvtColor(images_[i].bgr, gray, cv::COLOR_BGR2GRAY);
+    images_[i].keypoints = teacher.Keypoints(gray, options.max_teacher_keypoints, &rng);
+    // A teacher model takes minutes over a few hundred images: say how far it is.
+    if (teacher.is_model() && (i + 1) % 100 == 0) std::cerr << "  labelled " << i + 1 << " of " << images_.size() << "\n";
   }
 }
 

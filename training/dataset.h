@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "matcher/feature_network.h"
 #include "training/augment.h"
 #include "training/dataset_options.h"
 #include "training/packed_set.h"
@@ -38,6 +39,27 @@ std::vector<std::string> ValidationSplit(const std::vector<std::string>& names, 
 // Shi-Tomasi response averaged over random homographies (homographic adaptation), non-maximum suppressed, strongest
 // `max_keypoints`. gray: CV_8U.
 std::vector<cv::Point2f> TeacherKeypoints(const cv::Mat& gray, int max_keypoints, int warps, std::mt19937* rng);
+
+// The maxima of a response map within 9 x 9 (4 px from the border, above 1 % of the map's maximum), strongest first,
+// at most max_keypoints (pixel centres at integers). response: CV_32F. Both teachers' selection.
+std::vector<cv::Point2f> StrongestLocalMaxima(const cv::Mat& response, int max_keypoints);
+
+// Where the training keypoints come from: Shi-Tomasi with homographic adaptation (TeacherKeypoints), or, with
+// DatasetOptions::teacher_model, a trained model's own keypoint map averaged over `adaptation_warps` seeded warps
+// (SuperPoint's self-labelling round: the detector learns in one pass what its adapted map finds).
+class KeypointTeacher {
+ public:
+  // Loads the teacher model, any SuperNCN checkpoint (its file named in any error).
+  explicit KeypointTeacher(const DatasetOptions& options);
+  // gray: CV_8U. The model teacher runs at the image's size rounded to multiples of 16, its keypoints scaled back.
+  std::vector<cv::Point2f> Keypoints(const cv::Mat& gray, int max_keypoints, std::mt19937* rng) const;
+  // Whether a model labels (false: Shi-Tomasi).
+  bool is_model() const { return static_cast<bool>(model_features_); }
+
+ private:
+  int warps_ = 0;
+  mutable FeatureNetwork model_features_{nullptr};  // null: Shi-Tomasi
+};
 
 // One training image before loading: photos (validation split excluded) first, then the webcam captures.
 struct TrainingImageEntry {

@@ -27,6 +27,8 @@ struct DatasetOptions {
   int max_teacher_keypoints = 400;
   // Random homographies of the teacher's homographic adaptation.
   int adaptation_warps = 8;
+  // A trained SuperNCN model whose adapted keypoint map labels the images instead of Shi-Tomasi ("": Shi-Tomasi).
+  std::string teacher_model;
   // Probability that the warped image of a photo pair gets a synthetic night / fog / snow condition.
   double synthetic_domain_probability = 0.6;
   // Random warp of the pairs.

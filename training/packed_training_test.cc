@@ -269,6 +269,74 @@ TEST_F(PackedSetTest, InitModelStartsANewRunFromAModelFile) {
   }
 }
 
+// A self-labelling round: the model's own adapted keypoint map labels a pack (teacher_model), and the keypoint decoder
+// alone trains on it over the frozen encoder: every other weight and every encoder statistic stays bit for bit, so
+// the descriptors do; the detector moves. Asked without a trained encoder, with a loss that would need the encoder,
+// or resumed the other way, the run is refused before it writes.
+TEST_F(PackedSetTest, KeypointDecoderAloneTrainsOnTheModelsOwnLabels) {
+  Stage1Options o = SmallRun(3);
+  o.batch_norm = true;
+  SavePackedTrainingSet(PackTrainingSet(options_, 112, 80, 60), dir_.File("pack.pt"));
+  const PackedSampler shi_tomasi(LoadPackedTrainingSet(dir_.File("pack.pt")), o.data);
+  RunStage1(o, [&shi_tomasi](int pairs, std::mt19937* rng) { return shi_tomasi.Sample(pairs, rng); });
+  DatasetOptions self_labelled = options_;
+  self_labelled.teacher_model = dir_.File("run/stage1.pt");
+  const PackedTrainingSet labelled = PackTrainingSet(self_labelled, 112, 80, 60);
+  const PackedTrainingSet original = LoadPackedTrainingSet(dir_.File("pack.pt"));
+  EXPECT_TRUE(torch::equal(labelled.images, original.images));
+  EXPECT_FALSE(torch::equal(labelled.keypoints, original.keypoints));  // other labels, from the model
+  EXPECT_GT(labelled.num_keypoints.min().item<int64_t>(), 0);
+  const PackedSampler sampler(labelled, o.data);
+  const auto draw = [&sampler](int pairs, std::mt19937* rng) { return sampler.Sample(pairs, rng); };
+
+  Stage1Options head = SmallRun(3);
+  head.batch_norm = true;
+  head.descriptor_weight = head.fine_descriptor_weight = 0;
+  head.domain_adaptation = false;
+  head.train_keypoint_decoder_only = true;
+  head.run_dir = dir_.File("head");
+  head.init_model = "";
+  EXPECT_THROW(RunStage1(head, draw), std::invalid_argument);  // no trained encoder
+  EXPECT_FALSE(fs::exists(dir_.File("head")));
+  head.init_model = dir_.File("run/stage1.pt");
+  Stage1Options with_descriptors = head;
+  with_descriptors.descriptor_weight = 1;
+  EXPECT_THROW(with_descriptors.Check(), std::invalid_argument);
+  EXPECT_EQ(RunStage1(head, draw), 3);
+  SuperNCNModel init = LoadCheckpoint(dir_.File("run/stage1.pt")).model;
+  SuperNCNModel tuned = LoadCheckpoint(dir_.File("head/stage1.pt")).model;
+  int decoder_tensors = 0, frozen_tensors = 0;
+  const auto tuned_params = tuned->named_parameters();
+  for (const auto& p : init->named_parameters()) {
+    if (p.key().rfind("features.keypoint_decoder.", 0) == 0) {
+      decoder_tensors += !torch::equal(p.value(), tuned_params[p.key()]);
+    } else {
+      EXPECT_TRUE(torch::equal(p.value(), tuned_params[p.key()])) << p.key();
+      ++frozen_tensors;
+    }
+  }
+  EXPECT_GT(decoder_tensors, 0);
+  EXPECT_GT(frozen_tensors, 10);
+  const auto tuned_buffers = tuned->named_buffers();
+  for (const auto& b : init->named_buffers()) {
+    if (b.key().rfind("features.encoder.", 0) == 0) EXPECT_TRUE(torch::equal(b.value(), tuned_buffers[b.key()])) << b.key();
+  }
+  init->eval();
+  tuned->eval();
+  const auto image = torch::rand({1, 1, 64, 96});
+  EXPECT_TRUE(torch::equal(init->features->forward(image).descriptors, tuned->features->forward(image).descriptors));
+  // Resuming the decoder-only run as a whole-network run is refused, naming its state.
+  Stage1Options whole = head;
+  whole.train_keypoint_decoder_only = false;
+  whole.steps = 4;
+  try {
+    RunStage1(whole, draw);
+    ADD_FAILURE() << "a decoder-only run resumed as a whole-network run";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("head/state.json"), std::string::npos) << e.what();
+  }
+}
+
 // The full-size model's files stay under what a GPU session brings back (16 MB each).
 TEST(PackedTraining, FullSizeCheckpointFilesAreEachUnder16MB) {
   testing::TempDir dir;

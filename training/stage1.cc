@@ -81,6 +81,10 @@ bool Stage1Options::Check() const {
   if (freeze_batch_norm && !batch_norm) {
     throw std::invalid_argument("Stage1Options::freeze_batch_norm needs batch_norm");
   }
+  if (train_keypoint_decoder_only && (descriptor_weight > 0 || fine_descriptor_weight > 0 || domain_adaptation)) {
+    throw std::invalid_argument("Stage1Options::train_keypoint_decoder_only freezes the encoder: it needs "
+                                "descriptor_weight 0, fine_descriptor_weight 0 and domain_adaptation off");
+  }
   if (device != "cpu" && device != "cuda") throw std::invalid_argument("Stage1Options::device must be cpu or cuda");
   return true;
 }
@@ -165,6 +169,15 @@ int CheckStage1Resume(const Stage1Options& o) {
     throw std::invalid_argument(state_path + ": the run to resume used descriptor_loss " + descriptor_loss + ", not " +
                                 o.descriptor_loss);
   }
+  if (step > 0 && state.value("train_keypoint_decoder_only", false) != o.train_keypoint_decoder_only) {
+    throw std::invalid_argument(state_path + ": the run to resume " +
+                                (o.train_keypoint_decoder_only ? "trained the whole network" : "trained the keypoint decoder alone") +
+                                "; its optimiser state cannot continue the other way");
+  }
+  if (o.train_keypoint_decoder_only && step == 0 && o.init_model.empty()) {
+    throw std::invalid_argument(o.run_dir + ": train_keypoint_decoder_only trains the detector of a trained encoder; "
+                                "this run has none yet (step 0) and no init_model");
+  }
   if (o.freeze_batch_norm && step == 0 && o.init_model.empty()) {
     throw std::invalid_argument(o.run_dir + ": freeze_batch_norm keeps a trained run's BatchNorm statistics; this run "
                                 "has none yet (step 0) and no init_model");
@@ -218,8 +231,15 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
   }
   model->to(device);
   classifier->to(device);
-  std::vector<torch::Tensor> params = model->features->parameters();
-  for (const auto& p : classifier->parameters()) params.push_back(p);
+  std::vector<torch::Tensor> params;
+  if (o.train_keypoint_decoder_only) {
+    for (const auto& p : model->features->named_parameters()) {
+      if (p.key().rfind("keypoint_decoder.", 0) == 0) params.push_back(p.value());
+    }
+  } else {
+    params = model->features->parameters();
+    for (const auto& p : classifier->parameters()) params.push_back(p);
+  }
   const auto halves = SplitInHalves(params);
   torch::optim::Adam adam_a(halves.first, torch::optim::AdamOptions(o.learning_rate)),
       adam_b(halves.second, torch::optim::AdamOptions(o.learning_rate));
@@ -240,10 +260,10 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
   std::ofstream log(log_path, std::ios::app);
   if (step == 0) log << "step,loss,detector,descriptor16,descriptor8,domain,domain_accuracy,reversal,seconds\n";
   model->features->train();
-  if (o.freeze_batch_norm) {
-    for (const auto& module : model->features->modules(/*include_self=*/false)) {
-      if (auto* bn = module->as<torch::nn::BatchNorm2d>()) bn->eval();
-    }
+  for (const auto& module : model->features->named_modules("", /*include_self=*/false)) {
+    // A frozen encoder's statistics stay too: in training mode they would move, and with them the descriptors.
+    const bool frozen_encoder = o.train_keypoint_decoder_only && module.key().rfind("encoder.", 0) == 0;
+    if (auto* bn = module.value()->as<torch::nn::BatchNorm2d>(); bn && (o.freeze_batch_norm || frozen_encoder)) bn->eval();
   }
   const int H = o.data.crop_height, W = o.data.crop_width, P = o.batch_pairs;
   auto save = [&]() {
@@ -254,6 +274,7 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
     SaveAtomically(domain_optimizer, domain_optim_path);
     WriteRunState(state_path, step, {{"domain_adaptation", o.domain_adaptation}, {"stem_channels", o.stem_channels},
                                      {"batch_norm", o.batch_norm},
+                                     {"train_keypoint_decoder_only", o.train_keypoint_decoder_only},
                                      {"descriptor_loss", o.descriptor_loss}, {"domain_objective", o.domain_objective}});
   };
   const auto start = std::chrono::steady_clock::now();
@@ -268,12 +289,17 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
     const Stage1Batch batch = sampler(P, &rng);
     batch.Check(H, W);
     const auto x = batch.images.to(device);
-    const FeatureNetworkOutput out = model->features->forward(x);
+    FeatureNetworkOutput out;
+    if (o.train_keypoint_decoder_only) {
+      out.keypoint_logits = model->features->keypoint_logits_on_frozen_encoder(x);  // nothing else is trained
+    } else {
+      out = model->features->forward(x);
+    }
     const auto det = DetectorLoss(out.keypoint_logits, batch.detector_targets.to(device), batch.detector_valid.to(device));
     torch::Tensor desc16 = torch::zeros({}, x.options()), desc8 = torch::zeros({}, x.options());
     // The hinge variant's 1/8 descriptor: the unit-normalised encoder map (the NCE loss normalises its samples).
     const torch::Tensor fine =
-        o.descriptor_loss == "hinge"
+        o.descriptor_loss == "hinge" && o.fine_descriptor_weight > 0
             ? torch::nn::functional::normalize(out.features_8, torch::nn::functional::NormalizeFuncOptions().dim(1))
             : torch::Tensor();
     const torch::Tensor valid16 = ValidCells(batch.valid_b, 16).to(device);

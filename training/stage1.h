@@ -79,6 +79,11 @@ struct Stage1Options {
   // must equal the options'; its BatchNorm statistics count as trained (so freeze_batch_norm may be set at step 0);
   // the domain classifier and Adam start fresh. Ignored when the run resumes ("": random initialisation).
   std::string init_model;
+  // Train the keypoint decoder alone, on init_model's (or the resumed run's) frozen encoder, whose BatchNorm stays in
+  // inference mode: the descriptors, the domain invariance and the NC input stay bit for bit as they were; only the
+  // detector learns (a self-labelling round, DatasetOptions::teacher_model). Needs both descriptor weights 0 and no
+  // domain adaptation (nothing else could move), and a trained encoder.
+  bool train_keypoint_decoder_only = false;
   // Save every this many steps.
   int checkpoint_every = 100;
   // Also save every this many seconds of wall time (0: off; the GPU script saves every minute).

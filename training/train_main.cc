@@ -55,6 +55,9 @@ int RunTrainCommand(int argc, char** argv) {
   features->add_option("--seed", s1.seed)->capture_default_str();
   features->add_option("--device", s1.device)->capture_default_str();
   features->add_option("--init_model", s1.init_model, "Model file whose feature network starts a new run (a fine-tune)");
+  features->add_option("--train_keypoint_decoder_only", s1.train_keypoint_decoder_only,
+                       "Train the detector head alone on init_model's frozen encoder")->capture_default_str();
+
   features->add_option("--max_seconds", s1.max_seconds, "Stop (saved) after this wall time (0: no limit)")->capture_default_str();
   features->add_option("--checkpoint_every_seconds", s1.checkpoint_every_seconds)->capture_default_str();
 
@@ -66,6 +69,15 @@ int RunTrainCommand(int argc, char** argv) {
   pack_cmd->add_option("--width", pack_width, "Packed image width")->capture_default_str();
   pack_cmd->add_option("--height", pack_height, "Packed image height")->capture_default_str();
   pack_cmd->add_option("--max_keypoints", pack_keypoints, "Teacher keypoints per packed image")->capture_default_str();
+  int pack_threads = 2;
+  pack_cmd->add_option("--num_threads", pack_threads, "libtorch threads (a teacher model's passes)")->capture_default_str();
+  // The keypoint labels of stage 1 and of the pack (not of the NC stage, which reads only the image pairs).
+  for (CLI::App* sub : {features, pack_cmd}) {
+    sub->add_option("--teacher_model", data.teacher_model,
+                    "Label keypoints with this model's adapted keypoint map instead of Shi-Tomasi");
+    sub->add_option("--teacher_warps", data.adaptation_warps, "Homographies of the teacher's adaptation")
+        ->capture_default_str();
+  }
   NcOptions nc;
   CLI::App* nc_cmd = app.add_subcommand("nc", "Stage 2: neighbourhood consensus on frozen stage-1 descriptors");
   add_data(nc_cmd);
@@ -105,6 +117,7 @@ int RunTrainCommand(int argc, char** argv) {
     }
     std::cout << ")\n";
   } else if (pack_cmd->parsed()) {
+    at::set_num_threads(pack_threads);
     const PackedTrainingSet set = PackTrainingSet(data, pack_width, pack_height, pack_keypoints);
     SavePackedTrainingSet(set, pack_output);
     std::cout << "packed " << set.size() << " images into " << pack_output << ": " << set.description << "\n";

@@ -45,6 +45,7 @@ int RunTrainPacked(int argc, char** argv) {
       {"--seed", [&](const std::string& v) { o.seed = static_cast<unsigned>(std::stoul(v)); }},
       {"--device", [&](const std::string& v) { o.device = v; }},
       {"--init_model", [&](const std::string& v) { o.init_model = v; }},
+      {"--train_keypoint_decoder_only", [&](const std::string& v) { o.train_keypoint_decoder_only = std::stoi(v) != 0; }},
   };
   for (int i = 1; i < argc; i += 2) {
     const auto it = flags.find(argv[i]);

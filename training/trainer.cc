@@ -54,7 +54,13 @@ bool NcOptions::Check() const {
 void TrainStage1(const Stage1Options& o) {
   o.Check();
   o.data.Check();
-  CheckStage1Resume(o);  // a command that cannot resume fails before minutes of loading
+  // A command that cannot resume fails, and one whose run is done returns, before minutes of loading and labelling.
+  const int saved_step = CheckStage1Resume(o);
+  if (saved_step >= o.steps) {
+    std::cerr << "stage 1: " << o.run_dir << " is at step " << saved_step << " of " << o.steps << ": nothing to do\n";
+    return;
+  }
+  at::set_num_threads(o.num_threads);  // a teacher model labels the images with the network
   std::cerr << "stage 1: loading images and teacher keypoints...\n";
   const TrainingSet data(o.data);
   std::cerr << "stage 1: " << data.num_photos() << " photos, " << data.num_webcam_images() << " webcam images, "

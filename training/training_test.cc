@@ -7,6 +7,7 @@
 #include <random>
 #include <sstream>
 
+#include "matcher/keypoint_map.h"
 #include "tests/test_support.h"
 #include "training/augment.h"
 #include "training/dataset.h"
@@ -164,6 +165,56 @@ TEST(Training, LearningRateIsConstantUntilTheDecayThenFollowsACosineToItsFinalFr
   for (int s = 60; s < 100; ++s) EXPECT_LT(LearningRateAt(s + 1, 100, 1e-3, 60, 0.1), LearningRateAt(s, 100, 1e-3, 60, 0.1));
 }
 
+// The model teacher: the strongest maxima of the model's adapted keypoint map (the matcher's KeypointProbabilityMap),
+// seeded by the caller's generator, mapped back from the network's grid to the image's pixels; a file that is not a
+// model is refused, naming it.
+TEST(KeypointTeacher, ModelTeacherLabelsTheModelsAdaptedMapMaxima) {
+  testing::TempDir dir;
+  torch::manual_seed(4);
+  ModelArchitecture arch;
+  arch.features.stem_channels = 8;
+  arch.features.batch_norm = true;
+  SuperNCNModel model(arch);
+  model->eval();
+  SaveCheckpoint(dir.File("teacher.pt"), model, {}, /*trained=*/true);
+  DatasetOptions options;
+  options.photo_dirs = {dir.File("unused")};
+  options.adaptation_warps = 3;
+  options.teacher_model = dir.File("teacher.pt");
+  const KeypointTeacher teacher(options);
+  cv::Mat gray(128, 160, CV_8U);
+  cv::randu(gray, 0, 255);
+  cv::GaussianBlur(gray, gray, cv::Size(0, 0), 2);
+  std::mt19937 rng(9), same(9);
+  const auto keypoints = teacher.Keypoints(gray, 50, &rng);
+  ASSERT_EQ(keypoints.size(), 50u);
+  cv::Mat image;
+  gray.convertTo(image, CV_32F, 1.0 / 255);
+  const auto expected = StrongestLocalMaxima(KeypointProbabilityMap(model->features, image, 3, same()), 50);
+  ASSERT_EQ(expected.size(), keypoints.size());
+  for (size_t i = 0; i < expected.size(); ++i) EXPECT_EQ(keypoints[i], expected[i]) << i;
+  // A size off the network's grid (150 x 100 runs at 144 x 96): the labels stay inside the image.
+  const cv::Mat odd = gray(cv::Rect(0, 0, 150, 100)).clone();
+  const auto scaled = teacher.Keypoints(odd, 50, &rng);
+  EXPECT_FALSE(scaled.empty());
+  for (const auto& p : scaled) {
+    EXPECT_GE(p.x, 0);
+    EXPECT_LE(p.x, 149);
+    EXPECT_GE(p.y, 0);
+    EXPECT_LE(p.y, 99);
+  }
+  std::ofstream(dir.File("not_a_model.pt")) << "text";
+  for (const std::string name : {"not_a_model.pt", "missing.pt"}) {
+    options.teacher_model = dir.File(name);
+    try {
+      const KeypointTeacher refused(options);
+      ADD_FAILURE() << name << " was accepted as a teacher";
+    } catch (const std::exception& e) {
+      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+    }
+  }
+}
+
 // A few iterations on tiny images: the losses are finite and go down.
 TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   testing::TempDir dir;
@@ -198,6 +249,12 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   EXPECT_TRUE(std::filesystem::exists(dir.File("run/stage1_adam_a.pt")));
   EXPECT_TRUE(std::filesystem::exists(dir.File("run/stage1_adam_b.pt")));
   EXPECT_TRUE(std::filesystem::exists(dir.File("run/domain_optimizer.pt")));
+  // A run that is done returns before it loads anything (here the images are gone).
+  Stage1Options done = o;
+  done.data.photo_dirs = {dir.File("gone")};
+  done.data.webcam_dirs = {};
+  EXPECT_NO_THROW(TrainStage1(done));
+  EXPECT_EQ(ReadRunState(dir.File("run/state.json")).at("step").get<int>(), 26);
   // A resume that asks for another architecture is refused, not silently retrained.
   o.batch_norm = false;
   o.steps = 28;

@@ -1,0 +1,32 @@
+#include "matcher/keypoint_map.h"
+
+#include <stdexcept>
+
+#include "matcher/keypoint_adaptation.h"
+
+namespace superncn {
+
+cv::Mat KeypointProbabilityMap(FeatureNetwork& features, const cv::Mat& image, int warps, unsigned seed,
+                               const torch::Tensor& logits) {
+  if (image.empty() || image.type() != CV_32F || image.cols % 16 || image.rows % 16) {
+    throw std::invalid_argument("KeypointProbabilityMap needs a CV_32F image with sides that are multiples of 16");
+  }
+  torch::NoGradGuard no_grad;
+  const int H = image.rows, W = image.cols;
+  const torch::Device device = features->parameters().front().device();
+  const auto map_of_logits = [H, W](const torch::Tensor& l) {
+    CheckShape(l, {1, 65, H / 8, W / 8}, "KeypointProbabilityMap logits");
+    const torch::Tensor p = KeypointLogitsToProbability(l).view({H, W}).contiguous().cpu();
+    return cv::Mat(H, W, CV_32F, p.data_ptr<float>()).clone();
+  };
+  const auto map_of = [&](const cv::Mat& im) {
+    const cv::Mat contiguous = im.isContinuous() ? im : im.clone();
+    const torch::Tensor t = torch::from_blob(contiguous.data, {1, 1, H, W}, torch::kFloat).to(device);
+    return map_of_logits(features->keypoint_logits(t));
+  };
+  const cv::Mat map = logits.defined() ? map_of_logits(logits) : map_of(image);
+  if (warps <= 0) return map;
+  return AdaptedMap(image, map, AdaptationHomographies(warps, W, H, seed), map_of);
+}
+
+}  // namespace superncn

@@ -1,0 +1,21 @@
+// The keypoint probability map of one image under the feature network, with or without homographic adaptation: the
+// one place that turns the network's logits into a map, shared by the matcher's keypoints and the self-training
+// teacher's labels (training/dataset.h), so the labels are what inference would pick from.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <opencv2/core.hpp>
+
+#include "matcher/feature_network.h"
+
+namespace superncn {
+
+// image: CV_32F in [0, 1], H x W multiples of 16 (the encoder's). warps > 0 averages the map with that many seeded
+// homographies of the image (keypoint_adaptation.h, seed `seed`). logits: the image's own keypoint logits
+// [1, 65, H/8, W/8] when the caller has them from a full pass (undefined: computed here). Runs on the network's
+// device, without gradients. Returns [H, W] CV_32F.
+cv::Mat KeypointProbabilityMap(FeatureNetwork& features, const cv::Mat& image, int warps, unsigned seed,
+                               const torch::Tensor& logits = {});
+
+}  // namespace superncn
