@@ -4,11 +4,13 @@
 #include <cstring>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
 #include "colmap_plugin/image_reader.h"
+#include "matcher/coordinates.h"
 #include "matcher/keypoint_map.h"
 #include "matcher/superncn_model.h"
 
@@ -114,21 +116,18 @@ KeypointTeacher::KeypointTeacher(const DatasetOptions& options) : warps_(options
 
 std::vector<cv::Point2f> KeypointTeacher::Keypoints(const cv::Mat& gray, int max_keypoints, std::mt19937* rng) const {
   if (!model_features_) return TeacherKeypoints(gray, max_keypoints, warps_, rng);
-  // The network's grid: both sides rounded to multiples of 16; pixel centres scale about the image corner.
-  const int W = std::max(16, static_cast<int>(std::lround(gray.cols / 16.0)) * 16);
-  const int H = std::max(16, static_cast<int>(std::lround(gray.rows / 16.0)) * 16);
+  // The network's grid (coordinates.h): both sides rounded to multiples of 16, no size limit.
+  const ResizeTransform grid = MakeResizeTransform(gray.cols, gray.rows, std::numeric_limits<int>::max());
   cv::Mat image;
-  cv::resize(gray, image, cv::Size(W, H), 0, 0, cv::INTER_AREA);
+  cv::resize(gray, image, cv::Size(grid.net_width, grid.net_height), 0, 0, cv::INTER_AREA);
   image.convertTo(image, CV_32F, 1.0 / 255.0);
   const unsigned seed = (*rng)();
-  const std::vector<cv::Point2f> on_grid =
-      StrongestLocalMaxima(KeypointProbabilityMap(model_features_, image, warps_, seed), max_keypoints);
-  const double sx = static_cast<double>(gray.cols) / W, sy = static_cast<double>(gray.rows) / H;
   std::vector<cv::Point2f> out;
-  for (const auto& p : on_grid) {
-    const float x = static_cast<float>(std::lround((p.x + 0.5) * sx - 0.5));
-    const float y = static_cast<float>(std::lround((p.y + 0.5) * sy - 0.5));
-    out.emplace_back(std::clamp(x, 0.f, gray.cols - 1.f), std::clamp(y, 0.f, gray.rows - 1.f));
+  for (const auto& p : StrongestLocalMaxima(KeypointProbabilityMap(model_features_, image, warps_, seed), max_keypoints)) {
+    // COLMAP's corner convention back to the labels' pixel centres at integers.
+    const cv::Point2d xy = NetworkToColmap(grid, p) - cv::Point2d(0.5, 0.5);
+    out.emplace_back(std::clamp(static_cast<float>(std::lround(xy.x)), 0.f, gray.cols - 1.f),
+                     std::clamp(static_cast<float>(std::lround(xy.y)), 0.f, gray.rows - 1.f));
   }
   return out;
 }

@@ -57,7 +57,6 @@ int RunTrainCommand(int argc, char** argv) {
   features->add_option("--init_model", s1.init_model, "Model file whose feature network starts a new run (a fine-tune)");
   features->add_option("--train_keypoint_decoder_only", s1.train_keypoint_decoder_only,
                        "Train the detector head alone on init_model's frozen encoder")->capture_default_str();
-
   features->add_option("--max_seconds", s1.max_seconds, "Stop (saved) after this wall time (0: no limit)")->capture_default_str();
   features->add_option("--checkpoint_every_seconds", s1.checkpoint_every_seconds)->capture_default_str();
 
