@@ -7,6 +7,7 @@ superncn_add_executable(NAME superncn_opencv_features SRCS opencv_export_main.cc
 superncn_add_executable(NAME superncn_pair_benchmark SRCS pair_benchmark_main.cc LINK superncn_colmap_plugin superncn_matcher CLI11::CLI11)
 superncn_add_executable(NAME superncn_homography_eval SRCS homography_eval_main.cc LINK superncn_bench CLI11::CLI11)
 superncn_add_executable(NAME superncn_eval SRCS eval_main.cc LINK superncn_bench CLI11::CLI11)
+superncn_add_executable(NAME superncn_multiview_eval SRCS multiview_eval_main.cc LINK superncn_bench CLI11::CLI11)
 
 superncn_add_test(FOLDER bench NAME classical_features_test SRCS classical_features_test.cc LINK superncn_bench)
 superncn_add_test(FOLDER bench NAME homography_eval_test SRCS homography_eval_test.cc LINK superncn_bench)

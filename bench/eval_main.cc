@@ -144,49 +144,22 @@ struct PoseRecord {
   PoseError error;
 };
 
-struct LoadedView {
-  EvalView view;
-  double sx = 1, sy = 1;  // evaluated pixels per original pixel
-};
-
 std::vector<PoseRecord> RunPose(const EvalOptions& o, const std::vector<PoseSet>& sets,
                                 std::vector<std::unique_ptr<EvalMethod>>* methods) {
   std::vector<PoseRecord> records;
   for (const PoseSet& set : sets) {
-    std::map<std::string, LoadedView> views;
-    auto load = [&](const std::string& path) -> const LoadedView& {
-      auto it = views.find(path);
-      if (it != views.end()) return it->second;
-      cv::Size original;
-      LoadedView v;
-      v.view = {path, LoadGray(path, o.max_image_size, &original)};
-      v.sx = static_cast<double>(v.view.gray.cols) / original.width;
-      v.sy = static_cast<double>(v.view.gray.rows) / original.height;
-      return views.emplace(path, v).first->second;
-    };
-    std::vector<ViewPair> view_pairs;
-    for (const auto& p : set.pairs) view_pairs.emplace_back(&load(p.view0.path).view, &load(p.view1.path).view);
     for (auto& method : *methods) {
       const auto t0 = Clock::now();
-      method->Prepare("pose_" + std::to_string(&set - sets.data()), view_pairs);
+      const auto results = RunPosePairs(set.pairs, "pose_" + std::to_string(&set - sets.data()), o.max_image_size,
+                                        o.pose_ransac_px, method.get());
       for (size_t i = 0; i < set.pairs.size(); ++i) {
         const PosePair& p = set.pairs[i];
-        const LoadedView& v0 = views.at(p.view0.path);
-        const LoadedView& v1 = views.at(p.view1.path);
-        std::vector<cv::Point2f> pa, pb;
-        method->Match(v0.view, v1.view, &pa, &pb);
-        // COLMAP convention at the evaluated size -> pixel-centre convention at the original size (K's frame).
-        std::vector<cv::Point2d> q0, q1;
-        for (size_t k = 0; k < pa.size(); ++k) {
-          q0.emplace_back(pa[k].x / v0.sx - 0.5, pa[k].y / v0.sy - 0.5);
-          q1.emplace_back(pb[k].x / v1.sx - 0.5, pb[k].y / v1.sy - 0.5);
-        }
         PoseRecord r;
         r.set = set.name;
         r.pair = fs::path(p.view0.path).filename().string() + "|" + fs::path(p.view1.path).filename().string();
         r.method = method->name();
         r.baseline = cv::norm(p.t);
-        r.error = EstimatePoseError(p, q0, q1, o.pose_ransac_px, (v0.sx + v0.sy + v1.sx + v1.sy) / 4);
+        r.error = results[i].error;
         records.push_back(r);
       }
       std::cerr << "pose " << set.name << " " << method->name() << ": " << set.pairs.size() << " pairs, "

@@ -193,4 +193,21 @@ std::unique_ptr<EvalMethod> MakeColmapSiftMethod(const std::string& work_dir, in
   return std::make_unique<ColmapSiftMethod>(work_dir, num_threads);
 }
 
+bool ApplySuperNCNVariant(const std::string& name, SuperNCNMatcherOptions* options, bool* use_nc) {
+  *use_nc = name.rfind("superncn_no_nc", 0) != 0;
+  if (name == "superncn" || name == "superncn_no_nc_lc") return true;
+  if (name == "superncn_no_lc" || name == "superncn_no_nc") {
+    options->local_consistency.max_residual = 0;
+  } else if (name == "superncn_cell_centres") {
+    options->keypoint_mode = "cell_centres";
+  } else if (name == "superncn_coarse") {
+    options->merge_descriptor = "coarse";
+  } else if (name == "superncn_radius0") {
+    options->neighbour_radius = 0;
+  } else {
+    return false;
+  }
+  return true;
+}
+
 }  // namespace superncn

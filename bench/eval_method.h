@@ -56,6 +56,13 @@ std::unique_ptr<EvalMethod> MakeClassicalMethod(const ClassicalOptions& options)
 std::unique_ptr<EvalMethod> MakeSuperNCNMethod(const std::string& label, const std::string& weights,
                                                const SuperNCNMatcherOptions& options, bool use_nc,
                                                bool allow_untrained = false);
+// The named SuperNCN variants that the evaluation tools share, applied to `options` (the user's flags):
+//   superncn (as given), superncn_no_lc (no local-consistency filter, so no guided matching: the paper's merge),
+//   superncn_no_nc (stage-1 keypoints + mutual NN, no filter: the paper's SuperPoint+KNN), superncn_no_nc_lc (mutual
+//   NN with the filter), superncn_cell_centres, superncn_coarse (1/16 merge descriptors), superncn_radius0.
+// Returns false when `name` is not one of them.
+bool ApplySuperNCNVariant(const std::string& name, SuperNCNMatcherOptions* options, bool* use_nc);
+
 // COLMAP's own SIFT (colmap feature_extractor + matches_importer on the CPU, work_dir for its images and database);
 // the raw matches (before COLMAP's verification) are read back from the database.
 std::unique_ptr<EvalMethod> MakeColmapSiftMethod(const std::string& work_dir, int num_threads);

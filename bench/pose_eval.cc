@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "bench/data_lines.h"
+#include "bench/homography_eval.h"
 #include "colmap_plugin/image_reader.h"
 
 namespace superncn {
@@ -80,10 +81,10 @@ struct StrechaCamera {
   cv::Vec3d centre;
 };
 
-std::vector<StrechaCamera> ReadStrechaCameras(const std::string& scene_dir) {
+std::vector<StrechaCamera> ReadStrechaCameras(const std::string& scene_dir, const std::string& cameras_folder) {
   std::vector<StrechaCamera> cams;
   for (const auto& name : ListImageNames((fs::path(scene_dir) / "images").string())) {
-    const std::string cam_path = (fs::path(scene_dir) / "gt_dense_cameras" / (name + ".camera")).string();
+    const std::string cam_path = (fs::path(scene_dir) / cameras_folder / (name + ".camera")).string();
     std::ifstream in = OpenOrThrow(cam_path);
     const auto v = ReadNumbers(in, 26, cam_path);
     cams.push_back({name, Mat33(v, 0), Mat33(v, 12), cv::Vec3d(v[21], v[22], v[23])});
@@ -102,9 +103,10 @@ std::vector<PosePair> AllPairs(const std::string& set_name, const std::vector<Wo
 
 }  // namespace
 
-std::vector<PosePair> LoadStrechaPairs(const std::string& scene_dir, const std::string& set_name) {
+std::vector<PosePair> LoadStrechaPairs(const std::string& scene_dir, const std::string& set_name,
+                                       const std::string& cameras_folder) {
   std::vector<WorldToCamera> cams;
-  for (const StrechaCamera& s : ReadStrechaCameras(scene_dir)) {
+  for (const StrechaCamera& s : ReadStrechaCameras(scene_dir, cameras_folder)) {
     WorldToCamera c;
     c.view.path = (fs::path(scene_dir) / "images" / s.name).string();
     c.view.K = s.K;
@@ -118,7 +120,7 @@ std::vector<PosePair> LoadStrechaPairs(const std::string& scene_dir, const std::
 
 std::map<std::string, cv::Vec3d> LoadStrechaCentres(const std::string& scene_dir) {
   std::map<std::string, cv::Vec3d> centres;
-  for (const StrechaCamera& s : ReadStrechaCameras(scene_dir)) centres[s.name] = s.centre;
+  for (const StrechaCamera& s : ReadStrechaCameras(scene_dir, "gt_dense_cameras")) centres[s.name] = s.centre;
   return centres;
 }
 
@@ -245,6 +247,66 @@ PoseMetrics SummarisePose(const std::vector<PoseError>& errors) {
     m.mean_inliers /= m.num_pairs;
   }
   return m;
+}
+
+std::vector<double> EpipolarDistances(const PosePair& pair, const std::vector<cv::Point2d>& points0,
+                                      const std::vector<cv::Point2d>& points1) {
+  if (points0.size() != points1.size()) throw std::invalid_argument("EpipolarDistances: point lists differ in length");
+  const cv::Vec3d& t = pair.t;
+  const cv::Matx33d t_cross(0, -t[2], t[1], t[2], 0, -t[0], -t[1], t[0], 0);
+  const cv::Matx33d F = pair.view1.K.inv().t() * t_cross * pair.R * pair.view0.K.inv();
+  std::vector<double> d(points0.size());
+  for (size_t i = 0; i < points0.size(); ++i) {
+    const cv::Vec3d x0(points0[i].x, points0[i].y, 1), x1(points1[i].x, points1[i].y, 1);
+    const cv::Vec3d line1 = F * x0, line0 = F.t() * x1;  // epipolar lines in image 1 and image 0
+    const double residual = std::abs(x1.dot(line1));
+    const double d1 = residual / std::max(std::hypot(line1[0], line1[1]), 1e-12);
+    const double d0 = residual / std::max(std::hypot(line0[0], line0[1]), 1e-12);
+    d[i] = (d0 + d1) / 2;
+  }
+  return d;
+}
+
+std::vector<PosePairResult> RunPosePairs(const std::vector<PosePair>& pairs, const std::string& set_id,
+                                         int max_image_size, double ransac_px, EvalMethod* method) {
+  struct LoadedView {
+    EvalView view;
+    double sx = 1, sy = 1;  // evaluated pixels per original pixel
+  };
+  std::map<std::string, LoadedView> views;
+  auto load = [&](const std::string& path) -> const LoadedView& {
+    auto it = views.find(path);
+    if (it != views.end()) return it->second;
+    cv::Size original;
+    LoadedView v;
+    v.view = {path, LoadGray(path, max_image_size, &original)};
+    v.sx = static_cast<double>(v.view.gray.cols) / original.width;
+    v.sy = static_cast<double>(v.view.gray.rows) / original.height;
+    return views.emplace(path, v).first->second;
+  };
+  std::vector<ViewPair> view_pairs;
+  for (const auto& p : pairs) view_pairs.emplace_back(&load(p.view0.path).view, &load(p.view1.path).view);
+  method->Prepare(set_id, view_pairs);
+  std::vector<PosePairResult> results;
+  for (const PosePair& p : pairs) {
+    const LoadedView& v0 = views.at(p.view0.path);
+    const LoadedView& v1 = views.at(p.view1.path);
+    std::vector<cv::Point2f> pa, pb;
+    method->Match(v0.view, v1.view, &pa, &pb);
+    // COLMAP convention at the evaluated size -> pixel-centre convention at the original size (K's frame).
+    std::vector<cv::Point2d> q0, q1;
+    for (size_t k = 0; k < pa.size(); ++k) {
+      q0.emplace_back(pa[k].x / v0.sx - 0.5, pa[k].y / v0.sy - 0.5);
+      q1.emplace_back(pb[k].x / v1.sx - 0.5, pb[k].y / v1.sy - 0.5);
+    }
+    const double scale = (v0.sx + v0.sy + v1.sx + v1.sy) / 4;
+    PosePairResult r;
+    r.error = EstimatePoseError(p, q0, q1, ransac_px, scale);
+    r.epipolar_px = EpipolarDistances(p, q0, q1);
+    for (double& d : r.epipolar_px) d *= scale;
+    results.push_back(std::move(r));
+  }
+  return results;
 }
 
 }  // namespace superncn

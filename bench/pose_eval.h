@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "bench/eval_method.h"
+
 namespace superncn {
 
 struct PoseView {
@@ -28,8 +30,10 @@ struct PosePair {
   cv::Vec3d t;          // x_1 = R x_0 + t; |t| is the distance between the camera centres
 };
 
-// strecha scene folder (images/, gt_dense_cameras/NNNN.jpg.camera; R camera-to-world, C centre): all pairs.
-std::vector<PosePair> LoadStrechaPairs(const std::string& scene_dir, const std::string& set_name);
+// strecha scene folder (images/, <cameras_folder>/NNNN.jpg.camera; R camera-to-world, C centre): all pairs.
+// eval/strecha names the cameras folder gt_dense_cameras, train/multiview's copies name it cameras.
+std::vector<PosePair> LoadStrechaPairs(const std::string& scene_dir, const std::string& set_name,
+                                       const std::string& cameras_folder = "gt_dense_cameras");
 // Ground-truth camera centres of a strecha scene by image name (for the reconstruction protocol).
 std::map<std::string, cv::Vec3d> LoadStrechaCentres(const std::string& scene_dir);
 // middlebury_mview folder with <x>_par.txt (P = K [R | t]): neighbouring views around the ring (i, i+1 mod n).
@@ -68,5 +72,21 @@ inline const std::vector<double> kRotationThresholds = {1, 2, 5, 10};
 inline const std::vector<double> kTranslationThresholds = {0.1, 0.25, 0.5};
 
 PoseMetrics SummarisePose(const std::vector<PoseError>& errors);
+
+// Symmetric epipolar distance of each match under the pair's ground-truth pose (F = K1^-T [t]x R K0^-1): the mean of
+// each point's distance to the other's epipolar line, in pixels of the original resolution (pixel-centre convention;
+// distortion ignored).
+std::vector<double> EpipolarDistances(const PosePair& pair, const std::vector<cv::Point2d>& points0,
+                                      const std::vector<cv::Point2d>& points1);
+
+struct PosePairResult {
+  PoseError error;
+  std::vector<double> epipolar_px;  // per match, EpipolarDistances in pixels of the evaluated images
+};
+
+// The protocol for one method on a set: every image loaded at max_image_size (long side, intrinsics rescaled),
+// method->Prepare(set_id, ...) once, then each pair matched and its pose estimated (ransac_px in evaluated pixels).
+std::vector<PosePairResult> RunPosePairs(const std::vector<PosePair>& pairs, const std::string& set_id,
+                                         int max_image_size, double ransac_px, EvalMethod* method);
 
 }  // namespace superncn

@@ -5,6 +5,7 @@
 
 #include "colmap_plugin/match_pipeline.h"
 #include "matcher/command_main.h"
+#include "matcher/matcher_flags.h"
 
 namespace superncn {
 
@@ -19,28 +20,9 @@ int RunMatchCommand(int argc, char** argv) {
   app.add_option("--sequential_overlap", o.sequential_overlap, "Neighbours per image (sequential)")->capture_default_str();
   app.add_option("--weights", o.weights, "SuperNCN checkpoint (default: the installed model)");
   app.add_flag("--allow_untrained", o.allow_untrained, "Run with random weights when none are found (tests only)");
-  app.add_option("--max_image_size", o.matcher.max_image_size, "Long side the network sees")->capture_default_str();
-  app.add_option("--keypoint_threshold", o.matcher.keypoint_threshold, "Drop keypoints below this probability")->capture_default_str();
-  app.add_option("--keypoint_refinement", o.matcher.keypoint_refinement, "Sub-pixel keypoints: none | parabola | centroid")->capture_default_str();
-  app.add_option("--keypoint_nms_radius", o.matcher.keypoint_nms_radius, "Keypoints must be maxima of the keypoint map within this radius (0: quadrant argmax)")->capture_default_str();
-  app.add_option("--keypoint_adaptation_warps", o.matcher.keypoint_adaptation_warps, "Average the keypoint map over this many seeded warps of the image (0: off)")->capture_default_str();
-  app.add_option("--min_cell_score", o.matcher.min_cell_score, "Drop NC cell matches below this score")->capture_default_str();
-  app.add_option("--keypoint_mode", o.matcher.keypoint_mode, "keypoints | cell_centres")->capture_default_str();
-  app.add_option("--merge_descriptor", o.matcher.merge_descriptor, "fine | coarse")->capture_default_str();
-  app.add_option("--neighbour_radius", o.matcher.neighbour_radius, "Cells searched around a coarse match")->capture_default_str();
-  app.add_option("--merge_max_ratio", o.matcher.merge_max_ratio, "Ratio test among a keypoint's merge candidates (1: off)")->capture_default_str();
-  app.add_option("--local_consistency_px", o.matcher.local_consistency.max_residual,
-                 "Keep a keypoint match only if a local affine fit to its neighbouring matches predicts it within this many px (0: off)")
-      ->capture_default_str();
-  app.add_option("--local_consistency_neighbours", o.matcher.local_consistency.num_neighbours)->capture_default_str();
-  app.add_option("--local_consistency_radius", o.matcher.local_consistency.radius)->capture_default_str();
-  app.add_option("--guided_min_similarity", o.matcher.guided_min_similarity,
-                 "Guided matching of unmatched keypoints by the local affine map: minimum descriptor similarity (> 1: off)")
-      ->capture_default_str();
-  app.add_option("--num_threads", o.matcher.num_threads, "Threads")->capture_default_str();
+  AddMatcherFlags(&app, &o.matcher);
   app.add_option("--colmap_threads", o.colmap_threads,
                  "Threads of COLMAP's verification and mapper (1: reproducible results; -1: all cores)")->capture_default_str();
-  app.add_option("--device", o.matcher.device, "cpu | cuda")->capture_default_str();
   app.add_option("--camera_model", o.camera.camera_model, "COLMAP camera model of new cameras")->capture_default_str();
   app.add_option("--single_camera", o.camera.single_camera, "One camera for all new images (0|1)");
   app.add_option("--camera_params", o.camera.camera_params, "Intrinsics, comma separated");

@@ -8,8 +8,9 @@ if(SUPERNCN_TORCH_ONLY)
 endif()
 
 superncn_add_library(NAME superncn_matcher
-  SRCS coordinates.cc keypoint_adaptation.cc keypoint_map.cc local_consistency.cc merge.cc superncn_matcher.cc
-  PUBLIC_LINK superncn_network ${OpenCV_LIBS} ${TORCH_LIBRARIES}
+  SRCS coordinates.cc keypoint_adaptation.cc keypoint_map.cc local_consistency.cc matcher_flags.cc merge.cc
+       superncn_matcher.cc
+  PUBLIC_LINK superncn_network ${OpenCV_LIBS} ${TORCH_LIBRARIES} CLI11::CLI11
   PRIVATE_LINK nlohmann_json::nlohmann_json)
 target_compile_definitions(superncn_matcher PRIVATE
   SUPERNCN_MODEL_DIR="${SUPERNCN_MODEL_DIR}" SUPERNCN_SOURCE_MODEL_DIR="${PROJECT_SOURCE_DIR}/models")
