@@ -29,18 +29,20 @@
 #   v9: v8 with phase C to V9_STEPS (default 8000): on the validation probe 0.458 -> 0.405 with the dev sets level.
 #       A v8 run folder copied to training_runs/superncn_v9* (stage1/ only) skips to the last 1000 steps, which is how
 #       v9 was trained.
+#   v10: v9's network (init_model) fine-tuned V10_STEPS (default 2000) with half its pairs from real viewpoint change
+#       (train/multiview/strecha_castle-P30, neighbouring views, the epipolar InfoNCE of training/losses.h), then NC.
 # A reversal weight other than the version's is an experiment: it trains into training_runs/<name>_rev<w> and
 # ships nothing.
 set -euo pipefail
-version=${1:?usage: scripts/train.sh v1|v2|v3|v4|v5|v6|v7|v8|v9 [DA=1|0] [REVERSAL_WEIGHT]}
+version=${1:?usage: scripts/train.sh v1|v2|v3|v4|v5|v6|v7|v8|v9|v10 [DA=1|0] [REVERSAL_WEIGHT]}
 da=${2:-1}
 second_reversal=
 case "$version" in
   v1) descriptor_loss=hinge; default_reversal=0.1 ;;
   v2) descriptor_loss=nce; default_reversal=1.0 ;;
   v3|v4|v5|v6) descriptor_loss=nce; default_reversal=1.0; second_reversal=3.0 ;;
-  v7|v8|v9) descriptor_loss=nce; default_reversal=4.0 ;;
-  *) echo "scripts/train.sh: unknown version $version (v1 ... v9)" >&2; exit 2 ;;
+  v7|v8|v9|v10) descriptor_loss=nce; default_reversal=4.0 ;;
+  *) echo "scripts/train.sh: unknown version $version (v1 ... v10)" >&2; exit 2 ;;
 esac
 reversal=${3:-$default_reversal}
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -55,7 +57,20 @@ for d in "$data"/webcam/*/; do
 done
 common=(--photo_dirs "$data/photos" --webcam_dirs "${webcams[@]}" --crop_width 256 --crop_height 192)
 threads=${SUPERNCN_TRAIN_THREADS:-2}
-if [ "$version" = v7 ] || [ "$version" = v8 ] || [ "$version" = v9 ]; then
+v7_flags=(--batch_norm 1 --descriptor_loss "$descriptor_loss" --stem_channels 32 --checkpoint_every 100
+  --num_threads "$threads")
+domain_flags=(--domain_adaptation "$da" --domain_objective confusion --reversal_weight "$reversal" --domain_steps 5
+  --domain_replay_size 256 --domain_replay_batch 32 --balanced_domain_loss 1)
+if [ "$version" = v10 ]; then
+  # Real viewpoint change: castle-P30's neighbouring views (ground-truth cameras) beside the warps and webcams,
+  # supervised by the epipolar InfoNCE; entry-P10 stays held out. Both stages see them (NC: as positive pairs).
+  common+=(--multiview_dirs "$data/multiview/strecha_castle-P30" --multiview_probability 0.5 --multiview_max_gap 2)
+  steps=${V10_STEPS:-2000}
+  "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps "$steps" \
+    --init_model "$root/models/superncn_v9$([ "$da" = 1 ] || echo _noda).pt" --batch_pairs 2 --learning_rate 1e-4 \
+    --freeze_batch_norm 1 --detector_weight 4 "${domain_flags[@]}" "${v7_flags[@]}"
+  notes="v10 stage 1: v9's network fine-tuned $steps steps (2 pairs at 256x192, constant 1e-4, BatchNorm statistics frozen, detector weight 4) with half the pairs from strecha_castle-P30's neighbouring views (gap <= 2) under the epipolar InfoNCE$([ "$da" = 1 ] && echo ", confusion objective weight $reversal with a fresh adversary" || echo ", no domain classifier")"
+elif [ "$version" = v7 ] || [ "$version" = v8 ] || [ "$version" = v9 ]; then
   detector_steps=1200
   decay_start=3000
   steps=${V7_STEPS:-5000}

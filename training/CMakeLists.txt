@@ -1,7 +1,7 @@
 # superncn_training_core needs libtorch only (the GPU trainer builds just this); superncn_training adds the OpenCV
 # data pipeline, the NC stage and the domain probe.
 superncn_add_library(NAME superncn_training_core
-  SRCS homography.cc domain.cc dataset_options.cc losses.cc stage1.cc tensor_augment.cc packed_set.cc
+  SRCS homography.cc epipolar.cc domain.cc dataset_options.cc losses.cc stage1.cc tensor_augment.cc packed_set.cc
   PUBLIC_LINK superncn_network nlohmann_json::nlohmann_json)
 superncn_add_executable(NAME superncn_train_packed SRCS train_packed_main.cc LINK superncn_training_core)
 if(SUPERNCN_TORCH_ONLY)
@@ -10,11 +10,12 @@ endif()
 
 superncn_add_library(NAME superncn_training
   SRCS augment.cc dataset.cc trainer.cc domain_probe.cc
-  PUBLIC_LINK superncn_training_core superncn_matcher superncn_colmap_plugin ${OpenCV_LIBS}
+  PUBLIC_LINK superncn_training_core superncn_matcher superncn_colmap_db ${OpenCV_LIBS}
   PRIVATE_LINK nlohmann_json::nlohmann_json)
 
 superncn_add_executable(NAME superncn_train SRCS train_main.cc LINK superncn_training CLI11::CLI11)
 
 superncn_add_test(FOLDER training NAME training_test SRCS training_test.cc LINK superncn_training)
+superncn_add_test(FOLDER training NAME epipolar_test SRCS epipolar_test.cc LINK superncn_training_core TIMEOUT 60)
 superncn_add_test(FOLDER training NAME packed_training_test SRCS packed_training_test.cc LINK superncn_training)
 superncn_add_executable(NAME superncn_plot_log SRCS plot_log_main.cc LINK ${OpenCV_LIBS} CLI11::CLI11)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <fstream>
 #include <filesystem>
 #include <iostream>
 #include <limits>
@@ -206,6 +207,26 @@ PackedTrainingSet PackTrainingSet(const DatasetOptions& options, int width, int 
   return set;
 }
 
+std::vector<std::pair<std::string, StrechaCameraPose>> ReadStrechaScene(const std::string& scene_dir) {
+  std::vector<std::pair<std::string, StrechaCameraPose>> views;
+  for (const auto& name : ListImageNames((fs::path(scene_dir) / "images").string())) {
+    const std::string path = (fs::path(scene_dir) / "cameras" / (name + ".camera")).string();
+    std::ifstream in(path);
+    if (!in) throw std::runtime_error(path + ": cannot open the camera of image " + name);
+    std::array<double, 26> v{};
+    for (double& x : v) {
+      if (!(in >> x)) throw std::runtime_error(path + ": expected 26 numbers (K, 3 zeros, R, C, w h)");
+    }
+    StrechaCameraPose c;
+    std::copy(v.begin(), v.begin() + 9, c.K.begin());
+    std::copy(v.begin() + 12, v.begin() + 21, c.camera_to_world.begin());
+    std::copy(v.begin() + 21, v.begin() + 24, c.centre.begin());
+    views.emplace_back((fs::path(scene_dir) / "images" / name).string(), c);
+  }
+  if (views.size() < 2) throw std::runtime_error(scene_dir + ": a multi-view scene needs at least 2 images with cameras");
+  return views;
+}
+
 TrainingSet::TrainingSet(const DatasetOptions& options) : options_(options) {
   options.Check();
   const KeypointTeacher teacher(options);  // a teacher model that cannot load fails before the images do
@@ -231,6 +252,59 @@ TrainingSet::TrainingSet(const DatasetOptions& options) : options_(options) {
     // A teacher model takes minutes over a few hundred images: say how far it is.
     if (teacher.is_model() && (i + 1) % 100 == 0) std::cerr << "  labelled " << i + 1 << " of " << images_.size() << "\n";
   }
+  for (const auto& scene : options.multiview_dirs) {
+    const int first = static_cast<int>(multiview_images_.size());
+    for (const auto& [path, camera] : ReadStrechaScene(scene)) {
+      MultiviewImage view;
+      const cv::Mat original = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
+      if (original.empty()) throw std::runtime_error(path + ": cannot decode image");
+      view.image.name = path;
+      view.image.bgr = LoadResized(path, options.max_side);
+      // K is in the file's pixels; the loaded image is scaled (pixel centres: p' = (p + 0.5) s - 0.5).
+      const double sx = static_cast<double>(view.image.bgr.cols) / original.cols;
+      const double sy = static_cast<double>(view.image.bgr.rows) / original.rows;
+      const Homography scale{sx, 0, 0.5 * sx - 0.5, 0, sy, 0.5 * sy - 0.5, 0, 0, 1};
+      view.camera = camera;
+      view.camera.K = Multiply(scale, camera.K);
+      cv::Mat gray;
+      cv::cvtColor(view.image.bgr, gray, cv::COLOR_BGR2GRAY);
+      view.image.keypoints = teacher.Keypoints(gray, options.max_teacher_keypoints, &rng);
+      multiview_images_.push_back(std::move(view));
+    }
+    const int end = static_cast<int>(multiview_images_.size());
+    for (int i = first; i < end; ++i) {
+      for (int j = i + 1; j < end && j - i <= options.multiview_max_gap; ++j) multiview_pairs_.emplace_back(i, j);
+    }
+  }
+}
+
+PairSample TrainingSet::MultiviewPair(int ia, int ib, std::mt19937* rng) const {
+  const int w = options_.crop_width, h = options_.crop_height;
+  const MultiviewImage& va = multiview_images_[ia];
+  const MultiviewImage& vb = multiview_images_[ib];
+  // The same crop window in both views: neighbouring views overlap most there.
+  std::mt19937 crop_rng((*rng)());
+  std::mt19937 crop_rng_b = crop_rng;
+  cv::Matx33d to_crop_a, to_crop_b;
+  cv::Mat a = RandomCrop(va.image.bgr, w, h, &crop_rng, &to_crop_a);
+  cv::Mat b = RandomCrop(vb.image.bgr, w, h, &crop_rng_b, &to_crop_b);
+  PairSample s;
+  s.H = IdentityHomography();
+  s.valid_b = cv::Mat(b.size(), CV_32F, cv::Scalar(1));
+  Homography ma, mb;
+  for (int k = 0; k < 9; ++k) {
+    ma[k] = to_crop_a.val[k];
+    mb[k] = to_crop_b.val[k];
+  }
+  s.F = TransformFundamental(FundamentalFromCameras(va.camera, vb.camera), ma, mb);
+  PhotometricDistortion(&a, rng);
+  PhotometricDistortion(&b, rng);
+  s.gray_a = ToGray(a);
+  s.gray_b = ToGray(b);
+  s.domain_a = s.domain_b = Domain::kDay;
+  s.keypoints_a = Transform(va.image.keypoints, to_crop_a, a.size());
+  s.keypoints_b = Transform(vb.image.keypoints, to_crop_b, b.size());
+  return s;
 }
 
 PairSample TrainingSet::PhotoPair(const TrainingImage& image, std::mt19937* rng) const {
@@ -286,6 +360,11 @@ PairSample TrainingSet::WebcamPair(const TrainingImage& ia, const TrainingImage&
 
 PairSample TrainingSet::Sample(std::mt19937* rng) const {
   std::uniform_real_distribution<double> u(0, 1);
+  const bool only_multiview = images_.empty();
+  if (!multiview_pairs_.empty() && (only_multiview || u(*rng) < options_.multiview_probability)) {
+    const auto& [a, b] = multiview_pairs_[std::uniform_int_distribution<size_t>(0, multiview_pairs_.size() - 1)(*rng)];
+    return u(*rng) < 0.5 ? MultiviewPair(a, b, rng) : MultiviewPair(b, a, rng);
+  }
   // Half the pairs from webcams (real cross-condition pairs) when there are any.
   if (!cameras_.empty() && (num_photos_ == 0 || u(*rng) < 0.5)) {
     const auto& cam = cameras_[std::uniform_int_distribution<size_t>(0, cameras_.size() - 1)(*rng)];

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <opencv2/core.hpp>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -12,6 +13,7 @@
 #include "matcher/feature_network.h"
 #include "training/augment.h"
 #include "training/dataset_options.h"
+#include "training/epipolar.h"
 #include "training/packed_set.h"
 
 namespace superncn {
@@ -24,11 +26,13 @@ struct TrainingImage {
   int camera = -1;                      // webcam folder index, -1 for photos
 };
 
-// One Siamese sample: B = warp(A-like image) with known homography H (A pixel -> B pixel, centres at integers).
+// One Siamese sample: B = warp(A-like image) with known homography H (A pixel -> B pixel, centres at integers), or
+// another view of A's scene with known epipolar geometry F (then H is the identity and unused).
 struct PairSample {
   cv::Mat gray_a, gray_b;                        // CV_32F in [0, 1], crop_height x crop_width
   cv::Mat valid_b;                               // CV_32F, 1 where B has warped content
   Homography H;                                  // A pixel -> B pixel
+  std::optional<FundamentalMatrix> F;            // multi-view pairs: x_b^T F x_a = 0 in crop pixels
   std::vector<cv::Point2f> keypoints_a, keypoints_b;
   Domain domain_a = Domain::kDay, domain_b = Domain::kDay;
 };
@@ -70,6 +74,10 @@ struct TrainingImageEntry {
 // The training images of options; the held-out photos' paths go to *validation (optional).
 std::vector<TrainingImageEntry> ListTrainingImages(const DatasetOptions& options, std::vector<std::string>* validation);
 
+// The views of a strecha-layout scene (images/NNNN.jpg, cameras/NNNN.jpg.camera: K, 3 zeros, R camera-to-world, C,
+// w h), sorted by name. Throws naming the file that is missing or short.
+std::vector<std::pair<std::string, StrechaCameraPose>> ReadStrechaScene(const std::string& scene_dir);
+
 // An image resized to cover width x height and centre-cropped to it (8-bit BGR). Throws naming the file.
 cv::Mat LoadCentreCrop(const std::string& path, int width, int height);
 
@@ -85,16 +93,25 @@ class TrainingSet {
   PairSample Sample(std::mt19937* rng) const;
   int num_photos() const { return num_photos_; }
   int num_webcam_images() const { return static_cast<int>(images_.size()) - num_photos_; }
+  int num_multiview_images() const { return static_cast<int>(multiview_images_.size()); }
+  int num_multiview_pairs() const { return static_cast<int>(multiview_pairs_.size()); }
   const std::vector<std::string>& validation_photos() const { return validation_; }
 
  private:
   PairSample PhotoPair(const TrainingImage& image, std::mt19937* rng) const;
   PairSample WebcamPair(const TrainingImage& a, const TrainingImage& b, std::mt19937* rng) const;
+  PairSample MultiviewPair(int a, int b, std::mt19937* rng) const;
+  struct MultiviewImage {
+    TrainingImage image;
+    StrechaCameraPose camera;  // K scaled to the loaded image
+  };
   DatasetOptions options_;
   std::vector<TrainingImage> images_;  // photos first, then webcam images
   std::vector<std::vector<int>> cameras_;  // webcam image indices per camera
   std::vector<std::string> validation_;
   int num_photos_ = 0;
+  std::vector<MultiviewImage> multiview_images_;
+  std::vector<std::pair<int, int>> multiview_pairs_;  // neighbouring views of one scene
 };
 
 }  // namespace superncn

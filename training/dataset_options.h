@@ -14,6 +14,13 @@ struct DatasetOptions {
   std::vector<std::string> photo_dirs;
   // Folders of static cameras: one camera per folder.
   std::vector<std::string> webcam_dirs;
+  // Multi-view scenes with ground-truth cameras in strecha's layout (images/NNNN.jpg, cameras/NNNN.jpg.camera), e.g.
+  // train/multiview/strecha_castle-P30: pairs of real viewpoint change, supervised by their epipolar geometry.
+  std::vector<std::string> multiview_dirs;
+  // Share of the pairs drawn from the multi-view scenes (when there are any).
+  double multiview_probability = 0.3;
+  // A multi-view pair is two views at most this far apart in the scene's sorted image order (neighbouring views).
+  int multiview_max_gap = 2;
   // Share of the photos held out for validation (a seeded draw), never trained on.
   double validation_fraction = 0.1;
   // Seed of the validation draw.

@@ -1,5 +1,8 @@
 #include "training/losses.h"
 
+#include <cmath>
+#include <limits>
+
 #include "matcher/feature_network.h"
 
 namespace superncn {
@@ -160,6 +163,76 @@ torch::Tensor KeypointNceLoss(const torch::Tensor& fA, const torch::Tensor& fB, 
   const auto logits = torch::mm(da, db.t()) / temperature;  // [n, n]
   const auto target = torch::arange(n, torch::TensorOptions().dtype(torch::kLong).device(fA.device()));
   return 0.5 * (F::cross_entropy(logits, target) + F::cross_entropy(logits.t(), target));
+}
+
+torch::Tensor EpipolarNceLoss(const torch::Tensor& queries_a, const std::vector<float>& query_xy_a,
+                              const torch::Tensor& dB, int cell, const FundamentalMatrix& F, double band,
+                              double temperature) {
+  CheckShape(queries_a, {-1, -1}, "EpipolarNceLoss queries_a");
+  CheckShape(dB, {queries_a.size(1), -1, -1}, "EpipolarNceLoss dB");
+  const int64_t n = queries_a.size(0);
+  if (static_cast<int64_t>(query_xy_a.size()) != 2 * n) {
+    throw std::invalid_argument("EpipolarNceLoss: query_xy_a holds " + std::to_string(query_xy_a.size()) +
+                                " numbers for " + std::to_string(n) + " queries");
+  }
+  if (!(temperature > 0)) throw std::invalid_argument("EpipolarNceLoss: temperature must be > 0");
+  if (!(band > 0) || cell < 1) throw std::invalid_argument("EpipolarNceLoss: band and cell must be > 0");
+  const int64_t C = dB.size(0), h = dB.size(1), w = dB.size(2);
+  // Lines of the queries in B (a x + b y + c = 0, normalised so that a^2 + b^2 = 1): [n, 3].
+  auto lines = torch::empty({n, 3}, torch::kDouble);
+  auto l = lines.accessor<double, 2>();
+  for (int64_t i = 0; i < n; ++i) {
+    const double x = query_xy_a[2 * i], y = query_xy_a[2 * i + 1];
+    const double a = F[0] * x + F[1] * y + F[2], b = F[3] * x + F[4] * y + F[5], c = F[6] * x + F[7] * y + F[8];
+    const double norm = std::max(std::hypot(a, b), 1e-300);
+    l[i][0] = a / norm;
+    l[i][1] = b / norm;
+    l[i][2] = c / norm;
+  }
+  const auto ys = torch::arange(h, torch::kDouble) * cell + (cell - 1) / 2.0;
+  const auto xs = torch::arange(w, torch::kDouble) * cell + (cell - 1) / 2.0;
+  const auto grid = torch::meshgrid({ys, xs}, "ij");
+  const auto centres = torch::stack({grid[1].reshape({h * w}), grid[0].reshape({h * w}), torch::ones({h * w}, torch::kDouble)});
+  const auto positive = (torch::mm(lines, centres).abs() <= band);  // [n, h w]
+  const auto rows = positive.any(1).nonzero().squeeze(1);
+  if (rows.numel() == 0) return torch::zeros({}, queries_a.options());
+  const auto device = queries_a.device();
+  const auto logits = torch::mm(queries_a.index_select(0, rows.to(device)), dB.reshape({C, h * w})) / temperature;
+  const auto mask = positive.index_select(0, rows).to(device);
+  const auto on_line = logits.masked_fill(mask.logical_not(), -std::numeric_limits<float>::infinity());
+  return (torch::logsumexp(logits, 1) - torch::logsumexp(on_line, 1)).mean();
+}
+
+torch::Tensor CellEpipolarNceLoss(const torch::Tensor& dA, const torch::Tensor& dB, int cell,
+                                  const FundamentalMatrix& F, double temperature) {
+  CheckShape(dA, {-1, -1, -1}, "CellEpipolarNceLoss dA");
+  CheckShape(dB, {dA.size(0), -1, -1}, "CellEpipolarNceLoss dB");
+  auto direction = [&](const torch::Tensor& from, const torch::Tensor& to, const FundamentalMatrix& f) {
+    const int64_t C = from.size(0), h = from.size(1), w = from.size(2);
+    std::vector<float> xy;
+    for (int64_t y = 0; y < h; ++y) {
+      for (int64_t x = 0; x < w; ++x) xy.insert(xy.end(), {x * cell + (cell - 1) / 2.0f, y * cell + (cell - 1) / 2.0f});
+    }
+    return EpipolarNceLoss(from.reshape({C, h * w}).t(), xy, to, cell, f, 0.75 * cell, temperature);
+  };
+  return 0.5 * (direction(dA, dB, F) + direction(dB, dA, SwapViews(F)));
+}
+
+torch::Tensor KeypointEpipolarNceLoss(const torch::Tensor& fA, const torch::Tensor& fB,
+                                      const std::vector<float>& keypoints_a_xy, const std::vector<float>& keypoints_b_xy,
+                                      const FundamentalMatrix& F, int W, int H, double temperature) {
+  CheckShape(fA, {-1, -1, -1}, "KeypointEpipolarNceLoss fA");
+  CheckShape(fB, {fA.size(0), fA.size(1), fA.size(2)}, "KeypointEpipolarNceLoss fB");
+  const int cell = W / static_cast<int>(fA.size(2));
+  namespace Fn = torch::nn::functional;
+  auto direction = [&](const torch::Tensor& from, const torch::Tensor& to, const std::vector<float>& xy,
+                       const FundamentalMatrix& f) {
+    if (xy.size() < 2) return torch::zeros({}, fA.options());
+    const auto queries = SampleUnitDescriptors(from.unsqueeze(0), xy, W, H);
+    const auto grid = Fn::normalize(to.unsqueeze(0), Fn::NormalizeFuncOptions().dim(1)).squeeze(0);
+    return EpipolarNceLoss(queries, xy, grid, cell, f, 0.75 * cell, temperature);
+  };
+  return 0.5 * (direction(fA, fB, keypoints_a_xy, F) + direction(fB, fA, keypoints_b_xy, SwapViews(F)));
 }
 
 }  // namespace superncn

@@ -5,6 +5,7 @@
 
 #include <vector>
 
+#include "training/epipolar.h"
 #include "training/homography.h"
 
 namespace superncn {
@@ -60,5 +61,29 @@ torch::Tensor DescriptorNceLoss(const torch::Tensor& dA, const torch::Tensor& dB
 // the merge descriptor at the pixel, where the cell hinge loss only asks for +-`cell` px.
 torch::Tensor KeypointNceLoss(const torch::Tensor& fA, const torch::Tensor& fB, const std::vector<float>& keypoints_a_xy,
                               const Homography& Hab, const torch::Tensor& valid_b, double temperature);
+
+// Supervision from relative pose alone (real viewpoint change, where no homography holds): InfoNCE whose positive
+// set is the epipolar line, the contrastive form of CAPS's epipolar loss (Wang et al. 2020). Each query of A
+// (unit descriptors queries_a [N, C] at query_xy_a [N, 2] flattened, pixel centres at integers) scores every cell of
+// B's unit grid dB [C, h, w] (cells of `cell` pixels, centres at cell (j + 0.5) - 0.5) by softmax(q . d / temperature)
+// and must put its mass on the cells whose centre lies within band px of its epipolar line F x_a; the loss is
+// -log of that mass, averaged over the queries whose line meets B's grid (0 when none does). The true match is one
+// of those cells, so the minimum asks for descriptors that tell the line's cells from the rest, never for a single
+// winner the pose cannot name.
+torch::Tensor EpipolarNceLoss(const torch::Tensor& queries_a, const std::vector<float>& query_xy_a,
+                              const torch::Tensor& dB, int cell, const FundamentalMatrix& F, double band,
+                              double temperature);
+
+// EpipolarNceLoss over cells in both directions: every cell of dA [C, h, w] against dB's grid under F, and every
+// cell of dB against dA's under F^T; the mean of the two.
+torch::Tensor CellEpipolarNceLoss(const torch::Tensor& dA, const torch::Tensor& dB, int cell,
+                                  const FundamentalMatrix& F, double temperature);
+
+// The 1/8 merge descriptor's epipolar loss: A's keypoints, sampled from fA [C, h, w] as the matcher samples them,
+// against B's 1/8 grid (unit-normalised fB, band 0.75 cells), and B's keypoints against A's grid under F^T; the mean
+// of the two. Images of W x H pixels; keypoints [N, 2] flattened.
+torch::Tensor KeypointEpipolarNceLoss(const torch::Tensor& fA, const torch::Tensor& fB,
+                                      const std::vector<float>& keypoints_a_xy, const std::vector<float>& keypoints_b_xy,
+                                      const FundamentalMatrix& F, int W, int H, double temperature);
 
 }  // namespace superncn

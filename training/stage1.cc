@@ -55,6 +55,7 @@ bool Stage1Options::Check() const {
   }
   if (steps < 1 || batch_pairs < 1 || checkpoint_every < 1) throw std::invalid_argument("Stage1Options: steps, batch_pairs, checkpoint_every must be >= 1");
   if (!(learning_rate > 0)) throw std::invalid_argument("Stage1Options::learning_rate must be > 0");
+  if (!(epipolar_weight >= 0)) throw std::invalid_argument("Stage1Options::epipolar_weight must be >= 0");
   if (!(detector_weight >= 0) || !(descriptor_weight >= 0) || !(fine_descriptor_weight >= 0)) {
     throw std::invalid_argument("Stage1Options: detector_weight, descriptor_weight and fine_descriptor_weight must be >= 0");
   }
@@ -99,6 +100,9 @@ void Stage1Batch::Check(int H, int W) const {
   CheckShape(detector_valid, {2 * P, H / 8, W / 8}, "Stage1Batch detector_valid");
   CheckShape(valid_b, {P, H, W}, "Stage1Batch valid_b");
   CheckShape(domains, {2 * P}, "Stage1Batch domains");
+  if (!fundamentals.empty() && static_cast<int64_t>(fundamentals.size()) != P) {
+    throw std::invalid_argument("Stage1Batch: fundamentals must be empty or one per pair");
+  }
 }
 
 Stage1Batch MakeStage1Batch(const std::vector<Stage1Pair>& pairs) {
@@ -112,7 +116,9 @@ Stage1Batch MakeStage1Batch(const std::vector<Stage1Pair>& pairs) {
     targets.push_back(DetectorTargets(p.keypoints_a, h, w));
     domains.push_back(torch::tensor({static_cast<int64_t>(p.domain_a)}));
     batch.homographies.push_back(p.H);
+    batch.fundamentals.push_back(p.F);
     batch.keypoints_a.push_back(p.keypoints_a);
+    batch.keypoints_b.push_back(p.keypoints_b);
   }
   for (const auto& p : pairs) {
     CheckShape(p.b, {h, w}, "Stage1Pair b");
@@ -307,6 +313,19 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
     const bool coarse = o.descriptor_weight > 0, fine_loss = o.fine_descriptor_weight > 0;
     for (int i = 0; i < P; ++i) {
       const Homography& Hab = batch.homographies[i];
+      if (!batch.fundamentals.empty() && batch.fundamentals[i]) {
+        const FundamentalMatrix& F = *batch.fundamentals[i];
+        if (coarse) {
+          desc16 = desc16 + o.epipolar_weight *
+                                CellEpipolarNceLoss(out.descriptors[i], out.descriptors[P + i], 16, F, o.nce_temperature);
+        }
+        if (fine_loss) {
+          desc8 = desc8 + o.epipolar_weight * KeypointEpipolarNceLoss(out.features_8[i], out.features_8[P + i],
+                                                                      batch.keypoints_a[i], batch.keypoints_b[i], F,
+                                                                      W, H, o.nce_temperature);
+        }
+        continue;
+      }
       if (o.descriptor_loss == "nce") {
         if (coarse) {
           desc16 = desc16 + DescriptorNceLoss(out.descriptors[i], out.descriptors[P + i], Hab, 16, valid16[i],

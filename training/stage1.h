@@ -8,12 +8,14 @@
 
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "training/dataset_options.h"
 #include "training/domain.h"
+#include "training/epipolar.h"
 #include "training/homography.h"
 
 namespace superncn {
@@ -60,6 +62,8 @@ struct Stage1Options {
   double descriptor_weight = 1.0;
   // Weight of the 1/8 descriptor loss (the merge descriptor).
   double fine_descriptor_weight = 1.0;
+  // Extra factor on both descriptor losses of the multi-view pairs (the epipolar InfoNCE, losses.h).
+  double epipolar_weight = 1.0;
   // "nce": InfoNCE over 1/16 cells and at the teacher keypoints on the 1/8 map (v2); "hinge": SuperPoint's hinge
   // loss over 1/16 and 1/8 cells (v1).
   std::string descriptor_loss = "nce";
@@ -110,6 +114,10 @@ struct Stage1Batch {
   torch::Tensor valid_b;                        // [P, H, W] float 0/1: B pixels with warped content
   std::vector<Homography> homographies;         // P: A pixel -> B pixel
   std::vector<std::vector<float>> keypoints_a;  // P: A's teacher keypoints, [N, 2] flattened
+  std::vector<std::vector<float>> keypoints_b;  // P: B's teacher keypoints, [N, 2] flattened
+  // P: set for a multi-view pair (B another view of A's scene, its homography the identity and unused): the
+  // descriptor losses are then the epipolar ones.
+  std::vector<std::optional<FundamentalMatrix>> fundamentals;
   torch::Tensor domains;                        // [2P] int64 (Domain)
 
   int pairs() const { return static_cast<int>(homographies.size()); }
@@ -122,6 +130,7 @@ struct Stage1Pair {
   torch::Tensor a, b;                           // [H, W] float in [0, 1]
   torch::Tensor valid_b;                        // [H, W] float 0/1
   Homography H;                                 // A pixel -> B pixel
+  std::optional<FundamentalMatrix> F;           // multi-view pairs (Stage1Batch::fundamentals)
   std::vector<float> keypoints_a, keypoints_b;  // teacher keypoints, [N, 2] flattened
   Domain domain_a = Domain::kDay, domain_b = Domain::kDay;
 };

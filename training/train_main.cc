@@ -20,6 +20,12 @@ int RunTrainCommand(int argc, char** argv) {
   auto add_data = [&data](CLI::App* sub) {
     sub->add_option("--photo_dirs", data.photo_dirs, "Folders of photos (self-supervised pairs)");
     sub->add_option("--webcam_dirs", data.webcam_dirs, "Folders of static-camera captures (one camera each)");
+    sub->add_option("--multiview_dirs", data.multiview_dirs,
+                    "Scenes with ground-truth cameras (strecha layout: images/, cameras/): epipolar supervision");
+    sub->add_option("--multiview_probability", data.multiview_probability, "Share of multi-view pairs")
+        ->capture_default_str();
+    sub->add_option("--multiview_max_gap", data.multiview_max_gap, "Views at most this far apart form a pair")
+        ->capture_default_str();
     sub->add_option("--validation_fraction", data.validation_fraction, "Photos held out")->capture_default_str();
     sub->add_option("--split_seed", data.split_seed, "Seed of the held-out draw")->capture_default_str();
     sub->add_option("--crop_width", data.crop_width)->capture_default_str();
@@ -37,6 +43,7 @@ int RunTrainCommand(int argc, char** argv) {
   features->add_option("--detector_weight", s1.detector_weight, "Weight of the detector cross-entropy")->capture_default_str();
   features->add_option("--descriptor_weight", s1.descriptor_weight, "Weight of the 1/16 descriptor loss")->capture_default_str();
   features->add_option("--fine_descriptor_weight", s1.fine_descriptor_weight, "Weight of the 1/8 descriptor loss")->capture_default_str();
+  features->add_option("--epipolar_weight", s1.epipolar_weight, "Factor on the multi-view pairs' epipolar descriptor losses")->capture_default_str();
   features->add_option("--domain_objective", s1.domain_objective, "reversal | confusion")->capture_default_str();
   features->add_option("--domain_steps", s1.domain_steps, "Extra domain-classifier updates per step")->capture_default_str();
   features->add_option("--domain_learning_rate", s1.domain_learning_rate)->capture_default_str();
@@ -129,6 +136,7 @@ int RunTrainCommand(int argc, char** argv) {
     std::string folders;
     for (const auto& d : data.photo_dirs) folders += "photos:" + d + " ";
     for (const auto& d : data.webcam_dirs) folders += "webcam:" + d + " ";
+    for (const auto& d : data.multiview_dirs) folders += "multiview:" + d + " ";
     nc.provenance.data = folders;
     const ProcessResult git = RunProcess({"git", "rev-parse", "HEAD"});
     nc.provenance.commit = git.exit_code == 0 ? git.output.substr(0, 40) : "unknown";

@@ -33,6 +33,7 @@ Stage1Batch ToStage1Batch(const std::vector<PairSample>& samples, int height, in
     p.b = ToTensor(s.gray_b).view({height, width});
     p.valid_b = ToTensor(s.valid_b).view({height, width});
     p.H = s.H;
+    p.F = s.F;
     p.keypoints_a = FlatXY(s.keypoints_a);
     p.keypoints_b = FlatXY(s.keypoints_b);
     p.domain_a = s.domain_a;

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <opencv2/features2d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -155,6 +156,51 @@ TEST(Losses, KeypointNceLossIsLowestUnderTheTrueWarp) {
   EXPECT_EQ(KeypointNceLoss(fa, fb, kps, right, torch::zeros({H, W}), 0.1).item<double>(), 0.0);
 }
 
+// Multi-view pairs of a real scene (castle-P30, training data): the crops' F, from the ground-truth cameras through
+// the resize and the crop, agrees with SIFT's ratio-tested matches of the two crops.
+TEST(TrainingSet, MultiviewPairsCarryTheirCropsEpipolarGeometry) {
+  SUPERNCN_REQUIRE_SHARED_DATA(scene, "train/multiview/strecha_castle-P30");
+  DatasetOptions o;
+  o.multiview_dirs = {scene};
+  o.multiview_max_gap = 1;
+  o.adaptation_warps = 1;
+  o.crop_width = 320;
+  o.crop_height = 240;
+  const TrainingSet set(o);
+  EXPECT_GE(set.num_multiview_images(), 20);
+  EXPECT_EQ(set.num_multiview_pairs(), set.num_multiview_images() - 1);
+  std::mt19937 rng(11);
+  const auto sift = cv::SIFT::create();
+  int checked = 0;
+  for (int k = 0; k < 6; ++k) {
+    const PairSample s = set.Sample(&rng);
+    ASSERT_TRUE(s.F.has_value());
+    EXPECT_EQ(s.gray_a.size(), cv::Size(320, 240));
+    EXPECT_FALSE(s.keypoints_a.empty());
+    cv::Mat a8, b8;
+    s.gray_a.convertTo(a8, CV_8U, 255);
+    s.gray_b.convertTo(b8, CV_8U, 255);
+    std::vector<cv::KeyPoint> ka, kb;
+    cv::Mat da, db;
+    sift->detectAndCompute(a8, cv::noArray(), ka, da);
+    sift->detectAndCompute(b8, cv::noArray(), kb, db);
+    if (da.empty() || db.empty()) continue;
+    std::vector<std::vector<cv::DMatch>> knn;
+    cv::BFMatcher(cv::NORM_L2).knnMatch(da, db, knn, 2);
+    std::vector<double> distances;
+    for (const auto& m : knn) {
+      if (m.size() < 2 || m[0].distance > 0.7f * m[1].distance) continue;
+      const cv::Point2f pa = ka[m[0].queryIdx].pt, pb = kb[m[0].trainIdx].pt;  // OpenCV: centres at integers
+      distances.push_back(EpipolarLineDistance(*s.F, pa.x, pa.y, pb.x, pb.y));
+    }
+    if (distances.size() < 20) continue;
+    std::nth_element(distances.begin(), distances.begin() + distances.size() / 2, distances.end());
+    EXPECT_LT(distances[distances.size() / 2], 1.5) << "pair " << k << ": " << distances.size() << " SIFT matches";
+    ++checked;
+  }
+  EXPECT_GE(checked, 3);
+}
+
 TEST(Training, LearningRateIsConstantUntilTheDecayThenFollowsACosineToItsFinalFraction) {
   EXPECT_DOUBLE_EQ(LearningRateAt(0, 100, 1e-3, 0, 0.1), 1e-3);  // no decay
   EXPECT_DOUBLE_EQ(LearningRateAt(99, 100, 1e-3, 0, 0.1), 1e-3);
@@ -283,18 +329,15 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   o.run_dir = dir.File("run");
   o.freeze_batch_norm = false;
 
-  // Stage 2 on a random stage-1 network (24 steps on tiny images can collapse the descriptors to one vector, and
-  // then no NC can tell positives from negatives); random descriptors still carry the image structure.
-  torch::manual_seed(5);
-  ModelArchitecture arch;
-  arch.features.stem_channels = 8;
-  arch.features.batch_norm = true;
-  SuperNCNModel random_features(arch);
-  random_features->features->forward(torch::rand({2, 1, 64, 96}));  // running statistics off their initial values
-  SaveCheckpoint(dir.File("random_stage1.pt"), random_features, {}, false);
+  // Stage 2 on the shipped model's stage-1 network: 24 steps on tiny images can collapse the descriptors to one
+  // vector, and so can a random network's (here its positive and negative scores agreed to 1e-7: no NC can tell
+  // them apart, and the loss's "decrease" was float noise).
+  const std::string shipped = testing::SourceDir() + "/models/superncn_v9.pt";
+  ASSERT_TRUE(std::filesystem::exists(shipped)) << shipped;
+  const LoadedModel stage1 = LoadCheckpoint(shipped);
   NcOptions nc;
   nc.data = o.data;
-  nc.features_checkpoint = dir.File("random_stage1.pt");
+  nc.features_checkpoint = shipped;
   nc.num_pairs = 8;
   nc.steps = 20;
   nc.batch = 4;
@@ -308,7 +351,7 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   const LoadedModel m = LoadCheckpoint(dir.File("model.pt"));
   EXPECT_TRUE(m.trained);
   // Stage 1's BatchNorm statistics travel into the final model with its weights.
-  const auto stage1_buffers = random_features->named_buffers(), final_buffers = m.model->named_buffers();
+  const auto stage1_buffers = stage1.model->named_buffers(), final_buffers = m.model->named_buffers();
   ASSERT_EQ(final_buffers.size(), stage1_buffers.size());
   for (const auto& item : stage1_buffers) EXPECT_TRUE(torch::equal(item.value(), final_buffers[item.key()])) << item.key();
 }
