@@ -1,7 +1,9 @@
 # Every find_package of the project lives here. All of them come from Debian packages
 # (scripts/install_deps.sh installs them).
 find_package(Threads REQUIRED)
-find_package(Torch REQUIRED)
+if(NOT SUPERNCN_TORCH_FREE)
+  find_package(Torch REQUIRED)
+endif()
 if(SUPERNCN_CUDA)
   if(NOT TORCH_LIBRARIES MATCHES "cuda")
     message(FATAL_ERROR "SUPERNCN_CUDA=ON needs a CUDA build of libtorch (TORCH_LIBRARIES names no CUDA library): ${TORCH_LIBRARIES}")
@@ -27,6 +29,8 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBEXIF REQUIRED IMPORTED_TARGET libexif)
+# libjpeg itself: OpenCV hides the decoder's corrupt-data warnings, which a broken JPEG produces.
+find_package(JPEG REQUIRED)
 if(SUPERNCN_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()

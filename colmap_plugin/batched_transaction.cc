@@ -14,7 +14,6 @@ void BatchedTransaction::Step() {
   if (!transaction_) throw std::logic_error("BatchedTransaction::Step after Finish");
   if (++in_batch_ < batch_size_) return;
   transaction_->Commit();
-  ++committed_;
   in_batch_ = 0;
   transaction_ = std::make_unique<Database::Transaction>(database_);
 }
@@ -22,7 +21,6 @@ void BatchedTransaction::Step() {
 void BatchedTransaction::Finish() {
   if (!transaction_) return;
   transaction_->Commit();
-  if (in_batch_ > 0) ++committed_;
   transaction_.reset();
 }
 

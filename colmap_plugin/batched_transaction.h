@@ -15,13 +15,11 @@ class BatchedTransaction {
   BatchedTransaction(Database* database, int batch_size);
   void Step();
   void Finish();
-  int num_committed_batches() const { return committed_; }
 
  private:
   Database* database_;
   int batch_size_;
   int in_batch_ = 0;
-  int committed_ = 0;
   std::unique_ptr<Database::Transaction> transaction_;
 };
 

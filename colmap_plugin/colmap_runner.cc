@@ -278,4 +278,18 @@ int VerifyPairs(const ColmapRunner& colmap, const std::string& database_path,
   return verified;
 }
 
+std::optional<ColmapRunner> CheckBeforeFirstWrite(const std::string& database_path,
+                                                  const std::vector<std::string>& image_names, bool verify,
+                                                  const std::string& colmap_path) {
+  Database::CheckWritable(database_path);
+  if (!verify) return std::nullopt;
+  for (const auto& name : image_names) {
+    if (name.find_first_of(" \t") != std::string::npos) {
+      throw std::invalid_argument("image name '" + name + "' contains a space: COLMAP's pairs list (its verification "
+                                  "of the imported pairs) splits on spaces; rename it, or pass --skip_verification");
+    }
+  }
+  return ColmapRunner(colmap_path);
+}
+
 }  // namespace superncn

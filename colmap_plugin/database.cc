@@ -2,6 +2,9 @@
 
 #include <sqlite3.h>
 #include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
 
 #include <cstring>
 #include <sstream>
@@ -45,8 +48,6 @@ class Statement {
     throw DatabaseError(db_path_ + ": " + sqlite3_errmsg(db_));
   }
   int64_t Int(int col) const { return sqlite3_column_int64(stmt_, col); }
-  double Double(int col) const { return sqlite3_column_double(stmt_, col); }
-  bool IsNull(int col) const { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }
   std::string Text(int col) const {
     const auto* p = sqlite3_column_text(stmt_, col);
     return p ? reinterpret_cast<const char*>(p) : "";
@@ -209,8 +210,20 @@ Database Database::Open(const std::string& path, Mode mode) {
   return database;
 }
 
-Database Database::OpenOrCreate(const std::string& path) {
-  return FileExists(path) ? Open(path, Mode::kReadWrite) : Create(path);
+void Database::CheckWritable(const std::string& path) {
+  std::string folder = path.find('/') == std::string::npos ? "." : path.substr(0, path.rfind('/'));
+  if (folder.empty()) folder = "/";
+  if (FileExists(path) && access(path.c_str(), W_OK) != 0) {
+    throw DatabaseError(path + ": the database is not writable (" + std::strerror(errno) + ")");
+  }
+  struct stat st {};
+  if (stat(folder.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
+    throw DatabaseError(path + ": its folder " + folder + " does not exist");
+  }
+  if (access(folder.c_str(), W_OK) != 0) {
+    throw DatabaseError(path + ": its folder " + folder + " is not writable (" + std::strerror(errno) +
+                        "), and SQLite writes its journal there");
+  }
 }
 
 bool Database::HasTable(const std::string& table) const {
@@ -547,10 +560,11 @@ void Database::WriteTwoViewGeometry(image_t image_id1, image_t image_id2, const 
       tvec.reset();
     }
   }
+  // Pointers, not copies: the blobs are bound without copying (SQLITE_STATIC) and must live until Step().
   int col = 5;
-  for (const auto& m : {F, E, H}) {
-    if (m) {
-      stmt.BindBlob(col, m->data(), 9 * sizeof(double));
+  for (const auto* m : {&F, &E, &H}) {
+    if (*m) {
+      stmt.BindBlob(col, (*m)->data(), 9 * sizeof(double));
     } else {
       stmt.BindNull(col);
     }

@@ -44,8 +44,10 @@ class Database {
   // Opens an existing database; throws DatabaseError naming the file when it is not a COLMAP database. In
   // kReadWrite mode, also throws when another process holds its write lock.
   static Database Open(const std::string& path, Mode mode);
-  // Opens `path` read-write, creating it with the 3.8 schema first when it does not exist.
-  static Database OpenOrCreate(const std::string& path);
+  // Throws DatabaseError, before anything is written, when `path` could not be written: an existing file (or its
+  // folder, where SQLite puts its journal) that is not writable, or a new file whose folder is missing or not
+  // writable.
+  static void CheckWritable(const std::string& path);
 
   Database(Database&&) noexcept;
   Database& operator=(Database&&) noexcept;

@@ -1,6 +1,7 @@
 #include "colmap_plugin/image_reader.h"
 
 #include "colmap_plugin/batched_transaction.h"
+#include "colmap_plugin/image_integrity.h"
 
 #include <libexif/exif-data.h>
 
@@ -65,6 +66,22 @@ bool ImageReaderOptions::Check() const {
       throw std::invalid_argument("camera_params has " + std::to_string(params.size()) + " values, camera model " +
                                   camera_model + " needs " + std::to_string(CameraModelNumParams(model)));
     }
+    for (size_t i = 0; i < params.size(); ++i) {
+      if (!std::isfinite(params[i])) {
+        throw std::invalid_argument("camera_params: value " + std::to_string(i + 1) + " is not finite");
+      }
+    }
+    const int num_focal = CameraModelNumFocalParams(model);
+    for (int i = 0; i < num_focal; ++i) {
+      if (!(params[i] > 0)) {
+        throw std::invalid_argument("camera_params: focal length " + std::to_string(params[i]) + " of camera model " +
+                                    camera_model + " must be > 0");
+      }
+    }
+    if (params[num_focal] < 0 || params[num_focal + 1] < 0) {
+      throw std::invalid_argument("camera_params: the principal point (" + std::to_string(params[num_focal]) + ", " +
+                                  std::to_string(params[num_focal + 1]) + ") must lie in the image (>= 0)");
+    }
   }
   return true;
 }
@@ -72,13 +89,16 @@ bool ImageReaderOptions::Check() const {
 std::vector<std::string> ListImageNames(const std::string& image_root) {
   if (!fs::is_directory(image_root)) throw std::invalid_argument(image_root + ": image folder does not exist");
   static const char* kExtensions[] = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"};
+  // Names are the paths under the folder as listed (lexically, links not followed), as COLMAP stores them.
+  fs::path root = fs::path(image_root).lexically_normal();
+  if (root.filename().empty()) root = root.parent_path();
   std::vector<std::string> names;
   for (const auto& entry : fs::recursive_directory_iterator(image_root)) {
     if (!entry.is_regular_file()) continue;
     std::string ext = entry.path().extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
     if (std::find(std::begin(kExtensions), std::end(kExtensions), ext) == std::end(kExtensions)) continue;
-    names.push_back(fs::relative(entry.path(), image_root).generic_string());
+    names.push_back(entry.path().lexically_normal().lexically_relative(root).generic_string());
   }
   std::sort(names.begin(), names.end());
   return names;
@@ -129,6 +149,14 @@ std::optional<double> ReadExifFocalLengthPx(const std::string& path, int width, 
 }
 
 ImageFileInfo ReadImageFileInfo(const std::string& image_root, const std::string& name) {
+  // COLMAP stores the path under the image folder: a name that leaves it would be stored as no image of the folder.
+  const fs::path relative(name);
+  const bool leaves_folder =
+      std::any_of(relative.begin(), relative.end(), [](const fs::path& part) { return part == ".."; });
+  if (relative.is_absolute() || leaves_folder) {
+    throw std::invalid_argument("image name '" + name + "' is not a name inside the image folder " + image_root +
+                                " (absolute, or with '..')");
+  }
   ImageFileInfo info;
   info.name = name;
   info.path = (fs::path(image_root) / name).string();
@@ -136,6 +164,10 @@ ImageFileInfo ReadImageFileInfo(const std::string& image_root, const std::string
   // COLMAP does not apply the EXIF orientation: neither may we, or sizes and keypoints would disagree.
   const cv::Mat image = cv::imread(info.path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
   if (image.empty()) throw std::invalid_argument(info.path + ": cannot decode image (corrupt or unsupported format)");
+  if (const auto problem = JpegDataProblem(info.path)) {
+    throw std::invalid_argument(info.path + ": corrupt or truncated JPEG (" + *problem +
+                                "); repair or remove it, or leave it out with --image_list_path");
+  }
   info.width = image.cols;
   info.height = image.rows;
   info.exif_focal_px = ReadExifFocalLengthPx(info.path, info.width, info.height);
@@ -172,6 +204,15 @@ ImagePlan PlanImages(const Database* database, const ImageReaderOptions& options
 
   ImagePlan plan;
   for (const auto& file : files) {
+    if (!user_params.empty()) {  // Check() bounded the principal point below; the image bounds it above
+      const int num_focal = CameraModelNumFocalParams(model);
+      if (user_params[num_focal] > file.width || user_params[num_focal + 1] > file.height) {
+        throw std::invalid_argument("camera_params: the principal point (" + std::to_string(user_params[num_focal]) +
+                                    ", " + std::to_string(user_params[num_focal + 1]) + ") lies outside " +
+                                    file.path + " (" + std::to_string(file.width) + "x" +
+                                    std::to_string(file.height) + ")");
+      }
+    }
     PlannedImage planned;
     planned.file = file;
     if (const auto existing = find_image(file.name)) {

@@ -12,6 +12,7 @@
 #include "colmap_plugin/database.h"
 #include "colmap_plugin/pairs.h"
 #include "colmap_plugin/progress.h"
+#include "colmap_plugin/writer_lock.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
@@ -74,6 +75,8 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   const ImagePairNames pairs = !o.pairs_path.empty()      ? ReadPairsFile(o.pairs_path, names)
                                : o.pairing == "sequential" ? SequentialPairs(names, o.sequential_overlap)
                                                            : ExhaustivePairs(names);
+  const std::optional<ColmapRunner> colmap =
+      CheckBeforeFirstWrite(o.database_path, names, !o.skip_verification, o.colmap_path);
   const std::string weights = o.weights.empty() ? DefaultWeightsPath() : o.weights;
   SuperNCNMatcher matcher(o.matcher, weights, o.allow_untrained);
   summary.model = matcher.ModelDescription();
@@ -108,7 +111,8 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
     if (!has_keypoints.count(name)) needed.insert(name);
   }
 
-  // ---- 2. Encode each needed image once.
+  // ---- 2. Encode each needed image once, holding the one-writer lock from here to the end of the run.
+  const DatabaseWriterLock writer_lock(o.database_path);
   std::map<std::string, ExtractedFeatures> features;
   {
     ProgressLine progress("encoding images", static_cast<int>(needed.size()));
@@ -190,16 +194,15 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   // ---- 5. COLMAP verification of exactly these pairs, then the mapper.
   if (!o.skip_verification) {
     t0 = std::chrono::steady_clock::now();
-    const ColmapRunner colmap(o.colmap_path);
     VerificationOptions verification = o.verification;
     verification.num_threads = o.colmap_threads;
-    summary.pairs_verified = VerifyPairs(colmap, o.database_path, pairs, verification);
+    summary.pairs_verified = VerifyPairs(*colmap, o.database_path, pairs, verification);
     summary.seconds_verify = SecondsSince(t0);
     if (o.reconstruct) {
       t0 = std::chrono::steady_clock::now();
       MapperOptions mapper = MapperOptions::ForIntrinsics(!o.camera.camera_params.empty());
       mapper.num_threads = o.colmap_threads;
-      summary.reconstruction = colmap.Map(o.database_path, o.image_path, o.output_path, mapper);
+      summary.reconstruction = colmap->Map(o.database_path, o.image_path, o.output_path, mapper);
       summary.seconds_map = SecondsSince(t0);
     }
   }

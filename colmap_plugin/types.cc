@@ -48,6 +48,7 @@ CameraModel CameraModelFromName(const std::string& name) {
 std::string CameraModelName(CameraModel model) { return Info(model).name; }
 
 int CameraModelNumParams(CameraModel model) { return Info(model).num_params; }
+int CameraModelNumFocalParams(CameraModel model) { return Info(model).num_focal; }
 
 std::vector<double> DefaultCameraParams(CameraModel model, double focal, int width, int height) {
   const ModelInfo& info = Info(model);

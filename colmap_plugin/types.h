@@ -34,6 +34,8 @@ CameraModel CameraModelFromName(const std::string& name);
 std::string CameraModelName(CameraModel model);
 // Number of parameters of a model (SIMPLE_RADIAL: f, cx, cy, k -> 4).
 int CameraModelNumParams(CameraModel model);
+// Number of its leading focal-length parameters (the principal point follows them).
+int CameraModelNumFocalParams(CameraModel model);
 // Default parameters as COLMAP's ImageReader sets them: focal f for every focal slot, principal point at the
 // image centre, distortion 0.
 std::vector<double> DefaultCameraParams(CameraModel model, double focal, int width, int height);

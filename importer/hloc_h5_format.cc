@@ -60,6 +60,20 @@ std::vector<T> ReadDataset(hid_t parent, const std::string& name, hid_t mem_type
 
 bool HasLink(hid_t group, const std::string& name) { return H5Lexists(group, name.c_str(), H5P_DEFAULT) > 0; }
 
+// The type class of a dataset (H5T_NO_CLASS when it cannot be opened).
+H5T_class_t DatasetTypeClass(hid_t parent, const std::string& name) {
+  H5Handle ds(H5Dopen2(parent, name.c_str(), H5P_DEFAULT), H5Dclose);
+  if (!ds.ok()) return H5T_NO_CLASS;
+  H5Handle type(H5Dget_type(ds.get()), H5Tclose);
+  return type.ok() ? H5Tget_class(type.get()) : H5T_NO_CLASS;
+}
+
+std::string ShapeString(const std::vector<hsize_t>& dims) {
+  std::string s = "[";
+  for (size_t i = 0; i < dims.size(); ++i) s += (i ? ", " : "") + std::to_string(dims[i]);
+  return s + "]";
+}
+
 std::vector<std::string> ChildNames(hid_t group) {
   std::vector<std::string> names;
   H5Literate(
@@ -98,7 +112,7 @@ void CollectImages(hid_t group, const std::string& prefix, const std::string& fi
     std::vector<hsize_t> dims;
     f.keypoints.data = ReadDataset<float>(g.get(), "keypoints", H5T_NATIVE_FLOAT, where, &dims);
     if (dims.size() != 2 || dims[1] != 2) {
-      throw ImportError(where + "/keypoints: expected shape [N, 2], got rank " + std::to_string(dims.size()));
+      throw ImportError(where + "/keypoints: expected shape [N, 2], got " + ShapeString(dims));
     }
     f.keypoints.cols = 2;
     // hloc puts pixel centres at integer coordinates; COLMAP at +0.5.
@@ -160,6 +174,12 @@ ImportData ReadHlocH5(const std::string& features_path, const std::string& match
   for (const auto& g0_name : ChildNames(file.get())) {
     if (!IsGroup(file.get(), g0_name)) continue;
     H5Handle g0(H5Gopen2(file.get(), g0_name.c_str(), H5P_DEFAULT), H5Gclose);
+    if (HasLink(g0.get(), "matches0")) {
+      // hloc before 1.3 keyed a pair by one group "<name0>-<name1>"; names may hold '-', so the key cannot be split.
+      throw ImportError(matches_path + ":/" + g0_name + ": a pair group at the top level (hloc's old flat layout, "
+                        "'name0-name1'), whose image names cannot be split reliably; export with hloc's nested "
+                        "layout (<name0>/<name1>/matches0)");
+    }
     for (const auto& g1_name : ChildNames(g0.get())) {
       const std::string key = g0_name + "/" + g1_name;
       if (!IsGroup(g0.get(), g1_name)) continue;
@@ -169,20 +189,30 @@ ImportData ReadHlocH5(const std::string& features_path, const std::string& match
       p.name2 = resolve(g1_name, key);
       p.source = matches_path + ":/" + key;
       std::vector<hsize_t> dims;
+      if (HasLink(g1.get(), "matches0") && DatasetTypeClass(g1.get(), "matches0") != H5T_INTEGER) {
+        throw ImportError(p.source + "/matches0: keypoint indices must be integers (hloc stores int16/int32); this "
+                          "dataset is not an integer type");
+      }
       const std::vector<int64_t> m0 = ReadDataset<int64_t>(g1.get(), "matches0", H5T_NATIVE_INT64, p.source, &dims);
-      if (dims.size() != 1) throw ImportError(p.source + "/matches0: expected shape [N0]");
+      if (dims.size() != 1) throw ImportError(p.source + "/matches0: expected shape [N0], got " + ShapeString(dims));
       const size_t n0 = data.features[p.name1].keypoints.rows();
+      const int64_t n1 = data.features[p.name2].keypoints.rows();
       if (m0.size() != n0) {
         throw ImportError(p.source + "/matches0: has " + std::to_string(m0.size()) + " entries, image '" + p.name1 +
                           "' has " + std::to_string(n0) + " keypoints");
       }
       for (size_t i = 0; i < m0.size(); ++i) {
         if (m0[i] < -1) throw ImportError(p.source + "/matches0[" + std::to_string(i) + "]: negative index other than -1");
+        if (m0[i] >= n1) {
+          throw ImportError(p.source + "/matches0[" + std::to_string(i) + "]: index " + std::to_string(m0[i]) +
+                            " is out of range: image '" + p.name2 + "' has " + std::to_string(n1) + " keypoints");
+        }
         if (m0[i] >= 0) p.matches.push_back(FeatureMatch{static_cast<uint32_t>(i), static_cast<uint32_t>(m0[i])});
       }
       data.pairs.push_back(std::move(p));
     }
   }
+  if (data.pairs.empty()) throw ImportError(matches_path + ": no pair groups <name0>/<name1> with a 'matches0' dataset");
   return data;
 }
 

@@ -7,7 +7,9 @@
 #include <sstream>
 
 #include "colmap_plugin/batched_transaction.h"
+#include "colmap_plugin/colmap_runner.h"
 #include "colmap_plugin/database.h"
+#include "colmap_plugin/writer_lock.h"
 #include "importer/colmap_text_format.h"
 #include "importer/hloc_h5_format.h"
 
@@ -111,6 +113,11 @@ ImportSummary RunImport(const ImportOptions& options) {
     files.push_back(ReadImageFileInfo(options.image_path, name));
     CheckKeypointsInImage(f, files.back());
   }
+  std::vector<std::string> names;
+  for (const auto& [name, f] : data.features) names.push_back(name);
+  const std::optional<ColmapRunner> colmap =
+      CheckBeforeFirstWrite(options.database_path, names, !options.skip_verification, options.colmap_path);
+  const DatabaseWriterLock writer_lock(options.database_path);
   const bool db_exists = fs::exists(options.database_path);
   std::optional<Database> existing;
   if (db_exists) existing.emplace(Database::Open(options.database_path, Database::Mode::kReadWrite));
@@ -202,14 +209,13 @@ ImportSummary RunImport(const ImportOptions& options) {
   if (!options.skip_verification && !verify_pairs.empty()) {
     t0 = std::chrono::steady_clock::now();
     summary.pairs_verified =
-        VerifyPairs(ColmapRunner(options.colmap_path), options.database_path, verify_pairs, options.verification);
+        VerifyPairs(*colmap, options.database_path, verify_pairs, options.verification);
     summary.verify_seconds = SecondsSince(t0);
   }
   if (options.reconstruct) {
     t0 = std::chrono::steady_clock::now();
     summary.reconstruction =
-        ColmapRunner(options.colmap_path)
-            .Map(options.database_path, options.image_path, options.output_path,
+        colmap->Map(options.database_path, options.image_path, options.output_path,
                  MapperOptions::ForIntrinsics(!options.camera.camera_params.empty()));
     summary.map_seconds = SecondsSince(t0);
   }

@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "colmap_plugin/database.h"
+#include "colmap_plugin/writer_lock.h"
 #include "importer/colmap_text_format.h"
 #include "tests/test_support.h"
 
@@ -92,6 +93,42 @@ TEST_F(ImporterTest, BadInputCreatesNoDatabase) {
   WriteMatches("a.png c.png\n0 9\n\n");
   EXPECT_THROW(RunImport(options_), ImportError);
   EXPECT_FALSE(std::filesystem::exists(options_.database_path));
+}
+
+// Issue 21, cases 2, 3 and 6 on the import path: what verification needs is checked before the first write, and a
+// second writer is refused.
+TEST_F(ImporterTest, WhatVerificationNeedsIsCheckedBeforeTheFirstWrite) {
+  options_.skip_verification = false;
+  options_.colmap_path = dir_.File("no_such_colmap");
+  try {
+    RunImport(options_);
+    ADD_FAILURE() << "a missing colmap binary was accepted";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("no_such_colmap"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(options_.database_path));
+  // A name with a space cannot go into COLMAP's pairs list.
+  std::filesystem::rename(dir_.File("images/c.png"), dir_.File("images/c c.png"));
+  std::filesystem::rename(dir_.File("kp/c.png.txt"), dir_.File("kp/c c.png.txt"));
+  WriteMatches("a.png b.png\n0 0\n\n");  // the match list itself splits on spaces: the image has keypoints only
+  options_.colmap_path.clear();
+  try {
+    RunImport(options_);
+    ADD_FAILURE() << "a name with a space was accepted";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("'c c.png' contains a space"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(options_.database_path));
+  // The one-writer lock: held here, the import is refused before writing.
+  options_.skip_verification = true;
+  RunImport(options_);
+  const std::string before = DbBytes();
+  {
+    const DatabaseWriterLock held(options_.database_path);
+    EXPECT_THROW(RunImport(options_), DatabaseError);
+  }
+  EXPECT_EQ(DbBytes(), before);
+  EXPECT_FALSE(std::filesystem::exists(options_.database_path + ".lock"));
 }
 
 TEST_F(ImporterTest, OverwriteReplacesKeypointsAndTheirMatches) {

@@ -76,7 +76,9 @@ bool SuperNCNMatcherOptions::Check() const {
   merge.Check();
   local_consistency.Check();
   if (!(guided_min_similarity >= -1)) throw std::invalid_argument("SuperNCNMatcherOptions::guided_min_similarity must be >= -1 (> 1: off)");
-  if (num_threads < 1) throw std::invalid_argument("SuperNCNMatcherOptions::num_threads must be >= 1");
+  if (num_threads < 1 || num_threads > kMaxThreads) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::num_threads must be in [1, " + std::to_string(kMaxThreads) + "]");
+  }
   if (device != "cpu" && device != "cuda") throw std::invalid_argument("SuperNCNMatcherOptions::device must be cpu or cuda");
   return true;
 }

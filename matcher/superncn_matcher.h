@@ -16,6 +16,9 @@ namespace superncn {
 
 struct CellKeypoints;  // matcher/merge.h
 
+// More kernel threads than this is a typo, not a machine.
+inline constexpr int kMaxThreads = 256;
+
 struct SuperNCNMatcherOptions {
   // Long side of the image the network sees (never upscaled; both sides rounded to multiples of 16).
   int max_image_size = 1024;

@@ -12,7 +12,9 @@ packages=(
   libcli11-dev            # command-line flags
   nlohmann-json3-dev      # model metadata, reports
   libexif-dev             # EXIF focal length, as COLMAP's ImageReader
+  libjpeg-dev             # corrupt / truncated JPEGs are refused (libjpeg's warnings)
   colmap                  # verification and mapping (3.8 on Debian 12)
+  clang libclang-rt-dev   # the sanitizer and fuzz build (scripts/fuzz.sh: ASan, UBSan, libFuzzer)
 )
 missing=()
 for p in "${packages[@]}"; do

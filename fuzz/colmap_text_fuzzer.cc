@@ -1,0 +1,21 @@
+// COLMAP text keypoint files and match lists (superncn_import --format colmap_text): any bytes give features,
+// matches or an ImportError naming the file, never a crash, a sanitizer report or an unbounded allocation.
+#include <cstddef>
+#include <cstdint>
+
+#include "fuzz/fuzz_input_file.h"
+#include "importer/colmap_text_format.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  if (size < 1) return 0;
+  const std::string path = superncn::fuzz::WriteInputFile("colmap_text.txt", data + 1, size - 1);
+  try {
+    if (data[0] & 1) {
+      superncn::ReadColmapTextMatches(path);
+    } else {
+      superncn::ReadColmapTextFeatures(path);
+    }
+  } catch (const superncn::ImportError&) {
+  }
+  return 0;
+}
