@@ -33,6 +33,16 @@ class ImporterTest : public ::testing::Test {
     options_.skip_verification = true;
   }
   void WriteMatches(const std::string& text) { std::ofstream(dir_.File("matches.txt")) << text; }
+  // RunImport must fail with an error holding `fragment`, before it creates the database.
+  void ExpectRefusedBeforeCreating(const std::string& fragment) {
+    try {
+      RunImport(options_);
+      ADD_FAILURE() << "accepted; expected an error naming " << fragment;
+    } catch (const std::exception& e) {
+      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(std::filesystem::exists(options_.database_path));
+  }
   std::string DbBytes() { return testing::ReadFileBytes(options_.database_path); }
 
   testing::TempDir dir_;
@@ -100,25 +110,13 @@ TEST_F(ImporterTest, BadInputCreatesNoDatabase) {
 TEST_F(ImporterTest, WhatVerificationNeedsIsCheckedBeforeTheFirstWrite) {
   options_.skip_verification = false;
   options_.colmap_path = dir_.File("no_such_colmap");
-  try {
-    RunImport(options_);
-    ADD_FAILURE() << "a missing colmap binary was accepted";
-  } catch (const std::exception& e) {
-    EXPECT_NE(std::string(e.what()).find("no_such_colmap"), std::string::npos) << e.what();
-  }
-  EXPECT_FALSE(std::filesystem::exists(options_.database_path));
+  ExpectRefusedBeforeCreating("no_such_colmap");
   // A name with a space cannot go into COLMAP's pairs list.
   std::filesystem::rename(dir_.File("images/c.png"), dir_.File("images/c c.png"));
   std::filesystem::rename(dir_.File("kp/c.png.txt"), dir_.File("kp/c c.png.txt"));
   WriteMatches("a.png b.png\n0 0\n\n");  // the match list itself splits on spaces: the image has keypoints only
   options_.colmap_path.clear();
-  try {
-    RunImport(options_);
-    ADD_FAILURE() << "a name with a space was accepted";
-  } catch (const std::exception& e) {
-    EXPECT_NE(std::string(e.what()).find("'c c.png' contains a space"), std::string::npos) << e.what();
-  }
-  EXPECT_FALSE(std::filesystem::exists(options_.database_path));
+  ExpectRefusedBeforeCreating("'c c.png' contains a space");
   // The one-writer lock: held here, the import is refused before writing.
   options_.skip_verification = true;
   RunImport(options_);

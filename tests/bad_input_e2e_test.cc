@@ -39,6 +39,20 @@ class BadInput : public ::testing::Test {
     return {MatchBinary(), "--database_path", db, "--image_path", image_path, "--max_image_size", "320",
             "--allow_untrained", "--weights", "", "--keypoint_adaptation_warps", "0"};
   }
+  // Two photos in images_ as a.jpg and b.jpg.
+  void CopyTwoPhotos() {
+    fs::copy_file(photo_a_, images_ + "/a.jpg");
+    fs::copy_file(photo_b_, images_ + "/b.jpg");
+  }
+  // A database that a first run (without verification) has written; returns that run's arguments.
+  std::vector<std::string> WrittenDatabase(const std::string& db) {
+    CopyTwoPhotos();
+    auto args = Args(db, images_);
+    args.push_back("--skip_verification");
+    const ProcessResult r = RunProcess(args);
+    EXPECT_EQ(r.exit_code, 0) << r.Tail(20);
+    return args;
+  }
   // Runs args, expects a failure whose output holds `message`, and the database as `before` ("" = absent).
   void ExpectRefused(const std::vector<std::string>& args, const std::string& db, const std::string& message) {
     const std::string before = testing::ReadFileBytes(db);
@@ -56,12 +70,8 @@ class BadInput : public ::testing::Test {
 
 // Case 2: the writer lock is held (here by the test itself) for a whole run; a second writer is refused at once.
 TEST_F(BadInput, ASecondWriterIsRefusedNamingTheHolder) {
-  fs::copy_file(photo_a_, images_ + "/a.jpg");
-  fs::copy_file(photo_b_, images_ + "/b.jpg");
   const std::string db = dir_.File("db.db");
-  auto args = Args(db, images_);
-  args.push_back("--skip_verification");
-  ASSERT_EQ(RunProcess(args).exit_code, 0);
+  auto args = WrittenDatabase(db);
   EXPECT_FALSE(fs::exists(db + ".lock")) << "the lock file is removed when the run ends";
   const int fd = open((db + ".lock").c_str(), O_RDWR | O_CREAT, 0644);
   ASSERT_GE(fd, 0);
@@ -132,8 +142,7 @@ TEST_F(BadInput, BrokenJpegsAreRefusedBeforeWriting) {
 
 // Case 6: a colmap binary that cannot run is found before the database is created.
 TEST_F(BadInput, ABadColmapPathIsFoundBeforeWriting) {
-  fs::copy_file(photo_a_, images_ + "/a.jpg");
-  fs::copy_file(photo_b_, images_ + "/b.jpg");
+  CopyTwoPhotos();
   const std::string db = dir_.File("db.db");
   auto args = Args(db, images_);
   args.insert(args.end(), {"--colmap_path", dir_.File("no_such_colmap")});
@@ -142,8 +151,7 @@ TEST_F(BadInput, ABadColmapPathIsFoundBeforeWriting) {
 
 // Cases 7 and 8: impossible camera values, names outside the image folder and absurd thread counts.
 TEST_F(BadInput, ImpossibleValuesAreRefusedBeforeWriting) {
-  fs::copy_file(photo_a_, images_ + "/a.jpg");
-  fs::copy_file(photo_b_, images_ + "/b.jpg");
+  CopyTwoPhotos();
   const std::string db = dir_.File("db.db");
   auto with = [&](std::vector<std::string> extra) {
     auto args = Args(db, images_);
@@ -164,12 +172,8 @@ TEST_F(BadInput, ImpossibleValuesAreRefusedBeforeWriting) {
 // Case 8: a database that cannot be written is refused before the images are encoded.
 TEST_F(BadInput, AnUnwritableDatabaseIsRefusedBeforeEncoding) {
   if (geteuid() == 0) GTEST_SKIP() << "root writes read-only files: this case needs an unprivileged user";
-  fs::copy_file(photo_a_, images_ + "/a.jpg");
-  fs::copy_file(photo_b_, images_ + "/b.jpg");
   const std::string db = dir_.File("db.db");
-  auto args = Args(db, images_);
-  args.push_back("--skip_verification");
-  ASSERT_EQ(RunProcess(args).exit_code, 0);
+  auto args = WrittenDatabase(db);
   fs::permissions(db, fs::perms::owner_read | fs::perms::group_read | fs::perms::others_read);
   args.push_back("--overwrite");
   const ProcessResult r = RunProcess(args);
