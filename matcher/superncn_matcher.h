@@ -24,22 +24,17 @@ struct SuperNCNMatcherOptions {
   int max_image_size = 1024;
   // Keypoints whose probability is below this are dropped (0: keep all 4 per 16x16 cell).
   float keypoint_threshold = 0.0f;
-  // Sub-pixel keypoint position around the argmax: "none", "parabola" or "centroid" (merge.h). Off: on the dev sets
-  // (v4, 480 px) both moved MMA@3 by +0.000..0.004 (noise): the errors are whole pixels, not quantisation; with v9's
-  // localising detector (two samples of 15 and 35-40 pairs) -0.003..+0.016, and homographies within 10 px from
-  // -0.200 to +0.067 per set.
+  // Sub-pixel keypoint position around the argmax: "none", "parabola" or "centroid" (merge.h). Off: parabola
+  // raises the dev score but fails the Sacre-Coeur acceptance test (models/MODEL_CARD.md).
   std::string keypoint_refinement = "none";
   // Keypoints must be maxima of the keypoint map within this radius (merge.h SelectCellKeypoints; 0: the paper's
-  // quadrant argmax). 3, with keypoint_adaptation_warps 4: the best dev-set score among the settings that pass the
-  // issue's warp-precision bound on the validation photos (models/MODEL_CARD.md "Homographic adaptation"). Without
-  // adaptation 4 (SuperPoint's NMS distance) is precision first: MMA@3 +0.12-0.17 with 39-48 % of the matches, too
-  // few for Sacre-Coeur (6 of 10 images).
+  // quadrant argmax).
   int keypoint_nms_radius = 3;
   // Homographic adaptation of the keypoint map (keypoint_adaptation.h): the map is averaged over the image and this
-  // many seeded warps of it before the keypoints are picked (0: off). 4 (with radius 3) tripled the dev homographies
-  // within 3 px on courbevoie and raised MMA@3 by 0.11-0.21, with 50-60 % of the matches; each warp is one more pass
-  // of the encoder's first three blocks (8 warps scored no better and cost twice the passes).
-  int keypoint_adaptation_warps = 4;
+  // many seeded warps of it before the keypoints are picked (0: off). Each warp is one more pass of the encoder's
+  // first three blocks. With radius 3: the best validation score among the settings that pass both acceptance tests
+  // (models/MODEL_CARD.md, "How the inference defaults were chosen").
+  int keypoint_adaptation_warps = 8;
   // NC cell matches whose softmax score is below this are dropped.
   float min_cell_score = 0.0f;
   // "keypoints": 4 per cell by argmax and merge; "cell_centres": the plain coarse matches at cell centres.
