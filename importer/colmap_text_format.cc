@@ -60,6 +60,16 @@ ImageFeatures ReadColmapTextFeatures(const std::string& path) {
     break;
   }
   if (line_no == 0 || line.empty()) throw ImportError(path + ": empty keypoint file (no 'N D' header)");
+  // A keypoint line holds 4 + D values of at least 2 bytes each ("0 "): a header promising more lines than the file
+  // can hold is refused before anything is allocated for them.
+  std::error_code size_error;
+  const uint64_t file_bytes = fs::file_size(path, size_error);
+  const uint64_t most_lines = size_error ? n : file_bytes / (2 * (4 + d));
+  if (n > most_lines) {
+    throw ImportError(path + ": truncated: the header promises " + std::to_string(n) + " keypoints with " +
+                      std::to_string(d) + " descriptor values each, more than its " + std::to_string(file_bytes) +
+                      " bytes can hold");
+  }
   f.keypoints.cols = 4;
   f.keypoints.data.reserve(n * 4);
   f.descriptors.rows = d > 0 ? static_cast<int>(n) : 0;

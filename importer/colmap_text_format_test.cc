@@ -57,6 +57,9 @@ TEST(ColmapTextFormat, NamesFileAndLineOfEveryMalformedInput) {
   EXPECT_NE(features_error("").find("k.txt: empty"), std::string::npos);
   EXPECT_NE(features_error("x y\n").find("k.txt:1: expected the header"), std::string::npos);
   EXPECT_NE(features_error("2 1\n1 2 1 0 5\n").find("truncated"), std::string::npos);
+  // A header promising more than the file can hold is refused before its keypoints are allocated (found by the
+  // fuzzer: "992999 99994" reserved 99 GB).
+  EXPECT_NE(features_error("992999 99994\n1").find("more than its 14 bytes can hold"), std::string::npos);
   EXPECT_NE(features_error("1 1\n1 2 1 0\n").find("k.txt:2: keypoint line has 4 values, expected 5"), std::string::npos);
   EXPECT_NE(features_error("1 0\nnan 2 1 0\n").find("k.txt:2: 'nan' is not a finite number"), std::string::npos);
   EXPECT_NE(features_error("1 1\n1 2 1 0 300\n").find("k.txt:2: descriptor value '300'"), std::string::npos);
