@@ -203,9 +203,9 @@ ImagePlan PlanImages(const Database* database, const ImageReaderOptions& options
   }
 
   ImagePlan plan;
+  const int num_focal = CameraModelNumFocalParams(model);
   for (const auto& file : files) {
     if (!user_params.empty()) {  // Check() bounded the principal point below; the image bounds it above
-      const int num_focal = CameraModelNumFocalParams(model);
       if (user_params[num_focal] > file.width || user_params[num_focal + 1] > file.height) {
         throw std::invalid_argument("camera_params: the principal point (" + std::to_string(user_params[num_focal]) +
                                     ", " + std::to_string(user_params[num_focal + 1]) + ") lies outside " +

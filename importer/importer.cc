@@ -109,12 +109,12 @@ ImportSummary RunImport(const ImportOptions& options) {
   ImportData data = ReadInput(options);
   ValidateImportData(data);
   std::vector<ImageFileInfo> files;
+  std::vector<std::string> names;
   for (const auto& [name, f] : data.features) {
     files.push_back(ReadImageFileInfo(options.image_path, name));
     CheckKeypointsInImage(f, files.back());
+    names.push_back(name);
   }
-  std::vector<std::string> names;
-  for (const auto& [name, f] : data.features) names.push_back(name);
   const std::optional<ColmapRunner> colmap =
       CheckBeforeFirstWrite(options.database_path, names, !options.skip_verification, options.colmap_path);
   const DatabaseWriterLock writer_lock(options.database_path);

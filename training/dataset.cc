@@ -19,13 +19,22 @@ namespace superncn {
 namespace fs = std::filesystem;
 namespace {
 
-cv::Mat LoadResized(const std::string& path, int max_side) {
+// The image shrunk so that its long side is at most max_side (never enlarged).
+cv::Mat ShrinkToMaxSide(const cv::Mat& image, int max_side) {
+  const double s = std::min(1.0, static_cast<double>(max_side) / std::max(image.cols, image.rows));
+  if (s >= 1.0) return image;
+  cv::Mat out;
+  cv::resize(image, out, cv::Size(), s, s, cv::INTER_AREA);
+  return out;
+}
+
+cv::Mat LoadColour(const std::string& path) {
   cv::Mat img = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
   if (img.empty()) throw std::runtime_error(path + ": cannot decode image");
-  const double s = std::min(1.0, static_cast<double>(max_side) / std::max(img.cols, img.rows));
-  if (s < 1.0) cv::resize(img, img, cv::Size(), s, s, cv::INTER_AREA);
   return img;
 }
+
+cv::Mat LoadResized(const std::string& path, int max_side) { return ShrinkToMaxSide(LoadColour(path), max_side); }
 
 std::vector<cv::Point2f> Transform(const std::vector<cv::Point2f>& pts, const cv::Matx33d& H, const cv::Size& size) {
   std::vector<cv::Point2f> out;
@@ -134,8 +143,7 @@ std::vector<cv::Point2f> KeypointTeacher::Keypoints(const cv::Mat& gray, int max
 }
 
 cv::Mat LoadCentreCrop(const std::string& path, int w, int h) {
-  cv::Mat img = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
-  if (img.empty()) throw std::runtime_error(path + ": cannot decode image");
+  cv::Mat img = LoadColour(path);
   const double s = std::max(static_cast<double>(w) / img.cols, static_cast<double>(h) / img.rows);
   cv::resize(img, img, cv::Size(), s, s, s < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
   return img(cv::Rect((img.cols - w) / 2, (img.rows - h) / 2, w, h)).clone();
@@ -256,10 +264,9 @@ TrainingSet::TrainingSet(const DatasetOptions& options) : options_(options) {
     const int first = static_cast<int>(multiview_images_.size());
     for (const auto& [path, camera] : ReadStrechaScene(scene)) {
       MultiviewImage view;
-      const cv::Mat original = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
-      if (original.empty()) throw std::runtime_error(path + ": cannot decode image");
+      const cv::Mat original = LoadColour(path);
       view.image.name = path;
-      view.image.bgr = LoadResized(path, options.max_side);
+      view.image.bgr = ShrinkToMaxSide(original, options.max_side);
       // K is in the file's pixels; the loaded image is scaled (pixel centres: p' = (p + 0.5) s - 0.5).
       const double sx = static_cast<double>(view.image.bgr.cols) / original.cols;
       const double sy = static_cast<double>(view.image.bgr.rows) / original.rows;

@@ -189,11 +189,10 @@ torch::Tensor EpipolarNceLoss(const torch::Tensor& queries_a, const std::vector<
     l[i][1] = b / norm;
     l[i][2] = c / norm;
   }
-  const auto ys = torch::arange(h, torch::kDouble) * cell + (cell - 1) / 2.0;
-  const auto xs = torch::arange(w, torch::kDouble) * cell + (cell - 1) / 2.0;
-  const auto grid = torch::meshgrid({ys, xs}, "ij");
-  const auto centres = torch::stack({grid[1].reshape({h * w}), grid[0].reshape({h * w}), torch::ones({h * w}, torch::kDouble)});
-  const auto positive = (torch::mm(lines, centres).abs() <= band);  // [n, h w]
+  torch::Tensor centres, unused;
+  CellCentres(h, w, cell, IdentityHomography(), &centres, &unused);  // [h w, 2]
+  const auto homogeneous = torch::cat({centres.to(torch::kDouble), torch::ones({h * w, 1}, torch::kDouble)}, 1);
+  const auto positive = (torch::mm(lines, homogeneous.t()).abs() <= band);  // [n, h w]
   const auto rows = positive.any(1).nonzero().squeeze(1);
   if (rows.numel() == 0) return torch::zeros({}, queries_a.options());
   const auto device = queries_a.device();
@@ -209,10 +208,9 @@ torch::Tensor CellEpipolarNceLoss(const torch::Tensor& dA, const torch::Tensor& 
   CheckShape(dB, {dA.size(0), -1, -1}, "CellEpipolarNceLoss dB");
   auto direction = [&](const torch::Tensor& from, const torch::Tensor& to, const FundamentalMatrix& f) {
     const int64_t C = from.size(0), h = from.size(1), w = from.size(2);
-    std::vector<float> xy;
-    for (int64_t y = 0; y < h; ++y) {
-      for (int64_t x = 0; x < w; ++x) xy.insert(xy.end(), {x * cell + (cell - 1) / 2.0f, y * cell + (cell - 1) / 2.0f});
-    }
+    torch::Tensor centres, unused;
+    CellCentres(h, w, cell, IdentityHomography(), &centres, &unused);
+    const std::vector<float> xy(centres.data_ptr<float>(), centres.data_ptr<float>() + centres.numel());
     return EpipolarNceLoss(from.reshape({C, h * w}).t(), xy, to, cell, f, 0.75 * cell, temperature);
   };
   return 0.5 * (direction(dA, dB, F) + direction(dB, dA, SwapViews(F)));
