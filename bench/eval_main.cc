@@ -21,13 +21,12 @@
 #include "bench/pose_eval.h"
 #include "bench/reconstruction_eval.h"
 #include "colmap_plugin/colmap_runner.h"
-#include "matcher/command_main.h"
+#include "util/command_main.h"
+#include "util/timer.h"
 
 namespace superncn {
 namespace {
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
-double SecondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 struct EvalOptions {
   // ../shared/data (eval/ and sfm/ inside).

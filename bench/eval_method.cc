@@ -8,13 +8,12 @@
 
 #include "colmap_plugin/colmap_runner.h"
 #include "colmap_plugin/database.h"
+#include "util/timer.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double SecondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 class FunctionMethod : public EvalMethod {
  public:

@@ -10,7 +10,7 @@
 #include "bench/eval_method.h"
 #include "bench/homography_eval.h"
 #include "colmap_plugin/image_reader.h"
-#include "matcher/command_main.h"
+#include "util/command_main.h"
 #include "matcher/matcher_flags.h"
 #include "matcher/superncn_matcher.h"
 

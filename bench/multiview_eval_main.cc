@@ -12,7 +12,7 @@
 #include "bench/classical_features.h"
 #include "bench/eval_method.h"
 #include "bench/pose_eval.h"
-#include "matcher/command_main.h"
+#include "util/command_main.h"
 #include "matcher/matcher_flags.h"
 
 namespace superncn {

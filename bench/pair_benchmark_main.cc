@@ -11,8 +11,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "colmap_plugin/colmap_runner.h"
-#include "colmap_plugin/subprocess.h"
-#include "matcher/command_main.h"
+#include "util/subprocess.h"
+#include "util/command_main.h"
 #include "matcher/superncn_matcher.h"
 
 namespace superncn {

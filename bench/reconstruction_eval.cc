@@ -13,13 +13,12 @@
 #include "colmap_plugin/colmap_runner.h"
 #include "colmap_plugin/image_reader.h"
 #include "colmap_plugin/match_pipeline.h"
+#include "util/timer.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double SecondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 // The mapper and the analysis shared by both pipelines; a mapper that builds no model is a result, not an error.
 void MapAndScore(const CollectionSpec& spec, const std::string& db_path, const std::string& sparse_dir,
@@ -81,16 +80,16 @@ ReconstructionResult ReconstructWithSuperNCN(const CollectionSpec& spec, const s
   ReconstructionResult r = StartRun(spec, "superncn", work_dir, o);
   const auto t0 = Clock::now();
   MatchPipelineOptions m;
-  m.database_path = work_dir + "/database.db";
-  m.image_path = spec.image_path;
+  m.import.database_path = work_dir + "/database.db";
+  m.import.image_path = spec.image_path;
   m.pairing = spec.pairing;
   m.sequential_overlap = spec.sequential_overlap;
   m.weights = o.weights.empty() ? DefaultWeightsPath() : o.weights;
   m.matcher.max_image_size = o.max_image_size;
   m.matcher.num_threads = o.num_threads;
-  // COLMAP verifies and maps on one thread (MatchPipelineOptions::colmap_threads' default): reproducible runs.
+  // COLMAP verifies and maps on one thread (ImportOptions::colmap_threads' default): reproducible runs.
   RunMatchPipeline(m);  // what `superncn_colmap_match` runs; its --reconstruct step is MapAndScore's mapper call
-  MapAndScore(spec, m.database_path, work_dir + "/sparse", o, &r);
+  MapAndScore(spec, m.import.database_path, work_dir + "/sparse", o, &r);
   r.seconds = SecondsSince(t0);
   return r;
 }

@@ -2,9 +2,9 @@
 # torch-free, so the sanitizer and fuzz build (SUPERNCN_TORCH_FREE) takes it alone. superncn_colmap_plugin adds the
 # match pipeline over the matcher.
 superncn_add_library(NAME superncn_colmap_db
-  SRCS types.cc database.cc writer_lock.cc image_integrity.cc image_reader.cc subprocess.cc colmap_runner.cc
-       batched_transaction.cc pairs.cc progress.cc
-  PUBLIC_LINK SQLite::SQLite3
+  SRCS types.cc database.cc writer_lock.cc image_integrity.cc image_reader.cc colmap_runner.cc
+       batched_transaction.cc pairs.cc
+  PUBLIC_LINK superncn_util SQLite::SQLite3
   PRIVATE_LINK opencv_imgcodecs opencv_core PkgConfig::LIBEXIF JPEG::JPEG)
 
 superncn_add_test(FOLDER colmap_plugin NAME database_test SRCS database_test.cc LINK superncn_colmap_db)
@@ -15,9 +15,13 @@ if(SUPERNCN_TORCH_FREE)
   return()
 endif()
 
+# The pipeline's stages need the importer (its HDF5 layer and the one database writer), which is added before this
+# folder.
 superncn_add_library(NAME superncn_colmap_plugin
-  SRCS match_pipeline.cc
-  PUBLIC_LINK superncn_colmap_db superncn_matcher)
+  SRCS feature_files.cc match_pipeline.cc
+  PUBLIC_LINK superncn_colmap_db superncn_importer superncn_matcher)
 superncn_add_test(FOLDER colmap_plugin NAME match_pipeline_test SRCS match_pipeline_test.cc LINK superncn_colmap_plugin)
+superncn_add_test(FOLDER colmap_plugin NAME feature_files_test SRCS feature_files_test.cc LINK superncn_colmap_plugin
+  opencv_imgcodecs opencv_imgproc opencv_core TIMEOUT 300)
 
 superncn_add_executable(NAME superncn_colmap_match SRCS superncn_colmap_match_main.cc LINK superncn_colmap_plugin CLI11::CLI11)

@@ -11,7 +11,7 @@
 #include <stdexcept>
 
 #include "colmap_plugin/database.h"
-#include "colmap_plugin/subprocess.h"
+#include "util/subprocess.h"
 
 namespace superncn {
 namespace fs = std::filesystem;

@@ -7,7 +7,7 @@
 #include <cstring>
 #include <fstream>
 
-#include "colmap_plugin/subprocess.h"
+#include "util/subprocess.h"
 #include "tests/test_support.h"
 
 namespace superncn {

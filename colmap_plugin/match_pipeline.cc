@@ -2,209 +2,301 @@
 
 #include <chrono>
 #include <filesystem>
-#include <iostream>
+#include <list>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
-#include <set>
 #include <sstream>
 
-#include "colmap_plugin/batched_transaction.h"
-#include "colmap_plugin/database.h"
+#include "colmap_plugin/feature_files.h"
 #include "colmap_plugin/pairs.h"
-#include "colmap_plugin/progress.h"
+#include "util/progress.h"
 #include "colmap_plugin/writer_lock.h"
+#include "importer/import_data.h"
+#include "importer/shards.h"
+#include "util/timer.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
 namespace {
 
-double SecondsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+std::string BesideDatabase(const std::string& database_path, const std::string& suffix) {
+  return fs::path(database_path).replace_extension(suffix).string();
 }
 
-Keypoints ToKeypoints(const ExtractedFeatures& f) { return Keypoints{2, f.keypoints}; }
+// What every stage works on: the images and pairs of the run.
+struct RunInputs {
+  std::vector<std::string> names;
+  std::vector<ImageFileInfo> files;
+  ImagePairNames pairs;
+};
+
+RunInputs ReadRunInputs(const MatchPipelineOptions& o) {
+  RunInputs in;
+  const ImportOptions& db = o.import;
+  in.names = db.image_list_path.empty() ? ListImageNames(db.image_path) : ReadImageList(db.image_list_path);
+  if (in.names.size() < 2) {
+    throw std::invalid_argument(db.image_path + ": need at least 2 images, found " + std::to_string(in.names.size()));
+  }
+  for (const auto& name : in.names) in.files.push_back(ReadImageFileInfo(db.image_path, name));
+  in.pairs = !o.pairs_path.empty()      ? ReadPairsFile(o.pairs_path, in.names)
+             : o.pairing == "sequential" ? SequentialPairs(in.names, o.sequential_overlap)
+                                         : ExhaustivePairs(in.names);
+  return in;
+}
+
+// The importer's options for this run's files, images and pairs.
+ImportOptions ImportOptionsOf(const MatchPipelineOptions& o, const RunInputs* in) {
+  ImportOptions io = o.import;
+  io.format = "hloc_h5";
+  io.features_path = o.FeaturesPath();
+  io.matches_path = o.MatchesPath();
+  io.import_descriptors = false;  // COLMAP needs none; the features file keeps them
+  io.with_shards = true;
+  if (in) {
+    io.image_names = in->names;
+    io.pairs = in->pairs;
+  }
+  return io;
+}
+
+// The features files of a run (the unsharded one and every shard file), read-only: where each image's features are.
+class FeatureFileSet {
+ public:
+  FeatureFileSet(const std::string& path, const FileStamp& stamp) {
+    for (const auto& file : FilesWithShards(path)) files_.emplace_back(file, stamp, /*writable=*/false);
+  }
+  // The first file that holds the image, or nullptr.
+  const FeaturesFile* Find(const std::string& name) const {
+    for (const auto& f : files_) {
+      if (f.Contains(name)) return &f;
+    }
+    return nullptr;
+  }
+
+ private:
+  std::vector<FeaturesFile> files_;
+};
+
+void ExtractImages(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& shard, const FeatureFileSet& done,
+                   FeaturesFile& file, MatchPipelineSummary* s) {
+  std::vector<const ImageFileInfo*> todo;
+  for (size_t i = 0; i < in.files.size(); ++i) {
+    if (!shard.Contains(i)) continue;
+    if (done.Find(in.files[i].name) || file.Contains(in.files[i].name)) {
+      ++s->images_in_file;
+    } else {
+      todo.push_back(&in.files[i]);
+    }
+  }
+  ProgressLine progress("extracting images", static_cast<int>(todo.size()));
+  for (const ImageFileInfo* f : todo) {
+    auto t0 = Clock::now();
+    const cv::Mat gray = cv::imread(f->path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
+    if (gray.empty()) throw std::invalid_argument(f->path + ": cannot decode image");
+    s->seconds_decode += SecondsSince(t0);
+    const ExtractedFeatures features = matcher.Extract(gray);
+    t0 = Clock::now();
+    file.Write(f->name, SuperNCNMatcher::ToArrays(features));
+    s->seconds_write += SecondsSince(t0);
+    progress.Update(++s->images_extracted);
+  }
+  if (!todo.empty()) progress.Finish();
+}
+
+// The features of the images the match stage works on, read on demand; the least recently used leave first.
+class FeatureCache {
+ public:
+  FeatureCache(const FeatureFileSet& files, const SuperNCNMatcher& matcher, int capacity)
+      : files_(files), matcher_(matcher), capacity_(capacity) {}
+  const ExtractedFeatures& Get(const std::string& name) {
+    auto it = entries_.find(name);
+    if (it != entries_.end()) {
+      order_.splice(order_.begin(), order_, it->second.position);
+      return it->second.features;
+    }
+    if (static_cast<int>(entries_.size()) >= capacity_) {
+      entries_.erase(order_.back());
+      order_.pop_back();
+    }
+    const auto t0 = Clock::now();
+    order_.push_front(name);
+    Entry& e = entries_[name];
+    e.features = matcher_.FromArrays(files_.Find(name)->Read(name));
+    e.position = order_.begin();
+    seconds_read_ += SecondsSince(t0);
+    return e.features;
+  }
+  double seconds_read() const { return seconds_read_; }
+
+ private:
+  struct Entry {
+    ExtractedFeatures features;
+    std::list<std::string>::iterator position;
+  };
+  const FeatureFileSet& files_;
+  const SuperNCNMatcher& matcher_;
+  int capacity_;
+  std::list<std::string> order_;  // most recent first
+  std::map<std::string, Entry> entries_;
+  double seconds_read_ = 0;
+};
+
+void MatchPairs(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& shard, const FeatureFileSet& features,
+                const std::vector<MatchesFile>& done, MatchesFile& file, int cache_size, MatchPipelineSummary* s) {
+  ImagePairNames todo;
+  for (size_t i = 0; i < in.pairs.size(); ++i) {
+    if (!shard.Contains(i)) continue;
+    const auto& [a, b] = in.pairs[i];
+    bool matched = file.Contains(a, b);
+    for (const auto& other : done) matched = matched || other.Contains(a, b);
+    if (matched) {
+      ++s->pairs_in_file;
+    } else {
+      todo.push_back(in.pairs[i]);
+    }
+  }
+  FeatureCache cache(features, matcher, cache_size);
+  ProgressLine progress("matching pairs", static_cast<int>(todo.size()));
+  for (const auto& [a, b] : todo) {
+    const ExtractedFeatures& fa = cache.Get(a);
+    const ExtractedFeatures& fb = cache.Get(b);
+    const MatchedKeypoints m = matcher.Match(fa, fb);
+    const auto t0 = Clock::now();
+    file.Write(a, b, fa.num_keypoints(), m);
+    s->seconds_write += SecondsSince(t0);
+    s->num_matches += m.matches.size();
+    progress.Update(++s->pairs_matched);
+  }
+  if (!todo.empty()) progress.Finish();
+  s->seconds_read = cache.seconds_read();
+}
 
 }  // namespace
 
+PipelineStage ParsePipelineStage(const std::string& name) {
+  if (name == "all") return PipelineStage::kAll;
+  if (name == "extract") return PipelineStage::kExtract;
+  if (name == "match") return PipelineStage::kMatch;
+  if (name == "import") return PipelineStage::kImport;
+  throw std::invalid_argument("--stage '" + name + "' is not one of all, extract, match, import");
+}
+
+std::string MatchPipelineOptions::FeaturesPath() const {
+  return features_path.empty() ? BesideDatabase(import.database_path, ".features.h5") : features_path;
+}
+
+std::string MatchPipelineOptions::MatchesPath() const {
+  return matches_path.empty() ? BesideDatabase(import.database_path, ".matches.h5") : matches_path;
+}
+
 bool MatchPipelineOptions::Check() const {
-  if (database_path.empty()) throw std::invalid_argument("--database_path is required");
-  if (image_path.empty()) throw std::invalid_argument("--image_path is required");
+  ParsePipelineStage(stage);
   if (pairs_path.empty() && pairing != "exhaustive" && pairing != "sequential") {
     throw std::invalid_argument("--pairing '" + pairing + "' is not one of exhaustive, sequential");
   }
   if (sequential_overlap < 1) throw std::invalid_argument("--sequential_overlap must be >= 1");
-  if (reconstruct && output_path.empty()) throw std::invalid_argument("--reconstruct needs --output_path");
-  if (reconstruct && skip_verification) throw std::invalid_argument("--reconstruct needs verification");
-  if (image_batch_size < 1 || pair_batch_size < 1) throw std::invalid_argument("batch sizes must be >= 1");
-  matcher.Check();
-  camera.Check();
-  verification.Check();
-  if (colmap_threads != -1 && colmap_threads < 1) throw std::invalid_argument("--colmap_threads must be -1 or >= 1");
-  if (verification.num_threads != VerificationOptions{}.num_threads) {  // it would be silently replaced
-    throw std::invalid_argument("MatchPipelineOptions: set colmap_threads, not verification.num_threads");
+  const Shard parsed = ParseShard(shard);
+  if (parsed.sharded() && stage != "extract" && stage != "match") {
+    throw std::invalid_argument("--shard needs --stage extract or match (the import reads every shard file)");
   }
+  if (feature_cache_size < 2) throw std::invalid_argument("--feature_cache_size must be >= 2 (the two images of a pair)");
+  ImportOptionsOf(*this, nullptr).Check();
+  if (FeaturesPath() == MatchesPath()) throw std::invalid_argument("--features_path and --matches_path must differ");
+  matcher.Check();
   return true;
 }
 
 std::string MatchPipelineSummary::ToString() const {
   std::ostringstream ss;
   ss << "SuperNCN match summary (model: " << model << ")\n"
-     << "  images:            " << num_images << " (" << images_added << " added, " << images_extracted
-     << " encoded)\n"
-     << "  pairs:             " << num_pairs << " (" << pairs_matched << " matched, " << pairs_skipped
-     << " already in the database)\n"
+     << "  images:            " << num_images << " (" << images_extracted << " extracted, " << images_in_file
+     << " already in " << features_path << ")\n"
+     << "  pairs:             " << num_pairs << " (" << pairs_matched << " matched, " << pairs_in_file
+     << " already in " << matches_path << ")\n"
      << "  matches per pair:  " << (pairs_matched ? static_cast<double>(num_matches) / pairs_matched : 0.0) << "\n"
-     << "  verified pairs:    " << pairs_verified << "\n"
-     << "  time per stage:    decode " << seconds_decode << " s, encoder " << seconds_encoder << " s, NC "
-     << seconds_nc << " s, merge " << seconds_merge << " s, database " << seconds_write << " s, verification "
-     << seconds_verify << " s, mapper " << seconds_map << " s\n";
-  if (reconstruction) ss << reconstruction->ToString();
+     << "  time per stage:    decode " << seconds_decode << " s, encoder " << seconds_encoder << " s, read "
+     << seconds_read << " s, NC " << seconds_nc << " s, merge " << seconds_merge << " s, files " << seconds_write
+     << " s\n";
+  if (import) ss << import->ToString();
   return ss.str();
 }
 
 MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   o.Check();
+  const PipelineStage stage = ParsePipelineStage(o.stage);
+  const bool extract = stage == PipelineStage::kAll || stage == PipelineStage::kExtract;
+  const bool match = stage == PipelineStage::kAll || stage == PipelineStage::kMatch;
+  const bool import = stage == PipelineStage::kAll || stage == PipelineStage::kImport;
   MatchPipelineSummary summary;
+  summary.features_path = o.FeaturesPath();
+  summary.matches_path = o.MatchesPath();
 
-  // ---- 1. Check everything before the first write.
-  const std::vector<std::string> names =
-      o.image_list_path.empty() ? ListImageNames(o.image_path) : ReadImageList(o.image_list_path);
-  if (names.size() < 2) throw std::invalid_argument(o.image_path + ": need at least 2 images, found " + std::to_string(names.size()));
-  std::vector<ImageFileInfo> files;
-  for (const auto& name : names) files.push_back(ReadImageFileInfo(o.image_path, name));
-  const ImagePairNames pairs = !o.pairs_path.empty()      ? ReadPairsFile(o.pairs_path, names)
-                               : o.pairing == "sequential" ? SequentialPairs(names, o.sequential_overlap)
-                                                           : ExhaustivePairs(names);
-  const std::optional<ColmapRunner> colmap =
-      CheckBeforeFirstWrite(o.database_path, names, !o.skip_verification, o.colmap_path);
+  // ---- Check everything before the first write: inputs, the database, weights, the files' stamps and locks.
+  const RunInputs in = ReadRunInputs(o);
+  summary.num_images = static_cast<int>(in.names.size());
+  summary.num_pairs = static_cast<int>(in.pairs.size());
+  if (import) {
+    CheckBeforeFirstWrite(o.import.database_path, in.names, !o.import.skip_verification, o.import.colmap_path);
+  }
   const std::string weights = o.weights.empty() ? DefaultWeightsPath() : o.weights;
   SuperNCNMatcher matcher(o.matcher, weights, o.allow_untrained);
   summary.model = matcher.ModelDescription();
-  summary.num_images = static_cast<int>(names.size());
-  summary.num_pairs = static_cast<int>(pairs.size());
-
-  std::optional<Database> existing;
-  if (fs::exists(o.database_path)) existing.emplace(Database::Open(o.database_path, Database::Mode::kReadWrite));
-  const ImagePlan plan = PlanImages(existing ? &*existing : nullptr, o.camera, files);
-  std::map<std::string, image_t> existing_ids;
-  std::set<std::string> has_keypoints;
-  for (const auto& p : plan.images) {
-    if (p.existing_image_id < 0) continue;
-    existing_ids[p.file.name] = p.existing_image_id;
-    if (existing->ExistsKeypoints(p.existing_image_id)) has_keypoints.insert(p.file.name);
+  const FileStamp feature_stamp{matcher.ModelFingerprint(), o.matcher.ExtractionStamp()};
+  const FileStamp match_stamp{matcher.ModelFingerprint(), o.matcher.MatchingStamp()};
+  const Shard shard = ParseShard(o.shard);
+  const std::string own_features = ShardPath(summary.features_path, shard);
+  const std::string own_matches = ShardPath(summary.matches_path, shard);
+  // Files of other models or options are refused now, not after hours of extraction.
+  for (const auto& path : FilesWithShards(summary.features_path)) FeaturesFile(path, feature_stamp, /*writable=*/false);
+  for (const auto& path : FilesWithShards(summary.matches_path)) MatchesFile(path, match_stamp, /*writable=*/false);
+  if (extract) {
+    const DatabaseWriterLock lock(own_features);
+    FeaturesFile file(own_features, feature_stamp, /*writable=*/true);
+    const FeatureFileSet done(summary.features_path, feature_stamp);
+    ExtractImages(matcher, in, shard, done, file, &summary);
   }
-  // Pairs already matched are kept (a rerun), unless --overwrite.
-  std::vector<bool> pending(pairs.size(), true);
-  std::set<std::string> needed;
-  for (size_t i = 0; i < pairs.size(); ++i) {
-    const auto& [a, b] = pairs[i];
-    if (!o.overwrite && existing_ids.count(a) && existing_ids.count(b) &&
-        existing->ExistsMatches(existing_ids[a], existing_ids[b])) {
-      pending[i] = false;
-      ++summary.pairs_skipped;
-      continue;
+  if (match) {
+    const FeatureFileSet features(summary.features_path, feature_stamp);
+    for (const auto& name : in.names) {
+      if (!features.Find(name)) {
+        throw ImportError(summary.features_path + ": no features for image '" + name +
+                          "' in it or its shard files (run --stage extract first)");
+      }
     }
-    needed.insert(a);
-    needed.insert(b);
-  }
-  for (const auto& name : names) {
-    if (!has_keypoints.count(name)) needed.insert(name);
-  }
-
-  // ---- 2. Encode each needed image once, holding the one-writer lock from here to the end of the run.
-  const DatabaseWriterLock writer_lock(o.database_path);
-  std::map<std::string, ExtractedFeatures> features;
-  {
-    ProgressLine progress("encoding images", static_cast<int>(needed.size()));
-    int done = 0;
-    for (const auto& file : files) {
-      if (!needed.count(file.name)) continue;
-      auto t0 = std::chrono::steady_clock::now();
-      const cv::Mat gray = cv::imread(file.path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
-      if (gray.empty()) throw std::invalid_argument(file.path + ": cannot decode image");
-      summary.seconds_decode += SecondsSince(t0);
-      features[file.name] = matcher.Extract(gray);
-      progress.Update(++done);
+    const DatabaseWriterLock lock(own_matches);
+    MatchesFile file(own_matches, match_stamp, /*writable=*/true);
+    std::vector<MatchesFile> done;
+    for (const auto& path : FilesWithShards(summary.matches_path)) {
+      if (path != own_matches) done.emplace_back(path, match_stamp, /*writable=*/false);
     }
-    if (done > 0) progress.Finish();
-    summary.images_extracted = done;
-  }
-  // Stored keypoints must be the ones this model makes, or matches would index the wrong points.
-  std::set<std::string> replace_keypoints;
-  for (const auto& name : has_keypoints) {
-    if (!features.count(name)) continue;
-    const Keypoints stored = existing->ReadKeypoints(existing_ids[name]);
-    if (stored.cols == 2 && stored.data == features[name].keypoints) continue;
-    if (!o.overwrite) {
-      throw DatabaseError(o.database_path + ": image '" + name + "' already has " + std::to_string(stored.rows()) +
-                          " keypoints that differ from this model's " +
-                          std::to_string(features[name].num_keypoints()) +
-                          " (another tool or --max_image_size); pass --overwrite to replace them and their matches");
-    }
-    replace_keypoints.insert(name);
-  }
-
-  // ---- 3. Write images (cameras, image rows, keypoints) in batches.
-  auto t0 = std::chrono::steady_clock::now();
-  Database db = existing ? std::move(*existing) : Database::Create(o.database_path);
-  const std::map<std::string, image_t> ids = WritePlannedImagesInBatches(
-      &db, plan, o.image_batch_size,
-      [&](size_t i, image_t id) {
-        const std::string& name = plan.images[i].file.name;
-        if (replace_keypoints.count(name)) db.DeleteFeaturesAndMatchesOfImage(id);
-        if (!has_keypoints.count(name) || replace_keypoints.count(name)) db.WriteKeypoints(id, ToKeypoints(features.at(name)));
-      },
-      &summary.images_added);
-  summary.seconds_write += SecondsSince(t0);
-
-  // ---- 4. Match the pending pairs, committing every pair_batch_size pairs.
-  {
-    const int num_pending = static_cast<int>(std::count(pending.begin(), pending.end(), true));
-    ProgressLine progress("matching pairs", num_pending);
-    BatchedTransaction batch(&db, o.pair_batch_size);
-    int done = 0;
-    for (size_t i = 0; i < pairs.size(); ++i) {
-      if (!pending[i]) continue;
-      const auto& [a, b] = pairs[i];
-      const MatchedKeypoints m = matcher.Match(features.at(a), features.at(b));
-      FeatureMatches matches;
-      matches.reserve(m.matches.size());
-      for (const auto& [ia, ib] : m.matches) matches.push_back({ia, ib});
-      t0 = std::chrono::steady_clock::now();
-      const image_t id_a = ids.at(a), id_b = ids.at(b);
-      if (o.overwrite && db.ExistsMatches(id_a, id_b)) db.DeleteMatchesAndGeometry(id_a, id_b);
-      db.WriteMatches(id_a, id_b, matches);
-      batch.Step();
-      summary.seconds_write += SecondsSince(t0);
-      summary.num_matches += matches.size();
-      ++summary.pairs_matched;
-      progress.Update(++done);
-    }
-    t0 = std::chrono::steady_clock::now();
-    batch.Finish();
-    summary.seconds_write += SecondsSince(t0);
-    if (done > 0) progress.Finish();
+    MatchPairs(matcher, in, shard, features, done, file, o.feature_cache_size, &summary);
   }
   const StageTimes& st = matcher.stage_times();
   summary.seconds_decode += st.resize;
   summary.seconds_encoder = st.encoder;
   summary.seconds_nc = st.nc;
   summary.seconds_merge = st.merge;
-
-  // ---- 5. COLMAP verification of exactly these pairs, then the mapper.
-  if (!o.skip_verification) {
-    t0 = std::chrono::steady_clock::now();
-    VerificationOptions verification = o.verification;
-    verification.num_threads = o.colmap_threads;
-    summary.pairs_verified = VerifyPairs(*colmap, o.database_path, pairs, verification);
-    summary.seconds_verify = SecondsSince(t0);
-    if (o.reconstruct) {
-      t0 = std::chrono::steady_clock::now();
-      MapperOptions mapper = MapperOptions::ForIntrinsics(!o.camera.camera_params.empty());
-      mapper.num_threads = o.colmap_threads;
-      summary.reconstruction = colmap->Map(o.database_path, o.image_path, o.output_path, mapper);
-      summary.seconds_map = SecondsSince(t0);
+  if (import) {
+    // Opening every file writable drops an entry a killed stage left unfinished, which the importer's reader would
+    // refuse; the locks refuse files that a stage is still writing.
+    std::vector<MatchesFile> matches;
+    for (const auto& path : FilesWithShards(summary.matches_path)) {
+      const DatabaseWriterLock lock(path);
+      matches.emplace_back(path, match_stamp, /*writable=*/true);
     }
+    for (const auto& path : FilesWithShards(summary.features_path)) {
+      const DatabaseWriterLock lock(path);
+      FeaturesFile(path, feature_stamp, /*writable=*/true);
+    }
+    for (const auto& [a, b] : in.pairs) {
+      bool matched = false;
+      for (const auto& m : matches) matched = matched || m.Contains(a, b);
+      if (!matched) {
+        throw ImportError(summary.matches_path + ": no matches for pair '" + a + "' '" + b +
+                          "' in it or its shard files (run --stage match first)");
+      }
+    }
+    summary.import = RunImport(ImportOptionsOf(o, &in));
   }
   return summary;
 }

@@ -1,27 +1,37 @@
-// The pipeline behind `superncn_colmap_match`: images -> SuperNCN keypoints (once per image) -> matches per pair ->
-// COLMAP database in committed batches -> COLMAP verification of exactly these pairs -> optionally `colmap mapper`.
-//
-// Everything that can be checked (images, pairs, weights, the database and its lock, keypoints already stored) is
-// checked before the first write. Resumable: images whose identical keypoints are stored and pairs that have matches
-// are skipped, so a rerun after an interruption finishes the rest.
+// The pipeline behind `superncn_colmap_match`, in three stages (hloc's shape):
+//   extract: images -> SuperNCN keypoints and what NC needs, one entry per image in the features file;
+//   match:   pairs -> matches, one entry per pair in the matches file (features read per pair, a small cache);
+//   import:  the one database writer (importer/importer.h, as `superncn_import --format hloc_h5`): cameras, images,
+//            keypoints and matches in committed batches, COLMAP's verification of exactly these pairs, the mapper.
+// Each stage can run alone over the files of the earlier ones. Everything that can be checked (images, pairs,
+// weights, the database, the files' stamps) is checked before the first write of any stage. Resumable: images and
+// pairs already in the files are skipped, and the import skips what the database already holds. Sharded (--shard
+// K/N), extract and match run as N independent processes (examples/slurm/), each into its own file.
 #pragma once
 
 #include <optional>
 #include <string>
 
-#include "colmap_plugin/colmap_runner.h"
 #include "colmap_plugin/image_reader.h"
+#include "importer/importer.h"
 #include "matcher/superncn_matcher.h"
 
 namespace superncn {
 
+enum class PipelineStage { kAll, kExtract, kMatch, kImport };
+// "all" | "extract" | "match" | "import"; throws std::invalid_argument naming --stage otherwise.
+PipelineStage ParsePipelineStage(const std::string& name);
+
 struct MatchPipelineOptions {
-  // COLMAP database (created with the 3.8 layout when missing).
-  std::string database_path;
-  // Image folder.
-  std::string image_path;
-  // Optional list of image names (default: every image under image_path).
-  std::string image_list_path;
+  // "all", or one stage: "extract", "match", "import".
+  std::string stage = "all";
+  // The database, images, cameras, verification, mapping and batches: the importer's options. Its format and
+  // features / matches paths are the pipeline's own (set from the fields below).
+  ImportOptions import;
+  // Features file ("": beside the database, <database stem>.features.h5).
+  std::string features_path;
+  // Matches file ("": <database stem>.matches.h5).
+  std::string matches_path;
   // Optional `name1 name2` pairs file; else `pairing`.
   std::string pairs_path;
   // "exhaustive" or "sequential" (when no pairs file).
@@ -34,42 +44,26 @@ struct MatchPipelineOptions {
   bool allow_untrained = false;
   // The network and merge.
   SuperNCNMatcherOptions matcher;
-  // Camera setup of new images (COLMAP's ImageReader conventions).
-  ImageReaderOptions camera;
-  // Do not run COLMAP's verification.
-  bool skip_verification = false;
-  // Run the mapper after verification.
-  bool reconstruct = false;
-  // Mapper output folder.
-  std::string output_path;
-  // Replace keypoints / matches already in the database.
-  bool overwrite = false;
-  // Images per committed transaction.
-  int image_batch_size = 20;
-  // Pairs per committed transaction.
-  int pair_batch_size = 50;
-  // COLMAP's verification; its num_threads must stay at the default (Check() refuses another value): colmap_threads
-  // sets it.
-  VerificationOptions verification;
-  // Threads of COLMAP's verification and mapper. 1 makes both reproducible: COLMAP 3.8's RANSAC draws from a
-  // generator shared by its worker threads in whatever order they run, and Ceres sums in thread order, so with more
-  // threads the same matches verify and map differently from run to run (Sacre-Coeur: 10 or 3 images registered).
-  // -1: all cores.
-  int colmap_threads = 1;
-  // colmap binary ("" = from PATH).
-  std::string colmap_path;
+  // Images whose features the match stage keeps in memory (least recently used go).
+  int feature_cache_size = 8;
+  // "K/N": the extract or match stage takes every N-th image or pair from the K-th on, into its own shard file
+  // (importer/shards.h); the match and import stages read every shard file. "": all.
+  std::string shard;
 
+  // Throws std::invalid_argument naming the field.
   bool Check() const;
+  std::string FeaturesPath() const;
+  std::string MatchesPath() const;
 };
 
 struct MatchPipelineSummary {
-  int num_images = 0, images_added = 0, images_extracted = 0;
-  int num_pairs = 0, pairs_matched = 0, pairs_skipped = 0, pairs_verified = 0;
+  int num_images = 0, images_extracted = 0, images_in_file = 0;
+  int num_pairs = 0, pairs_matched = 0, pairs_in_file = 0;
   size_t num_matches = 0;
-  double seconds_decode = 0, seconds_encoder = 0, seconds_nc = 0, seconds_merge = 0, seconds_write = 0,
-         seconds_verify = 0, seconds_map = 0;
-  std::string model;
-  std::optional<ReconstructionSummary> reconstruction;
+  double seconds_decode = 0, seconds_encoder = 0, seconds_read = 0, seconds_nc = 0, seconds_merge = 0,
+         seconds_write = 0;
+  std::string model, features_path, matches_path;
+  std::optional<ImportSummary> import;  // when the import stage ran
   std::string ToString() const;
 };
 

@@ -9,8 +9,8 @@ namespace {
 
 MatchPipelineOptions ValidOptions() {
   MatchPipelineOptions o;
-  o.database_path = "db.db";
-  o.image_path = "images";
+  o.import.database_path = "db.db";
+  o.import.image_path = "images";
   return o;
 }
 
@@ -27,27 +27,45 @@ void ExpectRefused(const MatchPipelineOptions& o, const std::string& fragment) {
 TEST(MatchPipelineOptions, RefusesWhatItWouldIgnoreOrCannotRun) {
   EXPECT_TRUE(ValidOptions().Check());
   MatchPipelineOptions o = ValidOptions();
-  o.database_path.clear();
+  o.import.database_path.clear();
   ExpectRefused(o, "--database_path");
   o = ValidOptions();
   o.pairing = "vocab_tree";
   ExpectRefused(o, "vocab_tree");
   o = ValidOptions();
-  o.reconstruct = true;
+  o.import.reconstruct = true;
   ExpectRefused(o, "--output_path");
   o = ValidOptions();
-  o.colmap_threads = 0;
+  o.import.colmap_threads = 0;
   ExpectRefused(o, "--colmap_threads");
   // colmap_threads sets the verification's threads, so another value there would be silently replaced.
   o = ValidOptions();
-  o.verification.num_threads = 4;
+  o.import.verification.num_threads = 4;
   ExpectRefused(o, "colmap_threads");
   o = ValidOptions();
-  o.colmap_threads = -1;
+  o.import.colmap_threads = -1;
   EXPECT_TRUE(o.Check());
   o = ValidOptions();
   o.matcher.keypoint_nms_radius = 9;
   ExpectRefused(o, "keypoint_nms_radius");
+  o = ValidOptions();
+  o.stage = "verify";
+  ExpectRefused(o, "--stage 'verify' is not one of all, extract, match, import");
+  o = ValidOptions();
+  o.feature_cache_size = 1;
+  ExpectRefused(o, "--feature_cache_size");
+  o = ValidOptions();
+  o.matches_path = o.FeaturesPath();
+  ExpectRefused(o, "must differ");
+}
+
+TEST(MatchPipelineOptions, TheFilesLieBesideTheDatabaseUnlessNamed) {
+  MatchPipelineOptions o = ValidOptions();
+  o.import.database_path = "/data/run/scene.db";
+  EXPECT_EQ(o.FeaturesPath(), "/data/run/scene.features.h5");
+  EXPECT_EQ(o.MatchesPath(), "/data/run/scene.matches.h5");
+  o.features_path = "/shared/features.h5";
+  EXPECT_EQ(o.FeaturesPath(), "/shared/features.h5");
 }
 
 }  // namespace

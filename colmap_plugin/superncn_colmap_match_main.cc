@@ -4,35 +4,37 @@
 #include <iostream>
 
 #include "colmap_plugin/match_pipeline.h"
-#include "matcher/command_main.h"
+#include "importer/import_flags.h"
 #include "matcher/matcher_flags.h"
+#include "util/command_main.h"
 
 namespace superncn {
 
 int RunMatchCommand(int argc, char** argv) {
   MatchPipelineOptions o;
-  CLI::App app{"Match images with SuperNCN into a COLMAP database, verify with COLMAP, optionally reconstruct."};
-  app.add_option("--database_path", o.database_path, "COLMAP database (created when missing)")->required();
-  app.add_option("--image_path", o.image_path, "Image folder")->required();
-  app.add_option("--image_list_path", o.image_list_path, "Only these images (one name per line)");
-  app.add_option("--pairs_path", o.pairs_path, "Pairs file ('name1 name2' lines)");
-  app.add_option("--pairing", o.pairing, "exhaustive | sequential (without --pairs_path)")->capture_default_str();
-  app.add_option("--sequential_overlap", o.sequential_overlap, "Neighbours per image (sequential)")->capture_default_str();
-  app.add_option("--weights", o.weights, "SuperNCN checkpoint (default: the installed model)");
-  app.add_flag("--allow_untrained", o.allow_untrained, "Run with random weights when none are found (tests only)");
+  CLI::App app{"Match images with SuperNCN into a COLMAP database, verify with COLMAP, optionally reconstruct.\n"
+               "Stages: extract (features file) -> match (matches file) -> import (the database); each can run "
+               "alone with --stage."};
+  AddImportFlags(&app, &o.import);
+  const std::string pipeline = "Pipeline";
+  app.add_option("--stage", o.stage, "all | extract | match | import")->capture_default_str()->group(pipeline);
+  app.add_option("--features_path", o.features_path, "Features file (default: <database stem>.features.h5)")
+      ->group(pipeline);
+  app.add_option("--matches_path", o.matches_path, "Matches file (default: <database stem>.matches.h5)")
+      ->group(pipeline);
+  app.add_option("--shard", o.shard, "K/N: this process extracts or matches every N-th image or pair from the K-th")
+      ->group(pipeline);
+  app.add_option("--pairs_path", o.pairs_path, "Pairs file ('name1 name2' lines)")->group(pipeline);
+  app.add_option("--pairing", o.pairing, "exhaustive | sequential (without --pairs_path)")
+      ->capture_default_str()->group(pipeline);
+  app.add_option("--sequential_overlap", o.sequential_overlap, "Neighbours per image (sequential)")
+      ->capture_default_str()->group(pipeline);
+  app.add_option("--weights", o.weights, "SuperNCN checkpoint (default: the installed model)")->group(pipeline);
+  app.add_flag("--allow_untrained", o.allow_untrained, "Run with random weights when none are found (tests only)")
+      ->group("Advanced");
+  app.add_option("--feature_cache_size", o.feature_cache_size, "Images' features the match stage keeps in memory")
+      ->capture_default_str()->group("Advanced");
   AddMatcherFlags(&app, &o.matcher);
-  app.add_option("--colmap_threads", o.colmap_threads,
-                 "Threads of COLMAP's verification and mapper (1: reproducible results; -1: all cores)")->capture_default_str();
-  app.add_option("--camera_model", o.camera.camera_model, "COLMAP camera model of new cameras")->capture_default_str();
-  app.add_option("--single_camera", o.camera.single_camera, "One camera for all new images (0|1)");
-  app.add_option("--camera_params", o.camera.camera_params, "Intrinsics, comma separated");
-  app.add_flag("--skip_verification", o.skip_verification, "Do not run COLMAP's verification");
-  app.add_flag("--reconstruct", o.reconstruct, "Run colmap mapper after verification");
-  app.add_option("--output_path", o.output_path, "Mapper output folder");
-  app.add_flag("--overwrite", o.overwrite, "Replace keypoints and matches already in the database");
-  app.add_option("--image_batch_size", o.image_batch_size, "Images per committed transaction")->capture_default_str();
-  app.add_option("--pair_batch_size", o.pair_batch_size, "Pairs per committed transaction")->capture_default_str();
-  app.add_option("--colmap_path", o.colmap_path, "colmap binary (default: from PATH)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

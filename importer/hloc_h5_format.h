@@ -14,8 +14,12 @@
 namespace superncn {
 
 // Reads every image of features.h5 (keypoints converted to COLMAP's convention, descriptors as float32 [N, D]) and
-// every pair of matches.h5; throws ImportError naming the file and the key.
-ImportData ReadHlocH5(const std::string& features_path, const std::string& matches_path);
+// every pair of matches.h5; throws ImportError naming the file and the key. Without `with_descriptors` the
+// descriptors are not read (an importer that stores none need not hold every image's in memory).
+ImportData ReadHlocH5(const std::string& features_path, const std::string& matches_path, bool with_descriptors = true);
+// Several files of each (shards): an image in two features files must have the same keypoints in both.
+ImportData ReadHlocH5(const std::vector<std::string>& features_paths, const std::vector<std::string>& matches_paths,
+                      bool with_descriptors = true);
 
 // Writers in hloc's layout (for tests and external tools). Keypoints are given in COLMAP's convention and stored
 // -0.5 as hloc does; `float16_keypoints` stores them as IEEE half floats like hloc's default.

@@ -12,14 +12,12 @@
 #include "colmap_plugin/writer_lock.h"
 #include "importer/colmap_text_format.h"
 #include "importer/hloc_h5_format.h"
+#include "importer/shards.h"
+#include "util/timer.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
 namespace {
-
-double SecondsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // Keypoints inside the image: COLMAP's convention puts them in [0, width] x [0, height].
 void CheckKeypointsInImage(const ImageFeatures& f, const ImageFileInfo& file) {
@@ -34,28 +32,71 @@ void CheckKeypointsInImage(const ImageFeatures& f, const ImageFileInfo& file) {
   }
 }
 
-ImportData ReadInput(const ImportOptions& o) {
+// The images to import: image_list_path and image_names, each when given ("" in the result: all).
+std::vector<std::string> ListedImages(const ImportOptions& o) {
   std::vector<std::string> listed;
   if (!o.image_list_path.empty()) listed = ReadImageList(o.image_list_path);
-  if (o.format == "colmap_text") {
-    const auto names = listed.empty() ? ListColmapTextFeatureNames(o.keypoints_dir) : listed;
-    if (names.empty()) throw ImportError(o.keypoints_dir + ": no '<image name>.txt' keypoint files");
-    return ReadColmapText(o.keypoints_dir, names, o.matches_path);
+  if (o.image_names.empty()) return listed;
+  if (listed.empty()) return o.image_names;
+  const std::set<std::string> in_list(listed.begin(), listed.end());
+  std::vector<std::string> both;
+  for (const auto& name : o.image_names) {
+    if (in_list.count(name)) both.push_back(name);
   }
-  ImportData data = ReadHlocH5(o.features_path, o.matches_path);
+  return both;
+}
+
+// Keeps the listed images and the requested pairs; every one of them must be in the data.
+void KeepRequested(const ImportOptions& o, const std::vector<std::string>& listed, ImportData* data) {
+  const std::string& source = o.format == "colmap_text" ? o.keypoints_dir : o.features_path;
   if (!listed.empty()) {
     const std::set<std::string> keep(listed.begin(), listed.end());
     for (const auto& name : listed) {
-      if (!data.features.count(name)) throw ImportError(o.features_path + ": no features for listed image '" + name + "'");
+      if (!data->features.count(name)) throw ImportError(source + ": no features for listed image '" + name + "'");
     }
-    for (auto it = data.features.begin(); it != data.features.end();) {
-      it = keep.count(it->first) ? std::next(it) : data.features.erase(it);
+    for (auto it = data->features.begin(); it != data->features.end();) {
+      it = keep.count(it->first) ? std::next(it) : data->features.erase(it);
     }
-    std::vector<PairMatches> pairs;
-    for (auto& p : data.pairs) {
-      if (keep.count(p.name1) && keep.count(p.name2)) pairs.push_back(std::move(p));
+  }
+  std::set<std::pair<std::string, std::string>> wanted;
+  if (o.pairs) {
+    for (const auto& [a, b] : *o.pairs) wanted.insert(a < b ? std::make_pair(a, b) : std::make_pair(b, a));
+  }
+  std::vector<PairMatches> pairs;
+  for (auto& p : data->pairs) {
+    // Pairs with an image that is not listed are left out; without a list, ValidateImportData names unknown images.
+    if (!listed.empty() && (!data->features.count(p.name1) || !data->features.count(p.name2))) continue;
+    if (o.pairs && !wanted.erase(p.name1 < p.name2 ? std::make_pair(p.name1, p.name2) : std::make_pair(p.name2, p.name1))) {
+      continue;
     }
-    data.pairs = std::move(pairs);
+    pairs.push_back(std::move(p));
+  }
+  if (!wanted.empty()) {
+    throw ImportError(o.matches_path + ": no matches for pair '" + wanted.begin()->first + "' '" +
+                      wanted.begin()->second + "'" +
+                      (wanted.size() > 1 ? " (and " + std::to_string(wanted.size() - 1) + " more)" : ""));
+  }
+  data->pairs = std::move(pairs);
+}
+
+ImportData ReadInput(const ImportOptions& o) {
+  const std::vector<std::string> listed = ListedImages(o);
+  ImportData data;
+  if (o.format == "colmap_text") {
+    const auto names = listed.empty() ? ListColmapTextFeatureNames(o.keypoints_dir) : listed;
+    if (names.empty()) throw ImportError(o.keypoints_dir + ": no '<image name>.txt' keypoint files");
+    data = ReadColmapText(o.keypoints_dir, names, o.matches_path);
+  } else {
+    auto files = [&](const std::string& path) {
+      std::vector<std::string> found = o.with_shards ? FilesWithShards(path) : std::vector<std::string>{path};
+      if (found.empty()) throw ImportError(path + ": no such file, and no shard files of it");
+      return found;
+    };
+    data = ReadHlocH5(files(o.features_path), files(o.matches_path), o.import_descriptors);
+  }
+  KeepRequested(o, listed, &data);
+  if (!o.import_descriptors) {
+    for (auto& [name, f] : data.features) f.descriptors = Descriptors{};
   }
   return data;
 }
@@ -82,6 +123,10 @@ bool ImportOptions::Check() const {
   if (pair_batch_size < 1) throw std::invalid_argument("--pair_batch_size must be >= 1");
   camera.Check();
   verification.Check();
+  if (colmap_threads != -1 && colmap_threads < 1) throw std::invalid_argument("--colmap_threads must be -1 or >= 1");
+  if (verification.num_threads != VerificationOptions{}.num_threads) {  // it would be silently replaced
+    throw std::invalid_argument("ImportOptions: set colmap_threads, not verification.num_threads");
+  }
   return true;
 }
 
@@ -208,15 +253,16 @@ ImportSummary RunImport(const ImportOptions& options) {
   // ---- 3. COLMAP's verification of exactly these pairs (it skips the ones verified before).
   if (!options.skip_verification && !verify_pairs.empty()) {
     t0 = std::chrono::steady_clock::now();
-    summary.pairs_verified =
-        VerifyPairs(*colmap, options.database_path, verify_pairs, options.verification);
+    VerificationOptions verification = options.verification;
+    verification.num_threads = options.colmap_threads;
+    summary.pairs_verified = VerifyPairs(*colmap, options.database_path, verify_pairs, verification);
     summary.verify_seconds = SecondsSince(t0);
   }
   if (options.reconstruct) {
     t0 = std::chrono::steady_clock::now();
-    summary.reconstruction =
-        colmap->Map(options.database_path, options.image_path, options.output_path,
-                 MapperOptions::ForIntrinsics(!options.camera.camera_params.empty()));
+    MapperOptions mapper = MapperOptions::ForIntrinsics(!options.camera.camera_params.empty());
+    mapper.num_threads = options.colmap_threads;
+    summary.reconstruction = colmap->Map(options.database_path, options.image_path, options.output_path, mapper);
     summary.map_seconds = SecondsSince(t0);
   }
   return summary;

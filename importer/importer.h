@@ -4,9 +4,11 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "colmap_plugin/colmap_runner.h"
 #include "colmap_plugin/image_reader.h"
+#include "colmap_plugin/pairs.h"
 
 namespace superncn {
 
@@ -17,30 +19,45 @@ struct ImportOptions {
   std::string image_path;
   // Optional list of image names to import (default: every image that has features).
   std::string image_list_path;
+  // Only these images (as image_list_path; both given: images in both). Every one must have features.
+  std::vector<std::string> image_names;
+  // Only these pairs (default: every pair of the matches file between imported images). Every one must have matches.
+  std::optional<ImagePairNames> pairs;
+  // Store the descriptors the features carry (hloc_h5: uint8 ones always, float ones where the schema allows).
+  bool import_descriptors = true;
   // "colmap_text" or "hloc_h5".
   std::string format = "colmap_text";
   // colmap_text: folder with `<image name>.txt` keypoint files.
   std::string keypoints_dir;
   // hloc_h5: features.h5.
   std::string features_path;
+  // hloc_h5: also read every shard file beside features_path and matches_path (<stem>.shard-K-of-N.h5,
+  // importer/shards.h); an image in two files must have the same keypoints in both.
+  bool with_shards = false;
   // colmap_text: match list; hloc_h5: matches.h5.
   std::string matches_path;
   // Write matches only; do not run COLMAP's verification.
   bool skip_verification = false;
   // Replace keypoints and matches that already exist (and their verification) instead of refusing / skipping.
   bool overwrite = false;
-  // Images per committed transaction.
-  int image_batch_size = 100;
+  // Images per committed transaction (a kill loses at most one batch).
+  int image_batch_size = 20;
   // Pairs per committed transaction.
-  int pair_batch_size = 500;
+  int pair_batch_size = 50;
   // Run `colmap mapper` after verification and print the reconstruction summary.
   bool reconstruct = false;
   // Mapper output folder (required with reconstruct).
   std::string output_path;
   // Camera setup of new images.
   ImageReaderOptions camera;
-  // COLMAP's verification.
+  // COLMAP's verification; its num_threads must stay at the default (Check() refuses another value): colmap_threads
+  // sets it.
   VerificationOptions verification;
+  // Threads of COLMAP's verification and mapper. 1 makes both reproducible: COLMAP 3.8's RANSAC draws from a
+  // generator shared by its worker threads in whatever order they run, and Ceres sums in thread order, so with more
+  // threads the same matches verify and map differently from run to run (Sacre-Coeur: 10 or 3 images registered).
+  // -1: all cores.
+  int colmap_threads = 1;
   // The colmap binary ("" = from PATH).
   std::string colmap_path;
 

@@ -1,7 +1,7 @@
 # The network alone (libtorch only: what the GPU trainer builds) and the matcher around it (OpenCV pre/post-processing).
 superncn_add_library(NAME superncn_network
-  SRCS command_main.cc feature_network.cc conv4d.cc neighbourhood_consensus.cc process_memory.cc superncn_model.cc
-  PUBLIC_LINK ${TORCH_LIBRARIES}
+  SRCS feature_network.cc conv4d.cc neighbourhood_consensus.cc superncn_model.cc
+  PUBLIC_LINK superncn_util ${TORCH_LIBRARIES}
   PRIVATE_LINK nlohmann_json::nlohmann_json)
 if(SUPERNCN_TORCH_ONLY)
   return()
@@ -24,6 +24,4 @@ superncn_add_test(FOLDER matcher NAME keypoint_adaptation_test SRCS keypoint_ada
 superncn_add_test(FOLDER matcher NAME keypoint_map_test SRCS keypoint_map_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME merge_test SRCS merge_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME superncn_model_test SRCS superncn_model_test.cc LINK superncn_matcher)
-superncn_add_test(FOLDER matcher NAME process_memory_test SRCS process_memory_test.cc LINK superncn_matcher)
-superncn_add_test(FOLDER matcher NAME command_main_test SRCS command_main_test.cc LINK superncn_network)
 superncn_add_test(FOLDER matcher NAME superncn_matcher_test SRCS superncn_matcher_test.cc LINK superncn_matcher)

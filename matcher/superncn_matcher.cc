@@ -5,13 +5,17 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iomanip>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 #include <stdexcept>
 
 #include "matcher/keypoint_adaptation.h"
 #include "matcher/keypoint_map.h"
 #include "matcher/merge.h"
 #include "matcher/superncn_model.h"
+#include "util/timer.h"
 
 #ifndef SUPERNCN_MODEL_DIR
 #define SUPERNCN_MODEL_DIR ""
@@ -22,10 +26,6 @@
 
 namespace superncn {
 namespace {
-
-double Seconds(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // The merge's options from the matcher's (the plain cell-centre variant has no neighbours to search).
 MergeOptions MergeOptionsOf(const SuperNCNMatcherOptions& o) {
@@ -45,6 +45,7 @@ struct ExtractedFeatures::Internal {
 struct SuperNCNMatcher::Impl {
   SuperNCNModel model{nullptr};
   ModelProvenance provenance;
+  std::string fingerprint;
   bool trained = false;
   torch::Device device{torch::kCPU};
 };
@@ -83,6 +84,114 @@ bool SuperNCNMatcherOptions::Check() const {
   return true;
 }
 
+std::string SuperNCNMatcherOptions::ExtractionStamp() const {
+  std::ostringstream ss;
+  ss << "max_image_size=" << max_image_size << "\nkeypoint_threshold=" << keypoint_threshold
+     << "\nkeypoint_refinement=" << keypoint_refinement << "\nkeypoint_nms_radius=" << keypoint_nms_radius
+     << "\nkeypoint_adaptation_warps=" << keypoint_adaptation_warps << "\nkeypoint_mode=" << keypoint_mode
+     << "\nmerge_descriptor=" << merge_descriptor << "\n";
+  return ss.str();
+}
+
+std::string SuperNCNMatcherOptions::MatchingStamp() const {
+  std::ostringstream ss;
+  ss << ExtractionStamp() << "min_cell_score=" << min_cell_score << "\nneighbour_radius=" << neighbour_radius
+     << "\nmerge_max_ratio=" << merge_max_ratio << "\nlocal_consistency.max_residual=" << local_consistency.max_residual
+     << "\nlocal_consistency.num_neighbours=" << local_consistency.num_neighbours
+     << "\nlocal_consistency.radius=" << local_consistency.radius
+     << "\nlocal_consistency.min_support=" << local_consistency.min_support
+     << "\nlocal_consistency.num_hypotheses=" << local_consistency.num_hypotheses
+     << "\nlocal_consistency.seed=" << local_consistency.seed << "\nguided_min_similarity=" << guided_min_similarity
+     << "\n";
+  return ss.str();
+}
+
+void FeatureArrays::Check(const std::string& where) const {
+  auto fail = [&](const std::string& what) { throw std::invalid_argument(where + ": " + what); };
+  const size_t n = scores.size();
+  if (keypoints.size() != 2 * n || network_xy.size() != 2 * n || cell.size() != n) {
+    fail("keypoints, scores, network positions and cells disagree on the number of keypoints");
+  }
+  if (transform.net_width % 16 != 0 || transform.net_height % 16 != 0 || transform.net_width <= 0 ||
+      transform.net_height <= 0 || transform.original_width <= 0 || transform.original_height <= 0) {
+    fail("invalid image / network size");
+  }
+  if (cells_h != transform.net_height / 16 || cells_w != transform.net_width / 16) {
+    fail("descriptor grid " + std::to_string(cells_h) + "x" + std::to_string(cells_w) + " does not match network size " +
+         std::to_string(transform.net_width) + "x" + std::to_string(transform.net_height));
+  }
+  if (descriptor_channels <= 0 ||
+      descriptors_16.size() != static_cast<size_t>(descriptor_channels) * cells_h * cells_w) {
+    fail("descriptor map size disagrees with [C, cells_h, cells_w]");
+  }
+  if (merge_dim <= 0 || merge_descriptors.size() != n * merge_dim) fail("merge descriptors disagree with [N, dim]");
+  for (const int32_t c : cell) {
+    if (c < 0 || c >= cells_h * cells_w) fail("keypoint cell index out of range");
+  }
+}
+
+FeatureArrays SuperNCNMatcher::ToArrays(const ExtractedFeatures& f) {
+  if (!f.internal) throw std::invalid_argument("ToArrays needs features from Extract()");
+  FeatureArrays a;
+  a.transform = f.transform;
+  a.keypoints = f.keypoints;
+  a.scores = f.scores;
+  const CellKeypoints& k = f.internal->keypoints;
+  a.network_xy = k.xy;
+  a.cell.assign(k.cell.begin(), k.cell.end());
+  a.merge_descriptors = k.descriptors;
+  a.merge_dim = k.dim;
+  const torch::Tensor d = f.internal->descriptors_16.contiguous().cpu();  // [1, C, h16, w16]
+  a.descriptor_channels = static_cast<int>(d.size(1));
+  a.cells_h = static_cast<int>(d.size(2));
+  a.cells_w = static_cast<int>(d.size(3));
+  a.descriptors_16.assign(d.data_ptr<float>(), d.data_ptr<float>() + d.numel());
+  return a;
+}
+
+ExtractedFeatures SuperNCNMatcher::FromArrays(FeatureArrays a) const {
+  a.Check("FromArrays");
+  ExtractedFeatures f;
+  f.transform = a.transform;
+  f.keypoints = std::move(a.keypoints);
+  f.scores = a.scores;
+  auto internal = std::make_shared<ExtractedFeatures::Internal>();
+  internal->descriptors_16 =
+      torch::from_blob(a.descriptors_16.data(), {1, a.descriptor_channels, a.cells_h, a.cells_w}, torch::kFloat)
+          .clone()
+          .to(impl_->device);
+  CellKeypoints& k = internal->keypoints;
+  k.cells_h = a.cells_h;
+  k.cells_w = a.cells_w;
+  k.xy = std::move(a.network_xy);
+  k.score = std::move(a.scores);
+  k.cell.assign(a.cell.begin(), a.cell.end());
+  k.by_cell.assign(static_cast<size_t>(k.cells_h) * k.cells_w, {});
+  for (int i = 0; i < k.size(); ++i) k.by_cell[k.cell[i]].push_back(i);
+  k.descriptors = std::move(a.merge_descriptors);
+  k.dim = a.merge_dim;
+  f.internal = std::move(internal);
+  return f;
+}
+
+namespace {
+
+// FNV-1a over the file's bytes: identifies a checkpoint in the stamps of features files, not a security hash.
+std::string HashFileBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::invalid_argument(path + ": cannot read");
+  uint64_t h = 1469598103934665603ull;
+  char buffer[1 << 16];
+  while (in.read(buffer, sizeof buffer) || in.gcount() > 0) {
+    for (std::streamsize i = 0; i < in.gcount(); ++i) h = (h ^ static_cast<unsigned char>(buffer[i])) * 1099511628211ull;
+  }
+  std::ostringstream ss;
+  ss << std::hex << std::setw(16) << std::setfill('0') << h;
+  return ss.str();
+}
+
+}  // namespace
+
 std::string DefaultWeightsPath() {
   const char* env = std::getenv("SUPERNCN_WEIGHTS");
   if (env && *env) return env;
@@ -110,6 +219,7 @@ SuperNCNMatcher::SuperNCNMatcher(const SuperNCNMatcherOptions& options, const st
     }
     torch::manual_seed(0);  // a reproducible random model
     impl_->model = SuperNCNModel(ModelArchitecture{});
+    impl_->fingerprint = "untrained, seed 0";
   } else {
     LoadedModel loaded = LoadCheckpoint(weights_path);
     if (!loaded.trained && !allow_untrained) {
@@ -118,6 +228,7 @@ SuperNCNMatcher::SuperNCNMatcher(const SuperNCNMatcherOptions& options, const st
     impl_->model = loaded.model;
     impl_->provenance = loaded.provenance;
     impl_->trained = loaded.trained;
+    impl_->fingerprint = std::filesystem::path(weights_path).filename().string() + ", fnv1a64 " + HashFileBytes(weights_path);
   }
   impl_->model->to(impl_->device);
   impl_->model->eval();
@@ -130,6 +241,8 @@ std::string SuperNCNMatcher::ModelDescription() const {
   return impl_->provenance.notes.empty() ? impl_->provenance.command : impl_->provenance.notes;
 }
 
+const std::string& SuperNCNMatcher::ModelFingerprint() const { return impl_->fingerprint; }
+
 ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   if (gray.empty() || gray.type() != CV_8UC1) throw std::invalid_argument("Extract needs an 8-bit single-channel image");
   torch::NoGradGuard no_grad;
@@ -141,7 +254,7 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   cv::resize(gray, resized, cv::Size(W, H), 0, 0, W < gray.cols ? cv::INTER_AREA : cv::INTER_LINEAR);
   resized.convertTo(resized, CV_32F, 1.0 / 255.0);
   const torch::Tensor image = torch::from_blob(resized.data, {1, 1, H, W}, torch::kFloat).clone().to(impl_->device);
-  times_.resize += Seconds(t0);
+  times_.resize += SecondsSince(t0);
 
   t0 = std::chrono::steady_clock::now();
   const FeatureNetworkOutput net = impl_->model->features->forward(image);
@@ -162,7 +275,7 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   const torch::Tensor d = SampleUnitDescriptors(source, k.xy, W, H).contiguous().cpu();
   k.dim = static_cast<int>(d.size(1));
   k.descriptors.assign(d.data_ptr<float>(), d.data_ptr<float>() + d.numel());
-  times_.encoder += Seconds(t0);
+  times_.encoder += SecondsSince(t0);
 
   out.keypoints.reserve(k.xy.size());
   for (int i = 0; i < k.size(); ++i) {
@@ -182,7 +295,7 @@ MatchedKeypoints SuperNCNMatcher::Match(const ExtractedFeatures& a, const Extrac
   const torch::Tensor corr =
       ConsensusCorrelation(impl_->model->nc, a.internal->descriptors_16, b.internal->descriptors_16);
   const std::vector<CellMatch> cells = MutualCellMatches(corr, options_.min_cell_score);
-  times_.nc += Seconds(t0);
+  times_.nc += SecondsSince(t0);
 
   t0 = std::chrono::steady_clock::now();
   MatchedKeypoints out;
@@ -194,7 +307,7 @@ MatchedKeypoints SuperNCNMatcher::Match(const ExtractedFeatures& a, const Extrac
     out.scores.push_back(m.score);
   }
   KeepLocallyConsistent(ka, kb, &out);
-  times_.merge += Seconds(t0);
+  times_.merge += SecondsSince(t0);
   return out;
 }
 
@@ -249,7 +362,7 @@ MatchedKeypoints SuperNCNMatcher::MatchMutualNearest(const ExtractedFeatures& a,
     out.scores.push_back(score[i]);
   }
   KeepLocallyConsistent(ka, kb, &out);
-  times_.merge += Seconds(t0);
+  times_.merge += SecondsSince(t0);
   return out;
 }
 

@@ -62,6 +62,10 @@ struct SuperNCNMatcherOptions {
 
   // Throws std::invalid_argument naming the field.
   bool Check() const;
+  // The options that change Extract()'s output, and those that change Match()'s, as "name=value" lines: files of
+  // features and matches are stamped with them, so that a rerun with other options cannot mix the two.
+  std::string ExtractionStamp() const;
+  std::string MatchingStamp() const;
 };
 
 // Per-image features; opaque tensors stay inside the matcher.
@@ -72,6 +76,21 @@ struct ExtractedFeatures {
   struct Internal;
   std::shared_ptr<const Internal> internal;
   int num_keypoints() const { return static_cast<int>(scores.size()); }
+};
+
+// Everything Match() needs of one image as plain arrays, for a features file on disk (colmap_plugin/feature_files.h).
+struct FeatureArrays {
+  ResizeTransform transform;
+  std::vector<float> keypoints;          // [N, 2] COLMAP's convention
+  std::vector<float> scores;             // [N]
+  std::vector<float> network_xy;         // [N, 2] network pixel grid (centres at integers)
+  std::vector<int32_t> cell;             // [N] 16x16 cell index, row * cells_w + col
+  std::vector<float> merge_descriptors;  // [N, merge_dim], unit norm
+  int merge_dim = 0;
+  std::vector<float> descriptors_16;     // [C, cells_h, cells_w], the NC input
+  int descriptor_channels = 0, cells_h = 0, cells_w = 0;
+  // Throws std::invalid_argument naming `where` when the sizes disagree with each other or with the transform.
+  void Check(const std::string& where) const;
 };
 
 struct MatchedKeypoints {
@@ -102,10 +121,16 @@ class SuperNCNMatcher {
   // local_consistency.max_residual 0 it is the paper's SuperPoint+KNN with this project's stage-1 network.
   MatchedKeypoints MatchMutualNearest(const ExtractedFeatures& a, const ExtractedFeatures& b);
 
+  // Plain arrays of Extract()'s output and back (FromArrays checks them; throws std::invalid_argument).
+  static FeatureArrays ToArrays(const ExtractedFeatures& features);
+  ExtractedFeatures FromArrays(FeatureArrays arrays) const;
+
   const SuperNCNMatcherOptions& options() const { return options_; }
   const StageTimes& stage_times() const { return times_; }
   // The model's provenance line ("untrained" for a random model).
   std::string ModelDescription() const;
+  // Identifies the weights: the checkpoint's file name and a hash of its bytes ("untrained, seed 0").
+  const std::string& ModelFingerprint() const;
 
  private:
   // The local-consistency filter and guided matching of `matches` (options_), in place.

@@ -12,7 +12,7 @@
 #include <fstream>
 
 #include "colmap_plugin/database.h"
-#include "colmap_plugin/subprocess.h"
+#include "util/subprocess.h"
 #include "tests/test_support.h"
 
 namespace superncn {
@@ -179,7 +179,7 @@ TEST_F(BadInput, AnUnwritableDatabaseIsRefusedBeforeEncoding) {
   const ProcessResult r = RunProcess(args);
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("the database is not writable"), std::string::npos) << r.output;
-  EXPECT_EQ(r.output.find("encoding images"), std::string::npos) << "it encoded before refusing: " << r.output;
+  EXPECT_EQ(r.output.find("extracting images"), std::string::npos) << "it encoded before refusing: " << r.output;
 }
 
 }  // namespace

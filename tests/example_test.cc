@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <regex>
 
-#include "colmap_plugin/subprocess.h"
+#include "util/subprocess.h"
 #include "matcher/superncn_matcher.h"
 #include "tests/test_support.h"
 

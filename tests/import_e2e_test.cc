@@ -13,7 +13,7 @@
 #include "bench/opencv_export.h"
 #include "colmap_plugin/colmap_runner.h"
 #include "colmap_plugin/database.h"
-#include "colmap_plugin/subprocess.h"
+#include "util/subprocess.h"
 #include "tests/test_support.h"
 
 namespace superncn {

@@ -5,9 +5,10 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "colmap_plugin/database.h"
-#include "colmap_plugin/subprocess.h"
+#include "util/subprocess.h"
 #include "tests/test_support.h"
 
 namespace superncn {
@@ -65,8 +66,10 @@ TEST_F(MatchCommand, WritesKeypointsAndMatchesThatColmapVerifiesAndARerunIsANoOp
   }
   const ProcessResult again = RunProcess(args);
   ASSERT_EQ(again.exit_code, 0) << again.Tail(20);
-  EXPECT_NE(again.output.find("0 matched, 3 already in the database"), std::string::npos) << again.output;
-  EXPECT_NE(again.output.find("0 encoded"), std::string::npos) << again.output;
+  EXPECT_NE(again.output.find("0 extracted, 4 already in"), std::string::npos) << again.output;
+  EXPECT_NE(again.output.find("0 matched, 3 already in"), std::string::npos) << again.output;
+  EXPECT_NE(again.output.find("pairs written:        0 (3 already had matches, kept)"), std::string::npos)
+      << again.output;
   EXPECT_EQ(CountRows(db, "matches"), 3);
   EXPECT_EQ(CountRows(db, "keypoints"), 4);
 }
@@ -86,6 +89,88 @@ TEST_F(MatchCommand, ASigkilledRunLeavesADatabaseColmapOpensAndARerunCompletes) 
   ASSERT_EQ(rerun.exit_code, 0) << rerun.Tail(20);
   EXPECT_EQ(CountRows(db, "matches"), 3);
   EXPECT_EQ(CountRows(db, "two_view_geometries"), 3);
+}
+
+// Every image's keypoints and every pair's matches, by names.
+std::map<std::string, std::vector<float>> KeypointsByName(const std::string& db_path) {
+  const Database db = Database::Open(db_path, Database::Mode::kReadOnly);
+  std::map<std::string, std::vector<float>> out;
+  for (const auto& image : db.ReadAllImages()) out[image.name] = db.ReadKeypoints(image.image_id).data;
+  return out;
+}
+std::map<std::pair<std::string, std::string>, FeatureMatches> MatchesByNames(const std::string& db_path) {
+  const Database db = Database::Open(db_path, Database::Mode::kReadOnly);
+  const auto images = db.ReadAllImages();
+  std::map<std::pair<std::string, std::string>, FeatureMatches> out;
+  for (const auto& a : images) {
+    for (const auto& b : images) {
+      if (a.name < b.name && db.ExistsMatches(a.image_id, b.image_id)) {
+        out[{a.name, b.name}] = db.ReadMatches(a.image_id, b.image_id);
+      }
+    }
+  }
+  return out;
+}
+
+TEST_F(MatchCommand, StagesRunOneByOneGiveTheDatabaseOfOneRun) {
+  const std::string one_run = dir_.File("one.db");
+  ASSERT_EQ(RunProcess(Args(one_run)).exit_code, 0);
+  const std::string staged = dir_.File("staged.db");
+  for (const std::string stage : {"extract", "match", "import"}) {
+    auto args = Args(staged);
+    args.insert(args.end(), {"--stage", stage});
+    const ProcessResult r = RunProcess(args);
+    ASSERT_EQ(r.exit_code, 0) << stage << ": " << r.Tail(20);
+    EXPECT_EQ(std::filesystem::exists(staged), stage == "import") << stage << " must not touch the database";
+  }
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("staged.features.h5")));
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("staged.matches.h5")));
+  EXPECT_EQ(KeypointsByName(staged), KeypointsByName(one_run));
+  const auto matches = MatchesByNames(staged);
+  EXPECT_EQ(matches.size(), 3u);
+  EXPECT_EQ(matches, MatchesByNames(one_run));
+  EXPECT_EQ(CountRows(staged, "two_view_geometries"), 3);
+
+  // The match stage before extraction has nothing to read, and says which stage to run.
+  auto early = Args(dir_.File("early.db"));
+  early.insert(early.end(), {"--stage", "match"});
+  const ProcessResult r = RunProcess(early);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("early.features.h5: no features for image '02928139_3448003521.jpg' in it or its shard "
+                          "files (run --stage extract first)"), std::string::npos)
+      << r.output;
+}
+
+// Two shards of each stage (as two Slurm array tasks would run them) and one import give one run's database.
+TEST_F(MatchCommand, ShardedStagesGiveTheDatabaseOfOneRun) {
+  const std::string one_run = dir_.File("one.db");
+  ASSERT_EQ(RunProcess(Args(one_run)).exit_code, 0);
+  const std::string sharded = dir_.File("sharded.db");
+  for (const std::string stage : {"extract", "match"}) {
+    for (const std::string shard : {"1/2", "2/2"}) {
+      auto args = Args(sharded);
+      args.insert(args.end(), {"--stage", stage, "--shard", shard});
+      const ProcessResult r = RunProcess(args);
+      ASSERT_EQ(r.exit_code, 0) << stage << " " << shard << ": " << r.Tail(20);
+    }
+  }
+  for (const std::string file : {"sharded.features.shard-1-of-2.h5", "sharded.features.shard-2-of-2.h5",
+                                 "sharded.matches.shard-1-of-2.h5", "sharded.matches.shard-2-of-2.h5"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir_.File(file))) << file;
+  }
+  auto import = Args(sharded);
+  import.insert(import.end(), {"--stage", "import"});
+  const ProcessResult r = RunProcess(import);
+  ASSERT_EQ(r.exit_code, 0) << r.Tail(20);
+  EXPECT_EQ(KeypointsByName(sharded), KeypointsByName(one_run));
+  EXPECT_EQ(MatchesByNames(sharded), MatchesByNames(one_run));
+  EXPECT_EQ(CountRows(sharded, "two_view_geometries"), 3);
+  // A shard of the import would write the database from several processes: refused.
+  auto sharded_import = Args(sharded);
+  sharded_import.insert(sharded_import.end(), {"--stage", "import", "--shard", "1/2"});
+  const ProcessResult refused = RunProcess(sharded_import);
+  EXPECT_NE(refused.exit_code, 0);
+  EXPECT_NE(refused.output.find("--shard needs --stage extract or match"), std::string::npos) << refused.output;
 }
 
 TEST_F(MatchCommand, BadInputGetsOneClearErrorAndLeavesTheDatabaseUntouched) {
@@ -118,6 +203,12 @@ TEST_F(MatchCommand, BadInputGetsOneClearErrorAndLeavesTheDatabaseUntouched) {
   expect_error({MatchBinary(), "--database_path", db, "--image_path", dir_.File("images"), "--max_image_size", "640",
                 "--allow_untrained", "--weights", ""},
                "broken.jpg: cannot decode image");
+
+  // Features of other options are not mixed with this run's.
+  auto other_size = Args(db);
+  other_size[std::find(other_size.begin(), other_size.end(), "640") - other_size.begin()] = "480";
+  expect_error(other_size, "db.features.h5: made with other options (this run has 'max_image_size=480', the file "
+                           "'max_image_size=640')");
 
   auto unwritable = Args(dir_.File("no_such_dir/db.db"));
   const ProcessResult r = RunProcess(unwritable);

@@ -8,7 +8,7 @@
 #include <iostream>
 #include <regex>
 
-#include "colmap_plugin/subprocess.h"
+#include "util/subprocess.h"
 #include "tests/test_support.h"
 
 namespace superncn {

@@ -4,8 +4,8 @@
 #include <cstdlib>
 #include <iostream>
 
-#include "colmap_plugin/subprocess.h"
-#include "matcher/command_main.h"
+#include "util/subprocess.h"
+#include "util/command_main.h"
 #include "training/domain_probe.h"
 #include "training/trainer.h"
 

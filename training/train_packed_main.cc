@@ -9,7 +9,7 @@
 
 #include "training/packed_set.h"
 #include "training/stage1.h"
-#include "matcher/command_main.h"
+#include "util/command_main.h"
 
 namespace superncn {
 

@@ -1,4 +1,4 @@
-#include "colmap_plugin/progress.h"
+#include "util/progress.h"
 
 #include <cstdio>
 #include <unistd.h>

@@ -1,4 +1,4 @@
-#include "matcher/process_memory.h"
+#include "util/process_memory.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "matcher/command_main.h"
+#include "util/command_main.h"
 
 #include <gtest/gtest.h>
 

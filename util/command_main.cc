@@ -1,10 +1,10 @@
-#include "matcher/command_main.h"
+#include "util/command_main.h"
 
 #include <cstdlib>
 #include <exception>
 #include <iostream>
 
-#include "matcher/process_memory.h"
+#include "util/process_memory.h"
 
 namespace superncn {
 

@@ -1,0 +1,219 @@
+#include "colmap_plugin/feature_files.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <functional>
+#include <sstream>
+
+#include "importer/h5_file.h"
+#include "importer/hloc_h5_format.h"
+
+namespace superncn {
+namespace {
+
+constexpr const char* kFeaturesFormat = "superncn features 1";
+constexpr const char* kMatchesFormat = "superncn matches 1";
+constexpr const char* kComplete = "superncn_complete";
+
+std::string DashName(const std::string& name) {
+  std::string out = name;
+  std::replace(out.begin(), out.end(), '/', '-');
+  return out;
+}
+
+// The first line where two stamps differ, as "expected / found".
+std::string FirstDifference(const std::string& want, const std::string& have) {
+  std::istringstream a(want), b(have);
+  std::string la, lb;
+  while (true) {
+    const bool ga = static_cast<bool>(std::getline(a, la)), gb = static_cast<bool>(std::getline(b, lb));
+    if (!ga && !gb) return "";
+    if (!ga) la = "(nothing)";
+    if (!gb) lb = "(nothing)";
+    if (la != lb) return "this run has '" + la + "', the file '" + lb + "'";
+  }
+}
+
+// Opens or creates a stamped file; an existing one must carry `format` and `stamp`.
+h5::Handle OpenStamped(const std::string& path, const char* format, const FileStamp& stamp, bool writable) {
+  if (!std::filesystem::exists(path)) {
+    if (!writable) throw ImportError(path + ": no such file (run the earlier stage first)");
+    h5::Handle file = h5::CreateFile(path);
+    h5::WriteStringAttribute(file.get(), "superncn_format", format);
+    h5::WriteStringAttribute(file.get(), "superncn_model", stamp.model);
+    h5::WriteStringAttribute(file.get(), "superncn_options", stamp.options);
+    H5Fflush(file.get(), H5F_SCOPE_GLOBAL);
+    return file;
+  }
+  h5::Handle file = h5::OpenFile(path, writable);
+  const std::string found = h5::ReadStringAttribute(file.get(), "superncn_format");
+  if (found != format) {
+    throw ImportError(path + ": not a file of '" + std::string(format) + "' (found '" + found +
+                      "': another tool's file, or an older layout); pass another path");
+  }
+  const std::string model = h5::ReadStringAttribute(file.get(), "superncn_model");
+  if (model != stamp.model) {
+    throw ImportError(path + ": made by another model ('" + model + "'; this run: '" + stamp.model +
+                      "'); pass another path or delete the file");
+  }
+  const std::string options = h5::ReadStringAttribute(file.get(), "superncn_options");
+  if (options != stamp.options) {
+    throw ImportError(path + ": made with other options (" + FirstDifference(stamp.options, options) +
+                      "); pass another path or delete the file");
+  }
+  return file;
+}
+
+bool IsComplete(hid_t group) { return H5Aexists(group, kComplete) > 0; }
+
+void MarkComplete(hid_t group) { h5::WriteStringAttribute(group, kComplete, "1"); }
+
+// Walks the groups under `group`: complete ones are reported (with their path) and not entered; unfinished ones
+// (datasets but no mark: a run killed while writing them) and empty ones are deleted when `writable`.
+void WalkEntries(hid_t group, const std::string& prefix, bool writable,
+                 const std::function<void(const std::string&)>& on_complete) {
+  for (const auto& child : h5::ChildNames(group)) {
+    if (!h5::IsGroup(group, child)) continue;
+    const std::string name = prefix.empty() ? child : prefix + "/" + child;
+    bool remove = false;
+    {
+      const h5::Handle g(H5Gopen2(group, child.c_str(), H5P_DEFAULT), H5Gclose);
+      if (IsComplete(g.get())) {
+        on_complete(name);
+        continue;
+      }
+      bool has_dataset = false;
+      for (const auto& c : h5::ChildNames(g.get())) has_dataset |= !h5::IsGroup(g.get(), c);
+      if (!has_dataset) WalkEntries(g.get(), name, writable, on_complete);
+      remove = has_dataset || h5::ChildNames(g.get()).empty();
+    }
+    if (remove && writable) H5Ldelete(group, child.c_str(), H5P_DEFAULT);
+  }
+}
+
+}  // namespace
+
+FeaturesFile::FeaturesFile(std::string path, FileStamp stamp, bool writable) : path_(std::move(path)) {
+  h5::SilenceErrors silence;
+  const h5::Handle file = OpenStamped(path_, kFeaturesFormat, stamp, writable);
+  WalkEntries(file.get(), "", writable, [&](const std::string& name) { names_.insert(name); });
+}
+
+void FeaturesFile::Write(const std::string& name, const FeatureArrays& f) {
+  h5::SilenceErrors silence;
+  f.Check(path_ + ":/" + name);
+  if (Contains(name)) throw ImportError(path_ + ":/" + name + ": already written");
+  const h5::Handle file = h5::OpenFile(path_, /*writable=*/true);
+  {
+    const h5::Handle g = h5::OpenOrCreateGroups(file.get(), name);
+    const hsize_t n = f.scores.size();
+    std::vector<float> hloc_xy = f.keypoints;  // hloc: pixel centres at integers
+    for (float& v : hloc_xy) v -= 0.5f;
+    h5::WriteDataset(g.get(), "keypoints", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {n, 2}, hloc_xy.data());
+    h5::WriteDataset(g.get(), "scores", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {n}, f.scores.data());
+    std::vector<float> transposed(f.merge_descriptors.size());  // hloc: [D, N]
+    const size_t d = f.merge_dim;
+    for (size_t i = 0; i < n; ++i) {
+      for (size_t j = 0; j < d; ++j) transposed[j * n + i] = f.merge_descriptors[i * d + j];
+    }
+    h5::WriteDataset(g.get(), "descriptors", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {d, n}, transposed.data());
+    const int64_t size[2] = {f.transform.original_width, f.transform.original_height};
+    h5::WriteDataset(g.get(), "image_size", H5T_STD_I64LE, H5T_NATIVE_INT64, {2}, size);
+    const int64_t net_size[2] = {f.transform.net_width, f.transform.net_height};
+    h5::WriteDataset(g.get(), "superncn_network_size", H5T_STD_I64LE, H5T_NATIVE_INT64, {2}, net_size);
+    h5::WriteDataset(g.get(), "superncn_network_xy", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {n, 2}, f.network_xy.data());
+    h5::WriteDataset(g.get(), "superncn_cells", H5T_STD_I32LE, H5T_NATIVE_INT32, {n}, f.cell.data());
+    h5::WriteDataset(g.get(), "superncn_descriptors_16", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT,
+                     {static_cast<hsize_t>(f.descriptor_channels), static_cast<hsize_t>(f.cells_h),
+                      static_cast<hsize_t>(f.cells_w)},
+                     f.descriptors_16.data());
+    MarkComplete(g.get());
+  }
+  if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw ImportError(path_ + ": cannot flush (disk full?)");
+  names_.insert(name);
+}
+
+FeatureArrays FeaturesFile::Read(const std::string& name) const {
+  h5::SilenceErrors silence;
+  const std::string where = path_ + ":/" + name;
+  if (!Contains(name)) throw ImportError(where + ": no features for this image");
+  const h5::Handle file = h5::OpenFile(path_, /*writable=*/false);
+  const h5::Handle g = h5::OpenGroup(file.get(), name);
+  if (!g.ok()) throw ImportError(where + ": group missing (file changed since it was opened?)");
+  FeatureArrays f;
+  std::vector<hsize_t> dims;
+  f.keypoints = h5::ReadDataset<float>(g.get(), "keypoints", H5T_NATIVE_FLOAT, where, &dims);
+  for (float& v : f.keypoints) v += 0.5f;
+  f.scores = h5::ReadDataset<float>(g.get(), "scores", H5T_NATIVE_FLOAT, where, &dims);
+  const std::vector<float> transposed = h5::ReadDataset<float>(g.get(), "descriptors", H5T_NATIVE_FLOAT, where, &dims);
+  if (dims.size() != 2 || dims[1] != f.scores.size()) {
+    throw ImportError(where + "/descriptors: expected [D, N], got " + h5::ShapeString(dims));
+  }
+  const size_t d = dims[0], n = dims[1];
+  f.merge_dim = static_cast<int>(d);
+  f.merge_descriptors.resize(transposed.size());
+  for (size_t i = 0; i < n; ++i) {
+    for (size_t j = 0; j < d; ++j) f.merge_descriptors[i * d + j] = transposed[j * n + i];
+  }
+  const auto size = h5::ReadDataset<int64_t>(g.get(), "image_size", H5T_NATIVE_INT64, where, &dims);
+  const auto net_size = h5::ReadDataset<int64_t>(g.get(), "superncn_network_size", H5T_NATIVE_INT64, where, &dims);
+  if (size.size() != 2 || net_size.size() != 2) throw ImportError(where + ": image sizes must hold (w, h)");
+  f.transform = {static_cast<int>(size[0]), static_cast<int>(size[1]), static_cast<int>(net_size[0]),
+                 static_cast<int>(net_size[1])};
+  f.network_xy = h5::ReadDataset<float>(g.get(), "superncn_network_xy", H5T_NATIVE_FLOAT, where, &dims);
+  f.cell = h5::ReadDataset<int32_t>(g.get(), "superncn_cells", H5T_NATIVE_INT32, where, &dims);
+  f.descriptors_16 = h5::ReadDataset<float>(g.get(), "superncn_descriptors_16", H5T_NATIVE_FLOAT, where, &dims);
+  if (dims.size() != 3) throw ImportError(where + "/superncn_descriptors_16: expected [C, H/16, W/16]");
+  f.descriptor_channels = static_cast<int>(dims[0]);
+  f.cells_h = static_cast<int>(dims[1]);
+  f.cells_w = static_cast<int>(dims[2]);
+  try {
+    f.Check(where);
+  } catch (const std::invalid_argument& e) {
+    throw ImportError(e.what());
+  }
+  return f;
+}
+
+MatchesFile::MatchesFile(std::string path, FileStamp stamp, bool writable) : path_(std::move(path)) {
+  h5::SilenceErrors silence;
+  const h5::Handle file = OpenStamped(path_, kMatchesFormat, stamp, writable);
+  WalkEntries(file.get(), "", writable, [&](const std::string& key) {
+    const size_t slash = key.find('/');
+    if (slash == std::string::npos) return;
+    const std::string a = key.substr(0, slash), b = key.substr(slash + 1);
+    pairs_.insert({a, b});
+    pairs_.insert({b, a});
+  });
+}
+
+bool MatchesFile::Contains(const std::string& name0, const std::string& name1) const {
+  return pairs_.count({DashName(name0), DashName(name1)}) > 0;
+}
+
+void MatchesFile::Write(const std::string& name0, const std::string& name1, int num_keypoints0,
+                        const MatchedKeypoints& m) {
+  h5::SilenceErrors silence;
+  const std::string key = HlocPairKey(name0, name1);
+  if (Contains(name0, name1)) throw ImportError(path_ + ":/" + key + ": already written");
+  std::vector<int32_t> matches0(num_keypoints0, -1);
+  std::vector<float> scores0(num_keypoints0, 0.0f);
+  for (size_t i = 0; i < m.matches.size(); ++i) {
+    const auto [a, b] = m.matches[i];
+    if (a >= matches0.size()) throw std::invalid_argument(path_ + ":/" + key + ": match index beyond the keypoints");
+    matches0[a] = static_cast<int32_t>(b);
+    scores0[a] = m.scores.empty() ? 1.0f : m.scores[i];
+  }
+  const h5::Handle file = h5::OpenFile(path_, /*writable=*/true);
+  {
+    const h5::Handle g = h5::OpenOrCreateGroups(file.get(), key);
+    h5::WriteDataset(g.get(), "matches0", H5T_STD_I32LE, H5T_NATIVE_INT32, {matches0.size()}, matches0.data());
+    h5::WriteDataset(g.get(), "matching_scores0", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {scores0.size()}, scores0.data());
+    MarkComplete(g.get());
+  }
+  if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw ImportError(path_ + ": cannot flush (disk full?)");
+  pairs_.insert({DashName(name0), DashName(name1)});
+  pairs_.insert({DashName(name1), DashName(name0)});
+}
+
+}  // namespace superncn

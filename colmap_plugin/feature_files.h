@@ -1,0 +1,63 @@
+// The files between the pipeline's stages, in hloc's HDF5 layout so that hloc and pycolmap users read them as they
+// are (importer/hloc_h5_format.h has the layout and its pixel convention):
+//  - features: a group per image with hloc's `keypoints` [N, 2] (pixel centres at integers), `scores` [N],
+//    `descriptors` [D, N] (the merge descriptors) and `image_size` (w, h), plus what NC and the merge need:
+//    `superncn_descriptors_16` [C, H/16, W/16] (float32), `superncn_network_xy` [N, 2], `superncn_cells` [N] and
+//    `superncn_network_size` (w, h).
+//  - matches: a group `<name0>/<name1>` ('/' in names -> '-') with `matches0` [N0] (int32, -1: unmatched) and
+//    `matching_scores0` [N0].
+// Each file is stamped (root attributes) with the model and the options that made it; opening it with another
+// stamp is refused, so a rerun never mixes two models' keypoints. Every image or pair is written by opening,
+// writing and closing the file, and marked complete last: a killed run leaves a file the next run opens, which
+// drops the one unfinished entry and goes on.
+#pragma once
+
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "matcher/superncn_matcher.h"
+
+namespace superncn {
+
+struct FileStamp {
+  std::string model;    // SuperNCNMatcher::ModelFingerprint()
+  std::string options;  // SuperNCNMatcherOptions::ExtractionStamp() or MatchingStamp()
+};
+
+class FeaturesFile {
+ public:
+  // Opens `path`, creating it when missing (writable) or refusing when missing (read-only). Throws ImportError
+  // naming the file when it is not HDF5 or carries another stamp (and the first line that differs).
+  FeaturesFile(std::string path, FileStamp stamp, bool writable);
+
+  const std::string& path() const { return path_; }
+  bool Contains(const std::string& name) const { return names_.count(name) > 0; }
+  const std::set<std::string>& names() const { return names_; }
+  void Write(const std::string& name, const FeatureArrays& features);
+  // Throws ImportError naming the file and the image when it is absent or its datasets disagree.
+  FeatureArrays Read(const std::string& name) const;
+
+ private:
+  std::string path_;
+  std::set<std::string> names_;  // complete images
+};
+
+class MatchesFile {
+ public:
+  // As FeaturesFile's.
+  MatchesFile(std::string path, FileStamp stamp, bool writable);
+
+  const std::string& path() const { return path_; }
+  // Either order.
+  bool Contains(const std::string& name0, const std::string& name1) const;
+  // matches index name0's keypoints (num_keypoints0 of them) into name1's.
+  void Write(const std::string& name0, const std::string& name1, int num_keypoints0, const MatchedKeypoints& matches);
+
+ private:
+  std::string path_;
+  std::set<std::pair<std::string, std::string>> pairs_;  // complete pairs, by dashed names, both orders
+};
+
+}  // namespace superncn

@@ -1,0 +1,138 @@
+#include "colmap_plugin/feature_files.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <fstream>
+#include <functional>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "importer/h5_file.h"
+#include "importer/hloc_h5_format.h"
+#include "tests/test_support.h"
+
+namespace superncn {
+namespace {
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+class FeatureFilesTest : public ::testing::Test {
+ protected:
+  static SuperNCNMatcherOptions SmallOptions() {
+    SuperNCNMatcherOptions o;
+    o.max_image_size = 160;
+    o.keypoint_adaptation_warps = 0;
+    o.num_threads = 1;
+    return o;
+  }
+  static cv::Mat Texture(int seed, int w, int h) {
+    cv::Mat small(h / 8, w / 8, CV_8UC1), image;
+    cv::RNG(seed).fill(small, cv::RNG::UNIFORM, 0, 256);
+    cv::resize(small, image, cv::Size(w, h), 0, 0, cv::INTER_CUBIC);
+    return image;
+  }
+  FileStamp ExtractionStamp() const { return {matcher_.ModelFingerprint(), matcher_.options().ExtractionStamp()}; }
+  FileStamp MatchingStamp() const { return {matcher_.ModelFingerprint(), matcher_.options().MatchingStamp()}; }
+
+  testing::TempDir dir_;
+  SuperNCNMatcher matcher_{SmallOptions(), "", /*allow_untrained=*/true};
+};
+
+TEST_F(FeatureFilesTest, MatchingFeaturesReadBackGivesTheInMemoryMatches) {
+  // The shipped model on a real photo and a shifted crop of it: real matches to compare.
+  SUPERNCN_REQUIRE_SHARED_DATA(images, "sfm/hloc_sacre_coeur/images");
+  ASSERT_FALSE(DefaultWeightsPath().empty()) << "models/" << kDefaultModelFile << " is missing";
+  SuperNCNMatcher trained(SmallOptions(), DefaultWeightsPath(), false);
+  const cv::Mat base = cv::imread(images + "/02928139_3448003521.jpg", cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(base.empty());
+  const cv::Mat shifted = base(cv::Rect(24, 16, base.cols - 48, base.rows - 32)).clone();
+  const ExtractedFeatures a = trained.Extract(base), b = trained.Extract(shifted);
+  const MatchedKeypoints in_memory = trained.Match(a, b);
+  ASSERT_GT(in_memory.matches.size(), 50u);
+
+  const std::string path = dir_.File("features.h5");
+  const FileStamp stamp{trained.ModelFingerprint(), trained.options().ExtractionStamp()};
+  {
+    FeaturesFile file(path, stamp, /*writable=*/true);
+    file.Write("a.png", SuperNCNMatcher::ToArrays(a));
+    file.Write("dir/b.png", SuperNCNMatcher::ToArrays(b));
+    EXPECT_NE(ErrorOf([&] { file.Write("a.png", SuperNCNMatcher::ToArrays(a)); }).find("already written"),
+              std::string::npos);
+  }
+  const FeaturesFile reopened(path, stamp, /*writable=*/false);
+  EXPECT_EQ(reopened.names(), (std::set<std::string>{"a.png", "dir/b.png"}));
+  const ExtractedFeatures ra = trained.FromArrays(reopened.Read("a.png"));
+  const ExtractedFeatures rb = trained.FromArrays(reopened.Read("dir/b.png"));
+  EXPECT_EQ(ra.keypoints, a.keypoints);  // exact: hloc's -0.5 and back is exact for these coordinates
+  const MatchedKeypoints from_file = trained.Match(ra, rb);
+  EXPECT_EQ(from_file.matches, in_memory.matches);
+  EXPECT_EQ(from_file.scores, in_memory.scores);
+
+  // hloc's reader takes both files as they are, in COLMAP's convention.
+  MatchesFile matches(dir_.File("matches.h5"), {trained.ModelFingerprint(), trained.options().MatchingStamp()}, true);
+  matches.Write("a.png", "dir/b.png", a.num_keypoints(), in_memory);
+  EXPECT_TRUE(matches.Contains("dir/b.png", "a.png"));
+  const ImportData hloc = ReadHlocH5(path, dir_.File("matches.h5"));
+  EXPECT_EQ(hloc.features.at("dir/b.png").keypoints.data, b.keypoints);
+  EXPECT_EQ(hloc.features.at("a.png").descriptors.cols, SuperNCNMatcher::ToArrays(a).merge_dim);
+  ASSERT_EQ(hloc.pairs.size(), 1u);
+  std::vector<std::pair<uint32_t, uint32_t>> read, expected = in_memory.matches;
+  for (const FeatureMatch& m : hloc.pairs[0].matches) read.emplace_back(m.idx1, m.idx2);
+  std::sort(expected.begin(), expected.end());  // matches0 is indexed by the first image's keypoint
+  EXPECT_EQ(read, expected);
+}
+
+TEST_F(FeatureFilesTest, AFileOfAnotherModelOrOtherOptionsIsRefused) {
+  const std::string path = dir_.File("features.h5");
+  FeaturesFile(path, ExtractionStamp(), true).Write("a.png", SuperNCNMatcher::ToArrays(matcher_.Extract(Texture(2, 96, 96))));
+  SuperNCNMatcherOptions other = SmallOptions();
+  other.max_image_size = 320;
+  const std::string e1 = ErrorOf([&] { FeaturesFile(path, {matcher_.ModelFingerprint(), other.ExtractionStamp()}, true); });
+  EXPECT_NE(e1.find("features.h5: made with other options (this run has 'max_image_size=320', the file "
+                    "'max_image_size=160')"), std::string::npos) << e1;
+  const std::string e2 = ErrorOf([&] { FeaturesFile(path, {"superncn_v9.pt, fnv1a64 0", ExtractionStamp().options}, false); });
+  EXPECT_NE(e2.find("made by another model"), std::string::npos) << e2;
+  // A matches file is not a features file, and a file that is not HDF5 is named as such.
+  MatchesFile(dir_.File("m.h5"), MatchingStamp(), true);
+  EXPECT_NE(ErrorOf([&] { FeaturesFile(dir_.File("m.h5"), ExtractionStamp(), true); }).find("m.h5: not a file of"),
+            std::string::npos);
+  std::ofstream(dir_.File("junk.h5")) << "junk";
+  EXPECT_NE(ErrorOf([&] { FeaturesFile(dir_.File("junk.h5"), ExtractionStamp(), true); }).find("junk.h5: not an HDF5 file"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] { FeaturesFile(dir_.File("none.h5"), ExtractionStamp(), false); }).find("none.h5: no such file"),
+            std::string::npos);
+}
+
+TEST_F(FeatureFilesTest, AnEntryAKilledRunLeftUnfinishedIsDroppedAndWrittenAgain) {
+  const std::string path = dir_.File("features.h5");
+  const FeatureArrays arrays = SuperNCNMatcher::ToArrays(matcher_.Extract(Texture(3, 96, 64)));
+  FeaturesFile(path, ExtractionStamp(), true).Write("done.png", arrays);
+  {  // what a kill between the datasets and the completion mark leaves
+    h5::SilenceErrors silence;
+    const h5::Handle file = h5::OpenFile(path, true);
+    const h5::Handle g = h5::OpenOrCreateGroups(file.get(), "half/written.png");
+    const float xy[2] = {1, 2};
+    h5::WriteDataset(g.get(), "keypoints", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {1, 2}, xy);
+  }
+  EXPECT_EQ(FeaturesFile(path, ExtractionStamp(), false).names(), std::set<std::string>{"done.png"});
+  FeaturesFile file(path, ExtractionStamp(), true);
+  EXPECT_FALSE(file.Contains("half/written.png"));
+  file.Write("half/written.png", arrays);
+  EXPECT_EQ(FeaturesFile(path, ExtractionStamp(), false).Read("half/written.png").keypoints, arrays.keypoints);
+  // hloc's reader sees no trace of the unfinished entry.
+  MatchesFile m(dir_.File("m.h5"), MatchingStamp(), true);
+  m.Write("done.png", "half/written.png", static_cast<int>(arrays.scores.size()), MatchedKeypoints{});
+  EXPECT_EQ(ReadHlocH5(path, dir_.File("m.h5")).features.size(), 2u);
+}
+
+}  // namespace
+}  // namespace superncn

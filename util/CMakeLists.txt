@@ -1,0 +1,10 @@
+# superncn_util: the helpers every folder uses (the executables' main, memory, subprocesses, progress, timers);
+# depends on nothing of the project, so every build (torch-only, torch-free, full) has it.
+superncn_add_library(NAME superncn_util
+  SRCS command_main.cc process_memory.cc progress.cc subprocess.cc)
+
+superncn_add_test(FOLDER util NAME command_main_test SRCS command_main_test.cc LINK superncn_util)
+# ASan replaces malloc, whose free-list statistics (mallinfo2) the memory test reads.
+if(NOT SUPERNCN_TORCH_FREE)
+  superncn_add_test(FOLDER util NAME process_memory_test SRCS process_memory_test.cc LINK superncn_util)
+endif()
