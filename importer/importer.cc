@@ -1,6 +1,8 @@
 #include "importer/importer.h"
 
+#include <algorithm>
 #include <chrono>
+#include <tuple>
 #include <filesystem>
 #include <iostream>
 #include <set>
@@ -95,6 +97,11 @@ ImportData ReadInput(const ImportOptions& o) {
     data = ReadHlocH5(files(o.features_path), files(o.matches_path), o.import_descriptors);
   }
   KeepRequested(o, listed, &data);
+  // One order however the pairs were split into files: COLMAP's RANSAC draws from one generator across the pairs it
+  // verifies, so the order decides its results.
+  std::sort(data.pairs.begin(), data.pairs.end(), [](const PairMatches& a, const PairMatches& b) {
+    return std::tie(a.name1, a.name2) < std::tie(b.name1, b.name2);
+  });
   if (!o.import_descriptors) {
     for (auto& [name, f] : data.features) f.descriptors = Descriptors{};
   }

@@ -15,6 +15,7 @@ packages=(
   libjpeg-dev             # corrupt / truncated JPEGs are refused (libjpeg's warnings)
   colmap                  # verification and mapping (3.8 on Debian 12)
   clang libclang-rt-dev   # the sanitizer and fuzz build (scripts/fuzz.sh: ASan, UBSan, libFuzzer)
+  slurm-wlm               # the Slurm example's test: a one-node cluster (examples/slurm/, tests/slurm/)
 )
 missing=()
 for p in "${packages[@]}"; do

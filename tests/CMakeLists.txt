@@ -20,3 +20,17 @@ superncn_add_test(FOLDER tests NAME mapper_e2e_test SRCS mapper_e2e_test.cc LINK
 # Issue 21's regression tests: every broken promise under bad input (label e2e: the real colmap binary where it runs).
 superncn_add_test(FOLDER tests NAME bad_input_e2e_test SRCS bad_input_e2e_test.cc LINK superncn_colmap_plugin
   LABELS e2e TIMEOUT 300)
+
+# The Slurm example (examples/slurm/) on a one-node Slurm that ctest fixtures start and stop, so a timeout or a
+# failure still stops the daemons.
+set(SUPERNCN_SLURM_TEST_DIR ${PROJECT_BINARY_DIR}/slurm-test)
+if(SUPERNCN_BUILD_TESTS)
+  add_test(NAME tests/slurm_start COMMAND bash ${PROJECT_SOURCE_DIR}/tests/slurm/start_slurm.sh ${SUPERNCN_SLURM_TEST_DIR})
+  add_test(NAME tests/slurm_stop COMMAND bash ${PROJECT_SOURCE_DIR}/tests/slurm/stop_slurm.sh ${SUPERNCN_SLURM_TEST_DIR})
+  add_test(NAME tests/slurm_example_test COMMAND bash ${PROJECT_SOURCE_DIR}/tests/slurm/slurm_example_test.sh
+    ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${SUPERNCN_SLURM_TEST_DIR})
+  set_tests_properties(tests/slurm_start PROPERTIES FIXTURES_SETUP slurm TIMEOUT 60 SKIP_RETURN_CODE 77 LABELS e2e)
+  set_tests_properties(tests/slurm_stop PROPERTIES FIXTURES_CLEANUP slurm TIMEOUT 60 LABELS e2e)
+  set_tests_properties(tests/slurm_example_test PROPERTIES FIXTURES_REQUIRED slurm TIMEOUT 300 SKIP_RETURN_CODE 77
+    LABELS e2e)
+endif()
