@@ -93,6 +93,13 @@ void WalkEntries(hid_t group, const std::string& prefix, bool writable,
 
 }  // namespace
 
+FileStamp ReadFileStamp(const std::string& path) {
+  h5::SilenceErrors silence;
+  const h5::Handle file = h5::OpenFile(path, /*writable=*/false);
+  if (h5::ReadStringAttribute(file.get(), "superncn_format").empty()) throw ImportError(path + ": no SuperNCN stamp");
+  return {h5::ReadStringAttribute(file.get(), "superncn_model"), h5::ReadStringAttribute(file.get(), "superncn_options")};
+}
+
 FeaturesFile::FeaturesFile(std::string path, FileStamp stamp, bool writable) : path_(std::move(path)) {
   h5::SilenceErrors silence;
   const h5::Handle file = OpenStamped(path_, kFeaturesFormat, stamp, writable);
@@ -173,6 +180,20 @@ FeatureArrays FeaturesFile::Read(const std::string& name) const {
     throw ImportError(e.what());
   }
   return f;
+}
+
+std::vector<float> FeaturesFile::ReadDescriptorMap(const std::string& name, std::vector<int>* dims) const {
+  h5::SilenceErrors silence;
+  const std::string where = path_ + ":/" + name;
+  if (!Contains(name)) throw ImportError(where + ": no features for this image");
+  const h5::Handle file = h5::OpenFile(path_, /*writable=*/false);
+  const h5::Handle g = h5::OpenGroup(file.get(), name);
+  if (!g.ok()) throw ImportError(where + ": group missing (file changed since it was opened?)");
+  std::vector<hsize_t> shape;
+  std::vector<float> map = h5::ReadDataset<float>(g.get(), "superncn_descriptors_16", H5T_NATIVE_FLOAT, where, &shape);
+  if (shape.size() != 3) throw ImportError(where + "/superncn_descriptors_16: expected [C, H/16, W/16]");
+  dims->assign(shape.begin(), shape.end());
+  return map;
 }
 
 MatchesFile::MatchesFile(std::string path, FileStamp stamp, bool writable) : path_(std::move(path)) {

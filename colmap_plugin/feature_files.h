@@ -26,6 +26,9 @@ struct FileStamp {
   std::string options;  // SuperNCNMatcherOptions::ExtractionStamp() or MatchingStamp()
 };
 
+// The stamp a features or matches file carries (for tools that open any file); throws ImportError when absent.
+FileStamp ReadFileStamp(const std::string& path);
+
 class FeaturesFile {
  public:
   // Opens `path`, creating it when missing (writable) or refusing when missing (read-only). Throws ImportError
@@ -38,6 +41,8 @@ class FeaturesFile {
   void Write(const std::string& name, const FeatureArrays& features);
   // Throws ImportError naming the file and the image when it is absent or its datasets disagree.
   FeatureArrays Read(const std::string& name) const;
+  // Only the 1/16 descriptor map [C, H/16, W/16] (retrieval needs no more): values, and the shape in `dims`.
+  std::vector<float> ReadDescriptorMap(const std::string& name, std::vector<int>* dims) const;
 
  private:
   std::string path_;

@@ -11,6 +11,7 @@
 #include "colmap_plugin/pairs.h"
 #include "util/progress.h"
 #include "colmap_plugin/writer_lock.h"
+#include "matcher/global_descriptor.h"
 #include "importer/import_data.h"
 #include "importer/shards.h"
 #include "util/timer.h"
@@ -38,9 +39,13 @@ RunInputs ReadRunInputs(const MatchPipelineOptions& o) {
     throw std::invalid_argument(db.image_path + ": need at least 2 images, found " + std::to_string(in.names.size()));
   }
   for (const auto& name : in.names) in.files.push_back(ReadImageFileInfo(db.image_path, name));
-  in.pairs = !o.pairs_path.empty()      ? ReadPairsFile(o.pairs_path, in.names)
-             : o.pairing == "sequential" ? SequentialPairs(in.names, o.sequential_overlap)
-                                         : ExhaustivePairs(in.names);
+  if (!o.pairs_path.empty()) {
+    in.pairs = ReadPairsFile(o.pairs_path, in.names);
+  } else if (o.pairing == "sequential") {
+    in.pairs = SequentialPairs(in.names, o.sequential_overlap);
+  } else if (o.pairing == "exhaustive") {
+    in.pairs = ExhaustivePairs(in.names);
+  }  // retrieval: once the features are extracted (RetrievalPairsOf)
   return in;
 }
 
@@ -101,6 +106,32 @@ void ExtractImages(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& s
     progress.Update(++s->images_extracted);
   }
   if (!todo.empty()) progress.Finish();
+}
+
+bool UsesRetrieval(const MatchPipelineOptions& o) { return o.pairs_path.empty() && o.pairing == "retrieval"; }
+
+// Retrieval pairs from the extracted features: a deterministic function of the features, so every stage and shard
+// computes the same pairs.
+ImagePairNames RetrievalPairsOf(const MatchPipelineOptions& o, const std::vector<std::string>& names,
+                                const FeatureFileSet& features, const std::string& features_path) {
+  const GlobalPooling pooling = ParseGlobalPooling(o.retrieval_pooling);
+  std::vector<float> descriptors;
+  int dim = 0;
+  for (const auto& name : names) {
+    const FeaturesFile* file = features.Find(name);
+    if (!file) {
+      throw ImportError(features_path + ": no features for image '" + name +
+                        "' in it or its shard files (retrieval pairs need every image extracted)");
+    }
+    std::vector<int> dims;
+    const std::vector<float> map = file->ReadDescriptorMap(name, &dims);
+    const std::vector<float> g = GlobalDescriptor(map, dims[0], dims[1], dims[2], pooling);
+    if (dim != 0 && static_cast<int>(g.size()) != dim) throw ImportError(file->path() + ": descriptor sizes differ");
+    dim = static_cast<int>(g.size());
+    descriptors.insert(descriptors.end(), g.begin(), g.end());
+  }
+  const auto neighbours = NearestNeighbours(descriptors, static_cast<int>(names.size()), dim, o.num_neighbours);
+  return RetrievalPairs(names, neighbours, o.retrieval_sequential_overlap);
 }
 
 // The features of the images the match stage works on, read on demand; the least recently used leave first.
@@ -191,9 +222,12 @@ std::string MatchPipelineOptions::MatchesPath() const {
 
 bool MatchPipelineOptions::Check() const {
   ParsePipelineStage(stage);
-  if (pairs_path.empty() && pairing != "exhaustive" && pairing != "sequential") {
-    throw std::invalid_argument("--pairing '" + pairing + "' is not one of exhaustive, sequential");
+  if (pairs_path.empty() && pairing != "exhaustive" && pairing != "sequential" && pairing != "retrieval") {
+    throw std::invalid_argument("--pairing '" + pairing + "' is not one of exhaustive, sequential, retrieval");
   }
+  if (num_neighbours < 1) throw std::invalid_argument("--num_neighbours must be >= 1");
+  if (retrieval_sequential_overlap < 0) throw std::invalid_argument("--retrieval_sequential_overlap must be >= 0");
+  ParseGlobalPooling(retrieval_pooling);
   if (sequential_overlap < 1) throw std::invalid_argument("--sequential_overlap must be >= 1");
   const Shard parsed = ParseShard(shard);
   if (parsed.sharded() && stage != "extract" && stage != "match") {
@@ -232,7 +266,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   summary.matches_path = o.MatchesPath();
 
   // ---- Check everything before the first write: inputs, the database, weights, the files' stamps and locks.
-  const RunInputs in = ReadRunInputs(o);
+  RunInputs in = ReadRunInputs(o);
   summary.num_images = static_cast<int>(in.names.size());
   summary.num_pairs = static_cast<int>(in.pairs.size());
   if (import) {
@@ -254,6 +288,11 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
     FeaturesFile file(own_features, feature_stamp, /*writable=*/true);
     const FeatureFileSet done(summary.features_path, feature_stamp);
     ExtractImages(matcher, in, shard, done, file, &summary);
+  }
+  if ((match || import) && UsesRetrieval(o)) {
+    in.pairs = RetrievalPairsOf(o, in.names, FeatureFileSet(summary.features_path, feature_stamp),
+                                    summary.features_path);
+    summary.num_pairs = static_cast<int>(in.pairs.size());
   }
   if (match) {
     const FeatureFileSet features(summary.features_path, feature_stamp);

@@ -34,10 +34,17 @@ struct MatchPipelineOptions {
   std::string matches_path;
   // Optional `name1 name2` pairs file; else `pairing`.
   std::string pairs_path;
-  // "exhaustive" or "sequential" (when no pairs file).
+  // "exhaustive", "sequential" or "retrieval" (when no pairs file).
   std::string pairing = "exhaustive";
   // Neighbours per image for sequential pairing.
   int sequential_overlap = 10;
+  // Retrieval pairing: each image with its num_neighbours most similar images by a global descriptor pooled from
+  // the encoder's 1/16 descriptors (matcher/global_descriptor.h), symmetric.
+  int num_neighbours = 10;
+  // Pooling of the global descriptor: "mean", "gem" or "max".
+  std::string retrieval_pooling = "gem";
+  // Retrieval pairing: also each image with its next this many images (0: retrieval alone).
+  int retrieval_sequential_overlap = 0;
   // SuperNCN checkpoint ("" = the installed default model).
   std::string weights;
   // Run with random weights when none are given (tests only).

@@ -1,5 +1,6 @@
 #include "colmap_plugin/pairs.h"
 
+#include <algorithm>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -21,6 +22,23 @@ ImagePairNames SequentialPairs(const std::vector<std::string>& names, int overla
   for (size_t i = 0; i < names.size(); ++i) {
     for (size_t j = i + 1; j < names.size() && j <= i + overlap; ++j) pairs.emplace_back(names[i], names[j]);
   }
+  return pairs;
+}
+
+ImagePairNames RetrievalPairs(const std::vector<std::string>& names, const std::vector<std::vector<int>>& neighbours,
+                              int sequential_overlap) {
+  if (neighbours.size() != names.size()) throw std::invalid_argument("RetrievalPairs: one neighbour list per image");
+  std::set<std::pair<int, int>> chosen;
+  const int n = static_cast<int>(names.size());
+  for (int i = 0; i < n; ++i) {
+    for (const int j : neighbours[i]) {
+      if (j < 0 || j >= n || j == i) throw std::invalid_argument("RetrievalPairs: neighbour index out of range");
+      chosen.insert({std::min(i, j), std::max(i, j)});
+    }
+    for (int j = i + 1; j < n && j <= i + sequential_overlap; ++j) chosen.insert({i, j});
+  }
+  ImagePairNames pairs;
+  for (const auto& [i, j] : chosen) pairs.emplace_back(names[i], names[j]);
   return pairs;
 }
 

@@ -1,4 +1,4 @@
-// Which image pairs to match: exhaustive, sequential, or a `name1 name2` pairs file.
+// Which image pairs to match: exhaustive, sequential, retrieval neighbours, or a `name1 name2` pairs file.
 #pragma once
 
 #include <string>
@@ -13,6 +13,10 @@ using ImagePairNames = std::vector<std::pair<std::string, std::string>>;
 ImagePairNames ExhaustivePairs(const std::vector<std::string>& names);
 // Each image with its next `overlap` images (names in capture order, as COLMAP's sequential matcher).
 ImagePairNames SequentialPairs(const std::vector<std::string>& names, int overlap);
+// Each image with its retrieval neighbours (neighbours[i]: indices into names), and with its next
+// `sequential_overlap` images when that is > 0; symmetric, each pair once, in the order of `names`.
+ImagePairNames RetrievalPairs(const std::vector<std::string>& names, const std::vector<std::vector<int>>& neighbours,
+                              int sequential_overlap);
 // Reads a pairs file (`name1 name2` per line, '#' comments, blank lines ignored). Throws std::invalid_argument
 // naming file and line for a malformed line, a self pair or a name not in `known_names` (when not empty).
 // Duplicates (in either order) are dropped.

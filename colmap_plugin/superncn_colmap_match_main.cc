@@ -25,8 +25,15 @@ int RunMatchCommand(int argc, char** argv) {
   app.add_option("--shard", o.shard, "K/N: this process extracts or matches every N-th image or pair from the K-th")
       ->group(pipeline);
   app.add_option("--pairs_path", o.pairs_path, "Pairs file ('name1 name2' lines)")->group(pipeline);
-  app.add_option("--pairing", o.pairing, "exhaustive | sequential (without --pairs_path)")
+  app.add_option("--pairing", o.pairing, "exhaustive | sequential | retrieval (without --pairs_path)")
       ->capture_default_str()->group(pipeline);
+  app.add_option("--num_neighbours", o.num_neighbours, "Retrieval: most similar images paired with each image")
+      ->capture_default_str()->group(pipeline);
+  app.add_option("--retrieval_sequential_overlap", o.retrieval_sequential_overlap,
+                 "Retrieval: also pair each image with its next this many (0: off)")
+      ->capture_default_str()->group(pipeline);
+  app.add_option("--retrieval_pooling", o.retrieval_pooling, "Retrieval descriptor: mean | gem | max")
+      ->capture_default_str()->group("Advanced");
   app.add_option("--sequential_overlap", o.sequential_overlap, "Neighbours per image (sequential)")
       ->capture_default_str()->group(pipeline);
   app.add_option("--weights", o.weights, "SuperNCN checkpoint (default: the installed model)")->group(pipeline);

@@ -16,6 +16,7 @@ packages=(
   colmap                  # verification and mapping (3.8 on Debian 12)
   clang libclang-rt-dev   # the sanitizer and fuzz build (scripts/fuzz.sh: ASan, UBSan, libFuzzer)
   slurm-wlm               # the Slurm example's test: a one-node cluster (examples/slurm/, tests/slurm/)
+  time                    # GNU time: the benchmarks' peak memory (bench/)
 )
 missing=()
 for p in "${packages[@]}"; do

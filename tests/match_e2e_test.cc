@@ -5,7 +5,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
+#include <regex>
 
 #include "colmap_plugin/database.h"
 #include "util/subprocess.h"
@@ -214,6 +216,33 @@ TEST_F(MatchCommand, BadInputGetsOneClearErrorAndLeavesTheDatabaseUntouched) {
   const ProcessResult r = RunProcess(unwritable);
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("no_such_dir/db.db"), std::string::npos) << r.output;
+}
+
+// Every flag the README shows for the two commands is one that the command knows (its --help).
+TEST(Readme, ShowsOnlyFlagsTheCommandsKnow) {
+  std::ifstream in(testing::SourceDir() + "/README.md");
+  const std::string readme((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_FALSE(readme.empty());
+  const std::vector<std::pair<std::string, std::string>> sections = {
+      {"## Matching a collection with SuperNCN", MatchBinary()},
+      {"## Importing features of another tool", testing::BinaryDir() + "/importer/superncn_import"}};
+  for (const auto& [heading, binary] : sections) {
+    const size_t start = readme.find(heading);
+    ASSERT_NE(start, std::string::npos) << heading;
+    const size_t end = readme.find("\n## ", start + heading.size());
+    const std::string section = readme.substr(start, end - start);
+    const ProcessResult help = RunProcess({binary, "--help"});
+    ASSERT_EQ(help.exit_code, 0) << help.output;
+    const std::regex flag(R"(--[a-z][a-z0-9_]+)");
+    int checked = 0;
+    for (auto it = std::sregex_iterator(section.begin(), section.end(), flag); it != std::sregex_iterator(); ++it) {
+      const std::string name = it->str();
+      const std::regex in_help(name + "(?![a-z0-9_])");
+      EXPECT_TRUE(std::regex_search(help.output, in_help)) << heading << ": " << name << " is not a flag of " << binary;
+      ++checked;
+    }
+    EXPECT_GT(checked, 5) << heading;
+  }
 }
 
 }  // namespace
