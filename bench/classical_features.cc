@@ -42,10 +42,9 @@ std::string ClassicalMethodName(ClassicalMethod method) {
   return "?";
 }
 
-bool ClassicalOptions::Check() const {
+void ClassicalOptions::Check() const {
   if (max_keypoints < 0) throw std::invalid_argument("ClassicalOptions::max_keypoints must be >= 0");
   if (!(ratio > 0 && ratio <= 1)) throw std::invalid_argument("ClassicalOptions::ratio must be in (0, 1]");
-  return true;
 }
 
 ClassicalFeatures DetectClassical(const cv::Mat& gray, const ClassicalOptions& options) {

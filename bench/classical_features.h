@@ -22,7 +22,7 @@ struct ClassicalOptions {
   // Lowe's ratio test threshold (SIFT, AKAZE).
   double ratio = 0.75;
 
-  bool Check() const;
+  void Check() const;
   int EffectiveMaxKeypoints() const { return max_keypoints > 0 ? max_keypoints : (method == ClassicalMethod::kOrbGms ? 10000 : 1000); }
 };
 

@@ -56,7 +56,7 @@ struct EvalOptions {
   // CPU threads.
   int num_threads = 2;
 
-  bool Check() const {
+  void Check() const {
     if (output_dir.empty()) throw std::invalid_argument("--output_dir is required");
     if (max_image_size < 64 || reconstruction_image_size < 64) throw std::invalid_argument("image sizes must be >= 64");
     if (num_threads < 1) throw std::invalid_argument("--num_threads must be >= 1");
@@ -65,7 +65,6 @@ struct EvalOptions {
         throw std::invalid_argument("--protocols: unknown protocol " + p);
       }
     }
-    return true;
   }
 };
 

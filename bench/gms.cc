@@ -7,10 +7,9 @@
 
 namespace superncn {
 
-bool GmsOptions::Check() const {
+void GmsOptions::Check() const {
   if (grid_size < 2) throw std::invalid_argument("GmsOptions::grid_size must be >= 2");
   if (!(threshold_factor > 0)) throw std::invalid_argument("GmsOptions::threshold_factor must be > 0");
-  return true;
 }
 
 std::vector<int> FilterMatchesGms(const cv::Size& size1, const cv::Size& size2, const std::vector<cv::KeyPoint>& kp1,

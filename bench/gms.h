@@ -14,7 +14,7 @@ struct GmsOptions {
   // Threshold factor alpha: a cell pair is kept when its support exceeds alpha * sqrt(mean features per cell).
   double threshold_factor = 6.0;
 
-  bool Check() const;
+  void Check() const;
 };
 
 // Returns the indices (into `matches`) of the matches GMS keeps.

@@ -13,7 +13,7 @@
 namespace superncn {
 namespace fs = std::filesystem;
 
-bool OpenCVExportOptions::Check() const {
+void OpenCVExportOptions::Check() const {
   if (image_path.empty()) throw std::invalid_argument("OpenCVExportOptions::image_path is empty");
   if (output_dir.empty()) throw std::invalid_argument("OpenCVExportOptions::output_dir is empty");
   if (format != "colmap_text" && format != "hloc_h5") throw std::invalid_argument("format must be colmap_text or hloc_h5");

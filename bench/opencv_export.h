@@ -25,7 +25,7 @@ struct OpenCVExportOptions {
   // Detector and matcher.
   ClassicalOptions features;
 
-  bool Check() const;
+  void Check() const;
 };
 
 struct OpenCVExportSummary {

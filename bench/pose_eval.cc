@@ -12,6 +12,7 @@
 #include "bench/data_lines.h"
 #include "bench/homography_eval.h"
 #include "colmap_plugin/image_reader.h"
+#include "training/dataset.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
@@ -74,7 +75,7 @@ std::vector<cv::Point2d> Normalise(const std::vector<cv::Point2d>& pts, const Po
   return out;
 }
 
-// One strecha camera: 26 numbers, K; 3 zeros; R (camera-to-world: its columns are the camera axes in the world); C.
+// One strecha camera (training/dataset.h reads the files) in OpenCV types.
 struct StrechaCamera {
   std::string name;
   cv::Matx33d K, camera_to_world;
@@ -83,11 +84,15 @@ struct StrechaCamera {
 
 std::vector<StrechaCamera> ReadStrechaCameras(const std::string& scene_dir, const std::string& cameras_folder) {
   std::vector<StrechaCamera> cams;
-  for (const auto& name : ListImageNames((fs::path(scene_dir) / "images").string())) {
-    const std::string cam_path = (fs::path(scene_dir) / cameras_folder / (name + ".camera")).string();
-    std::ifstream in = OpenOrThrow(cam_path);
-    const auto v = ReadNumbers(in, 26, cam_path);
-    cams.push_back({name, Mat33(v, 0), Mat33(v, 12), cv::Vec3d(v[21], v[22], v[23])});
+  for (const auto& [path, pose] : ReadStrechaScene(scene_dir, cameras_folder)) {
+    StrechaCamera c;
+    c.name = fs::path(path).filename().string();
+    for (int i = 0; i < 9; ++i) {
+      c.K.val[i] = pose.K[i];
+      c.camera_to_world.val[i] = pose.camera_to_world[i];
+    }
+    c.centre = cv::Vec3d(pose.centre[0], pose.centre[1], pose.centre[2]);
+    cams.push_back(c);
   }
   return cams;
 }

@@ -69,10 +69,9 @@ ReconstructionResult StartRun(const CollectionSpec& spec, const std::string& met
 
 }  // namespace
 
-bool ReconstructionEvalOptions::Check() const {
+void ReconstructionEvalOptions::Check() const {
   if (max_image_size < 64) throw std::invalid_argument("ReconstructionEvalOptions::max_image_size must be >= 64");
   if (num_threads < 1) throw std::invalid_argument("ReconstructionEvalOptions::num_threads must be >= 1");
-  return true;
 }
 
 ReconstructionResult ReconstructWithSuperNCN(const CollectionSpec& spec, const std::string& work_dir,

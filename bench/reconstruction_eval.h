@@ -39,7 +39,7 @@ struct ReconstructionEvalOptions {
   // CPU threads.
   int num_threads = 2;
 
-  bool Check() const;
+  void Check() const;
 };
 
 ReconstructionResult ReconstructWithSuperNCN(const CollectionSpec& spec, const std::string& work_dir,

@@ -35,7 +35,7 @@ ColmapVersion ParseColmapVersion(const std::string& help_output) {
   return ColmapVersion{std::stoi(m[1]), std::stoi(m[2])};
 }
 
-bool VerificationOptions::Check() const {
+void VerificationOptions::Check() const {
   if (!(max_error > 0)) throw std::invalid_argument("VerificationOptions::max_error must be > 0");
   if (min_num_inliers < 1) throw std::invalid_argument("VerificationOptions::min_num_inliers must be >= 1");
   if (!(confidence > 0 && confidence < 1)) throw std::invalid_argument("VerificationOptions::confidence must be in (0, 1)");
@@ -43,15 +43,13 @@ bool VerificationOptions::Check() const {
   if (!(min_inlier_ratio >= 0 && min_inlier_ratio < 1)) {
     throw std::invalid_argument("VerificationOptions::min_inlier_ratio must be in [0, 1)");
   }
-  return true;
 }
 
-bool MapperOptions::Check() const {
+void MapperOptions::Check() const {
   if (min_model_size < 2) throw std::invalid_argument("MapperOptions::min_model_size must be >= 2");
   if (fallback_min_model_size != 0 && (fallback_min_model_size < 2 || fallback_min_model_size >= min_model_size)) {
     throw std::invalid_argument("MapperOptions::fallback_min_model_size must be 0 or in [2, min_model_size)");
   }
-  return true;
 }
 
 std::string ReconstructionSummary::ToString() const {

@@ -34,7 +34,7 @@ struct VerificationOptions {
   // Threads for COLMAP (-1: all cores).
   int num_threads = -1;
 
-  bool Check() const;
+  void Check() const;
 };
 
 struct MapperOptions {
@@ -52,7 +52,7 @@ struct MapperOptions {
   // Threads for COLMAP (-1: all cores).
   int num_threads = -1;
 
-  bool Check() const;
+  void Check() const;
   // Known intrinsics (the user gave camera_params) stay fixed in bundle adjustment, as COLMAP's docs advise.
   static MapperOptions ForIntrinsics(bool intrinsics_known) {
     MapperOptions o;

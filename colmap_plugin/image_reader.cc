@@ -53,7 +53,7 @@ std::optional<double> ReadExifNumber(ExifData* data, ExifTag tag) {
 
 }  // namespace
 
-bool ImageReaderOptions::Check() const {
+void ImageReaderOptions::Check() const {
   CameraModelFromName(camera_model);  // throws for unknown names
   if (!(default_focal_length_factor > 0)) {
     throw std::invalid_argument("ImageReaderOptions::default_focal_length_factor = " +
@@ -83,7 +83,6 @@ bool ImageReaderOptions::Check() const {
                                   std::to_string(params[num_focal + 1]) + ") must lie in the image (>= 0)");
     }
   }
-  return true;
 }
 
 std::vector<std::string> ListImageNames(const std::string& image_root) {

@@ -27,7 +27,7 @@ struct ImageReaderOptions {
   double default_focal_length_factor = 1.2;
 
   // Throws std::invalid_argument naming the offending field.
-  bool Check() const;
+  void Check() const;
 };
 
 // What the image file says about itself.

@@ -220,7 +220,7 @@ std::string MatchPipelineOptions::MatchesPath() const {
   return matches_path.empty() ? BesideDatabase(import.database_path, ".matches.h5") : matches_path;
 }
 
-bool MatchPipelineOptions::Check() const {
+void MatchPipelineOptions::Check() const {
   ParsePipelineStage(stage);
   if (pairs_path.empty() && pairing != "exhaustive" && pairing != "sequential" && pairing != "retrieval") {
     throw std::invalid_argument("--pairing '" + pairing + "' is not one of exhaustive, sequential, retrieval");
@@ -237,7 +237,6 @@ bool MatchPipelineOptions::Check() const {
   ImportOptionsOf(*this, nullptr).Check();
   if (FeaturesPath() == MatchesPath()) throw std::invalid_argument("--features_path and --matches_path must differ");
   matcher.Check();
-  return true;
 }
 
 std::string MatchPipelineSummary::ToString() const {

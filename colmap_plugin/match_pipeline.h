@@ -58,7 +58,7 @@ struct MatchPipelineOptions {
   std::string shard;
 
   // Throws std::invalid_argument naming the field.
-  bool Check() const;
+  void Check() const;
   std::string FeaturesPath() const;
   std::string MatchesPath() const;
 };

@@ -25,7 +25,7 @@ void ExpectRefused(const MatchPipelineOptions& o, const std::string& fragment) {
 }
 
 TEST(MatchPipelineOptions, RefusesWhatItWouldIgnoreOrCannotRun) {
-  EXPECT_TRUE(ValidOptions().Check());
+  EXPECT_NO_THROW(ValidOptions().Check());
   MatchPipelineOptions o = ValidOptions();
   o.import.database_path.clear();
   ExpectRefused(o, "--database_path");
@@ -44,7 +44,7 @@ TEST(MatchPipelineOptions, RefusesWhatItWouldIgnoreOrCannotRun) {
   ExpectRefused(o, "colmap_threads");
   o = ValidOptions();
   o.import.colmap_threads = -1;
-  EXPECT_TRUE(o.Check());
+  EXPECT_NO_THROW(o.Check());
   o = ValidOptions();
   o.matcher.keypoint_nms_radius = 9;
   ExpectRefused(o, "keypoint_nms_radius");

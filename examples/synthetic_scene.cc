@@ -69,11 +69,10 @@ cv::Vec3f SampleTexture(const cv::Mat& tex, double s, double t) {
 
 }  // namespace
 
-bool SyntheticSceneOptions::Check() const {
+void SyntheticSceneOptions::Check() const {
   if (num_views < 2) throw std::invalid_argument("SyntheticSceneOptions::num_views must be >= 2");
   if (width < 64 || height < 64) throw std::invalid_argument("SyntheticSceneOptions: image must be >= 64x64");
   if (!(focal > 0)) throw std::invalid_argument("SyntheticSceneOptions::focal must be > 0");
-  return true;
 }
 
 std::vector<SyntheticView> RenderSyntheticScene(const SyntheticSceneOptions& o) {

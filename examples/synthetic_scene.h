@@ -21,7 +21,7 @@ struct SyntheticSceneOptions {
   // Seed of the textures and the sensor noise.
   unsigned seed = 7;
 
-  bool Check() const;
+  void Check() const;
 };
 
 struct SyntheticView {

@@ -110,7 +110,7 @@ ImportData ReadInput(const ImportOptions& o) {
 
 }  // namespace
 
-bool ImportOptions::Check() const {
+void ImportOptions::Check() const {
   auto need = [](const std::string& v, const char* field) {
     if (v.empty()) throw std::invalid_argument(std::string("--") + field + " is required");
   };
@@ -134,7 +134,6 @@ bool ImportOptions::Check() const {
   if (verification.num_threads != VerificationOptions{}.num_threads) {  // it would be silently replaced
     throw std::invalid_argument("ImportOptions: set colmap_threads, not verification.num_threads");
   }
-  return true;
 }
 
 std::string ImportSummary::ToString() const {

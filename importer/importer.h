@@ -62,7 +62,7 @@ struct ImportOptions {
   std::string colmap_path;
 
   // Throws std::invalid_argument naming the field.
-  bool Check() const;
+  void Check() const;
 };
 
 struct ImportSummary {

@@ -30,12 +30,11 @@ std::string ShapeString(const torch::Tensor& t) {
 
 }  // namespace
 
-bool FeatureNetworkOptions::Check() const {
+void FeatureNetworkOptions::Check() const {
   if (stem_channels < 1 || stem_channels > 256) {
     throw std::invalid_argument("FeatureNetworkOptions::stem_channels = " + std::to_string(stem_channels) +
                                 " must be in [1, 256]");
   }
-  return true;
 }
 
 torch::Tensor SampleUnitDescriptors(const torch::Tensor& map, const std::vector<float>& xy, int W, int H) {

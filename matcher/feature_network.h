@@ -14,7 +14,7 @@ struct FeatureNetworkOptions {
   // checkpoints from before v7.
   bool batch_norm = false;
 
-  bool Check() const;
+  void Check() const;
 };
 
 // conv1a/b (1->s->s), pool, conv2a/b (s->64->64), pool, conv3a/b (64->128->128), pool  -> features_8  [B,128,H/8,W/8]

@@ -11,7 +11,7 @@
 
 namespace superncn {
 
-bool LocalConsistencyOptions::Check() const {
+void LocalConsistencyOptions::Check() const {
   if (!(max_residual >= 0) || !std::isfinite(max_residual)) {
     throw std::invalid_argument("LocalConsistencyOptions::max_residual must be >= 0 (0: off)");
   }
@@ -21,7 +21,6 @@ bool LocalConsistencyOptions::Check() const {
     throw std::invalid_argument("LocalConsistencyOptions::min_support must be in [3, num_neighbours]");
   }
   if (num_hypotheses < 1) throw std::invalid_argument("LocalConsistencyOptions::num_hypotheses must be >= 1");
-  return true;
 }
 
 namespace {

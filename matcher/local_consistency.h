@@ -31,7 +31,7 @@ struct LocalConsistencyOptions {
   uint32_t seed = 7;
   bool enabled() const { return max_residual > 0; }
   // Throws std::invalid_argument naming the field.
-  bool Check() const;
+  void Check() const;
 };
 
 // xy_a, xy_b: [N, 2] positions of the N matches' keypoints in A and B. Returns, per match, whether it is consistent

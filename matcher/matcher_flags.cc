@@ -3,38 +3,41 @@
 namespace superncn {
 
 void AddMatcherFlags(CLI::App* app, SuperNCNMatcherOptions* o) {
-  app->add_option("--max_image_size", o->max_image_size, "Long side the network sees")->capture_default_str();
+  // What users set first; the rest re-runs the ablations of the model card or tunes the filters.
+  const std::string user = "Matcher";
+  const std::string tuning = "Matcher: ablations and tuning";
+  app->add_option("--max_image_size", o->max_image_size, "Long side the network sees")->capture_default_str()->group(user);
   app->add_option("--keypoint_threshold", o->keypoint_threshold, "Drop keypoints below this probability")
-      ->capture_default_str();
+      ->capture_default_str()->group(tuning);
   app->add_option("--keypoint_refinement", o->keypoint_refinement, "Sub-pixel keypoints: none | parabola | centroid")
-      ->capture_default_str();
+      ->capture_default_str()->group(tuning);
   app->add_option("--keypoint_nms_radius", o->keypoint_nms_radius,
                   "Keypoints must be maxima of the keypoint map within this radius (0: quadrant argmax)")
-      ->capture_default_str();
+      ->capture_default_str()->group(tuning);
   app->add_option("--keypoint_adaptation_warps", o->keypoint_adaptation_warps,
                   "Average the keypoint map over this many seeded warps of the image (0: off)")
-      ->capture_default_str();
-  app->add_option("--min_cell_score", o->min_cell_score, "Drop NC cell matches below this score")->capture_default_str();
-  app->add_option("--keypoint_mode", o->keypoint_mode, "keypoints | cell_centres")->capture_default_str();
-  app->add_option("--merge_descriptor", o->merge_descriptor, "fine | coarse")->capture_default_str();
+      ->capture_default_str()->group(user);
+  app->add_option("--min_cell_score", o->min_cell_score, "Drop NC cell matches below this score")->capture_default_str()->group(tuning);
+  app->add_option("--keypoint_mode", o->keypoint_mode, "keypoints | cell_centres")->capture_default_str()->group(tuning);
+  app->add_option("--merge_descriptor", o->merge_descriptor, "fine | coarse")->capture_default_str()->group(tuning);
   app->add_option("--neighbour_radius", o->neighbour_radius, "Cells searched around a coarse match")
-      ->capture_default_str();
+      ->capture_default_str()->group(tuning);
   app->add_option("--merge_max_ratio", o->merge_max_ratio, "Ratio test among a keypoint's merge candidates (1: off)")
-      ->capture_default_str();
+      ->capture_default_str()->group(tuning);
   app->add_option("--local_consistency_px", o->local_consistency.max_residual,
                   "Keep a keypoint match only if a local affine fit to its neighbouring matches predicts it within "
                   "this many px (0: off)")
-      ->capture_default_str();
-  app->add_option("--local_consistency_neighbours", o->local_consistency.num_neighbours)->capture_default_str();
-  app->add_option("--local_consistency_radius", o->local_consistency.radius)->capture_default_str();
-  app->add_option("--local_consistency_min_support", o->local_consistency.min_support)->capture_default_str();
-  app->add_option("--local_consistency_hypotheses", o->local_consistency.num_hypotheses)->capture_default_str();
+      ->capture_default_str()->group(tuning);
+  app->add_option("--local_consistency_neighbours", o->local_consistency.num_neighbours)->capture_default_str()->group(tuning);
+  app->add_option("--local_consistency_radius", o->local_consistency.radius)->capture_default_str()->group(tuning);
+  app->add_option("--local_consistency_min_support", o->local_consistency.min_support)->capture_default_str()->group(tuning);
+  app->add_option("--local_consistency_hypotheses", o->local_consistency.num_hypotheses)->capture_default_str()->group(tuning);
   app->add_option("--guided_min_similarity", o->guided_min_similarity,
                   "Guided matching of unmatched keypoints by the local affine map: minimum descriptor similarity "
                   "(> 1: off)")
-      ->capture_default_str();
-  app->add_option("--num_threads", o->num_threads, "Threads")->capture_default_str();
-  app->add_option("--device", o->device, "cpu | cuda")->capture_default_str();
+      ->capture_default_str()->group(tuning);
+  app->add_option("--num_threads", o->num_threads, "Threads")->capture_default_str()->group(user);
+  app->add_option("--device", o->device, "cpu | cuda")->capture_default_str()->group(user);
 }
 
 }  // namespace superncn

@@ -6,10 +6,9 @@
 
 namespace superncn {
 
-bool MergeOptions::Check() const {
+void MergeOptions::Check() const {
   if (neighbour_radius < 0 || neighbour_radius > 3) throw std::invalid_argument("MergeOptions::neighbour_radius must be in [0, 3]");
   if (!(max_ratio > 0 && max_ratio <= 1)) throw std::invalid_argument("MergeOptions::max_ratio must be in (0, 1]");
-  return true;
 }
 
 KeypointRefinement ParseKeypointRefinement(const std::string& name) {

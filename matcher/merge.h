@@ -54,7 +54,7 @@ struct MergeOptions {
   // max_ratio x the second best; 1 keeps every mutual match. Rejects the A keypoints whose true match is not among
   // the candidates (not detected in B, or outside the searched cells), which mutual matching alone cannot.
   float max_ratio = 1.0f;
-  bool Check() const;
+  void Check() const;
 };
 
 struct KeypointMatch {

@@ -12,7 +12,7 @@ torch::Tensor SwapImages(const torch::Tensor& x) { return x.permute({0, 1, 4, 5,
 
 }  // namespace
 
-bool NeighbourhoodConsensusOptions::Check() const {
+void NeighbourhoodConsensusOptions::Check() const {
   if (kernel_sizes.empty() || kernel_sizes.size() != channels.size()) {
     throw std::invalid_argument("NeighbourhoodConsensusOptions: kernel_sizes and channels need the same, non-zero length");
   }
@@ -23,7 +23,6 @@ bool NeighbourhoodConsensusOptions::Check() const {
     if (c < 1) throw std::invalid_argument("NeighbourhoodConsensusOptions::channels must be >= 1");
   }
   if (channels.back() != 1) throw std::invalid_argument("NeighbourhoodConsensusOptions: the last layer needs 1 channel");
-  return true;
 }
 
 torch::Tensor FeatureCorrelation(const torch::Tensor& fA, const torch::Tensor& fB) {

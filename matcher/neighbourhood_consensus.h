@@ -19,7 +19,7 @@ struct NeighbourhoodConsensusOptions {
   // conv(x) + swap(conv(swap(x))): the result does not depend on the order of the images.
   bool symmetric = true;
 
-  bool Check() const;
+  void Check() const;
 };
 
 // c[b,0,i,j,k,l] = <fA[b,:,i,j], fB[b,:,k,l]>: fA [B,C,hA,wA], fB [B,C,hB,wB] -> [B,1,hA,wA,hB,wB].

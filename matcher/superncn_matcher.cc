@@ -50,7 +50,7 @@ struct SuperNCNMatcher::Impl {
   torch::Device device{torch::kCPU};
 };
 
-bool SuperNCNMatcherOptions::Check() const {
+void SuperNCNMatcherOptions::Check() const {
   if (max_image_size < 64) throw std::invalid_argument("SuperNCNMatcherOptions::max_image_size must be >= 64");
   if (keypoint_threshold < 0 || keypoint_threshold >= 1) {
     throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_threshold must be in [0, 1)");
@@ -81,7 +81,6 @@ bool SuperNCNMatcherOptions::Check() const {
     throw std::invalid_argument("SuperNCNMatcherOptions::num_threads must be in [1, " + std::to_string(kMaxThreads) + "]");
   }
   if (device != "cpu" && device != "cuda") throw std::invalid_argument("SuperNCNMatcherOptions::device must be cpu or cuda");
-  return true;
 }
 
 std::string SuperNCNMatcherOptions::ExtractionStamp() const {

@@ -61,7 +61,7 @@ struct SuperNCNMatcherOptions {
   std::string device = "cpu";
 
   // Throws std::invalid_argument naming the field.
-  bool Check() const;
+  void Check() const;
   // The options that change Extract()'s output, and those that change Match()'s, as "name=value" lines: files of
   // features and matches are stamped with them, so that a rerun with other options cannot mix the two.
   std::string ExtractionStamp() const;

@@ -19,7 +19,10 @@ std::string Shape(const torch::Tensor& t) {
 
 }  // namespace
 
-bool ModelArchitecture::Check() const { return features.Check() && nc.Check(); }
+void ModelArchitecture::Check() const {
+  features.Check();
+  nc.Check();
+}
 
 SuperNCNModelImpl::SuperNCNModelImpl(const ModelArchitecture& architecture) : architecture_(architecture) {
   architecture.Check();

@@ -20,7 +20,7 @@ namespace superncn {
 struct ModelArchitecture {
   FeatureNetworkOptions features;
   NeighbourhoodConsensusOptions nc;
-  bool Check() const;
+  void Check() const;
 };
 
 // Where the weights came from (the model card repeats it).

@@ -3,7 +3,12 @@
 // tests/trained_model_test.cc.
 #include <gtest/gtest.h>
 
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <chrono>
 #include <filesystem>
+#include <thread>
 #include <fstream>
 #include <iterator>
 #include <map>
@@ -173,6 +178,34 @@ TEST_F(MatchCommand, ShardedStagesGiveTheDatabaseOfOneRun) {
   const ProcessResult refused = RunProcess(sharded_import);
   EXPECT_NE(refused.exit_code, 0);
   EXPECT_NE(refused.output.find("--shard needs --stage extract or match"), std::string::npos) << refused.output;
+}
+
+// A kill while the features file is being written (right after its first image, so likely inside the second's
+// write): the next run opens the file, drops an unfinished entry and completes.
+TEST_F(MatchCommand, ASigkilledExtractionLeavesAFeaturesFileTheRerunCompletes) {
+  const std::string db = dir_.File("db.db"), features = dir_.File("db.features.h5");
+  const int pid = testing::Spawn(Args(db));
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(300);
+  bool killed = false;
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::error_code ec;
+    if (std::filesystem::file_size(features, ec) > (1u << 20) && !ec) {
+      kill(pid, SIGKILL);
+      killed = true;
+      break;
+    }
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  ASSERT_TRUE(killed) << "the run ended before its features file grew";
+  waitpid(pid, nullptr, 0);
+  EXPECT_FALSE(std::filesystem::exists(db)) << "the database is written only by the import stage";
+  const ProcessResult rerun = RunProcess(Args(db));
+  ASSERT_EQ(rerun.exit_code, 0) << rerun.Tail(20);
+  EXPECT_EQ(rerun.output.find("0 already in " + features), std::string::npos) << "nothing was kept: " << rerun.output;
+  EXPECT_EQ(CountRows(db, "keypoints"), 4);
+  EXPECT_EQ(CountRows(db, "two_view_geometries"), 3);
 }
 
 TEST_F(MatchCommand, BadInputGetsOneClearErrorAndLeavesTheDatabaseUntouched) {

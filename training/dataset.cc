@@ -215,10 +215,11 @@ PackedTrainingSet PackTrainingSet(const DatasetOptions& options, int width, int 
   return set;
 }
 
-std::vector<std::pair<std::string, StrechaCameraPose>> ReadStrechaScene(const std::string& scene_dir) {
+std::vector<std::pair<std::string, StrechaCameraPose>> ReadStrechaScene(const std::string& scene_dir,
+                                                                        const std::string& cameras_folder) {
   std::vector<std::pair<std::string, StrechaCameraPose>> views;
   for (const auto& name : ListImageNames((fs::path(scene_dir) / "images").string())) {
-    const std::string path = (fs::path(scene_dir) / "cameras" / (name + ".camera")).string();
+    const std::string path = (fs::path(scene_dir) / cameras_folder / (name + ".camera")).string();
     std::ifstream in(path);
     if (!in) throw std::runtime_error(path + ": cannot open the camera of image " + name);
     std::array<double, 26> v{};

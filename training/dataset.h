@@ -74,9 +74,12 @@ struct TrainingImageEntry {
 // The training images of options; the held-out photos' paths go to *validation (optional).
 std::vector<TrainingImageEntry> ListTrainingImages(const DatasetOptions& options, std::vector<std::string>* validation);
 
-// The views of a strecha-layout scene (images/NNNN.jpg, cameras/NNNN.jpg.camera: K, 3 zeros, R camera-to-world, C,
-// w h), sorted by name. Throws naming the file that is missing or short.
-std::vector<std::pair<std::string, StrechaCameraPose>> ReadStrechaScene(const std::string& scene_dir);
+// The views of a strecha-layout scene (images/NNNN.jpg, <cameras_folder>/NNNN.jpg.camera: K, 3 zeros, R
+// camera-to-world, C, w h) as (image path, camera), sorted by name; the one reader of that format (training and
+// bench). eval/strecha names the folder gt_dense_cameras, train/multiview's copies name it cameras. Throws naming
+// the file that is missing or short.
+std::vector<std::pair<std::string, StrechaCameraPose>> ReadStrechaScene(const std::string& scene_dir,
+                                                                        const std::string& cameras_folder = "cameras");
 
 // An image resized to cover width x height and centre-cropped to it (8-bit BGR). Throws naming the file.
 cv::Mat LoadCentreCrop(const std::string& path, int width, int height);

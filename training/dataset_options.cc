@@ -5,7 +5,7 @@
 
 namespace superncn {
 
-bool DatasetOptions::Check() const {
+void DatasetOptions::Check() const {
   if (photo_dirs.empty() && webcam_dirs.empty() && multiview_dirs.empty()) {
     throw std::invalid_argument("DatasetOptions: no image folders");
   }
@@ -18,7 +18,6 @@ bool DatasetOptions::Check() const {
   if (max_side < std::max(crop_width, crop_height)) throw std::invalid_argument("DatasetOptions::max_side must be >= the crop");
   if (adaptation_warps < 0) throw std::invalid_argument("DatasetOptions::adaptation_warps must be >= 0");
   if (max_teacher_keypoints < 1) throw std::invalid_argument("DatasetOptions::max_teacher_keypoints must be >= 1");
-  return true;
 }
 
 }  // namespace superncn

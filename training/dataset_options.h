@@ -41,7 +41,7 @@ struct DatasetOptions {
   // Random warp of the pairs.
   HomographyOptions homography;
 
-  bool Check() const;
+  void Check() const;
 };
 
 }  // namespace superncn

@@ -80,7 +80,7 @@ double Accuracy(DomainClassifier& classifier, const torch::Tensor& x, const torc
 
 }  // namespace
 
-bool DomainProbeOptions::Check() const {
+void DomainProbeOptions::Check() const {
   if (model_path.empty()) throw std::invalid_argument("DomainProbeOptions::model_path is required");
   if (photo_dirs.empty() && train_webcam_dirs.empty()) throw std::invalid_argument("DomainProbeOptions: no images");
   if (width % 16 || height % 16 || width < 64 || height < 64) {
@@ -89,7 +89,6 @@ bool DomainProbeOptions::Check() const {
   if (epochs < 1 || batch < 1 || learning_rate <= 0 || num_threads < 1) {
     throw std::invalid_argument("DomainProbeOptions: epochs, batch, learning_rate and num_threads must be positive");
   }
-  return true;
 }
 
 DomainProbeResult RunDomainProbe(const DomainProbeOptions& o) {

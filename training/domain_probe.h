@@ -31,7 +31,7 @@ struct DomainProbeOptions {
   unsigned seed = 5;
   int num_threads = 2;
 
-  bool Check() const;
+  void Check() const;
 };
 
 struct DomainProbeResult {

@@ -49,7 +49,7 @@ void SaveAtomically(const T& object, const std::string& path) {
 
 }  // namespace
 
-bool Stage1Options::Check() const {
+void Stage1Options::Check() const {
   if (data.crop_width % 16 || data.crop_height % 16 || data.crop_width < 64 || data.crop_height < 64) {
     throw std::invalid_argument("Stage1Options: the crop size must be multiples of 16, >= 64");
   }
@@ -87,7 +87,6 @@ bool Stage1Options::Check() const {
                                 "descriptor_weight 0, fine_descriptor_weight 0 and domain_adaptation off");
   }
   if (device != "cpu" && device != "cuda") throw std::invalid_argument("Stage1Options::device must be cpu or cuda");
-  return true;
 }
 
 void Stage1Batch::Check(int H, int W) const {

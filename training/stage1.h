@@ -103,7 +103,7 @@ struct Stage1Options {
   // "cpu" or "cuda".
   std::string device = "cpu";
 
-  bool Check() const;
+  void Check() const;
 };
 
 // One stage-1 batch of P pairs (B = a warp of A or of another capture of A's camera).

@@ -43,13 +43,12 @@ Stage1Batch ToStage1Batch(const std::vector<PairSample>& samples, int height, in
   return MakeStage1Batch(pairs);
 }
 
-bool NcOptions::Check() const {
+void NcOptions::Check() const {
   data.Check();
   nc.Check();
   if (features_checkpoint.empty()) throw std::invalid_argument("NcOptions::features_checkpoint is required");
   if (run_dir.empty() || output_model.empty()) throw std::invalid_argument("NcOptions: run_dir and output_model are required");
   if (batch < 2) throw std::invalid_argument("NcOptions::batch must be >= 2 (negatives roll the batch)");
-  return true;
 }
 
 void TrainStage1(const Stage1Options& o) {

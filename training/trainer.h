@@ -37,7 +37,7 @@ struct NcOptions {
   unsigned seed = 2;
   std::string device = "cpu";
 
-  bool Check() const;
+  void Check() const;
 };
 
 // The OpenCV pipeline's samples as one stage-1 batch (crop height x width).

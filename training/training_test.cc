@@ -100,7 +100,7 @@ TEST(Losses, ConfusionLossMovesTheFeaturesNotTheClassifier) {
   EXPECT_NEAR(DomainConfusionLoss(classifier, features).item<double>(), std::log(5.0), 1e-6);
   Stage1Options o;
   o.run_dir = "run";
-  EXPECT_TRUE(o.Check());
+  EXPECT_NO_THROW(o.Check());
   o.domain_objective = "flip";
   EXPECT_THROW(o.Check(), std::invalid_argument);
   o.domain_objective = "confusion";

@@ -4,6 +4,7 @@ superncn_add_library(NAME superncn_util
   SRCS command_main.cc process_memory.cc progress.cc subprocess.cc)
 
 superncn_add_test(FOLDER util NAME command_main_test SRCS command_main_test.cc LINK superncn_util)
+superncn_add_test(FOLDER util NAME subprocess_test SRCS subprocess_test.cc LINK superncn_util TIMEOUT 60)
 # ASan replaces malloc, whose free-list statistics (mallinfo2) the memory test reads.
 if(NOT SUPERNCN_TORCH_FREE)
   superncn_add_test(FOLDER util NAME process_memory_test SRCS process_memory_test.cc LINK superncn_util)
