@@ -50,6 +50,9 @@ void MapperOptions::Check() const {
   if (fallback_min_model_size != 0 && (fallback_min_model_size < 2 || fallback_min_model_size >= min_model_size)) {
     throw std::invalid_argument("MapperOptions::fallback_min_model_size must be 0 or in [2, min_model_size)");
   }
+  if (relaxed_abs_pose_min_num_inliers < 0) {
+    throw std::invalid_argument("MapperOptions::relaxed_abs_pose_min_num_inliers must be >= 0");
+  }
 }
 
 std::string ReconstructionSummary::ToString() const {
@@ -198,21 +201,42 @@ ReconstructionSummary ColmapRunner::Map(const std::string& database_path, const 
                                         const std::string& output_path, const MapperOptions& options) const {
   options.Check();
   fs::create_directories(output_path);
-  auto run_mapper = [&](int min_model_size) {
-    Run({"mapper", "--database_path", database_path, "--image_path", image_path, "--output_path", output_path,
-         "--Mapper.ba_refine_focal_length", options.refine_focal_length ? "1" : "0",
-         "--Mapper.ba_refine_extra_params", options.refine_extra_params ? "1" : "0",
-         "--Mapper.min_model_size", std::to_string(min_model_size),
-         "--Mapper.num_threads", std::to_string(options.num_threads)});
+  auto run_mapper = [&](int min_model_size, int abs_pose_min_num_inliers) {
+    std::vector<std::string> args = {
+        "mapper", "--database_path", database_path, "--image_path", image_path, "--output_path", output_path,
+        "--Mapper.ba_refine_focal_length", options.refine_focal_length ? "1" : "0",
+        "--Mapper.ba_refine_extra_params", options.refine_extra_params ? "1" : "0",
+        "--Mapper.min_model_size", std::to_string(min_model_size),
+        "--Mapper.num_threads", std::to_string(options.num_threads)};
+    if (abs_pose_min_num_inliers > 0) {
+      args.insert(args.end(), {"--Mapper.abs_pose_min_num_inliers", std::to_string(abs_pose_min_num_inliers)});
+    }
+    Run(args);
   };
-  try {
-    run_mapper(options.min_model_size);
-  } catch (const std::runtime_error& first) {
-    // COLMAP exits 1 when it keeps no model; anything else (or no fallback) is the error itself.
-    if (options.fallback_min_model_size == 0 || HasModel(output_path)) throw;
-    std::cerr << "colmap mapper kept no model of >= " << options.min_model_size
-              << " images; mapping again, keeping models of >= " << options.fallback_min_model_size << "\n";
-    run_mapper(options.fallback_min_model_size);
+  // COLMAP exits 1 when it keeps no model; then the next attempt, if any. Anything else is the error itself.
+  struct Attempt {
+    int min_model_size, abs_pose_min_num_inliers;
+    std::string what;
+  };
+  std::vector<Attempt> attempts = {{options.min_model_size, 0, ""}};
+  if (options.relaxed_abs_pose_min_num_inliers > 0) {
+    attempts.push_back({options.min_model_size, options.relaxed_abs_pose_min_num_inliers,
+                        "registering images on >= " + std::to_string(options.relaxed_abs_pose_min_num_inliers) +
+                            " inliers"});
+  }
+  if (options.fallback_min_model_size > 0) {
+    attempts.push_back({options.fallback_min_model_size, options.relaxed_abs_pose_min_num_inliers,
+                        "keeping models of >= " + std::to_string(options.fallback_min_model_size)});
+  }
+  for (size_t i = 0; i < attempts.size(); ++i) {
+    try {
+      run_mapper(attempts[i].min_model_size, attempts[i].abs_pose_min_num_inliers);
+      break;
+    } catch (const std::runtime_error&) {
+      if (i + 1 == attempts.size() || HasModel(output_path)) throw;
+      std::cerr << "colmap mapper kept no model of >= " << attempts[i].min_model_size << " images; mapping again, "
+                << attempts[i + 1].what << "\n";
+    }
   }
   ReconstructionSummary best;
   bool any = false;

@@ -49,6 +49,10 @@ struct MapperOptions {
   // collection of 10 a model of 9 is thrown away and the run fails), map again keeping models of this size (0: no
   // second run): a partial model rather than none.
   int fallback_min_model_size = 3;
+  // When COLMAP's defaults keep no model, first map again registering images on this many 2D-3D inliers (COLMAP:
+  // 30, set for SIFT's thousands of matches per pair; SuperNCN gives 100-800), before the smaller-model fallback
+  // (0: skip). Collections that map with COLMAP's defaults are mapped exactly as COLMAP maps them.
+  int relaxed_abs_pose_min_num_inliers = 15;
   // Threads for COLMAP (-1: all cores).
   int num_threads = -1;
 

@@ -140,60 +140,73 @@ void FeaturesFile::Write(const std::string& name, const FeatureArrays& f) {
   names_.insert(name);
 }
 
-FeatureArrays FeaturesFile::Read(const std::string& name) const {
+namespace {
+
+// Opens `name`'s group of a features file and returns read(group, where).
+template <typename Read>
+auto ReadImageGroup(const std::string& path, bool contains, const std::string& name, Read read) {
   h5::SilenceErrors silence;
-  const std::string where = path_ + ":/" + name;
-  if (!Contains(name)) throw ImportError(where + ": no features for this image");
-  const h5::Handle file = h5::OpenFile(path_, /*writable=*/false);
+  const std::string where = path + ":/" + name;
+  if (!contains) throw ImportError(where + ": no features for this image");
+  const h5::Handle file = h5::OpenFile(path, /*writable=*/false);
   const h5::Handle g = h5::OpenGroup(file.get(), name);
   if (!g.ok()) throw ImportError(where + ": group missing (file changed since it was opened?)");
-  FeatureArrays f;
-  std::vector<hsize_t> dims;
-  f.keypoints = h5::ReadDataset<float>(g.get(), "keypoints", H5T_NATIVE_FLOAT, where, &dims);
-  for (float& v : f.keypoints) v += 0.5f;
-  f.scores = h5::ReadDataset<float>(g.get(), "scores", H5T_NATIVE_FLOAT, where, &dims);
-  const std::vector<float> transposed = h5::ReadDataset<float>(g.get(), "descriptors", H5T_NATIVE_FLOAT, where, &dims);
-  if (dims.size() != 2 || dims[1] != f.scores.size()) {
-    throw ImportError(where + "/descriptors: expected [D, N], got " + h5::ShapeString(dims));
-  }
-  const size_t d = dims[0], n = dims[1];
-  f.merge_dim = static_cast<int>(d);
-  f.merge_descriptors.resize(transposed.size());
-  for (size_t i = 0; i < n; ++i) {
-    for (size_t j = 0; j < d; ++j) f.merge_descriptors[i * d + j] = transposed[j * n + i];
-  }
-  const auto size = h5::ReadDataset<int64_t>(g.get(), "image_size", H5T_NATIVE_INT64, where, &dims);
-  const auto net_size = h5::ReadDataset<int64_t>(g.get(), "superncn_network_size", H5T_NATIVE_INT64, where, &dims);
-  if (size.size() != 2 || net_size.size() != 2) throw ImportError(where + ": image sizes must hold (w, h)");
-  f.transform = {static_cast<int>(size[0]), static_cast<int>(size[1]), static_cast<int>(net_size[0]),
-                 static_cast<int>(net_size[1])};
-  f.network_xy = h5::ReadDataset<float>(g.get(), "superncn_network_xy", H5T_NATIVE_FLOAT, where, &dims);
-  f.cell = h5::ReadDataset<int32_t>(g.get(), "superncn_cells", H5T_NATIVE_INT32, where, &dims);
-  f.descriptors_16 = h5::ReadDataset<float>(g.get(), "superncn_descriptors_16", H5T_NATIVE_FLOAT, where, &dims);
-  if (dims.size() != 3) throw ImportError(where + "/superncn_descriptors_16: expected [C, H/16, W/16]");
-  f.descriptor_channels = static_cast<int>(dims[0]);
-  f.cells_h = static_cast<int>(dims[1]);
-  f.cells_w = static_cast<int>(dims[2]);
-  try {
-    f.Check(where);
-  } catch (const std::invalid_argument& e) {
-    throw ImportError(e.what());
-  }
-  return f;
+  return read(g.get(), where);
+}
+
+// The 1/16 descriptor map [C, H/16, W/16] of an image group; its shape in dims.
+std::vector<float> ReadDescriptorMapOf(hid_t g, const std::string& where, std::vector<hsize_t>* dims) {
+  std::vector<float> map = h5::ReadDataset<float>(g, "superncn_descriptors_16", H5T_NATIVE_FLOAT, where, dims);
+  if (dims->size() != 3) throw ImportError(where + "/superncn_descriptors_16: expected [C, H/16, W/16]");
+  return map;
+}
+
+}  // namespace
+
+FeatureArrays FeaturesFile::Read(const std::string& name) const {
+  return ReadImageGroup(path_, Contains(name), name, [](hid_t g, const std::string& where) {
+    FeatureArrays f;
+    std::vector<hsize_t> dims;
+    f.keypoints = h5::ReadDataset<float>(g, "keypoints", H5T_NATIVE_FLOAT, where, &dims);
+    for (float& v : f.keypoints) v += 0.5f;
+    f.scores = h5::ReadDataset<float>(g, "scores", H5T_NATIVE_FLOAT, where, &dims);
+    const std::vector<float> transposed = h5::ReadDataset<float>(g, "descriptors", H5T_NATIVE_FLOAT, where, &dims);
+    if (dims.size() != 2 || dims[1] != f.scores.size()) {
+      throw ImportError(where + "/descriptors: expected [D, N], got " + h5::ShapeString(dims));
+    }
+    const size_t d = dims[0], n = dims[1];
+    f.merge_dim = static_cast<int>(d);
+    f.merge_descriptors.resize(transposed.size());
+    for (size_t i = 0; i < n; ++i) {
+      for (size_t j = 0; j < d; ++j) f.merge_descriptors[i * d + j] = transposed[j * n + i];
+    }
+    const auto size = h5::ReadDataset<int64_t>(g, "image_size", H5T_NATIVE_INT64, where, &dims);
+    const auto net_size = h5::ReadDataset<int64_t>(g, "superncn_network_size", H5T_NATIVE_INT64, where, &dims);
+    if (size.size() != 2 || net_size.size() != 2) throw ImportError(where + ": image sizes must hold (w, h)");
+    f.transform = {static_cast<int>(size[0]), static_cast<int>(size[1]), static_cast<int>(net_size[0]),
+                   static_cast<int>(net_size[1])};
+    f.network_xy = h5::ReadDataset<float>(g, "superncn_network_xy", H5T_NATIVE_FLOAT, where, &dims);
+    f.cell = h5::ReadDataset<int32_t>(g, "superncn_cells", H5T_NATIVE_INT32, where, &dims);
+    f.descriptors_16 = ReadDescriptorMapOf(g, where, &dims);
+    f.descriptor_channels = static_cast<int>(dims[0]);
+    f.cells_h = static_cast<int>(dims[1]);
+    f.cells_w = static_cast<int>(dims[2]);
+    try {
+      f.Check(where);
+    } catch (const std::invalid_argument& e) {
+      throw ImportError(e.what());
+    }
+    return f;
+  });
 }
 
 std::vector<float> FeaturesFile::ReadDescriptorMap(const std::string& name, std::vector<int>* dims) const {
-  h5::SilenceErrors silence;
-  const std::string where = path_ + ":/" + name;
-  if (!Contains(name)) throw ImportError(where + ": no features for this image");
-  const h5::Handle file = h5::OpenFile(path_, /*writable=*/false);
-  const h5::Handle g = h5::OpenGroup(file.get(), name);
-  if (!g.ok()) throw ImportError(where + ": group missing (file changed since it was opened?)");
-  std::vector<hsize_t> shape;
-  std::vector<float> map = h5::ReadDataset<float>(g.get(), "superncn_descriptors_16", H5T_NATIVE_FLOAT, where, &shape);
-  if (shape.size() != 3) throw ImportError(where + "/superncn_descriptors_16: expected [C, H/16, W/16]");
-  dims->assign(shape.begin(), shape.end());
-  return map;
+  return ReadImageGroup(path_, Contains(name), name, [&](hid_t g, const std::string& where) {
+    std::vector<hsize_t> shape;
+    std::vector<float> map = ReadDescriptorMapOf(g, where, &shape);
+    dims->assign(shape.begin(), shape.end());
+    return map;
+  });
 }
 
 MatchesFile::MatchesFile(std::string path, FileStamp stamp, bool writable) : path_(std::move(path)) {

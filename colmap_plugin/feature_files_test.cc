@@ -16,15 +16,6 @@
 namespace superncn {
 namespace {
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    return e.what();
-  }
-  return "";
-}
-
 class FeatureFilesTest : public ::testing::Test {
  protected:
   static SuperNCNMatcherOptions SmallOptions() {
@@ -65,7 +56,7 @@ TEST_F(FeatureFilesTest, MatchingFeaturesReadBackGivesTheInMemoryMatches) {
     FeaturesFile file(path, stamp, /*writable=*/true);
     file.Write("a.png", SuperNCNMatcher::ToArrays(a));
     file.Write("dir/b.png", SuperNCNMatcher::ToArrays(b));
-    EXPECT_NE(ErrorOf([&] { file.Write("a.png", SuperNCNMatcher::ToArrays(a)); }).find("already written"),
+    EXPECT_NE(testing::ErrorOf([&] { file.Write("a.png", SuperNCNMatcher::ToArrays(a)); }).find("already written"),
               std::string::npos);
   }
   const FeaturesFile reopened(path, stamp, /*writable=*/false);
@@ -96,19 +87,19 @@ TEST_F(FeatureFilesTest, AFileOfAnotherModelOrOtherOptionsIsRefused) {
   FeaturesFile(path, ExtractionStamp(), true).Write("a.png", SuperNCNMatcher::ToArrays(matcher_.Extract(Texture(2, 96, 96))));
   SuperNCNMatcherOptions other = SmallOptions();
   other.max_image_size = 320;
-  const std::string e1 = ErrorOf([&] { FeaturesFile(path, {matcher_.ModelFingerprint(), other.ExtractionStamp()}, true); });
+  const std::string e1 = testing::ErrorOf([&] { FeaturesFile(path, {matcher_.ModelFingerprint(), other.ExtractionStamp()}, true); });
   EXPECT_NE(e1.find("features.h5: made with other options (this run has 'max_image_size=320', the file "
                     "'max_image_size=160')"), std::string::npos) << e1;
-  const std::string e2 = ErrorOf([&] { FeaturesFile(path, {"superncn_v9.pt, fnv1a64 0", ExtractionStamp().options}, false); });
+  const std::string e2 = testing::ErrorOf([&] { FeaturesFile(path, {"superncn_v9.pt, fnv1a64 0", ExtractionStamp().options}, false); });
   EXPECT_NE(e2.find("made by another model"), std::string::npos) << e2;
   // A matches file is not a features file, and a file that is not HDF5 is named as such.
   MatchesFile(dir_.File("m.h5"), MatchingStamp(), true);
-  EXPECT_NE(ErrorOf([&] { FeaturesFile(dir_.File("m.h5"), ExtractionStamp(), true); }).find("m.h5: not a file of"),
+  EXPECT_NE(testing::ErrorOf([&] { FeaturesFile(dir_.File("m.h5"), ExtractionStamp(), true); }).find("m.h5: not a file of"),
             std::string::npos);
   std::ofstream(dir_.File("junk.h5")) << "junk";
-  EXPECT_NE(ErrorOf([&] { FeaturesFile(dir_.File("junk.h5"), ExtractionStamp(), true); }).find("junk.h5: not an HDF5 file"),
+  EXPECT_NE(testing::ErrorOf([&] { FeaturesFile(dir_.File("junk.h5"), ExtractionStamp(), true); }).find("junk.h5: not an HDF5 file"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([&] { FeaturesFile(dir_.File("none.h5"), ExtractionStamp(), false); }).find("none.h5: no such file"),
+  EXPECT_NE(testing::ErrorOf([&] { FeaturesFile(dir_.File("none.h5"), ExtractionStamp(), false); }).find("none.h5: no such file"),
             std::string::npos);
 }
 

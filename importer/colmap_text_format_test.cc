@@ -10,15 +10,6 @@
 namespace superncn {
 namespace {
 
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const ImportError& e) {
-    return e.what();
-  }
-  return "";
-}
-
 TEST(ColmapTextFormat, RoundTripsFeaturesAndMatches) {
   testing::TempDir dir;
   ImageFeatures f;
@@ -52,7 +43,7 @@ TEST(ColmapTextFormat, NamesFileAndLineOfEveryMalformedInput) {
   testing::TempDir dir;
   auto features_error = [&](const std::string& text) {
     std::ofstream(dir.File("k.txt")) << text;
-    return ErrorOf([&] { ReadColmapTextFeatures(dir.File("k.txt")); });
+    return testing::ErrorOf<ImportError>([&] { ReadColmapTextFeatures(dir.File("k.txt")); });
   };
   EXPECT_NE(features_error("").find("k.txt: empty"), std::string::npos);
   EXPECT_NE(features_error("x y\n").find("k.txt:1: expected the header"), std::string::npos);
@@ -67,7 +58,7 @@ TEST(ColmapTextFormat, NamesFileAndLineOfEveryMalformedInput) {
 
   auto matches_error = [&](const std::string& text) {
     std::ofstream(dir.File("m.txt")) << text;
-    return ErrorOf([&] { ReadColmapTextMatches(dir.File("m.txt")); });
+    return testing::ErrorOf<ImportError>([&] { ReadColmapTextMatches(dir.File("m.txt")); });
   };
   EXPECT_NE(matches_error("a b c\n").find("m.txt:1: expected a pair header"), std::string::npos);
   EXPECT_NE(matches_error("a b\n1 2\n1 x\n").find("m.txt:3: expected a match line"), std::string::npos);
@@ -81,20 +72,20 @@ TEST(ColmapTextFormat, ValidationNamesTheBadMatchLine) {
   data.features["a"].keypoints = Keypoints{2, {1, 1, 2, 2}};
   data.features["b"].keypoints = Keypoints{2, {1, 1, 2, 2}};
   data.pairs = ReadColmapTextMatches(dir.File("m.txt"));
-  const std::string out_of_range = ErrorOf([&] { ValidateImportData(data); });
+  const std::string out_of_range = testing::ErrorOf<ImportError>([&] { ValidateImportData(data); });
   EXPECT_NE(out_of_range.find("m.txt:3: match 1 (1, 9) is out of range"), std::string::npos) << out_of_range;
 
   std::ofstream(dir.File("m.txt")) << "a b\n0 0\n1 0\n\n";
   data.pairs = ReadColmapTextMatches(dir.File("m.txt"));
-  EXPECT_NE(ErrorOf([&] { ValidateImportData(data); }).find("m.txt:3: match 1 (1, 0) is a duplicate"), std::string::npos);
+  EXPECT_NE(testing::ErrorOf<ImportError>([&] { ValidateImportData(data); }).find("m.txt:3: match 1 (1, 0) is a duplicate"), std::string::npos);
 
   std::ofstream(dir.File("m.txt")) << "a b\n0 0\n\nb a\n1 1\n\n";
   data.pairs = ReadColmapTextMatches(dir.File("m.txt"));
-  EXPECT_NE(ErrorOf([&] { ValidateImportData(data); }).find("listed twice"), std::string::npos);
+  EXPECT_NE(testing::ErrorOf<ImportError>([&] { ValidateImportData(data); }).find("listed twice"), std::string::npos);
 
   std::ofstream(dir.File("m.txt")) << "a zz\n0 0\n";
   data.pairs = ReadColmapTextMatches(dir.File("m.txt"));
-  EXPECT_NE(ErrorOf([&] { ValidateImportData(data); }).find("unknown image 'zz'"), std::string::npos);
+  EXPECT_NE(testing::ErrorOf<ImportError>([&] { ValidateImportData(data); }).find("unknown image 'zz'"), std::string::npos);
 }
 
 }  // namespace

@@ -19,7 +19,7 @@ torch_prefix=$(python3 -c 'import torch; print(torch.utils.cmake_prefix_path)')
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader || true
 build=/tmp/superncn-build-gpu
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DSUPERNCN_TORCH_ONLY=ON -DSUPERNCN_CUDA=ON \
-  -DCMAKE_PREFIX_PATH="$torch_prefix" -DSUPERNCN_NLOHMANN_INCLUDE_DIR="$root/gpu_carry/include" > "$out/cmake.log" 2>&1 \
+  -DCMAKE_PREFIX_PATH="$torch_prefix" -DSUPERNCN_NLOHMANN_INCLUDE_DIR="$root/gpu_carry/include" -DSUPERNCN_CLI11_INCLUDE_DIR="$root/gpu_carry/include" > "$out/cmake.log" 2>&1 \
   || { tail -30 "$out/cmake.log"; exit 1; }
 cmake --build "$build" --target superncn_train_packed -j "$(nproc)" > "$out/build.log" 2>&1 || { tail -40 "$out/build.log"; exit 1; }
 # v9's stage-1 recipe (scripts/train.sh), 16 pairs a step instead of 2 (4): phase A, the detector alone (BatchNorm,

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,17 @@ std::string BinaryDir();
 std::string SourceDir();
 // Copies a folder's regular files (not recursive) into `dest`.
 void CopyImages(const std::string& src, const std::string& dest, int max_files = -1);
+
+// The message of the E that f throws, or "" when it throws none (another exception type propagates).
+template <typename E = std::exception>
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const E& e) {
+    return e.what();
+  }
+  return "";
+}
 
 // Rows of a table, read with a fresh read-only connection (-1 when it cannot be read).
 int CountRows(const std::string& db_path, const std::string& table);

@@ -1,8 +1,9 @@
 # superncn_training_core needs libtorch only (the GPU trainer builds just this); superncn_training adds the OpenCV
 # data pipeline, the NC stage and the domain probe.
 superncn_add_library(NAME superncn_training_core
-  SRCS homography.cc epipolar.cc domain.cc dataset_options.cc losses.cc stage1.cc tensor_augment.cc packed_set.cc
-  PUBLIC_LINK superncn_network nlohmann_json::nlohmann_json)
+  SRCS homography.cc epipolar.cc domain.cc dataset_options.cc losses.cc stage1.cc stage1_flags.cc tensor_augment.cc
+       packed_set.cc
+  PUBLIC_LINK superncn_network nlohmann_json::nlohmann_json CLI11::CLI11)
 superncn_add_executable(NAME superncn_train_packed SRCS train_packed_main.cc LINK superncn_training_core)
 if(SUPERNCN_TORCH_ONLY)
   return()

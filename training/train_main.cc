@@ -4,10 +4,11 @@
 #include <cstdlib>
 #include <iostream>
 
-#include "util/subprocess.h"
-#include "util/command_main.h"
 #include "training/domain_probe.h"
+#include "training/stage1_flags.h"
 #include "training/trainer.h"
+#include "util/command_main.h"
+#include "util/subprocess.h"
 
 namespace superncn {
 
@@ -34,38 +35,7 @@ int RunTrainCommand(int argc, char** argv) {
   Stage1Options s1;
   CLI::App* features = app.add_subcommand("features", "Stage 1: detector + descriptor with domain adaptation");
   add_data(features);
-  features->add_option("--run_dir", s1.run_dir, "Checkpoints and logs (resumes when present)")->required();
-  features->add_option("--steps", s1.steps)->capture_default_str();
-  features->add_option("--batch_pairs", s1.batch_pairs)->capture_default_str();
-  features->add_option("--learning_rate", s1.learning_rate)->capture_default_str();
-  features->add_option("--domain_adaptation", s1.domain_adaptation, "0: the ablation without the domain classifier")->capture_default_str();
-  features->add_option("--reversal_weight", s1.reversal_weight)->capture_default_str();
-  features->add_option("--detector_weight", s1.detector_weight, "Weight of the detector cross-entropy")->capture_default_str();
-  features->add_option("--descriptor_weight", s1.descriptor_weight, "Weight of the 1/16 descriptor loss")->capture_default_str();
-  features->add_option("--fine_descriptor_weight", s1.fine_descriptor_weight, "Weight of the 1/8 descriptor loss")->capture_default_str();
-  features->add_option("--epipolar_weight", s1.epipolar_weight, "Factor on the multi-view pairs' epipolar descriptor losses")->capture_default_str();
-  features->add_option("--domain_objective", s1.domain_objective, "reversal | confusion")->capture_default_str();
-  features->add_option("--domain_steps", s1.domain_steps, "Extra domain-classifier updates per step")->capture_default_str();
-  features->add_option("--domain_learning_rate", s1.domain_learning_rate)->capture_default_str();
-  features->add_option("--domain_replay_size", s1.domain_replay_size, "Recent images the adversary's extra steps draw from")->capture_default_str();
-  features->add_option("--domain_replay_batch", s1.domain_replay_batch)->capture_default_str();
-  features->add_option("--balanced_domain_loss", s1.balanced_domain_loss, "Inverse-frequency weights in the domain loss")->capture_default_str();
-  features->add_option("--lr_decay_start", s1.lr_decay_start, "Cosine decay from this step (0: constant)")->capture_default_str();
-  features->add_option("--lr_final_fraction", s1.lr_final_fraction)->capture_default_str();
-  features->add_option("--stem_channels", s1.stem_channels)->capture_default_str();
-  features->add_option("--batch_norm", s1.batch_norm, "BatchNorm after every 3x3 conv (v7 on)")->capture_default_str();
-  features->add_option("--freeze_batch_norm", s1.freeze_batch_norm, "BatchNorm in inference mode (a resumed run's statistics kept)")->capture_default_str();
-  features->add_option("--descriptor_loss", s1.descriptor_loss, "nce (v2) | hinge (v1)")->capture_default_str();
-  features->add_option("--nce_temperature", s1.nce_temperature)->capture_default_str();
-  features->add_option("--checkpoint_every", s1.checkpoint_every)->capture_default_str();
-  features->add_option("--num_threads", s1.num_threads)->capture_default_str();
-  features->add_option("--seed", s1.seed)->capture_default_str();
-  features->add_option("--device", s1.device)->capture_default_str();
-  features->add_option("--init_model", s1.init_model, "Model file whose feature network starts a new run (a fine-tune)");
-  features->add_option("--train_keypoint_decoder_only", s1.train_keypoint_decoder_only,
-                       "Train the detector head alone on init_model's frozen encoder")->capture_default_str();
-  features->add_option("--max_seconds", s1.max_seconds, "Stop (saved) after this wall time (0: no limit)")->capture_default_str();
-  features->add_option("--checkpoint_every_seconds", s1.checkpoint_every_seconds)->capture_default_str();
+  AddStage1Flags(features, &s1);
 
   std::string pack_output;
   int pack_width = 288, pack_height = 216, pack_keypoints = 150;
