@@ -81,19 +81,39 @@ TEST_F(MatchCommand, WritesKeypointsAndMatchesThatColmapVerifiesAndARerunIsANoOp
   EXPECT_EQ(CountRows(db, "keypoints"), 4);
 }
 
-TEST_F(MatchCommand, ASigkilledRunLeavesADatabaseColmapOpensAndARerunCompletes) {
+// Kills the run once `file` has grown by `growth` bytes past its first size; with `growth` above one entry's size
+// (an image about 2.5 MB at 640 px, a pair about 20 KB), at least one entry is complete and the next likely under
+// way. Returns whether it killed before the run ended on its own.
+bool KillWhenFileGrows(int pid, const std::string& file, uintmax_t growth) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(300);
+  uintmax_t first = 0;
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::error_code ec;
+    const uintmax_t size = std::filesystem::file_size(file, ec);
+    if (!ec && first == 0) first = size;
+    if (!ec && first > 0 && size > first + growth) {
+      kill(pid, SIGKILL);
+      waitpid(pid, nullptr, 0);
+      return true;
+    }
+    if (waitpid(pid, nullptr, WNOHANG) == pid) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return false;
+}
+
+// A kill in the match stage, right after its first pair (the database's own batches under a kill are tested where
+// the one writer is, tests/import_e2e_test.cc ImportKill): the rerun keeps the extracted images and the matched
+// pair and completes.
+TEST_F(MatchCommand, ASigkilledMatchStageLeavesFilesTheRerunCompletes) {
   const std::string db = dir_.File("db.db");
-  auto args = Args(db);
-  args.insert(args.end(), {"--pair_batch_size", "1", "--skip_verification"});
-  const int pid = testing::Spawn(args);
-  const int at_kill = testing::KillWhenRowsReach(pid, db, "matches", 1);
-  ASSERT_GE(at_kill, 1) << "the run finished before it could be killed";
-  EXPECT_LT(at_kill, 3);
-  EXPECT_EQ(CountRows(db, "matches"), at_kill);
-  EXPECT_EQ(CountRows(db, "keypoints"), 4);
-  args.pop_back();  // verification on the rerun
-  const ProcessResult rerun = RunProcess(args);
+  const int pid = testing::Spawn(Args(db));
+  ASSERT_TRUE(KillWhenFileGrows(pid, dir_.File("db.matches.h5"), 24 << 10)) << "the run ended before its first pair";
+  EXPECT_FALSE(std::filesystem::exists(db)) << "the database is written only by the import stage";
+  const ProcessResult rerun = RunProcess(Args(db));
   ASSERT_EQ(rerun.exit_code, 0) << rerun.Tail(20);
+  EXPECT_NE(rerun.output.find("0 extracted, 4 already in"), std::string::npos) << rerun.output;
+  EXPECT_EQ(rerun.output.find("3 matched, 0 already in"), std::string::npos) << "no pair was kept: " << rerun.output;
   EXPECT_EQ(CountRows(db, "matches"), 3);
   EXPECT_EQ(CountRows(db, "two_view_geometries"), 3);
 }
@@ -180,26 +200,12 @@ TEST_F(MatchCommand, ShardedStagesGiveTheDatabaseOfOneRun) {
   EXPECT_NE(refused.output.find("--shard needs --stage extract or match"), std::string::npos) << refused.output;
 }
 
-// A kill while the features file is being written (right after its first image, so likely inside the second's
-// write): the next run opens the file, drops an unfinished entry and completes.
+// A kill while the features file is being written (after its first image, likely inside the second's write): the
+// next run opens the file, drops an unfinished entry and completes.
 TEST_F(MatchCommand, ASigkilledExtractionLeavesAFeaturesFileTheRerunCompletes) {
   const std::string db = dir_.File("db.db"), features = dir_.File("db.features.h5");
   const int pid = testing::Spawn(Args(db));
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(300);
-  bool killed = false;
-  while (std::chrono::steady_clock::now() < deadline) {
-    std::error_code ec;
-    if (std::filesystem::file_size(features, ec) > (1u << 20) && !ec) {
-      kill(pid, SIGKILL);
-      killed = true;
-      break;
-    }
-    int status = 0;
-    if (waitpid(pid, &status, WNOHANG) == pid) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
-  ASSERT_TRUE(killed) << "the run ended before its features file grew";
-  waitpid(pid, nullptr, 0);
+  ASSERT_TRUE(KillWhenFileGrows(pid, features, 4 << 20)) << "the run ended before its features file grew";
   EXPECT_FALSE(std::filesystem::exists(db)) << "the database is written only by the import stage";
   const ProcessResult rerun = RunProcess(Args(db));
   ASSERT_EQ(rerun.exit_code, 0) << rerun.Tail(20);
