@@ -15,12 +15,6 @@ constexpr const char* kFeaturesFormat = "superncn features 1";
 constexpr const char* kMatchesFormat = "superncn matches 1";
 constexpr const char* kComplete = "superncn_complete";
 
-std::string DashName(const std::string& name) {
-  std::string out = name;
-  std::replace(out.begin(), out.end(), '/', '-');
-  return out;
-}
-
 // The first line where two stamps differ, as "expected / found".
 std::string FirstDifference(const std::string& want, const std::string& have) {
   std::istringstream a(want), b(have);
@@ -212,17 +206,11 @@ std::vector<float> FeaturesFile::ReadDescriptorMap(const std::string& name, std:
 MatchesFile::MatchesFile(std::string path, FileStamp stamp, bool writable) : path_(std::move(path)) {
   h5::SilenceErrors silence;
   const h5::Handle file = OpenStamped(path_, kMatchesFormat, stamp, writable);
-  WalkEntries(file.get(), "", writable, [&](const std::string& key) {
-    const size_t slash = key.find('/');
-    if (slash == std::string::npos) return;
-    const std::string a = key.substr(0, slash), b = key.substr(slash + 1);
-    pairs_.insert({a, b});
-    pairs_.insert({b, a});
-  });
+  WalkEntries(file.get(), "", writable, [&](const std::string& key) { pair_keys_.insert(key); });
 }
 
 bool MatchesFile::Contains(const std::string& name0, const std::string& name1) const {
-  return pairs_.count({DashName(name0), DashName(name1)}) > 0;
+  return pair_keys_.count(HlocPairKey(name0, name1)) > 0 || pair_keys_.count(HlocPairKey(name1, name0)) > 0;
 }
 
 void MatchesFile::Write(const std::string& name0, const std::string& name1, int num_keypoints0,
@@ -246,8 +234,7 @@ void MatchesFile::Write(const std::string& name0, const std::string& name1, int 
     MarkComplete(g.get());
   }
   if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw ImportError(path_ + ": cannot flush (disk full?)");
-  pairs_.insert({DashName(name0), DashName(name1)});
-  pairs_.insert({DashName(name1), DashName(name0)});
+  pair_keys_.insert(key);
 }
 
 }  // namespace superncn

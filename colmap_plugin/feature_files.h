@@ -62,7 +62,7 @@ class MatchesFile {
 
  private:
   std::string path_;
-  std::set<std::pair<std::string, std::string>> pairs_;  // complete pairs, by dashed names, both orders
+  std::set<std::string> pair_keys_;  // complete pairs, by hloc's key "<name0>/<name1>" ('/' in names -> '-')
 };
 
 }  // namespace superncn

@@ -67,7 +67,7 @@ ImportOptions ImportOptionsOf(const MatchPipelineOptions& o, const RunInputs* in
 // The features files of a run (the unsharded one and every shard file), read-only: where each image's features are.
 class FeatureFileSet {
  public:
-  FeatureFileSet(const std::string& path, const FileStamp& stamp) {
+  FeatureFileSet(const std::string& path, const FileStamp& stamp) : path_(path) {
     for (const auto& file : FilesWithShards(path)) files_.emplace_back(file, stamp, /*writable=*/false);
   }
   // The first file that holds the image, or nullptr.
@@ -77,17 +77,34 @@ class FeatureFileSet {
     }
     return nullptr;
   }
+  // As Find, but an image without features throws ImportError naming the file and `hint` (what to do).
+  const FeaturesFile& Require(const std::string& name, const std::string& hint) const {
+    const FeaturesFile* file = Find(name);
+    if (!file) {
+      throw ImportError(path_ + ": no features for image '" + name + "' in it or its shard files (" + hint + ")");
+    }
+    return *file;
+  }
 
  private:
+  std::string path_;
   std::vector<FeaturesFile> files_;
 };
+
+// Whether any of `files` holds the pair's matches.
+bool AnyHoldsPair(const std::vector<MatchesFile>& files, const std::string& a, const std::string& b) {
+  for (const auto& f : files) {
+    if (f.Contains(a, b)) return true;
+  }
+  return false;
+}
 
 void ExtractImages(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& shard, const FeatureFileSet& done,
                    FeaturesFile& file, MatchPipelineSummary* s) {
   std::vector<const ImageFileInfo*> todo;
   for (size_t i = 0; i < in.files.size(); ++i) {
     if (!shard.Contains(i)) continue;
-    if (done.Find(in.files[i].name) || file.Contains(in.files[i].name)) {
+    if (done.Find(in.files[i].name)) {  // `done` includes this run's own file
       ++s->images_in_file;
     } else {
       todo.push_back(&in.files[i]);
@@ -113,20 +130,16 @@ bool UsesRetrieval(const MatchPipelineOptions& o) { return o.pairs_path.empty() 
 // Retrieval pairs from the extracted features: a deterministic function of the features, so every stage and shard
 // computes the same pairs.
 ImagePairNames RetrievalPairsOf(const MatchPipelineOptions& o, const std::vector<std::string>& names,
-                                const FeatureFileSet& features, const std::string& features_path) {
+                                const FeatureFileSet& features) {
   const GlobalPooling pooling = ParseGlobalPooling(o.retrieval_pooling);
   std::vector<float> descriptors;
   int dim = 0;
   for (const auto& name : names) {
-    const FeaturesFile* file = features.Find(name);
-    if (!file) {
-      throw ImportError(features_path + ": no features for image '" + name +
-                        "' in it or its shard files (retrieval pairs need every image extracted)");
-    }
+    const FeaturesFile& file = features.Require(name, "retrieval pairs need every image extracted");
     std::vector<int> dims;
-    const std::vector<float> map = file->ReadDescriptorMap(name, &dims);
+    const std::vector<float> map = file.ReadDescriptorMap(name, &dims);
     const std::vector<float> g = GlobalDescriptor(map, dims[0], dims[1], dims[2], pooling);
-    if (dim != 0 && static_cast<int>(g.size()) != dim) throw ImportError(file->path() + ": descriptor sizes differ");
+    if (dim != 0 && static_cast<int>(g.size()) != dim) throw ImportError(file.path() + ": descriptor sizes differ");
     dim = static_cast<int>(g.size());
     descriptors.insert(descriptors.end(), g.begin(), g.end());
   }
@@ -152,7 +165,7 @@ class FeatureCache {
     const auto t0 = Clock::now();
     order_.push_front(name);
     Entry& e = entries_[name];
-    e.features = matcher_.FromArrays(files_.Find(name)->Read(name));
+    e.features = matcher_.FromArrays(files_.Require(name, "run --stage extract first").Read(name));
     e.position = order_.begin();
     seconds_read_ += SecondsSince(t0);
     return e.features;
@@ -178,9 +191,7 @@ void MatchPairs(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& shar
   for (size_t i = 0; i < in.pairs.size(); ++i) {
     if (!shard.Contains(i)) continue;
     const auto& [a, b] = in.pairs[i];
-    bool matched = file.Contains(a, b);
-    for (const auto& other : done) matched = matched || other.Contains(a, b);
-    if (matched) {
+    if (file.Contains(a, b) || AnyHoldsPair(done, a, b)) {
       ++s->pairs_in_file;
     } else {
       todo.push_back(in.pairs[i]);
@@ -288,26 +299,22 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
     const FeatureFileSet done(summary.features_path, feature_stamp);
     ExtractImages(matcher, in, shard, done, file, &summary);
   }
-  if ((match || import) && UsesRetrieval(o)) {
-    in.pairs = RetrievalPairsOf(o, in.names, FeatureFileSet(summary.features_path, feature_stamp),
-                                    summary.features_path);
-    summary.num_pairs = static_cast<int>(in.pairs.size());
-  }
-  if (match) {
-    const FeatureFileSet features(summary.features_path, feature_stamp);
-    for (const auto& name : in.names) {
-      if (!features.Find(name)) {
-        throw ImportError(summary.features_path + ": no features for image '" + name +
-                          "' in it or its shard files (run --stage extract first)");
+  if (match || (import && UsesRetrieval(o))) {
+    const FeatureFileSet features(summary.features_path, feature_stamp);  // as extraction left them
+    if (UsesRetrieval(o)) {
+      in.pairs = RetrievalPairsOf(o, in.names, features);
+      summary.num_pairs = static_cast<int>(in.pairs.size());
+    }
+    if (match) {
+      for (const auto& name : in.names) features.Require(name, "run --stage extract first");
+      const DatabaseWriterLock lock(own_matches);
+      MatchesFile file(own_matches, match_stamp, /*writable=*/true);
+      std::vector<MatchesFile> done;
+      for (const auto& path : FilesWithShards(summary.matches_path)) {
+        if (path != own_matches) done.emplace_back(path, match_stamp, /*writable=*/false);
       }
+      MatchPairs(matcher, in, shard, features, done, file, o.feature_cache_size, &summary);
     }
-    const DatabaseWriterLock lock(own_matches);
-    MatchesFile file(own_matches, match_stamp, /*writable=*/true);
-    std::vector<MatchesFile> done;
-    for (const auto& path : FilesWithShards(summary.matches_path)) {
-      if (path != own_matches) done.emplace_back(path, match_stamp, /*writable=*/false);
-    }
-    MatchPairs(matcher, in, shard, features, done, file, o.feature_cache_size, &summary);
   }
   const StageTimes& st = matcher.stage_times();
   summary.seconds_decode += st.resize;
@@ -327,9 +334,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
       FeaturesFile(path, feature_stamp, /*writable=*/true);
     }
     for (const auto& [a, b] : in.pairs) {
-      bool matched = false;
-      for (const auto& m : matches) matched = matched || m.Contains(a, b);
-      if (!matched) {
+      if (!AnyHoldsPair(matches, a, b)) {
         throw ImportError(summary.matches_path + ": no matches for pair '" + a + "' '" + b +
                           "' in it or its shard files (run --stage match first)");
       }

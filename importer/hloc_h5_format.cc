@@ -140,12 +140,8 @@ ImportData ReadHlocH5(const std::vector<std::string>& features_paths, const std:
   h5::SilenceErrors silence;
   ImportData data;
   for (const std::string& features_path : features_paths) {
-    const size_t before = data.features.size();
     const h5::Handle file = h5::OpenFile(features_path, /*writable=*/false);
     CollectImages(file.get(), "", features_path, with_descriptors, &data);
-    if (data.features.size() == before && features_paths.size() == 1) {
-      throw ImportError(features_path + ": no image group with a 'keypoints' dataset");
-    }
   }
   const std::string features_path = features_paths.empty() ? "" : features_paths.front();
   if (data.features.empty()) throw ImportError(features_path + ": no image group with a 'keypoints' dataset");
