@@ -57,7 +57,7 @@ MultiviewSummary Summarise(const std::vector<PosePairResult>& results) {
 int Run(int argc, char** argv) {
   std::vector<std::string> scenes, weights_list;
   std::vector<std::string> methods = {"superncn", "superncn_no_lc", "sift"};
-  std::string cameras_folder = "cameras";
+  std::string cameras_folder = "cameras", images_folder = "images";
   double ransac_px = 1.0;
   bool allow_untrained = false;
   SuperNCNMatcherOptions base;
@@ -65,6 +65,8 @@ int Run(int argc, char** argv) {
   CLI::App app{"Relative pose and epipolar precision on strecha-format scenes with ground-truth cameras."};
   app.add_option("--scene", scenes, "Scene folder: images/ and <cameras_folder>/NNNN.jpg.camera")->required();
   app.add_option("--cameras_folder", cameras_folder, "Camera folder inside each scene")->capture_default_str();
+  app.add_option("--images_folder", images_folder, "Image folder inside each scene (images_2048: entry-P10 at 2048x1365)")
+      ->capture_default_str();
   app.add_option("--methods", methods, "superncn variants (bench/eval_method.h) | sift | akaze | orb_gms")
       ->capture_default_str();
   app.add_option("--weights", weights_list, "SuperNCN checkpoints (each evaluated; default: the installed model)");
@@ -78,7 +80,7 @@ int Run(int argc, char** argv) {
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& scene : scenes) {
     const std::string scene_name = fs::path(scene).lexically_normal().filename().string();
-    const auto pairs = LoadStrechaPairs(scene, scene_name, cameras_folder);
+    const auto pairs = LoadStrechaPairs(scene, scene_name, cameras_folder, images_folder);
     auto report = [&](const std::string& label, EvalMethod* method) {
       const auto t0 = std::chrono::steady_clock::now();
       const auto results = RunPosePairs(pairs, scene_name, base.max_image_size, ransac_px, method);

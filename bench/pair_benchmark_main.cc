@@ -3,6 +3,7 @@
 #include <sys/resource.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -14,6 +15,8 @@
 #include "util/subprocess.h"
 #include "util/command_main.h"
 #include "matcher/superncn_matcher.h"
+#include "matcher/superncn_model.h"
+#include "util/timer.h"
 
 namespace superncn {
 namespace {
@@ -28,8 +31,12 @@ double PeakRssGb() {
   return u.ru_maxrss / 1024.0 / 1024.0;  // KiB -> GiB
 }
 
-// COLMAP's SIFT: feature_extractor + exhaustive matching + verification of the two images, resized to `size`.
-double ColmapSiftSeconds(const std::string& a, const std::string& b, int size, const std::string& work) {
+struct SiftSeconds {
+  double extract = 0, match = 0;  // feature_extractor (both images), exhaustive_matcher (the pair, with verification)
+};
+
+// COLMAP's SIFT on the two images, resized to `size`.
+SiftSeconds ColmapSift(const std::string& a, const std::string& b, int size, const std::string& work) {
   namespace fs = std::filesystem;
   fs::remove_all(work);
   fs::create_directories(work + "/images");
@@ -39,19 +46,79 @@ double ColmapSiftSeconds(const std::string& a, const std::string& b, int size, c
     cv::resize(img, img, cv::Size(), s, s, cv::INTER_AREA);
     cv::imwrite(work + "/images/" + name, img);
   }
-  const double t0 = Now();
+  SiftSeconds t;
+  double t0 = Now();
   const auto r1 = RunProcess({"colmap", "feature_extractor", "--database_path", work + "/db.db", "--image_path",
                               work + "/images", "--SiftExtraction.use_gpu", "0"});
+  t.extract = Now() - t0;
+  t0 = Now();
   const auto r2 = RunProcess({"colmap", "exhaustive_matcher", "--database_path", work + "/db.db",
                               "--SiftMatching.use_gpu", "0"});
+  t.match = Now() - t0;
   if (r1.exit_code != 0 || r2.exit_code != 0) throw std::runtime_error("colmap SIFT failed:\n" + r1.Tail(5) + r2.Tail(5));
-  return Now() - t0;
+  return t;
+}
+
+// Median wall time of `f` over `repeats` calls after one warm-up call.
+template <typename F>
+double MedianSeconds(int repeats, F&& f) {
+  f();
+  std::vector<double> t;
+  for (int i = 0; i < repeats; ++i) {
+    const double t0 = Now();
+    f();
+    t.push_back(Now() - t0);
+  }
+  std::sort(t.begin(), t.end());
+  return t[t.size() / 2];
+}
+
+// Downsampling of a conv of the feature network by its module name (the encoder's blocks, the two decoders).
+int ScaleOf(const std::string& name) {
+  for (const auto& [prefix, scale] : std::vector<std::pair<std::string, int>>{{"encoder.conv1", 1}, {"encoder.conv2", 2},
+           {"encoder.conv3", 4}, {"encoder.conv4", 8}, {"keypoint_decoder", 8}, {"descriptor_decoder", 16}}) {
+    if (name.rfind(prefix, 0) == 0) return scale;
+  }
+  throw std::runtime_error("no scale known for conv " + name);
+}
+
+// Where the encoder's time goes at one size: the whole network (no keypoint adaptation) against its convolutions run
+// alone with the same shapes, and the machine's GEMM and 3x3-conv throughput measured here.
+void PrintThroughput(const std::string& weights, int size, int threads) {
+  at::set_num_threads(threads);
+  torch::NoGradGuard no_grad;
+  LoadedModel loaded = LoadCheckpoint(weights);
+  FeatureNetwork net = loaded.model->features;
+  net->eval();
+  const ResizeTransform t = MakeResizeTransform(size, size * 2 / 3, size);
+  const int64_t W = t.net_width, H = t.net_height;
+  const torch::Tensor image = torch::rand({1, 1, H, W});
+  const double network_s = MedianSeconds(3, [&] { net->forward(image); });
+  double conv_s = 0, gflop = 0;
+  for (const auto& item : net->named_modules("", false)) {
+    const auto* conv = item.value()->as<torch::nn::Conv2d>();
+    if (!conv) continue;
+    const torch::Tensor& w = conv->weight;  // [Cout, Cin, k, k]
+    const int s = ScaleOf(item.key());
+    const torch::Tensor x = torch::rand({1, w.size(1), H / s, W / s});
+    const int pad = static_cast<int>(w.size(2) / 2);
+    conv_s += MedianSeconds(3, [&] { torch::conv2d(x, w, conv->bias, 1, pad); });
+    gflop += 2.0 * w.numel() * (H / s) * (W / s) / 1e9;
+  }
+  const torch::Tensor m = torch::rand({2048, 2048});
+  const double gemm = 2.0 * 2048 * 2048 * 2048 / 1e9 / MedianSeconds(3, [&] { m.mm(m); });
+  const torch::Tensor x = torch::rand({1, 64, 480, 640}), w = torch::rand({64, 64, 3, 3});
+  const double conv_ref = 2.0 * 64 * 64 * 9 * 480 * 640 / 1e9 / MedianSeconds(3, [&] { torch::conv2d(x, w, {}, 1, 1); });
+  std::printf("| %lldx%lld | %.1f | %.2f | %.1f | %.2f | %.1f | %.1f | %.1f | %.2f |\n", static_cast<long long>(W),
+              static_cast<long long>(H), gflop, network_s, gflop / network_s, conv_s, gflop / conv_s, conv_ref, gemm,
+              gflop / network_s / conv_ref);
 }
 
 int Run(int argc, char** argv) {
   std::string image_a, image_b, weights, work = "/tmp/superncn_pair_benchmark";
-  std::vector<int> sizes = {640, 1024, 1600};
-  bool allow_untrained = false;
+  std::vector<int> sizes = {640, 1024};
+  bool allow_untrained = false, header = true;
+  std::string consensus = "sparse";
   int threads = 2;
   int adaptation_warps = SuperNCNMatcherOptions{}.keypoint_adaptation_warps;
   CLI::App app{"Time SuperNCN per stage on one pair at several sizes, beside COLMAP SIFT."};
@@ -62,29 +129,47 @@ int Run(int argc, char** argv) {
   app.add_flag("--allow_untrained", allow_untrained);
   app.add_option("--num_threads", threads)->capture_default_str();
   app.add_option("--keypoint_adaptation_warps", adaptation_warps, "0: off")->capture_default_str();
+  app.add_option("--consensus", consensus, "sparse | dense")->capture_default_str();
+  app.add_flag("!--no_header", header, "Rows only (bench/pair_benchmark.sh runs one size per process)");
+  bool throughput = false;
+  app.add_flag("--throughput", throughput, "Instead: the encoder's throughput against this machine's GEMM and conv");
   CLI11_PARSE(app, argc, argv);
-  const cv::Mat a = cv::imread(image_a, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
-  const cv::Mat b = cv::imread(image_b, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
-  if (a.empty() || b.empty()) {
-    std::cerr << "error: cannot read the images\n";
-    return EXIT_FAILURE;
+  if (throughput) {
+    if (header) {
+      std::printf("| network input (3:2) | conv GFLOP | network s (no adaptation) | network GFLOP/s | its convs alone s | "
+                  "convs alone GFLOP/s | 3x3 conv 64-64 480x640 GFLOP/s | GEMM 2048 GFLOP/s | network / conv reference |\n"
+                  "|---|---|---|---|---|---|---|---|---|\n");
+    }
+    for (int size : sizes) PrintThroughput(weights.empty() ? DefaultWeightsPath() : weights, size, threads);
+    return EXIT_SUCCESS;
   }
-  std::printf("| size | network input | resize s | encoder s (2 images) | NC s | merge s | matches | peak RSS GB | COLMAP SIFT s | SuperNCN / SIFT |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
+  if (header) {
+    std::printf("| size | NC | network input | decode+resize s (2 images) | encoder s (2 images) | k-NN s | NC s | merge s | "
+                "per pair s | matches | peak RSS GB | SIFT extract s (2 images) | SIFT match s | SuperNCN / SIFT per "
+                "image | per pair | total |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  }
   for (int size : sizes) {
     SuperNCNMatcherOptions o;
     o.max_image_size = size;
     o.num_threads = threads;
     o.keypoint_adaptation_warps = adaptation_warps;
+    o.consensus = ParseConsensusMode(consensus);
     SuperNCNMatcher matcher(o, weights.empty() ? DefaultWeightsPath() : weights, allow_untrained);
+    const double t0 = Now();
+    const cv::Mat a = cv::imread(image_a, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
+    const cv::Mat b = cv::imread(image_b, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
+    if (a.empty() || b.empty()) throw std::invalid_argument("cannot decode " + image_a + " or " + image_b);
+    const double decode = Now() - t0;
     const ExtractedFeatures fa = matcher.Extract(a), fb = matcher.Extract(b);
     const MatchedKeypoints m = matcher.Match(fa, fb);
     const StageTimes& t = matcher.stage_times();
-    const double total = t.resize + t.encoder + t.nc + t.merge;
-    const double sift = ColmapSiftSeconds(image_a, image_b, size, work);
-    std::printf("| %d | %dx%d | %.2f | %.2f | %.2f | %.2f | %zu | %.2f | %.2f | %.2f |\n", size, fa.transform.net_width,
-                fa.transform.net_height, t.resize, t.encoder, t.nc, t.merge, m.matches.size(), PeakRssGb(), sift,
-                total / sift);
+    const double per_image = decode + t.resize + t.encoder, per_pair = t.search + t.nc + t.merge;
+    const SiftSeconds sift = ColmapSift(image_a, image_b, size, work);
+    std::printf("| %d | %s | %dx%d | %.2f | %.2f | %.3f | %.3f | %.3f | %.3f | %zu | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n",
+                size, consensus.c_str(), fa.transform.net_width, fa.transform.net_height, decode + t.resize, t.encoder,
+                t.search, t.nc, t.merge, per_pair, m.matches.size(), PeakRssGb(), sift.extract, sift.match,
+                per_image / sift.extract, per_pair / sift.match, (per_image + per_pair) / (sift.extract + sift.match));
     std::fflush(stdout);
   }
   return EXIT_SUCCESS;

@@ -82,9 +82,10 @@ struct StrechaCamera {
   cv::Vec3d centre;
 };
 
-std::vector<StrechaCamera> ReadStrechaCameras(const std::string& scene_dir, const std::string& cameras_folder) {
+std::vector<StrechaCamera> ReadStrechaCameras(const std::string& scene_dir, const std::string& cameras_folder,
+                                              const std::string& images_folder = "images") {
   std::vector<StrechaCamera> cams;
-  for (const auto& [path, pose] : ReadStrechaScene(scene_dir, cameras_folder)) {
+  for (const auto& [path, pose] : ReadStrechaScene(scene_dir, cameras_folder, images_folder)) {
     StrechaCamera c;
     c.name = fs::path(path).filename().string();
     for (int i = 0; i < 9; ++i) {
@@ -109,11 +110,11 @@ std::vector<PosePair> AllPairs(const std::string& set_name, const std::vector<Wo
 }  // namespace
 
 std::vector<PosePair> LoadStrechaPairs(const std::string& scene_dir, const std::string& set_name,
-                                       const std::string& cameras_folder) {
+                                       const std::string& cameras_folder, const std::string& images_folder) {
   std::vector<WorldToCamera> cams;
-  for (const StrechaCamera& s : ReadStrechaCameras(scene_dir, cameras_folder)) {
+  for (const StrechaCamera& s : ReadStrechaCameras(scene_dir, cameras_folder, images_folder)) {
     WorldToCamera c;
-    c.view.path = (fs::path(scene_dir) / "images" / s.name).string();
+    c.view.path = (fs::path(scene_dir) / images_folder / s.name).string();
     c.view.K = s.K;
     c.R = s.camera_to_world.t();
     c.t = -(c.R * s.centre);

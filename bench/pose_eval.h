@@ -33,7 +33,8 @@ struct PosePair {
 // strecha scene folder (images/, <cameras_folder>/NNNN.jpg.camera; R camera-to-world, C centre): all pairs.
 // eval/strecha names the cameras folder gt_dense_cameras, train/multiview's copies name it cameras.
 std::vector<PosePair> LoadStrechaPairs(const std::string& scene_dir, const std::string& set_name,
-                                       const std::string& cameras_folder = "gt_dense_cameras");
+                                       const std::string& cameras_folder = "gt_dense_cameras",
+                                       const std::string& images_folder = "images");
 // Ground-truth camera centres of a strecha scene by image name (for the reconstruction protocol).
 std::map<std::string, cv::Vec3d> LoadStrechaCentres(const std::string& scene_dir);
 // middlebury_mview folder with <x>_par.txt (P = K [R | t]): neighbouring views around the ring (i, i+1 mod n).

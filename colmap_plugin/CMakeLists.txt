@@ -3,14 +3,17 @@
 # match pipeline over the matcher.
 superncn_add_library(NAME superncn_colmap_db
   SRCS types.cc database.cc writer_lock.cc image_integrity.cc image_reader.cc colmap_runner.cc
-       batched_transaction.cc pairs.cc
+       batched_transaction.cc pairs.cc show_matches.cc
   PUBLIC_LINK superncn_util SQLite::SQLite3
-  PRIVATE_LINK opencv_imgcodecs opencv_core PkgConfig::LIBEXIF JPEG::JPEG)
+  PRIVATE_LINK opencv_imgcodecs opencv_imgproc opencv_core PkgConfig::LIBEXIF JPEG::JPEG)
 
 superncn_add_test(FOLDER colmap_plugin NAME database_test SRCS database_test.cc LINK superncn_colmap_db)
 superncn_add_test(FOLDER colmap_plugin NAME image_reader_test SRCS image_reader_test.cc LINK superncn_colmap_db opencv_imgcodecs opencv_core)
 superncn_add_test(FOLDER colmap_plugin NAME colmap_runner_test SRCS colmap_runner_test.cc LINK superncn_colmap_db)
 superncn_add_test(FOLDER colmap_plugin NAME pairs_test SRCS pairs_test.cc LINK superncn_colmap_db)
+superncn_add_test(FOLDER colmap_plugin NAME show_matches_test SRCS show_matches_test.cc LINK superncn_colmap_db
+  opencv_imgcodecs opencv_core TIMEOUT 60)
+superncn_add_executable(NAME superncn_show_matches SRCS show_matches_main.cc LINK superncn_colmap_db CLI11::CLI11)
 if(SUPERNCN_TORCH_FREE)
   return()
 endif()

@@ -319,7 +319,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   const StageTimes& st = matcher.stage_times();
   summary.seconds_decode += st.resize;
   summary.seconds_encoder = st.encoder;
-  summary.seconds_nc = st.nc;
+  summary.seconds_nc = st.search + st.nc;
   summary.seconds_merge = st.merge;
   if (import) {
     // Opening every file writable drops an entry a killed stage left unfinished, which the importer's reader would

@@ -1,5 +1,7 @@
 #include "matcher/matcher_flags.h"
 
+#include <map>
+
 namespace superncn {
 
 void AddMatcherFlags(CLI::App* app, SuperNCNMatcherOptions* o) {
@@ -17,6 +19,15 @@ void AddMatcherFlags(CLI::App* app, SuperNCNMatcherOptions* o) {
   app->add_option("--keypoint_adaptation_warps", o->keypoint_adaptation_warps,
                   "Average the keypoint map over this many seeded warps of the image (0: off)")
       ->capture_default_str()->group(user);
+  static const std::map<std::string, ConsensusMode> kConsensusModes = {{"sparse", ConsensusMode::kSparse},
+                                                                       {"dense", ConsensusMode::kDense}};
+  app->add_option("--consensus", o->consensus, "Neighbourhood consensus: sparse (k-NN sites) | dense (full 4D volume)")
+      ->transform(CLI::CheckedTransformer(kConsensusModes))
+      ->default_str(ConsensusModeName(o->consensus))
+      ->group(tuning);
+  app->add_option("--consensus_neighbours", o->consensus_neighbours,
+                  "Sparse consensus: most similar cells of the other image kept per cell")
+      ->capture_default_str()->group(tuning);
   app->add_option("--min_cell_score", o->min_cell_score, "Drop NC cell matches below this score")->capture_default_str()->group(tuning);
   app->add_option("--keypoint_mode", o->keypoint_mode, "keypoints | cell_centres")->capture_default_str()->group(tuning);
   app->add_option("--merge_descriptor", o->merge_descriptor, "fine | coarse")->capture_default_str()->group(tuning);

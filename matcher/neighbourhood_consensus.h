@@ -34,6 +34,8 @@ class NeighbourhoodConsensusImpl : public torch::nn::Module {
   // corr: [B,1,hA,wA,hB,wB] -> filtered, same shape, >= 0.
   torch::Tensor forward(const torch::Tensor& corr);
   const NeighbourhoodConsensusOptions& options() const { return options_; }
+  // The Conv4d layers in order (each followed by a ReLU): the sparse path applies their weights.
+  const std::vector<Conv4d>& layers() const { return layers_; }
 
  private:
   torch::Tensor Stack(torch::Tensor x);

@@ -14,6 +14,7 @@
 #include "matcher/keypoint_adaptation.h"
 #include "matcher/keypoint_map.h"
 #include "matcher/merge.h"
+#include "matcher/sparse_consensus.h"
 #include "matcher/superncn_model.h"
 #include "util/timer.h"
 
@@ -36,6 +37,14 @@ MergeOptions MergeOptionsOf(const SuperNCNMatcherOptions& o) {
 }
 
 }  // namespace
+
+ConsensusMode ParseConsensusMode(const std::string& name) {
+  if (name == "sparse") return ConsensusMode::kSparse;
+  if (name == "dense") return ConsensusMode::kDense;
+  throw std::invalid_argument("consensus mode '" + name + "': expected sparse or dense");
+}
+
+std::string ConsensusModeName(ConsensusMode mode) { return mode == ConsensusMode::kSparse ? "sparse" : "dense"; }
 
 struct ExtractedFeatures::Internal {
   torch::Tensor descriptors_16;  // [1, 256, h16, w16] on the matcher's device
@@ -64,6 +73,10 @@ void SuperNCNMatcherOptions::Check() const {
     throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_adaptation_warps must be in [0, " +
                                 std::to_string(kMaxKeypointAdaptationWarps) + "]");
   }
+  if (consensus != ConsensusMode::kSparse && consensus != ConsensusMode::kDense) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::consensus must be sparse or dense");
+  }
+  if (consensus_neighbours < 1) throw std::invalid_argument("SuperNCNMatcherOptions::consensus_neighbours must be >= 1");
   if (min_cell_score < 0 || min_cell_score > 1) throw std::invalid_argument("SuperNCNMatcherOptions::min_cell_score must be in [0, 1]");
   if (keypoint_mode != "keypoints" && keypoint_mode != "cell_centres") {
     throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_mode must be keypoints or cell_centres");
@@ -94,7 +107,8 @@ std::string SuperNCNMatcherOptions::ExtractionStamp() const {
 
 std::string SuperNCNMatcherOptions::MatchingStamp() const {
   std::ostringstream ss;
-  ss << ExtractionStamp() << "min_cell_score=" << min_cell_score << "\nneighbour_radius=" << neighbour_radius
+  ss << ExtractionStamp() << "consensus=" << ConsensusModeName(consensus)
+     << "\nconsensus_neighbours=" << consensus_neighbours << "\nmin_cell_score=" << min_cell_score << "\nneighbour_radius=" << neighbour_radius
      << "\nmerge_max_ratio=" << merge_max_ratio << "\nlocal_consistency.max_residual=" << local_consistency.max_residual
      << "\nlocal_consistency.num_neighbours=" << local_consistency.num_neighbours
      << "\nlocal_consistency.radius=" << local_consistency.radius
@@ -291,9 +305,20 @@ MatchedKeypoints SuperNCNMatcher::Match(const ExtractedFeatures& a, const Extrac
   if (!a.internal || !b.internal) throw std::invalid_argument("Match needs features from Extract()");
   torch::NoGradGuard no_grad;
   auto t0 = std::chrono::steady_clock::now();
-  const torch::Tensor corr =
-      ConsensusCorrelation(impl_->model->nc, a.internal->descriptors_16, b.internal->descriptors_16);
-  const std::vector<CellMatch> cells = MutualCellMatches(corr, options_.min_cell_score);
+  const torch::Tensor& dA = a.internal->descriptors_16;
+  const torch::Tensor& dB = b.internal->descriptors_16;
+  std::vector<CellMatch> cells;
+  if (options_.consensus == ConsensusMode::kSparse) {
+    SparseConsensusOptions sparse;
+    sparse.num_neighbours = options_.consensus_neighbours;
+    SparseVolume volume = KnnCorrelation(dA, dB, sparse);
+    times_.search += SecondsSince(t0);
+    t0 = std::chrono::steady_clock::now();
+    volume = SparseConsensus(impl_->model->nc, std::move(volume), sparse.block_sites);
+    cells = SparseMutualCellMatches(volume, options_.min_cell_score);
+  } else {
+    cells = MutualCellMatches(ConsensusCorrelation(impl_->model->nc, dA, dB), options_.min_cell_score);
+  }
   times_.nc += SecondsSince(t0);
 
   t0 = std::chrono::steady_clock::now();

@@ -19,9 +19,17 @@ struct CellKeypoints;  // matcher/merge.h
 // More kernel threads than this is a typo, not a machine.
 inline constexpr int kMaxThreads = 256;
 
+// How stage 2 runs. kSparse: NC on each cell's k most similar cells of the other image, in both directions
+// (matcher/sparse_consensus.h, Sparse-NCNet); kDense: NC on the full 4D volume (the paper; its time and memory grow
+// with the fourth power of the image side).
+enum class ConsensusMode { kSparse, kDense };
+// "sparse" / "dense"; Parse throws std::invalid_argument listing the valid names.
+ConsensusMode ParseConsensusMode(const std::string& name);
+std::string ConsensusModeName(ConsensusMode mode);
+
 struct SuperNCNMatcherOptions {
   // Long side of the image the network sees (never upscaled; both sides rounded to multiples of 16).
-  int max_image_size = 1024;
+  int max_image_size = 1600;
   // Keypoints whose probability is below this are dropped (0: keep all 4 per 16x16 cell).
   float keypoint_threshold = 0.0f;
   // Sub-pixel keypoint position around the argmax: "none", "parabola" or "centroid" (merge.h). Off: parabola
@@ -35,6 +43,10 @@ struct SuperNCNMatcherOptions {
   // first three blocks. With radius 3: the best validation score among the settings that pass both acceptance tests
   // (models/MODEL_CARD.md, "How the inference defaults were chosen").
   int keypoint_adaptation_warps = 8;
+  // Sparse or dense neighbourhood consensus.
+  ConsensusMode consensus = ConsensusMode::kSparse;
+  // Sparse consensus: each cell keeps this many most similar cells of the other image (Sparse-NCNet's k).
+  int consensus_neighbours = 10;
   // NC cell matches whose softmax score is below this are dropped.
   float min_cell_score = 0.0f;
   // "keypoints": 4 per cell by argmax and merge; "cell_centres": the plain coarse matches at cell centres.
@@ -99,9 +111,10 @@ struct MatchedKeypoints {
   int num_cell_matches = 0;  // mutual NC cell matches before the merge
 };
 
-// Accumulated wall time per stage, in seconds.
+// Accumulated wall time per stage, in seconds (search: the sparse path's k-NN candidate search; the dense path's
+// correlation counts as nc).
 struct StageTimes {
-  double resize = 0, encoder = 0, nc = 0, merge = 0;
+  double resize = 0, encoder = 0, search = 0, nc = 0, merge = 0;
 };
 
 class SuperNCNMatcher {

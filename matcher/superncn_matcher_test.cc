@@ -31,6 +31,30 @@ TEST(SuperNCNMatcher, RefusesAnUntrainedModelUnlessAllowed) {
   EXPECT_THROW(SuperNCNMatcher(bad, "", true), std::invalid_argument);
 }
 
+TEST(SuperNCNMatcher, ConsensusModesParseStampAndBothRun) {
+  EXPECT_EQ(ParseConsensusMode("dense"), ConsensusMode::kDense);
+  EXPECT_EQ(ConsensusModeName(ParseConsensusMode("sparse")), "sparse");
+  EXPECT_THROW(ParseConsensusMode("Sparse-NCNet"), std::invalid_argument);
+  SuperNCNMatcherOptions o;
+  o.max_image_size = 160;
+  o.consensus_neighbours = 0;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o.consensus_neighbours = 10;
+  SuperNCNMatcherOptions dense = o;
+  dense.consensus = ConsensusMode::kDense;
+  EXPECT_NE(o.MatchingStamp(), dense.MatchingStamp());  // matches files of the two modes never mix
+  EXPECT_EQ(o.ExtractionStamp(), dense.ExtractionStamp());  // but they share the features
+  const cv::Mat img = Textured(200, 150);
+  for (const SuperNCNMatcherOptions& options : {o, dense}) {
+    SuperNCNMatcher matcher(options, "", true);
+    const ExtractedFeatures f = matcher.Extract(img);
+    const MatchedKeypoints m = matcher.Match(f, f);
+    // Random NC weights blur the peaks, so only: both modes give mutual cell matches, at most one per cell.
+    EXPECT_GT(m.num_cell_matches, 0) << ConsensusModeName(options.consensus);
+    EXPECT_LE(m.num_cell_matches, 10 * 8);
+  }
+}
+
 TEST(SuperNCNMatcher, ExtractsAFixedKeypointSetInColmapCoordinatesAndMatchesOneToOne) {
   SuperNCNMatcherOptions o;
   o.max_image_size = 160;

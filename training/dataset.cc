@@ -216,9 +216,10 @@ PackedTrainingSet PackTrainingSet(const DatasetOptions& options, int width, int 
 }
 
 std::vector<std::pair<std::string, StrechaCameraPose>> ReadStrechaScene(const std::string& scene_dir,
-                                                                        const std::string& cameras_folder) {
+                                                                        const std::string& cameras_folder,
+                                                                        const std::string& images_folder) {
   std::vector<std::pair<std::string, StrechaCameraPose>> views;
-  for (const auto& name : ListImageNames((fs::path(scene_dir) / "images").string())) {
+  for (const auto& name : ListImageNames((fs::path(scene_dir) / images_folder).string())) {
     const std::string path = (fs::path(scene_dir) / cameras_folder / (name + ".camera")).string();
     std::ifstream in(path);
     if (!in) throw std::runtime_error(path + ": cannot open the camera of image " + name);
@@ -230,7 +231,7 @@ std::vector<std::pair<std::string, StrechaCameraPose>> ReadStrechaScene(const st
     std::copy(v.begin(), v.begin() + 9, c.K.begin());
     std::copy(v.begin() + 12, v.begin() + 21, c.camera_to_world.begin());
     std::copy(v.begin() + 21, v.begin() + 24, c.centre.begin());
-    views.emplace_back((fs::path(scene_dir) / "images" / name).string(), c);
+    views.emplace_back((fs::path(scene_dir) / images_folder / name).string(), c);
   }
   if (views.size() < 2) throw std::runtime_error(scene_dir + ": a multi-view scene needs at least 2 images with cameras");
   return views;
