@@ -239,6 +239,26 @@ std::vector<CellMatch> SparseMutualCellMatches(const SparseVolume& v, float min_
   return matches;
 }
 
+namespace {
+
+// Mean over the groups of each group's best softmax probability, its inactive members (of `members` per group) at 0.
+torch::Tensor MeanBestSoftmax(const torch::Tensor& x, const torch::Tensor& group, int64_t groups, int64_t members) {
+  const torch::Tensor best = GroupMax(x, group, groups);                   // [groups], with gradients
+  const torch::Tensor shift = best.detach().clamp_min(0);                 // for range only
+  const torch::Tensor active = torch::zeros({groups}, x.options()).index_add(0, group, torch::ones_like(x));
+  const torch::Tensor sum = torch::zeros({groups}, x.options()).index_add(0, group, torch::exp(x - shift.index_select(0, group)));
+  const torch::Tensor denominator = sum + (members - active) * torch::exp(-shift);
+  return (torch::exp(best - shift) / denominator).mean();
+}
+
+}  // namespace
+
+torch::Tensor SparseMatchScore(const SparseVolume& v) {
+  CheckShape(v.values, {v.size(), 1}, "SparseMatchScore values");
+  const torch::Tensor x = v.values.squeeze(1);
+  return 0.5 * (MeanBestSoftmax(x, v.b, v.cells_b(), v.cells_a()) + MeanBestSoftmax(x, v.a, v.cells_a(), v.cells_b()));
+}
+
 torch::Tensor ToDense(const SparseVolume& v) {
   CheckShape(v.values, {v.size(), -1}, "ToDense values");
   const int64_t C = v.values.size(1);

@@ -63,6 +63,10 @@ SparseVolume SparseConsensus(const NeighbourhoodConsensus& nc, SparseVolume volu
 // MutualCellMatches of the zero-filled dense volume (softmax over all B cells, inactive ones at 0), without it.
 std::vector<CellMatch> SparseMutualCellMatches(const SparseVolume& volume, float min_score);
 
+// NCNet's weak-supervision score (MatchScore) of the zero-filled volume, differentiable: 0.5 (mean over B cells of the
+// best softmax over A + mean over A cells of the best softmax over B). values [S, 1] -> a scalar.
+torch::Tensor SparseMatchScore(const SparseVolume& volume);
+
 // The zero-filled dense view [1, C, hA, wA, hB, wB] (tests, small volumes).
 torch::Tensor ToDense(const SparseVolume& volume);
 

@@ -168,6 +168,18 @@ TEST(SparseConsensus, IdenticalMapsMatchEveryCellToItself) {
   }
 }
 
+TEST(SparseConsensus, MatchScoreIsTheDenseScoreOfTheZeroFilledVolume) {
+  torch::manual_seed(25);
+  NeighbourhoodConsensus nc(NeighbourhoodConsensusOptions{});
+  const auto dA = RandomDescriptors(4, 5, 26), dB = RandomDescriptors(5, 4, 27);
+  SparseConsensusOptions o;
+  o.num_neighbours = 3;
+  const SparseVolume v = SparseConsensus(nc, KnnCorrelation(dA, dB, o), 1 << 14);
+  EXPECT_NEAR(SparseMatchScore(v).item<float>(), MatchScore(ToDense(v))[0].item<float>(), 1e-6);
+  SparseMatchScore(v).backward();  // the sparse-mode stage-2 loss trains the weights
+  EXPECT_GT(nc->layers()[1]->weight.grad().abs().sum().item<float>(), 0);
+}
+
 TEST(SparseConsensus, GradientsReachTheWeights) {
   torch::manual_seed(17);
   NeighbourhoodConsensus nc(NeighbourhoodConsensusOptions{});

@@ -67,6 +67,9 @@ int RunTrainCommand(int argc, char** argv) {
   nc_cmd->add_option("--num_threads", nc.num_threads)->capture_default_str();
   nc_cmd->add_option("--seed", nc.seed)->capture_default_str();
   nc_cmd->add_option("--device", nc.device)->capture_default_str();
+  nc_cmd->add_option("--sparse", nc.sparse, "1: train NC on the k-NN sites, as the matcher's sparse path runs it")
+      ->capture_default_str();
+  nc_cmd->add_option("--sparse_neighbours", nc.sparse_neighbours)->capture_default_str();
   nc_cmd->add_option("--notes", nc.provenance.notes, "Free text recorded in the model (hardware, wall time)");
   DomainProbeOptions probe;
   CLI::App* probe_cmd = app.add_subcommand("probe", "Domain probe: a fresh domain classifier on frozen encoder features");

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "matcher/sparse_consensus.h"
 #include "training/losses.h"
 
 namespace superncn {
@@ -49,6 +50,7 @@ void NcOptions::Check() const {
   if (features_checkpoint.empty()) throw std::invalid_argument("NcOptions::features_checkpoint is required");
   if (run_dir.empty() || output_model.empty()) throw std::invalid_argument("NcOptions: run_dir and output_model are required");
   if (batch < 2) throw std::invalid_argument("NcOptions::batch must be >= 2 (negatives roll the batch)");
+  if (sparse_neighbours < 1) throw std::invalid_argument("NcOptions::sparse_neighbours must be >= 1");
 }
 
 void TrainStage1(const Stage1Options& o) {
@@ -127,8 +129,19 @@ void TrainNeighbourhoodConsensus(const NcOptions& o) {
     for (auto& i : idx) i = std::uniform_int_distribution<int64_t>(0, o.num_pairs - 1)(batch_rng);
     const auto index = torch::tensor(idx).to(device);
     const auto a = all_a.index_select(0, index), b = all_b.index_select(0, index);
-    const auto positive = MatchScore(ConsensusCorrelation(model->nc, a, b)).mean();
-    const auto negative = MatchScore(ConsensusCorrelation(model->nc, a, b.roll(1, 0))).mean();
+    const auto score = [&](const torch::Tensor& x, const torch::Tensor& y) {  // [B, 256, h, w] each -> mean score
+      if (!o.sparse) return MatchScore(ConsensusCorrelation(model->nc, x, y)).mean();
+      SparseConsensusOptions sparse;
+      sparse.num_neighbours = o.sparse_neighbours;
+      std::vector<torch::Tensor> scores;
+      for (int64_t i = 0; i < x.size(0); ++i) {
+        const torch::Tensor xi = x.slice(0, i, i + 1), yi = y.slice(0, i, i + 1);
+        scores.push_back(SparseMatchScore(SparseConsensus(model->nc, KnnCorrelation(xi, yi, sparse), sparse.block_sites)));
+      }
+      return torch::stack(scores).mean();
+    };
+    const auto positive = score(a, b);
+    const auto negative = score(a, b.roll(1, 0));
     const auto loss = negative - positive;
     optimizer.zero_grad();
     loss.backward();

@@ -27,6 +27,10 @@ struct NcOptions {
   double learning_rate = 5e-4;
   // NC architecture.
   NeighbourhoodConsensusOptions nc;
+  // Train NC as the matcher's sparse path runs it (matcher/sparse_consensus.h): on each cell's sparse_neighbours
+  // most similar cells, one pair at a time; false: on the dense 4D volume.
+  bool sparse = false;
+  int sparse_neighbours = 10;
   // Output folder (nc checkpoints and log) and the final model file.
   std::string run_dir;
   std::string output_model;

@@ -354,6 +354,16 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   const auto stage1_buffers = stage1.model->named_buffers(), final_buffers = m.model->named_buffers();
   ASSERT_EQ(final_buffers.size(), stage1_buffers.size());
   for (const auto& item : stage1_buffers) EXPECT_TRUE(torch::equal(item.value(), final_buffers[item.key()])) << item.key();
+
+  // The same stage 2 in sparse mode (the matcher's default path) learns as well.
+  nc.sparse = true;
+  nc.run_dir = dir.File("nc_sparse");
+  nc.output_model = dir.File("model_sparse.pt");
+  TrainNeighbourhoodConsensus(nc);
+  const std::vector<double> sparse_losses = testing::ReadLossColumn(dir.File("nc_sparse/nc_log.csv"));
+  ASSERT_EQ(sparse_losses.size(), 20u);
+  EXPECT_LT(sparse_losses.back() + sparse_losses[18], sparse_losses[0] + sparse_losses[1]);
+  EXPECT_TRUE(LoadCheckpoint(dir.File("model_sparse.pt")).trained);
 }
 
 }  // namespace
