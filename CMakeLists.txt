@@ -17,6 +17,8 @@ option(SUPERNCN_CUDA "Build against a CUDA libtorch" OFF)
 # The sanitizer and fuzz build (scripts/fuzz.sh): clang, ASan + UBSan, the torch-free libraries (database, importer,
 # pairs, image listing) with their tests, and the libFuzzer targets of fuzz/.
 option(SUPERNCN_TORCH_FREE "Build only the torch-free libraries, their tests and the fuzzers (sanitizers on)" OFF)
+# The Python module `superncn` (python/, pybind11): built when pybind11 is found.
+option(SUPERNCN_PYTHON "Build the Python module (pybind11)" ON)
 if(SUPERNCN_TORCH_ONLY)
   set(SUPERNCN_BUILD_TESTS OFF)
 endif()
@@ -32,11 +34,16 @@ endif()
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(FindDependencies)
 include(SuperncnHelpers)
+if(SUPERNCN_PYTHON)
+  # The static libraries are linked into the module, a shared object.
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
 
 # The shared data folder (real images with ground truth) lies beside the checkout; tests read it from here.
 set(SUPERNCN_SHARED_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH "Path of shared/data")
 # Where the shipped model is found at run time without a flag.
-set(SUPERNCN_MODEL_DIR "${CMAKE_INSTALL_PREFIX}/share/superncn/models")
+set(SUPERNCN_INSTALLED_MODEL_DIR share/superncn/models)
+set(SUPERNCN_MODEL_DIR "${CMAKE_INSTALL_PREFIX}/${SUPERNCN_INSTALLED_MODEL_DIR}")
 
 if(SUPERNCN_BUILD_TESTS)
   enable_testing()
@@ -61,7 +68,21 @@ add_subdirectory(colmap_plugin)
 add_subdirectory(bench)
 add_subdirectory(examples)
 add_subdirectory(training)
-install(DIRECTORY models/ DESTINATION share/superncn/models FILES_MATCHING PATTERN "*.pt" PATTERN "*.md")
+if(SUPERNCN_PYTHON)
+  add_subdirectory(python)
+endif()
+install(DIRECTORY models/ DESTINATION ${SUPERNCN_INSTALLED_MODEL_DIR} FILES_MATCHING PATTERN "*.pt" PATTERN "*.md")
+# The matcher facade as a CMake package: find_package(superncn) gives superncn::superncn_matcher (SuperNCNMatcher,
+# matcher/superncn_matcher.h) over the network and util libraries, headers under include/superncn.
+install(TARGETS superncn_util superncn_network superncn_matcher EXPORT superncnTargets ARCHIVE DESTINATION lib)
+install(DIRECTORY util matcher DESTINATION include/superncn FILES_MATCHING PATTERN "*.h")
+install(EXPORT superncnTargets NAMESPACE superncn:: DESTINATION lib/cmake/superncn)
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/superncnConfig.cmake.in ${PROJECT_BINARY_DIR}/superncnConfig.cmake
+  INSTALL_DESTINATION lib/cmake/superncn PATH_VARS SUPERNCN_INSTALLED_MODEL_DIR)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/superncnConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/superncnConfig.cmake ${PROJECT_BINARY_DIR}/superncnConfigVersion.cmake
+  DESTINATION lib/cmake/superncn)
 if(SUPERNCN_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

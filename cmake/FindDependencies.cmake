@@ -41,3 +41,23 @@ find_package(JPEG REQUIRED)
 if(SUPERNCN_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()
+# The Python module (python/; Debian: pybind11-dev, python3-dev, python3-numpy, python3-pytest), built against
+# Debian's /usr/bin/python3 unless Python_EXECUTABLE names another interpreter.
+if(SUPERNCN_PYTHON AND NOT SUPERNCN_TORCH_FREE)
+  if(NOT Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Interpreter of the Python module and its tests")
+  endif()
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 CONFIG QUIET)
+  if(NOT pybind11_FOUND)
+    if("$ENV{CI}" STREQUAL "true")
+      message(FATAL_ERROR "pybind11 not found: run scripts/install_deps.sh (CI builds the Python module)")
+    endif()
+    message(WARNING "pybind11 not found: the Python module is not built (scripts/install_deps.sh installs it)")
+    set(SUPERNCN_PYTHON OFF)
+  else()
+    # Debian's site directory for a prefix (/usr/local/lib/python3.11/dist-packages is on /usr/bin/python3's path).
+    set(SUPERNCN_PYTHON_INSTALL_DIR "lib/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/dist-packages"
+        CACHE PATH "Where cmake --install puts the Python module, relative to the prefix")
+  endif()
+endif()

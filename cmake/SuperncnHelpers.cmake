@@ -5,7 +5,9 @@ set(SUPERNCN_WARNINGS -Wall -Wextra -Wno-unused-parameter)
 function(superncn_add_library)
   cmake_parse_arguments(ARG "" "NAME" "SRCS;PUBLIC_LINK;PRIVATE_LINK" ${ARGN})
   add_library(${ARG_NAME} STATIC ${ARG_SRCS})
-  target_include_directories(${ARG_NAME} PUBLIC ${PROJECT_SOURCE_DIR})
+  # Headers are included as "folder/x.h": from the source tree, or from include/superncn of an install.
+  target_include_directories(${ARG_NAME} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                                $<INSTALL_INTERFACE:include/superncn>)
   target_compile_options(${ARG_NAME} PRIVATE ${SUPERNCN_WARNINGS})
   target_link_libraries(${ARG_NAME} PUBLIC ${ARG_PUBLIC_LINK} PRIVATE ${ARG_PRIVATE_LINK})
 endfunction()

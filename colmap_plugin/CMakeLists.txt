@@ -4,8 +4,8 @@
 superncn_add_library(NAME superncn_colmap_db
   SRCS types.cc database.cc writer_lock.cc image_integrity.cc image_reader.cc colmap_runner.cc
        batched_transaction.cc pairs.cc show_matches.cc
-  PUBLIC_LINK superncn_util SQLite::SQLite3
-  PRIVATE_LINK opencv_imgcodecs opencv_imgproc opencv_core PkgConfig::LIBEXIF JPEG::JPEG)
+  PUBLIC_LINK superncn_util SQLite::SQLite3 opencv_core
+  PRIVATE_LINK opencv_imgcodecs opencv_imgproc PkgConfig::LIBEXIF JPEG::JPEG)
 
 superncn_add_test(FOLDER colmap_plugin NAME database_test SRCS database_test.cc LINK superncn_colmap_db)
 superncn_add_test(FOLDER colmap_plugin NAME image_reader_test SRCS image_reader_test.cc LINK superncn_colmap_db opencv_imgcodecs opencv_core)
@@ -21,8 +21,8 @@ endif()
 # The pipeline's stages need the importer (its HDF5 layer and the one database writer), which is added before this
 # folder.
 superncn_add_library(NAME superncn_colmap_plugin
-  SRCS feature_files.cc match_pipeline.cc
-  PUBLIC_LINK superncn_colmap_db superncn_importer superncn_matcher)
+  SRCS feature_files.cc match_pipeline.cc match_pipeline_flags.cc
+  PUBLIC_LINK superncn_colmap_db superncn_importer superncn_matcher CLI11::CLI11)
 superncn_add_test(FOLDER colmap_plugin NAME match_pipeline_test SRCS match_pipeline_test.cc LINK superncn_colmap_plugin)
 superncn_add_test(FOLDER colmap_plugin NAME feature_files_test SRCS feature_files_test.cc LINK superncn_colmap_plugin
   opencv_imgcodecs opencv_imgproc opencv_core TIMEOUT 300)

@@ -197,6 +197,35 @@ bool HasModel(const std::string& output_path) {
 
 }  // namespace
 
+bool IsColmapModel(const std::string& path) {
+  for (const char* ext : {".bin", ".txt"}) {
+    bool all = true;
+    for (const char* part : {"cameras", "images", "points3D"}) all = all && fs::is_regular_file(fs::path(path) / (std::string(part) + ext));
+    if (all) return true;
+  }
+  return false;
+}
+
+ReconstructionSummary ColmapRunner::Register(const std::string& database_path, const std::string& input_model,
+                                             const std::string& output_path, const MapperOptions& options) const {
+  options.Check();
+  if (!IsColmapModel(input_model)) throw std::invalid_argument(input_model + ": not a COLMAP model");
+  fs::create_directories(output_path);
+  std::vector<std::string> args = {
+      "image_registrator", "--database_path", database_path, "--input_path", input_model, "--output_path", output_path,
+      "--Mapper.ba_refine_focal_length", options.refine_focal_length ? "1" : "0",
+      "--Mapper.ba_refine_extra_params", options.refine_extra_params ? "1" : "0",
+      "--Mapper.num_threads", std::to_string(options.num_threads)};
+  if (options.relaxed_abs_pose_min_num_inliers > 0) {
+    args.insert(args.end(), {"--Mapper.abs_pose_min_num_inliers", std::to_string(options.relaxed_abs_pose_min_num_inliers)});
+  }
+  Run(args);
+  Run({"bundle_adjuster", "--input_path", output_path, "--output_path", output_path,
+       "--BundleAdjustment.refine_focal_length", options.refine_focal_length ? "1" : "0",
+       "--BundleAdjustment.refine_extra_params", options.refine_extra_params ? "1" : "0"});
+  return Analyze(output_path);
+}
+
 ReconstructionSummary ColmapRunner::Map(const std::string& database_path, const std::string& image_path,
                                         const std::string& output_path, const MapperOptions& options) const {
   options.Check();

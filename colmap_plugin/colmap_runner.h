@@ -83,6 +83,9 @@ struct ReconstructionSummary {
 // Parses model_analyzer's output; throws when the registered-image line is missing.
 ReconstructionSummary ParseModelAnalyzerOutput(const std::string& output);
 
+// Whether `path` is a folder holding a COLMAP model (cameras, images and points3D, binary or text).
+bool IsColmapModel(const std::string& path);
+
 // The `colmap matches_importer` arguments that verify imported matches on the CPU, with the option names of `version`.
 std::vector<std::string> VerificationArgs(const ColmapVersion& version, const std::string& database_path,
                                           const std::string& pairs_path, const VerificationOptions& options);
@@ -102,6 +105,11 @@ class ColmapRunner {
   // Runs the incremental mapper into output_path (created if needed) and returns the summary of its largest model.
   ReconstructionSummary Map(const std::string& database_path, const std::string& image_path,
                             const std::string& output_path, const MapperOptions& options) const;
+  // Localisation: registers the database's images that `input_model` lacks into a copy of it in output_path
+  // (`colmap image_registrator`, on options.relaxed_abs_pose_min_num_inliers inliers when > 0), then bundle-adjusts
+  // that copy (`colmap bundle_adjuster`, intrinsics refined as options say). input_model is not modified.
+  ReconstructionSummary Register(const std::string& database_path, const std::string& input_model,
+                                 const std::string& output_path, const MapperOptions& options) const;
   ReconstructionSummary Analyze(const std::string& model_path) const;
   // COLMAP's own SIFT pipeline on the CPU (the evaluation's baseline): SIFT extraction of every image under image_path.
   // max_image_size > 0 caps the long side COLMAP extracts at (keypoints stay in original pixels).

@@ -5,6 +5,8 @@
 #include <csetjmp>
 #include <cstdio>
 #include <memory>
+#include <opencv2/imgcodecs.hpp>
+#include <stdexcept>
 #include <vector>
 
 namespace superncn {
@@ -65,6 +67,21 @@ std::optional<std::string> JpegDataProblem(const std::string& path) {
   jpeg_destroy_decompress(&info);
   if (errors.first_problem.empty()) return std::nullopt;
   return errors.first_problem;
+}
+
+cv::Mat DecodeImage(const std::string& path, ImageColour colour) {
+  const int flags = (colour == ImageColour::kGray ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR) | cv::IMREAD_IGNORE_ORIENTATION;
+  cv::Mat image = cv::imread(path, flags);
+  if (image.empty()) throw std::invalid_argument(path + ": cannot decode image (missing, corrupt or unsupported format)");
+  return image;
+}
+
+cv::Mat DecodeCheckedImage(const std::string& path, ImageColour colour) {
+  cv::Mat image = DecodeImage(path, colour);
+  if (const auto problem = JpegDataProblem(path)) {
+    throw std::invalid_argument(path + ": corrupt or truncated JPEG (" + *problem + ")");
+  }
+  return image;
 }
 
 }  // namespace superncn

@@ -1,7 +1,9 @@
-// Whether an image file's data is whole. OpenCV decodes a truncated or corrupted JPEG with only a libjpeg warning on
-// stderr (the missing part grey), so a broken file would be encoded and written as if it were an image.
+// Decoding image files as COLMAP reads them, and whether their data is whole. OpenCV decodes a truncated or corrupted
+// JPEG with only a libjpeg warning on stderr (the missing part grey), so a broken file would be encoded and written
+// as if it were an image.
 #pragma once
 
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 
@@ -11,5 +13,13 @@ namespace superncn {
 // file", "Corrupt JPEG data: ...") when it decodes the whole entropy-coded data, std::nullopt when the data is whole.
 // Files that are not JPEGs give std::nullopt (OpenCV's decoders report their own failures).
 std::optional<std::string> JpegDataProblem(const std::string& path);
+
+enum class ImageColour { kGray, kBgr };
+// Decodes the stored pixel grid as COLMAP does (the EXIF orientation is not applied, so keypoints and sizes agree
+// with COLMAP's). Throws std::invalid_argument naming the file when it cannot be decoded.
+cv::Mat DecodeImage(const std::string& path, ImageColour colour);
+// DecodeImage, and also refuses a JPEG whose data is corrupt or truncated (JpegDataProblem); for images that were
+// not checked before (the pipeline checks its images once, when it plans them).
+cv::Mat DecodeCheckedImage(const std::string& path, ImageColour colour);
 
 }  // namespace superncn

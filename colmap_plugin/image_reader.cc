@@ -121,6 +121,14 @@ std::vector<std::string> ReadImageList(const std::string& list_path) {
   return names;
 }
 
+int ReadExifOrientation(const std::string& path) {
+  ExifData* data = exif_data_new_from_file(path.c_str());
+  if (!data) return 1;
+  const auto value = ReadExifNumber(data, EXIF_TAG_ORIENTATION);
+  exif_data_unref(data);
+  return value && *value >= 1 && *value <= 8 ? static_cast<int>(*value) : 1;
+}
+
 std::optional<double> ReadExifFocalLengthPx(const std::string& path, int width, int height) {
   ExifData* data = exif_data_new_from_file(path.c_str());
   if (!data) return std::nullopt;
@@ -161,8 +169,7 @@ ImageFileInfo ReadImageFileInfo(const std::string& image_root, const std::string
   info.path = (fs::path(image_root) / name).string();
   if (!fs::is_regular_file(info.path)) throw std::invalid_argument(info.path + ": image file does not exist");
   // COLMAP does not apply the EXIF orientation: neither may we, or sizes and keypoints would disagree.
-  const cv::Mat image = cv::imread(info.path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
-  if (image.empty()) throw std::invalid_argument(info.path + ": cannot decode image (corrupt or unsupported format)");
+  const cv::Mat image = DecodeImage(info.path, ImageColour::kGray);
   if (const auto problem = JpegDataProblem(info.path)) {
     throw std::invalid_argument(info.path + ": corrupt or truncated JPEG (" + *problem +
                                 "); repair or remove it, or leave it out with --image_list_path");
@@ -170,6 +177,7 @@ ImageFileInfo ReadImageFileInfo(const std::string& image_root, const std::string
   info.width = image.cols;
   info.height = image.rows;
   info.exif_focal_px = ReadExifFocalLengthPx(info.path, info.width, info.height);
+  info.exif_orientation = ReadExifOrientation(info.path);
   return info;
 }
 

@@ -37,6 +37,7 @@ struct ImageFileInfo {
   int width = 0;
   int height = 0;
   std::optional<double> exif_focal_px;  // focal length in pixels from EXIF
+  int exif_orientation = 1;             // EXIF orientation tag (1-8; 1 when absent)
 };
 
 // Lists image files (jpg, jpeg, png, bmp, tif, tiff, pgm, ppm; any case) under root, recursively, sorted by name.
@@ -45,6 +46,8 @@ std::vector<std::string> ListImageNames(const std::string& image_root);
 std::vector<std::string> ReadImageList(const std::string& list_path);
 // Reads the size (no EXIF rotation, as COLMAP) and EXIF focal length; throws naming the file when it cannot.
 ImageFileInfo ReadImageFileInfo(const std::string& image_root, const std::string& name);
+// The EXIF orientation tag (1-8) of an image file; 1 when it has none or another value.
+int ReadExifOrientation(const std::string& path);
 // Focal length in pixels from the EXIF tags of a JPEG (35 mm equivalent, or focal length and focal-plane resolution).
 std::optional<double> ReadExifFocalLengthPx(const std::string& path, int width, int height);
 

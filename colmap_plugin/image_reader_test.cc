@@ -26,6 +26,22 @@ TEST(ImageReader, ListsImagesRecursivelyAndSorted) {
   EXPECT_THROW(ListImageNames(dir.File("missing")), std::invalid_argument);
 }
 
+// The size stays the stored one (COLMAP ignores the tag); the orientation is read for the network's upright view.
+TEST(ImageReader, ReadsTheExifOrientationAndKeepsTheStoredSize) {
+  testing::TempDir dir;
+  WriteImage(dir.File("plain.jpg"), 32, 24);
+  const std::string jpeg = testing::ReadFileBytes(dir.File("plain.jpg"));
+  EXPECT_EQ(ReadExifOrientation(dir.File("plain.jpg")), 1);
+  for (int orientation : {3, 6, 8}) {
+    const std::string name = "o" + std::to_string(orientation) + ".jpg";
+    std::ofstream(dir.File(name), std::ios::binary) << testing::WithExifOrientation(jpeg, orientation);
+    const ImageFileInfo info = ReadImageFileInfo(dir.path(), name);
+    EXPECT_EQ(info.exif_orientation, orientation);
+    EXPECT_EQ(info.width, 32);
+    EXPECT_EQ(info.height, 24);
+  }
+}
+
 TEST(ImageReader, NamesACorruptImage) {
   testing::TempDir dir;
   std::ofstream(dir.File("bad.jpg")) << "not a jpeg";

@@ -4,16 +4,16 @@
 #include <filesystem>
 #include <list>
 #include <map>
-#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
 #include "colmap_plugin/feature_files.h"
+#include "colmap_plugin/image_integrity.h"
 #include "colmap_plugin/pairs.h"
-#include "util/progress.h"
 #include "colmap_plugin/writer_lock.h"
-#include "matcher/global_descriptor.h"
 #include "importer/import_data.h"
 #include "importer/shards.h"
+#include "matcher/global_descriptor.h"
+#include "util/progress.h"
 #include "util/timer.h"
 
 namespace superncn {
@@ -28,8 +28,35 @@ std::string BesideDatabase(const std::string& database_path, const std::string& 
 struct RunInputs {
   std::vector<std::string> names;
   std::vector<ImageFileInfo> files;
+  std::vector<std::string> mask_files;  // per image, "" when it has no mask
   ImagePairNames pairs;
 };
+
+// Each image's mask file (<mask_path>/<name>.png, as COLMAP), checked to decode at the image's size.
+std::vector<std::string> MaskFilesOf(const std::string& mask_path, const std::vector<ImageFileInfo>& files) {
+  std::vector<std::string> masks(files.size());
+  if (mask_path.empty()) return masks;
+  if (!fs::is_directory(mask_path)) throw std::invalid_argument(mask_path + ": --mask_path is not a folder");
+  for (size_t i = 0; i < files.size(); ++i) {
+    const std::string path = (fs::path(mask_path) / (files[i].name + ".png")).string();
+    if (!fs::exists(path)) continue;
+    const cv::Mat mask = DecodeCheckedImage(path, ImageColour::kGray);
+    if (mask.cols != files[i].width || mask.rows != files[i].height) {
+      throw std::invalid_argument(path + ": mask is " + std::to_string(mask.cols) + "x" + std::to_string(mask.rows) +
+                                  ", its image " + std::to_string(files[i].width) + "x" +
+                                  std::to_string(files[i].height));
+    }
+    masks[i] = path;
+  }
+  return masks;
+}
+
+// The pipeline's options that change the keypoints, for the files' stamps.
+std::string PipelineStamp(const MatchPipelineOptions& o) {
+  std::string stamp = "apply_exif_orientation=" + std::to_string(o.apply_exif_orientation) + "\n";
+  if (!o.mask_path.empty()) stamp += "mask_path=" + fs::weakly_canonical(fs::absolute(o.mask_path)).string() + "\n";
+  return stamp;
+}
 
 RunInputs ReadRunInputs(const MatchPipelineOptions& o) {
   RunInputs in;
@@ -39,6 +66,10 @@ RunInputs ReadRunInputs(const MatchPipelineOptions& o) {
     throw std::invalid_argument(db.image_path + ": need at least 2 images, found " + std::to_string(in.names.size()));
   }
   for (const auto& name : in.names) in.files.push_back(ReadImageFileInfo(db.image_path, name));
+  in.mask_files = MaskFilesOf(o.mask_path, in.files);
+  if (!o.apply_exif_orientation) {
+    for (auto& f : in.files) f.exif_orientation = 1;
+  }
   if (!o.pairs_path.empty()) {
     in.pairs = ReadPairsFile(o.pairs_path, in.names);
   } else if (o.pairing == "sequential") {
@@ -101,24 +132,28 @@ bool AnyHoldsPair(const std::vector<MatchesFile>& files, const std::string& a, c
 
 void ExtractImages(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& shard, const FeatureFileSet& done,
                    FeaturesFile& file, MatchPipelineSummary* s) {
-  std::vector<const ImageFileInfo*> todo;
+  std::vector<size_t> todo;
   for (size_t i = 0; i < in.files.size(); ++i) {
     if (!shard.Contains(i)) continue;
     if (done.Find(in.files[i].name)) {  // `done` includes this run's own file
       ++s->images_in_file;
     } else {
-      todo.push_back(&in.files[i]);
+      todo.push_back(i);
     }
   }
   ProgressLine progress("extracting images", static_cast<int>(todo.size()));
-  for (const ImageFileInfo* f : todo) {
+  for (const size_t i : todo) {
+    const ImageFileInfo& f = in.files[i];
     auto t0 = Clock::now();
-    const cv::Mat gray = cv::imread(f->path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
-    if (gray.empty()) throw std::invalid_argument(f->path + ": cannot decode image");
+    const cv::Mat gray = DecodeImage(f.path, ImageColour::kGray);
     s->seconds_decode += SecondsSince(t0);
-    const ExtractedFeatures features = matcher.Extract(gray);
+    FeatureArrays features = SuperNCNMatcher::ToArrays(matcher.Extract(gray, f.exif_orientation));
+    if (!in.mask_files[i].empty()) {
+      features = KeepKeypointsInMask(std::move(features), DecodeImage(in.mask_files[i], ImageColour::kGray),
+                                     in.mask_files[i]);
+    }
     t0 = Clock::now();
-    file.Write(f->name, SuperNCNMatcher::ToArrays(features));
+    file.Write(f.name, features);
     s->seconds_write += SecondsSince(t0);
     progress.Update(++s->images_extracted);
   }
@@ -285,8 +320,8 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   const std::string weights = o.weights.empty() ? DefaultWeightsPath() : o.weights;
   SuperNCNMatcher matcher(o.matcher, weights, o.allow_untrained);
   summary.model = matcher.ModelDescription();
-  const FileStamp feature_stamp{matcher.ModelFingerprint(), o.matcher.ExtractionStamp()};
-  const FileStamp match_stamp{matcher.ModelFingerprint(), o.matcher.MatchingStamp()};
+  const FileStamp feature_stamp{matcher.ModelFingerprint(), o.matcher.ExtractionStamp() + PipelineStamp(o)};
+  const FileStamp match_stamp{matcher.ModelFingerprint(), o.matcher.MatchingStamp() + PipelineStamp(o)};
   const Shard shard = ParseShard(o.shard);
   const std::string own_features = ShardPath(summary.features_path, shard);
   const std::string own_matches = ShardPath(summary.matches_path, shard);

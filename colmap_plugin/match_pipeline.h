@@ -32,6 +32,12 @@ struct MatchPipelineOptions {
   std::string features_path;
   // Matches file ("": <database stem>.matches.h5).
   std::string matches_path;
+  // Masks as COLMAP's ImageReader reads them: <mask_path>/<image name>.png, no keypoints where the mask is 0 (the
+  // network still sees the whole image); an image without a mask file is not masked. "": none.
+  std::string mask_path;
+  // The network sees each photo upright as its EXIF orientation tag says; the keypoints stay in the stored pixel
+  // grid, which is what COLMAP reads (it ignores the tag). false: the stored pixels as they are.
+  bool apply_exif_orientation = true;
   // Optional `name1 name2` pairs file; else `pairing`.
   std::string pairs_path;
   // "exhaustive", "sequential" or "retrieval" (when no pairs file).

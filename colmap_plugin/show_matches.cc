@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "colmap_plugin/database.h"
+#include "colmap_plugin/image_integrity.h"
 
 namespace superncn {
 namespace {
@@ -20,9 +21,7 @@ struct PictureImage {
 };
 
 PictureImage LoadScaled(const std::string& path, int max_side) {
-  // EXIF orientation is ignored, as COLMAP's keypoints are in the stored pixel grid.
-  cv::Mat img = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
-  if (img.empty()) throw std::invalid_argument(path + ": cannot decode image");
+  cv::Mat img = DecodeImage(path, ImageColour::kBgr);
   const double scale = std::min(1.0, static_cast<double>(max_side) / std::max(img.cols, img.rows));
   if (scale < 1.0) cv::resize(img, img, cv::Size(), scale, scale, cv::INTER_AREA);
   return {img, scale};

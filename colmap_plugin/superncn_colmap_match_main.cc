@@ -3,9 +3,7 @@
 #include <cstdlib>
 #include <iostream>
 
-#include "colmap_plugin/match_pipeline.h"
-#include "importer/import_flags.h"
-#include "matcher/matcher_flags.h"
+#include "colmap_plugin/match_pipeline_flags.h"
 #include "util/command_main.h"
 
 namespace superncn {
@@ -15,33 +13,7 @@ int RunMatchCommand(int argc, char** argv) {
   CLI::App app{"Match images with SuperNCN into a COLMAP database, verify with COLMAP, optionally reconstruct.\n"
                "Stages: extract (features file) -> match (matches file) -> import (the database); each can run "
                "alone with --stage."};
-  AddImportFlags(&app, &o.import);
-  const std::string pipeline = "Pipeline";
-  app.add_option("--stage", o.stage, "all | extract | match | import")->capture_default_str()->group(pipeline);
-  app.add_option("--features_path", o.features_path, "Features file (default: <database stem>.features.h5)")
-      ->group(pipeline);
-  app.add_option("--matches_path", o.matches_path, "Matches file (default: <database stem>.matches.h5)")
-      ->group(pipeline);
-  app.add_option("--shard", o.shard, "K/N: this process extracts or matches every N-th image or pair from the K-th")
-      ->group(pipeline);
-  app.add_option("--pairs_path", o.pairs_path, "Pairs file ('name1 name2' lines)")->group(pipeline);
-  app.add_option("--pairing", o.pairing, "exhaustive | sequential | retrieval (without --pairs_path)")
-      ->capture_default_str()->group(pipeline);
-  app.add_option("--num_neighbours", o.num_neighbours, "Retrieval: most similar images paired with each image")
-      ->capture_default_str()->group(pipeline);
-  app.add_option("--retrieval_sequential_overlap", o.retrieval_sequential_overlap,
-                 "Retrieval: also pair each image with its next this many (0: off)")
-      ->capture_default_str()->group(pipeline);
-  app.add_option("--retrieval_pooling", o.retrieval_pooling, "Retrieval descriptor: mean | gem | max")
-      ->capture_default_str()->group("Advanced");
-  app.add_option("--sequential_overlap", o.sequential_overlap, "Neighbours per image (sequential)")
-      ->capture_default_str()->group(pipeline);
-  app.add_option("--weights", o.weights, "SuperNCN checkpoint (default: the installed model)")->group(pipeline);
-  app.add_flag("--allow_untrained", o.allow_untrained, "Run with random weights when none are found (tests only)")
-      ->group("Advanced");
-  app.add_option("--feature_cache_size", o.feature_cache_size, "Images' features the match stage keeps in memory")
-      ->capture_default_str()->group("Advanced");
-  AddMatcherFlags(&app, &o.matcher);
+  AddMatchPipelineFlags(&app, &o);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -26,7 +26,11 @@ void AddImportFlags(CLI::App* app, ImportOptions* o) {
   app->add_option("--min_num_inliers", o->verification.min_num_inliers, "Minimum inliers of a verified pair")
       ->capture_default_str()->group(colmap);
   app->add_flag("--reconstruct", o->reconstruct, "Run colmap mapper after verification")->group(colmap);
-  app->add_option("--output_path", o->output_path, "Mapper output folder (with --reconstruct)")->group(colmap);
+  app->add_option("--register_into", o->register_into,
+                  "Localisation: register the new images into this model (image_registrator, bundle_adjuster)")
+      ->group(colmap);
+  app->add_option("--output_path", o->output_path, "Model output folder (with --reconstruct or --register_into)")
+      ->group(colmap);
   app->add_option("--colmap_threads", o->colmap_threads,
                   "Threads of COLMAP's verification and mapper (1: reproducible results; -1: all cores)")
       ->capture_default_str()->group(colmap);

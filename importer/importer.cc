@@ -126,6 +126,18 @@ void ImportOptions::Check() const {
   }
   if (reconstruct && output_path.empty()) throw std::invalid_argument("--reconstruct needs --output_path");
   if (reconstruct && skip_verification) throw std::invalid_argument("--reconstruct needs verification (drop --skip_verification)");
+  if (!register_into.empty()) {
+    if (reconstruct) throw std::invalid_argument("--register_into and --reconstruct exclude each other");
+    if (output_path.empty()) throw std::invalid_argument("--register_into needs --output_path");
+    if (skip_verification) throw std::invalid_argument("--register_into needs verification (drop --skip_verification)");
+    if (!IsColmapModel(register_into)) {
+      throw std::invalid_argument(register_into + ": --register_into is not a COLMAP model (cameras, images, points3D)");
+    }
+    std::error_code ec;
+    if (std::filesystem::equivalent(register_into, output_path, ec)) {
+      throw std::invalid_argument("--output_path must differ from --register_into (the input model is kept as it is)");
+    }
+  }
   if (image_batch_size < 1) throw std::invalid_argument("--image_batch_size must be >= 1");
   if (pair_batch_size < 1) throw std::invalid_argument("--pair_batch_size must be >= 1");
   camera.Check();
@@ -264,11 +276,14 @@ ImportSummary RunImport(const ImportOptions& options) {
     summary.pairs_verified = VerifyPairs(*colmap, options.database_path, verify_pairs, verification);
     summary.verify_seconds = SecondsSince(t0);
   }
-  if (options.reconstruct) {
+  if (options.reconstruct || !options.register_into.empty()) {
     t0 = std::chrono::steady_clock::now();
     MapperOptions mapper = MapperOptions::ForIntrinsics(!options.camera.camera_params.empty());
     mapper.num_threads = options.colmap_threads;
-    summary.reconstruction = colmap->Map(options.database_path, options.image_path, options.output_path, mapper);
+    summary.reconstruction =
+        options.reconstruct
+            ? colmap->Map(options.database_path, options.image_path, options.output_path, mapper)
+            : colmap->Register(options.database_path, options.register_into, options.output_path, mapper);
     summary.map_seconds = SecondsSince(t0);
   }
   return summary;

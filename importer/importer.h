@@ -46,7 +46,11 @@ struct ImportOptions {
   int pair_batch_size = 50;
   // Run `colmap mapper` after verification and print the reconstruction summary.
   bool reconstruct = false;
-  // Mapper output folder (required with reconstruct).
+  // Localisation: register the new images into this existing model (a folder with cameras, images and points3D)
+  // after verification, with `colmap image_registrator` and `colmap bundle_adjuster`, into output_path; the input
+  // model is not modified. "": off.
+  std::string register_into;
+  // Mapper output folder (required with reconstruct and register_into).
   std::string output_path;
   // Camera setup of new images.
   ImageReaderOptions camera;
@@ -74,7 +78,7 @@ struct ImportSummary {
   size_t matches_written = 0;
   int pairs_verified = 0;        // pairs with a geometry after verification (of the imported ones)
   double read_seconds = 0, write_seconds = 0, verify_seconds = 0, map_seconds = 0;
-  std::optional<ReconstructionSummary> reconstruction;  // with --reconstruct
+  std::optional<ReconstructionSummary> reconstruction;  // with --reconstruct or --register_into
   std::string ToString() const;
 };
 

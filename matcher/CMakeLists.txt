@@ -13,7 +13,8 @@ superncn_add_library(NAME superncn_matcher
   PUBLIC_LINK superncn_network ${OpenCV_LIBS} ${TORCH_LIBRARIES} CLI11::CLI11
   PRIVATE_LINK nlohmann_json::nlohmann_json)
 target_compile_definitions(superncn_matcher PRIVATE
-  SUPERNCN_MODEL_DIR="${SUPERNCN_MODEL_DIR}" SUPERNCN_SOURCE_MODEL_DIR="${PROJECT_SOURCE_DIR}/models")
+  SUPERNCN_MODEL_DIR="${SUPERNCN_MODEL_DIR}" SUPERNCN_SOURCE_MODEL_DIR="${PROJECT_SOURCE_DIR}/models"
+  SUPERNCN_INSTALLED_MODEL_DIR="${SUPERNCN_INSTALLED_MODEL_DIR}")
 
 superncn_add_test(FOLDER matcher NAME coordinates_test SRCS coordinates_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME feature_network_test SRCS feature_network_test.cc LINK superncn_matcher)

@@ -31,4 +31,33 @@ cv::Point2d ColmapToNetwork(const ResizeTransform& t, const cv::Point2d& x) {
   return {x.x * t.scale_x() - 0.5, x.y * t.scale_y() - 0.5};
 }
 
+cv::Mat ToUpright(const cv::Mat& stored, int exif_orientation) {
+  cv::Mat out;
+  switch (exif_orientation) {
+    case 2: cv::flip(stored, out, 1); break;
+    case 3: cv::flip(stored, out, -1); break;
+    case 4: cv::flip(stored, out, 0); break;
+    case 5: cv::transpose(stored, out); break;
+    case 6: cv::transpose(stored, out); cv::flip(out, out, 1); break;
+    case 7: cv::transpose(stored, out); cv::flip(out, out, -1); break;
+    case 8: cv::transpose(stored, out); cv::flip(out, out, 0); break;
+    default: out = stored; break;
+  }
+  return out;
+}
+
+cv::Point2d UprightToStored(int exif_orientation, int w, int h, const cv::Point2d& p) {
+  // The inverse of ToUpright's pixel map, e.g. 6 (transpose, then mirror): stored (x, y) -> upright (h - y, x).
+  switch (exif_orientation) {
+    case 2: return {w - p.x, p.y};
+    case 3: return {w - p.x, h - p.y};
+    case 4: return {p.x, h - p.y};
+    case 5: return {p.y, p.x};
+    case 6: return {p.y, h - p.x};
+    case 7: return {w - p.y, h - p.x};
+    case 8: return {w - p.y, p.x};
+    default: return p;
+  }
+}
+
 }  // namespace superncn

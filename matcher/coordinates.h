@@ -25,4 +25,11 @@ ResizeTransform MakeResizeTransform(int width, int height, int max_image_size);
 cv::Point2d NetworkToColmap(const ResizeTransform& t, const cv::Point2d& network_pixel);
 cv::Point2d ColmapToNetwork(const ResizeTransform& t, const cv::Point2d& colmap_xy);
 
+// EXIF orientation (1-8; 1: the stored pixels are upright). COLMAP stores keypoints in the stored pixel grid and
+// ignores the tag; the network should see the photo upright. ToUpright turns the stored image upright as OpenCV's
+// imread does; UprightToStored maps a point of the upright image to the stored grid, both in COLMAP's convention.
+// Other values count as 1.
+cv::Mat ToUpright(const cv::Mat& stored, int exif_orientation);
+cv::Point2d UprightToStored(int exif_orientation, int stored_width, int stored_height, const cv::Point2d& upright_xy);
+
 }  // namespace superncn

@@ -2,7 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <cmath>
+#include <fstream>
+#include <random>
+#include <vector>
+
+#include "tests/test_support.h"
 
 namespace superncn {
 namespace {
@@ -39,6 +46,48 @@ TEST(Coordinates, ABrightBlockKeepsItsColmapPositionThroughResize) {
   const cv::Point2d p = NetworkToColmap(t, cv::Point2d(max_loc.x, max_loc.y));
   EXPECT_DOUBLE_EQ(p.x, 21.0);
   EXPECT_DOUBLE_EQ(p.y, 31.0);
+}
+
+cv::Mat RandomImage(int w, int h) {
+  cv::Mat img(h, w, CV_8UC1);
+  cv::randu(img, 0, 256);
+  return img;
+}
+
+// ToUpright turns a stored image upright exactly as OpenCV's imread does when it honours the EXIF tag.
+TEST(ExifOrientation, ToUprightIsWhatImreadMakesOfTheTag) {
+  testing::TempDir dir;
+  std::vector<uchar> jpeg;
+  ASSERT_TRUE(cv::imencode(".jpg", RandomImage(24, 16), jpeg));
+  const std::string bytes(jpeg.begin(), jpeg.end());
+  for (int orientation = 1; orientation <= 8; ++orientation) {
+    const std::string path = dir.File("o" + std::to_string(orientation) + ".jpg");
+    std::ofstream(path, std::ios::binary) << testing::WithExifOrientation(bytes, orientation);
+    const cv::Mat stored = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
+    const cv::Mat upright = cv::imread(path, cv::IMREAD_GRAYSCALE);
+    ASSERT_EQ(stored.size(), cv::Size(24, 16));
+    ASSERT_EQ(upright.size(), orientation >= 5 ? cv::Size(16, 24) : cv::Size(24, 16)) << orientation;
+    EXPECT_EQ(cv::norm(ToUpright(stored, orientation), upright, cv::NORM_INF), 0) << orientation;
+  }
+}
+
+// UprightToStored is the inverse of ToUpright's pixel map: each upright pixel centre lands on the stored pixel it came
+// from, in COLMAP's convention.
+TEST(ExifOrientation, UprightToStoredFindsEachPixelsSource) {
+  const int w = 7, h = 5;
+  const cv::Mat stored = RandomImage(w, h);
+  for (int orientation = 1; orientation <= 8; ++orientation) {
+    const cv::Mat upright = ToUpright(stored, orientation);
+    for (int v = 0; v < upright.rows; ++v) {
+      for (int u = 0; u < upright.cols; ++u) {
+        const cv::Point2d p = UprightToStored(orientation, w, h, {u + 0.5, v + 0.5});
+        const int x = static_cast<int>(std::floor(p.x)), y = static_cast<int>(std::floor(p.y));
+        ASSERT_TRUE(x >= 0 && x < w && y >= 0 && y < h) << orientation;
+        EXPECT_EQ(stored.at<uchar>(y, x), upright.at<uchar>(v, u)) << orientation << " at " << u << "," << v;
+        EXPECT_DOUBLE_EQ(p.x - x, 0.5);  // a centre maps to a centre
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -2,8 +2,11 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
+#include <dlfcn.h>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -143,6 +146,37 @@ void FeatureArrays::Check(const std::string& where) const {
   }
 }
 
+FeatureArrays KeepKeypointsInMask(FeatureArrays a, const cv::Mat& mask, const std::string& where) {
+  if (mask.type() != CV_8UC1) throw std::invalid_argument(where + ": a mask must be 8-bit single-channel");
+  if (mask.cols != a.transform.original_width || mask.rows != a.transform.original_height) {
+    throw std::invalid_argument(where + ": mask is " + std::to_string(mask.cols) + "x" + std::to_string(mask.rows) +
+                                ", its image " + std::to_string(a.transform.original_width) + "x" +
+                                std::to_string(a.transform.original_height));
+  }
+  size_t kept = 0;
+  const size_t n = a.scores.size(), dim = static_cast<size_t>(a.merge_dim);
+  for (size_t i = 0; i < n; ++i) {
+    // COLMAP's convention: pixel (col, row) covers [col, col + 1) x [row, row + 1).
+    const int col = std::clamp(static_cast<int>(std::floor(a.keypoints[2 * i])), 0, mask.cols - 1);
+    const int row = std::clamp(static_cast<int>(std::floor(a.keypoints[2 * i + 1])), 0, mask.rows - 1);
+    if (mask.at<uint8_t>(row, col) == 0) continue;
+    for (int c = 0; c < 2; ++c) {
+      a.keypoints[2 * kept + c] = a.keypoints[2 * i + c];
+      a.network_xy[2 * kept + c] = a.network_xy[2 * i + c];
+    }
+    a.scores[kept] = a.scores[i];
+    a.cell[kept] = a.cell[i];
+    std::copy_n(a.merge_descriptors.begin() + i * dim, dim, a.merge_descriptors.begin() + kept * dim);
+    ++kept;
+  }
+  a.keypoints.resize(2 * kept);
+  a.network_xy.resize(2 * kept);
+  a.scores.resize(kept);
+  a.cell.resize(kept);
+  a.merge_descriptors.resize(kept * dim);
+  return a;
+}
+
 FeatureArrays SuperNCNMatcher::ToArrays(const ExtractedFeatures& f) {
   if (!f.internal) throw std::invalid_argument("ToArrays needs features from Extract()");
   FeatureArrays a;
@@ -203,15 +237,35 @@ std::string HashFileBytes(const std::string& path) {
   return ss.str();
 }
 
+// Model folders of an install that was moved or installed with another --prefix than configured: beside the binary
+// this code is linked into, an executable in <prefix>/bin or the Python module in <prefix>/lib/pythonX.Y/dist-packages.
+std::vector<std::filesystem::path> InstallModelDirsBesideBinary() {
+  std::vector<std::filesystem::path> binaries;
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) binaries.push_back(exe);
+  Dl_info info;
+  if (dladdr(reinterpret_cast<void*>(&InstallModelDirsBesideBinary), &info) && info.dli_fname && *info.dli_fname) {
+    binaries.push_back(std::filesystem::absolute(info.dli_fname, ec));
+  }
+  std::vector<std::filesystem::path> dirs;
+  for (const auto& binary : binaries) {
+    for (const char* up : {"..", "../../.."}) dirs.push_back(binary.parent_path() / up / SUPERNCN_INSTALLED_MODEL_DIR);
+  }
+  return dirs;
+}
+
 }  // namespace
 
 std::string DefaultWeightsPath() {
   const char* env = std::getenv("SUPERNCN_WEIGHTS");
   if (env && *env) return env;
-  for (const std::string dir : {SUPERNCN_MODEL_DIR, SUPERNCN_SOURCE_MODEL_DIR}) {
+  std::vector<std::filesystem::path> dirs = InstallModelDirsBesideBinary();
+  dirs.insert(dirs.end(), {SUPERNCN_MODEL_DIR, SUPERNCN_SOURCE_MODEL_DIR});
+  for (const auto& dir : dirs) {
     if (dir.empty()) continue;
-    const auto p = std::filesystem::path(dir) / kDefaultModelFile;
-    if (std::filesystem::is_regular_file(p)) return p.string();
+    const auto p = dir / kDefaultModelFile;
+    if (std::filesystem::is_regular_file(p)) return std::filesystem::weakly_canonical(p).string();
   }
   return "";
 }
@@ -299,6 +353,19 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   out.scores = k.score;
   out.internal = internal;
   return out;
+}
+
+ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& stored, int exif_orientation) {
+  if (exif_orientation < 2 || exif_orientation > 8) return Extract(stored);
+  ExtractedFeatures f = Extract(ToUpright(stored, exif_orientation));
+  for (size_t i = 0; i + 1 < f.keypoints.size(); i += 2) {
+    const cv::Point2d p = UprightToStored(exif_orientation, stored.cols, stored.rows, {f.keypoints[i], f.keypoints[i + 1]});
+    f.keypoints[i] = static_cast<float>(p.x);
+    f.keypoints[i + 1] = static_cast<float>(p.y);
+  }
+  f.transform.original_width = stored.cols;
+  f.transform.original_height = stored.rows;
+  return f;
 }
 
 MatchedKeypoints SuperNCNMatcher::Match(const ExtractedFeatures& a, const ExtractedFeatures& b) {

@@ -105,6 +105,11 @@ struct FeatureArrays {
   void Check(const std::string& where) const;
 };
 
+// The features without the keypoints whose pixel is 0 in `mask` (8-bit, the original image's size), as COLMAP's
+// ImageReader masks images (its mask_path): sky, cars and people. Throws std::invalid_argument naming `where` when
+// the mask is not 8-bit single-channel or its size differs from the image's.
+FeatureArrays KeepKeypointsInMask(FeatureArrays arrays, const cv::Mat& mask, const std::string& where);
+
 struct MatchedKeypoints {
   std::vector<std::pair<uint32_t, uint32_t>> matches;  // keypoint indices in a and b
   std::vector<float> scores;  // merge: NC cell score x descriptor similarity; guided and mutual-NN matches: similarity
@@ -128,6 +133,9 @@ class SuperNCNMatcher {
 
   // gray: 8-bit single channel, any size.
   ExtractedFeatures Extract(const cv::Mat& gray);
+  // gray as stored in its file, with the file's EXIF orientation (coordinates.h): the network sees it upright, the
+  // keypoints are in the stored grid (COLMAP's) and transform's original size is the stored image's.
+  ExtractedFeatures Extract(const cv::Mat& gray, int exif_orientation);
   MatchedKeypoints Match(const ExtractedFeatures& a, const ExtractedFeatures& b);
   // The "no NC" ablation: the same keypoints and merge descriptors, matched by mutual nearest neighbour over the
   // whole image, then the same local-consistency filter and guided matching as Match() (so only NC differs); with
@@ -157,7 +165,8 @@ class SuperNCNMatcher {
 
 // File name of the shipped default model (models/ of the install or source tree).
 inline constexpr const char* kDefaultModelFile = "superncn_v9.pt";
-// The default weights: $SUPERNCN_WEIGHTS, else models/<kDefaultModelFile> of the install or source tree; "" if none.
+// The default weights: $SUPERNCN_WEIGHTS, else <kDefaultModelFile> in share/superncn/models of the install that holds
+// the running binary (or of the configured prefix), else models/ of the source tree; "" if none.
 std::string DefaultWeightsPath();
 
 }  // namespace superncn

@@ -84,6 +84,66 @@ TEST(SuperNCNMatcher, ExtractsAFixedKeypointSetInColmapCoordinatesAndMatchesOneT
   EXPECT_GT(matcher.stage_times().encoder, 0);
 }
 
+TEST(SuperNCNMatcher, MaskDropsTheKeypointsOnZeroPixelsAndKeepsTheRestWhole) {
+  SuperNCNMatcherOptions o;
+  o.max_image_size = 160;
+  SuperNCNMatcher matcher(o, "", true);
+  const cv::Mat img = Textured(200, 150);
+  const FeatureArrays all = SuperNCNMatcher::ToArrays(matcher.Extract(img));
+  cv::Mat mask(150, 200, CV_8UC1, cv::Scalar(255));
+  mask.colRange(0, 100).setTo(0);  // the left half: pixels 0..99, i.e. x in [0, 100)
+  const FeatureArrays kept = KeepKeypointsInMask(all, mask, "mask.png");
+  EXPECT_NO_THROW(kept.Check("kept"));
+  size_t expected = 0;
+  for (size_t i = 0, k = 0; i < all.scores.size(); ++i) {
+    if (all.keypoints[2 * i] < 100) continue;
+    ++expected;
+    ASSERT_LT(k, kept.scores.size());
+    EXPECT_EQ(kept.keypoints[2 * k], all.keypoints[2 * i]);
+    EXPECT_EQ(kept.cell[k], all.cell[i]);
+    EXPECT_EQ(kept.merge_descriptors[k * kept.merge_dim], all.merge_descriptors[i * all.merge_dim]);
+    ++k;
+  }
+  EXPECT_EQ(kept.scores.size(), expected);
+  EXPECT_GT(expected, 0u);
+  EXPECT_LT(expected, all.scores.size());
+  EXPECT_EQ(kept.descriptors_16, all.descriptors_16);  // NC still sees the whole image
+  const ExtractedFeatures masked = matcher.FromArrays(kept);
+  EXPECT_GT(matcher.Match(masked, masked).matches.size(), 0u);
+  EXPECT_EQ(KeepKeypointsInMask(all, cv::Mat(150, 200, CV_8UC1, cv::Scalar(0)), "m").scores.size(), 0u);
+  try {
+    KeepKeypointsInMask(all, cv::Mat(100, 200, CV_8UC1, cv::Scalar(255)), "masks/a.jpg.png");
+    ADD_FAILURE() << "a mask of another size was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "masks/a.jpg.png: mask is 200x100, its image 200x150");
+  }
+}
+
+// With an EXIF orientation the network sees the upright photo: the keypoints are the upright image's, mapped into the
+// stored grid.
+TEST(SuperNCNMatcher, ExtractsTheUprightImageAndReturnsStoredGridKeypoints) {
+  SuperNCNMatcherOptions o;
+  o.max_image_size = 160;
+  SuperNCNMatcher matcher(o, "", true);
+  const cv::Mat upright = Textured(200, 150);
+  const ExtractedFeatures reference = matcher.Extract(upright);
+  const int inverse[9] = {0, 1, 2, 3, 4, 5, 8, 7, 6};  // 6 and 8 (quarter turns) undo each other
+  for (int orientation = 2; orientation <= 8; ++orientation) {
+    const cv::Mat stored = ToUpright(upright, inverse[orientation]);
+    ASSERT_EQ(cv::norm(ToUpright(stored, orientation), upright, cv::NORM_INF), 0) << orientation;
+    const ExtractedFeatures f = matcher.Extract(stored, orientation);
+    EXPECT_EQ(f.transform.original_width, stored.cols);
+    EXPECT_EQ(f.transform.original_height, stored.rows);
+    ASSERT_EQ(f.keypoints.size(), reference.keypoints.size()) << orientation;
+    for (size_t i = 0; i < f.keypoints.size(); i += 2) {
+      const cv::Point2d p = UprightToStored(orientation, stored.cols, stored.rows,
+                                            {reference.keypoints[i], reference.keypoints[i + 1]});
+      ASSERT_NEAR(f.keypoints[i], p.x, 1e-3) << orientation;
+      ASSERT_NEAR(f.keypoints[i + 1], p.y, 1e-3) << orientation;
+    }
+  }
+}
+
 TEST(SuperNCNMatcher, PaperSelectionKeepsFourPerCellAndAdaptationMovesThem) {
   SuperNCNMatcherOptions paper;
   paper.max_image_size = 160;

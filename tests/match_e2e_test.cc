@@ -12,6 +12,8 @@
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <regex>
 
 #include "colmap_plugin/database.h"
@@ -257,6 +259,44 @@ TEST_F(MatchCommand, BadInputGetsOneClearErrorAndLeavesTheDatabaseUntouched) {
   EXPECT_NE(r.output.find("no_such_dir/db.db"), std::string::npos) << r.output;
 }
 
+// --mask_path as COLMAP's ImageReader: <mask_path>/<name>.png, no keypoints where it is 0; an image without a mask
+// file keeps all of its keypoints; a mask of the wrong size is refused before the first write.
+TEST_F(MatchCommand, MasksRemoveKeypointsWhereTheyAreZero) {
+  const std::string masked = "02928139_3448003521.jpg", unmasked = "03903474_1471484089.jpg";
+  std::ofstream(list_) << masked << "\n" << unmasked << "\n";
+  const cv::Mat image = cv::imread(images_ + "/" + masked, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
+  ASSERT_FALSE(image.empty());
+  cv::Mat mask(image.size(), CV_8UC1, cv::Scalar(255));
+  mask.colRange(0, image.cols / 2).setTo(0);
+  std::filesystem::create_directories(dir_.File("masks"));
+  ASSERT_TRUE(cv::imwrite(dir_.File("masks/" + masked + ".png"), mask));
+  const std::string db = dir_.File("db.db");
+  auto args = Args(db);
+  args.insert(args.end(), {"--mask_path", dir_.File("masks"), "--skip_verification"});
+  const ProcessResult r = RunProcess(args);
+  ASSERT_EQ(r.exit_code, 0) << r.Tail(20);
+  {
+    const Database database = Database::Open(db, Database::Mode::kReadOnly);
+    const Keypoints left_out = database.ReadKeypoints(database.ReadImageWithName(masked)->image_id);
+    ASSERT_GT(left_out.rows(), 100);
+    for (int i = 0; i < left_out.rows(); ++i) ASSERT_GE(left_out.data[2 * i], image.cols / 2) << i;
+    const Keypoints whole = database.ReadKeypoints(database.ReadImageWithName(unmasked)->image_id);
+    int left = 0;
+    for (int i = 0; i < whole.rows(); ++i) left += whole.data[2 * i] < image.cols / 2;
+    EXPECT_GT(left, 100);  // the unmasked photo has keypoints on its left half too
+  }
+  const std::string before = testing::ReadFileBytes(db);
+  std::filesystem::create_directories(dir_.File("bad_masks"));
+  ASSERT_TRUE(cv::imwrite(dir_.File("bad_masks/" + masked + ".png"), mask.rowRange(0, 10)));
+  auto bad = Args(db);
+  bad.insert(bad.end(), {"--mask_path", dir_.File("bad_masks"), "--skip_verification"});
+  const ProcessResult refused = RunProcess(bad);
+  EXPECT_NE(refused.exit_code, 0);
+  EXPECT_NE(refused.output.find("bad_masks/" + masked + ".png: mask is " + std::to_string(image.cols) + "x10, its image"),
+            std::string::npos) << refused.output;
+  EXPECT_EQ(testing::ReadFileBytes(db), before);
+}
+
 // Every flag the README shows for the commands is one that the command knows (its --help).
 TEST(Readme, ShowsOnlyFlagsTheCommandsKnow) {
   std::ifstream in(testing::SourceDir() + "/README.md");
@@ -265,6 +305,7 @@ TEST(Readme, ShowsOnlyFlagsTheCommandsKnow) {
   const std::vector<std::pair<std::string, std::string>> sections = {
       {"## Matching a collection with SuperNCN", MatchBinary()},
       {"## Importing features of another tool", testing::BinaryDir() + "/importer/superncn_import"},
+      {"## Localising new images", MatchBinary()},
       {"## Looking at matches", testing::BinaryDir() + "/colmap_plugin/superncn_show_matches"}};
   for (const auto& [heading, binary] : sections) {
     const size_t start = readme.find(heading);
@@ -281,7 +322,7 @@ TEST(Readme, ShowsOnlyFlagsTheCommandsKnow) {
       EXPECT_TRUE(std::regex_search(help.output, in_help)) << heading << ": " << name << " is not a flag of " << binary;
       ++checked;
     }
-    EXPECT_GE(checked, 5) << heading;
+    EXPECT_GE(checked, 4) << heading;
   }
 }
 

@@ -55,6 +55,18 @@ std::vector<double> ReadLossColumn(const std::string& csv_path) {
   return values;
 }
 
+std::string WithExifOrientation(const std::string& jpeg, int orientation) {
+  if (jpeg.size() < 2 || static_cast<unsigned char>(jpeg[0]) != 0xFF || static_cast<unsigned char>(jpeg[1]) != 0xD8) {
+    throw std::invalid_argument("WithExifOrientation: not a JPEG");
+  }
+  // APP1: "Exif\0\0", a big-endian TIFF header, IFD0 with one entry (0x0112 orientation, SHORT, count 1), no next IFD.
+  const unsigned char app1[] = {0xFF, 0xE1, 0x00, 0x22, 'E', 'x', 'i', 'f', 0, 0, 'M', 'M', 0x00, 0x2A,
+                                0x00, 0x00, 0x00, 0x08, 0x00, 0x01, 0x01, 0x12, 0x00, 0x03, 0x00, 0x00,
+                                0x00, 0x01, 0x00, static_cast<unsigned char>(orientation), 0x00, 0x00,
+                                0x00, 0x00, 0x00, 0x00};
+  return jpeg.substr(0, 2) + std::string(reinterpret_cast<const char*>(app1), sizeof app1) + jpeg.substr(2);
+}
+
 std::string ReadFileBytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::ostringstream ss;

@@ -31,6 +31,9 @@ bool RunningInCI();
 std::vector<double> ReadLossColumn(const std::string& csv_path);
 // The whole file as bytes ("" when missing).
 std::string ReadFileBytes(const std::string& path);
+// A JPEG's bytes with an EXIF segment holding only the orientation tag (1-8) inserted after its SOI marker, as a
+// camera writes it for a photo taken in portrait or upside down.
+std::string WithExifOrientation(const std::string& jpeg, int orientation);
 // The project's build folder (for executables) and source folder.
 std::string BinaryDir();
 std::string SourceDir();

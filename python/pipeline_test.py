@@ -1,0 +1,74 @@
+# superncn.match_collection: the database superncn_colmap_match writes, its hloc h5 files imported by superncn_import,
+# pairs as a list, and bad input raised as ValueError with the database untouched.
+import shutil
+import sqlite3
+import subprocess
+
+import pytest
+
+import superncn
+from conftest import BINARY_DIR, COURBEVOIE, shared_data
+
+IMAGES = ["20131007_155702.jpg", "20131016_075706.jpg", "20131021_082709.jpg"]
+OPTIONS = {"max_image_size": 320, "colmap_threads": 1}
+
+
+@pytest.fixture
+def images(tmp_path):
+    folder = tmp_path / "images"
+    folder.mkdir()
+    for name in IMAGES:
+        shutil.copy(shared_data(COURBEVOIE) / name, folder / name)
+    return folder
+
+
+def database_rows(path):
+    """What the pipeline writes, by image name, so two databases compare row by row."""
+    with sqlite3.connect(path) as db:
+        return {
+            "cameras": db.execute("SELECT model, width, height, params FROM cameras ORDER BY camera_id").fetchall(),
+            "images": db.execute("SELECT image_id, name, camera_id FROM images ORDER BY name").fetchall(),
+            "keypoints": db.execute("SELECT i.name, k.rows, k.cols, k.data FROM keypoints k "
+                                    "JOIN images i USING (image_id) ORDER BY i.name").fetchall(),
+            "matches": db.execute("SELECT pair_id, rows, data FROM matches ORDER BY pair_id").fetchall(),
+            "geometries": db.execute("SELECT pair_id, rows, config, data FROM two_view_geometries "
+                                     "ORDER BY pair_id").fetchall(),
+        }
+
+
+def run(tool, *arguments):
+    subprocess.run([str(BINARY_DIR / tool), *map(str, arguments)], check=True, capture_output=True)
+
+
+def test_match_collection_writes_the_commands_database_and_hloc_files(images, tmp_path):
+    run("colmap_plugin/superncn_colmap_match", "--database_path", tmp_path / "command.db", "--image_path", images,
+        "--max_image_size", 320, "--colmap_threads", 1)
+    summary = superncn.match_collection(tmp_path / "python.db", images, **OPTIONS)
+    assert summary["num_images"] == 3 and summary["num_pairs"] == 3 and summary["num_matches"] > 100
+    assert summary["pairs_verified"] == 3
+    expected = database_rows(tmp_path / "command.db")
+    assert len(expected["keypoints"]) == 3 and len(expected["matches"]) == 3
+    assert database_rows(tmp_path / "python.db") == expected
+    # Its features and matches files are hloc's layout: superncn_import reads them into the same database.
+    run("importer/superncn_import", "--database_path", tmp_path / "hloc.db", "--image_path", images,
+        "--format", "hloc_h5", "--features_path", summary["features_path"], "--matches_path", summary["matches_path"],
+        "--colmap_threads", 1)
+    assert database_rows(tmp_path / "hloc.db") == expected
+
+
+def test_pairs_as_a_list_and_bad_input(images, tmp_path):
+    database = tmp_path / "pairs.db"
+    summary = superncn.match_collection(database, images, pairs=[(IMAGES[0], IMAGES[2])], skip_verification=True,
+                                        **OPTIONS)
+    assert summary["num_pairs"] == 1 and summary["pairs_matched"] == 1
+    before = database.read_bytes()
+    with pytest.raises(ValueError, match="white space"):
+        superncn.match_collection(database, images, pairs=[(IMAGES[0], "a b.jpg")], **OPTIONS)
+    with pytest.raises(ValueError, match="nope.jpg"):
+        superncn.match_collection(database, images, pairs=[(IMAGES[0], "nope.jpg")], **OPTIONS)
+    (images / "broken.jpg").write_bytes(b"truncated")
+    with pytest.raises(ValueError, match="broken.jpg: cannot decode image"):
+        superncn.match_collection(database, images, **OPTIONS)
+    with pytest.raises(ValueError, match="pairing"):
+        superncn.match_collection(database, images, pairing="vocab_tree", **OPTIONS)
+    assert database.read_bytes() == before
