@@ -1,5 +1,5 @@
 superncn_add_library(NAME superncn_bench
-  SRCS classical_features.cc gms.cc opencv_export.cc homography_eval.cc pose_eval.cc eval_method.cc plot.cc
+  SRCS classical_features.cc gms.cc opencv_export.cc homography_eval.cc pose_eval.cc eval_method.cc
        reconstruction_eval.cc retrieval_eval.cc
   PUBLIC_LINK superncn_importer superncn_training superncn_matcher superncn_colmap_plugin Eigen3::Eigen ${OpenCV_LIBS})
 
@@ -15,5 +15,4 @@ superncn_add_test(FOLDER bench NAME classical_features_test SRCS classical_featu
 superncn_add_test(FOLDER bench NAME homography_eval_test SRCS homography_eval_test.cc LINK superncn_bench)
 superncn_add_test(FOLDER bench NAME pose_eval_test SRCS pose_eval_test.cc LINK superncn_bench superncn_test_support)
 superncn_add_test(FOLDER bench NAME reconstruction_eval_test SRCS reconstruction_eval_test.cc LINK superncn_bench superncn_test_support)
-superncn_add_test(FOLDER bench NAME plot_test SRCS plot_test.cc LINK superncn_bench superncn_test_support)
 superncn_add_test(FOLDER bench NAME retrieval_eval_test SRCS retrieval_eval_test.cc LINK superncn_bench TIMEOUT 60)

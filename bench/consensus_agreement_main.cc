@@ -58,7 +58,7 @@ int Run(int argc, char** argv) {
   SuperNCNMatcherOptions o;
   o.max_image_size = size;
   o.num_threads = threads;
-  o.keypoint_mode = "cell_centres";  // only the descriptor map is needed
+  o.keypoint_mode = KeypointMode::kCellCentres;  // only the descriptor map is needed
   SuperNCNMatcher matcher(o, weights, /*allow_untrained=*/false);
   LoadedModel model = LoadCheckpoint(weights);
   model.model->eval();

@@ -17,7 +17,7 @@
 
 #include "bench/eval_method.h"
 #include "bench/homography_eval.h"
-#include "bench/plot.h"
+#include "util/plot.h"
 #include "bench/pose_eval.h"
 #include "bench/reconstruction_eval.h"
 #include "colmap_plugin/colmap_runner.h"

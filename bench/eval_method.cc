@@ -198,9 +198,9 @@ bool ApplySuperNCNVariant(const std::string& name, SuperNCNMatcherOptions* optio
   if (name == "superncn_no_lc" || name == "superncn_no_nc") {
     options->local_consistency.max_residual = 0;
   } else if (name == "superncn_cell_centres") {
-    options->keypoint_mode = "cell_centres";
+    options->keypoint_mode = KeypointMode::kCellCentres;
   } else if (name == "superncn_coarse") {
-    options->merge_descriptor = "coarse";
+    options->merge_descriptor = MergeDescriptor::kCoarse;
   } else if (name == "superncn_radius0") {
     options->neighbour_radius = 0;
   } else {

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "bench/opencv_export.h"
+#include "util/command_main.h"
 
 namespace superncn {
 
@@ -25,18 +26,13 @@ int RunOpenCVExportCommand(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
-  try {
-    o.features.method = ClassicalMethodFromName(method);
-    const auto s = RunOpenCVExport(o);
-    std::cout << "exported " << s.num_images << " images, " << s.num_pairs << " pairs, " << s.num_matches
-              << " matches to " << o.output_dir << "\n";
-  } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return EXIT_FAILURE;
-  }
+  o.features.method = ClassicalMethodFromName(method);
+  const auto s = RunOpenCVExport(o);
+  std::cout << "exported " << s.num_images << " images, " << s.num_pairs << " pairs, " << s.num_matches
+            << " matches to " << o.output_dir << "\n";
   return EXIT_SUCCESS;
 }
 
 }  // namespace superncn
 
-int main(int argc, char** argv) { return superncn::RunOpenCVExportCommand(argc, argv); }
+int main(int argc, char** argv) { return superncn::RunCommandMain(argc, argv, superncn::RunOpenCVExportCommand); }

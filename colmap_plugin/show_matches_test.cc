@@ -18,11 +18,7 @@ namespace fs = std::filesystem;
 class ShowMatchesTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    const std::string webcam = testing::SharedDataPath("train/webcam/courbevoie");
-    if (webcam.empty()) {
-      if (testing::RunningInCI()) FAIL() << "CI=true but ../shared/data/train/webcam/courbevoie is missing";
-      GTEST_SKIP() << "../shared/data/train/webcam/courbevoie is missing";
-    }
+    SUPERNCN_REQUIRE_SHARED_DATA(webcam, "train/webcam/courbevoie");
     fs::create_directories(dir_.File("images"));
     for (const char* name : {"20131007_155702.jpg", "20131016_075706.jpg"}) {
       fs::copy_file(webcam + "/" + name, dir_.File("images/") + name);

@@ -4,9 +4,12 @@
 #include <iostream>
 
 #include "examples/synthetic_scene.h"
+#include "util/command_main.h"
 
-int main(int argc, char** argv) {
-  superncn::SyntheticSceneOptions o;
+namespace superncn {
+
+int RunMakeSyntheticScene(int argc, char** argv) {
+  SyntheticSceneOptions o;
   std::string output_path;
   CLI::App app{"Render a textured non-planar synthetic scene from cameras on an arc (day and night views)."};
   app.add_option("--output_path", output_path, "Folder for the PNG images")->required();
@@ -15,12 +18,11 @@ int main(int argc, char** argv) {
   app.add_option("--height", o.height, "Image height")->capture_default_str();
   app.add_option("--seed", o.seed, "Random seed")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
-  try {
-    const auto names = superncn::WriteSyntheticScene(superncn::RenderSyntheticScene(o), output_path);
-    std::cout << "wrote " << names.size() << " images to " << output_path << "\n";
-  } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return EXIT_FAILURE;
-  }
+  const auto names = WriteSyntheticScene(RenderSyntheticScene(o), output_path);
+  std::cout << "wrote " << names.size() << " images to " << output_path << "\n";
   return EXIT_SUCCESS;
 }
+
+}  // namespace superncn
+
+int main(int argc, char** argv) { return superncn::RunCommandMain(argc, argv, superncn::RunMakeSyntheticScene); }

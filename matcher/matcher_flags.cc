@@ -3,6 +3,21 @@
 #include <map>
 
 namespace superncn {
+namespace {
+
+// A flag whose values are the names of an enum's choices: a typo fails at parse time, listing them. `choices` must
+// outlive the app (CLI11 keeps a reference).
+template <typename Enum>
+void AddChoiceFlag(CLI::App* app, const std::string& flag, Enum* value, const std::map<std::string, Enum>& choices,
+                   const std::string& help, const std::string& group) {
+  std::string default_name;
+  for (const auto& [name, choice] : choices) {
+    if (choice == *value) default_name = name;
+  }
+  app->add_option(flag, *value, help)->transform(CLI::CheckedTransformer(choices))->default_str(default_name)->group(group);
+}
+
+}  // namespace
 
 void AddMatcherFlags(CLI::App* app, SuperNCNMatcherOptions* o) {
   // What users set first; the rest re-runs the ablations of the model card or tunes the filters.
@@ -21,16 +36,20 @@ void AddMatcherFlags(CLI::App* app, SuperNCNMatcherOptions* o) {
       ->capture_default_str()->group(user);
   static const std::map<std::string, ConsensusMode> kConsensusModes = {{"sparse", ConsensusMode::kSparse},
                                                                        {"dense", ConsensusMode::kDense}};
-  app->add_option("--consensus", o->consensus, "Neighbourhood consensus: sparse (k-NN sites) | dense (full 4D volume)")
-      ->transform(CLI::CheckedTransformer(kConsensusModes))
-      ->default_str(ConsensusModeName(o->consensus))
-      ->group(tuning);
+  AddChoiceFlag(app, "--consensus", &o->consensus, kConsensusModes,
+                "Neighbourhood consensus: sparse (k-NN sites) | dense (full 4D volume)", tuning);
   app->add_option("--consensus_neighbours", o->consensus_neighbours,
                   "Sparse consensus: most similar cells of the other image kept per cell")
       ->capture_default_str()->group(tuning);
   app->add_option("--min_cell_score", o->min_cell_score, "Drop NC cell matches below this score")->capture_default_str()->group(tuning);
-  app->add_option("--keypoint_mode", o->keypoint_mode, "keypoints | cell_centres")->capture_default_str()->group(tuning);
-  app->add_option("--merge_descriptor", o->merge_descriptor, "fine | coarse")->capture_default_str()->group(tuning);
+  static const std::map<std::string, KeypointMode> kKeypointModes = {{"keypoints", KeypointMode::kKeypoints},
+                                                                     {"cell_centres", KeypointMode::kCellCentres}};
+  AddChoiceFlag(app, "--keypoint_mode", &o->keypoint_mode, kKeypointModes,
+                "keypoints | cell_centres (coarse matches at cell centres)", tuning);
+  static const std::map<std::string, MergeDescriptor> kMergeDescriptors = {{"fine", MergeDescriptor::kFine},
+                                                                           {"coarse", MergeDescriptor::kCoarse}};
+  AddChoiceFlag(app, "--merge_descriptor", &o->merge_descriptor, kMergeDescriptors,
+                "fine (1/8 features) | coarse (1/16 descriptors)", tuning);
   app->add_option("--neighbour_radius", o->neighbour_radius, "Cells searched around a coarse match")
       ->capture_default_str()->group(tuning);
   app->add_option("--merge_max_ratio", o->merge_max_ratio, "Ratio test among a keypoint's merge candidates (1: off)")

@@ -34,7 +34,7 @@ namespace {
 // The merge's options from the matcher's (the plain cell-centre variant has no neighbours to search).
 MergeOptions MergeOptionsOf(const SuperNCNMatcherOptions& o) {
   MergeOptions merge;
-  merge.neighbour_radius = o.keypoint_mode == "cell_centres" ? 0 : o.neighbour_radius;
+  merge.neighbour_radius = o.keypoint_mode == KeypointMode::kCellCentres ? 0 : o.neighbour_radius;
   merge.max_ratio = o.merge_max_ratio;
   return merge;
 }
@@ -48,6 +48,22 @@ ConsensusMode ParseConsensusMode(const std::string& name) {
 }
 
 std::string ConsensusModeName(ConsensusMode mode) { return mode == ConsensusMode::kSparse ? "sparse" : "dense"; }
+
+KeypointMode ParseKeypointMode(const std::string& name) {
+  if (name == "keypoints") return KeypointMode::kKeypoints;
+  if (name == "cell_centres") return KeypointMode::kCellCentres;
+  throw std::invalid_argument("keypoint mode '" + name + "': expected keypoints or cell_centres");
+}
+
+std::string KeypointModeName(KeypointMode mode) { return mode == KeypointMode::kKeypoints ? "keypoints" : "cell_centres"; }
+
+MergeDescriptor ParseMergeDescriptor(const std::string& name) {
+  if (name == "fine") return MergeDescriptor::kFine;
+  if (name == "coarse") return MergeDescriptor::kCoarse;
+  throw std::invalid_argument("merge descriptor '" + name + "': expected fine or coarse");
+}
+
+std::string MergeDescriptorName(MergeDescriptor descriptor) { return descriptor == MergeDescriptor::kFine ? "fine" : "coarse"; }
 
 struct ExtractedFeatures::Internal {
   torch::Tensor descriptors_16;  // [1, 256, h16, w16] on the matcher's device
@@ -81,12 +97,6 @@ void SuperNCNMatcherOptions::Check() const {
   }
   if (consensus_neighbours < 1) throw std::invalid_argument("SuperNCNMatcherOptions::consensus_neighbours must be >= 1");
   if (min_cell_score < 0 || min_cell_score > 1) throw std::invalid_argument("SuperNCNMatcherOptions::min_cell_score must be in [0, 1]");
-  if (keypoint_mode != "keypoints" && keypoint_mode != "cell_centres") {
-    throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_mode must be keypoints or cell_centres");
-  }
-  if (merge_descriptor != "fine" && merge_descriptor != "coarse") {
-    throw std::invalid_argument("SuperNCNMatcherOptions::merge_descriptor must be fine or coarse");
-  }
   MergeOptions merge;  // checked with the radius as given, which the cell-centre variant then ignores
   merge.neighbour_radius = neighbour_radius;
   merge.max_ratio = merge_max_ratio;
@@ -103,8 +113,8 @@ std::string SuperNCNMatcherOptions::ExtractionStamp() const {
   std::ostringstream ss;
   ss << "max_image_size=" << max_image_size << "\nkeypoint_threshold=" << keypoint_threshold
      << "\nkeypoint_refinement=" << keypoint_refinement << "\nkeypoint_nms_radius=" << keypoint_nms_radius
-     << "\nkeypoint_adaptation_warps=" << keypoint_adaptation_warps << "\nkeypoint_mode=" << keypoint_mode
-     << "\nmerge_descriptor=" << merge_descriptor << "\n";
+     << "\nkeypoint_adaptation_warps=" << keypoint_adaptation_warps << "\nkeypoint_mode=" << KeypointModeName(keypoint_mode)
+     << "\nmerge_descriptor=" << MergeDescriptorName(merge_descriptor) << "\n";
   return ss.str();
 }
 
@@ -328,7 +338,7 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   auto internal = std::make_shared<ExtractedFeatures::Internal>();
   internal->descriptors_16 = net.descriptors;  // [1, 256, H/16, W/16]
   CellKeypoints& k = internal->keypoints;
-  if (options_.keypoint_mode == "cell_centres") {
+  if (options_.keypoint_mode == KeypointMode::kCellCentres) {
     k = CellCentreKeypoints(H / 16, W / 16);
   } else {
     const cv::Mat prob = KeypointProbabilityMap(impl_->model->features, resized, options_.keypoint_adaptation_warps,
@@ -337,7 +347,8 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
                             options_.keypoint_threshold, ParseKeypointRefinement(options_.keypoint_refinement),
                             options_.keypoint_nms_radius);
   }
-  const torch::Tensor& source = options_.merge_descriptor == "fine" && options_.keypoint_mode == "keypoints"
+  const torch::Tensor& source =
+      options_.merge_descriptor == MergeDescriptor::kFine && options_.keypoint_mode == KeypointMode::kKeypoints
                                     ? net.features_8 : net.descriptors;
   const torch::Tensor d = SampleUnitDescriptors(source, k.xy, W, H).contiguous().cpu();
   k.dim = static_cast<int>(d.size(1));

@@ -27,6 +27,19 @@ enum class ConsensusMode { kSparse, kDense };
 ConsensusMode ParseConsensusMode(const std::string& name);
 std::string ConsensusModeName(ConsensusMode mode);
 
+// Which keypoints are matched. kKeypoints: up to 4 per 16x16 cell by the keypoint map, matched by the merge;
+// kCellCentres: the plain coarse NC matches at cell centres (an ablation).
+enum class KeypointMode { kKeypoints, kCellCentres };
+// "keypoints" / "cell_centres"; Parse throws std::invalid_argument listing the valid names.
+KeypointMode ParseKeypointMode(const std::string& name);
+std::string KeypointModeName(KeypointMode mode);
+
+// The merge's descriptor. kFine: the encoder's 1/8 features, sampled bilinearly; kCoarse: the 1/16 descriptor map.
+enum class MergeDescriptor { kFine, kCoarse };
+// "fine" / "coarse"; Parse throws std::invalid_argument listing the valid names.
+MergeDescriptor ParseMergeDescriptor(const std::string& name);
+std::string MergeDescriptorName(MergeDescriptor descriptor);
+
 struct SuperNCNMatcherOptions {
   // Long side of the image the network sees (never upscaled; both sides rounded to multiples of 16).
   int max_image_size = 1600;
@@ -49,10 +62,10 @@ struct SuperNCNMatcherOptions {
   int consensus_neighbours = 10;
   // NC cell matches whose softmax score is below this are dropped.
   float min_cell_score = 0.0f;
-  // "keypoints": 4 per cell by argmax and merge; "cell_centres": the plain coarse matches at cell centres.
-  std::string keypoint_mode = "keypoints";
-  // Descriptor of the merge step: "fine" (encoder features at 1/8, bilinear) or "coarse" (the 1/16 descriptor map).
-  std::string merge_descriptor = "fine";
+  // Keypoints by the keypoint map and the merge, or the cell centres.
+  KeypointMode keypoint_mode = KeypointMode::kKeypoints;
+  // Descriptor of the merge step.
+  MergeDescriptor merge_descriptor = MergeDescriptor::kFine;
   // Cells around the matched cell of B searched in the merge (0: matched cell only, 1: 3x3 block).
   int neighbour_radius = 1;
   // Lowe's ratio among a keypoint's merge candidates (1: off, mutual nearest neighbours only). Off by default: on the

@@ -7,6 +7,8 @@
 #include <random>
 #include <set>
 
+#include "tests/test_support.h"
+
 namespace superncn {
 namespace {
 
@@ -29,6 +31,22 @@ TEST(SuperNCNMatcher, RefusesAnUntrainedModelUnlessAllowed) {
   bad = SuperNCNMatcherOptions{};
   bad.guided_min_similarity = std::nanf("");
   EXPECT_THROW(SuperNCNMatcher(bad, "", true), std::invalid_argument);
+}
+
+// Each choice parses from its name and prints back to it (stamps and flags use the names); a typo names the choices.
+TEST(SuperNCNMatcher, ChoicesParseFromTheirNamesAndPrintBack) {
+  for (const KeypointMode mode : {KeypointMode::kKeypoints, KeypointMode::kCellCentres}) {
+    EXPECT_EQ(ParseKeypointMode(KeypointModeName(mode)), mode);
+  }
+  for (const MergeDescriptor d : {MergeDescriptor::kFine, MergeDescriptor::kCoarse}) {
+    EXPECT_EQ(ParseMergeDescriptor(MergeDescriptorName(d)), d);
+  }
+  EXPECT_EQ(testing::ErrorOf([] { ParseKeypointMode("cells"); }), "keypoint mode 'cells': expected keypoints or cell_centres");
+  EXPECT_EQ(testing::ErrorOf([] { ParseMergeDescriptor("1/8"); }), "merge descriptor '1/8': expected fine or coarse");
+  SuperNCNMatcherOptions coarse;
+  coarse.merge_descriptor = MergeDescriptor::kCoarse;
+  EXPECT_NE(coarse.ExtractionStamp().find("merge_descriptor=coarse\n"), std::string::npos);
+  EXPECT_NE(SuperNCNMatcherOptions().ExtractionStamp().find("keypoint_mode=keypoints\n"), std::string::npos);
 }
 
 TEST(SuperNCNMatcher, ConsensusModesParseStampAndBothRun) {

@@ -14,6 +14,7 @@ packages=(
   libexif-dev             # EXIF focal length, as COLMAP's ImageReader
   libjpeg-dev             # corrupt / truncated JPEGs are refused (libjpeg's warnings)
   pybind11-dev python3-dev python3-numpy python3-pytest  # the Python module (python/) and its tests
+  python3-matplotlib      # the plots (util/plot_csv.py): report, loss curves, benchmarks
   colmap                  # verification and mapping (3.8 on Debian 12)
   clang libclang-rt-dev   # the sanitizer and fuzz build (scripts/fuzz.sh: ASan, UBSan, libFuzzer)
   slurm-wlm               # the Slurm example's test: a one-node cluster (examples/slurm/, tests/slurm/)

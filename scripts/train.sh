@@ -147,12 +147,12 @@ fi  # v1 ... v6
   --run_dir "$run/nc" --output_model "$run/$name.pt" --num_pairs 400 --steps 300 --batch 8 \
   --num_threads "$threads" \
   --notes "$notes, CPU"
-plot=$root/build/training/superncn_plot_log
+plot=("/usr/bin/python3" "$root/util/plot_csv.py" log)
 out=$root/models
 [ "$reversal" = "$default_reversal" ] || out=$run
-"$plot" --csv "$run/stage1/log.csv" --columns detector descriptor16 descriptor8 domain --output "$out/${name}_stage1_loss.png" \
+"${plot[@]}" "$run/stage1/log.csv" "$out/${name}_stage1_loss.png" --columns detector descriptor16 descriptor8 domain \
   --title "$name stage 1"
-"$plot" --csv "$run/nc/nc_log.csv" --columns loss score_positive score_negative --output "$out/${name}_nc_loss.png" \
+"${plot[@]}" "$run/nc/nc_log.csv" "$out/${name}_nc_loss.png" --columns loss score_positive score_negative \
   --title "$name stage 2 (NC)"
 if [ "$reversal" = "$default_reversal" ]; then
   cp "$run/$name.pt" "$root/models/$name.pt"

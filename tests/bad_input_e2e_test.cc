@@ -25,11 +25,7 @@ std::string MatchBinary() { return testing::BinaryDir() + "/colmap_plugin/supern
 class BadInput : public ::testing::Test {
  protected:
   void SetUp() override {
-    const std::string images = testing::SharedDataPath("sfm/hloc_sacre_coeur/images");
-    if (images.empty()) {
-      if (testing::RunningInCI()) FAIL() << "CI=true but ../shared/data/sfm/hloc_sacre_coeur/images is missing";
-      GTEST_SKIP() << "../shared/data/sfm/hloc_sacre_coeur/images is absent: skipping";
-    }
+    SUPERNCN_REQUIRE_SHARED_DATA(images, "sfm/hloc_sacre_coeur/images");
     photo_a_ = images + "/02928139_3448003521.jpg";
     photo_b_ = images + "/03903474_1471484089.jpg";
     images_ = dir_.File("images");

@@ -36,11 +36,7 @@ class MatchCommand : public ::testing::Test {
             "--weights", ""};
   }
   void SetUp() override {
-    const std::string images = testing::SharedDataPath("sfm/hloc_sacre_coeur/images");
-    if (images.empty()) {
-      if (testing::RunningInCI()) FAIL() << "CI=true but ../shared/data/sfm/hloc_sacre_coeur/images is missing";
-      GTEST_SKIP() << "../shared/data/sfm/hloc_sacre_coeur/images is absent: skipping";
-    }
+    SUPERNCN_REQUIRE_SHARED_DATA(images, "sfm/hloc_sacre_coeur/images");
     images_ = images;
     list_ = dir_.File("list.txt");
     std::ofstream(list_) << "02928139_3448003521.jpg\n03903474_1471484089.jpg\n10265353_3838484249.jpg\n"

@@ -19,4 +19,3 @@ superncn_add_executable(NAME superncn_train SRCS train_main.cc LINK superncn_tra
 superncn_add_test(FOLDER training NAME training_test SRCS training_test.cc LINK superncn_training)
 superncn_add_test(FOLDER training NAME epipolar_test SRCS epipolar_test.cc LINK superncn_training_core TIMEOUT 60)
 superncn_add_test(FOLDER training NAME packed_training_test SRCS packed_training_test.cc LINK superncn_training)
-superncn_add_executable(NAME superncn_plot_log SRCS plot_log_main.cc LINK ${OpenCV_LIBS} CLI11::CLI11)

@@ -342,14 +342,19 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   nc.steps = 20;
   nc.batch = 4;
   nc.learning_rate = 1e-2;
-  nc.run_dir = dir.File("nc");
-  nc.output_model = dir.File("model.pt");
-  TrainNeighbourhoodConsensus(nc);
-  const std::vector<double> nc_losses = testing::ReadLossColumn(dir.File("nc/nc_log.csv"));
-  ASSERT_EQ(nc_losses.size(), 20u);
-  EXPECT_LT(nc_losses.back() + nc_losses[18], nc_losses[0] + nc_losses[1]);
-  const LoadedModel m = LoadCheckpoint(dir.File("model.pt"));
-  EXPECT_TRUE(m.trained);
+  // Trains stage 2 into run_dir and checks that its loss fell over the 20 steps and that it wrote a trained model.
+  auto train_and_check = [&](const std::string& run) {
+    nc.run_dir = dir.File(run);
+    nc.output_model = dir.File(run + "_model.pt");
+    TrainNeighbourhoodConsensus(nc);
+    const std::vector<double> losses = testing::ReadLossColumn(dir.File(run + "/nc_log.csv"));
+    EXPECT_EQ(losses.size(), 20u) << run;
+    if (losses.size() == 20u) EXPECT_LT(losses.back() + losses[18], losses[0] + losses[1]) << run;
+    LoadedModel model = LoadCheckpoint(nc.output_model);
+    EXPECT_TRUE(model.trained) << run;
+    return model;
+  };
+  const LoadedModel m = train_and_check("nc");
   // Stage 1's BatchNorm statistics travel into the final model with its weights.
   const auto stage1_buffers = stage1.model->named_buffers(), final_buffers = m.model->named_buffers();
   ASSERT_EQ(final_buffers.size(), stage1_buffers.size());
@@ -357,13 +362,7 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
 
   // The same stage 2 in sparse mode (the matcher's default path) learns as well.
   nc.sparse = true;
-  nc.run_dir = dir.File("nc_sparse");
-  nc.output_model = dir.File("model_sparse.pt");
-  TrainNeighbourhoodConsensus(nc);
-  const std::vector<double> sparse_losses = testing::ReadLossColumn(dir.File("nc_sparse/nc_log.csv"));
-  ASSERT_EQ(sparse_losses.size(), 20u);
-  EXPECT_LT(sparse_losses.back() + sparse_losses[18], sparse_losses[0] + sparse_losses[1]);
-  EXPECT_TRUE(LoadCheckpoint(dir.File("model_sparse.pt")).trained);
+  train_and_check("nc_sparse");
 }
 
 }  // namespace

@@ -15,7 +15,7 @@ prefix=$work/prefix
 cmake --install "$build" --prefix "$prefix" > "$work/install.log"
 for f in bin/superncn_colmap_match bin/superncn_import bin/superncn_show_matches share/superncn/models/superncn_v9.pt \
          share/superncn/models/MODEL_CARD.md include/superncn/matcher/superncn_matcher.h \
-         lib/cmake/superncn/superncnConfig.cmake; do
+         lib/cmake/superncn/superncnConfig.cmake share/superncn/plot_csv.py; do
   [ -e "$prefix/$f" ] || { echo "not installed: $f"; exit 1; }
 done
 # The consumer: configured against the prefix alone (no source tree on its include path).
