@@ -81,6 +81,7 @@ std::vector<std::unique_ptr<EvalMethod>> MakeMethods(const EvalOptions& o) {
   const std::string weights = o.weights.empty() ? DefaultWeightsPath() : o.weights;
   std::vector<std::unique_ptr<EvalMethod>> methods;
   methods.push_back(MakeSuperNCNMethod("superncn", weights, m, true));
+  methods.push_back(MakeSuperNCNMethod("superncn_refined", weights, m, true, false, KeypointRefinementOptions{}));
   SuperNCNMatcherOptions paper_merge = m;  // the paper's merge: no local-consistency filter on the keypoint matches
   paper_merge.local_consistency.max_residual = 0;  // (and so no guided matching)
   methods.push_back(MakeSuperNCNMethod("superncn_no_nc", weights, paper_merge, false));

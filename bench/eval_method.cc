@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "colmap_plugin/colmap_runner.h"
+#include "colmap_plugin/keypoint_refinement.h"
 #include "colmap_plugin/database.h"
 #include "util/timer.h"
 
@@ -79,17 +80,30 @@ class ClassicalEvalMethod : public CachingMethod<ClassicalFeatures> {
 class SuperNCNMethod : public CachingMethod<ExtractedFeatures> {
  public:
   SuperNCNMethod(std::string label, const std::string& weights, const SuperNCNMatcherOptions& options, bool use_nc,
-                 bool allow_untrained)
-      : label_(std::move(label)), matcher_(options, weights, allow_untrained), use_nc_(use_nc) {}
+                 bool allow_untrained, const KeypointRefinementOptions& refinement)
+      : label_(std::move(label)), matcher_(options, weights, allow_untrained), use_nc_(use_nc),
+        refinement_(refinement) {
+    refinement.Check();
+  }
   std::string name() const override { return label_; }
   void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa, std::vector<cv::Point2f>* pb) override {
     const ExtractedFeatures& fa = FeaturesOf(a);
     const ExtractedFeatures& fb = FeaturesOf(b);
     const auto t0 = Clock::now();
     const MatchedKeypoints m = use_nc_ ? matcher_.Match(fa, fb) : matcher_.MatchMutualNearest(fa, fb);
+    std::vector<float> ka = fa.keypoints, kb = fb.keypoints;
+    if (refinement_.enabled) {
+      // The pair alone makes the tracks: each match's lower-scoring keypoint moves onto the other's feature.
+      std::vector<FeatureArrays> arrays = {SuperNCNMatcher::ToArrays(fa), SuperNCNMatcher::ToArrays(fb)};
+      const EvalView* views[2] = {&a, &b};
+      RefineKeypoints(refinement_, {{0, 1, m.matches}}, {1, 1},
+                      [&](int i) { return DenseOf(*views[i]); }, &arrays);
+      ka = arrays[0].keypoints;
+      kb = arrays[1].keypoints;
+    }
     for (const auto& [ia, ib] : m.matches) {
-      pa->emplace_back(fa.keypoints[2 * ia], fa.keypoints[2 * ia + 1]);
-      pb->emplace_back(fb.keypoints[2 * ib], fb.keypoints[2 * ib + 1]);
+      pa->emplace_back(ka[2 * ia], ka[2 * ia + 1]);
+      pb->emplace_back(kb[2 * ib], kb[2 * ib + 1]);
     }
     times_.matching += SecondsSince(t0);
     ++times_.pairs;
@@ -102,9 +116,16 @@ class SuperNCNMethod : public CachingMethod<ExtractedFeatures> {
 
  private:
   ExtractedFeatures Compute(const cv::Mat& gray) override { return matcher_.Extract(gray); }
+  const DenseFeatures& DenseOf(const EvalView& v) {
+    auto it = dense_.find(v.key);
+    if (it == dense_.end()) it = dense_.emplace(v.key, matcher_.ExtractDenseFeatures(v.gray, 1, refinement_.feature_stride)).first;
+    return it->second;
+  }
   std::string label_;
   SuperNCNMatcher matcher_;
   bool use_nc_;
+  KeypointRefinementOptions refinement_;
+  std::map<std::string, DenseFeatures> dense_;
 };
 
 class ColmapSiftMethod : public EvalMethod {
@@ -185,11 +206,21 @@ std::unique_ptr<EvalMethod> MakeClassicalMethod(const ClassicalOptions& options)
 }
 std::unique_ptr<EvalMethod> MakeSuperNCNMethod(const std::string& label, const std::string& weights,
                                                const SuperNCNMatcherOptions& options, bool use_nc,
-                                               bool allow_untrained) {
-  return std::make_unique<SuperNCNMethod>(label, weights, options, use_nc, allow_untrained);
+                                               bool allow_untrained,
+                                               const KeypointRefinementOptions& refinement) {
+  return std::make_unique<SuperNCNMethod>(label, weights, options, use_nc, allow_untrained, refinement);
 }
 std::unique_ptr<EvalMethod> MakeColmapSiftMethod(const std::string& work_dir, int num_threads) {
   return std::make_unique<ColmapSiftMethod>(work_dir, num_threads);
+}
+
+bool StripRefinedSuffix(std::string* name) {
+  const std::string suffix = "_refined";
+  if (name->size() <= suffix.size() || name->compare(name->size() - suffix.size(), suffix.size(), suffix) != 0) {
+    return false;
+  }
+  name->resize(name->size() - suffix.size());
+  return true;
 }
 
 bool ApplySuperNCNVariant(const std::string& name, SuperNCNMatcherOptions* options, bool* use_nc) {

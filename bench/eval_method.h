@@ -13,6 +13,7 @@
 
 #include "bench/classical_features.h"
 #include "matcher/superncn_matcher.h"
+#include "refinement/keypoint_adjustment.h"
 
 namespace superncn {
 
@@ -53,14 +54,20 @@ std::unique_ptr<EvalMethod> MakeFunctionMethod(const std::string& name, PointMat
 std::unique_ptr<EvalMethod> MakeClassicalMethod(const ClassicalOptions& options);
 // SuperNCN through the SuperNCNMatcher facade that superncn_colmap_match uses; use_nc false gives the "no NC"
 // ablation (stage-1 keypoints + mutual nearest neighbour). label names the weights in the report.
+// With refinement.enabled, each pair's matched keypoints are refined on the pair alone (2-view tracks); off by
+// default, so that a variant is what its name says.
 std::unique_ptr<EvalMethod> MakeSuperNCNMethod(const std::string& label, const std::string& weights,
                                                const SuperNCNMatcherOptions& options, bool use_nc,
-                                               bool allow_untrained = false);
+                                               bool allow_untrained = false,
+                                               const KeypointRefinementOptions& refinement = KeypointRefinementOptions{false});
 // The named SuperNCN variants that the evaluation tools share, applied to `options` (the user's flags):
 //   superncn (as given), superncn_no_lc (no local-consistency filter, so no guided matching: the paper's merge),
 //   superncn_no_nc (stage-1 keypoints + mutual NN, no filter: the paper's SuperPoint+KNN), superncn_no_nc_lc (mutual
 //   NN with the filter), superncn_cell_centres, superncn_coarse (1/16 merge descriptors), superncn_radius0.
 // Returns false when `name` is not one of them.
+// A variant name with the suffix "_refined" (e.g. superncn_refined: that variant with the keypoint refinement):
+// the suffix removed, true. Else false.
+bool StripRefinedSuffix(std::string* name);
 bool ApplySuperNCNVariant(const std::string& name, SuperNCNMatcherOptions* options, bool* use_nc);
 
 // COLMAP's own SIFT (colmap feature_extractor + matches_importer on the CPU, work_dir for its images and database);

@@ -198,7 +198,7 @@ HomographyMetrics EvaluateHomography(const std::string& set_id, const std::vecto
   method->Prepare(set_id, views);
   HomographyMetrics m;
   m.num_pairs = static_cast<int>(pairs.size());
-  const std::vector<int> thresholds = {3, 4, 5, 6, 7, 8, 9, 10};
+  const std::vector<int> thresholds = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
   for (int t : thresholds) m.precision[t] = 0;
   double seconds = 0, repeatability = 0;
   bool has_keypoints = true;
@@ -226,7 +226,7 @@ HomographyMetrics EvaluateHomography(const std::string& set_id, const std::vecto
         for (size_t k = 0; k < thresholds.size(); ++k) within[k] += e < thresholds[k];
       }
       for (size_t k = 0; k < thresholds.size(); ++k) m.precision[thresholds[k]] += static_cast<double>(within[k]) / pa.size();
-      result.precision_3 = static_cast<double>(within[0]) / pa.size();
+      result.precision_3 = static_cast<double>(within[2]) / pa.size();  // thresholds[2] == 3
     }
     cv::Mat H_est;
     if (pa.size() >= 4) H_est = cv::findHomography(pa, pb, cv::RANSAC, 3.0, cv::noArray(), 2000, 0.995);

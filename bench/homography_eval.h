@@ -1,7 +1,7 @@
 // The cross-condition homography protocol: pairs (A, B) of one static camera or an image and itself, where B is
 // additionally warped by a seeded random homography H (training/augment's generator), so H is the ground truth.
 // Metrics per method: share of pairs whose RANSAC homography has mean corner error < 3 / 5 / 10 px, matching
-// precision (share of matches within t px under H) at 3..10 px, and the number of matches. A pair where a method finds
+// precision (share of matches within t px under H) at 1..10 px, and the number of matches. A pair where a method finds
 // fewer than 4 matches or RANSAC fails counts as a failure (infinite corner error), never dropped.
 #pragma once
 

@@ -10,6 +10,7 @@
 #include "bench/eval_method.h"
 #include "bench/homography_eval.h"
 #include "colmap_plugin/image_reader.h"
+#include "colmap_plugin/match_pipeline_flags.h"
 #include "util/command_main.h"
 #include "matcher/matcher_flags.h"
 #include "matcher/superncn_matcher.h"
@@ -29,6 +30,10 @@ int Run(int argc, char** argv) {
   SuperNCNMatcherOptions base;  // the SuperNCN methods' options; --max_image_size also sizes the pairs
   base.max_image_size = pairs_options.max_image_size;
   AddMatcherFlags(&app, &base);
+  // Off unless asked for: the method names choose it (superncn_refined), so one run compares both.
+  KeypointRefinementOptions refinement;
+  refinement.enabled = false;
+  AddKeypointRefinementFlags(&app, &refinement);
   app.add_option("--max_pairs", pairs_options.max_pairs)->capture_default_str();
   app.add_option("--seed", pairs_options.seed)->capture_default_str();
   app.add_flag("--allow_untrained", allow_untrained);
@@ -37,8 +42,8 @@ int Run(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   pairs_options.max_image_size = base.max_image_size;
   if (weights_list.empty()) weights_list.push_back(DefaultWeightsPath());
-  std::printf("| set | method | pairs | H err<3px | <5px | <10px | MMA@3 | MMA@5 | MMA@10 | matches | rep@3 | s/pair |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| set | method | pairs | H err<3px | <5px | <10px | MMA@1 | MMA@3 | MMA@5 | MMA@10 | matches | rep@3 | s/pair |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& set : sets) {
     std::vector<HomographyPair> pairs;
     if (set.rfind("webcam:", 0) == 0) {
@@ -53,8 +58,9 @@ int Run(int argc, char** argv) {
     }
     for (const auto& method : methods) {
       auto report = [&](const std::string& label, const HomographyMetrics& m) {
-        std::printf("| %s | %s | %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.0f | %.3f | %.2f |\n", set.c_str(),
-                    label.c_str(), m.num_pairs, m.success_3, m.success_5, m.success_10, m.precision.at(3),
+        std::printf("| %s | %s | %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.0f | %.3f | %.2f |\n",
+                    set.c_str(), label.c_str(), m.num_pairs, m.success_3, m.success_5, m.success_10, m.precision.at(1),
+                    m.precision.at(3),
                     m.precision.at(5), m.precision.at(10), m.mean_matches, m.repeatability_3, m.seconds_per_pair);
         std::fflush(stdout);
       };
@@ -64,9 +70,12 @@ int Run(int argc, char** argv) {
               method + " (" + (w.empty() ? std::string("untrained") : w.substr(w.find_last_of('/') + 1)) + ")";
           SuperNCNMatcherOptions o = base;
           bool use_nc = true;
-          if (!ApplySuperNCNVariant(method, &o, &use_nc)) throw std::invalid_argument("--methods: unknown " + method);
+          std::string variant = method;
+          KeypointRefinementOptions r = refinement;
+          r.enabled = StripRefinedSuffix(&variant) || r.enabled;
+          if (!ApplySuperNCNVariant(variant, &o, &use_nc)) throw std::invalid_argument("--methods: unknown " + method);
           if (w.empty() && !allow_untrained) throw std::invalid_argument("no trained weights (pass --weights)");
-          const auto superncn = MakeSuperNCNMethod(label, w, o, use_nc, allow_untrained);
+          const auto superncn = MakeSuperNCNMethod(label, w, o, use_nc, allow_untrained, r);
           std::vector<HomographyPairResult> per_pair;
           report(label, EvaluateHomography(set, pairs, superncn.get(), &per_pair));
           if (print_pairs) {

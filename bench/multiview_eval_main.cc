@@ -12,8 +12,10 @@
 #include "bench/classical_features.h"
 #include "bench/eval_method.h"
 #include "bench/pose_eval.h"
+#include "bench/reconstruction_eval.h"
 #include "util/command_main.h"
 #include "matcher/matcher_flags.h"
+#include "colmap_plugin/match_pipeline_flags.h"
 
 namespace superncn {
 namespace {
@@ -73,6 +75,14 @@ int Run(int argc, char** argv) {
   app.add_option("--ransac_px", ransac_px, "Essential-matrix RANSAC threshold, evaluated pixels")->capture_default_str();
   app.add_flag("--allow_untrained", allow_untrained);
   AddMatcherFlags(&app, &base);
+  // Off unless asked for: the method names choose it (superncn_refined), so one run compares both.
+  KeypointRefinementOptions refinement;
+  refinement.enabled = false;
+  AddKeypointRefinementFlags(&app, &refinement);
+  std::string reconstruct_dir;
+  app.add_option("--reconstruct_dir", reconstruct_dir,
+                 "Also reconstruct each scene (superncn methods through the pipeline, sift as COLMAP's) in this work "
+                 "folder and print the camera-centre error against the ground truth");
   CLI11_PARSE(app, argc, argv);
   if (weights_list.empty()) weights_list.push_back(DefaultWeightsPath());
   std::printf("| scene | method | pairs | R<1 | R<2 | R<5 | R<10 | t<0.1 | t<0.25 | median R err | matches | "
@@ -95,6 +105,30 @@ int Run(int argc, char** argv) {
                   seconds / std::max<size_t>(pairs.size(), 1));
       std::fflush(stdout);
     };
+    if (!reconstruct_dir.empty()) {
+      std::printf("\n| scene | method | registered | 3D points | track length | reproj. err | centre err mean / median (m) "
+                  "| time (s) |\n|---|---|---|---|---|---|---|---|\n");
+      const CollectionSpec spec{"multiview/" + scene_name, scene + "/" + images_folder, "exhaustive", 3,
+                                LoadStrechaCentres(scene, cameras_folder)};
+      for (const auto& method : methods) {
+        ReconstructionEvalOptions ro;
+        ro.max_image_size = base.max_image_size;
+        ro.weights = weights_list.front();
+        ro.num_threads = base.num_threads;
+        std::string variant = method;
+        ro.refinement = refinement;
+        ro.refinement.enabled = StripRefinedSuffix(&variant) || refinement.enabled;
+        if (variant != "superncn" && variant != "sift") continue;  // the pipeline has one superncn variant
+        const std::string dir = reconstruct_dir + "/" + scene_name + "_" + method;
+        const ReconstructionResult r =
+            variant == "sift" ? ReconstructWithColmapSift(spec, dir, ro) : ReconstructWithSuperNCN(spec, dir, ro);
+        std::printf("| %s | %s | %d/%d | %d | %.2f | %.2f | %.4f / %.4f | %.0f |\n", scene_name.c_str(), r.method.c_str(),
+                    r.registered, r.num_images, r.points, r.track_length, r.reprojection_error, r.centre_error_mean,
+                    r.centre_error_median, r.seconds);
+        std::fflush(stdout);
+      }
+      continue;
+    }
     for (const auto& method : methods) {
       if (method.rfind("superncn", 0) != 0) {
         ClassicalOptions o;
@@ -105,10 +139,13 @@ int Run(int argc, char** argv) {
       for (const auto& w : weights_list) {
         SuperNCNMatcherOptions o = base;
         bool use_nc = true;
-        if (!ApplySuperNCNVariant(method, &o, &use_nc)) throw std::invalid_argument("--methods: unknown " + method);
+        std::string variant = method;
+        KeypointRefinementOptions r = refinement;
+        r.enabled = StripRefinedSuffix(&variant) || r.enabled;
+        if (!ApplySuperNCNVariant(variant, &o, &use_nc)) throw std::invalid_argument("--methods: unknown " + method);
         if (w.empty() && !allow_untrained) throw std::invalid_argument("no trained weights (pass --weights)");
         const std::string label = method + " (" + (w.empty() ? std::string("untrained") : fs::path(w).filename().string()) + ")";
-        report(label, MakeSuperNCNMethod(label, w, o, use_nc, allow_untrained).get());
+        report(label, MakeSuperNCNMethod(label, w, o, use_nc, allow_untrained, r).get());
       }
     }
   }

@@ -124,9 +124,9 @@ std::vector<PosePair> LoadStrechaPairs(const std::string& scene_dir, const std::
   return AllPairs(set_name, cams);
 }
 
-std::map<std::string, cv::Vec3d> LoadStrechaCentres(const std::string& scene_dir) {
+std::map<std::string, cv::Vec3d> LoadStrechaCentres(const std::string& scene_dir, const std::string& cameras_folder) {
   std::map<std::string, cv::Vec3d> centres;
-  for (const StrechaCamera& s : ReadStrechaCameras(scene_dir, "gt_dense_cameras")) centres[s.name] = s.centre;
+  for (const StrechaCamera& s : ReadStrechaCameras(scene_dir, cameras_folder)) centres[s.name] = s.centre;
   return centres;
 }
 

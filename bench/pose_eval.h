@@ -36,7 +36,8 @@ std::vector<PosePair> LoadStrechaPairs(const std::string& scene_dir, const std::
                                        const std::string& cameras_folder = "gt_dense_cameras",
                                        const std::string& images_folder = "images");
 // Ground-truth camera centres of a strecha scene by image name (for the reconstruction protocol).
-std::map<std::string, cv::Vec3d> LoadStrechaCentres(const std::string& scene_dir);
+std::map<std::string, cv::Vec3d> LoadStrechaCentres(const std::string& scene_dir,
+                                                    const std::string& cameras_folder = "gt_dense_cameras");
 // middlebury_mview folder with <x>_par.txt (P = K [R | t]): neighbouring views around the ring (i, i+1 mod n).
 std::vector<PosePair> LoadMiddleburyPairs(const std::string& dir, const std::string& set_name);
 // SuperGlue pair file (name0 name1 rot0 rot1 K0(9) K1(9) T_0to1(16)); images relative to image_dir.

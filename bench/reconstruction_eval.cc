@@ -70,15 +70,17 @@ ReconstructionResult StartRun(const CollectionSpec& spec, const std::string& met
 }  // namespace
 
 void ReconstructionEvalOptions::Check() const {
+  refinement.Check();
   if (max_image_size < 64) throw std::invalid_argument("ReconstructionEvalOptions::max_image_size must be >= 64");
   if (num_threads < 1) throw std::invalid_argument("ReconstructionEvalOptions::num_threads must be >= 1");
 }
 
 ReconstructionResult ReconstructWithSuperNCN(const CollectionSpec& spec, const std::string& work_dir,
                                              const ReconstructionEvalOptions& o) {
-  ReconstructionResult r = StartRun(spec, "superncn", work_dir, o);
+  ReconstructionResult r = StartRun(spec, o.refinement.enabled ? "superncn_refined" : "superncn", work_dir, o);
   const auto t0 = Clock::now();
   MatchPipelineOptions m;
+  m.refinement = o.refinement;
   m.import.database_path = work_dir + "/database.db";
   m.import.image_path = spec.image_path;
   m.pairing = spec.pairing;

@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "refinement/keypoint_adjustment.h"
+
 namespace superncn {
 
 struct CollectionSpec {
@@ -38,6 +40,8 @@ struct ReconstructionEvalOptions {
   std::string weights;
   // CPU threads.
   int num_threads = 2;
+  // The SuperNCN pipeline's keypoint refinement (its method is reported as "superncn_refined" when enabled).
+  KeypointRefinementOptions refinement;
 
   void Check() const;
 };

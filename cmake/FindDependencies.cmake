@@ -31,6 +31,8 @@ endif()
 find_package(SQLite3 REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
 find_package(Eigen3 REQUIRED NO_MODULE)
+# Featuremetric keypoint refinement (refinement/).
+find_package(Ceres REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)

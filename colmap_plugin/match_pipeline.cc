@@ -4,12 +4,15 @@
 #include <filesystem>
 #include <list>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "colmap_plugin/feature_files.h"
 #include "colmap_plugin/image_integrity.h"
+#include "colmap_plugin/keypoint_refinement.h"
 #include "colmap_plugin/pairs.h"
 #include "colmap_plugin/writer_lock.h"
+#include "importer/hloc_h5_format.h"
 #include "importer/import_data.h"
 #include "importer/shards.h"
 #include "matcher/global_descriptor.h"
@@ -84,7 +87,7 @@ RunInputs ReadRunInputs(const MatchPipelineOptions& o) {
 ImportOptions ImportOptionsOf(const MatchPipelineOptions& o, const RunInputs* in) {
   ImportOptions io = o.import;
   io.format = "hloc_h5";
-  io.features_path = o.FeaturesPath();
+  io.features_path = o.refinement.enabled ? o.RefinedFeaturesPath() : o.FeaturesPath();
   io.matches_path = o.MatchesPath();
   io.import_descriptors = false;  // COLMAP needs none; the features file keeps them
   io.with_shards = true;
@@ -248,14 +251,84 @@ void MatchPairs(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& shar
   s->seconds_read = cache.seconds_read();
 }
 
+// The refined file's stamp: the features' and matches' stamps and the refinement's options.
+FileStamp RefinedStamp(const FileStamp& features, const FileStamp& matches, const MatchPipelineOptions& o) {
+  return {features.model, features.options + matches.options + o.refinement.Stamp()};
+}
+
+// Refines every tracked keypoint of the run's images over the run's pairs and writes the images `file` lacks. The
+// images already in `file` (an earlier run's, whose keypoints a database may hold) keep their refined keypoints and
+// anchor the tracks they are in, so adding images or pairs later refines only the new images.
+void RefineImages(SuperNCNMatcher& matcher, const MatchPipelineOptions& o, const RunInputs& in,
+                  const FeatureFileSet& features, const std::string& features_path, const std::string& matches_path,
+                  FeaturesFile& file, MatchPipelineSummary* s) {
+  bool all_done = true;
+  for (const auto& name : in.names) all_done = all_done && file.Contains(name);
+  if (all_done) return;
+  const auto t0 = Clock::now();
+  // The matches of exactly the run's pairs, by the importer's reader (no descriptors).
+  const ImportData data = ReadHlocH5(FilesWithShards(features_path), FilesWithShards(matches_path), false);
+  std::map<std::string, int> index;
+  for (size_t i = 0; i < in.names.size(); ++i) index[in.names[i]] = static_cast<int>(i);
+  std::set<std::pair<std::string, std::string>> run_pairs;
+  for (const auto& [a, b] : in.pairs) run_pairs.insert(a < b ? std::make_pair(a, b) : std::make_pair(b, a));
+  std::vector<PairKeypointMatches> pairs;
+  for (const PairMatches& p : data.pairs) {
+    const auto key = p.name1 < p.name2 ? std::make_pair(p.name1, p.name2) : std::make_pair(p.name2, p.name1);
+    if (!run_pairs.count(key) || !index.count(p.name1) || !index.count(p.name2)) continue;
+    PairKeypointMatches m{index[p.name1], index[p.name2], {}};
+    for (const auto& fm : p.matches) m.matches.emplace_back(fm.idx1, fm.idx2);
+    pairs.push_back(std::move(m));
+  }
+  // Only what refinement needs stays in memory: the 1/16 maps and merge descriptors are read again to write.
+  std::vector<FeatureArrays> light(in.names.size());
+  std::vector<int> orientation(in.names.size());
+  std::vector<bool> fixed(in.names.size());
+  for (size_t i = 0; i < in.names.size(); ++i) {
+    fixed[i] = file.Contains(in.names[i]);
+    FeatureArrays full = fixed[i] ? file.Read(in.names[i])
+                                  : features.Require(in.names[i], "run --stage extract first").Read(in.names[i]);
+    light[i].transform = full.transform;
+    light[i].keypoints = std::move(full.keypoints);
+    light[i].scores = std::move(full.scores);
+    light[i].network_xy = std::move(full.network_xy);
+    orientation[i] = in.files[i].exif_orientation;
+  }
+  ProgressLine progress("refining keypoints", 2 * static_cast<int>(in.names.size()));
+  int maps = 0;
+  const KeypointAdjustmentSummary summary = RefineKeypoints(
+      o.refinement, pairs, orientation,
+      [&](int i) {
+        progress.Update(++maps);
+        return matcher.ExtractDenseFeatures(DecodeImage(in.files[i].path, ImageColour::kGray), orientation[i],
+                                            o.refinement.feature_stride);
+      },
+      &light, fixed);
+  progress.Finish();
+  s->num_tracks = summary.num_tracks;
+  s->mean_refinement_shift = summary.mean_shift;
+  s->seconds_refine += SecondsSince(t0);
+  for (size_t i = 0; i < in.names.size(); ++i) {
+    if (file.Contains(in.names[i])) continue;
+    FeatureArrays full = features.Require(in.names[i], "run --stage extract first").Read(in.names[i]);
+    full.keypoints = std::move(light[i].keypoints);
+    full.network_xy = std::move(light[i].network_xy);
+    const auto t1 = Clock::now();
+    file.Write(in.names[i], full);
+    s->seconds_write += SecondsSince(t1);
+    ++s->images_refined;
+  }
+}
+
 }  // namespace
 
 PipelineStage ParsePipelineStage(const std::string& name) {
   if (name == "all") return PipelineStage::kAll;
   if (name == "extract") return PipelineStage::kExtract;
   if (name == "match") return PipelineStage::kMatch;
+  if (name == "refine") return PipelineStage::kRefine;
   if (name == "import") return PipelineStage::kImport;
-  throw std::invalid_argument("--stage '" + name + "' is not one of all, extract, match, import");
+  throw std::invalid_argument("--stage '" + name + "' is not one of all, extract, match, refine, import");
 }
 
 std::string MatchPipelineOptions::FeaturesPath() const {
@@ -264,6 +337,10 @@ std::string MatchPipelineOptions::FeaturesPath() const {
 
 std::string MatchPipelineOptions::MatchesPath() const {
   return matches_path.empty() ? BesideDatabase(import.database_path, ".matches.h5") : matches_path;
+}
+
+std::string MatchPipelineOptions::RefinedFeaturesPath() const {
+  return refined_features_path.empty() ? BesideDatabase(import.database_path, ".refined.h5") : refined_features_path;
 }
 
 void MatchPipelineOptions::Check() const {
@@ -282,6 +359,11 @@ void MatchPipelineOptions::Check() const {
   if (feature_cache_size < 2) throw std::invalid_argument("--feature_cache_size must be >= 2 (the two images of a pair)");
   ImportOptionsOf(*this, nullptr).Check();
   if (FeaturesPath() == MatchesPath()) throw std::invalid_argument("--features_path and --matches_path must differ");
+  if (RefinedFeaturesPath() == FeaturesPath() || RefinedFeaturesPath() == MatchesPath()) {
+    throw std::invalid_argument("--refined_features_path must differ from --features_path and --matches_path");
+  }
+  if (stage == "refine" && !refinement.enabled) throw std::invalid_argument("--stage refine needs --refine_keypoints 1");
+  refinement.Check();
   matcher.Check();
 }
 
@@ -292,7 +374,12 @@ std::string MatchPipelineSummary::ToString() const {
      << " already in " << features_path << ")\n"
      << "  pairs:             " << num_pairs << " (" << pairs_matched << " matched, " << pairs_in_file
      << " already in " << matches_path << ")\n"
-     << "  matches per pair:  " << (pairs_matched ? static_cast<double>(num_matches) / pairs_matched : 0.0) << "\n"
+     << "  matches per pair:  " << (pairs_matched ? static_cast<double>(num_matches) / pairs_matched : 0.0) << "\n";
+  if (images_refined > 0) {
+    ss << "  refinement:        " << images_refined << " images written, " << num_tracks << " tracks, mean shift "
+       << mean_refinement_shift << " network px, " << seconds_refine << " s\n";
+  }
+  ss
      << "  time per stage:    decode " << seconds_decode << " s, encoder " << seconds_encoder << " s, read "
      << seconds_read << " s, NC " << seconds_nc << " s, merge " << seconds_merge << " s, files " << seconds_write
      << " s\n";
@@ -305,6 +392,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   const PipelineStage stage = ParsePipelineStage(o.stage);
   const bool extract = stage == PipelineStage::kAll || stage == PipelineStage::kExtract;
   const bool match = stage == PipelineStage::kAll || stage == PipelineStage::kMatch;
+  const bool refine = o.refinement.enabled && (stage == PipelineStage::kAll || stage == PipelineStage::kRefine);
   const bool import = stage == PipelineStage::kAll || stage == PipelineStage::kImport;
   MatchPipelineSummary summary;
   summary.features_path = o.FeaturesPath();
@@ -322,19 +410,24 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   summary.model = matcher.ModelDescription();
   const FileStamp feature_stamp{matcher.ModelFingerprint(), o.matcher.ExtractionStamp() + PipelineStamp(o)};
   const FileStamp match_stamp{matcher.ModelFingerprint(), o.matcher.MatchingStamp() + PipelineStamp(o)};
+  const std::string refined_path = o.RefinedFeaturesPath();
+  if (o.refinement.enabled) summary.refined_features_path = refined_path;
   const Shard shard = ParseShard(o.shard);
   const std::string own_features = ShardPath(summary.features_path, shard);
   const std::string own_matches = ShardPath(summary.matches_path, shard);
   // Files of other models or options are refused now, not after hours of extraction.
   for (const auto& path : FilesWithShards(summary.features_path)) FeaturesFile(path, feature_stamp, /*writable=*/false);
   for (const auto& path : FilesWithShards(summary.matches_path)) MatchesFile(path, match_stamp, /*writable=*/false);
+  if (o.refinement.enabled && std::filesystem::exists(refined_path)) {
+    FeaturesFile(refined_path, RefinedStamp(feature_stamp, match_stamp, o), /*writable=*/false);
+  }
   if (extract) {
     const DatabaseWriterLock lock(own_features);
     FeaturesFile file(own_features, feature_stamp, /*writable=*/true);
     const FeatureFileSet done(summary.features_path, feature_stamp);
     ExtractImages(matcher, in, shard, done, file, &summary);
   }
-  if (match || (import && UsesRetrieval(o))) {
+  if (match || refine || (import && UsesRetrieval(o))) {
     const FeatureFileSet features(summary.features_path, feature_stamp);  // as extraction left them
     if (UsesRetrieval(o)) {
       in.pairs = RetrievalPairsOf(o, in.names, features);
@@ -349,6 +442,26 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
         if (path != own_matches) done.emplace_back(path, match_stamp, /*writable=*/false);
       }
       MatchPairs(matcher, in, shard, features, done, file, o.feature_cache_size, &summary);
+    }
+    if (refine) {
+      const FileStamp stamp = RefinedStamp(feature_stamp, match_stamp, o);
+      {
+        std::vector<MatchesFile> matches;  // every pair matched, and no entry a killed stage left unfinished
+        for (const auto& path : FilesWithShards(summary.matches_path)) {
+          const DatabaseWriterLock lock(path);
+          matches.emplace_back(path, match_stamp, /*writable=*/true);
+        }
+        for (const auto& name : in.names) features.Require(name, "run --stage extract first");
+        for (const auto& [a, b] : in.pairs) {
+          if (!AnyHoldsPair(matches, a, b)) {
+            throw ImportError(summary.matches_path + ": no matches for pair '" + a + "' '" + b +
+                              "' in it or its shard files (run --stage match first)");
+          }
+        }
+      }
+      const DatabaseWriterLock lock(refined_path);
+      FeaturesFile file(refined_path, stamp, /*writable=*/true);
+      RefineImages(matcher, o, in, features, summary.features_path, summary.matches_path, file, &summary);
     }
   }
   const StageTimes& st = matcher.stage_times();
@@ -372,6 +485,18 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
       if (!AnyHoldsPair(matches, a, b)) {
         throw ImportError(summary.matches_path + ": no matches for pair '" + a + "' '" + b +
                           "' in it or its shard files (run --stage match first)");
+      }
+    }
+    if (o.refinement.enabled) {
+      if (!std::filesystem::exists(refined_path)) {
+        throw ImportError(refined_path + ": no refined features (run --stage refine first)");
+      }
+      const DatabaseWriterLock lock(refined_path);
+      const FeaturesFile refined(refined_path, RefinedStamp(feature_stamp, match_stamp, o), /*writable=*/true);
+      for (const auto& name : in.names) {
+        if (!refined.Contains(name)) {
+          throw ImportError(refined_path + ": no refined features for image '" + name + "' (run --stage refine)");
+        }
       }
     }
     summary.import = RunImport(ImportOptionsOf(o, &in));

@@ -1,6 +1,8 @@
-// The pipeline behind `superncn_colmap_match`, in three stages (hloc's shape):
+// The pipeline behind `superncn_colmap_match`, in stages (hloc's shape):
 //   extract: images -> SuperNCN keypoints and what NC needs, one entry per image in the features file;
 //   match:   pairs -> matches, one entry per pair in the matches file (features read per pair, a small cache);
+//   refine:  (with --refine_keypoints) tracks from all the matches, every tracked keypoint moved to where the dense
+//            features agree with its track's reference (refinement/), into the refined features file;
 //   import:  the one database writer (importer/importer.h, as `superncn_import --format hloc_h5`): cameras, images,
 //            keypoints and matches in committed batches, COLMAP's verification of exactly these pairs, the mapper.
 // Each stage can run alone over the files of the earlier ones. Everything that can be checked (images, pairs,
@@ -15,15 +17,16 @@
 #include "colmap_plugin/image_reader.h"
 #include "importer/importer.h"
 #include "matcher/superncn_matcher.h"
+#include "refinement/keypoint_adjustment.h"
 
 namespace superncn {
 
-enum class PipelineStage { kAll, kExtract, kMatch, kImport };
-// "all" | "extract" | "match" | "import"; throws std::invalid_argument naming --stage otherwise.
+enum class PipelineStage { kAll, kExtract, kMatch, kRefine, kImport };
+// "all" | "extract" | "match" | "refine" | "import"; throws std::invalid_argument naming --stage otherwise.
 PipelineStage ParsePipelineStage(const std::string& name);
 
 struct MatchPipelineOptions {
-  // "all", or one stage: "extract", "match", "import".
+  // "all", or one stage: "extract", "match", "refine", "import".
   std::string stage = "all";
   // The database, images, cameras, verification, mapping and batches: the importer's options. Its format and
   // features / matches paths are the pipeline's own (set from the fields below).
@@ -32,6 +35,10 @@ struct MatchPipelineOptions {
   std::string features_path;
   // Matches file ("": <database stem>.matches.h5).
   std::string matches_path;
+  // Refined features file, what the import reads with refinement on ("": <database stem>.refined.h5).
+  std::string refined_features_path;
+  // Featuremetric keypoint refinement between matching and verification.
+  KeypointRefinementOptions refinement;
   // Masks as COLMAP's ImageReader reads them: <mask_path>/<image name>.png, no keypoints where the mask is 0 (the
   // network still sees the whole image); an image without a mask file is not masked. "": none.
   std::string mask_path;
@@ -67,15 +74,19 @@ struct MatchPipelineOptions {
   void Check() const;
   std::string FeaturesPath() const;
   std::string MatchesPath() const;
+  std::string RefinedFeaturesPath() const;
 };
 
 struct MatchPipelineSummary {
   int num_images = 0, images_extracted = 0, images_in_file = 0;
   int num_pairs = 0, pairs_matched = 0, pairs_in_file = 0;
+  int images_refined = 0, num_tracks = 0;  // refinement: images written, tracks refined
+  double mean_refinement_shift = 0;         // network pixels, over the moved observations
   size_t num_matches = 0;
   double seconds_decode = 0, seconds_encoder = 0, seconds_read = 0, seconds_nc = 0, seconds_merge = 0,
-         seconds_write = 0;
+         seconds_refine = 0, seconds_write = 0;
   std::string model, features_path, matches_path;
+  std::string refined_features_path;  // with refinement: the features file the import reads (hloc's layout)
   std::optional<ImportSummary> import;  // when the import stage ran
   std::string ToString() const;
 };

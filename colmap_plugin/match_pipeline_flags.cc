@@ -5,6 +5,26 @@
 
 namespace superncn {
 
+void AddKeypointRefinementFlags(CLI::App* app, KeypointRefinementOptions* o) {
+  const std::string group = "Refinement";
+  app->add_option("--refine_keypoints", o->enabled,
+                  "Featuremetric refinement of every track's keypoints before verification (0|1)")
+      ->capture_default_str()->group(group);
+  app->add_option("--refinement_feature_stride", o->feature_stride,
+                  "Dense features refined on: 4 (conv3 at 1/4) | 8 (the 1/8 features)")
+      ->capture_default_str()->group("Advanced");
+  app->add_option("--refinement_max_shift", o->featuremetric.max_shift,
+                  "Largest move of a refined keypoint per axis, network pixels")
+      ->capture_default_str()->group(group);
+  app->add_option("--refinement_loss_scale", o->featuremetric.loss_scale,
+                  "Cauchy loss scale on the squared feature distance")
+      ->capture_default_str()->group("Advanced");
+  app->add_option("--refinement_max_iterations", o->featuremetric.max_iterations, "Solver iterations per keypoint")
+      ->capture_default_str()->group("Advanced");
+  app->add_option("--refinement_threads", o->featuremetric.num_threads, "Threads solving keypoints in parallel")
+      ->capture_default_str()->group("Advanced");
+}
+
 void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
   AddImportFlags(app, &o->import);
   app->add_option("--mask_path", o->mask_path,
@@ -14,10 +34,13 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
                   "The network sees photos upright by their EXIF tag; keypoints stay in the stored grid (0|1)")
       ->capture_default_str()->group("Input");
   const std::string pipeline = "Pipeline";
-  app->add_option("--stage", o->stage, "all | extract | match | import")->capture_default_str()->group(pipeline);
+  app->add_option("--stage", o->stage, "all | extract | match | refine | import")->capture_default_str()->group(pipeline);
   app->add_option("--features_path", o->features_path, "Features file (default: <database stem>.features.h5)")
       ->group(pipeline);
   app->add_option("--matches_path", o->matches_path, "Matches file (default: <database stem>.matches.h5)")
+      ->group(pipeline);
+  app->add_option("--refined_features_path", o->refined_features_path,
+                  "Refined features file (default: <database stem>.refined.h5)")
       ->group(pipeline);
   app->add_option("--shard", o->shard, "K/N: this process extracts or matches every N-th image or pair from the K-th")
       ->group(pipeline);
@@ -39,6 +62,7 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
   app->add_option("--feature_cache_size", o->feature_cache_size, "Images' features the match stage keeps in memory")
       ->capture_default_str()->group("Advanced");
   AddMatcherFlags(app, &o->matcher);
+  AddKeypointRefinementFlags(app, &o->refinement);
 }
 
 }  // namespace superncn

@@ -50,7 +50,18 @@ TEST(MatchPipelineOptions, RefusesWhatItWouldIgnoreOrCannotRun) {
   ExpectRefused(o, "keypoint_nms_radius");
   o = ValidOptions();
   o.stage = "verify";
-  ExpectRefused(o, "--stage 'verify' is not one of all, extract, match, import");
+  ExpectRefused(o, "--stage 'verify' is not one of all, extract, match, refine, import");
+  o = ValidOptions();
+  o.stage = "refine";
+  o.refinement.enabled = false;
+  ExpectRefused(o, "--stage refine needs --refine_keypoints 1");
+  o = ValidOptions();
+  o.refinement.enabled = true;
+  o.refinement.feature_stride = 3;
+  ExpectRefused(o, "feature_stride");
+  o = ValidOptions();
+  o.refined_features_path = o.MatchesPath();
+  ExpectRefused(o, "--refined_features_path must differ");
   o = ValidOptions();
   o.feature_cache_size = 1;
   ExpectRefused(o, "--feature_cache_size");
@@ -64,6 +75,7 @@ TEST(MatchPipelineOptions, TheFilesLieBesideTheDatabaseUnlessNamed) {
   o.import.database_path = "/data/run/scene.db";
   EXPECT_EQ(o.FeaturesPath(), "/data/run/scene.features.h5");
   EXPECT_EQ(o.MatchesPath(), "/data/run/scene.matches.h5");
+  EXPECT_EQ(o.RefinedFeaturesPath(), "/data/run/scene.refined.h5");
   o.features_path = "/shared/features.h5";
   EXPECT_EQ(o.FeaturesPath(), "/shared/features.h5");
 }

@@ -1,5 +1,7 @@
 #include "matcher/coordinates.h"
 
+#include <utility>
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -58,6 +60,15 @@ cv::Point2d UprightToStored(int exif_orientation, int w, int h, const cv::Point2
     case 8: return {w - p.y, p.x};
     default: return p;
   }
+}
+
+cv::Point2d NetworkToStored(const ResizeTransform& stored_transform, int exif_orientation, const cv::Point2d& p) {
+  ResizeTransform upright = stored_transform;
+  if (exif_orientation >= 5 && exif_orientation <= 8) {
+    std::swap(upright.original_width, upright.original_height);
+  }
+  return UprightToStored(exif_orientation, stored_transform.original_width, stored_transform.original_height,
+                         NetworkToColmap(upright, p));
 }
 
 }  // namespace superncn

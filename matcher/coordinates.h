@@ -31,5 +31,9 @@ cv::Point2d ColmapToNetwork(const ResizeTransform& t, const cv::Point2d& colmap_
 // Other values count as 1.
 cv::Mat ToUpright(const cv::Mat& stored, int exif_orientation);
 cv::Point2d UprightToStored(int exif_orientation, int stored_width, int stored_height, const cv::Point2d& upright_xy);
+// A network position of an image extracted with its EXIF orientation (SuperNCNMatcher::Extract(stored, o), whose
+// transform has the stored image's size) in COLMAP's convention of the stored grid.
+cv::Point2d NetworkToStored(const ResizeTransform& stored_transform, int exif_orientation,
+                            const cv::Point2d& network_pixel);
 
 }  // namespace superncn

@@ -87,17 +87,26 @@ EncoderImpl::EncoderImpl(const FeatureNetworkOptions& o) {
 }
 
 torch::Tensor EncoderImpl::features_8(const torch::Tensor& image) {
+  namespace F = torch::nn::functional;
+  return F::max_pool2d(block_features(image, 4), F::MaxPool2dFuncOptions(2));  // [B,128,H/8,W/8]
+}
+
+torch::Tensor EncoderImpl::block_features(const torch::Tensor& image, int stride) {
+  if (stride != 1 && stride != 2 && stride != 4) {
+    throw std::invalid_argument("block_features: stride must be 1, 2 or 4, got " + std::to_string(stride));
+  }
   CheckShape(image, {-1, 1, -1, -1}, "Encoder input");
   if (image.size(2) % 16 != 0 || image.size(3) % 16 != 0) {
     throw std::invalid_argument("Encoder input: H and W must be multiples of 16");
   }
   namespace F = torch::nn::functional;
-  auto x = ConvRelu(conv1b, bn1b, ConvRelu(conv1a, bn1a, image));
+  auto x = ConvRelu(conv1b, bn1b, ConvRelu(conv1a, bn1a, image));  // [B,s,H,W]
+  if (stride == 1) return x;
   x = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));
-  x = ConvRelu(conv2b, bn2b, ConvRelu(conv2a, bn2a, x));
+  x = ConvRelu(conv2b, bn2b, ConvRelu(conv2a, bn2a, x));  // [B,64,H/2,W/2]
+  if (stride == 2) return x;
   x = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));
-  x = ConvRelu(conv3b, bn3b, ConvRelu(conv3a, bn3a, x));
-  return F::max_pool2d(x, F::MaxPool2dFuncOptions(2));  // [B,128,H/8,W/8]
+  return ConvRelu(conv3b, bn3b, ConvRelu(conv3a, bn3a, x));  // [B,128,H/4,W/4]
 }
 
 EncoderOutput EncoderImpl::forward(const torch::Tensor& image) {
@@ -152,6 +161,11 @@ FeatureNetworkOutput FeatureNetworkImpl::forward(const torch::Tensor& image) {
   out.keypoint_logits = keypoint_decoder(e.features_8);
   out.descriptors = descriptor_decoder(e.features_16);
   return out;
+}
+
+torch::Tensor FeatureNetworkImpl::dense_features(const torch::Tensor& image, int stride) {
+  if (stride == 8) return encoder->features_8(image);
+  return encoder->block_features(image, stride);
 }
 
 torch::Tensor FeatureNetworkImpl::keypoint_logits(const torch::Tensor& image) {

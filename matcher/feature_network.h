@@ -32,6 +32,9 @@ class EncoderImpl : public torch::nn::Module {
   EncoderOutput forward(const torch::Tensor& image);
   // features_8 alone (conv1-conv3: what the keypoint decoder needs), [B, 128, H/8, W/8].
   torch::Tensor features_8(const torch::Tensor& image);
+  // The last conv of each block before its pool, the dense features of keypoint refinement: stride 1 (conv1b,
+  // [B, s, H, W]), 2 (conv2b, [B, 64, H/2, W/2]) or 4 (conv3b, [B, 128, H/4, W/4]).
+  torch::Tensor block_features(const torch::Tensor& image, int stride);
 
  private:
   torch::nn::Conv2d conv1a{nullptr}, conv1b{nullptr}, conv2a{nullptr}, conv2b{nullptr};
@@ -89,6 +92,8 @@ class FeatureNetworkImpl : public torch::nn::Module {
   torch::Tensor keypoint_logits(const torch::Tensor& image);
   // The same with no gradient into the encoder: training the keypoint decoder alone on a trained encoder.
   torch::Tensor keypoint_logits_on_frozen_encoder(const torch::Tensor& image);
+  // The encoder's dense features at `stride` 1, 2, 4 (EncoderImpl::block_features) or 8 (features_8).
+  torch::Tensor dense_features(const torch::Tensor& image, int stride);
   const FeatureNetworkOptions& options() const { return options_; }
 
  private:

@@ -379,6 +379,36 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& stored, int exif_orien
   return f;
 }
 
+DenseFeatures SuperNCNMatcher::ExtractDenseFeatures(const cv::Mat& stored, int exif_orientation, int stride) {
+  if (stored.empty() || stored.type() != CV_8UC1) {
+    throw std::invalid_argument("ExtractDenseFeatures needs an 8-bit single-channel image");
+  }
+  if (stride != 1 && stride != 2 && stride != 4 && stride != 8) {
+    throw std::invalid_argument("ExtractDenseFeatures: stride must be 1, 2, 4 or 8");
+  }
+  torch::NoGradGuard no_grad;
+  const cv::Mat gray = exif_orientation >= 2 && exif_orientation <= 8 ? ToUpright(stored, exif_orientation) : stored;
+  const ResizeTransform t = MakeResizeTransform(gray.cols, gray.rows, options_.max_image_size);
+  cv::Mat resized;  // exactly as Extract()
+  cv::resize(gray, resized, cv::Size(t.net_width, t.net_height), 0, 0,
+             t.net_width < gray.cols ? cv::INTER_AREA : cv::INTER_LINEAR);
+  resized.convertTo(resized, CV_32F, 1.0 / 255.0);
+  const torch::Tensor image =
+      torch::from_blob(resized.data, {1, 1, t.net_height, t.net_width}, torch::kFloat).clone().to(impl_->device);
+  // [1, C, H/stride, W/stride] -> [H/stride, W/stride, C], unit norm per pixel.
+  const torch::Tensor map = impl_->model->features->dense_features(image, stride);
+  const torch::Tensor hwc =
+      torch::nn::functional::normalize(map, torch::nn::functional::NormalizeFuncOptions().dim(1))[0]
+          .permute({1, 2, 0}).contiguous().cpu();
+  DenseFeatures out;
+  out.height = static_cast<int>(hwc.size(0));
+  out.width = static_cast<int>(hwc.size(1));
+  out.channels = static_cast<int>(hwc.size(2));
+  out.stride = stride;
+  out.data.assign(hwc.data_ptr<float>(), hwc.data_ptr<float>() + hwc.numel());
+  return out;
+}
+
 MatchedKeypoints SuperNCNMatcher::Match(const ExtractedFeatures& a, const ExtractedFeatures& b) {
   if (!a.internal || !b.internal) throw std::invalid_argument("Match needs features from Extract()");
   torch::NoGradGuard no_grad;

@@ -129,6 +129,14 @@ struct MatchedKeypoints {
   int num_cell_matches = 0;  // mutual NC cell matches before the merge
 };
 
+// The encoder's dense features of one image, for keypoint refinement (refinement/featuremetric.h), on the network
+// pixel grid of Extract() (same resize, same EXIF orientation).
+struct DenseFeatures {
+  int channels = 0, height = 0, width = 0;
+  int stride = 4;           // network pixels per map pixel
+  std::vector<float> data;  // [height, width, channels], unit norm per pixel
+};
+
 // Accumulated wall time per stage, in seconds (search: the sparse path's k-NN candidate search; the dense path's
 // correlation counts as nc).
 struct StageTimes {
@@ -150,6 +158,9 @@ class SuperNCNMatcher {
   // keypoints are in the stored grid (COLMAP's) and transform's original size is the stored image's.
   ExtractedFeatures Extract(const cv::Mat& gray, int exif_orientation);
   MatchedKeypoints Match(const ExtractedFeatures& a, const ExtractedFeatures& b);
+  // Dense features at `stride` 4 (conv3 before its pool) or 8 (the 1/8 encoder features), with the image as
+  // Extract(stored, exif_orientation) sees it.
+  DenseFeatures ExtractDenseFeatures(const cv::Mat& stored, int exif_orientation, int stride);
   // The "no NC" ablation: the same keypoints and merge descriptors, matched by mutual nearest neighbour over the
   // whole image, then the same local-consistency filter and guided matching as Match() (so only NC differs); with
   // local_consistency.max_residual 0 it is the paper's SuperPoint+KNN with this project's stage-1 network.

@@ -153,13 +153,44 @@ TEST(SuperNCNMatcher, ExtractsTheUprightImageAndReturnsStoredGridKeypoints) {
     EXPECT_EQ(f.transform.original_width, stored.cols);
     EXPECT_EQ(f.transform.original_height, stored.rows);
     ASSERT_EQ(f.keypoints.size(), reference.keypoints.size()) << orientation;
+    const FeatureArrays arrays = SuperNCNMatcher::ToArrays(f);
     for (size_t i = 0; i < f.keypoints.size(); i += 2) {
+      // The network grid's positions map to the same stored-grid keypoints (what refined positions go through).
+      const cv::Point2d q = NetworkToStored(f.transform, orientation, {arrays.network_xy[i], arrays.network_xy[i + 1]});
+      ASSERT_NEAR(f.keypoints[i], q.x, 1e-3) << orientation;
+      ASSERT_NEAR(f.keypoints[i + 1], q.y, 1e-3) << orientation;
       const cv::Point2d p = UprightToStored(orientation, stored.cols, stored.rows,
                                             {reference.keypoints[i], reference.keypoints[i + 1]});
       ASSERT_NEAR(f.keypoints[i], p.x, 1e-3) << orientation;
       ASSERT_NEAR(f.keypoints[i + 1], p.y, 1e-3) << orientation;
     }
   }
+}
+
+// The dense features of refinement: conv3 at 1/4 (or the 1/8 features), unit norm per pixel, of the upright image.
+TEST(SuperNCNMatcher, DenseFeaturesAreUnitMapsOfTheUprightImage) {
+  SuperNCNMatcherOptions o;
+  o.max_image_size = 160;
+  SuperNCNMatcher matcher(o, "", true);
+  const cv::Mat upright = Textured(200, 150);  // network 160 x 128 (rounded to 16)
+  for (const int stride : {4, 8}) {
+    const DenseFeatures d = matcher.ExtractDenseFeatures(upright, 1, stride);
+    EXPECT_EQ(d.stride, stride);
+    EXPECT_EQ(d.channels, 128);
+    EXPECT_EQ(d.width, 160 / stride);
+    EXPECT_EQ(d.height, 128 / stride);
+    ASSERT_EQ(d.data.size(), static_cast<size_t>(d.width) * d.height * d.channels);
+    for (int p = 0; p < d.width * d.height; p += 17) {
+      double norm = 0;
+      for (int c = 0; c < d.channels; ++c) norm += d.data[p * d.channels + c] * d.data[p * d.channels + c];
+      EXPECT_NEAR(norm, 1.0, 1e-4);
+    }
+  }
+  // Orientation 6 (a quarter turn): the map is the upright image's, so its shape is the upright one.
+  const DenseFeatures turned = matcher.ExtractDenseFeatures(ToUpright(upright, 8), 6, 4);
+  const DenseFeatures plain = matcher.ExtractDenseFeatures(upright, 1, 4);
+  EXPECT_EQ(turned.data, plain.data);
+  EXPECT_THROW(matcher.ExtractDenseFeatures(upright, 1, 3), std::invalid_argument);
 }
 
 TEST(SuperNCNMatcher, PaperSelectionKeepsFourPerCellAndAdaptationMovesThem) {

@@ -212,7 +212,9 @@ py::dict SummaryDict(const MatchPipelineSummary& s) {
   d["num_pairs"] = s.num_pairs;
   d["pairs_matched"] = s.pairs_matched;
   d["num_matches"] = s.num_matches;
-  d["features_path"] = s.features_path;
+  // The features whose keypoints the database holds: the refined file when refinement ran.
+  d["features_path"] = s.refined_features_path.empty() ? s.features_path : s.refined_features_path;
+  d["extracted_features_path"] = s.features_path;
   d["matches_path"] = s.matches_path;
   d["model"] = s.model;
   d["seconds_encoder"] = s.seconds_encoder;

@@ -6,6 +6,7 @@
 #include <signal.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <thread>
@@ -141,7 +142,7 @@ TEST_F(MatchCommand, StagesRunOneByOneGiveTheDatabaseOfOneRun) {
   const std::string one_run = dir_.File("one.db");
   ASSERT_EQ(RunProcess(Args(one_run)).exit_code, 0);
   const std::string staged = dir_.File("staged.db");
-  for (const std::string stage : {"extract", "match", "import"}) {
+  for (const std::string stage : {"extract", "match", "refine", "import"}) {
     auto args = Args(staged);
     args.insert(args.end(), {"--stage", stage});
     const ProcessResult r = RunProcess(args);
@@ -150,6 +151,7 @@ TEST_F(MatchCommand, StagesRunOneByOneGiveTheDatabaseOfOneRun) {
   }
   EXPECT_TRUE(std::filesystem::exists(dir_.File("staged.features.h5")));
   EXPECT_TRUE(std::filesystem::exists(dir_.File("staged.matches.h5")));
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("staged.refined.h5")));
   EXPECT_EQ(KeypointsByName(staged), KeypointsByName(one_run));
   const auto matches = MatchesByNames(staged);
   EXPECT_EQ(matches.size(), 3u);
@@ -164,6 +166,65 @@ TEST_F(MatchCommand, StagesRunOneByOneGiveTheDatabaseOfOneRun) {
   EXPECT_NE(r.output.find("early.features.h5: no features for image '02928139_3448003521.jpg' in it or its shard "
                           "files (run --stage extract first)"), std::string::npos)
       << r.output;
+}
+
+// --refine_keypoints (the default): the refine stage moves tracked keypoints, each by at most the bound, and keeps
+// the matches; the stages run one by one give the one run's database; a rerun with more pairs keeps the refined
+// keypoints.
+TEST_F(MatchCommand, RefinementMovesTrackedKeypointsWithinTheBound) {
+  std::ofstream(list_) << "02928139_3448003521.jpg\n03903474_1471484089.jpg\n10265353_3838484249.jpg\n";
+  const std::string plain = dir_.File("plain.db"), refined = dir_.File("refined.db");
+  auto plain_args = Args(plain);
+  plain_args.insert(plain_args.end(), {"--skip_verification", "--refine_keypoints", "0"});
+  ASSERT_EQ(RunProcess(plain_args).exit_code, 0);
+  auto refined_args = Args(refined);
+  refined_args.insert(refined_args.end(), {"--skip_verification", "--refine_keypoints", "1"});
+  const ProcessResult r = RunProcess(refined_args);
+  ASSERT_EQ(r.exit_code, 0) << r.Tail(20);
+  EXPECT_NE(r.output.find("refinement:"), std::string::npos) << r.output;
+  EXPECT_TRUE(std::filesystem::exists(dir_.File("refined.refined.h5")));
+  EXPECT_EQ(MatchesByNames(refined), MatchesByNames(plain));
+  const Database a = Database::Open(plain, Database::Mode::kReadOnly);
+  const Database b = Database::Open(refined, Database::Mode::kReadOnly);
+  int moved = 0, total = 0;
+  for (const auto& image : a.ReadAllImages()) {
+    const Keypoints before = a.ReadKeypoints(image.image_id);
+    const Keypoints after = b.ReadKeypoints(b.ReadImageWithName(image.name)->image_id);
+    ASSERT_EQ(after.rows(), before.rows()) << image.name;
+    const cv::Mat photo = cv::imread(images_ + "/" + image.name, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
+    // 2 network pixels (the default bound) at 640 px on the long side, in image pixels.
+    const double bound = 2.0 * std::max(photo.cols, photo.rows) / 640.0 + 0.05;
+    for (int k = 0; k < before.rows(); ++k) {
+      const double dx = after.data[k * after.cols] - before.data[k * before.cols];
+      const double dy = after.data[k * after.cols + 1] - before.data[k * before.cols + 1];
+      ASSERT_LE(std::abs(dx), bound) << image.name << " keypoint " << k;
+      ASSERT_LE(std::abs(dy), bound) << image.name << " keypoint " << k;
+      moved += dx != 0 || dy != 0;
+      ++total;
+    }
+  }
+  EXPECT_GT(moved, 100) << "of " << total;
+
+  const std::string staged = dir_.File("staged.db");
+  for (const std::string stage : {"extract", "match", "refine", "import"}) {
+    auto args = Args(staged);
+    args.insert(args.end(), {"--skip_verification", "--refine_keypoints", "1", "--stage", stage});
+    const ProcessResult s = RunProcess(args);
+    ASSERT_EQ(s.exit_code, 0) << stage << ": " << s.Tail(20);
+  }
+  EXPECT_EQ(KeypointsByName(staged), KeypointsByName(refined));
+
+  // More pairs later: the images already refined keep their keypoints (the database holds them) and anchor the
+  // tracks; the new pair's matches are added.
+  const auto keypoints_before = KeypointsByName(refined);
+  auto more_pairs = Args(refined);
+  more_pairs.insert(more_pairs.end(), {"--skip_verification", "--sequential_overlap", "2"});
+  more_pairs.erase(std::find(more_pairs.begin(), more_pairs.end(), "--sequential_overlap"),
+                   std::find(more_pairs.begin(), more_pairs.end(), "--sequential_overlap") + 2);
+  const ProcessResult more = RunProcess(more_pairs);
+  ASSERT_EQ(more.exit_code, 0) << more.Tail(20);
+  EXPECT_EQ(KeypointsByName(refined), keypoints_before);
+  EXPECT_EQ(MatchesByNames(refined).size(), 3u);
 }
 
 // Two shards of each stage (as two Slurm array tasks would run them) and one import give one run's database.
@@ -183,10 +244,13 @@ TEST_F(MatchCommand, ShardedStagesGiveTheDatabaseOfOneRun) {
                                  "sharded.matches.shard-1-of-2.h5", "sharded.matches.shard-2-of-2.h5"}) {
     EXPECT_TRUE(std::filesystem::exists(dir_.File(file))) << file;
   }
-  auto import = Args(sharded);
-  import.insert(import.end(), {"--stage", "import"});
-  const ProcessResult r = RunProcess(import);
-  ASSERT_EQ(r.exit_code, 0) << r.Tail(20);
+  // The refinement reads every shard's matches in one process, then the one import.
+  for (const std::string stage : {"refine", "import"}) {
+    auto args = Args(sharded);
+    args.insert(args.end(), {"--stage", stage});
+    const ProcessResult r = RunProcess(args);
+    ASSERT_EQ(r.exit_code, 0) << stage << ": " << r.Tail(20);
+  }
   EXPECT_EQ(KeypointsByName(sharded), KeypointsByName(one_run));
   EXPECT_EQ(MatchesByNames(sharded), MatchesByNames(one_run));
   EXPECT_EQ(CountRows(sharded, "two_view_geometries"), 3);

@@ -1,0 +1,59 @@
+#include "colmap_plugin/keypoint_refinement.h"
+
+#include <stdexcept>
+#include <string>
+
+namespace superncn {
+
+KeypointAdjustmentSummary RefineKeypoints(const KeypointRefinementOptions& options,
+                                          const std::vector<PairKeypointMatches>& pairs,
+                                          const std::vector<int>& exif_orientation,
+                                          const std::function<DenseFeatures(int image)>& dense_of,
+                                          std::vector<FeatureArrays>* features,
+                                          const std::vector<bool>& fixed_images) {
+  options.Check();
+  if (exif_orientation.size() != features->size()) {
+    throw std::invalid_argument("RefineKeypoints: one EXIF orientation per image");
+  }
+  KeypointAdjustmentInput input;
+  for (const FeatureArrays& f : *features) {
+    input.network_xy.push_back(f.network_xy);
+    input.scores.push_back(f.scores);
+  }
+  input.pairs = pairs;
+  input.fixed_images = fixed_images;
+  auto map_of = [&](int i) {
+    DenseFeatures d = dense_of(i);
+    const ResizeTransform& t = (*features)[i].transform;
+    // The transform's network grid is the upright image's (Extract(stored, orientation)), as is the map's.
+    if (d.stride != options.feature_stride || d.width * d.stride != t.net_width || d.height * d.stride != t.net_height) {
+      throw std::invalid_argument("RefineKeypoints: image " + std::to_string(i) + "'s dense features (" +
+                                  std::to_string(d.width) + "x" + std::to_string(d.height) + ", stride " +
+                                  std::to_string(d.stride) + ") do not cover its network grid " +
+                                  std::to_string(t.net_width) + "x" + std::to_string(t.net_height));
+    }
+    DenseFeatureMap map;
+    map.channels = d.channels;
+    map.height = d.height;
+    map.width = d.width;
+    map.stride = d.stride;
+    map.data = std::move(d.data);
+    return map;
+  };
+  KeypointAdjustmentSummary summary;
+  const auto refined = AdjustKeypoints(input, map_of, options.featuremetric, &summary);
+  for (size_t i = 0; i < features->size(); ++i) {
+    FeatureArrays& f = (*features)[i];
+    for (size_t k = 0; k + 1 < refined[i].size(); k += 2) {
+      if (refined[i][k] == f.network_xy[k] && refined[i][k + 1] == f.network_xy[k + 1]) continue;
+      f.network_xy[k] = refined[i][k];
+      f.network_xy[k + 1] = refined[i][k + 1];
+      const cv::Point2d p = NetworkToStored(f.transform, exif_orientation[i], {refined[i][k], refined[i][k + 1]});
+      f.keypoints[k] = static_cast<float>(p.x);
+      f.keypoints[k + 1] = static_cast<float>(p.y);
+    }
+  }
+  return summary;
+}
+
+}  // namespace superncn

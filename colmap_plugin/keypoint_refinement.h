@@ -1,0 +1,26 @@
+// The featuremetric keypoint refinement (refinement/keypoint_adjustment.h) on the matcher's features: tracks from the
+// pairs' matches, each image's dense features from the matcher, the refined positions back in COLMAP's convention
+// through the one conversion (matcher/coordinates.h).
+#pragma once
+
+#include <functional>
+#include <vector>
+
+#include "matcher/superncn_matcher.h"
+#include "refinement/keypoint_adjustment.h"
+
+namespace superncn {
+
+// Moves the tracked keypoints of `features` (keypoints and network_xy, in place), except those of the images
+// marked in fixed_images (empty: none), which anchor their tracks. exif_orientation[i]: how image i was extracted
+// (1: as stored). dense_of(i): image i's dense features at options.feature_stride
+// (SuperNCNMatcher::ExtractDenseFeatures), asked for at most twice per image. Throws std::invalid_argument when a
+// map's grid does not fit its image's features.
+KeypointAdjustmentSummary RefineKeypoints(const KeypointRefinementOptions& options,
+                                          const std::vector<PairKeypointMatches>& pairs,
+                                          const std::vector<int>& exif_orientation,
+                                          const std::function<DenseFeatures(int image)>& dense_of,
+                                          std::vector<FeatureArrays>* features,
+                                          const std::vector<bool>& fixed_images = {});
+
+}  // namespace superncn

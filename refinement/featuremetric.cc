@@ -1,0 +1,159 @@
+#include "refinement/featuremetric.h"
+
+#include <ceres/ceres.h>
+#include <ceres/cubic_interpolation.h>
+
+#include <algorithm>
+#include <cmath>
+#include <thread>
+#include <stdexcept>
+
+namespace superncn {
+namespace {
+
+constexpr double kInside = 1e-3;
+
+template <int C>
+using FeatureGrid = ceres::Grid2D<float, C>;
+template <int C>
+using FeatureInterpolator = ceres::BiCubicInterpolator<FeatureGrid<C>>;
+
+// Map coordinates of a network position: map pixel u's centre is at network stride u + (stride - 1) / 2.
+template <typename T>
+void NetworkToMap(const DenseFeatureMap& map, const T& x, const T& y, T* row, T* col) {
+  const double offset = 0.5 * (map.stride - 1);
+  *col = (x - offset) / static_cast<double>(map.stride);
+  *row = (y - offset) / static_cast<double>(map.stride);
+}
+
+// residual = map(x, y) - reference, over the C channels.
+template <int C>
+class FeatureResidual {
+ public:
+  FeatureResidual(const DenseFeatureMap& map, const FeatureInterpolator<C>& interpolator, const float* reference)
+      : map_(map), interpolator_(interpolator), reference_(reference) {}
+  template <typename T>
+  bool operator()(const T* xy, T* residual) const {
+    T row, col;
+    NetworkToMap(map_, xy[0], xy[1], &row, &col);
+    interpolator_.Evaluate(row, col, residual);
+    for (int c = 0; c < C; ++c) residual[c] -= T(static_cast<double>(reference_[c]));
+    return true;
+  }
+
+ private:
+  const DenseFeatureMap& map_;
+  const FeatureInterpolator<C>& interpolator_;
+  const float* reference_;
+};
+
+template <int C>
+std::vector<float> SampleFeatureOf(const DenseFeatureMap& map, double x, double y) {
+  const FeatureGrid<C> grid(map.data.data(), 0, map.height, 0, map.width);
+  const FeatureInterpolator<C> interpolator(grid);
+  double row, col;
+  NetworkToMap(map, x, y, &row, &col);
+  double f[C];
+  interpolator.Evaluate(row, col, f);
+  return std::vector<float>(f, f + C);
+}
+
+template <int C>
+std::vector<float> RefineOf(const DenseFeatureMap& map, const std::vector<float>& xy,
+                            const std::vector<float>& references, const FeaturemetricOptions& options) {
+  const FeatureGrid<C> grid(map.data.data(), 0, map.height, 0, map.width);
+  const FeatureInterpolator<C> interpolator(grid);
+  std::vector<float> refined = xy;
+  const size_t n = xy.size() / 2;
+  // Keypoints are independent problems: the threads take interleaved keypoints.
+  auto solve_every = [&](size_t first, size_t step) {
+    ceres::Solver::Options solver;
+    solver.linear_solver_type = ceres::DENSE_QR;
+    solver.max_num_iterations = options.max_iterations;
+    solver.logging_type = ceres::SILENT;
+    solver.num_threads = 1;
+    ceres::CauchyLoss loss(options.loss_scale);
+    ceres::Problem::Options problem_options;
+    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    for (size_t k = first; k < n; k += step) {
+      double p[2] = {xy[2 * k], xy[2 * k + 1]};
+      ceres::Problem problem(problem_options);
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<FeatureResidual<C>, C, 2>(
+                                   new FeatureResidual<C>(map, interpolator, &references[k * C])),
+                               &loss, p);
+      // The box: max_shift around the start, inside the image (pixel edges at -0.5 and size - 0.5, a hair inside
+      // so that COLMAP's bounds check holds after the conversion).
+      const double extent[2] = {static_cast<double>(map.width) * map.stride, static_cast<double>(map.height) * map.stride};
+      for (int axis = 0; axis < 2; ++axis) {
+        problem.SetParameterLowerBound(p, axis, std::max(xy[2 * k + axis] - options.max_shift, -0.5 + kInside));
+        problem.SetParameterUpperBound(p, axis, std::min(xy[2 * k + axis] + options.max_shift, extent[axis] - 0.5 - kInside));
+      }
+      ceres::Solver::Summary summary;
+      ceres::Solve(solver, &problem, &summary);
+      if (summary.IsSolutionUsable() && std::isfinite(p[0]) && std::isfinite(p[1])) {
+        refined[2 * k] = static_cast<float>(p[0]);
+        refined[2 * k + 1] = static_cast<float>(p[1]);
+      }
+    }
+  };
+  const size_t threads = std::min<size_t>(options.num_threads, std::max<size_t>(n, 1));
+  std::vector<std::thread> workers;
+  for (size_t t = 1; t < threads; ++t) workers.emplace_back(solve_every, t, threads);
+  solve_every(0, threads);
+  for (auto& w : workers) w.join();
+  return refined;
+}
+
+}  // namespace
+
+bool IsRefinementChannelCount(int channels) { return channels == 32 || channels == 64 || channels == 128; }
+
+void DenseFeatureMap::Check(const std::string& where) const {
+  if (!IsRefinementChannelCount(channels)) {
+    throw std::invalid_argument(where + ": feature map has " + std::to_string(channels) +
+                                " channels, refinement takes 32, 64 or 128");
+  }
+  if (height < 1 || width < 1 || stride < 1) throw std::invalid_argument(where + ": empty feature map or stride < 1");
+  if (data.size() != static_cast<size_t>(height) * width * channels) {
+    throw std::invalid_argument(where + ": feature map holds " + std::to_string(data.size()) + " values, expected " +
+                                std::to_string(static_cast<size_t>(height) * width * channels));
+  }
+}
+
+void FeaturemetricOptions::Check() const {
+  if (!(max_shift > 0 && max_shift <= 16)) throw std::invalid_argument("FeaturemetricOptions::max_shift must be in (0, 16]");
+  if (!(loss_scale > 0)) throw std::invalid_argument("FeaturemetricOptions::loss_scale must be > 0");
+  if (num_threads < 1 || num_threads > 256) throw std::invalid_argument("FeaturemetricOptions::num_threads must be in [1, 256]");
+  if (max_iterations < 1 || max_iterations > 1000) {
+    throw std::invalid_argument("FeaturemetricOptions::max_iterations must be in [1, 1000]");
+  }
+}
+
+
+std::vector<float> SampleFeature(const DenseFeatureMap& map, double x, double y) {
+  map.Check("SampleFeature");
+  switch (map.channels) {
+    case 32: return SampleFeatureOf<32>(map, x, y);
+    case 64: return SampleFeatureOf<64>(map, x, y);
+    default: return SampleFeatureOf<128>(map, x, y);
+  }
+}
+
+std::vector<float> RefineTowardsReferences(const DenseFeatureMap& map, const std::vector<float>& xy,
+                                           const std::vector<float>& references, const FeaturemetricOptions& options) {
+  map.Check("RefineTowardsReferences");
+  options.Check();
+  const size_t c = map.channels;
+  if (xy.size() % 2 != 0 || references.size() != xy.size() / 2 * c) {
+    throw std::invalid_argument("RefineTowardsReferences: " + std::to_string(xy.size()) + " coordinates and " +
+                                std::to_string(references.size()) + " reference values do not match [N, 2] and [N, " +
+                                std::to_string(c) + "]");
+  }
+  switch (map.channels) {
+    case 32: return RefineOf<32>(map, xy, references, options);
+    case 64: return RefineOf<64>(map, xy, references, options);
+    default: return RefineOf<128>(map, xy, references, options);
+  }
+}
+
+}  // namespace superncn

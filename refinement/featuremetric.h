@@ -1,0 +1,48 @@
+// Featuremetric keypoint refinement: Pixel-Perfect SfM's keypoint adjustment (Lindenberger et al., ICCV 2021) with
+// Ceres. A keypoint is moved, by at most a few pixels, to where the dense feature map of its image agrees best with
+// a reference feature (the fixed observation of its track, tracks.h). Torch-free: maps are plain arrays.
+// Thread-safety: free functions without shared state.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace superncn {
+
+// Whether refinement takes maps of this many channels (32, 64 or 128: the encoder's conv1, conv2 and conv3 widths).
+bool IsRefinementChannelCount(int channels);
+
+// A feature map over an image of the network's pixel grid (pixel centres at integers).
+struct DenseFeatureMap {
+  int channels = 0, height = 0, width = 0;
+  // Network pixels per map pixel: map pixel (u, v) covers network pixels [stride u, stride (u + 1)).
+  int stride = 1;
+  std::vector<float> data;  // [height, width, channels], unit norm per pixel
+  // Throws std::invalid_argument naming `where` when the sizes disagree or the channel count is not taken.
+  void Check(const std::string& where) const;
+};
+
+struct FeaturemetricOptions {
+  // Largest move of a keypoint along each axis, in network pixels (a box bound; Pixel-Perfect SfM: a few pixels).
+  double max_shift = 2.0;
+  // Scale of the Cauchy loss on the squared feature distance (unit features: distances in [0, 4]).
+  double loss_scale = 0.25;
+  // Solver (Levenberg-Marquardt) iterations per keypoint.
+  int max_iterations = 20;
+  // Threads solving keypoints in parallel (each keypoint is its own problem; the results do not depend on it).
+  int num_threads = 2;
+  // Throws std::invalid_argument naming the field.
+  void Check() const;
+};
+
+// Bicubic sample of `map` at network position (x, y) (clamped at the borders): [channels].
+std::vector<float> SampleFeature(const DenseFeatureMap& map, double x, double y);
+
+// Each keypoint xy[2k], xy[2k+1] (network pixels, inside the map's image) moved within options.max_shift, and never
+// out of the image (width x height x stride network pixels), to minimise the robust distance
+// between `map` sampled there and references[k * channels ...] ([N, channels]). Returns the refined [N, 2]; a
+// keypoint whose solve does not converge to a usable point keeps its position.
+std::vector<float> RefineTowardsReferences(const DenseFeatureMap& map, const std::vector<float>& xy,
+                                           const std::vector<float>& references, const FeaturemetricOptions& options);
+
+}  // namespace superncn

@@ -1,0 +1,111 @@
+#include "refinement/keypoint_adjustment.h"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+namespace superncn {
+
+void KeypointRefinementOptions::Check() const {
+  if (feature_stride != 1 && feature_stride != 2 && feature_stride != 4 && feature_stride != 8) {
+    throw std::invalid_argument("KeypointRefinementOptions::feature_stride must be 1, 2, 4 or 8");
+  }
+  featuremetric.Check();
+}
+
+std::string KeypointRefinementOptions::Stamp() const {
+  if (!enabled) return "";
+  std::ostringstream s;
+  s << "refinement_feature_stride=" << feature_stride << "\nrefinement_max_shift=" << featuremetric.max_shift
+    << "\nrefinement_loss_scale=" << featuremetric.loss_scale << "\nrefinement_max_iterations="
+    << featuremetric.max_iterations << "\n";
+  return s.str();
+}
+
+std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& input,
+                                                const std::function<DenseFeatureMap(int image)>& map_of,
+                                                const FeaturemetricOptions& options,
+                                                KeypointAdjustmentSummary* summary) {
+  options.Check();
+  const size_t num_images = input.network_xy.size();
+  std::vector<int> num_keypoints(num_images);
+  for (size_t i = 0; i < num_images; ++i) {
+    if (input.network_xy[i].size() % 2 != 0) {
+      throw std::invalid_argument("AdjustKeypoints: image " + std::to_string(i) + " has an odd number of coordinates");
+    }
+    num_keypoints[i] = static_cast<int>(input.network_xy[i].size() / 2);
+  }
+  const std::vector<Track> tracks = BuildTracks(num_keypoints, input.scores, input.pairs, input.fixed_images);
+  auto is_fixed = [&](int image) { return !input.fixed_images.empty() && input.fixed_images[image]; };
+
+  // Per image: the tracks whose reference it holds, and the observations it must refine (with their track).
+  struct ToRefine {
+    int keypoint, track;
+  };
+  std::vector<std::vector<int>> references_in(num_images);
+  std::vector<std::vector<ToRefine>> refine_in(num_images);
+  for (size_t t = 0; t < tracks.size(); ++t) {
+    const Track& track = tracks[t];
+    for (size_t o = 0; o < track.observations.size(); ++o) {
+      const Observation& obs = track.observations[o];
+      if (static_cast<int>(o) == track.reference) {
+        references_in[obs.image].push_back(static_cast<int>(t));
+      } else if (!is_fixed(obs.image)) {
+        refine_in[obs.image].push_back({obs.keypoint, static_cast<int>(t)});
+      }
+    }
+  }
+  // Pass 1: each track's reference feature, [tracks, C]; every map has the first one's C channels.
+  int channels = 0;
+  auto check_channels = [&](const DenseFeatureMap& map, size_t i) {
+    if (channels == 0) channels = map.channels;
+    if (map.channels != channels) {
+      throw std::invalid_argument("AdjustKeypoints: image " + std::to_string(i) + "'s map has " +
+                                  std::to_string(map.channels) + " channels, another's " + std::to_string(channels));
+    }
+  };
+  std::vector<float> reference_features;
+  for (size_t i = 0; i < num_images; ++i) {
+    if (references_in[i].empty()) continue;
+    const DenseFeatureMap map = map_of(static_cast<int>(i));
+    check_channels(map, i);
+    reference_features.resize(tracks.size() * channels);
+    for (const int t : references_in[i]) {
+      const Observation& ref = tracks[t].observations[tracks[t].reference];
+      const std::vector<float> f = SampleFeature(map, input.network_xy[i][2 * ref.keypoint],
+                                                 input.network_xy[i][2 * ref.keypoint + 1]);
+      std::copy(f.begin(), f.end(), reference_features.begin() + static_cast<size_t>(t) * channels);
+    }
+  }
+  // Pass 2: every other observation towards its track's reference.
+  std::vector<std::vector<float>> refined = input.network_xy;
+  KeypointAdjustmentSummary s;
+  s.num_tracks = static_cast<int>(tracks.size());
+  double total_shift = 0;
+  for (size_t i = 0; i < num_images; ++i) {
+    if (refine_in[i].empty()) continue;
+    const DenseFeatureMap map = map_of(static_cast<int>(i));
+    check_channels(map, i);
+    std::vector<float> xy, references;
+    for (const ToRefine& r : refine_in[i]) {
+      xy.push_back(input.network_xy[i][2 * r.keypoint]);
+      xy.push_back(input.network_xy[i][2 * r.keypoint + 1]);
+      const auto begin = reference_features.begin() + static_cast<size_t>(r.track) * channels;
+      references.insert(references.end(), begin, begin + channels);
+    }
+    const std::vector<float> moved = RefineTowardsReferences(map, xy, references, options);
+    for (size_t k = 0; k < refine_in[i].size(); ++k) {
+      const int kp = refine_in[i][k].keypoint;
+      refined[i][2 * kp] = moved[2 * k];
+      refined[i][2 * kp + 1] = moved[2 * k + 1];
+      total_shift += std::hypot(moved[2 * k] - xy[2 * k], moved[2 * k + 1] - xy[2 * k + 1]);
+    }
+    s.num_refined += static_cast<int>(refine_in[i].size());
+  }
+  s.mean_shift = s.num_refined ? total_shift / s.num_refined : 0.0;
+  if (summary) *summary = s;
+  return refined;
+}
+
+}  // namespace superncn

@@ -1,0 +1,49 @@
+// Keypoint adjustment over a set of images: tracks from the pairwise matches, each track's reference observation
+// fixed, every other observation refined towards the reference's feature (featuremetric.h). The images' feature maps
+// come from a callback, one image at a time, so memory holds one map, never the collection's.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "refinement/featuremetric.h"
+#include "refinement/tracks.h"
+
+namespace superncn {
+
+struct KeypointRefinementOptions {
+  // Refine the keypoints of every track before verification.
+  bool enabled = true;
+  // Dense features refined on: the encoder's block 1, 2 or 3 (stride 1, 2, 4: the last conv before each pool) or
+  // the 1/8 features of the merge (8).
+  int feature_stride = 2;
+  // The per-keypoint solve.
+  FeaturemetricOptions featuremetric;
+  // Throws std::invalid_argument naming the field.
+  void Check() const;
+  // "name=value" lines of the options that change the refined keypoints, for the refined file's stamp.
+  std::string Stamp() const;
+};
+
+struct KeypointAdjustmentInput {
+  std::vector<std::vector<float>> network_xy;  // per image [N_i, 2], network pixels (centres at integers)
+  std::vector<std::vector<float>> scores;      // per image [N_i]
+  std::vector<PairKeypointMatches> pairs;      // indices into the images above
+  std::vector<bool> fixed_images;              // per image (empty: none): never moved, they anchor the tracks
+};
+
+struct KeypointAdjustmentSummary {
+  int num_tracks = 0;
+  int num_refined = 0;       // observations that were optimised (not references)
+  double mean_shift = 0;     // mean move of the refined observations, network pixels
+};
+
+// The refined network_xy per image (untracked keypoints, references and fixed images unchanged). map_of(i) returns image i's map;
+// it is called at most twice per image (references first, then refinement) and never for an image without tracks.
+std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& input,
+                                                const std::function<DenseFeatureMap(int image)>& map_of,
+                                                const FeaturemetricOptions& options,
+                                                KeypointAdjustmentSummary* summary = nullptr);
+
+}  // namespace superncn
