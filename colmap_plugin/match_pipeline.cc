@@ -133,6 +133,23 @@ bool AnyHoldsPair(const std::vector<MatchesFile>& files, const std::string& a, c
   return false;
 }
 
+// Throws ImportError naming the matches file unless it or its shards hold every pair. Opening each file writable
+// drops an entry a killed stage left unfinished, which the importer's reader would refuse; the locks refuse files
+// that a stage is still writing.
+void RequireEveryPairMatched(const std::string& matches_path, const FileStamp& stamp, const ImagePairNames& pairs) {
+  std::vector<MatchesFile> matches;
+  for (const auto& path : FilesWithShards(matches_path)) {
+    const DatabaseWriterLock lock(path);
+    matches.emplace_back(path, stamp, /*writable=*/true);
+  }
+  for (const auto& [a, b] : pairs) {
+    if (!AnyHoldsPair(matches, a, b)) {
+      throw ImportError(matches_path + ": no matches for pair '" + a + "' '" + b +
+                        "' in it or its shard files (run --stage match first)");
+    }
+  }
+}
+
 void ExtractImages(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& shard, const FeatureFileSet& done,
                    FeaturesFile& file, MatchPipelineSummary* s) {
   std::vector<size_t> todo;
@@ -445,20 +462,8 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
     }
     if (refine) {
       const FileStamp stamp = RefinedStamp(feature_stamp, match_stamp, o);
-      {
-        std::vector<MatchesFile> matches;  // every pair matched, and no entry a killed stage left unfinished
-        for (const auto& path : FilesWithShards(summary.matches_path)) {
-          const DatabaseWriterLock lock(path);
-          matches.emplace_back(path, match_stamp, /*writable=*/true);
-        }
-        for (const auto& name : in.names) features.Require(name, "run --stage extract first");
-        for (const auto& [a, b] : in.pairs) {
-          if (!AnyHoldsPair(matches, a, b)) {
-            throw ImportError(summary.matches_path + ": no matches for pair '" + a + "' '" + b +
-                              "' in it or its shard files (run --stage match first)");
-          }
-        }
-      }
+      for (const auto& name : in.names) features.Require(name, "run --stage extract first");
+      RequireEveryPairMatched(summary.matches_path, match_stamp, in.pairs);
       const DatabaseWriterLock lock(refined_path);
       FeaturesFile file(refined_path, stamp, /*writable=*/true);
       RefineImages(matcher, o, in, features, summary.features_path, summary.matches_path, file, &summary);
@@ -470,22 +475,11 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   summary.seconds_nc = st.search + st.nc;
   summary.seconds_merge = st.merge;
   if (import) {
-    // Opening every file writable drops an entry a killed stage left unfinished, which the importer's reader would
-    // refuse; the locks refuse files that a stage is still writing.
-    std::vector<MatchesFile> matches;
-    for (const auto& path : FilesWithShards(summary.matches_path)) {
-      const DatabaseWriterLock lock(path);
-      matches.emplace_back(path, match_stamp, /*writable=*/true);
-    }
+    // As for the matches (RequireEveryPairMatched), opening the features files writable drops unfinished entries.
+    RequireEveryPairMatched(summary.matches_path, match_stamp, in.pairs);
     for (const auto& path : FilesWithShards(summary.features_path)) {
       const DatabaseWriterLock lock(path);
       FeaturesFile(path, feature_stamp, /*writable=*/true);
-    }
-    for (const auto& [a, b] : in.pairs) {
-      if (!AnyHoldsPair(matches, a, b)) {
-        throw ImportError(summary.matches_path + ": no matches for pair '" + a + "' '" + b +
-                          "' in it or its shard files (run --stage match first)");
-      }
     }
     if (o.refinement.enabled) {
       if (!std::filesystem::exists(refined_path)) {

@@ -320,6 +320,25 @@ std::string SuperNCNMatcher::ModelDescription() const {
 
 const std::string& SuperNCNMatcher::ModelFingerprint() const { return impl_->fingerprint; }
 
+namespace {
+
+// The image as the network sees it: resized to t's grid (area averaging when shrinking), in [0, 1].
+struct NetworkInput {
+  cv::Mat resized;      // CV_32F, net_height x net_width
+  torch::Tensor image;  // [1, 1, H, W] on `device`
+};
+
+NetworkInput MakeNetworkInput(const cv::Mat& gray, const ResizeTransform& t, const torch::Device& device) {
+  NetworkInput in;
+  cv::resize(gray, in.resized, cv::Size(t.net_width, t.net_height), 0, 0,
+             t.net_width < gray.cols ? cv::INTER_AREA : cv::INTER_LINEAR);
+  in.resized.convertTo(in.resized, CV_32F, 1.0 / 255.0);
+  in.image = torch::from_blob(in.resized.data, {1, 1, t.net_height, t.net_width}, torch::kFloat).clone().to(device);
+  return in;
+}
+
+}  // namespace
+
 ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   if (gray.empty() || gray.type() != CV_8UC1) throw std::invalid_argument("Extract needs an 8-bit single-channel image");
   torch::NoGradGuard no_grad;
@@ -327,10 +346,9 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   ExtractedFeatures out;
   out.transform = MakeResizeTransform(gray.cols, gray.rows, options_.max_image_size);
   const int W = out.transform.net_width, H = out.transform.net_height;
-  cv::Mat resized;
-  cv::resize(gray, resized, cv::Size(W, H), 0, 0, W < gray.cols ? cv::INTER_AREA : cv::INTER_LINEAR);
-  resized.convertTo(resized, CV_32F, 1.0 / 255.0);
-  const torch::Tensor image = torch::from_blob(resized.data, {1, 1, H, W}, torch::kFloat).clone().to(impl_->device);
+  const NetworkInput input = MakeNetworkInput(gray, out.transform, impl_->device);
+  const cv::Mat& resized = input.resized;
+  const torch::Tensor& image = input.image;
   times_.resize += SecondsSince(t0);
 
   t0 = std::chrono::steady_clock::now();
@@ -389,12 +407,7 @@ DenseFeatures SuperNCNMatcher::ExtractDenseFeatures(const cv::Mat& stored, int e
   torch::NoGradGuard no_grad;
   const cv::Mat gray = exif_orientation >= 2 && exif_orientation <= 8 ? ToUpright(stored, exif_orientation) : stored;
   const ResizeTransform t = MakeResizeTransform(gray.cols, gray.rows, options_.max_image_size);
-  cv::Mat resized;  // exactly as Extract()
-  cv::resize(gray, resized, cv::Size(t.net_width, t.net_height), 0, 0,
-             t.net_width < gray.cols ? cv::INTER_AREA : cv::INTER_LINEAR);
-  resized.convertTo(resized, CV_32F, 1.0 / 255.0);
-  const torch::Tensor image =
-      torch::from_blob(resized.data, {1, 1, t.net_height, t.net_width}, torch::kFloat).clone().to(impl_->device);
+  const torch::Tensor image = MakeNetworkInput(gray, t, impl_->device).image;  // as Extract() sees it
   // [1, C, H/stride, W/stride] -> [H/stride, W/stride, C], unit norm per pixel.
   const torch::Tensor map = impl_->model->features->dense_features(image, stride);
   const torch::Tensor hwc =
