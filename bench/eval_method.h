@@ -46,6 +46,13 @@ class EvalMethod {
   MethodTimes times_;
 };
 
+// Refinement off, the variants' default (a `_refined` name turns it on).
+inline KeypointRefinementOptions NoRefinement() {
+  KeypointRefinementOptions o;
+  o.enabled = false;
+  return o;
+}
+
 using PointMatchFunction =
     std::function<void(const EvalView&, const EvalView&, std::vector<cv::Point2f>*, std::vector<cv::Point2f>*)>;
 // Wraps a function (tests, known answers).
@@ -59,7 +66,7 @@ std::unique_ptr<EvalMethod> MakeClassicalMethod(const ClassicalOptions& options)
 std::unique_ptr<EvalMethod> MakeSuperNCNMethod(const std::string& label, const std::string& weights,
                                                const SuperNCNMatcherOptions& options, bool use_nc,
                                                bool allow_untrained = false,
-                                               const KeypointRefinementOptions& refinement = KeypointRefinementOptions{false});
+                                               const KeypointRefinementOptions& refinement = NoRefinement());
 // The named SuperNCN variants that the evaluation tools share, applied to `options` (the user's flags):
 //   superncn (as given), superncn_no_lc (no local-consistency filter, so no guided matching: the paper's merge),
 //   superncn_no_nc (stage-1 keypoints + mutual NN, no filter: the paper's SuperPoint+KNN), superncn_no_nc_lc (mutual

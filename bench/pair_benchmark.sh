@@ -22,7 +22,8 @@ bench=$build/bench/superncn_pair_benchmark
   echo "Pair: train/multiview/strecha_entry-P10 0004-0005 (2048x1365, resized to each size; the 3072 row: eval/strecha"
   echo "fountain-P11 0004-0005 at 3072x2048, time and memory only). Per image:"
   echo "decode + resize + encoder (with the default keypoint adaptation); per pair: k-NN + NC + merge (without COLMAP's"
-  echo "verification, which SIFT's match column includes). Command: \`bench/pair_benchmark.sh build OUT\`."
+  echo "verification, which SIFT's match column includes), the median of 3 runs of the pair. Command:"
+  echo "\`bench/pair_benchmark.sh build OUT\`."
   echo
 } > "$out"
 header=""

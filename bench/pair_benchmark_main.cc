@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <vector>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -20,6 +21,9 @@
 
 namespace superncn {
 namespace {
+
+// Match() runs per pair, timed as the median of this many runs.
+constexpr int kPairRepetitions = 3;
 
 double Now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -162,8 +166,22 @@ int Run(int argc, char** argv) {
     if (a.empty() || b.empty()) throw std::invalid_argument("cannot decode " + image_a + " or " + image_b);
     const double decode = Now() - t0;
     const ExtractedFeatures fa = matcher.Extract(a), fb = matcher.Extract(b);
-    const MatchedKeypoints m = matcher.Match(fa, fb);
-    const StageTimes& t = matcher.stage_times();
+    const StageTimes extracted = matcher.stage_times();
+    // The per-pair stages: the repetition with the median total (a collection matches many pairs, not one cold).
+    std::vector<StageTimes> repetitions;
+    MatchedKeypoints m;
+    for (int r = 0; r < kPairRepetitions; ++r) {
+      const StageTimes before = matcher.stage_times();
+      m = matcher.Match(fa, fb);
+      const StageTimes& after = matcher.stage_times();
+      repetitions.push_back({0, 0, after.search - before.search, after.nc - before.nc, after.merge - before.merge});
+    }
+    std::sort(repetitions.begin(), repetitions.end(), [](const StageTimes& x, const StageTimes& y) {
+      return x.search + x.nc + x.merge < y.search + y.nc + y.merge;
+    });
+    StageTimes t = repetitions[kPairRepetitions / 2];
+    t.resize = extracted.resize;
+    t.encoder = extracted.encoder;
     const double per_image = decode + t.resize + t.encoder, per_pair = t.search + t.nc + t.merge;
     const SiftSeconds sift = ColmapSift(image_a, image_b, size, work);
     std::printf("| %d | %s | %dx%d | %.2f | %.2f | %.3f | %.3f | %.3f | %.3f | %zu | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n",

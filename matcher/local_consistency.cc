@@ -9,6 +9,8 @@
 #include <unordered_map>
 #include <utility>
 
+#include "util/parallel.h"
+
 namespace superncn {
 
 void LocalConsistencyOptions::Check() const {
@@ -21,9 +23,13 @@ void LocalConsistencyOptions::Check() const {
     throw std::invalid_argument("LocalConsistencyOptions::min_support must be in [3, num_neighbours]");
   }
   if (num_hypotheses < 1) throw std::invalid_argument("LocalConsistencyOptions::num_hypotheses must be >= 1");
+  if (num_threads < 1) throw std::invalid_argument("LocalConsistencyOptions::num_threads must be >= 1");
 }
 
 namespace {
+
+// Matches per chunk of the threads' work: the fits of a few hundred matches outweigh handing out a chunk.
+constexpr int64_t kMatchesPerChunk = 256;
 
 // b = M [a; 1], M row-major 2x3.
 using Affine = std::array<double, 6>;
@@ -60,11 +66,13 @@ void Apply(const Affine& m, double x, double y, double* px, double* py) {
   *py = m[3] * x + m[4] * y + m[5];
 }
 
-double Residual(const Affine& m, const std::vector<float>& xy_a, const std::vector<float>& xy_b, int i) {
+// The squared distance between where m sends match i's A point and its B point. Compared against the squared
+// tolerance, which is exact: a float's square fits a double.
+double SquaredResidual(const Affine& m, const std::vector<float>& xy_a, const std::vector<float>& xy_b, int i) {
   double px, py;
   Apply(m, xy_a[2 * i], xy_a[2 * i + 1], &px, &py);
   const double dx = px - xy_b[2 * i], dy = py - xy_b[2 * i + 1];
-  return std::sqrt(dx * dx + dy * dy);
+  return dx * dx + dy * dy;
 }
 
 // Matches bucketed by their A position in radius-sized squares, so a neighbour search looks at 3x3 buckets only.
@@ -84,10 +92,13 @@ class MatchGrid {
     for (int i = 0; i < n; ++i) buckets_[Bucket(xy_a[2 * i], xy_a[2 * i + 1])].push_back(i);
   }
 
-  // Up to k matches nearest to (x, y) within the radius, nearest first, `exclude` left out.
-  void Nearest(float x, float y, int k, int exclude, std::vector<int>* out) {
+  // Up to k matches nearest to (x, y) within the radius, nearest first, `exclude` left out. `scratch` is the
+  // caller's (one per thread), so one grid serves several threads.
+  void Nearest(float x, float y, int k, int exclude, std::vector<int>* out,
+               std::vector<std::pair<float, int>>* scratch) const {
     out->clear();
-    near_.clear();
+    std::vector<std::pair<float, int>>& near = *scratch;
+    near.clear();
     const int bx = static_cast<int>(std::floor((x - min_x_) / radius_)), by = static_cast<int>(std::floor((y - min_y_) / radius_));
     for (int yy = std::max(0, by - 1); yy <= std::min(h_ - 1, by + 1); ++yy) {
       for (int xx = std::max(0, bx - 1); xx <= std::min(w_ - 1, bx + 1); ++xx) {
@@ -95,13 +106,13 @@ class MatchGrid {
           if (j == exclude) continue;
           const float dx = xy_a_[2 * j] - x, dy = xy_a_[2 * j + 1] - y;
           const float d2 = dx * dx + dy * dy;
-          if (d2 <= radius_ * radius_) near_.emplace_back(d2, j);
+          if (d2 <= radius_ * radius_) near.emplace_back(d2, j);
         }
       }
     }
-    const size_t m = std::min(near_.size(), static_cast<size_t>(k));
-    std::partial_sort(near_.begin(), near_.begin() + m, near_.end());
-    for (size_t q = 0; q < m; ++q) out->push_back(near_[q].second);
+    const size_t m = std::min(near.size(), static_cast<size_t>(k));
+    std::partial_sort(near.begin(), near.begin() + m, near.end());
+    for (size_t q = 0; q < m; ++q) out->push_back(near[q].second);
   }
 
  private:
@@ -113,7 +124,6 @@ class MatchGrid {
   float min_x_ = 0, min_y_ = 0, max_x_ = 0, max_y_ = 0;
   int w_ = 0, h_ = 0;
   std::vector<std::vector<int>> buckets_;
-  std::vector<std::pair<float, int>> near_;
 };
 
 // The local affine map of the neighbouring matches: the seeded RANSAC's best hypothesis, refitted by least squares
@@ -125,6 +135,7 @@ bool FitLocalAffine(const std::vector<float>& xy_a, const std::vector<float>& xy
   std::mt19937 rng(seed);
   std::uniform_int_distribution<int> pick(0, k - 1);
   std::vector<int> sample(3), inliers, best_inliers;
+  const double tolerance2 = static_cast<double>(options.max_residual) * options.max_residual;
   for (int h = 0; h < options.num_hypotheses; ++h) {
     sample[0] = pick(rng);
     do sample[1] = pick(rng); while (sample[1] == sample[0]);
@@ -133,7 +144,7 @@ bool FitLocalAffine(const std::vector<float>& xy_a, const std::vector<float>& xy
     if (!FitAffine(xy_a, xy_b, sample, m)) continue;
     inliers.clear();
     for (int j : neighbours) {
-      if (Residual(*m, xy_a, xy_b, j) < options.max_residual) inliers.push_back(j);
+      if (SquaredResidual(*m, xy_a, xy_b, j) < tolerance2) inliers.push_back(j);
     }
     if (inliers.size() > best_inliers.size()) best_inliers.swap(inliers);
   }
@@ -151,15 +162,21 @@ std::vector<bool> LocallyConsistentMatches(const std::vector<float>& xy_a, const
   const int n = static_cast<int>(xy_a.size() / 2);
   std::vector<bool> keep(n, true);
   if (!options.enabled() || n == 0) return keep;
-  MatchGrid grid(xy_a, options.radius);
-  std::vector<int> neighbours;
-  Affine m;
-  for (int i = 0; i < n; ++i) {
-    grid.Nearest(xy_a[2 * i], xy_a[2 * i + 1], options.num_neighbours, i, &neighbours);
-    // Judged by the fit of its neighbours, never by a fit through itself.
-    keep[i] = FitLocalAffine(xy_a, xy_b, neighbours, options, options.seed + static_cast<uint32_t>(i), &m) &&
-              Residual(m, xy_a, xy_b, i) < options.max_residual;
-  }
+  const MatchGrid grid(xy_a, options.radius);
+  const double tolerance2 = static_cast<double>(options.max_residual) * options.max_residual;
+  std::vector<char> consistent(n, 0);  // not vector<bool>: threads write neighbouring items
+  ParallelFor(n, options.num_threads, kMatchesPerChunk, [&](int64_t begin, int64_t end) {
+    std::vector<int> neighbours;
+    std::vector<std::pair<float, int>> scratch;
+    Affine m;
+    for (int i = static_cast<int>(begin); i < end; ++i) {
+      grid.Nearest(xy_a[2 * i], xy_a[2 * i + 1], options.num_neighbours, i, &neighbours, &scratch);
+      // Judged by the fit of its neighbours, never by a fit through itself.
+      consistent[i] = FitLocalAffine(xy_a, xy_b, neighbours, options, options.seed + static_cast<uint32_t>(i), &m) &&
+                      SquaredResidual(m, xy_a, xy_b, i) < tolerance2;
+    }
+  });
+  for (int i = 0; i < n; ++i) keep[i] = consistent[i] != 0;
   return keep;
 }
 
@@ -182,7 +199,7 @@ std::vector<GuidedMatch> GuidedMatches(const std::vector<float>& xy_a, const std
     match_a.insert(match_a.end(), {xy_a[2 * ia], xy_a[2 * ia + 1]});
     match_b.insert(match_b.end(), {xy_b[2 * ib], xy_b[2 * ib + 1]});
   }
-  MatchGrid by_a(match_a, options.radius);
+  const MatchGrid by_a(match_a, options.radius);
   // B keypoints bucketed at the tolerance, for the candidates around a prediction.
   const float cell = std::max(options.max_residual, 1.0f);
   std::unordered_map<int64_t, std::vector<int>> b_cells;
@@ -191,38 +208,47 @@ std::vector<GuidedMatch> GuidedMatches(const std::vector<float>& xy_a, const std
     if (used_b[j]) continue;
     b_cells[key(static_cast<int>(std::floor(xy_b[2 * j] / cell)), static_cast<int>(std::floor(xy_b[2 * j + 1] / cell)))].push_back(j);
   }
-  std::vector<GuidedMatch> proposals;
-  std::vector<int> neighbours;
-  Affine m;
   const double tol2 = static_cast<double>(options.max_residual) * options.max_residual;
-  for (int i = 0; i < na; ++i) {
-    if (used_a[i]) continue;
-    by_a.Nearest(xy_a[2 * i], xy_a[2 * i + 1], options.num_neighbours, -1, &neighbours);
-    if (!FitLocalAffine(match_a, match_b, neighbours, options, options.seed + static_cast<uint32_t>(i), &m)) continue;
-    double px, py;
-    Apply(m, xy_a[2 * i], xy_a[2 * i + 1], &px, &py);
-    const int cx = static_cast<int>(std::floor(px / cell)), cy = static_cast<int>(std::floor(py / cell));
-    int best = -1;
-    float best_sim = min_similarity;
-    for (int yy = cy - 1; yy <= cy + 1; ++yy) {
-      for (int xx = cx - 1; xx <= cx + 1; ++xx) {
-        const auto it = b_cells.find(key(xx, yy));
-        if (it == b_cells.end()) continue;
-        for (int j : it->second) {
-          const double dx = xy_b[2 * j] - px, dy = xy_b[2 * j + 1] - py;
-          if (dx * dx + dy * dy >= tol2) continue;
-          float sim = 0;
-          const float* da = descriptors_a + static_cast<size_t>(i) * dim;
-          const float* db = descriptors_b + static_cast<size_t>(j) * dim;
-          for (int d = 0; d < dim; ++d) sim += da[d] * db[d];
-          if (sim > best_sim) {
-            best_sim = sim;
-            best = j;
+  std::vector<int> proposed_b(na, -1);  // per A keypoint: its proposal's B keypoint (-1: none) and similarity
+  std::vector<float> proposed_similarity(na, 0);
+  ParallelFor(na, options.num_threads, kMatchesPerChunk, [&](int64_t begin, int64_t end) {
+    std::vector<int> neighbours;
+    std::vector<std::pair<float, int>> scratch;
+    Affine m;
+    for (int i = static_cast<int>(begin); i < end; ++i) {
+      if (used_a[i]) continue;
+      by_a.Nearest(xy_a[2 * i], xy_a[2 * i + 1], options.num_neighbours, -1, &neighbours, &scratch);
+      if (!FitLocalAffine(match_a, match_b, neighbours, options, options.seed + static_cast<uint32_t>(i), &m)) continue;
+      double px, py;
+      Apply(m, xy_a[2 * i], xy_a[2 * i + 1], &px, &py);
+      const int cx = static_cast<int>(std::floor(px / cell)), cy = static_cast<int>(std::floor(py / cell));
+      int best = -1;
+      float best_sim = min_similarity;
+      for (int yy = cy - 1; yy <= cy + 1; ++yy) {
+        for (int xx = cx - 1; xx <= cx + 1; ++xx) {
+          const auto it = b_cells.find(key(xx, yy));
+          if (it == b_cells.end()) continue;
+          for (int j : it->second) {
+            const double dx = xy_b[2 * j] - px, dy = xy_b[2 * j + 1] - py;
+            if (dx * dx + dy * dy >= tol2) continue;
+            float sim = 0;
+            const float* da = descriptors_a + static_cast<size_t>(i) * dim;
+            const float* db = descriptors_b + static_cast<size_t>(j) * dim;
+            for (int d = 0; d < dim; ++d) sim += da[d] * db[d];
+            if (sim > best_sim) {
+              best_sim = sim;
+              best = j;
+            }
           }
         }
       }
+      proposed_b[i] = best;
+      proposed_similarity[i] = best_sim;
     }
-    if (best >= 0) proposals.push_back({i, best, best_sim});
+  });
+  std::vector<GuidedMatch> proposals;
+  for (int i = 0; i < na; ++i) {
+    if (proposed_b[i] >= 0) proposals.push_back({i, proposed_b[i], proposed_similarity[i]});
   }
   // One-to-one: the most similar proposal of a B keypoint wins.
   std::stable_sort(proposals.begin(), proposals.end(),

@@ -29,6 +29,8 @@ struct LocalConsistencyOptions {
   int num_hypotheses = 64;
   // Seed of the hypotheses' draws (each match draws from seed + its index: the result does not depend on order).
   uint32_t seed = 7;
+  // Threads for the per-match fits; the result does not depend on it.
+  int num_threads = 1;
   bool enabled() const { return max_residual > 0; }
   // Throws std::invalid_argument naming the field.
   void Check() const;

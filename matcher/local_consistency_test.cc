@@ -95,6 +95,18 @@ TEST(LocalConsistency, DoesNotDependOnTheOrderOfTheMatches) {
   EXPECT_LE(differ, n / 100 + 1);
 }
 
+TEST(LocalConsistency, ThreadsDoNotChangeTheDecisions) {
+  const Scene s = MakeScene(6);  // ~500 matches: several chunks of work
+  const std::vector<bool> one = LocallyConsistentMatches(s.xy_a, s.xy_b, ThreePixels());
+  LocalConsistencyOptions threaded = ThreePixels();
+  threaded.num_threads = 3;
+  EXPECT_EQ(LocallyConsistentMatches(s.xy_a, s.xy_b, threaded), one);
+  int kept = 0;
+  for (bool k : one) kept += k ? 1 : 0;
+  EXPECT_GT(kept, 0);
+  EXPECT_LT(kept, static_cast<int>(one.size()));
+}
+
 TEST(LocalConsistency, RefusesBadOptionsAndShapes) {
   LocalConsistencyOptions o = ThreePixels();
   o.min_support = 2;
@@ -107,6 +119,9 @@ TEST(LocalConsistency, RefusesBadOptionsAndShapes) {
   EXPECT_THROW(o.Check(), std::invalid_argument);
   o = ThreePixels();
   o.radius = 0;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o = ThreePixels();
+  o.num_threads = 0;
   EXPECT_THROW(o.Check(), std::invalid_argument);
   EXPECT_THROW(LocallyConsistentMatches({1, 2}, {1, 2, 3, 4}, ThreePixels()), std::invalid_argument);
   EXPECT_THROW(LocallyConsistentMatches({1, 2, 3}, {1, 2, 3}, ThreePixels()), std::invalid_argument);
@@ -165,6 +180,17 @@ TEST(LocalConsistency, GuidedMatchingRecoversTheTrueKeypointNearThePrediction) {
   EXPECT_TRUE(GuidedMatches(s.xy_a, xy_b, given, desc_a.data(), desc_b.data(), dim, off, 0.6f).empty());
   EXPECT_THROW(GuidedMatches(s.xy_a, xy_b, {{0, 1 << 20}}, desc_a.data(), desc_b.data(), dim, ThreePixels(), 0.6f),
                std::invalid_argument);
+  // Threads split the A keypoints; the proposals and their one-to-one resolution are the same.
+  LocalConsistencyOptions threaded = ThreePixels();
+  threaded.num_threads = 3;
+  const std::vector<GuidedMatch> guided_threaded =
+      GuidedMatches(s.xy_a, xy_b, given, desc_a.data(), desc_b.data(), dim, threaded, 0.6f);
+  ASSERT_EQ(guided_threaded.size(), guided.size());
+  for (size_t k = 0; k < guided.size(); ++k) {
+    EXPECT_EQ(guided_threaded[k].idx_a, guided[k].idx_a);
+    EXPECT_EQ(guided_threaded[k].idx_b, guided[k].idx_b);
+    EXPECT_EQ(guided_threaded[k].similarity, guided[k].similarity);
+  }
 }
 
 }  // namespace

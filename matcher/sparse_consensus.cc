@@ -6,6 +6,8 @@
 #include <map>
 #include <stdexcept>
 
+#include <ATen/Parallel.h>
+
 #include "matcher/feature_network.h"
 
 namespace superncn {
@@ -31,6 +33,118 @@ torch::Tensor GroupMax(const torch::Tensor& x, const torch::Tensor& group, int64
   return torch::where(found, x.index_select(0, index.clamp_min(0)),
                       torch::full({groups}, -std::numeric_limits<float>::infinity(), x.options()));
 }
+
+// Inference's convolution: out[s] = bias + sum over the active neighbours n = neighbours[s, o] of W_o^T x[n], with
+// W_o = weight[:, :, o] as [Cin, Cout]. The differentiable path multiplies all taps x Cin x Cout weights for every
+// site; here only the active neighbours' inputs are (a few of the 81 taps). The same numbers up to the order of the
+// additions.
+torch::Tensor SparseConv4dInference(const torch::Tensor& values, const torch::Tensor& neighbours,
+                                    const torch::Tensor& weight, const torch::Tensor& bias) {
+  const int64_t S = values.size(0), cout = weight.size(0), cin = weight.size(1), taps = neighbours.size(1);
+  // The innermost loop runs over the larger of Cin and Cout, contiguous, so that it vectorises.
+  const bool over_outputs = cout >= cin;
+  const torch::Tensor w = (over_outputs ? weight.permute({2, 3, 4, 5, 1, 0}) : weight.permute({2, 3, 4, 5, 0, 1}))
+                              .reshape({taps, -1})
+                              .contiguous();  // [taps, Cin x Cout] or [taps, Cout x Cin]
+  const torch::Tensor x = values.contiguous(), table = neighbours.contiguous(), bias_values = bias.contiguous();
+  torch::Tensor out = torch::empty({S, cout}, values.options());
+  const float* input = x.data_ptr<float>();
+  const int64_t* nb = table.data_ptr<int64_t>();
+  const float* kernel = w.data_ptr<float>();
+  const float* b = bias_values.data_ptr<float>();
+  float* result = out.data_ptr<float>();
+  // Per output, the input channels with a nonzero weight at some tap: the symmetric mode's block-diagonal layers
+  // read half of them.
+  std::vector<int64_t> channel_begin(cout, 0), channel_end(cout, cin);
+  if (!over_outputs) {
+    const torch::Tensor used = weight.ne(0).any(-1).any(-1).any(-1).any(-1).contiguous();  // [Cout, Cin]
+    const bool* u = used.data_ptr<bool>();
+    for (int64_t j = 0; j < cout; ++j) {
+      while (channel_begin[j] < cin && !u[j * cin + channel_begin[j]]) ++channel_begin[j];
+      while (channel_end[j] > channel_begin[j] && !u[j * cin + channel_end[j] - 1]) --channel_end[j];
+    }
+  }
+  at::parallel_for(0, S, 512, [&](int64_t begin, int64_t end) {
+    for (int64_t s = begin; s < end; ++s) {
+      float* acc = result + s * cout;
+      std::copy(b, b + cout, acc);
+      const int64_t* row = nb + s * taps;
+      for (int64_t o = 0; o < taps; ++o) {
+        if (row[o] == S) continue;  // inactive or outside: the zero-filled volume adds nothing
+        const float* in = input + row[o] * cin;
+        const float* w_o = kernel + o * cin * cout;
+        if (over_outputs) {
+          for (int64_t c = 0; c < cin; ++c) {
+            const float v = in[c];
+            const float* w_oc = w_o + c * cout;
+            for (int64_t j = 0; j < cout; ++j) acc[j] += v * w_oc[j];
+          }
+        } else {
+          for (int64_t j = 0; j < cout; ++j) {
+            const float* w_oj = w_o + j * cin;
+            float sum = 0;
+            for (int64_t c = channel_begin[j]; c < channel_end[j]; ++c) sum += in[c] * w_oj[c];
+            acc[j] += sum;
+          }
+        }
+      }
+    }
+  });
+  return out;
+}
+
+// The k largest entries of each column of a matrix that arrives in row blocks, kept as it streams: one pass over
+// each block in row order with a per-column threshold (most entries fail it at once), instead of a transposed copy
+// and a top-k of it per block. Ties keep the earlier row.
+class ColumnTopK {
+ public:
+  ColumnTopK(int64_t columns, int64_t k)
+      : columns_(columns), k_(k), count_(columns, 0), values_(columns * k), rows_(columns * k),
+        threshold_(columns, -std::numeric_limits<float>::infinity()) {}
+
+  // block [r, columns] holds the rows first_row .. first_row + r - 1.
+  void Add(const torch::Tensor& block, int64_t first_row) {
+    const torch::Tensor c = block.to(torch::kCPU, torch::kFloat).contiguous();
+    const float* x = c.data_ptr<float>();
+    const int64_t r = c.size(0);
+    at::parallel_for(0, columns_, 256, [&](int64_t begin, int64_t end) {
+      for (int64_t i = 0; i < r; ++i) {
+        const float* row = x + i * columns_;
+        for (int64_t j = begin; j < end; ++j) {
+          // The threshold is -inf until k rows are in; written so that a NaN entry is taken too (as topk does).
+          if (!(row[j] <= threshold_[j])) Insert(j, row[j], first_row + i);
+        }
+      }
+    });
+  }
+
+  // The rows of each column's k largest entries, [columns, k] in no particular order; every column must have seen
+  // at least k rows.
+  torch::Tensor Rows() const {
+    return torch::from_blob(const_cast<int64_t*>(rows_.data()), {columns_, k_}, torch::kLong).clone();
+  }
+
+ private:
+  void Insert(int64_t j, float value, int64_t row) {
+    float* v = values_.data() + j * k_;
+    int64_t* r = rows_.data() + j * k_;
+    int64_t slot = count_[j];
+    if (slot < k_) {
+      ++count_[j];
+    } else {
+      slot = std::min_element(v, v + k_) - v;  // the smallest of the k goes
+    }
+    v[slot] = value;
+    r[slot] = row;
+    threshold_[j] = count_[j] < k_ ? -std::numeric_limits<float>::infinity() : *std::min_element(v, v + k_);
+  }
+
+  int64_t columns_, k_;
+  std::vector<int64_t> count_;
+  std::vector<float> values_;
+  std::vector<int64_t> rows_;
+  std::vector<float> threshold_;
+};
 
 // Both stacks of the symmetric mode in one pass: the first layer's output channels are [conv | swapped conv] of the
 // same input, later layers are block-diagonal over the two stacks' channels, so every gather serves both.
@@ -61,80 +175,88 @@ SparseVolume KnnCorrelation(const torch::Tensor& dA, const torch::Tensor& dB, co
   const torch::Tensor a = dA.reshape({C, nA}).t();  // [nA, C]
   const int64_t kb = std::min<int64_t>(options.num_neighbours, nB), ka = std::min<int64_t>(options.num_neighbours, nA);
   const auto index_options = torch::TensorOptions().dtype(torch::kLong).device(dA.device());
-  std::vector<torch::Tensor> keys, values;  // site key a * nB + b and its correlation
-  torch::Tensor column_values, column_rows;  // [nB, <= ka]: the best A cells of each B cell among the rows so far
+  std::vector<torch::Tensor> keys;  // site key a * nB + b
+  ColumnTopK columns(nB, ka);        // each B cell's best A cells among the rows so far
   for (int64_t r0 = 0; r0 < nA; r0 += options.block_rows) {
     const int64_t r1 = std::min(nA, r0 + options.block_rows);
     // [r, nB], as a 1x1 convolution of dB with the block's rows as filters: libtorch's CPU convolutions run at 4-5x
     // the throughput of its matrix product here (bench/results/2026-12-17-sparse/PAIR_BENCHMARK.md).
     const torch::Tensor similarity = torch::conv2d(dB, a.slice(0, r0, r1).reshape({r1 - r0, C, 1, 1})).view({r1 - r0, nB});
-    const auto [row_values, row_columns] = similarity.topk(kb, 1);  // [r, kb]
+    const torch::Tensor row_columns = std::get<1>(similarity.topk(kb, 1));  // [r, kb]
     keys.push_back((torch::arange(r0, r1, index_options).unsqueeze(1) * nB + row_columns).reshape(-1));
-    values.push_back(row_values.reshape(-1));
-    // Each B cell's best rows of this block, from a transposed copy: topk along a strided axis is several times
-    // slower than along a contiguous one.
-    auto [best_values, best_rows] = similarity.t().contiguous().topk(std::min(ka, r1 - r0), 1);  // [nB, k']
-    best_rows = best_rows + r0;
-    if (column_values.defined()) {
-      best_values = torch::cat({column_values, best_values}, 1);
-      best_rows = torch::cat({column_rows, best_rows}, 1);
-    }
-    if (best_values.size(1) > ka) {
-      auto [top_values, top] = best_values.topk(ka, 1);
-      best_rows = best_rows.gather(1, top);
-      best_values = top_values;
-    }
-    column_values = best_values;
-    column_rows = best_rows;
+    columns.Add(similarity, r0);
   }
+  const torch::Tensor column_rows = columns.Rows().to(dA.device());  // [nB, ka]
   keys.push_back((column_rows * nB + torch::arange(nB, index_options).unsqueeze(1)).reshape(-1));
-  values.push_back(column_values.reshape(-1));
-  // A site found from both sides was read from the same similarity entry: keep one.
-  const auto [sorted, order] = torch::cat(keys).sort();
+  // A site found from both sides appears once.
+  const torch::Tensor sorted = std::get<0>(torch::cat(keys).sort());
   torch::Tensor first = torch::ones_like(sorted, torch::kBool);
   first.slice(0, 1).copy_(sorted.slice(0, 1) != sorted.slice(0, 0, -1));
   const torch::Tensor site_keys = sorted.masked_select(first);
   v.a = FloorDiv(site_keys, nB);
   v.b = site_keys.remainder(nB);
-  v.values = torch::cat(values).index_select(0, order.masked_select(first)).unsqueeze(1);
+  // Each site's value is the dot product of its two descriptors, in blocks of sites (differentiable in both maps).
+  const torch::Tensor b = dB.reshape({C, nB}).t();  // [nB, C]
+  std::vector<torch::Tensor> site_values;
+  for (int64_t s0 = 0; s0 < v.size(); s0 += options.block_sites) {
+    const int64_t s1 = std::min(v.size(), s0 + options.block_sites);
+    site_values.push_back(
+        (a.index_select(0, v.a.slice(0, s0, s1)) * b.index_select(0, v.b.slice(0, s0, s1))).sum(1, /*keepdim=*/true));
+  }
+  v.values = site_values.empty() ? torch::empty({0, 1}, dA.options()) : torch::cat(site_values);
   return v;
 }
 
 torch::Tensor SubmanifoldNeighbours(const SparseVolume& v, int kernel_size) {
   if (kernel_size < 1 || kernel_size % 2 == 0) throw std::invalid_argument("SubmanifoldNeighbours: kernel_size must be odd");
-  const int64_t S = v.size(), p = kernel_size / 2, k = kernel_size, taps = k * k * k * k;
+  const int64_t S = v.size(), p = kernel_size / 2, k = kernel_size, taps = k * k * k * k, nB = v.cells_b();
   torch::Tensor out = torch::empty({S, taps}, torch::kLong);
   const torch::Tensor ac = v.a.to(torch::kCPU).contiguous(), bc = v.b.to(torch::kCPU).contiguous();
   const int64_t* a = ac.data_ptr<int64_t>();
   const int64_t* b = bc.data_ptr<int64_t>();
-  // Sites are sorted by (a, b): those of A cell i are [first[i], first[i + 1]), sorted by b.
+  // Sites are sorted by (a, b): those of A cell i are [first[i], first[i + 1]).
   std::vector<int64_t> first(v.cells_a() + 1, 0);
   for (int64_t s = 0; s < S; ++s) ++first[a[s] + 1];
   for (int64_t i = 0; i < v.cells_a(); ++i) first[i + 1] += first[i];
   int64_t* table = out.data_ptr<int64_t>();
-  for (int64_t s = 0; s < S; ++s) {
-    const int64_t ia = a[s] / v.wA, ja = a[s] % v.wA, ib = b[s] / v.wB, jb = b[s] % v.wB;
-    int64_t* row = table + s * taps;
-    for (int64_t da = -p; da <= p; ++da) {
-      for (int64_t dc = -p; dc <= p; ++dc) {
-        const int64_t i = ia + da, j = ja + dc;
-        const bool a_inside = i >= 0 && i < v.hA && j >= 0 && j < v.wA;
-        const int64_t* begin = a_inside ? b + first[i * v.wA + j] : nullptr;
-        const int64_t* end = a_inside ? b + first[i * v.wA + j + 1] : nullptr;
-        for (int64_t de = -p; de <= p; ++de) {
-          for (int64_t dg = -p; dg <= p; ++dg) {
-            const int64_t u = ib + de, w = jb + dg;
-            int64_t found = S;  // the zero row: inactive or outside the volume
-            if (a_inside && u >= 0 && u < v.hB && w >= 0 && w < v.wB) {
-              const int64_t* it = std::lower_bound(begin, end, u * v.wB + w);
-              if (it != end && *it == u * v.wB + w) found = it - b;
+  // Per A cell: the sites of its k x k neighbouring A cells are written into one B-indexed lookup per A offset, so
+  // each of its sites finds every neighbour in constant time; the entries are reset before the next cell.
+  at::parallel_for(0, v.cells_a(), 16, [&](int64_t cell_begin, int64_t cell_end) {
+    std::vector<int64_t> lookup(static_cast<size_t>(k * k * nB), S);  // S: the zero row
+    for (int64_t cell = cell_begin; cell < cell_end; ++cell) {
+      if (first[cell] == first[cell + 1]) continue;
+      const int64_t ia = cell / v.wA, ja = cell % v.wA;
+      for (int64_t da = -p; da <= p; ++da) {
+        for (int64_t dc = -p; dc <= p; ++dc) {
+          const int64_t i = ia + da, j = ja + dc;
+          if (i < 0 || i >= v.hA || j < 0 || j >= v.wA) continue;
+          int64_t* row = lookup.data() + ((da + p) * k + dc + p) * nB;
+          for (int64_t s = first[i * v.wA + j]; s < first[i * v.wA + j + 1]; ++s) row[b[s]] = s;
+        }
+      }
+      for (int64_t s = first[cell]; s < first[cell + 1]; ++s) {
+        const int64_t ib = b[s] / v.wB, jb = b[s] % v.wB;
+        int64_t* entry = table + s * taps;
+        for (int64_t o = 0; o < k * k; ++o) {
+          const int64_t* row = lookup.data() + o * nB;
+          for (int64_t de = -p; de <= p; ++de) {
+            for (int64_t dg = -p; dg <= p; ++dg) {
+              const int64_t u = ib + de, w = jb + dg;
+              *entry++ = u >= 0 && u < v.hB && w >= 0 && w < v.wB ? row[u * v.wB + w] : S;
             }
-            *row++ = found;
           }
         }
       }
+      for (int64_t da = -p; da <= p; ++da) {
+        for (int64_t dc = -p; dc <= p; ++dc) {
+          const int64_t i = ia + da, j = ja + dc;
+          if (i < 0 || i >= v.hA || j < 0 || j >= v.wA) continue;
+          int64_t* row = lookup.data() + ((da + p) * k + dc + p) * nB;
+          for (int64_t s = first[i * v.wA + j]; s < first[i * v.wA + j + 1]; ++s) row[b[s]] = S;
+        }
+      }
     }
-  }
+  });
   return out.to(v.a.device());
 }
 
@@ -148,6 +270,12 @@ torch::Tensor SparseConv4d(const torch::Tensor& values, const torch::Tensor& nei
   if (block_sites < 1) throw std::invalid_argument("SparseConv4d: block_sites must be >= 1");
   const int64_t S = values.size(0);
   if (S == 0) return torch::empty({0, cout}, values.options());
+  const bool differentiable =
+      torch::GradMode::is_enabled() && (values.requires_grad() || weight.requires_grad() || bias.requires_grad());
+  const auto is_cpu_float = [](const torch::Tensor& t) { return t.device().is_cpu() && t.scalar_type() == torch::kFloat; };
+  if (!differentiable && is_cpu_float(values) && is_cpu_float(weight) && is_cpu_float(bias) && neighbours.device().is_cpu()) {
+    return SparseConv4dInference(values, neighbours, weight, bias);
+  }
   // Row S is the zero every inactive neighbour reads. Each block moves S x taps x min(Cin, Cout) numbers: with
   // Cin <= Cout the neighbours' inputs are gathered and multiplied by the kernel; otherwise every site's input is
   // multiplied first (its contribution to each output at each offset) and those contributions are gathered.

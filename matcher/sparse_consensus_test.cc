@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
+#include <map>
 #include <set>
 
 namespace superncn {
@@ -107,6 +109,54 @@ TEST(SparseConsensus, SparseConvIsTheDenseConvOfTheZeroFilledVolumeAtActiveSites
   const torch::Tensor reference = Conv4dReference(ToDense(v), conv->weight, conv->bias);
   const torch::Tensor sparse = SparseConv4d(v.values, SubmanifoldNeighbours(v, 3), conv->weight, conv->bias, 1 << 14);
   EXPECT_LT((sparse - AtSites(reference, v)).abs().max().item<float>(), 1e-4f);
+}
+
+// The table against a lookup in a map of the active sites, for both kernel sizes NC uses, on an uneven volume.
+TEST(SparseConsensus, NeighbourTableIsTheMapLookup) {
+  const SparseVolume full = FullVolume(4, 5, 3, 6, 1, 21);
+  torch::manual_seed(22);
+  const SparseVolume v = Subset(full, torch::rand({full.size()}) < 0.4);
+  std::map<std::array<int64_t, 4>, int64_t> index;
+  for (int64_t s = 0; s < v.size(); ++s) {
+    const int64_t a = v.a[s].item<int64_t>(), b = v.b[s].item<int64_t>();
+    index[{a / v.wA, a % v.wA, b / v.wB, b % v.wB}] = s;
+  }
+  for (const int k : {3, 5}) {
+    const torch::Tensor table = SubmanifoldNeighbours(v, k);
+    const int p = k / 2;
+    for (int64_t s = 0; s < v.size(); ++s) {
+      const int64_t a = v.a[s].item<int64_t>(), b = v.b[s].item<int64_t>();
+      int64_t tap = 0;
+      for (int d0 = -p; d0 <= p; ++d0)
+        for (int d1 = -p; d1 <= p; ++d1)
+          for (int d2 = -p; d2 <= p; ++d2)
+            for (int d3 = -p; d3 <= p; ++d3, ++tap) {
+              const auto it = index.find({a / v.wA + d0, a % v.wA + d1, b / v.wB + d2, b % v.wB + d3});
+              ASSERT_EQ(table[s][tap].item<int64_t>(), it == index.end() ? v.size() : it->second)
+                  << "kernel " << k << ", site " << s << ", tap " << tap;
+            }
+    }
+  }
+}
+
+// Inference's gather loop and the differentiable gather give the same numbers.
+TEST(SparseConsensus, InferenceAndTrainingConvolutionsAgree) {
+  torch::manual_seed(31);
+  Conv4d conv(8, 2, 3);
+  const SparseVolume full = FullVolume(4, 4, 5, 3, 8, 32);
+  const SparseVolume v = Subset(full, torch::rand({full.size()}) < 0.3);
+  const torch::Tensor table = SubmanifoldNeighbours(v, 3);
+  const torch::Tensor training = SparseConv4d(v.values, table, conv->weight, conv->bias, 50);  // weights need grad
+  ASSERT_TRUE(training.requires_grad());
+  // The whole symmetric stack too (its second layer is block-diagonal over the two stacks' channels).
+  NeighbourhoodConsensus nc(NeighbourhoodConsensusOptions{});
+  const SparseVolume knn = KnnCorrelation(RandomDescriptors(5, 6, 33), RandomDescriptors(6, 4, 34), SparseConsensusOptions{});
+  const torch::Tensor trained = SparseConsensus(nc, knn, 64).values;
+  ASSERT_TRUE(trained.requires_grad());
+  torch::NoGradGuard no_grad;
+  const torch::Tensor inference = SparseConv4d(v.values, table, conv->weight, conv->bias, 50);
+  EXPECT_LT((inference - training.detach()).abs().max().item<float>(), 1e-5f);
+  EXPECT_LT((SparseConsensus(nc, knn, 64).values - trained.detach()).abs().max().item<float>(), 1e-5f);
 }
 
 TEST(SparseConsensus, WithEveryCellAsNeighbourItIsTheDensePath) {

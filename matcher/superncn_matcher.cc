@@ -459,12 +459,14 @@ MatchedKeypoints SuperNCNMatcher::Match(const ExtractedFeatures& a, const Extrac
 void SuperNCNMatcher::KeepLocallyConsistent(const CellKeypoints& ka, const CellKeypoints& kb,
                                             MatchedKeypoints* matches) const {
   if (!options_.local_consistency.enabled()) return;
+  LocalConsistencyOptions consistency = options_.local_consistency;
+  consistency.num_threads = options_.num_threads;
   std::vector<float> xy_a, xy_b;  // [N, 2] network grid
   for (const auto& [ia, ib] : matches->matches) {
     xy_a.insert(xy_a.end(), {ka.xy[2 * ia], ka.xy[2 * ia + 1]});
     xy_b.insert(xy_b.end(), {kb.xy[2 * ib], kb.xy[2 * ib + 1]});
   }
-  const std::vector<bool> consistent = LocallyConsistentMatches(xy_a, xy_b, options_.local_consistency);
+  const std::vector<bool> consistent = LocallyConsistentMatches(xy_a, xy_b, consistency);
   MatchedKeypoints out;
   out.num_cell_matches = matches->num_cell_matches;
   std::vector<std::pair<int, int>> kept;
@@ -476,7 +478,7 @@ void SuperNCNMatcher::KeepLocallyConsistent(const CellKeypoints& ka, const CellK
   }
   if (options_.guided_min_similarity <= 1) {
     for (const GuidedMatch& g : GuidedMatches(ka.xy, kb.xy, kept, ka.descriptors.data(), kb.descriptors.data(), ka.dim,
-                                              options_.local_consistency, options_.guided_min_similarity)) {
+                                              consistency, options_.guided_min_similarity)) {
       out.matches.emplace_back(static_cast<uint32_t>(g.idx_a), static_cast<uint32_t>(g.idx_b));
       out.scores.push_back(g.similarity);
     }

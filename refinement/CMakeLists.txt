@@ -1,7 +1,7 @@
 # Featuremetric keypoint refinement (Ceres) and the tracks it works on; torch-free.
 superncn_add_library(NAME superncn_refinement
   SRCS featuremetric.cc keypoint_adjustment.cc tracks.cc
-  PRIVATE_LINK Ceres::ceres)
+  PRIVATE_LINK Ceres::ceres superncn_util)
 
 superncn_add_test(FOLDER refinement NAME tracks_test SRCS tracks_test.cc LINK superncn_refinement)
 superncn_add_test(FOLDER refinement NAME featuremetric_test SRCS featuremetric_test.cc LINK superncn_refinement TIMEOUT 60)

@@ -5,8 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <thread>
 #include <stdexcept>
+
+#include "util/parallel.h"
 
 namespace superncn {
 namespace {
@@ -65,8 +66,8 @@ std::vector<float> RefineOf(const DenseFeatureMap& map, const std::vector<float>
   const FeatureInterpolator<C> interpolator(grid);
   std::vector<float> refined = xy;
   const size_t n = xy.size() / 2;
-  // Keypoints are independent problems: the threads take interleaved keypoints.
-  auto solve_every = [&](size_t first, size_t step) {
+  // Keypoints are independent problems.
+  const auto solve = [&](int64_t begin, int64_t end) {
     ceres::Solver::Options solver;
     solver.linear_solver_type = ceres::DENSE_QR;
     solver.max_num_iterations = options.max_iterations;
@@ -75,7 +76,7 @@ std::vector<float> RefineOf(const DenseFeatureMap& map, const std::vector<float>
     ceres::CauchyLoss loss(options.loss_scale);
     ceres::Problem::Options problem_options;
     problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    for (size_t k = first; k < n; k += step) {
+    for (int64_t k = begin; k < end; ++k) {
       double p[2] = {xy[2 * k], xy[2 * k + 1]};
       ceres::Problem problem(problem_options);
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<FeatureResidual<C>, C, 2>(
@@ -96,11 +97,7 @@ std::vector<float> RefineOf(const DenseFeatureMap& map, const std::vector<float>
       }
     }
   };
-  const size_t threads = std::min<size_t>(options.num_threads, std::max<size_t>(n, 1));
-  std::vector<std::thread> workers;
-  for (size_t t = 1; t < threads; ++t) workers.emplace_back(solve_every, t, threads);
-  solve_every(0, threads);
-  for (auto& w : workers) w.join();
+  ParallelFor(static_cast<int64_t>(n), options.num_threads, 64, solve);
   return refined;
 }
 

@@ -1,0 +1,45 @@
+#include "util/parallel.h"
+
+#include <algorithm>
+#include <atomic>
+#include <exception>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
+namespace superncn {
+
+void ParallelFor(int64_t n, int num_threads, int64_t grain, const std::function<void(int64_t, int64_t)>& body) {
+  if (num_threads < 1) throw std::invalid_argument("ParallelFor: num_threads must be >= 1");
+  if (grain < 1) throw std::invalid_argument("ParallelFor: grain must be >= 1");
+  if (n <= 0) return;
+  const int64_t chunks = (n + grain - 1) / grain;
+  const int threads = static_cast<int>(std::min<int64_t>(num_threads, chunks));
+  if (threads == 1) {
+    for (int64_t begin = 0; begin < n; begin += grain) body(begin, std::min(n, begin + grain));
+    return;
+  }
+  std::atomic<int64_t> next_chunk{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr first_error;
+  std::mutex error_mutex;
+  auto work = [&] {
+    for (int64_t c = next_chunk++; c < chunks && !failed; c = next_chunk++) {
+      try {
+        body(c * grain, std::min(n, (c + 1) * grain));
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(error_mutex);
+        if (!first_error) first_error = std::current_exception();
+        failed = true;
+      }
+    }
+  };
+  std::vector<std::thread> workers;
+  for (int t = 1; t < threads; ++t) workers.emplace_back(work);
+  work();
+  for (std::thread& w : workers) w.join();
+  if (first_error) std::rethrow_exception(first_error);
+}
+
+}  // namespace superncn
