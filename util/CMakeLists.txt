@@ -7,6 +7,7 @@ target_compile_definitions(superncn_util PRIVATE SUPERNCN_SOURCE_PLOT_SCRIPT="${
 install(PROGRAMS plot_csv.py DESTINATION share/superncn)
 
 superncn_add_test(FOLDER util NAME command_main_test SRCS command_main_test.cc LINK superncn_util)
+superncn_add_test(FOLDER util NAME progress_test SRCS progress_test.cc LINK superncn_util)
 superncn_add_test(FOLDER util NAME parallel_test SRCS parallel_test.cc LINK superncn_util TIMEOUT 60)
 superncn_add_test(FOLDER util NAME subprocess_test SRCS subprocess_test.cc LINK superncn_util TIMEOUT 60)
 # matplotlib (Debian: python3-matplotlib) draws the plots.

@@ -1,0 +1,73 @@
+#include "colmap_plugin/batched_transaction.h"
+
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <stdexcept>
+
+#include "tests/test_support.h"
+
+namespace superncn {
+namespace {
+
+using testing::TempDir;
+
+// Rows of `table` that another connection sees: only committed ones.
+int CommittedRows(const std::string& path, const std::string& table) {
+  sqlite3* db = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* stmt = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(db, ("SELECT COUNT(*) FROM " + table).c_str(), -1, &stmt, nullptr), SQLITE_OK);
+  const int rows = sqlite3_step(stmt) == SQLITE_ROW ? sqlite3_column_int(stmt, 0) : -1;
+  sqlite3_finalize(stmt);
+  sqlite3_close(db);
+  return rows;
+}
+
+Camera MakeCamera() {
+  Camera c;
+  c.model = CameraModel::kSimplePinhole;
+  c.width = 64;
+  c.height = 48;
+  c.params = {60, 32, 24};
+  return c;
+}
+
+TEST(BatchedTransaction, CommitsWholeBatchesAndRollsTheOpenOneBack) {
+  TempDir dir;
+  const std::string path = dir.File("a.db");
+  Database db = Database::Create(path);
+  {
+    BatchedTransaction batches(&db, 2);
+    for (int i = 0; i < 3; ++i) {
+      db.WriteCamera(MakeCamera());
+      batches.Step();
+    }
+    EXPECT_EQ(CommittedRows(path, "cameras"), 2);  // the third is in the open batch
+  }  // destroyed without Finish(): an interrupted run
+  EXPECT_EQ(CommittedRows(path, "cameras"), 2);
+  EXPECT_EQ(db.NumRows("cameras"), 2);
+}
+
+TEST(BatchedTransaction, FinishCommitsThePartialBatch) {
+  TempDir dir;
+  const std::string path = dir.File("a.db");
+  Database db = Database::Create(path);
+  BatchedTransaction batches(&db, 10);
+  db.WriteCamera(MakeCamera());
+  batches.Step();
+  EXPECT_EQ(CommittedRows(path, "cameras"), 0);
+  batches.Finish();
+  EXPECT_EQ(CommittedRows(path, "cameras"), 1);
+  batches.Finish();  // a second Finish is harmless
+  EXPECT_THROW(batches.Step(), std::logic_error);
+}
+
+TEST(BatchedTransaction, RefusesABatchSizeBelowOne) {
+  TempDir dir;
+  Database db = Database::Create(dir.File("a.db"));
+  EXPECT_THROW(BatchedTransaction(&db, 0), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace superncn
