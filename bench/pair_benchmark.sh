@@ -37,8 +37,9 @@ for size in $sizes; do
 done
 {
   echo
-  echo "Where the encoder's time goes (one forward pass without keypoint adaptation; convs alone: each conv of the"
-  echo "network timed by itself with its shapes; references: a 3x3 conv and a GEMM measured in the same process):"
+  echo "Where the encoder's time goes (one forward pass without keypoint adaptation, BatchNorm folded into the convs"
+  echo "as the matcher loads it, and before the fold; convs alone: each conv of the network timed by itself with its"
+  echo "shapes; references: a 3x3 conv and a GEMM measured in the same process):"
   echo
 } >> "$out"
 "$bench" --image_a "$a" --image_b "$b" --sizes $sizes --throughput | tee -a "$out"  # synthetic input at 3:2

@@ -97,6 +97,8 @@ void PrintThroughput(const std::string& weights, int size, int threads) {
   const ResizeTransform t = MakeResizeTransform(size, size * 2 / 3, size);
   const int64_t W = t.net_width, H = t.net_height;
   const torch::Tensor image = torch::rand({1, 1, H, W});
+  const double unfolded_s = MedianSeconds(3, [&] { net->forward(image); });
+  net->FoldBatchNormForInference();  // as the matcher runs it
   const double network_s = MedianSeconds(3, [&] { net->forward(image); });
   double conv_s = 0, gflop = 0;
   for (const auto& item : net->named_modules("", false)) {
@@ -113,9 +115,9 @@ void PrintThroughput(const std::string& weights, int size, int threads) {
   const double gemm = 2.0 * 2048 * 2048 * 2048 / 1e9 / MedianSeconds(3, [&] { m.mm(m); });
   const torch::Tensor x = torch::rand({1, 64, 480, 640}), w = torch::rand({64, 64, 3, 3});
   const double conv_ref = 2.0 * 64 * 64 * 9 * 480 * 640 / 1e9 / MedianSeconds(3, [&] { torch::conv2d(x, w, {}, 1, 1); });
-  std::printf("| %lldx%lld | %.1f | %.2f | %.1f | %.2f | %.1f | %.1f | %.1f | %.2f |\n", static_cast<long long>(W),
-              static_cast<long long>(H), gflop, network_s, gflop / network_s, conv_s, gflop / conv_s, conv_ref, gemm,
-              gflop / network_s / conv_ref);
+  std::printf("| %lldx%lld | %.1f | %.2f | %.2f | %.1f | %.2f | %.1f | %.1f | %.1f | %.2f |\n", static_cast<long long>(W),
+              static_cast<long long>(H), gflop, unfolded_s, network_s, gflop / network_s, conv_s, gflop / conv_s, conv_ref,
+              gemm, gflop / network_s / conv_ref);
 }
 
 int Run(int argc, char** argv) {
@@ -140,9 +142,10 @@ int Run(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   if (throughput) {
     if (header) {
-      std::printf("| network input (3:2) | conv GFLOP | network s (no adaptation) | network GFLOP/s | its convs alone s | "
-                  "convs alone GFLOP/s | 3x3 conv 64-64 480x640 GFLOP/s | GEMM 2048 GFLOP/s | network / conv reference |\n"
-                  "|---|---|---|---|---|---|---|---|---|\n");
+      std::printf("| network input (3:2) | conv GFLOP | network s, BatchNorm unfolded | network s (no adaptation) | "
+                  "network GFLOP/s | its convs alone s | convs alone GFLOP/s | 3x3 conv 64-64 480x640 GFLOP/s | "
+                  "GEMM 2048 GFLOP/s | network / conv reference |\n"
+                  "|---|---|---|---|---|---|---|---|---|---|\n");
     }
     for (int size : sizes) PrintThroughput(weights.empty() ? DefaultWeightsPath() : weights, size, threads);
     return EXIT_SUCCESS;

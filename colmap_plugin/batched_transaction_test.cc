@@ -1,7 +1,6 @@
 #include "colmap_plugin/batched_transaction.h"
 
 #include <gtest/gtest.h>
-#include <sqlite3.h>
 
 #include <stdexcept>
 
@@ -10,19 +9,8 @@
 namespace superncn {
 namespace {
 
+using testing::CountRows;  // a fresh connection: it sees only committed rows
 using testing::TempDir;
-
-// Rows of `table` that another connection sees: only committed ones.
-int CommittedRows(const std::string& path, const std::string& table) {
-  sqlite3* db = nullptr;
-  EXPECT_EQ(sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
-  sqlite3_stmt* stmt = nullptr;
-  EXPECT_EQ(sqlite3_prepare_v2(db, ("SELECT COUNT(*) FROM " + table).c_str(), -1, &stmt, nullptr), SQLITE_OK);
-  const int rows = sqlite3_step(stmt) == SQLITE_ROW ? sqlite3_column_int(stmt, 0) : -1;
-  sqlite3_finalize(stmt);
-  sqlite3_close(db);
-  return rows;
-}
 
 Camera MakeCamera() {
   Camera c;
@@ -43,9 +31,9 @@ TEST(BatchedTransaction, CommitsWholeBatchesAndRollsTheOpenOneBack) {
       db.WriteCamera(MakeCamera());
       batches.Step();
     }
-    EXPECT_EQ(CommittedRows(path, "cameras"), 2);  // the third is in the open batch
+    EXPECT_EQ(CountRows(path, "cameras"), 2);  // the third is in the open batch
   }  // destroyed without Finish(): an interrupted run
-  EXPECT_EQ(CommittedRows(path, "cameras"), 2);
+  EXPECT_EQ(CountRows(path, "cameras"), 2);
   EXPECT_EQ(db.NumRows("cameras"), 2);
 }
 
@@ -56,9 +44,9 @@ TEST(BatchedTransaction, FinishCommitsThePartialBatch) {
   BatchedTransaction batches(&db, 10);
   db.WriteCamera(MakeCamera());
   batches.Step();
-  EXPECT_EQ(CommittedRows(path, "cameras"), 0);
+  EXPECT_EQ(CountRows(path, "cameras"), 0);
   batches.Finish();
-  EXPECT_EQ(CommittedRows(path, "cameras"), 1);
+  EXPECT_EQ(CountRows(path, "cameras"), 1);
   batches.Finish();  // a second Finish is harmless
   EXPECT_THROW(batches.Step(), std::logic_error);
 }

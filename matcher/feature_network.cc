@@ -16,10 +16,22 @@ torch::nn::BatchNorm2d MaybeBatchNorm(torch::nn::Module* owner, const std::strin
   return on ? owner->register_module(name, torch::nn::BatchNorm2d(channels)) : torch::nn::BatchNorm2d{nullptr};
 }
 
-// conv, then its BatchNorm when there is one, then ReLU.
+// conv, then its BatchNorm when there is one, then ReLU in place (neither backward reads the tensor it overwrites).
 torch::Tensor ConvRelu(torch::nn::Conv2d& conv, torch::nn::BatchNorm2d& bn, const torch::Tensor& x) {
-  const auto y = conv(x);
-  return torch::relu(bn.is_empty() ? y : bn(y));
+  torch::Tensor y = conv(x);
+  if (!bn.is_empty()) y = bn(y);
+  return torch::relu_(y);
+}
+
+// conv <- conv followed by bn in eval mode: w' = w g / sqrt(v + eps), b' = (b - m) g / sqrt(v + eps) + beta; the
+// holder is emptied, so ConvRelu skips it.
+void FoldInto(torch::nn::Conv2d& conv, torch::nn::BatchNorm2d& bn) {
+  if (bn.is_empty()) return;
+  torch::NoGradGuard no_grad;
+  const torch::Tensor scale = bn->weight / torch::sqrt(bn->running_var + bn->options.eps());  // [Cout]
+  conv->weight.mul_(scale.view({-1, 1, 1, 1}));
+  conv->bias.sub_(bn->running_mean).mul_(scale).add_(bn->bias);
+  bn = torch::nn::BatchNorm2d{nullptr};
 }
 
 std::string ShapeString(const torch::Tensor& t) {
@@ -86,6 +98,11 @@ EncoderImpl::EncoderImpl(const FeatureNetworkOptions& o) {
   bn4b = MaybeBatchNorm(this, "bn4b", 256, bn);
 }
 
+void EncoderImpl::FoldBatchNormForInference() {
+  FoldInto(conv1a, bn1a), FoldInto(conv1b, bn1b), FoldInto(conv2a, bn2a), FoldInto(conv2b, bn2b);
+  FoldInto(conv3a, bn3a), FoldInto(conv3b, bn3b), FoldInto(conv4a, bn4a), FoldInto(conv4b, bn4b);
+}
+
 torch::Tensor EncoderImpl::features_8(const torch::Tensor& image) {
   namespace F = torch::nn::functional;
   return F::max_pool2d(block_features(image, 4), F::MaxPool2dFuncOptions(2));  // [B,128,H/8,W/8]
@@ -124,6 +141,8 @@ KeypointDecoderImpl::KeypointDecoderImpl(bool batch_norm) {
   bn_a = MaybeBatchNorm(this, "bn_a", 256, batch_norm);
 }
 
+void KeypointDecoderImpl::FoldBatchNormForInference() { FoldInto(conv_a, bn_a); }
+
 torch::Tensor KeypointDecoderImpl::forward(const torch::Tensor& features_8) {
   CheckShape(features_8, {-1, 128, -1, -1}, "KeypointDecoder input");
   return conv_b(ConvRelu(conv_a, bn_a, features_8));
@@ -141,6 +160,8 @@ DescriptorDecoderImpl::DescriptorDecoderImpl(bool batch_norm) {
   bn_a = MaybeBatchNorm(this, "bn_a", 256, batch_norm);
 }
 
+void DescriptorDecoderImpl::FoldBatchNormForInference() { FoldInto(conv_a, bn_a); }
+
 torch::Tensor DescriptorDecoderImpl::forward(const torch::Tensor& features_16) {
   CheckShape(features_16, {-1, 256, -1, -1}, "DescriptorDecoder input");
   const auto d = conv_b(ConvRelu(conv_a, bn_a, features_16));
@@ -151,6 +172,12 @@ FeatureNetworkImpl::FeatureNetworkImpl(const FeatureNetworkOptions& options) : o
   encoder = register_module("encoder", Encoder(options));
   keypoint_decoder = register_module("keypoint_decoder", KeypointDecoder(options.batch_norm));
   descriptor_decoder = register_module("descriptor_decoder", DescriptorDecoder(options.batch_norm));
+}
+
+void FeatureNetworkImpl::FoldBatchNormForInference() {
+  encoder->FoldBatchNormForInference();
+  keypoint_decoder->FoldBatchNormForInference();
+  descriptor_decoder->FoldBatchNormForInference();
 }
 
 FeatureNetworkOutput FeatureNetworkImpl::forward(const torch::Tensor& image) {

@@ -35,6 +35,10 @@ class EncoderImpl : public torch::nn::Module {
   // The last conv of each block before its pool, the dense features of keypoint refinement: stride 1 (conv1b,
   // [B, s, H, W]), 2 (conv2b, [B, 64, H/2, W/2]) or 4 (conv3b, [B, 128, H/4, W/4]).
   torch::Tensor block_features(const torch::Tensor& image, int stride);
+  // Inference only: folds each BatchNorm's running statistics and affine into the conv before it and drops it from
+  // the forward pass (the same function as eval(), one pass over each activation fewer). The registered BatchNorms
+  // keep their old values, so the module no longer matches its parameters: never train or save it afterwards.
+  void FoldBatchNormForInference();
 
  private:
   torch::nn::Conv2d conv1a{nullptr}, conv1b{nullptr}, conv2a{nullptr}, conv2b{nullptr};
@@ -51,6 +55,8 @@ class KeypointDecoderImpl : public torch::nn::Module {
   explicit KeypointDecoderImpl(bool batch_norm);
   // Logits over the 64 pixels of each 8x8 cell + dustbin: [B, 65, H/8, W/8].
   torch::Tensor forward(const torch::Tensor& features_8);
+  // Folds its BatchNorms into their convs (EncoderImpl::FoldBatchNormForInference).
+  void FoldBatchNormForInference();
 
  private:
   torch::nn::Conv2d conv_a{nullptr}, conv_b{nullptr};
@@ -67,6 +73,8 @@ class DescriptorDecoderImpl : public torch::nn::Module {
  public:
   explicit DescriptorDecoderImpl(bool batch_norm);
   torch::Tensor forward(const torch::Tensor& features_16);  // [B, 256, H/16, W/16], unit norm per cell
+  // Folds its BatchNorms into their convs (EncoderImpl::FoldBatchNormForInference).
+  void FoldBatchNormForInference();
 
  private:
   torch::nn::Conv2d conv_a{nullptr}, conv_b{nullptr};
@@ -94,6 +102,8 @@ class FeatureNetworkImpl : public torch::nn::Module {
   torch::Tensor keypoint_logits_on_frozen_encoder(const torch::Tensor& image);
   // The encoder's dense features at `stride` 1, 2, 4 (EncoderImpl::block_features) or 8 (features_8).
   torch::Tensor dense_features(const torch::Tensor& image, int stride);
+  // Folds every BatchNorm into its conv, inference only (EncoderImpl::FoldBatchNormForInference).
+  void FoldBatchNormForInference();
   const FeatureNetworkOptions& options() const { return options_; }
 
  private:

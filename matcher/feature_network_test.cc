@@ -88,6 +88,39 @@ TEST(FeatureNetwork, BatchNormIsOptionalAndEvalUsesRunningStatistics) {
   EXPECT_TRUE(torch::allclose(eval_a.descriptors.norm(2, 1), torch::ones({2, 2, 3}), 1e-4, 1e-5));
 }
 
+TEST(FeatureNetwork, FoldedBatchNormComputesTheSameAsEval) {
+  torch::manual_seed(4);
+  FeatureNetworkOptions with_bn;
+  with_bn.batch_norm = true;
+  FeatureNetwork net(with_bn);
+  // Statistics and affines away from the identity, so a wrong fold shows.
+  torch::NoGradGuard no_grad;
+  for (auto& buffer : net->named_buffers()) {
+    if (buffer.key().find("running_mean") != std::string::npos) buffer.value().uniform_(-0.2, 0.2);
+    if (buffer.key().find("running_var") != std::string::npos) buffer.value().uniform_(0.5, 2.0);
+  }
+  for (auto& parameter : net->named_parameters()) {
+    if (parameter.key().find(".bn") != std::string::npos) parameter.value().uniform_(0.5, 1.5);
+  }
+  net->eval();
+  const auto image = torch::rand({1, 1, 48, 64});
+  const auto eval = net->forward(image);
+  const auto block = net->dense_features(image, 2);
+  net->FoldBatchNormForInference();
+  const auto folded = net->forward(image);
+  const auto scale = [](const torch::Tensor& t) { return t.abs().max().item<float>(); };
+  EXPECT_LT(scale(folded.keypoint_logits - eval.keypoint_logits), 1e-4f * scale(eval.keypoint_logits));
+  EXPECT_LT(scale(folded.features_16 - eval.features_16), 1e-4f * scale(eval.features_16));
+  EXPECT_LT(scale(folded.descriptors - eval.descriptors), 1e-4f);
+  EXPECT_LT(scale(net->dense_features(image, 2) - block), 1e-4f * scale(block));
+  // A network without BatchNorm is unchanged.
+  FeatureNetwork plain(FeatureNetworkOptions{});
+  plain->eval();
+  const auto plain_before = plain->forward(image).descriptors;
+  plain->FoldBatchNormForInference();
+  EXPECT_TRUE(torch::equal(plain->forward(image).descriptors, plain_before));
+}
+
 TEST(FeatureNetwork, RejectsBadShapes) {
   FeatureNetwork net(FeatureNetworkOptions{});
   EXPECT_THROW(net->forward(torch::rand({1, 3, 64, 64})), std::invalid_argument);

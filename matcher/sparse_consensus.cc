@@ -223,17 +223,21 @@ torch::Tensor SubmanifoldNeighbours(const SparseVolume& v, int kernel_size) {
   // each of its sites finds every neighbour in constant time; the entries are reset before the next cell.
   at::parallel_for(0, v.cells_a(), 16, [&](int64_t cell_begin, int64_t cell_end) {
     std::vector<int64_t> lookup(static_cast<size_t>(k * k * nB), S);  // S: the zero row
-    for (int64_t cell = cell_begin; cell < cell_end; ++cell) {
-      if (first[cell] == first[cell + 1]) continue;
-      const int64_t ia = cell / v.wA, ja = cell % v.wA;
+    // Writes the sites of the A cells around (ia, ja) into their offsets' lookups (or resets them to S).
+    const auto fill = [&](int64_t ia, int64_t ja, bool reset) {
       for (int64_t da = -p; da <= p; ++da) {
         for (int64_t dc = -p; dc <= p; ++dc) {
           const int64_t i = ia + da, j = ja + dc;
           if (i < 0 || i >= v.hA || j < 0 || j >= v.wA) continue;
           int64_t* row = lookup.data() + ((da + p) * k + dc + p) * nB;
-          for (int64_t s = first[i * v.wA + j]; s < first[i * v.wA + j + 1]; ++s) row[b[s]] = s;
+          for (int64_t s = first[i * v.wA + j]; s < first[i * v.wA + j + 1]; ++s) row[b[s]] = reset ? S : s;
         }
       }
+    };
+    for (int64_t cell = cell_begin; cell < cell_end; ++cell) {
+      if (first[cell] == first[cell + 1]) continue;
+      const int64_t ia = cell / v.wA, ja = cell % v.wA;
+      fill(ia, ja, false);
       for (int64_t s = first[cell]; s < first[cell + 1]; ++s) {
         const int64_t ib = b[s] / v.wB, jb = b[s] % v.wB;
         int64_t* entry = table + s * taps;
@@ -247,14 +251,7 @@ torch::Tensor SubmanifoldNeighbours(const SparseVolume& v, int kernel_size) {
           }
         }
       }
-      for (int64_t da = -p; da <= p; ++da) {
-        for (int64_t dc = -p; dc <= p; ++dc) {
-          const int64_t i = ia + da, j = ja + dc;
-          if (i < 0 || i >= v.hA || j < 0 || j >= v.wA) continue;
-          int64_t* row = lookup.data() + ((da + p) * k + dc + p) * nB;
-          for (int64_t s = first[i * v.wA + j]; s < first[i * v.wA + j + 1]; ++s) row[b[s]] = S;
-        }
-      }
+      fill(ia, ja, true);
     }
   });
   return out.to(v.a.device());
