@@ -240,4 +240,15 @@ bool ApplySuperNCNVariant(const std::string& name, SuperNCNMatcherOptions* optio
   return true;
 }
 
+std::unique_ptr<EvalMethod> MakeNamedSuperNCNMethod(const std::string& method, const std::string& label,
+                                                    const std::string& weights, SuperNCNMatcherOptions options,
+                                                    KeypointRefinementOptions refinement, bool allow_untrained) {
+  std::string variant = method;
+  refinement.enabled = StripRefinedSuffix(&variant) || refinement.enabled;
+  bool use_nc = true;
+  if (!ApplySuperNCNVariant(variant, &options, &use_nc)) throw std::invalid_argument("--methods: unknown " + method);
+  if (weights.empty() && !allow_untrained) throw std::invalid_argument("no trained weights (pass --weights)");
+  return MakeSuperNCNMethod(label, weights, options, use_nc, allow_untrained, refinement);
+}
+
 }  // namespace superncn

@@ -76,6 +76,11 @@ std::unique_ptr<EvalMethod> MakeSuperNCNMethod(const std::string& label, const s
 // the suffix removed, true. Else false.
 bool StripRefinedSuffix(std::string* name);
 bool ApplySuperNCNVariant(const std::string& name, SuperNCNMatcherOptions* options, bool* use_nc);
+// The method a --methods name asks for: its variant (above; "_refined": with the keypoint refinement) on the user's
+// options and refinement. Throws std::invalid_argument for an unknown name, or for no weights unless allow_untrained.
+std::unique_ptr<EvalMethod> MakeNamedSuperNCNMethod(const std::string& method, const std::string& label,
+                                                    const std::string& weights, SuperNCNMatcherOptions options,
+                                                    KeypointRefinementOptions refinement, bool allow_untrained);
 
 // COLMAP's own SIFT (colmap feature_extractor + matches_importer on the CPU, work_dir for its images and database);
 // the raw matches (before COLMAP's verification) are read back from the database.

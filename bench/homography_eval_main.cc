@@ -68,14 +68,7 @@ int Run(int argc, char** argv) {
         for (const auto& w : weights_list) {
           const std::string label =
               method + " (" + (w.empty() ? std::string("untrained") : w.substr(w.find_last_of('/') + 1)) + ")";
-          SuperNCNMatcherOptions o = base;
-          bool use_nc = true;
-          std::string variant = method;
-          KeypointRefinementOptions r = refinement;
-          r.enabled = StripRefinedSuffix(&variant) || r.enabled;
-          if (!ApplySuperNCNVariant(variant, &o, &use_nc)) throw std::invalid_argument("--methods: unknown " + method);
-          if (w.empty() && !allow_untrained) throw std::invalid_argument("no trained weights (pass --weights)");
-          const auto superncn = MakeSuperNCNMethod(label, w, o, use_nc, allow_untrained, r);
+          const auto superncn = MakeNamedSuperNCNMethod(method, label, w, base, refinement, allow_untrained);
           std::vector<HomographyPairResult> per_pair;
           report(label, EvaluateHomography(set, pairs, superncn.get(), &per_pair));
           if (print_pairs) {

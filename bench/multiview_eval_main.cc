@@ -137,15 +137,8 @@ int Run(int argc, char** argv) {
         continue;
       }
       for (const auto& w : weights_list) {
-        SuperNCNMatcherOptions o = base;
-        bool use_nc = true;
-        std::string variant = method;
-        KeypointRefinementOptions r = refinement;
-        r.enabled = StripRefinedSuffix(&variant) || r.enabled;
-        if (!ApplySuperNCNVariant(variant, &o, &use_nc)) throw std::invalid_argument("--methods: unknown " + method);
-        if (w.empty() && !allow_untrained) throw std::invalid_argument("no trained weights (pass --weights)");
         const std::string label = method + " (" + (w.empty() ? std::string("untrained") : fs::path(w).filename().string()) + ")";
-        report(label, MakeSuperNCNMethod(label, w, o, use_nc, allow_untrained, r).get());
+        report(label, MakeNamedSuperNCNMethod(method, label, w, base, refinement, allow_untrained).get());
       }
     }
   }
