@@ -13,8 +13,8 @@
 #include <sstream>
 
 #include "bench/data_lines.h"
-#include "colmap_plugin/image_reader.h"
 #include "training/augment.h"
+#include "util/image_files.h"
 
 namespace superncn {
 namespace fs = std::filesystem;

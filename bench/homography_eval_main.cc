@@ -9,11 +9,11 @@
 #include "bench/classical_features.h"
 #include "bench/eval_method.h"
 #include "bench/homography_eval.h"
-#include "colmap_plugin/image_reader.h"
 #include "colmap_plugin/match_pipeline_flags.h"
 #include "util/command_main.h"
 #include "matcher/matcher_flags.h"
 #include "matcher/superncn_matcher.h"
+#include "util/image_files.h"
 
 namespace superncn {
 namespace {

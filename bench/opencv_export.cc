@@ -6,9 +6,9 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
-#include "colmap_plugin/image_reader.h"
 #include "importer/colmap_text_format.h"
 #include "importer/hloc_h5_format.h"
+#include "util/image_files.h"
 
 namespace superncn {
 namespace fs = std::filesystem;

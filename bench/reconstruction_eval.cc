@@ -11,9 +11,9 @@
 #include <stdexcept>
 
 #include "colmap_plugin/colmap_runner.h"
-#include "colmap_plugin/image_reader.h"
 #include "colmap_plugin/match_pipeline.h"
 #include "util/timer.h"
+#include "util/image_files.h"
 
 namespace superncn {
 namespace fs = std::filesystem;

@@ -40,10 +40,6 @@ struct ImageFileInfo {
   int exif_orientation = 1;             // EXIF orientation tag (1-8; 1 when absent)
 };
 
-// Lists image files (jpg, jpeg, png, bmp, tif, tiff, pgm, ppm; any case) under root, recursively, sorted by name.
-std::vector<std::string> ListImageNames(const std::string& image_root);
-// Reads an image list file (one name per line, '#' comments); throws naming the file and line for a bad line.
-std::vector<std::string> ReadImageList(const std::string& list_path);
 // Reads the size (no EXIF rotation, as COLMAP) and EXIF focal length; throws naming the file when it cannot.
 ImageFileInfo ReadImageFileInfo(const std::string& image_root, const std::string& name);
 // The EXIF orientation tag (1-8) of an image file; 1 when it has none or another value.

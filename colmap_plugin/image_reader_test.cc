@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "tests/test_support.h"
+#include "util/image_files.h"
 
 namespace superncn {
 namespace {
@@ -15,15 +16,6 @@ void WriteImage(const std::string& path, int w, int h) {
   std::filesystem::create_directories(std::filesystem::path(path).parent_path());
   cv::Mat img(h, w, CV_8UC3, cv::Scalar(10, 20, 30));
   ASSERT_TRUE(cv::imwrite(path, img));
-}
-
-TEST(ImageReader, ListsImagesRecursivelyAndSorted) {
-  testing::TempDir dir;
-  WriteImage(dir.File("b.png"), 32, 24);
-  WriteImage(dir.File("sub/a.JPG"), 32, 24);
-  std::ofstream(dir.File("notes.txt")) << "x";
-  EXPECT_EQ(ListImageNames(dir.path()), (std::vector<std::string>{"b.png", "sub/a.JPG"}));
-  EXPECT_THROW(ListImageNames(dir.File("missing")), std::invalid_argument);
 }
 
 // The size stays the stored one (COLMAP ignores the tag); the orientation is read for the network's upright view.

@@ -18,6 +18,7 @@
 #include "matcher/global_descriptor.h"
 #include "util/progress.h"
 #include "util/timer.h"
+#include "util/image_files.h"
 
 namespace superncn {
 namespace fs = std::filesystem;

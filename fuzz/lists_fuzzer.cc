@@ -8,6 +8,7 @@
 #include "colmap_plugin/image_reader.h"
 #include "colmap_plugin/pairs.h"
 #include "fuzz/fuzz_input_file.h"
+#include "util/image_files.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size < 1) return 0;

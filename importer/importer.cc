@@ -16,6 +16,7 @@
 #include "importer/hloc_h5_format.h"
 #include "importer/shards.h"
 #include "util/timer.h"
+#include "util/image_files.h"
 
 namespace superncn {
 namespace fs = std::filesystem;

@@ -9,8 +9,8 @@
 
 #include "bench/eval_method.h"
 #include "bench/homography_eval.h"
-#include "colmap_plugin/image_reader.h"
 #include "tests/test_support.h"
+#include "util/image_files.h"
 
 namespace superncn {
 namespace {

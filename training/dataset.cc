@@ -10,10 +10,10 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
-#include "colmap_plugin/image_reader.h"
 #include "matcher/coordinates.h"
 #include "matcher/keypoint_map.h"
 #include "matcher/superncn_model.h"
+#include "util/image_files.h"
 
 namespace superncn {
 namespace fs = std::filesystem;

@@ -10,11 +10,11 @@
 #include <random>
 #include <stdexcept>
 
-#include "colmap_plugin/image_reader.h"
 #include "matcher/superncn_model.h"
 #include "training/augment.h"
 #include "training/dataset.h"
 #include "training/losses.h"
+#include "util/image_files.h"
 
 namespace superncn {
 namespace fs = std::filesystem;

@@ -9,13 +9,13 @@
 #include <opencv2/imgproc.hpp>
 
 #include "matcher/superncn_model.h"
-#include "colmap_plugin/image_reader.h"
 #include "tests/test_support.h"
 #include "training/augment.h"
 #include "training/dataset.h"
 #include "training/packed_set.h"
 #include "training/stage1.h"
 #include "training/tensor_augment.h"
+#include "util/image_files.h"
 
 namespace superncn {
 namespace {
@@ -319,7 +319,9 @@ TEST_F(PackedSetTest, KeypointDecoderAloneTrainsOnTheModelsOwnLabels) {
   EXPECT_GT(frozen_tensors, 10);
   const auto tuned_buffers = tuned->named_buffers();
   for (const auto& b : init->named_buffers()) {
-    if (b.key().rfind("features.encoder.", 0) == 0) EXPECT_TRUE(torch::equal(b.value(), tuned_buffers[b.key()])) << b.key();
+    if (b.key().rfind("features.encoder.", 0) == 0) {
+      EXPECT_TRUE(torch::equal(b.value(), tuned_buffers[b.key()])) << b.key();
+    }
   }
   init->eval();
   tuned->eval();
