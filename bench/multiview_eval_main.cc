@@ -76,8 +76,7 @@ int Run(int argc, char** argv) {
   app.add_flag("--allow_untrained", allow_untrained);
   AddMatcherFlags(&app, &base);
   // Off unless asked for: the method names choose it (superncn_refined), so one run compares both.
-  KeypointRefinementOptions refinement;
-  refinement.enabled = false;
+  KeypointRefinementOptions refinement = NoRefinement();
   AddKeypointRefinementFlags(&app, &refinement);
   std::string reconstruct_dir;
   app.add_option("--reconstruct_dir", reconstruct_dir,

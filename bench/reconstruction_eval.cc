@@ -12,8 +12,8 @@
 
 #include "colmap_plugin/colmap_runner.h"
 #include "colmap_plugin/match_pipeline.h"
-#include "util/timer.h"
 #include "util/image_files.h"
+#include "util/timer.h"
 
 namespace superncn {
 namespace fs = std::filesystem;

@@ -16,9 +16,9 @@
 #include "importer/import_data.h"
 #include "importer/shards.h"
 #include "matcher/global_descriptor.h"
+#include "util/image_files.h"
 #include "util/progress.h"
 #include "util/timer.h"
-#include "util/image_files.h"
 
 namespace superncn {
 namespace fs = std::filesystem;

@@ -11,7 +11,7 @@ void AddKeypointRefinementFlags(CLI::App* app, KeypointRefinementOptions* o) {
                   "Featuremetric refinement of every track's keypoints before verification (0|1)")
       ->capture_default_str()->group(group);
   app->add_option("--refinement_feature_stride", o->feature_stride,
-                  "Dense features refined on: 4 (conv3 at 1/4) | 8 (the 1/8 features)")
+                  "Dense features refined on: 1 | 2 | 4 (the encoder's blocks before their pools) | 8 (the 1/8 features)")
       ->capture_default_str()->group("Advanced");
   app->add_option("--refinement_max_shift", o->featuremetric.max_shift,
                   "Largest move of a refined keypoint per axis, network pixels")

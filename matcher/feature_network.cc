@@ -191,6 +191,9 @@ FeatureNetworkOutput FeatureNetworkImpl::forward(const torch::Tensor& image) {
 }
 
 torch::Tensor FeatureNetworkImpl::dense_features(const torch::Tensor& image, int stride) {
+  if (stride != 1 && stride != 2 && stride != 4 && stride != 8) {
+    throw std::invalid_argument("dense_features: stride must be 1, 2, 4 or 8, got " + std::to_string(stride));
+  }
   if (stride == 8) return encoder->features_8(image);
   return encoder->block_features(image, stride);
 }

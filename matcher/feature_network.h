@@ -100,7 +100,8 @@ class FeatureNetworkImpl : public torch::nn::Module {
   torch::Tensor keypoint_logits(const torch::Tensor& image);
   // The same with no gradient into the encoder: training the keypoint decoder alone on a trained encoder.
   torch::Tensor keypoint_logits_on_frozen_encoder(const torch::Tensor& image);
-  // The encoder's dense features at `stride` 1, 2, 4 (EncoderImpl::block_features) or 8 (features_8).
+  // The encoder's dense features at `stride` 1, 2, 4 (EncoderImpl::block_features) or 8 (features_8); throws
+  // std::invalid_argument for another stride.
   torch::Tensor dense_features(const torch::Tensor& image, int stride);
   // Folds every BatchNorm into its conv, inference only (EncoderImpl::FoldBatchNormForInference).
   void FoldBatchNormForInference();

@@ -402,9 +402,6 @@ DenseFeatures SuperNCNMatcher::ExtractDenseFeatures(const cv::Mat& stored, int e
   if (stored.empty() || stored.type() != CV_8UC1) {
     throw std::invalid_argument("ExtractDenseFeatures needs an 8-bit single-channel image");
   }
-  if (stride != 1 && stride != 2 && stride != 4 && stride != 8) {
-    throw std::invalid_argument("ExtractDenseFeatures: stride must be 1, 2, 4 or 8");
-  }
   torch::NoGradGuard no_grad;
   const cv::Mat gray = exif_orientation >= 2 && exif_orientation <= 8 ? ToUpright(stored, exif_orientation) : stored;
   const ResizeTransform t = MakeResizeTransform(gray.cols, gray.rows, options_.max_image_size);

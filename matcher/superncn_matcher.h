@@ -158,8 +158,8 @@ class SuperNCNMatcher {
   // keypoints are in the stored grid (COLMAP's) and transform's original size is the stored image's.
   ExtractedFeatures Extract(const cv::Mat& gray, int exif_orientation);
   MatchedKeypoints Match(const ExtractedFeatures& a, const ExtractedFeatures& b);
-  // Dense features at `stride` 4 (conv3 before its pool) or 8 (the 1/8 encoder features), with the image as
-  // Extract(stored, exif_orientation) sees it.
+  // Dense features at `stride` 1, 2, 4 (the encoder's blocks before their pools) or 8 (the 1/8 encoder features),
+  // with the image as Extract(stored, exif_orientation) sees it. Throws std::invalid_argument for another stride.
   DenseFeatures ExtractDenseFeatures(const cv::Mat& stored, int exif_orientation, int stride);
   // The "no NC" ablation: the same keypoints and merge descriptors, matched by mutual nearest neighbour over the
   // whole image, then the same local-consistency filter and guided matching as Match() (so only NC differs); with

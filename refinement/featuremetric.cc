@@ -66,6 +66,7 @@ std::vector<float> RefineOf(const DenseFeatureMap& map, const std::vector<float>
   const FeatureInterpolator<C> interpolator(grid);
   std::vector<float> refined = xy;
   const size_t n = xy.size() / 2;
+  const double extent[2] = {static_cast<double>(map.width) * map.stride, static_cast<double>(map.height) * map.stride};
   // Keypoints are independent problems.
   const auto solve = [&](int64_t begin, int64_t end) {
     ceres::Solver::Options solver;
@@ -84,7 +85,6 @@ std::vector<float> RefineOf(const DenseFeatureMap& map, const std::vector<float>
                                &loss, p);
       // The box: max_shift around the start, inside the image (pixel edges at -0.5 and size - 0.5, a hair inside
       // so that COLMAP's bounds check holds after the conversion).
-      const double extent[2] = {static_cast<double>(map.width) * map.stride, static_cast<double>(map.height) * map.stride};
       for (int axis = 0; axis < 2; ++axis) {
         problem.SetParameterLowerBound(p, axis, std::max(xy[2 * k + axis] - options.max_shift, -0.5 + kInside));
         problem.SetParameterUpperBound(p, axis, std::min(xy[2 * k + axis] + options.max_shift, extent[axis] - 0.5 - kInside));
@@ -125,7 +125,6 @@ void FeaturemetricOptions::Check() const {
     throw std::invalid_argument("FeaturemetricOptions::max_iterations must be in [1, 1000]");
   }
 }
-
 
 std::vector<float> SampleFeature(const DenseFeatureMap& map, double x, double y) {
   map.Check("SampleFeature");
