@@ -3,12 +3,14 @@
 // reconstructions (sfm/ collections and strecha), for SuperNCN, its ablations and the classical baselines; writes
 // REPORT.md, PNG plots and per-pair CSVs into --output_dir. bench/run_eval.sh calls it.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -245,22 +247,232 @@ std::string SafeName(std::string s) {
 
 // ---------------------------------------------------------------- main
 
+// The command's flags into *o.
+void AddEvalFlags(CLI::App* app, EvalOptions* o) {
+  app->add_option("--data_dir", o->data_dir, "shared data folder (eval/, sfm/)")->capture_default_str();
+  app->add_option("--output_dir", o->output_dir, "report folder")->required();
+  app->add_option("--work_dir", o->work_dir, "scratch folder")->capture_default_str();
+  app->add_option("--weights", o->weights, "SuperNCN checkpoint (default: the installed model)");
+  app->add_option("--weights_noda", o->weights_noda, "the no-domain-adaptation ablation checkpoint (optional)");
+  app->add_option("--max_image_size", o->max_image_size, "long side, pose + homography")->capture_default_str();
+  app->add_option("--reconstruction_image_size", o->reconstruction_image_size)->capture_default_str();
+  app->add_option("--frankfurt_pairs", o->frankfurt_pairs)->capture_default_str();
+  app->add_option("--seed", o->seed)->capture_default_str();
+  app->add_option("--protocols", o->protocols)->capture_default_str();
+  app->add_option("--methods", o->methods, "subset of superncn superncn_refined superncn_no_nc superncn_no_lc superncn_no_nc_lc superncn_no_da superncn_no_ha superncn_nms4 sift akaze orb_gms colmap_sift");
+  app->add_option("--num_threads", o->num_threads)->capture_default_str();
+  app->add_option("--collections", o->collections, "subset of the reconstruction collections (sfm/<name>, strecha/<scene>)");
+}
+
+// The report's head: date, machine, model, methods and the rules every protocol follows.
+void WriteReportHead(const EvalOptions& o, const SuperNCNMatcher& probe, std::ostringstream& report) {
+  const std::time_t now = std::time(nullptr);
+  char date[32];
+  std::strftime(date, sizeof(date), "%Y-%m-%d", std::gmtime(&now));
+  report << "# SuperNCN evaluation report (" << date << ")\n\n"
+         << "Produced by `bench/run_eval.sh` (`superncn_eval`), CPU only, " << o.num_threads << " threads, "
+         << std::thread::hardware_concurrency() << " cores.\n"
+         << "Model: `" << fs::path(o.weights.empty() ? DefaultWeightsPath() : o.weights).filename().string() << "` ("
+         << probe.ModelDescription() << ")"
+         << (o.weights_noda.empty() ? "" : "; no-DA ablation: `" + fs::path(o.weights_noda).filename().string() + "`")
+         << ".\n\n"
+         << "Methods: `superncn` (the shipped model through SuperNCNMatcher, the code path of superncn_colmap_match), "
+            "`superncn_refined` (superncn with the featuremetric keypoint refinement of refinement/, on each pair's "
+            "two-view tracks), `superncn_no_nc` (its stage-1 keypoints + mutual nearest neighbour: the paper's SuperPoint+KNN), "
+            "`superncn_no_lc` (the paper's merge, without the local-consistency filter on keypoint matches), "
+            "`superncn_no_nc_lc` (mutual nearest neighbour + the local-consistency filter and guided matching: NC "
+            "alone ablated from the shipped pipeline), "
+            "`superncn_no_da` (the same schedule without the domain classifier), `superncn_no_ha` (the shipped "
+            "pipeline with the paper's keypoints: no homographic adaptation, quadrant argmax), `superncn_nms4` "
+            "(superncn_no_ha with keypoint NMS of radius 4, the precision-first setting), `sift` / `akaze` (OpenCV, 1000 "
+            "strongest keypoints, KNN + Lowe ratio 0.75), `orb_gms` (10000 ORB + the project's GMS: Debian's OpenCV "
+            "has no xfeatures2d), `colmap_sift` (colmap feature_extractor + matches_importer, CPU, its raw matches "
+            "read back from the database).\n\n"
+         << "Rules: every method sees the same images at the same resolution (long side " << o.max_image_size
+         << " px for pose and homography; intrinsics rescaled with the image); per-image features are computed once "
+            "per set; a pair with too few matches or a failed RANSAC counts as a failure (infinite error), never "
+            "dropped.\n\n";
+
+}
+
+// Section 1: relative pose on every pose set (pose_pairs.csv, one plot per set of 6 or more pairs).
+void ReportPose(const EvalOptions& o, const std::string& eval, const std::vector<std::string>& names,
+                std::vector<std::unique_ptr<EvalMethod>>* methods, std::ostringstream& report) {
+  const auto t0 = Clock::now();
+  const std::vector<PoseSet> sets = LoadPoseSets(eval);
+  const std::vector<PoseRecord> records = RunPose(o, sets, methods);
+  std::ofstream csv(o.output_dir + "/pose_pairs.csv");
+  csv << "set,pair,method,baseline,rotation_deg,translation,matches,inliers\n";
+  for (const auto& r : records) {
+    csv << r.set << "," << r.pair << "," << r.method << "," << r.baseline << "," << r.error.rotation_deg << ","
+        << r.error.translation << "," << r.error.num_matches << "," << r.error.num_inliers << "\n";
+  }
+  std::vector<std::string> bench_sets, pseudo_sets;
+  for (const auto& s : sets) (s.pseudo_ground_truth ? pseudo_sets : bench_sets).push_back(s.name);
+  report << "## 1. Relative pose\n\n"
+         << "Essential matrix with the 5-point solver in RANSAC (cv::findEssentialMat, threshold " << o.pose_ransac_px
+         << " px of the evaluated image, confidence 0.9999) and cv::recoverPose. R_err = arccos((tr(R^T R_hat) - 1) "
+            "/ 2); t_err = ||(|T|/|T_hat|) T_hat - T|| / |T|. Pairs: strecha all pairs, middlebury neighbouring "
+            "views around the ring, scannet_sample 15, megadepth_pair 1. Success ratios:\n\n"
+         << PoseTable(records, bench_sets, names, "set") << "\n"
+         << "All benchmark sets together (aachen excluded):\n\n"
+         << PoseTable(records, {"all"}, names, "set") << "\n"
+         << "aachen_night_sample, reported apart: the night query's pose is a PixLoc estimate, not ground truth "
+            "(all pairs of its 4 images: 3 night-day, 3 day-day):\n\n"
+         << PoseTable(records, pseudo_sets, names, "set") << "\n";
+  for (const auto& s : sets) {
+    if (s.pairs.size() < 6) continue;
+    const std::string png = "pose_" + SafeName(s.name) + ".png";
+    PosePlot(o.output_dir + "/" + png, s.name, records, names);
+    report << "![" << s.name << "](" << png << ")\n";
+  }
+  report << "\nPer-pair errors: `pose_pairs.csv`. Protocol time: " << Fmt("%.0f", SecondsSince(t0)) << " s.\n\n";
+}
+
+// Section 2: cross-condition homographies (webcam_frankfurt day x night, EVD; homography_pairs.csv and plots).
+void ReportHomographies(const EvalOptions& o, const std::string& eval,
+                        std::vector<std::unique_ptr<EvalMethod>>* methods, std::ostringstream& report) {
+  const auto t0 = Clock::now();
+  HomographyPairsOptions hp;
+  hp.max_image_size = o.max_image_size;
+  hp.max_pairs = o.frankfurt_pairs;
+  hp.seed = o.seed;
+  const std::vector<std::pair<std::string, std::vector<HomographyPair>>> sets = {
+      {"webcam_frankfurt day x night",
+       MakeConditionPairs(eval + "/webcam_frankfurt", eval + "/webcam_frankfurt/conditions.txt", hp)},
+      {"evd", MakeEvdPairs(eval + "/evd", hp)}};
+  {
+    std::ofstream list(o.output_dir + "/frankfurt_pairs.txt");
+    for (const auto& p : sets[0].second) list << p.name << "\n";
+  }
+  std::ofstream csv(o.output_dir + "/homography_pairs.csv");
+  csv << "set,pair,method,corner_error,precision_3,matches\n";
+  report << "## 2. Cross-condition homographies\n\n"
+         << "webcam_frankfurt: a seeded sample (seed " << o.seed << ") of " << sets[0].second.size()
+         << " of the 25 day x 10 night pairs of conditions.txt (list: `frankfurt_pairs.txt`), the night image "
+            "warped by a seeded random homography from the trainer's generator (the ground truth; the static "
+            "camera itself is good to ~2 px). EVD: 15 extreme-viewpoint pairs, H rescaled to the resized images. "
+            "RANSAC homography (3 px); share of pairs with mean corner error below 3 / 5 / 10 px; MMA = share of "
+            "matches within t px of the ground truth, averaged over pairs; rep@3 = the detector's repeatability at 3 px.\n\n"
+         << "| set | method | pairs | H err<3px | <5px | <10px | MMA@3 | MMA@5 | MMA@10 | matches | rep@3 |\n"
+         << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (size_t s = 0; s < sets.size(); ++s) {
+    PlotPanel mma{sets[s].first + ": matching precision", "threshold (px)", "MMA", {}};
+    for (auto& method : *methods) {
+      std::vector<HomographyPairResult> per_pair;
+      const HomographyMetrics m =
+          EvaluateHomography("homography_" + std::to_string(s), sets[s].second, method.get(), &per_pair);
+      for (const auto& r : per_pair) {
+        csv << sets[s].first << "," << r.name << "," << method->name() << "," << r.corner_error << ","
+            << r.precision_3 << "," << r.num_matches << "\n";
+      }
+      report << "| " << sets[s].first << " | " << method->name() << " | " << m.num_pairs << " | "
+             << Fmt("%.3f", m.success_3) << " | " << Fmt("%.3f", m.success_5) << " | " << Fmt("%.3f", m.success_10)
+             << " | " << Fmt("%.3f", m.precision.at(3)) << " | " << Fmt("%.3f", m.precision.at(5)) << " | "
+             << Fmt("%.3f", m.precision.at(10)) << " | " << Fmt("%.0f", m.mean_matches) << " | "
+             << Fmt("%.3f", m.repeatability_3) << " |\n";
+      PlotSeries series{method->name(), {}, {}};
+      for (const auto& [t, v] : m.precision) {
+        series.x.push_back(t);
+        series.y.push_back(v);
+      }
+      mma.series.push_back(series);
+      std::cerr << "homography " << sets[s].first << " " << method->name() << " done\n";
+    }
+    const std::string png = "homography_" + SafeName(sets[s].first) + ".png";
+    WritePlot(o.output_dir + "/" + png, {mma});
+    report << (s + 1 == sets.size() ? "\n" : "");
+    report.flush();
+  }
+  for (const auto& s : sets) {
+    report << "![" << s.first << "](homography_" << SafeName(s.first) << ".png)\n";
+  }
+  report << "\nPer-pair results: `homography_pairs.csv`. Protocol time: " << Fmt("%.0f", SecondsSince(t0))
+         << " s.\n\n";
+}
+
+// The per-stage timings of the matching protocols.
+void ReportTimings(const EvalOptions& o, const std::vector<std::unique_ptr<EvalMethod>>& methods,
+                   std::ostringstream& report) {
+  report << "## Timings (pose + homography protocols, " << o.max_image_size << " px)\n\n"
+         << "| method | images | s / image (features) | pairs | s / pair (matching) |\n|---|---|---|---|---|\n";
+  for (const auto& m : methods) {
+    const MethodTimes& t = m->times();
+    report << "| " << m->name() << " | " << t.images << " | "
+           << Fmt("%.3f", t.images ? t.features / t.images : 0.0) << " | " << t.pairs << " | "
+           << Fmt("%.3f", t.pairs ? t.matching / t.pairs : 0.0) << " |\n";
+  }
+  report << "\nSuperNCN's matching time is the 4D neighbourhood consensus (the merge takes < 0.01 s); colmap_sift's "
+            "times include process start and database I/O.\n\n";
+}
+
+// Section 3: reconstructions of the sfm/ collections and the strecha scenes, SuperNCN against COLMAP's SIFT; the
+// report is written after each one (write_report), so an interrupted run keeps what it measured.
+void ReportReconstructions(const EvalOptions& o, const std::string& eval, const std::string& sfm,
+                           std::ostringstream& report, const std::function<void(const std::string&)>& write_report) {
+  std::vector<CollectionSpec> collections;
+  for (const std::string c : {"hloc_sacre_coeur", "openmvg_sceaux_castle", "opensfm_berlin"}) {
+    collections.push_back({"sfm/" + c, sfm + "/" + c + "/images", ImagePairing::kExhaustive, 3, {}});
+  }
+  collections.push_back({"sfm/opensfm_lund", sfm + "/opensfm_lund/images", ImagePairing::kSequential, 3, {}});
+  for (const std::string scene : {"fountain-P11", "Herz-Jesus-P8"}) {
+    const std::string dir = eval + "/strecha/" + scene;
+    collections.push_back({"strecha/" + scene, dir + "/images", ImagePairing::kExhaustive, 3, LoadStrechaCentres(dir)});
+  }
+  ReconstructionEvalOptions ro;
+  ro.max_image_size = o.reconstruction_image_size;
+  ro.weights = o.weights;
+  ro.num_threads = o.num_threads;
+  report << "## 3. Reconstruction\n\n"
+         << "Each collection through `superncn_colmap_match` (RunMatchPipeline: SuperNCN matches + COLMAP "
+            "verification) and COLMAP's own SIFT pipeline (feature_extractor, exhaustive_matcher or "
+            "sequential_matcher), both at a long side of "
+         << o.reconstruction_image_size
+         << " px, the same pairing (exhaustive; opensfm_lund sequential with 3 neighbours), then `colmap mapper` "
+            "as `superncn_colmap_match --reconstruct` runs it: COLMAP's defaults (minimum model size 10), and when that "
+            "keeps no model a second run keeping models of >= 3 images (camera model SIMPLE_RADIAL, focal from EXIF "
+            "or 1.2 x max side); the largest model is reported. strecha: camera "
+            "centre error in metres after a similarity alignment (Umeyama) of the registered images to the ground "
+            "truth.\n\n"
+         << "| collection | method | images | registered | 3D points | track length | reproj. err (px) | "
+            "centre err mean / median (m) | time (s) |\n|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& c : collections) {
+    if (!o.collections.empty() &&
+        std::find(o.collections.begin(), o.collections.end(), c.name) == o.collections.end()) {
+      continue;
+    }
+    for (const bool superncn : {true, false}) {
+      const std::string method_name = superncn ? "superncn" : "colmap_sift";
+      if (!o.methods.empty() && std::find(o.methods.begin(), o.methods.end(), method_name) == o.methods.end()) {
+        continue;  // --methods without it
+      }
+      const std::string dir = o.work_dir + "/reconstruction/" + SafeName(c.name) + (superncn ? "_superncn" : "_sift");
+      ReconstructionResult r;
+      try {
+        r = superncn ? ReconstructWithSuperNCN(c, dir, ro) : ReconstructWithColmapSift(c, dir, ro);
+      } catch (const std::exception& e) {  // one broken collection must not cost the rest of the report
+        r.collection = c.name;
+        r.method = superncn ? "superncn" : "colmap_sift";
+        r.error = std::string(e.what()).substr(0, std::string(e.what()).find('\n'));
+      }
+      report << "| " << c.name << " | " << r.method << " | " << r.num_images << " | "
+             << (r.ok ? std::to_string(r.registered) : "0 (" + r.error + ")") << " | " << r.points << " | "
+             << Fmt("%.2f", r.track_length) << " | " << Fmt("%.2f", r.reprojection_error) << " | "
+             << (r.centre_error_mean < 0 ? std::string("-")
+                                         : Fmt("%.3f", r.centre_error_mean) + " / " + Fmt("%.3f", r.centre_error_median))
+             << " | " << Fmt("%.0f", r.seconds) << " |\n";
+      std::cerr << "reconstruction " << c.name << " " << r.method << ": " << r.registered << "/" << r.num_images
+                << " in " << Fmt("%.0f", r.seconds) << " s\n";
+      write_report("(evaluation in progress)\n");
+    }
+  }
+  report << "\n";
+}
+
 int Run(int argc, char** argv) {
   EvalOptions o;
   CLI::App app{"SuperNCN evaluation: relative pose, cross-condition homographies, reconstructions -> REPORT.md"};
-  app.add_option("--data_dir", o.data_dir, "shared data folder (eval/, sfm/)")->capture_default_str();
-  app.add_option("--output_dir", o.output_dir, "report folder")->required();
-  app.add_option("--work_dir", o.work_dir, "scratch folder")->capture_default_str();
-  app.add_option("--weights", o.weights, "SuperNCN checkpoint (default: the installed model)");
-  app.add_option("--weights_noda", o.weights_noda, "the no-domain-adaptation ablation checkpoint (optional)");
-  app.add_option("--max_image_size", o.max_image_size, "long side, pose + homography")->capture_default_str();
-  app.add_option("--reconstruction_image_size", o.reconstruction_image_size)->capture_default_str();
-  app.add_option("--frankfurt_pairs", o.frankfurt_pairs)->capture_default_str();
-  app.add_option("--seed", o.seed)->capture_default_str();
-  app.add_option("--protocols", o.protocols)->capture_default_str();
-  app.add_option("--methods", o.methods, "subset of superncn superncn_no_nc superncn_no_lc superncn_no_nc_lc superncn_no_da superncn_no_ha superncn_nms4 sift akaze orb_gms colmap_sift");
-  app.add_option("--num_threads", o.num_threads)->capture_default_str();
-  app.add_option("--collections", o.collections, "subset of the reconstruction collections (sfm/<name>, strecha/<scene>)");
+  AddEvalFlags(&app, &o);
   CLI11_PARSE(app, argc, argv);
   o.Check();
   const auto t_total = Clock::now();
@@ -279,202 +491,18 @@ int Run(int argc, char** argv) {
     out << report.str() << suffix;
     if (!out) throw std::runtime_error(o.output_dir + "/REPORT.md: cannot write");
   };
-  const std::time_t now = std::time(nullptr);
-  char date[32];
-  std::strftime(date, sizeof(date), "%Y-%m-%d", std::gmtime(&now));
-  report << "# SuperNCN evaluation report (" << date << ")\n\n"
-         << "Produced by `bench/run_eval.sh` (`superncn_eval`), CPU only, " << o.num_threads << " threads, "
-         << std::thread::hardware_concurrency() << " cores.\n"
-         << "Model: `" << fs::path(o.weights.empty() ? DefaultWeightsPath() : o.weights).filename().string() << "` ("
-         << probe.ModelDescription() << ")"
-         << (o.weights_noda.empty() ? "" : "; no-DA ablation: `" + fs::path(o.weights_noda).filename().string() + "`")
-         << ".\n\n"
-         << "Methods: `superncn` (the shipped model through SuperNCNMatcher, the code path of superncn_colmap_match), "
-            "`superncn_no_nc` (its stage-1 keypoints + mutual nearest neighbour: the paper's SuperPoint+KNN), "
-            "`superncn_no_lc` (the paper's merge, without the local-consistency filter on keypoint matches), "
-            "`superncn_no_nc_lc` (mutual nearest neighbour + the local-consistency filter and guided matching: NC "
-            "alone ablated from the shipped pipeline), "
-            "`superncn_no_da` (the same schedule without the domain classifier), `superncn_no_ha` (the shipped "
-            "pipeline with the paper's keypoints: no homographic adaptation, quadrant argmax), `superncn_nms4` "
-            "(superncn_no_ha with keypoint NMS of radius 4, the precision-first setting), `sift` / `akaze` (OpenCV, 1000 "
-            "strongest keypoints, KNN + Lowe ratio 0.75), `orb_gms` (10000 ORB + the project's GMS: Debian's OpenCV "
-            "has no xfeatures2d), `colmap_sift` (colmap feature_extractor + matches_importer, CPU, its raw matches "
-            "read back from the database).\n\n"
-         << "Rules: every method sees the same images at the same resolution (long side " << o.max_image_size
-         << " px for pose and homography; intrinsics rescaled with the image); per-image features are computed once "
-            "per set; a pair with too few matches or a failed RANSAC counts as a failure (infinite error), never "
-            "dropped.\n\n";
-
-  // ---- relative pose
+  WriteReportHead(o, probe, report);
+  const std::string in_progress = "(evaluation in progress)\n";
   if (has("pose")) {
-    const auto t0 = Clock::now();
-    const std::vector<PoseSet> sets = LoadPoseSets(eval);
-    const std::vector<PoseRecord> records = RunPose(o, sets, &methods);
-    std::ofstream csv(o.output_dir + "/pose_pairs.csv");
-    csv << "set,pair,method,baseline,rotation_deg,translation,matches,inliers\n";
-    for (const auto& r : records) {
-      csv << r.set << "," << r.pair << "," << r.method << "," << r.baseline << "," << r.error.rotation_deg << ","
-          << r.error.translation << "," << r.error.num_matches << "," << r.error.num_inliers << "\n";
-    }
-    std::vector<std::string> bench_sets, pseudo_sets;
-    for (const auto& s : sets) (s.pseudo_ground_truth ? pseudo_sets : bench_sets).push_back(s.name);
-    report << "## 1. Relative pose\n\n"
-           << "Essential matrix with the 5-point solver in RANSAC (cv::findEssentialMat, threshold " << o.pose_ransac_px
-           << " px of the evaluated image, confidence 0.9999) and cv::recoverPose. R_err = arccos((tr(R^T R_hat) - 1) "
-              "/ 2); t_err = ||(|T|/|T_hat|) T_hat - T|| / |T|. Pairs: strecha all pairs, middlebury neighbouring "
-              "views around the ring, scannet_sample 15, megadepth_pair 1. Success ratios:\n\n"
-           << PoseTable(records, bench_sets, names, "set") << "\n"
-           << "All benchmark sets together (aachen excluded):\n\n"
-           << PoseTable(records, {"all"}, names, "set") << "\n"
-           << "aachen_night_sample, reported apart: the night query's pose is a PixLoc estimate, not ground truth "
-              "(all pairs of its 4 images: 3 night-day, 3 day-day):\n\n"
-           << PoseTable(records, pseudo_sets, names, "set") << "\n";
-    for (const auto& s : sets) {
-      if (s.pairs.size() < 6) continue;
-      const std::string png = "pose_" + SafeName(s.name) + ".png";
-      PosePlot(o.output_dir + "/" + png, s.name, records, names);
-      report << "![" << s.name << "](" << png << ")\n";
-    }
-    report << "\nPer-pair errors: `pose_pairs.csv`. Protocol time: " << Fmt("%.0f", SecondsSince(t0)) << " s.\n\n";
-    write_report("(evaluation in progress)\n");
+    ReportPose(o, eval, names, &methods, report);
+    write_report(in_progress);
   }
-
-  // ---- homographies
   if (has("homography")) {
-    const auto t0 = Clock::now();
-    HomographyPairsOptions hp;
-    hp.max_image_size = o.max_image_size;
-    hp.max_pairs = o.frankfurt_pairs;
-    hp.seed = o.seed;
-    const std::vector<std::pair<std::string, std::vector<HomographyPair>>> sets = {
-        {"webcam_frankfurt day x night",
-         MakeConditionPairs(eval + "/webcam_frankfurt", eval + "/webcam_frankfurt/conditions.txt", hp)},
-        {"evd", MakeEvdPairs(eval + "/evd", hp)}};
-    {
-      std::ofstream list(o.output_dir + "/frankfurt_pairs.txt");
-      for (const auto& p : sets[0].second) list << p.name << "\n";
-    }
-    std::ofstream csv(o.output_dir + "/homography_pairs.csv");
-    csv << "set,pair,method,corner_error,precision_3,matches\n";
-    report << "## 2. Cross-condition homographies\n\n"
-           << "webcam_frankfurt: a seeded sample (seed " << o.seed << ") of " << sets[0].second.size()
-           << " of the 25 day x 10 night pairs of conditions.txt (list: `frankfurt_pairs.txt`), the night image "
-              "warped by a seeded random homography from the trainer's generator (the ground truth; the static "
-              "camera itself is good to ~2 px). EVD: 15 extreme-viewpoint pairs, H rescaled to the resized images. "
-              "RANSAC homography (3 px); share of pairs with mean corner error below 3 / 5 / 10 px; MMA = share of "
-              "matches within t px of the ground truth, averaged over pairs; rep@3 = the detector's repeatability at 3 px.\n\n"
-           << "| set | method | pairs | H err<3px | <5px | <10px | MMA@3 | MMA@5 | MMA@10 | matches | rep@3 |\n"
-           << "|---|---|---|---|---|---|---|---|---|---|---|\n";
-    for (size_t s = 0; s < sets.size(); ++s) {
-      PlotPanel mma{sets[s].first + ": matching precision", "threshold (px)", "MMA", {}};
-      for (auto& method : methods) {
-        std::vector<HomographyPairResult> per_pair;
-        const HomographyMetrics m =
-            EvaluateHomography("homography_" + std::to_string(s), sets[s].second, method.get(), &per_pair);
-        for (const auto& r : per_pair) {
-          csv << sets[s].first << "," << r.name << "," << method->name() << "," << r.corner_error << ","
-              << r.precision_3 << "," << r.num_matches << "\n";
-        }
-        report << "| " << sets[s].first << " | " << method->name() << " | " << m.num_pairs << " | "
-               << Fmt("%.3f", m.success_3) << " | " << Fmt("%.3f", m.success_5) << " | " << Fmt("%.3f", m.success_10)
-               << " | " << Fmt("%.3f", m.precision.at(3)) << " | " << Fmt("%.3f", m.precision.at(5)) << " | "
-               << Fmt("%.3f", m.precision.at(10)) << " | " << Fmt("%.0f", m.mean_matches) << " | "
-               << Fmt("%.3f", m.repeatability_3) << " |\n";
-        PlotSeries series{method->name(), {}, {}};
-        for (const auto& [t, v] : m.precision) {
-          series.x.push_back(t);
-          series.y.push_back(v);
-        }
-        mma.series.push_back(series);
-        std::cerr << "homography " << sets[s].first << " " << method->name() << " done\n";
-      }
-      const std::string png = "homography_" + SafeName(sets[s].first) + ".png";
-      WritePlot(o.output_dir + "/" + png, {mma});
-      report << (s + 1 == sets.size() ? "\n" : "");
-      report.flush();
-    }
-    for (const auto& s : sets) {
-      report << "![" << s.first << "](homography_" << SafeName(s.first) << ".png)\n";
-    }
-    report << "\nPer-pair results: `homography_pairs.csv`. Protocol time: " << Fmt("%.0f", SecondsSince(t0))
-           << " s.\n\n";
-    write_report("(evaluation in progress)\n");
+    ReportHomographies(o, eval, &methods, report);
+    write_report(in_progress);
   }
-
-  // ---- per-stage timings of the matching protocols
-  if (has("pose") || has("homography")) {
-    report << "## Timings (pose + homography protocols, " << o.max_image_size << " px)\n\n"
-           << "| method | images | s / image (features) | pairs | s / pair (matching) |\n|---|---|---|---|---|\n";
-    for (const auto& m : methods) {
-      const MethodTimes& t = m->times();
-      report << "| " << m->name() << " | " << t.images << " | "
-             << Fmt("%.3f", t.images ? t.features / t.images : 0.0) << " | " << t.pairs << " | "
-             << Fmt("%.3f", t.pairs ? t.matching / t.pairs : 0.0) << " |\n";
-    }
-    report << "\nSuperNCN's matching time is the 4D neighbourhood consensus (the merge takes < 0.01 s); colmap_sift's "
-              "times include process start and database I/O.\n\n";
-  }
-
-  // ---- reconstructions
-  if (has("reconstruction")) {
-    std::vector<CollectionSpec> collections;
-    for (const std::string c : {"hloc_sacre_coeur", "openmvg_sceaux_castle", "opensfm_berlin"}) {
-      collections.push_back({"sfm/" + c, sfm + "/" + c + "/images", "exhaustive", 3, {}});
-    }
-    collections.push_back({"sfm/opensfm_lund", sfm + "/opensfm_lund/images", "sequential", 3, {}});
-    for (const std::string scene : {"fountain-P11", "Herz-Jesus-P8"}) {
-      const std::string dir = eval + "/strecha/" + scene;
-      collections.push_back({"strecha/" + scene, dir + "/images", "exhaustive", 3, LoadStrechaCentres(dir)});
-    }
-    ReconstructionEvalOptions ro;
-    ro.max_image_size = o.reconstruction_image_size;
-    ro.weights = o.weights;
-    ro.num_threads = o.num_threads;
-    report << "## 3. Reconstruction\n\n"
-           << "Each collection through `superncn_colmap_match` (RunMatchPipeline: SuperNCN matches + COLMAP "
-              "verification) and COLMAP's own SIFT pipeline (feature_extractor, exhaustive_matcher or "
-              "sequential_matcher), both at a long side of "
-           << o.reconstruction_image_size
-           << " px, the same pairing (exhaustive; opensfm_lund sequential with 3 neighbours), then `colmap mapper` "
-              "as `superncn_colmap_match --reconstruct` runs it: COLMAP's defaults (minimum model size 10), and when that "
-              "keeps no model a second run keeping models of >= 3 images (camera model SIMPLE_RADIAL, focal from EXIF "
-              "or 1.2 x max side); the largest model is reported. strecha: camera "
-              "centre error in metres after a similarity alignment (Umeyama) of the registered images to the ground "
-              "truth.\n\n"
-           << "| collection | method | images | registered | 3D points | track length | reproj. err (px) | "
-              "centre err mean / median (m) | time (s) |\n|---|---|---|---|---|---|---|---|---|\n";
-    for (const auto& c : collections) {
-      if (!o.collections.empty() &&
-          std::find(o.collections.begin(), o.collections.end(), c.name) == o.collections.end()) {
-        continue;
-      }
-      for (const bool superncn : {true, false}) {
-        const std::string method_name = superncn ? "superncn" : "colmap_sift";
-        if (!o.methods.empty() && std::find(o.methods.begin(), o.methods.end(), method_name) == o.methods.end()) {
-          continue;  // --methods without it
-        }
-        const std::string dir = o.work_dir + "/reconstruction/" + SafeName(c.name) + (superncn ? "_superncn" : "_sift");
-        ReconstructionResult r;
-        try {
-          r = superncn ? ReconstructWithSuperNCN(c, dir, ro) : ReconstructWithColmapSift(c, dir, ro);
-        } catch (const std::exception& e) {  // one broken collection must not cost the rest of the report
-          r.collection = c.name;
-          r.method = superncn ? "superncn" : "colmap_sift";
-          r.error = std::string(e.what()).substr(0, std::string(e.what()).find('\n'));
-        }
-        report << "| " << c.name << " | " << r.method << " | " << r.num_images << " | "
-               << (r.ok ? std::to_string(r.registered) : "0 (" + r.error + ")") << " | " << r.points << " | "
-               << Fmt("%.2f", r.track_length) << " | " << Fmt("%.2f", r.reprojection_error) << " | "
-               << (r.centre_error_mean < 0 ? std::string("-")
-                                           : Fmt("%.3f", r.centre_error_mean) + " / " + Fmt("%.3f", r.centre_error_median))
-               << " | " << Fmt("%.0f", r.seconds) << " |\n";
-        std::cerr << "reconstruction " << c.name << " " << r.method << ": " << r.registered << "/" << r.num_images
-                  << " in " << Fmt("%.0f", r.seconds) << " s\n";
-        write_report("(evaluation in progress)\n");
-      }
-    }
-    report << "\n";
-  }
+  if (has("pose") || has("homography")) ReportTimings(o, methods, report);
+  if (has("reconstruction")) ReportReconstructions(o, eval, sfm, report, write_report);
   report << "Total evaluation time: " << Fmt("%.0f", SecondsSince(t_total)) << " s.\n";
   write_report("");
   std::cout << "wrote " << o.output_dir << "/REPORT.md\n";

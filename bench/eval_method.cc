@@ -158,7 +158,7 @@ class ColmapSiftMethod : public EvalMethod {
     times_.features += SecondsSince(t0);
     times_.images += static_cast<int>(file_of_key.size());
     t0 = Clock::now();
-    colmap.MatchSift(db_path, "pairs", pairs_path, 0, threads_);
+    colmap.MatchSift(db_path, ImagePairing::kExhaustive, pairs_path, 0, threads_);
     times_.matching += SecondsSince(t0);
     // Read everything back: raw matches in the image coordinates COLMAP stored (its convention, as ours).
     const Database db = Database::Open(db_path, Database::Mode::kReadOnly);

@@ -107,7 +107,7 @@ int Run(int argc, char** argv) {
     if (!reconstruct_dir.empty()) {
       std::printf("\n| scene | method | registered | 3D points | track length | reproj. err | centre err mean / median (m) "
                   "| time (s) |\n|---|---|---|---|---|---|---|---|\n");
-      const CollectionSpec spec{"multiview/" + scene_name, scene + "/" + images_folder, "exhaustive", 3,
+      const CollectionSpec spec{"multiview/" + scene_name, scene + "/" + images_folder, ImagePairing::kExhaustive, 3,
                                 LoadStrechaCentres(scene, cameras_folder)};
       for (const auto& method : methods) {
         ReconstructionEvalOptions ro;

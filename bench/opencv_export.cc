@@ -16,8 +16,7 @@ namespace fs = std::filesystem;
 void OpenCVExportOptions::Check() const {
   if (image_path.empty()) throw std::invalid_argument("OpenCVExportOptions::image_path is empty");
   if (output_dir.empty()) throw std::invalid_argument("OpenCVExportOptions::output_dir is empty");
-  if (format != "colmap_text" && format != "hloc_h5") throw std::invalid_argument("format must be colmap_text or hloc_h5");
-  if (pairing != "exhaustive" && pairing != "sequential") throw std::invalid_argument("pairing must be exhaustive or sequential");
+  if (pairing == ImagePairing::kRetrieval) throw std::invalid_argument("pairing must be exhaustive or sequential");
   if (max_image_size < 0) throw std::invalid_argument("max_image_size must be >= 0");
   return features.Check();
 }
@@ -52,7 +51,7 @@ OpenCVExportSummary RunOpenCVExport(const OpenCVExportOptions& o) {
     features.push_back(std::move(f));
   }
   const ImagePairNames pairs =
-      o.pairing == "exhaustive" ? ExhaustivePairs(names) : SequentialPairs(names, o.sequential_overlap);
+      o.pairing == ImagePairing::kExhaustive ? ExhaustivePairs(names) : SequentialPairs(names, o.sequential_overlap);
   std::vector<PairMatches> matches;
   std::vector<int> counts1;
   OpenCVExportSummary summary;
@@ -70,7 +69,7 @@ OpenCVExportSummary RunOpenCVExport(const OpenCVExportOptions& o) {
   }
   summary.num_pairs = static_cast<int>(matches.size());
   fs::create_directories(o.output_dir);
-  if (o.format == "colmap_text") {
+  if (o.format == ImportFormat::kColmapText) {
     for (size_t i = 0; i < names.size(); ++i) {
       WriteColmapTextFeatures((fs::path(o.output_dir) / "keypoints" / (names[i] + ".txt")).string(), exported[i]);
     }

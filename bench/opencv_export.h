@@ -6,6 +6,7 @@
 
 #include "bench/classical_features.h"
 #include "colmap_plugin/pairs.h"
+#include "importer/importer.h"
 
 namespace superncn {
 
@@ -15,9 +16,9 @@ struct OpenCVExportOptions {
   // Output folder: colmap_text writes keypoints/ and matches.txt, hloc_h5 writes features.h5 and matches.h5.
   std::string output_dir;
   // "colmap_text" or "hloc_h5".
-  std::string format = "colmap_text";
+  ImportFormat format = ImportFormat::kColmapText;
   // "exhaustive" or "sequential".
-  std::string pairing = "exhaustive";
+  ImagePairing pairing = ImagePairing::kExhaustive;
   // Neighbours per image for sequential pairing.
   int sequential_overlap = 5;
   // Long side the images are resized to before detection (0 = full size); keypoints are mapped back.

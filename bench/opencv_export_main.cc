@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "bench/opencv_export.h"
+#include "util/choice_flag.h"
 #include "util/command_main.h"
 
 namespace superncn {
@@ -14,8 +15,8 @@ int RunOpenCVExportCommand(int argc, char** argv) {
   CLI::App app{"Compute OpenCV features + matches for an image folder and write them for superncn_import."};
   app.add_option("--image_path", o.image_path, "Image folder")->required();
   app.add_option("--output_dir", o.output_dir, "Output folder")->required();
-  app.add_option("--format", o.format, "colmap_text | hloc_h5")->capture_default_str();
-  app.add_option("--pairing", o.pairing, "exhaustive | sequential")->capture_default_str();
+  AddChoiceFlag(&app, "--format", &o.format, ImportFormatChoices(), "Import format");
+  AddChoiceFlag(&app, "--pairing", &o.pairing, ImagePairingChoices(), "Pairs (not retrieval)");
   app.add_option("--sequential_overlap", o.sequential_overlap, "Neighbours for sequential pairing")->capture_default_str();
   app.add_option("--max_image_size", o.max_image_size, "Resize long side before detection (0 = no)")->capture_default_str();
   app.add_option("--method", method, "sift | akaze | orb_gms")->capture_default_str();

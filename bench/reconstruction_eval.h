@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "colmap_plugin/pairs.h"
 #include "refinement/keypoint_adjustment.h"
 
 namespace superncn {
@@ -16,7 +17,7 @@ namespace superncn {
 struct CollectionSpec {
   std::string name;                          // "sfm/hloc_sacre_coeur"
   std::string image_path;                    // image folder
-  std::string pairing = "exhaustive";        // or "sequential"
+  ImagePairing pairing = ImagePairing::kExhaustive;  // or sequential
   int sequential_overlap = 3;                // neighbours per image for sequential pairing
   std::map<std::string, cv::Vec3d> centres;  // ground-truth camera centres by image name (may be empty)
 };

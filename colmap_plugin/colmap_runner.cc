@@ -5,13 +5,13 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <iostream>
 #include <regex>
 #include <sstream>
 #include <stdexcept>
 
 #include "colmap_plugin/database.h"
 #include "util/subprocess.h"
+#include "util/logging.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
@@ -160,20 +160,20 @@ void ColmapRunner::ExtractSift(const std::string& database_path, const std::stri
   Run(args);
 }
 
-void ColmapRunner::MatchSift(const std::string& database_path, const std::string& pairing,
-                             const std::string& pairs_path, int sequential_overlap, int num_threads) const {
+void ColmapRunner::MatchSift(const std::string& database_path, ImagePairing pairing, const std::string& pairs_path,
+                             int sequential_overlap, int num_threads) const {
   const std::string gpu = version_.AtLeast(3, 13) ? "--FeatureMatching." : "--SiftMatching.";
   std::vector<std::string> args;
-  if (pairing == "exhaustive") {
-    args = {"exhaustive_matcher", "--database_path", database_path};
-  } else if (pairing == "sequential") {
-    args = {"sequential_matcher", "--database_path", database_path, "--SequentialMatching.overlap",
-            std::to_string(sequential_overlap)};
-  } else if (pairing == "pairs") {
+  if (!pairs_path.empty()) {
     args = {"matches_importer", "--database_path", database_path, "--match_list_path", pairs_path,
             "--match_type", "pairs"};
+  } else if (pairing == ImagePairing::kExhaustive) {
+    args = {"exhaustive_matcher", "--database_path", database_path};
+  } else if (pairing == ImagePairing::kSequential) {
+    args = {"sequential_matcher", "--database_path", database_path, "--SequentialMatching.overlap",
+            std::to_string(sequential_overlap)};
   } else {
-    throw std::invalid_argument("MatchSift: pairing must be exhaustive, sequential or pairs, not " + pairing);
+    throw std::invalid_argument("MatchSift: COLMAP's SIFT matching has no retrieval pairing here; give a pairs file");
   }
   for (const std::string& a : {gpu + "use_gpu", std::string("0"), gpu + "num_threads", std::to_string(num_threads)}) {
     args.push_back(a);
@@ -263,7 +263,7 @@ ReconstructionSummary ColmapRunner::Map(const std::string& database_path, const 
       break;
     } catch (const std::runtime_error&) {
       if (i + 1 == attempts.size() || HasModel(output_path)) throw;
-      std::cerr << "colmap mapper kept no model of >= " << attempts[i].min_model_size << " images; mapping again, "
+      Log(LogLevel::kWarning) << "colmap mapper kept no model of >= " << attempts[i].min_model_size << " images; mapping again, "
                 << attempts[i + 1].what << "\n";
     }
   }

@@ -7,6 +7,8 @@
 #include <utility>
 #include <vector>
 
+#include "colmap_plugin/pairs.h"
+
 namespace superncn {
 
 struct ColmapVersion {
@@ -115,8 +117,8 @@ class ColmapRunner {
   // max_image_size > 0 caps the long side COLMAP extracts at (keypoints stay in original pixels).
   void ExtractSift(const std::string& database_path, const std::string& image_path, int num_threads,
                    int max_image_size = 0) const;
-  // SIFT matching + verification: pairing "exhaustive", "sequential" (with overlap) or "pairs" (pairs_path).
-  void MatchSift(const std::string& database_path, const std::string& pairing, const std::string& pairs_path,
+  // SIFT matching + verification of the pairs in pairs_path, or ("") exhaustive or sequential (with overlap).
+  void MatchSift(const std::string& database_path, ImagePairing pairing, const std::string& pairs_path,
                  int sequential_overlap, int num_threads) const;
   // Writes cameras.txt, images.txt and points3D.txt of a binary model into output_path (created).
   void ExportModelText(const std::string& model_path, const std::string& output_path) const;

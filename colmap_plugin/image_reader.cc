@@ -145,6 +145,63 @@ ImageFileInfo ReadImageFileInfo(const std::string& image_root, const std::string
   return info;
 }
 
+namespace {
+
+// Check() bounded the user's principal point below; each image bounds it above.
+void CheckPrincipalPointInside(const std::vector<double>& user_params, int num_focal, const ImageFileInfo& file) {
+  if (user_params[num_focal] > file.width || user_params[num_focal + 1] > file.height) {
+    throw std::invalid_argument("camera_params: the principal point (" + std::to_string(user_params[num_focal]) + ", " +
+                                std::to_string(user_params[num_focal + 1]) + ") lies outside " + file.path + " (" +
+                                std::to_string(file.width) + "x" + std::to_string(file.height) + ")");
+  }
+}
+
+// An image already in the database keeps its camera: which must exist, have the file's size, and (when the user
+// gave intrinsics) the user's model and parameters.
+void CheckExistingImage(const Database& database, const Camera* camera, const Image& existing,
+                        const ImageFileInfo& file, const ImageReaderOptions& options, CameraModel model,
+                        const std::vector<double>& user_params) {
+  if (!camera) {
+    throw DatabaseError(database.path() + ": image '" + file.name + "' refers to missing camera " +
+                        std::to_string(existing.camera_id));
+  }
+  if (camera->width != file.width || camera->height != file.height) {
+    throw DatabaseError(database.path() + ": image '" + file.name + "' is in the database with camera " +
+                        std::to_string(camera->camera_id) + " of size " + std::to_string(camera->width) + "x" +
+                        std::to_string(camera->height) + ", but " + file.path + " is " + std::to_string(file.width) +
+                        "x" + std::to_string(file.height));
+  }
+  if (!user_params.empty() && (camera->model != model || camera->params != user_params)) {
+    throw DatabaseError(database.path() + ": image '" + file.name + "' is in the database with camera " +
+                        std::to_string(camera->camera_id) + " (" + CameraModelName(camera->model) +
+                        "), which differs from --camera_model " + options.camera_model + " --camera_params " +
+                        options.camera_params);
+  }
+}
+
+// A new image's own camera: the user's intrinsics, else a focal from EXIF, else the default factor x the long side.
+Camera NewCamera(const ImageReaderOptions& options, CameraModel model, const std::vector<double>& user_params,
+                 const ImageFileInfo& file) {
+  Camera camera;
+  camera.model = model;
+  camera.width = file.width;
+  camera.height = file.height;
+  if (!user_params.empty()) {
+    camera.params = user_params;
+    camera.prior_focal_length = true;
+  } else if (file.exif_focal_px) {
+    camera.params = DefaultCameraParams(model, *file.exif_focal_px, file.width, file.height);
+    camera.prior_focal_length = true;
+  } else {
+    const double focal = options.default_focal_length_factor * std::max(file.width, file.height);
+    camera.params = DefaultCameraParams(model, focal, file.width, file.height);
+    camera.prior_focal_length = false;
+  }
+  return camera;
+}
+
+}  // namespace
+
 ImagePlan PlanImages(const Database* database, const ImageReaderOptions& options,
                      const std::vector<ImageFileInfo>& files) {
   options.Check();
@@ -176,34 +233,11 @@ ImagePlan PlanImages(const Database* database, const ImageReaderOptions& options
   ImagePlan plan;
   const int num_focal = CameraModelNumFocalParams(model);
   for (const auto& file : files) {
-    if (!user_params.empty()) {  // Check() bounded the principal point below; the image bounds it above
-      if (user_params[num_focal] > file.width || user_params[num_focal + 1] > file.height) {
-        throw std::invalid_argument("camera_params: the principal point (" + std::to_string(user_params[num_focal]) +
-                                    ", " + std::to_string(user_params[num_focal + 1]) + ") lies outside " +
-                                    file.path + " (" + std::to_string(file.width) + "x" +
-                                    std::to_string(file.height) + ")");
-      }
-    }
+    if (!user_params.empty()) CheckPrincipalPointInside(user_params, num_focal, file);
     PlannedImage planned;
     planned.file = file;
     if (const auto existing = find_image(file.name)) {
-      const Camera* camera = find_camera(existing->camera_id);
-      if (!camera) {
-        throw DatabaseError(database->path() + ": image '" + file.name + "' refers to missing camera " +
-                            std::to_string(existing->camera_id));
-      }
-      if (camera->width != file.width || camera->height != file.height) {
-        throw DatabaseError(database->path() + ": image '" + file.name + "' is in the database with camera " +
-                            std::to_string(camera->camera_id) + " of size " + std::to_string(camera->width) + "x" +
-                            std::to_string(camera->height) + ", but " + file.path + " is " +
-                            std::to_string(file.width) + "x" + std::to_string(file.height));
-      }
-      if (!user_params.empty() && (camera->model != model || camera->params != user_params)) {
-        throw DatabaseError(database->path() + ": image '" + file.name + "' is in the database with camera " +
-                            std::to_string(camera->camera_id) + " (" + CameraModelName(camera->model) +
-                            "), which differs from --camera_model " + options.camera_model + " --camera_params " +
-                            options.camera_params);
-      }
+      CheckExistingImage(*database, find_camera(existing->camera_id), *existing, file, options, model, user_params);
       planned.existing_image_id = existing->image_id;
       planned.existing_camera_id = existing->camera_id;
       plan.images.push_back(std::move(planned));
@@ -232,23 +266,8 @@ ImagePlan PlanImages(const Database* database, const ImageReaderOptions& options
       plan.images.push_back(std::move(planned));
       continue;
     }
-    Camera camera;
-    camera.model = model;
-    camera.width = file.width;
-    camera.height = file.height;
-    if (!user_params.empty()) {
-      camera.params = user_params;
-      camera.prior_focal_length = true;
-    } else if (file.exif_focal_px) {
-      camera.params = DefaultCameraParams(model, *file.exif_focal_px, file.width, file.height);
-      camera.prior_focal_length = true;
-    } else {
-      const double focal = options.default_focal_length_factor * std::max(file.width, file.height);
-      camera.params = DefaultCameraParams(model, focal, file.width, file.height);
-      camera.prior_focal_length = false;
-    }
     planned.new_camera_index = static_cast<int>(plan.new_cameras.size());
-    plan.new_cameras.push_back(std::move(camera));
+    plan.new_cameras.push_back(NewCamera(options, model, user_params, file));
     plan.images.push_back(std::move(planned));
   }
   return plan;

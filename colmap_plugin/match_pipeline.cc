@@ -76,9 +76,9 @@ RunInputs ReadRunInputs(const MatchPipelineOptions& o) {
   }
   if (!o.pairs_path.empty()) {
     in.pairs = ReadPairsFile(o.pairs_path, in.names);
-  } else if (o.pairing == "sequential") {
+  } else if (o.pairing == ImagePairing::kSequential) {
     in.pairs = SequentialPairs(in.names, o.sequential_overlap);
-  } else if (o.pairing == "exhaustive") {
+  } else if (o.pairing == ImagePairing::kExhaustive) {
     in.pairs = ExhaustivePairs(in.names);
   }  // retrieval: once the features are extracted (RetrievalPairsOf)
   return in;
@@ -87,7 +87,7 @@ RunInputs ReadRunInputs(const MatchPipelineOptions& o) {
 // The importer's options for this run's files, images and pairs.
 ImportOptions ImportOptionsOf(const MatchPipelineOptions& o, const RunInputs* in) {
   ImportOptions io = o.import;
-  io.format = "hloc_h5";
+  io.format = ImportFormat::kHlocH5;
   io.features_path = o.refinement.enabled ? o.RefinedFeaturesPath() : o.FeaturesPath();
   io.matches_path = o.MatchesPath();
   io.import_descriptors = false;  // COLMAP needs none; the features file keeps them
@@ -181,13 +181,13 @@ void ExtractImages(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& s
   if (!todo.empty()) progress.Finish();
 }
 
-bool UsesRetrieval(const MatchPipelineOptions& o) { return o.pairs_path.empty() && o.pairing == "retrieval"; }
+bool UsesRetrieval(const MatchPipelineOptions& o) { return o.pairs_path.empty() && o.pairing == ImagePairing::kRetrieval; }
 
 // Retrieval pairs from the extracted features: a deterministic function of the features, so every stage and shard
 // computes the same pairs.
 ImagePairNames RetrievalPairsOf(const MatchPipelineOptions& o, const std::vector<std::string>& names,
                                 const FeatureFileSet& features) {
-  const GlobalPooling pooling = ParseGlobalPooling(o.retrieval_pooling);
+  const GlobalPooling pooling = o.retrieval_pooling;
   std::vector<float> descriptors;
   int dim = 0;
   for (const auto& name : names) {
@@ -340,14 +340,17 @@ void RefineImages(SuperNCNMatcher& matcher, const MatchPipelineOptions& o, const
 
 }  // namespace
 
-PipelineStage ParsePipelineStage(const std::string& name) {
-  if (name == "all") return PipelineStage::kAll;
-  if (name == "extract") return PipelineStage::kExtract;
-  if (name == "match") return PipelineStage::kMatch;
-  if (name == "refine") return PipelineStage::kRefine;
-  if (name == "import") return PipelineStage::kImport;
-  throw std::invalid_argument("--stage '" + name + "' is not one of all, extract, match, refine, import");
+const ChoiceTable<PipelineStage>& PipelineStageChoices() {
+  static const ChoiceTable<PipelineStage> kChoices = {{"all", PipelineStage::kAll},
+                                                      {"extract", PipelineStage::kExtract},
+                                                      {"match", PipelineStage::kMatch},
+                                                      {"refine", PipelineStage::kRefine},
+                                                      {"import", PipelineStage::kImport}};
+  return kChoices;
 }
+PipelineStage ParsePipelineStage(const std::string& name) { return ParseChoice(PipelineStageChoices(), "--stage", name); }
+std::string PipelineStageName(PipelineStage stage) { return ChoiceName(PipelineStageChoices(), "--stage", stage); }
+
 
 std::string MatchPipelineOptions::FeaturesPath() const {
   return features_path.empty() ? BesideDatabase(import.database_path, ".features.h5") : features_path;
@@ -362,16 +365,11 @@ std::string MatchPipelineOptions::RefinedFeaturesPath() const {
 }
 
 void MatchPipelineOptions::Check() const {
-  ParsePipelineStage(stage);
-  if (pairs_path.empty() && pairing != "exhaustive" && pairing != "sequential" && pairing != "retrieval") {
-    throw std::invalid_argument("--pairing '" + pairing + "' is not one of exhaustive, sequential, retrieval");
-  }
   if (num_neighbours < 1) throw std::invalid_argument("--num_neighbours must be >= 1");
   if (retrieval_sequential_overlap < 0) throw std::invalid_argument("--retrieval_sequential_overlap must be >= 0");
-  ParseGlobalPooling(retrieval_pooling);
   if (sequential_overlap < 1) throw std::invalid_argument("--sequential_overlap must be >= 1");
   const Shard parsed = ParseShard(shard);
-  if (parsed.sharded() && stage != "extract" && stage != "match") {
+  if (parsed.sharded() && stage != PipelineStage::kExtract && stage != PipelineStage::kMatch) {
     throw std::invalid_argument("--shard needs --stage extract or match (the import reads every shard file)");
   }
   if (feature_cache_size < 2) throw std::invalid_argument("--feature_cache_size must be >= 2 (the two images of a pair)");
@@ -380,7 +378,7 @@ void MatchPipelineOptions::Check() const {
   if (RefinedFeaturesPath() == FeaturesPath() || RefinedFeaturesPath() == MatchesPath()) {
     throw std::invalid_argument("--refined_features_path must differ from --features_path and --matches_path");
   }
-  if (stage == "refine" && !refinement.enabled) throw std::invalid_argument("--stage refine needs --refine_keypoints 1");
+  if (stage == PipelineStage::kRefine && !refinement.enabled) throw std::invalid_argument("--stage refine needs --refine_keypoints 1");
   refinement.Check();
   matcher.Check();
 }
@@ -405,9 +403,49 @@ std::string MatchPipelineSummary::ToString() const {
   return ss.str();
 }
 
+namespace {
+
+// Files of other models or options are refused before the first write, not after hours of extraction.
+void RefuseForeignFiles(const MatchPipelineOptions& o, const FileStamp& feature_stamp, const FileStamp& match_stamp) {
+  for (const auto& path : FilesWithShards(o.FeaturesPath())) FeaturesFile(path, feature_stamp, /*writable=*/false);
+  for (const auto& path : FilesWithShards(o.MatchesPath())) MatchesFile(path, match_stamp, /*writable=*/false);
+  const std::string refined_path = o.RefinedFeaturesPath();
+  if (o.refinement.enabled && std::filesystem::exists(refined_path)) {
+    FeaturesFile(refined_path, RefinedStamp(feature_stamp, match_stamp, o), /*writable=*/false);
+  }
+}
+
+// The import stage: every pair matched, every image's features (refined, with refinement on) whole, then the one
+// database writer.
+ImportSummary ImportStage(const MatchPipelineOptions& o, const RunInputs& in, const FileStamp& feature_stamp,
+                          const FileStamp& match_stamp) {
+  // As for the matches (RequireEveryPairMatched), opening the features files writable drops unfinished entries.
+  RequireEveryPairMatched(o.MatchesPath(), match_stamp, in.pairs);
+  for (const auto& path : FilesWithShards(o.FeaturesPath())) {
+    const DatabaseWriterLock lock(path);
+    FeaturesFile(path, feature_stamp, /*writable=*/true);
+  }
+  if (o.refinement.enabled) {
+    const std::string refined_path = o.RefinedFeaturesPath();
+    if (!std::filesystem::exists(refined_path)) {
+      throw ImportError(refined_path + ": no refined features (run --stage refine first)");
+    }
+    const DatabaseWriterLock lock(refined_path);
+    const FeaturesFile refined(refined_path, RefinedStamp(feature_stamp, match_stamp, o), /*writable=*/true);
+    for (const auto& name : in.names) {
+      if (!refined.Contains(name)) {
+        throw ImportError(refined_path + ": no refined features for image '" + name + "' (run --stage refine)");
+      }
+    }
+  }
+  return RunImport(ImportOptionsOf(o, &in));
+}
+
+}  // namespace
+
 MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   o.Check();
-  const PipelineStage stage = ParsePipelineStage(o.stage);
+  const PipelineStage stage = o.stage;
   const bool extract = stage == PipelineStage::kAll || stage == PipelineStage::kExtract;
   const bool match = stage == PipelineStage::kAll || stage == PipelineStage::kMatch;
   const bool refine = o.refinement.enabled && (stage == PipelineStage::kAll || stage == PipelineStage::kRefine);
@@ -433,12 +471,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   const Shard shard = ParseShard(o.shard);
   const std::string own_features = ShardPath(summary.features_path, shard);
   const std::string own_matches = ShardPath(summary.matches_path, shard);
-  // Files of other models or options are refused now, not after hours of extraction.
-  for (const auto& path : FilesWithShards(summary.features_path)) FeaturesFile(path, feature_stamp, /*writable=*/false);
-  for (const auto& path : FilesWithShards(summary.matches_path)) MatchesFile(path, match_stamp, /*writable=*/false);
-  if (o.refinement.enabled && std::filesystem::exists(refined_path)) {
-    FeaturesFile(refined_path, RefinedStamp(feature_stamp, match_stamp, o), /*writable=*/false);
-  }
+  RefuseForeignFiles(o, feature_stamp, match_stamp);
   if (extract) {
     const DatabaseWriterLock lock(own_features);
     FeaturesFile file(own_features, feature_stamp, /*writable=*/true);
@@ -475,27 +508,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   summary.seconds_encoder = st.encoder;
   summary.seconds_nc = st.search + st.nc;
   summary.seconds_merge = st.merge;
-  if (import) {
-    // As for the matches (RequireEveryPairMatched), opening the features files writable drops unfinished entries.
-    RequireEveryPairMatched(summary.matches_path, match_stamp, in.pairs);
-    for (const auto& path : FilesWithShards(summary.features_path)) {
-      const DatabaseWriterLock lock(path);
-      FeaturesFile(path, feature_stamp, /*writable=*/true);
-    }
-    if (o.refinement.enabled) {
-      if (!std::filesystem::exists(refined_path)) {
-        throw ImportError(refined_path + ": no refined features (run --stage refine first)");
-      }
-      const DatabaseWriterLock lock(refined_path);
-      const FeaturesFile refined(refined_path, RefinedStamp(feature_stamp, match_stamp, o), /*writable=*/true);
-      for (const auto& name : in.names) {
-        if (!refined.Contains(name)) {
-          throw ImportError(refined_path + ": no refined features for image '" + name + "' (run --stage refine)");
-        }
-      }
-    }
-    summary.import = RunImport(ImportOptionsOf(o, &in));
-  }
+  if (import) summary.import = ImportStage(o, in, feature_stamp, match_stamp);
   return summary;
 }
 

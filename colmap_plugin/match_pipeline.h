@@ -16,18 +16,22 @@
 
 #include "colmap_plugin/image_reader.h"
 #include "importer/importer.h"
+#include "matcher/global_descriptor.h"
 #include "matcher/superncn_matcher.h"
 #include "refinement/keypoint_adjustment.h"
 
 namespace superncn {
 
+// Which stages one run does: all of them, or one.
 enum class PipelineStage { kAll, kExtract, kMatch, kRefine, kImport };
-// "all" | "extract" | "match" | "refine" | "import"; throws std::invalid_argument naming --stage otherwise.
+// Its names: "all", "extract", "match", "refine", "import". Parse throws std::invalid_argument listing them.
+const ChoiceTable<PipelineStage>& PipelineStageChoices();
 PipelineStage ParsePipelineStage(const std::string& name);
+std::string PipelineStageName(PipelineStage stage);
 
 struct MatchPipelineOptions {
-  // "all", or one stage: "extract", "match", "refine", "import".
-  std::string stage = "all";
+  // All stages, or one.
+  PipelineStage stage = PipelineStage::kAll;
   // The database, images, cameras, verification, mapping and batches: the importer's options. Its format and
   // features / matches paths are the pipeline's own (set from the fields below).
   ImportOptions import;
@@ -47,15 +51,15 @@ struct MatchPipelineOptions {
   bool apply_exif_orientation = true;
   // Optional `name1 name2` pairs file; else `pairing`.
   std::string pairs_path;
-  // "exhaustive", "sequential" or "retrieval" (when no pairs file).
-  std::string pairing = "exhaustive";
+  // Pairs when there is no pairs file.
+  ImagePairing pairing = ImagePairing::kExhaustive;
   // Neighbours per image for sequential pairing.
   int sequential_overlap = 10;
   // Retrieval pairing: each image with its num_neighbours most similar images by a global descriptor pooled from
   // the encoder's 1/16 descriptors (matcher/global_descriptor.h), symmetric.
   int num_neighbours = 10;
-  // Pooling of the global descriptor: "mean", "gem" or "max".
-  std::string retrieval_pooling = "gem";
+  // Pooling of the retrieval's global descriptor.
+  GlobalPooling retrieval_pooling = GlobalPooling::kGem;
   // Retrieval pairing: also each image with its next this many images (0: retrieval alone).
   int retrieval_sequential_overlap = 0;
   // SuperNCN checkpoint ("" = the installed default model).

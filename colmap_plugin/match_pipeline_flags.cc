@@ -2,6 +2,8 @@
 
 #include "importer/import_flags.h"
 #include "matcher/matcher_flags.h"
+#include "util/choice_flag.h"
+#include "util/logging_flags.h"
 
 namespace superncn {
 
@@ -34,7 +36,7 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
                   "The network sees photos upright by their EXIF tag; keypoints stay in the stored grid (0|1)")
       ->capture_default_str()->group("Input");
   const std::string pipeline = "Pipeline";
-  app->add_option("--stage", o->stage, "all | extract | match | refine | import")->capture_default_str()->group(pipeline);
+  AddChoiceFlag(app, "--stage", &o->stage, PipelineStageChoices(), "All stages, or one", pipeline);
   app->add_option("--features_path", o->features_path, "Features file (default: <database stem>.features.h5)")
       ->group(pipeline);
   app->add_option("--matches_path", o->matches_path, "Matches file (default: <database stem>.matches.h5)")
@@ -45,15 +47,14 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
   app->add_option("--shard", o->shard, "K/N: this process extracts or matches every N-th image or pair from the K-th")
       ->group(pipeline);
   app->add_option("--pairs_path", o->pairs_path, "Pairs file ('name1 name2' lines)")->group(pipeline);
-  app->add_option("--pairing", o->pairing, "exhaustive | sequential | retrieval (without --pairs_path)")
-      ->capture_default_str()->group(pipeline);
+  AddChoiceFlag(app, "--pairing", &o->pairing, ImagePairingChoices(), "Pairs without --pairs_path", pipeline);
   app->add_option("--num_neighbours", o->num_neighbours, "Retrieval: most similar images paired with each image")
       ->capture_default_str()->group(pipeline);
   app->add_option("--retrieval_sequential_overlap", o->retrieval_sequential_overlap,
                   "Retrieval: also pair each image with its next this many (0: off)")
       ->capture_default_str()->group(pipeline);
-  app->add_option("--retrieval_pooling", o->retrieval_pooling, "Retrieval descriptor: mean | gem | max")
-      ->capture_default_str()->group("Advanced");
+  AddChoiceFlag(app, "--retrieval_pooling", &o->retrieval_pooling, GlobalPoolingChoices(), "Retrieval descriptor",
+                "Advanced");
   app->add_option("--sequential_overlap", o->sequential_overlap, "Neighbours per image (sequential)")
       ->capture_default_str()->group(pipeline);
   app->add_option("--weights", o->weights, "SuperNCN checkpoint (default: the installed model)")->group(pipeline);
@@ -63,6 +64,7 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
       ->capture_default_str()->group("Advanced");
   AddMatcherFlags(app, &o->matcher);
   AddKeypointRefinementFlags(app, &o->refinement);
+  AddLogLevelFlags(app, "Advanced");
 }
 
 }  // namespace superncn

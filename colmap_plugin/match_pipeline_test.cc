@@ -1,8 +1,13 @@
 #include "colmap_plugin/match_pipeline.h"
 
+#include <CLI/CLI.hpp>
+
 #include <gtest/gtest.h>
 
 #include <string>
+#include <vector>
+
+#include "colmap_plugin/match_pipeline_flags.h"
 
 namespace superncn {
 namespace {
@@ -30,9 +35,6 @@ TEST(MatchPipelineOptions, RefusesWhatItWouldIgnoreOrCannotRun) {
   o.import.database_path.clear();
   ExpectRefused(o, "--database_path");
   o = ValidOptions();
-  o.pairing = "vocab_tree";
-  ExpectRefused(o, "vocab_tree");
-  o = ValidOptions();
   o.import.reconstruct = true;
   ExpectRefused(o, "--output_path");
   o = ValidOptions();
@@ -49,10 +51,7 @@ TEST(MatchPipelineOptions, RefusesWhatItWouldIgnoreOrCannotRun) {
   o.matcher.keypoint_nms_radius = 9;
   ExpectRefused(o, "keypoint_nms_radius");
   o = ValidOptions();
-  o.stage = "verify";
-  ExpectRefused(o, "--stage 'verify' is not one of all, extract, match, refine, import");
-  o = ValidOptions();
-  o.stage = "refine";
+  o.stage = PipelineStage::kRefine;
   o.refinement.enabled = false;
   ExpectRefused(o, "--stage refine needs --refine_keypoints 1");
   o = ValidOptions();
@@ -68,6 +67,45 @@ TEST(MatchPipelineOptions, RefusesWhatItWouldIgnoreOrCannotRun) {
   o = ValidOptions();
   o.matches_path = o.FeaturesPath();
   ExpectRefused(o, "must differ");
+}
+
+// The choice flags parse to the enums, and a typo fails at parse time, naming the flag and the valid names.
+TEST(MatchPipelineOptions, ChoiceFlagsParseToTheirEnumsAndRefuseTypos) {
+  auto parse = [](std::vector<std::string> args, MatchPipelineOptions* o) {
+    CLI::App app;
+    AddMatchPipelineFlags(&app, o);
+    args.insert(args.begin(), {"superncn_colmap_match", "--database_path", "db.db", "--image_path", "images"});
+    std::vector<const char*> argv;
+    for (const auto& a : args) argv.push_back(a.c_str());
+    app.parse(static_cast<int>(argv.size()), argv.data());
+  };
+  MatchPipelineOptions o;
+  parse({"--stage", "refine", "--pairing", "retrieval", "--retrieval_pooling", "max", "--keypoint_refinement",
+         "centroid", "--consensus", "dense"},
+        &o);
+  EXPECT_EQ(o.stage, PipelineStage::kRefine);
+  EXPECT_EQ(o.pairing, ImagePairing::kRetrieval);
+  EXPECT_EQ(o.retrieval_pooling, GlobalPooling::kMax);
+  EXPECT_EQ(o.matcher.keypoint_refinement, KeypointRefinement::kCentroid);
+  EXPECT_EQ(o.matcher.consensus, ConsensusMode::kDense);
+  for (const std::string flag : {"--stage", "--pairing", "--retrieval_pooling", "--keypoint_refinement"}) {
+    MatchPipelineOptions typo;
+    try {
+      parse({flag, "vocab_tree"}, &typo);
+      ADD_FAILURE() << flag << " accepted a typo";
+    } catch (const CLI::ParseError& e) {
+      EXPECT_NE(std::string(e.what()).find(flag), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("vocab_tree"), std::string::npos) << e.what();
+    }
+  }
+  for (const auto& [name, stage] : PipelineStageChoices()) EXPECT_EQ(ParsePipelineStage(PipelineStageName(stage)), stage);
+  for (const auto& [name, pairing] : ImagePairingChoices()) EXPECT_EQ(ParseImagePairing(name), pairing);
+  try {
+    ParseImagePairing("vocab_tree");
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("exhaustive, sequential, retrieval"), std::string::npos) << e.what();
+  }
 }
 
 TEST(MatchPipelineOptions, TheFilesLieBesideTheDatabaseUnlessNamed) {

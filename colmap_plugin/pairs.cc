@@ -67,4 +67,13 @@ ImagePairNames ReadPairsFile(const std::string& path, const std::vector<std::str
   return pairs;
 }
 
+const ChoiceTable<ImagePairing>& ImagePairingChoices() {
+  static const ChoiceTable<ImagePairing> kChoices = {{"exhaustive", ImagePairing::kExhaustive},
+                                                     {"sequential", ImagePairing::kSequential},
+                                                     {"retrieval", ImagePairing::kRetrieval}};
+  return kChoices;
+}
+ImagePairing ParseImagePairing(const std::string& name) { return ParseChoice(ImagePairingChoices(), "--pairing", name); }
+std::string ImagePairingName(ImagePairing pairing) { return ChoiceName(ImagePairingChoices(), "--pairing", pairing); }
+
 }  // namespace superncn

@@ -5,9 +5,18 @@
 #include <utility>
 #include <vector>
 
+#include "util/choices.h"
+
 namespace superncn {
 
 using ImagePairNames = std::vector<std::pair<std::string, std::string>>;
+
+// Which pairs are matched when there is no pairs file: all, each image with its next few, or by image retrieval.
+enum class ImagePairing { kExhaustive, kSequential, kRetrieval };
+// Its names: "exhaustive", "sequential", "retrieval". Parse throws std::invalid_argument listing them.
+const ChoiceTable<ImagePairing>& ImagePairingChoices();
+ImagePairing ParseImagePairing(const std::string& name);
+std::string ImagePairingName(ImagePairing pairing);
 
 // Every unordered pair, in the order of `names`.
 ImagePairNames ExhaustivePairs(const std::vector<std::string>& names);

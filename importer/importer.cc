@@ -4,7 +4,6 @@
 #include <chrono>
 #include <tuple>
 #include <filesystem>
-#include <iostream>
 #include <set>
 #include <sstream>
 
@@ -17,6 +16,7 @@
 #include "importer/shards.h"
 #include "util/timer.h"
 #include "util/image_files.h"
+#include "util/logging.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
@@ -51,7 +51,7 @@ std::vector<std::string> ListedImages(const ImportOptions& o) {
 
 // Keeps the listed images and the requested pairs; every one of them must be in the data.
 void KeepRequested(const ImportOptions& o, const std::vector<std::string>& listed, ImportData* data) {
-  const std::string& source = o.format == "colmap_text" ? o.keypoints_dir : o.features_path;
+  const std::string& source = o.format == ImportFormat::kColmapText ? o.keypoints_dir : o.features_path;
   if (!listed.empty()) {
     const std::set<std::string> keep(listed.begin(), listed.end());
     for (const auto& name : listed) {
@@ -85,7 +85,7 @@ void KeepRequested(const ImportOptions& o, const std::vector<std::string>& liste
 ImportData ReadInput(const ImportOptions& o) {
   const std::vector<std::string> listed = ListedImages(o);
   ImportData data;
-  if (o.format == "colmap_text") {
+  if (o.format == ImportFormat::kColmapText) {
     const auto names = listed.empty() ? ListColmapTextFeatureNames(o.keypoints_dir) : listed;
     if (names.empty()) throw ImportError(o.keypoints_dir + ": no '<image name>.txt' keypoint files");
     data = ReadColmapText(o.keypoints_dir, names, o.matches_path);
@@ -111,6 +111,14 @@ ImportData ReadInput(const ImportOptions& o) {
 
 }  // namespace
 
+const ChoiceTable<ImportFormat>& ImportFormatChoices() {
+  static const ChoiceTable<ImportFormat> kChoices = {{"colmap_text", ImportFormat::kColmapText},
+                                                     {"hloc_h5", ImportFormat::kHlocH5}};
+  return kChoices;
+}
+ImportFormat ParseImportFormat(const std::string& name) { return ParseChoice(ImportFormatChoices(), "--format", name); }
+std::string ImportFormatName(ImportFormat format) { return ChoiceName(ImportFormatChoices(), "--format", format); }
+
 void ImportOptions::Check() const {
   auto need = [](const std::string& v, const char* field) {
     if (v.empty()) throw std::invalid_argument(std::string("--") + field + " is required");
@@ -118,12 +126,10 @@ void ImportOptions::Check() const {
   need(database_path, "database_path");
   need(image_path, "image_path");
   need(matches_path, "matches_path");
-  if (format == "colmap_text") {
+  if (format == ImportFormat::kColmapText) {
     need(keypoints_dir, "keypoints_dir");
-  } else if (format == "hloc_h5") {
-    need(features_path, "features_path");
   } else {
-    throw std::invalid_argument("--format '" + format + "' is not one of colmap_text, hloc_h5");
+    need(features_path, "features_path");
   }
   if (reconstruct && output_path.empty()) throw std::invalid_argument("--reconstruct needs --output_path");
   if (reconstruct && skip_verification) throw std::invalid_argument("--reconstruct needs verification (drop --skip_verification)");
@@ -164,6 +170,129 @@ std::string ImportSummary::ToString() const {
   return ss.str();
 }
 
+namespace {
+
+// What the import writes, decided before the first write: per planned image whether its keypoints are written and
+// whether its existing features and matches are replaced first (--overwrite), per pair the same for its matches.
+struct WriteDecisions {
+  std::vector<bool> write_keypoints, replace_image, write_pair, replace_pair;
+};
+
+// Keypoints equal to the stored ones are kept; different ones are refused, or replaced with --overwrite (their
+// matches with them). Pairs whose matches exist are skipped, or replaced with --overwrite.
+WriteDecisions DecideWrites(const ImportOptions& options, const ImportData& data, const ImagePlan& plan,
+                            Database* existing, ImportSummary* summary) {
+  WriteDecisions d;
+  d.write_keypoints.assign(plan.images.size(), true);
+  d.replace_image.assign(plan.images.size(), false);
+  std::set<std::string> replaced_names;
+  for (size_t i = 0; i < plan.images.size(); ++i) {
+    const PlannedImage& p = plan.images[i];
+    if (p.existing_image_id < 0 || !existing->ExistsKeypoints(p.existing_image_id)) continue;
+    const Keypoints stored = existing->ReadKeypoints(p.existing_image_id);
+    const Keypoints& incoming = data.features.at(p.file.name).keypoints;
+    if (stored.cols == incoming.cols && stored.data == incoming.data) {
+      d.write_keypoints[i] = false;
+      ++summary->keypoints_unchanged;
+    } else if (options.overwrite) {
+      d.replace_image[i] = true;
+      replaced_names.insert(p.file.name);
+    } else {
+      throw DatabaseError(options.database_path + ": image '" + p.file.name + "' already has " +
+                          std::to_string(stored.rows()) + " different keypoints; " +
+                          data.features.at(p.file.name).source +
+                          " would change them (pass --overwrite to replace them and their matches)");
+    }
+  }
+  std::map<std::string, image_t> existing_ids;
+  for (const auto& p : plan.images) {
+    if (p.existing_image_id >= 0) existing_ids[p.file.name] = p.existing_image_id;
+  }
+  d.write_pair.assign(data.pairs.size(), true);
+  d.replace_pair.assign(data.pairs.size(), false);
+  for (size_t i = 0; i < data.pairs.size(); ++i) {
+    const auto& pm = data.pairs[i];
+    if (!existing_ids.count(pm.name1) || !existing_ids.count(pm.name2)) continue;
+    if (replaced_names.count(pm.name1) || replaced_names.count(pm.name2)) continue;  // their matches are deleted
+    if (!existing->ExistsMatches(existing_ids[pm.name1], existing_ids[pm.name2])) continue;
+    if (options.overwrite) {
+      d.replace_pair[i] = true;
+    } else {
+      d.write_pair[i] = false;
+      ++summary->pairs_skipped;
+    }
+  }
+  return d;
+}
+
+// The images with their keypoints and descriptors, then the matches, each in committed batches. Returns the pairs
+// to verify (all of the input's, written now or before).
+std::vector<std::pair<std::string, std::string>> WriteInBatches(const ImportOptions& options, const ImportData& data,
+                                                                const ImagePlan& plan, const WriteDecisions& d,
+                                                                bool float_descriptors_fit, Database* db,
+                                                                ImportSummary* summary) {
+  bool warned_descriptors = false;
+  const std::map<std::string, image_t> ids = WritePlannedImagesInBatches(
+      db, plan, options.image_batch_size,
+      [&](size_t i, image_t id) {
+        const std::string& name = plan.images[i].file.name;
+        if (d.replace_image[i]) db->DeleteFeaturesAndMatchesOfImage(id);
+        if (!d.write_keypoints[i]) return;
+        const ImageFeatures& f = data.features.at(name);
+        db->WriteKeypoints(id, f.keypoints);
+        const bool has_descriptors = f.descriptors.rows > 0;
+        if (has_descriptors && (!f.descriptors.is_float || float_descriptors_fit)) {
+          if (!db->ExistsDescriptors(id)) db->WriteDescriptors(id, f.descriptors);
+        } else if (has_descriptors && !warned_descriptors) {
+          Log(LogLevel::kWarning) << "note: float descriptors are not stored in a " << SchemaVersionName(db->schema())
+                    << " database (COLMAP needs none for verification and mapping)\n";
+          warned_descriptors = true;
+        }
+        ++summary->keypoints_written;
+      },
+      &summary->images_added);
+  std::vector<std::pair<std::string, std::string>> verify_pairs;
+  BatchedTransaction batch(db, options.pair_batch_size);
+  for (size_t i = 0; i < data.pairs.size(); ++i) {
+    const auto& pm = data.pairs[i];
+    verify_pairs.emplace_back(pm.name1, pm.name2);
+    if (!d.write_pair[i]) continue;
+    const image_t id1 = ids.at(pm.name1), id2 = ids.at(pm.name2);
+    if (d.replace_pair[i]) db->DeleteMatchesAndGeometry(id1, id2);
+    db->WriteMatches(id1, id2, pm.matches);
+    ++summary->pairs_written;
+    summary->matches_written += pm.matches.size();
+    batch.Step();
+  }
+  batch.Finish();
+  return verify_pairs;
+}
+
+// COLMAP's verification of exactly these pairs (it skips the ones verified before), then the mapper or the
+// registration into an existing model when asked.
+void VerifyAndMap(const ImportOptions& options, const ColmapRunner& colmap,
+                  const std::vector<std::pair<std::string, std::string>>& verify_pairs, ImportSummary* summary) {
+  if (!options.skip_verification && !verify_pairs.empty()) {
+    const auto t0 = std::chrono::steady_clock::now();
+    VerificationOptions verification = options.verification;
+    verification.num_threads = options.colmap_threads;
+    summary->pairs_verified = VerifyPairs(colmap, options.database_path, verify_pairs, verification);
+    summary->verify_seconds = SecondsSince(t0);
+  }
+  if (options.reconstruct || !options.register_into.empty()) {
+    const auto t0 = std::chrono::steady_clock::now();
+    MapperOptions mapper = MapperOptions::ForIntrinsics(!options.camera.camera_params.empty());
+    mapper.num_threads = options.colmap_threads;
+    summary->reconstruction =
+        options.reconstruct
+            ? colmap.Map(options.database_path, options.image_path, options.output_path, mapper)
+            : colmap.Register(options.database_path, options.register_into, options.output_path, mapper);
+    summary->map_seconds = SecondsSince(t0);
+  }
+}
+
+}  // namespace
+
 ImportSummary RunImport(const ImportOptions& options) {
   options.Check();
   ImportSummary summary;
@@ -182,111 +311,21 @@ ImportSummary RunImport(const ImportOptions& options) {
   const std::optional<ColmapRunner> colmap =
       CheckBeforeFirstWrite(options.database_path, names, !options.skip_verification, options.colmap_path);
   const DatabaseWriterLock writer_lock(options.database_path);
-  const bool db_exists = fs::exists(options.database_path);
   std::optional<Database> existing;
-  if (db_exists) existing.emplace(Database::Open(options.database_path, Database::Mode::kReadWrite));
+  if (fs::exists(options.database_path)) existing.emplace(Database::Open(options.database_path, Database::Mode::kReadWrite));
   const ImagePlan plan = PlanImages(existing ? &*existing : nullptr, options.camera, files);
   const bool float_descriptors_fit = existing ? existing->SupportsFloatDescriptors() : false;
-
-  // Which images get keypoints, which existing ones are replaced (--overwrite), which pairs get matches.
-  std::vector<bool> write_keypoints(plan.images.size(), true), replace_image(plan.images.size(), false);
-  std::set<std::string> replaced_names;
-  for (size_t i = 0; i < plan.images.size(); ++i) {
-    const PlannedImage& p = plan.images[i];
-    if (p.existing_image_id < 0 || !existing->ExistsKeypoints(p.existing_image_id)) continue;
-    const Keypoints stored = existing->ReadKeypoints(p.existing_image_id);
-    const Keypoints& incoming = data.features.at(p.file.name).keypoints;
-    if (stored.cols == incoming.cols && stored.data == incoming.data) {
-      write_keypoints[i] = false;
-      ++summary.keypoints_unchanged;
-    } else if (options.overwrite) {
-      replace_image[i] = true;
-      replaced_names.insert(p.file.name);
-    } else {
-      throw DatabaseError(options.database_path + ": image '" + p.file.name + "' already has " +
-                          std::to_string(stored.rows()) + " different keypoints; " +
-                          data.features.at(p.file.name).source +
-                          " would change them (pass --overwrite to replace them and their matches)");
-    }
-  }
-  std::map<std::string, image_t> existing_ids;
-  for (const auto& p : plan.images) {
-    if (p.existing_image_id >= 0) existing_ids[p.file.name] = p.existing_image_id;
-  }
-  std::vector<bool> write_pair(data.pairs.size(), true), replace_pair(data.pairs.size(), false);
-  for (size_t i = 0; i < data.pairs.size(); ++i) {
-    const auto& pm = data.pairs[i];
-    if (!existing_ids.count(pm.name1) || !existing_ids.count(pm.name2)) continue;
-    if (replaced_names.count(pm.name1) || replaced_names.count(pm.name2)) continue;  // their matches are deleted
-    if (!existing->ExistsMatches(existing_ids[pm.name1], existing_ids[pm.name2])) continue;
-    if (options.overwrite) {
-      replace_pair[i] = true;
-    } else {
-      write_pair[i] = false;
-      ++summary.pairs_skipped;
-    }
-  }
+  const WriteDecisions decisions = DecideWrites(options, data, plan, existing ? &*existing : nullptr, &summary);
   summary.read_seconds = SecondsSince(t0);
 
   // ---- 2. Write in committed batches.
   t0 = std::chrono::steady_clock::now();
   Database db = existing ? std::move(*existing) : Database::Create(options.database_path);
-  bool warned_descriptors = false;
-  const std::map<std::string, image_t> ids = WritePlannedImagesInBatches(
-      &db, plan, options.image_batch_size,
-      [&](size_t i, image_t id) {
-        const std::string& name = plan.images[i].file.name;
-        if (replace_image[i]) db.DeleteFeaturesAndMatchesOfImage(id);
-        if (!write_keypoints[i]) return;
-        const ImageFeatures& f = data.features.at(name);
-        db.WriteKeypoints(id, f.keypoints);
-        const bool has_descriptors = f.descriptors.rows > 0;
-        if (has_descriptors && (!f.descriptors.is_float || float_descriptors_fit)) {
-          if (!db.ExistsDescriptors(id)) db.WriteDescriptors(id, f.descriptors);
-        } else if (has_descriptors && !warned_descriptors) {
-          std::cerr << "note: float descriptors are not stored in a " << SchemaVersionName(db.schema())
-                    << " database (COLMAP needs none for verification and mapping)\n";
-          warned_descriptors = true;
-        }
-        ++summary.keypoints_written;
-      },
-      &summary.images_added);
-  std::vector<std::pair<std::string, std::string>> verify_pairs;
-  {
-    BatchedTransaction batch(&db, options.pair_batch_size);
-    for (size_t i = 0; i < data.pairs.size(); ++i) {
-      const auto& pm = data.pairs[i];
-      verify_pairs.emplace_back(pm.name1, pm.name2);
-      if (!write_pair[i]) continue;
-      const image_t id1 = ids.at(pm.name1), id2 = ids.at(pm.name2);
-      if (replace_pair[i]) db.DeleteMatchesAndGeometry(id1, id2);
-      db.WriteMatches(id1, id2, pm.matches);
-      ++summary.pairs_written;
-      summary.matches_written += pm.matches.size();
-      batch.Step();
-    }
-    batch.Finish();
-  }
+  const auto verify_pairs = WriteInBatches(options, data, plan, decisions, float_descriptors_fit, &db, &summary);
   summary.write_seconds = SecondsSince(t0);
 
-  // ---- 3. COLMAP's verification of exactly these pairs (it skips the ones verified before).
-  if (!options.skip_verification && !verify_pairs.empty()) {
-    t0 = std::chrono::steady_clock::now();
-    VerificationOptions verification = options.verification;
-    verification.num_threads = options.colmap_threads;
-    summary.pairs_verified = VerifyPairs(*colmap, options.database_path, verify_pairs, verification);
-    summary.verify_seconds = SecondsSince(t0);
-  }
-  if (options.reconstruct || !options.register_into.empty()) {
-    t0 = std::chrono::steady_clock::now();
-    MapperOptions mapper = MapperOptions::ForIntrinsics(!options.camera.camera_params.empty());
-    mapper.num_threads = options.colmap_threads;
-    summary.reconstruction =
-        options.reconstruct
-            ? colmap->Map(options.database_path, options.image_path, options.output_path, mapper)
-            : colmap->Register(options.database_path, options.register_into, options.output_path, mapper);
-    summary.map_seconds = SecondsSince(t0);
-  }
+  // ---- 3. Verification and mapping.
+  if (colmap) VerifyAndMap(options, *colmap, verify_pairs, &summary);
   return summary;
 }
 

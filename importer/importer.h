@@ -9,8 +9,17 @@
 #include "colmap_plugin/colmap_runner.h"
 #include "colmap_plugin/image_reader.h"
 #include "colmap_plugin/pairs.h"
+#include "util/choices.h"
 
 namespace superncn {
+
+// The formats of the features and matches the importer reads: COLMAP's text keypoint files and match list, or hloc's
+// HDF5 files (what superncn_colmap_match writes).
+enum class ImportFormat { kColmapText, kHlocH5 };
+// Its names: "colmap_text", "hloc_h5". Parse throws std::invalid_argument listing them.
+const ChoiceTable<ImportFormat>& ImportFormatChoices();
+ImportFormat ParseImportFormat(const std::string& name);
+std::string ImportFormatName(ImportFormat format);
 
 struct ImportOptions {
   // COLMAP database (created with the 3.8 layout when it does not exist).
@@ -25,8 +34,8 @@ struct ImportOptions {
   std::optional<ImagePairNames> pairs;
   // Store the descriptors the features carry (hloc_h5: uint8 ones always, float ones where the schema allows).
   bool import_descriptors = true;
-  // "colmap_text" or "hloc_h5".
-  std::string format = "colmap_text";
+  // The features' and matches' format.
+  ImportFormat format = ImportFormat::kColmapText;
   // colmap_text: folder with `<image name>.txt` keypoint files.
   std::string keypoints_dir;
   // hloc_h5: features.h5.

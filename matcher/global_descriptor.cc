@@ -7,20 +7,18 @@
 
 namespace superncn {
 
+const ChoiceTable<GlobalPooling>& GlobalPoolingChoices() {
+  static const ChoiceTable<GlobalPooling> kChoices = {
+      {"mean", GlobalPooling::kMean}, {"gem", GlobalPooling::kGem}, {"max", GlobalPooling::kMax}};
+  return kChoices;
+}
+
 GlobalPooling ParseGlobalPooling(const std::string& name) {
-  if (name == "mean") return GlobalPooling::kMean;
-  if (name == "gem") return GlobalPooling::kGem;
-  if (name == "max") return GlobalPooling::kMax;
-  throw std::invalid_argument("--retrieval_pooling '" + name + "' is not one of mean, gem, max");
+  return ParseChoice(GlobalPoolingChoices(), "retrieval pooling", name);
 }
 
 std::string GlobalPoolingName(GlobalPooling pooling) {
-  switch (pooling) {
-    case GlobalPooling::kMean: return "mean";
-    case GlobalPooling::kGem: return "gem";
-    case GlobalPooling::kMax: return "max";
-  }
-  return "";
+  return ChoiceName(GlobalPoolingChoices(), "retrieval pooling", pooling);
 }
 
 std::vector<float> GlobalDescriptor(const std::vector<float>& map, int channels, int height, int width,

@@ -5,11 +5,14 @@
 #include <string>
 #include <vector>
 
+#include "util/choices.h"
+
 namespace superncn {
 
 // How the cells of the descriptor map are pooled: mean, generalised mean (GeM, p = 3, of the positive part) or max.
 enum class GlobalPooling { kMean, kGem, kMax };
-// "mean" | "gem" | "max"; throws std::invalid_argument naming --retrieval_pooling otherwise.
+// Its names: "mean", "gem", "max". Parse throws std::invalid_argument listing them.
+const ChoiceTable<GlobalPooling>& GlobalPoolingChoices();
 GlobalPooling ParseGlobalPooling(const std::string& name);
 std::string GlobalPoolingName(GlobalPooling pooling);
 

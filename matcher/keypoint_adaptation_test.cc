@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <opencv2/imgproc.hpp>
 
 namespace superncn {
@@ -32,6 +34,23 @@ TEST(KeypointAdaptation, HomographiesAreSeededAndMild) {
   }
   EXPECT_TRUE(AdaptationHomographies(0, 160, 120, 3).empty());
   EXPECT_THROW(AdaptationHomographies(-1, 160, 120, 3), std::invalid_argument);
+}
+
+// Golden values: the shipped keypoints come from these seeded warps (8 at seed 0, as SuperNCNMatcher draws them for a
+// 1600 x 1072 image). A change of the generator changes every model card number: rerun the reports with it.
+TEST(KeypointAdaptation, TheShippedWarpsStayTheSame) {
+  const auto warps = AdaptationHomographies(8, 1600, 1072, 0);
+  ASSERT_EQ(warps.size(), 8u);
+  const double first[9] = {1.1617398729719006,     -0.02664454219450348,   -95.272684656500587,
+                           0.073818182026651011,   1.1505793922911285,     -152.04718196454007,
+                           3.5794561998982985e-05, 3.4725173738433122e-05, 0.95278691714488217};
+  const double last[9] = {1.1727288965069171,     0.22163597497249654,     -279.47847011523072,
+                          -0.23858767094649708,   1.1423257376623166,      141.40896449345695,
+                          1.5314003235352381e-05, -3.2909041371414486e-05, 1.0053792460677282};
+  for (int k = 0; k < 9; ++k) {
+    EXPECT_NEAR(warps[0].val[k], first[k], 1e-12 * std::max(1.0, std::abs(first[k]))) << k;
+    EXPECT_NEAR(warps[7].val[k], last[k], 1e-12 * std::max(1.0, std::abs(last[k]))) << k;
+  }
 }
 
 TEST(KeypointAdaptation, AnEquivariantMapIsKeptAndWarpsAreUndoneExactly) {

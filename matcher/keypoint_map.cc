@@ -1,5 +1,6 @@
 #include "matcher/keypoint_map.h"
 
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
 #include "matcher/keypoint_adaptation.h"
@@ -27,6 +28,26 @@ cv::Mat KeypointProbabilityMap(FeatureNetwork& features, const cv::Mat& image, i
   const cv::Mat map = logits.defined() ? map_of_logits(logits) : map_of(image);
   if (warps <= 0) return map;
   return AdaptedMap(image, map, AdaptationHomographies(warps, W, H, seed), map_of);
+}
+
+void SuppressFlatRegions(const cv::Mat& image, float min_contrast, cv::Mat* prob) {
+  if (image.type() != CV_32F || prob->type() != CV_32F || image.size() != prob->size()) {
+    throw std::invalid_argument("SuppressFlatRegions needs a CV_32F image and map of the same size");
+  }
+  if (!(min_contrast > 0)) return;
+  cv::Mat mean, mean_square;
+  cv::boxFilter(image, mean, CV_32F, cv::Size(9, 9), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+  cv::boxFilter(image.mul(image), mean_square, CV_32F, cv::Size(9, 9), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+  const float threshold = min_contrast / 255.0f;
+  for (int y = 0; y < image.rows; ++y) {
+    const float* m = mean.ptr<float>(y);
+    const float* m2 = mean_square.ptr<float>(y);
+    float* p = prob->ptr<float>(y);
+    for (int x = 0; x < image.cols; ++x) {
+      const float variance = m2[x] - m[x] * m[x];  // may round below 0 on a flat window
+      if (variance < threshold * threshold) p[x] = -1.0f;
+    }
+  }
 }
 
 }  // namespace superncn

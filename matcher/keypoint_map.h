@@ -18,4 +18,10 @@ namespace superncn {
 cv::Mat KeypointProbabilityMap(FeatureNetwork& features, const cv::Mat& image, int warps, unsigned seed,
                                const torch::Tensor& logits = {});
 
+// Marks *prob [H, W] CV_32F -1 (no keypoint: cell_keypoints.h) wherever the image (CV_32F in [0, 1], the same size)
+// is flat: the standard deviation of its 9 x 9 window below min_contrast gray levels (of 255). The network answers
+// an edge-free image with faint keypoints everywhere, and its zero padding with strong ones along the border; there
+// is nothing to match in either. min_contrast 0: nothing is marked.
+void SuppressFlatRegions(const cv::Mat& image, float min_contrast, cv::Mat* prob);
+
 }  // namespace superncn

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/imgproc.hpp>
+#include <random>
 
 namespace superncn {
 namespace {
@@ -58,6 +59,28 @@ TEST(KeypointMap, RefusesImagesTheEncoderCannotTake) {
   EXPECT_THROW(KeypointProbabilityMap(net, RandomImage(64, 40), 0, 0), std::invalid_argument);
   cv::Mat bytes(48, 64, CV_8U, cv::Scalar(3));
   EXPECT_THROW(KeypointProbabilityMap(net, bytes, 0, 0), std::invalid_argument);
+}
+
+// Only the flat half is marked: a window of 9 x 9 pixels sees texture from 4 px beyond the texture's edge.
+TEST(KeypointMap, FlatRegionsGetNoKeypoints) {
+  cv::Mat image(32, 64, CV_32F, cv::Scalar(0.5f));
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(0, 1);
+  for (int y = 0; y < 32; ++y) {
+    for (int x = 32; x < 64; ++x) image.at<float>(y, x) = u(rng);
+  }
+  cv::Mat prob(32, 64, CV_32F, cv::Scalar(0.01f));
+  SuppressFlatRegions(image, 0.5f, &prob);
+  for (int y = 0; y < 32; ++y) {
+    EXPECT_EQ(prob.at<float>(y, 10), -1.0f) << y;   // flat
+    EXPECT_EQ(prob.at<float>(y, 28), 0.01f) << y;   // within 4 px of the texture
+    EXPECT_EQ(prob.at<float>(y, 50), 0.01f) << y;   // textured
+  }
+  cv::Mat untouched(32, 64, CV_32F, cv::Scalar(0.01f));
+  SuppressFlatRegions(image, 0.0f, &untouched);
+  EXPECT_EQ(cv::countNonZero(untouched != 0.01f), 0);
+  cv::Mat wrong(16, 64, CV_32F, cv::Scalar(0));
+  EXPECT_THROW(SuppressFlatRegions(image, 0.5f, &wrong), std::invalid_argument);
 }
 
 }  // namespace

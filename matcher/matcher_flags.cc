@@ -1,23 +1,8 @@
 #include "matcher/matcher_flags.h"
 
-#include <map>
+#include "util/choice_flag.h"
 
 namespace superncn {
-namespace {
-
-// A flag whose values are the names of an enum's choices: a typo fails at parse time, listing them. `choices` must
-// outlive the app (CLI11 keeps a reference).
-template <typename Enum>
-void AddChoiceFlag(CLI::App* app, const std::string& flag, Enum* value, const std::map<std::string, Enum>& choices,
-                   const std::string& help, const std::string& group) {
-  std::string default_name;
-  for (const auto& [name, choice] : choices) {
-    if (choice == *value) default_name = name;
-  }
-  app->add_option(flag, *value, help)->transform(CLI::CheckedTransformer(choices))->default_str(default_name)->group(group);
-}
-
-}  // namespace
 
 void AddMatcherFlags(CLI::App* app, SuperNCNMatcherOptions* o) {
   // What users set first; the rest re-runs the ablations of the model card or tunes the filters.
@@ -26,30 +11,27 @@ void AddMatcherFlags(CLI::App* app, SuperNCNMatcherOptions* o) {
   app->add_option("--max_image_size", o->max_image_size, "Long side the network sees")->capture_default_str()->group(user);
   app->add_option("--keypoint_threshold", o->keypoint_threshold, "Drop keypoints below this probability")
       ->capture_default_str()->group(tuning);
-  app->add_option("--keypoint_refinement", o->keypoint_refinement, "Sub-pixel keypoints: none | parabola | centroid")
+  app->add_option("--min_keypoint_contrast", o->min_keypoint_contrast,
+                  "No keypoints where the image's 9x9 standard deviation is below this many gray levels (0: off)")
       ->capture_default_str()->group(tuning);
+  AddChoiceFlag(app, "--keypoint_refinement", &o->keypoint_refinement, KeypointRefinementChoices(), "Sub-pixel keypoints",
+                tuning);
   app->add_option("--keypoint_nms_radius", o->keypoint_nms_radius,
                   "Keypoints must be maxima of the keypoint map within this radius (0: quadrant argmax)")
       ->capture_default_str()->group(tuning);
   app->add_option("--keypoint_adaptation_warps", o->keypoint_adaptation_warps,
                   "Average the keypoint map over this many seeded warps of the image (0: off)")
       ->capture_default_str()->group(user);
-  static const std::map<std::string, ConsensusMode> kConsensusModes = {{"sparse", ConsensusMode::kSparse},
-                                                                       {"dense", ConsensusMode::kDense}};
-  AddChoiceFlag(app, "--consensus", &o->consensus, kConsensusModes,
-                "Neighbourhood consensus: sparse (k-NN sites) | dense (full 4D volume)", tuning);
+  AddChoiceFlag(app, "--consensus", &o->consensus, ConsensusModeChoices(),
+                "Neighbourhood consensus: k-NN sites or the full 4D volume", tuning);
   app->add_option("--consensus_neighbours", o->consensus_neighbours,
                   "Sparse consensus: most similar cells of the other image kept per cell")
       ->capture_default_str()->group(tuning);
   app->add_option("--min_cell_score", o->min_cell_score, "Drop NC cell matches below this score")->capture_default_str()->group(tuning);
-  static const std::map<std::string, KeypointMode> kKeypointModes = {{"keypoints", KeypointMode::kKeypoints},
-                                                                     {"cell_centres", KeypointMode::kCellCentres}};
-  AddChoiceFlag(app, "--keypoint_mode", &o->keypoint_mode, kKeypointModes,
-                "keypoints | cell_centres (coarse matches at cell centres)", tuning);
-  static const std::map<std::string, MergeDescriptor> kMergeDescriptors = {{"fine", MergeDescriptor::kFine},
-                                                                           {"coarse", MergeDescriptor::kCoarse}};
-  AddChoiceFlag(app, "--merge_descriptor", &o->merge_descriptor, kMergeDescriptors,
-                "fine (1/8 features) | coarse (1/16 descriptors)", tuning);
+  AddChoiceFlag(app, "--keypoint_mode", &o->keypoint_mode, KeypointModeChoices(),
+                "Keypoints, or the coarse matches at cell centres", tuning);
+  AddChoiceFlag(app, "--merge_descriptor", &o->merge_descriptor, MergeDescriptorChoices(),
+                "Merge descriptor: 1/8 features or 1/16 descriptors", tuning);
   app->add_option("--neighbour_radius", o->neighbour_radius, "Cells searched around a coarse match")
       ->capture_default_str()->group(tuning);
   app->add_option("--merge_max_ratio", o->merge_max_ratio, "Ratio test among a keypoint's merge candidates (1: off)")

@@ -7,6 +7,7 @@
 
 #include <vector>
 
+#include "matcher/cell_match.h"
 #include "matcher/conv4d.h"
 
 namespace superncn {
@@ -50,12 +51,6 @@ torch::Tensor ConsensusCorrelation(NeighbourhoodConsensus& nc, const torch::Tens
 // NCNet's weak-supervision score: 0.5 (mean over B cells of max over A of softmax_A + mean over A cells of max over B
 // of softmax_B), per batch element: [B,1,hA,wA,hB,wB] -> [B].
 torch::Tensor MatchScore(const torch::Tensor& corr);
-
-// One coarse match: a cell of A, its best cell of B, and the softmax score.
-struct CellMatch {
-  int a_row, a_col, b_row, b_col;
-  float score;
-};
 
 // Mutual best cells (argmax in both directions) of a [1,1,hA,wA,hB,wB] volume, with the softmax score over B.
 std::vector<CellMatch> MutualCellMatches(const torch::Tensor& corr, float min_score);

@@ -41,29 +41,31 @@ MergeOptions MergeOptionsOf(const SuperNCNMatcherOptions& o) {
 
 }  // namespace
 
-ConsensusMode ParseConsensusMode(const std::string& name) {
-  if (name == "sparse") return ConsensusMode::kSparse;
-  if (name == "dense") return ConsensusMode::kDense;
-  throw std::invalid_argument("consensus mode '" + name + "': expected sparse or dense");
+const ChoiceTable<ConsensusMode>& ConsensusModeChoices() {
+  static const ChoiceTable<ConsensusMode> kChoices = {{"sparse", ConsensusMode::kSparse}, {"dense", ConsensusMode::kDense}};
+  return kChoices;
 }
+ConsensusMode ParseConsensusMode(const std::string& name) { return ParseChoice(ConsensusModeChoices(), "consensus mode", name); }
+std::string ConsensusModeName(ConsensusMode mode) { return ChoiceName(ConsensusModeChoices(), "consensus mode", mode); }
 
-std::string ConsensusModeName(ConsensusMode mode) { return mode == ConsensusMode::kSparse ? "sparse" : "dense"; }
-
-KeypointMode ParseKeypointMode(const std::string& name) {
-  if (name == "keypoints") return KeypointMode::kKeypoints;
-  if (name == "cell_centres") return KeypointMode::kCellCentres;
-  throw std::invalid_argument("keypoint mode '" + name + "': expected keypoints or cell_centres");
+const ChoiceTable<KeypointMode>& KeypointModeChoices() {
+  static const ChoiceTable<KeypointMode> kChoices = {{"keypoints", KeypointMode::kKeypoints},
+                                                     {"cell_centres", KeypointMode::kCellCentres}};
+  return kChoices;
 }
+KeypointMode ParseKeypointMode(const std::string& name) { return ParseChoice(KeypointModeChoices(), "keypoint mode", name); }
+std::string KeypointModeName(KeypointMode mode) { return ChoiceName(KeypointModeChoices(), "keypoint mode", mode); }
 
-std::string KeypointModeName(KeypointMode mode) { return mode == KeypointMode::kKeypoints ? "keypoints" : "cell_centres"; }
-
+const ChoiceTable<MergeDescriptor>& MergeDescriptorChoices() {
+  static const ChoiceTable<MergeDescriptor> kChoices = {{"fine", MergeDescriptor::kFine}, {"coarse", MergeDescriptor::kCoarse}};
+  return kChoices;
+}
 MergeDescriptor ParseMergeDescriptor(const std::string& name) {
-  if (name == "fine") return MergeDescriptor::kFine;
-  if (name == "coarse") return MergeDescriptor::kCoarse;
-  throw std::invalid_argument("merge descriptor '" + name + "': expected fine or coarse");
+  return ParseChoice(MergeDescriptorChoices(), "merge descriptor", name);
 }
-
-std::string MergeDescriptorName(MergeDescriptor descriptor) { return descriptor == MergeDescriptor::kFine ? "fine" : "coarse"; }
+std::string MergeDescriptorName(MergeDescriptor descriptor) {
+  return ChoiceName(MergeDescriptorChoices(), "merge descriptor", descriptor);
+}
 
 struct ExtractedFeatures::Internal {
   torch::Tensor descriptors_16;  // [1, 256, h16, w16] on the matcher's device
@@ -83,7 +85,9 @@ void SuperNCNMatcherOptions::Check() const {
   if (keypoint_threshold < 0 || keypoint_threshold >= 1) {
     throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_threshold must be in [0, 1)");
   }
-  ParseKeypointRefinement(keypoint_refinement);
+  if (!(min_keypoint_contrast >= 0 && min_keypoint_contrast <= 255)) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::min_keypoint_contrast must be in [0, 255]");
+  }
   if (keypoint_nms_radius < 0 || keypoint_nms_radius > kMaxKeypointNmsRadius) {
     throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_nms_radius must be in [0, " +
                                 std::to_string(kMaxKeypointNmsRadius) + "]");
@@ -112,7 +116,9 @@ void SuperNCNMatcherOptions::Check() const {
 std::string SuperNCNMatcherOptions::ExtractionStamp() const {
   std::ostringstream ss;
   ss << "max_image_size=" << max_image_size << "\nkeypoint_threshold=" << keypoint_threshold
-     << "\nkeypoint_refinement=" << keypoint_refinement << "\nkeypoint_nms_radius=" << keypoint_nms_radius
+     << "\nmin_keypoint_contrast=" << min_keypoint_contrast
+     << "\nkeypoint_refinement=" << KeypointRefinementName(keypoint_refinement)
+     << "\nkeypoint_nms_radius=" << keypoint_nms_radius
      << "\nkeypoint_adaptation_warps=" << keypoint_adaptation_warps << "\nkeypoint_mode=" << KeypointModeName(keypoint_mode)
      << "\nmerge_descriptor=" << MergeDescriptorName(merge_descriptor) << "\n";
   return ss.str();
@@ -360,10 +366,11 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   if (options_.keypoint_mode == KeypointMode::kCellCentres) {
     k = CellCentreKeypoints(H / 16, W / 16);
   } else {
-    const cv::Mat prob = KeypointProbabilityMap(impl_->model->features, resized, options_.keypoint_adaptation_warps,
-                                                /*seed=*/0, net.keypoint_logits);
+    cv::Mat prob = KeypointProbabilityMap(impl_->model->features, resized, options_.keypoint_adaptation_warps,
+                                          /*seed=*/0, net.keypoint_logits);
+    SuppressFlatRegions(resized, options_.min_keypoint_contrast, &prob);
     k = SelectCellKeypoints(std::vector<float>(prob.ptr<float>(), prob.ptr<float>() + H * W), H, W,
-                            options_.keypoint_threshold, ParseKeypointRefinement(options_.keypoint_refinement),
+                            options_.keypoint_threshold, options_.keypoint_refinement,
                             options_.keypoint_nms_radius);
   }
   const torch::Tensor& source =

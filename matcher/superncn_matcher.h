@@ -9,12 +9,12 @@
 #include <string>
 #include <vector>
 
+#include "matcher/cell_keypoints.h"
 #include "matcher/coordinates.h"
 #include "matcher/local_consistency.h"
+#include "util/choices.h"
 
 namespace superncn {
-
-struct CellKeypoints;  // matcher/merge.h
 
 // More kernel threads than this is a typo, not a machine.
 inline constexpr int kMaxThreads = 256;
@@ -23,20 +23,23 @@ inline constexpr int kMaxThreads = 256;
 // (matcher/sparse_consensus.h, Sparse-NCNet); kDense: NC on the full 4D volume (the paper; its time and memory grow
 // with the fourth power of the image side).
 enum class ConsensusMode { kSparse, kDense };
-// "sparse" / "dense"; Parse throws std::invalid_argument listing the valid names.
+// Its names: "sparse" / "dense". Parse throws std::invalid_argument listing them.
+const ChoiceTable<ConsensusMode>& ConsensusModeChoices();
 ConsensusMode ParseConsensusMode(const std::string& name);
 std::string ConsensusModeName(ConsensusMode mode);
 
 // Which keypoints are matched. kKeypoints: up to 4 per 16x16 cell by the keypoint map, matched by the merge;
 // kCellCentres: the plain coarse NC matches at cell centres (an ablation).
 enum class KeypointMode { kKeypoints, kCellCentres };
-// "keypoints" / "cell_centres"; Parse throws std::invalid_argument listing the valid names.
+// Its names: "keypoints" / "cell_centres". Parse throws std::invalid_argument listing them.
+const ChoiceTable<KeypointMode>& KeypointModeChoices();
 KeypointMode ParseKeypointMode(const std::string& name);
 std::string KeypointModeName(KeypointMode mode);
 
 // The merge's descriptor. kFine: the encoder's 1/8 features, sampled bilinearly; kCoarse: the 1/16 descriptor map.
 enum class MergeDescriptor { kFine, kCoarse };
-// "fine" / "coarse"; Parse throws std::invalid_argument listing the valid names.
+// Its names: "fine" / "coarse". Parse throws std::invalid_argument listing them.
+const ChoiceTable<MergeDescriptor>& MergeDescriptorChoices();
 MergeDescriptor ParseMergeDescriptor(const std::string& name);
 std::string MergeDescriptorName(MergeDescriptor descriptor);
 
@@ -45,10 +48,13 @@ struct SuperNCNMatcherOptions {
   int max_image_size = 1600;
   // Keypoints whose probability is below this are dropped (0: keep all 4 per 16x16 cell).
   float keypoint_threshold = 0.0f;
-  // Sub-pixel keypoint position around the argmax: "none", "parabola" or "centroid" (merge.h). Off: parabola
-  // raises the dev score but fails the Sacre-Coeur acceptance test (models/MODEL_CARD.md).
-  std::string keypoint_refinement = "none";
-  // Keypoints must be maxima of the keypoint map within this radius (merge.h SelectCellKeypoints; 0: the paper's
+  // No keypoints where the image is flat: its 9 x 9 window's standard deviation below this many gray levels (of 255;
+  // keypoint_map.h SuppressFlatRegions). So a blank image has none (0: off).
+  float min_keypoint_contrast = 0.5f;
+  // Sub-pixel keypoint position around the argmax (cell_keypoints.h). Off: parabola raises the dev score but fails
+  // the Sacre-Coeur acceptance test (models/MODEL_CARD.md).
+  KeypointRefinement keypoint_refinement = KeypointRefinement::kNone;
+  // Keypoints must be maxima of the keypoint map within this radius (cell_keypoints.h SelectCellKeypoints; 0: the paper's
   // quadrant argmax).
   int keypoint_nms_radius = 3;
   // Homographic adaptation of the keypoint map (keypoint_adaptation.h): the map is averaged over the image and this

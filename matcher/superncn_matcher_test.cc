@@ -20,6 +20,24 @@ cv::Mat Textured(int w, int h) {
   return img;
 }
 
+// The shipped network answers a blank image with faint keypoints everywhere and strong ones along its zero-padded
+// border; the flat-region floor leaves none, and keeps those of a textured image.
+TEST(SuperNCNMatcher, ABlankImageHasNoKeypoints) {
+  SuperNCNMatcherOptions o;
+  o.max_image_size = 320;
+  o.keypoint_adaptation_warps = 0;
+  SuperNCNMatcher matcher(o, DefaultWeightsPath(), false);
+  const cv::Mat blank(240, 320, CV_8UC1, cv::Scalar(128));
+  const ExtractedFeatures none = matcher.Extract(blank), some = matcher.Extract(Textured(320, 240));
+  EXPECT_EQ(none.scores.size(), 0u);
+  EXPECT_GT(some.scores.size(), 100u);
+  EXPECT_TRUE(matcher.Match(none, some).matches.empty());  // an image without keypoints matches nothing, and fails not
+  EXPECT_TRUE(matcher.Match(some, none).matches.empty());
+  o.min_keypoint_contrast = 0;
+  SuperNCNMatcher without_floor(o, DefaultWeightsPath(), false);
+  EXPECT_GT(without_floor.Extract(blank).scores.size(), 100u);
+}
+
 TEST(SuperNCNMatcher, RefusesAnUntrainedModelUnlessAllowed) {
   EXPECT_THROW(SuperNCNMatcher(SuperNCNMatcherOptions{}, "", false), std::invalid_argument);
   SuperNCNMatcherOptions bad;
@@ -41,8 +59,8 @@ TEST(SuperNCNMatcher, ChoicesParseFromTheirNamesAndPrintBack) {
   for (const MergeDescriptor d : {MergeDescriptor::kFine, MergeDescriptor::kCoarse}) {
     EXPECT_EQ(ParseMergeDescriptor(MergeDescriptorName(d)), d);
   }
-  EXPECT_EQ(testing::ErrorOf([] { ParseKeypointMode("cells"); }), "keypoint mode 'cells': expected keypoints or cell_centres");
-  EXPECT_EQ(testing::ErrorOf([] { ParseMergeDescriptor("1/8"); }), "merge descriptor '1/8': expected fine or coarse");
+  EXPECT_EQ(testing::ErrorOf([] { ParseKeypointMode("cells"); }), "keypoint mode 'cells': expected one of keypoints, cell_centres");
+  EXPECT_EQ(testing::ErrorOf([] { ParseMergeDescriptor("1/8"); }), "merge descriptor '1/8': expected one of fine, coarse");
   SuperNCNMatcherOptions coarse;
   coarse.merge_descriptor = MergeDescriptor::kCoarse;
   EXPECT_NE(coarse.ExtractionStamp().find("merge_descriptor=coarse\n"), std::string::npos);
@@ -198,6 +216,7 @@ TEST(SuperNCNMatcher, PaperSelectionKeepsFourPerCellAndAdaptationMovesThem) {
   paper.max_image_size = 160;
   paper.keypoint_adaptation_warps = 0;
   paper.keypoint_nms_radius = 0;
+  paper.min_keypoint_contrast = 0;  // the paper places keypoints on the flat background too
   SuperNCNMatcherOptions adapted = paper;
   adapted.keypoint_adaptation_warps = 4;
   SuperNCNMatcher plain_matcher(paper, "", true), adapted_matcher(adapted, "", true);

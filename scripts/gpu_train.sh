@@ -35,7 +35,7 @@ detector_steps=${TRAIN_DETECTOR_STEPS:-1200}
 steps=${TRAIN_STEPS:-5000}
 final_steps=${TRAIN_FINAL_STEPS:-8000}
 common=(--pack "$root/gpu_carry/train_pack.pt" --run_dir "$out/stage1" --device cuda --crop_width 256 --crop_height 192
-  --batch_pairs 16 --batch_norm 1 --learning_rate 1e-3 --checkpoint_every 500 --checkpoint_every_seconds 60 --num_threads "$(nproc)"
+  --batch_pairs 16 --batch_norm 1 --checkpoint_every 500 --checkpoint_every_seconds 60 --num_threads "$(nproc)"
   --seed 1)
 if [ -n "${TRAIN_INIT_MODEL:-}" ]; then
   [ -f "$root/$TRAIN_INIT_MODEL" ] || { echo "error: TRAIN_INIT_MODEL $TRAIN_INIT_MODEL is not a file of the checkout" >&2; exit 1; }
@@ -45,10 +45,10 @@ if [ -n "${TRAIN_INIT_MODEL:-}" ]; then
   ls -la "$out/stage1"
   exit 0
 fi
-"$build/training/superncn_train_packed" "${common[@]}" --steps "$detector_steps" \
-  --descriptor_weight 0 --fine_descriptor_weight 0 --domain_adaptation 0 --max_seconds $((seconds / 4)) 2>&1 \
+"$build/training/superncn_train_packed" "${common[@]}" --steps "$detector_steps" --learning_rate 1e-3 \
+  --detector_weight 1 --descriptor_weight 0 --fine_descriptor_weight 0 --domain_adaptation 0 --max_seconds $((seconds / 4)) 2>&1 \
   | tee "$out/train_detector.log" | grep -E "step [0-9]*00/|stopped|error"
-"$build/training/superncn_train_packed" "${common[@]}" --steps "$steps" "${all_losses[@]}" \
+"$build/training/superncn_train_packed" "${common[@]}" --steps "$steps" "${all_losses[@]}" --learning_rate 1e-3 \
   --lr_decay_start "${TRAIN_DECAY_START:-$(((detector_steps + steps) / 2))}" --lr_final_fraction 0.05 \
   --max_seconds $((seconds / 2)) 2>&1 \
   | tee "$out/train.log" | grep -E "step [0-9]*00/|stopped|error"

@@ -83,7 +83,7 @@ elif [ "$version" = v7 ] || [ "$version" = v8 ] || [ "$version" = v9 ]; then
   detector_run=$root/training_runs/superncn_v7_detector/stage1
   "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$detector_run" --steps $detector_steps \
     --batch_pairs 4 --learning_rate 1e-3 --descriptor_weight 0 --fine_descriptor_weight 0 --domain_adaptation 0 \
-    "${v7_flags[@]}"
+    --detector_weight 1 "${v7_flags[@]}"
   [ -d "$run/stage1" ] || { mkdir -p "$run" && cp -r "$detector_run" "$run/stage1"; }
   # Phase B: everything, the detector weighted 4x so the descriptor losses do not wash its localisation out.
   "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps "$steps" \
@@ -99,16 +99,21 @@ elif [ "$version" = v7 ] || [ "$version" = v8 ] || [ "$version" = v9 ]; then
     notes="$notes; then to $steps at a constant 1e-4 with the BatchNorm statistics frozen"
   fi
 else
+# v1-v6 trained before BatchNorm and the confusion objective: what they differ in from today's defaults (which are
+# v9's), given explicitly.
+v1_flags=(--batch_norm 0 --detector_weight 1 --domain_objective reversal)
 "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps 3000 \
   --batch_pairs 2 --domain_adaptation "$da" --reversal_weight "$reversal" --descriptor_loss "$descriptor_loss" \
-  --balanced_domain_loss 0 --stem_channels 32 --checkpoint_every 100 --num_threads "$threads"
+  --balanced_domain_loss 0 --stem_channels 32 --checkpoint_every 100 --num_threads "$threads" \
+  --learning_rate 5e-4 --domain_steps 0 --domain_replay_size 0 "${v1_flags[@]}"
 steps=3000
 if [ "$version" != v1 ] && [ "$version" != v2 ]; then
   steps=4500
   "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps $steps \
     --batch_pairs 2 --domain_adaptation "$da" --reversal_weight "$second_reversal" --descriptor_loss "$descriptor_loss" \
     --domain_steps 3 --lr_decay_start 3000 --lr_final_fraction 0.1 --balanced_domain_loss 0 \
-    --stem_channels 32 --checkpoint_every 100 --num_threads "$threads"
+    --stem_channels 32 --checkpoint_every 100 --num_threads "$threads" --learning_rate 5e-4 --domain_replay_size 0 \
+    "${v1_flags[@]}"
 fi
 phase3_notes=
 if [ "$version" = v4 ] || [ "$version" = v5 ] || [ "$version" = v6 ]; then
@@ -117,14 +122,14 @@ if [ "$version" = v4 ] || [ "$version" = v5 ] || [ "$version" = v6 ]; then
   "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps $steps \
     --batch_pairs 2 --domain_adaptation "$da" --reversal_weight "$second_reversal" --descriptor_loss "$descriptor_loss" \
     --domain_steps 3 --learning_rate 2e-4 --lr_decay_start 4500 --lr_final_fraction 0.25 --balanced_domain_loss 1 \
-    --stem_channels 32 --checkpoint_every 100 --num_threads "$threads"
+    --stem_channels 32 --checkpoint_every 100 --num_threads "$threads" --domain_replay_size 0 "${v1_flags[@]}"
 fi
 notes="$version stage 1: $steps steps x 2 pairs at 256x192, $descriptor_loss descriptor loss, reversal weight $reversal${second_reversal:+ then $second_reversal with 3 adversary steps and a cosine lr decay from step 3000}$phase3_notes"
 if [ "$version" = v5 ] || [ "$version" = v6 ]; then
   # The confusion objective (DA) or the same steps without a domain classifier (DA=0), constant learning rate.
   v5_flags=(--batch_pairs 2 --domain_adaptation "$da" --domain_objective confusion --descriptor_loss "$descriptor_loss"
     --domain_steps 5 --domain_replay_size 256 --domain_replay_batch 32 --learning_rate 1e-4 --balanced_domain_loss 1
-    --stem_channels 32 --checkpoint_every 100 --num_threads "$threads")
+    --stem_channels 32 --checkpoint_every 100 --num_threads "$threads" --batch_norm 0 --detector_weight 1)
   confusion_notes=
   if [ "$da" = 1 ]; then
     "$root/build/training/superncn_train" features "${common[@]}" --run_dir "$run/stage1" --steps 6800 \

@@ -40,7 +40,7 @@ TEST_P(ImportEndToEnd, ReconstructsSacreCoeurFromImportedSiftMatches) {
   OpenCVExportOptions o;
   o.image_path = images;
   o.output_dir = dir.File("features");
-  o.format = GetParam();
+  o.format = ParseImportFormat(GetParam());
   // COLMAP's own SIFT keeps ~9000 keypoints here with ratio 0.8; the paper's 1000 / 0.75 are too few for mapping.
   o.features.max_keypoints = 8000;
   o.features.ratio = 0.8;

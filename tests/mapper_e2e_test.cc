@@ -27,7 +27,7 @@ TEST(MapperEndToEnd, KeepsAPartialModelWhenNoneReachesMinModelSize) {
   const ColmapRunner colmap;
   const std::string db = dir.File("db.db");
   colmap.ExtractSift(db, dir.File("images"), 2, 640);
-  colmap.MatchSift(db, "exhaustive", "", 0, 2);
+  colmap.MatchSift(db, ImagePairing::kExhaustive, "", 0, 2);
   MapperOptions strict;
   strict.min_model_size = 20;  // COLMAP keeps a model only if it holds min(20, 6) = all 6 images
   strict.fallback_min_model_size = 0;

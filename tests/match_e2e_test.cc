@@ -203,7 +203,11 @@ TEST_F(MatchCommand, RefinementMovesTrackedKeypointsWithinTheBound) {
       ++total;
     }
   }
-  EXPECT_GT(moved, 100) << "of " << total;
+  // Each track keeps one observation as its reference and moves the others: at least one keypoint per match moves,
+  // but for the few that the features already agree on.
+  size_t matched = 0;
+  for (const auto& [pair, matches] : MatchesByNames(plain)) matched += matches.size();
+  EXPECT_GT(moved, static_cast<int>(matched / 2)) << "of " << total << " keypoints, " << matched << " matches";
 
   const std::string staged = dir_.File("staged.db");
   for (const std::string stage : {"extract", "match", "refine", "import"}) {

@@ -17,5 +17,7 @@ superncn_add_library(NAME superncn_training
 superncn_add_executable(NAME superncn_train SRCS train_main.cc LINK superncn_training CLI11::CLI11)
 
 superncn_add_test(FOLDER training NAME training_test SRCS training_test.cc LINK superncn_training)
+superncn_add_test(FOLDER training NAME domain_probe_test SRCS domain_probe_test.cc LINK superncn_training TIMEOUT 120)
 superncn_add_test(FOLDER training NAME epipolar_test SRCS epipolar_test.cc LINK superncn_training_core TIMEOUT 60)
+superncn_add_test(FOLDER training NAME homography_test SRCS homography_test.cc LINK superncn_training_core)
 superncn_add_test(FOLDER training NAME packed_training_test SRCS packed_training_test.cc LINK superncn_training)

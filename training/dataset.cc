@@ -4,7 +4,6 @@
 #include <cstring>
 #include <fstream>
 #include <filesystem>
-#include <iostream>
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -14,6 +13,7 @@
 #include "matcher/keypoint_map.h"
 #include "matcher/superncn_model.h"
 #include "util/image_files.h"
+#include "util/logging.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
@@ -260,7 +260,7 @@ TrainingSet::TrainingSet(const DatasetOptions& options) : options_(options) {
     cv::cvtColor(images_[i].bgr, gray, cv::COLOR_BGR2GRAY);
     images_[i].keypoints = teacher.Keypoints(gray, options.max_teacher_keypoints, &rng);
     // A teacher model takes minutes over a few hundred images: say how far it is.
-    if (teacher.is_model() && (i + 1) % 100 == 0) std::cerr << "  labelled " << i + 1 << " of " << images_.size() << "\n";
+    if (teacher.is_model() && (i + 1) % 100 == 0) Log(LogLevel::kInfo) << "  labelled " << i + 1 << " of " << images_.size() << "\n";
   }
   for (const auto& scene : options.multiview_dirs) {
     const int first = static_cast<int>(multiview_images_.size());

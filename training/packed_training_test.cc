@@ -196,7 +196,7 @@ TEST_F(PackedSetTest, Stage1OnThePackLearnsAndItsCheckpointsLoadInTheCpuBuild) {
 TEST_F(PackedSetTest, DetectorOnlyPhaseTrainsTheDetectorAlone) {
   SavePackedTrainingSet(PackTrainingSet(options_, 112, 80, 60), dir_.File("pack.pt"));
   Stage1Options o = SmallRun(2);
-  o.batch_norm = true;
+  o.detector_weight = 1;  // the loss is then the detector's alone (phase A of scripts/train.sh)
   o.descriptor_weight = 0;
   o.fine_descriptor_weight = 0;
   o.domain_adaptation = false;

@@ -5,12 +5,12 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <iostream>
 #include <stdexcept>
 
 #include "matcher/superncn_model.h"
 #include "training/domain.h"
 #include "training/losses.h"
+#include "util/logging.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
@@ -49,6 +49,27 @@ void SaveAtomically(const T& object, const std::string& path) {
 
 }  // namespace
 
+const ChoiceTable<DomainObjective>& DomainObjectiveChoices() {
+  static const ChoiceTable<DomainObjective> kChoices = {{"reversal", DomainObjective::kReversal},
+                                                        {"confusion", DomainObjective::kConfusion}};
+  return kChoices;
+}
+DomainObjective ParseDomainObjective(const std::string& name) {
+  return ParseChoice(DomainObjectiveChoices(), "--domain_objective", name);
+}
+std::string DomainObjectiveName(DomainObjective objective) {
+  return ChoiceName(DomainObjectiveChoices(), "--domain_objective", objective);
+}
+
+const ChoiceTable<DescriptorLoss>& DescriptorLossChoices() {
+  static const ChoiceTable<DescriptorLoss> kChoices = {{"nce", DescriptorLoss::kNce}, {"hinge", DescriptorLoss::kHinge}};
+  return kChoices;
+}
+DescriptorLoss ParseDescriptorLoss(const std::string& name) {
+  return ParseChoice(DescriptorLossChoices(), "--descriptor_loss", name);
+}
+std::string DescriptorLossName(DescriptorLoss loss) { return ChoiceName(DescriptorLossChoices(), "--descriptor_loss", loss); }
+
 void Stage1Options::Check() const {
   if (data.crop_width % 16 || data.crop_height % 16 || data.crop_width < 64 || data.crop_height < 64) {
     throw std::invalid_argument("Stage1Options: the crop size must be multiples of 16, >= 64");
@@ -60,13 +81,7 @@ void Stage1Options::Check() const {
     throw std::invalid_argument("Stage1Options: detector_weight, descriptor_weight and fine_descriptor_weight must be >= 0");
   }
   if (run_dir.empty()) throw std::invalid_argument("Stage1Options::run_dir is required");
-  if (descriptor_loss != "nce" && descriptor_loss != "hinge") {
-    throw std::invalid_argument("Stage1Options::descriptor_loss must be nce or hinge, not " + descriptor_loss);
-  }
   if (!(nce_temperature > 0)) throw std::invalid_argument("Stage1Options::nce_temperature must be > 0");
-  if (domain_objective != "reversal" && domain_objective != "confusion") {
-    throw std::invalid_argument("Stage1Options::domain_objective must be reversal or confusion, not " + domain_objective);
-  }
   if (domain_steps < 0 || !(domain_learning_rate > 0)) {
     throw std::invalid_argument("Stage1Options: domain_steps must be >= 0 and domain_learning_rate > 0");
   }
@@ -170,9 +185,9 @@ int CheckStage1Resume(const Stage1Options& o) {
   const nlohmann::json state = ReadRunState(state_path);
   const int step = state.at("step").get<int>();
   const std::string descriptor_loss = state.value("descriptor_loss", std::string("hinge"));
-  if (step > 0 && descriptor_loss != o.descriptor_loss) {
+  if (step > 0 && descriptor_loss != DescriptorLossName(o.descriptor_loss)) {
     throw std::invalid_argument(state_path + ": the run to resume used descriptor_loss " + descriptor_loss + ", not " +
-                                o.descriptor_loss);
+                                DescriptorLossName(o.descriptor_loss));
   }
   if (step > 0 && state.value("train_keypoint_decoder_only", false) != o.train_keypoint_decoder_only) {
     throw std::invalid_argument(state_path + ": the run to resume " +
@@ -205,6 +220,234 @@ SuperNCNModel LoadStage1Model(const std::string& path, const std::string& role, 
   return loaded.model;
 }
 
+// The files of a run folder.
+struct Stage1RunFiles {
+  explicit Stage1RunFiles(const std::string& dir)
+      : model(dir + "/stage1.pt"), legacy_optimizer(dir + "/stage1_optimizer.pt"), adam_a(dir + "/stage1_adam_a.pt"),
+        adam_b(dir + "/stage1_adam_b.pt"), domain_classifier(dir + "/domain_classifier.pt"),
+        domain_optimizer(dir + "/domain_optimizer.pt"), state(dir + "/state.json"), log(dir + "/log.csv") {}
+  std::string model, legacy_optimizer, adam_a, adam_b, domain_classifier, domain_optimizer, state, log;
+};
+
+// What the optimiser trains: the keypoint decoder alone, or the feature network and the domain classifier.
+std::vector<torch::Tensor> TrainedParameters(SuperNCNModel& model, DomainClassifier& classifier, const Stage1Options& o) {
+  std::vector<torch::Tensor> params;
+  if (o.train_keypoint_decoder_only) {
+    for (const auto& p : model->features->named_parameters()) {
+      if (p.key().rfind("keypoint_decoder.", 0) == 0) params.push_back(p.value());
+    }
+    return params;
+  }
+  params = model->features->parameters();
+  for (const auto& p : classifier->parameters()) params.push_back(p);
+  return params;
+}
+
+// Training mode, but for the BatchNorm layers the options freeze: all of them (freeze_batch_norm), or a frozen
+// encoder's, whose statistics would otherwise move and with them the descriptors.
+void SetTrainingModes(SuperNCNModel& model, const Stage1Options& o) {
+  model->features->train();
+  for (const auto& module : model->features->named_modules("", /*include_self=*/false)) {
+    const bool frozen_encoder = o.train_keypoint_decoder_only && module.key().rfind("encoder.", 0) == 0;
+    if (auto* bn = module.value()->as<torch::nn::BatchNorm2d>(); bn && (o.freeze_batch_norm || frozen_encoder)) bn->eval();
+  }
+}
+
+// The step's descriptor losses at 1/16 (the NC input) and 1/8 (the merge descriptor), averaged over the pairs: the
+// epipolar InfoNCE for multi-view pairs, otherwise the options' loss family under the pair's homography. A loss whose
+// weight is 0 is not computed (it stays 0).
+struct DescriptorLosses {
+  torch::Tensor coarse, fine;
+};
+DescriptorLosses ComputeDescriptorLosses(const FeatureNetworkOutput& out, const Stage1Batch& batch,
+                                         const Stage1Options& o, const torch::Device& device) {
+  const int P = static_cast<int>(batch.pairs()), H = o.data.crop_height, W = o.data.crop_width;
+  const auto options = out.keypoint_logits.options();
+  torch::Tensor desc16 = torch::zeros({}, options), desc8 = torch::zeros({}, options);
+  // The hinge variant's 1/8 descriptor: the unit-normalised encoder map (the NCE loss normalises its samples).
+  const torch::Tensor fine =
+      o.descriptor_loss == DescriptorLoss::kHinge && o.fine_descriptor_weight > 0
+          ? torch::nn::functional::normalize(out.features_8, torch::nn::functional::NormalizeFuncOptions().dim(1))
+          : torch::Tensor();
+  const torch::Tensor valid16 = ValidCells(batch.valid_b, 16).to(device);
+  const bool coarse = o.descriptor_weight > 0, fine_loss = o.fine_descriptor_weight > 0;
+  for (int i = 0; i < P; ++i) {
+    const Homography& Hab = batch.homographies[i];
+    if (!batch.fundamentals.empty() && batch.fundamentals[i]) {
+      const FundamentalMatrix& F = *batch.fundamentals[i];
+      if (coarse) {
+        desc16 = desc16 + o.epipolar_weight *
+                              CellEpipolarNceLoss(out.descriptors[i], out.descriptors[P + i], 16, F, o.nce_temperature);
+      }
+      if (fine_loss) {
+        desc8 = desc8 + o.epipolar_weight * KeypointEpipolarNceLoss(out.features_8[i], out.features_8[P + i],
+                                                                    batch.keypoints_a[i], batch.keypoints_b[i], F, W,
+                                                                    H, o.nce_temperature);
+      }
+      continue;
+    }
+    if (o.descriptor_loss == DescriptorLoss::kNce) {
+      if (coarse) {
+        desc16 = desc16 + DescriptorNceLoss(out.descriptors[i], out.descriptors[P + i], Hab, 16, valid16[i],
+                                            o.nce_temperature);
+      }
+      if (fine_loss) {
+        desc8 = desc8 + KeypointNceLoss(out.features_8[i], out.features_8[P + i], batch.keypoints_a[i], Hab,
+                                        batch.valid_b[i], o.nce_temperature);
+      }
+    } else {
+      if (coarse) desc16 = desc16 + DescriptorHingeLoss(out.descriptors[i], out.descriptors[P + i], Hab, 16, valid16[i]);
+      if (fine_loss) {
+        desc8 = desc8 + DescriptorHingeLoss(fine[i], fine[P + i], Hab, 8,
+                                            ValidCells(batch.valid_b.slice(0, i, i + 1), 8)[0].to(device));
+      }
+    }
+  }
+  return {desc16 / P, desc8 / P};
+}
+
+// The network and the domain classifier of the run, on `device`: a resumed run's (step > 0), init_model's feature
+// network, or fresh ones (seeded by the caller).
+void StartOrResumeNetworks(const Stage1Options& o, const Stage1RunFiles& files, int step, const torch::Device& device,
+                           SuperNCNModel* model, DomainClassifier* classifier) {
+  ModelArchitecture arch;
+  arch.features.stem_channels = o.stem_channels;
+  arch.features.batch_norm = o.batch_norm;
+  *model = SuperNCNModel(arch);
+  *classifier = DomainClassifier(256, kNumDomains);
+  if (step > 0) {
+    *model = LoadStage1Model(files.model, "the run to resume", o);
+    torch::load(*classifier, files.domain_classifier);
+  } else if (!o.init_model.empty()) {
+    *model = LoadStage1Model(o.init_model, "init_model", o);
+    Log(LogLevel::kInfo) << "stage 1: " << o.run_dir << " starts from the feature network of " << o.init_model << "\n";
+  }
+  (*model)->to(device);
+  (*classifier)->to(device);
+}
+
+// A resumed run's Adam moments; a run from before the split into two files restarts them.
+void ResumeAdam(const std::string& run_dir, const Stage1RunFiles& files, const torch::Device& device,
+                torch::optim::Adam* adam_a, torch::optim::Adam* adam_b) {
+  if (fs::exists(files.adam_a) && fs::exists(files.adam_b)) {
+    torch::load(*adam_a, files.adam_a, device);
+    torch::load(*adam_b, files.adam_b, device);
+  } else {
+    Log(LogLevel::kWarning) << "stage 1: " << run_dir << " has no split Adam state (" << files.legacy_optimizer
+              << " is from before the split): the Adam moments restart\n";
+  }
+}
+
+// The domain classifier's side of stage 1: its terms in the step's loss (the objective, ramped, and the class-balanced
+// cross-entropy it learns from), then, after the encoder's update, its extra steps with its own Adam on the step's
+// detached features or on a draw from a replay of recent ones (not checkpointed).
+class DomainAdversary {
+ public:
+  DomainAdversary(DomainClassifier classifier, const Stage1Options& o)
+      : classifier_(std::move(classifier)), o_(o), counts_(kNumDomains, 1.0),
+        optimizer_(classifier_->parameters(), torch::optim::AdamOptions(o.domain_learning_rate)) {}
+
+  struct Terms {
+    torch::Tensor loss;  // added to the step's loss
+    double cross_entropy = 0, accuracy = 0, weight = 0;
+  };
+  // features_16: [2P, 256, h, w], domains: [2P] int64, both on the training device.
+  Terms StepLoss(const torch::Tensor& features_16, const torch::Tensor& domains, int step, int steps) {
+    labels_ = domains;
+    if (o_.balanced_domain_loss) {
+      const auto cpu_labels = domains.to(torch::kCPU).contiguous();
+      for (int64_t k = 0; k < cpu_labels.numel(); ++k) counts_.at(cpu_labels[k].item<int64_t>()) += 1;
+      cross_entropy_.weight(DomainBalanceWeights(counts_).to(domains.device()));
+    }
+    Terms t;
+    t.weight = o_.domain_weight * ReversalRamp(static_cast<double>(step) / steps);
+    // Reversal: the classifier's cross-entropy reaches the encoder reversed. Confusion: the classifier learns the
+    // labels on detached features, and the encoder, with the classifier frozen, is pulled towards a uniform output.
+    const bool reversed = o_.domain_objective == DomainObjective::kReversal;
+    const torch::Tensor logits =
+        classifier_->forward(reversed ? GradientReversal(features_16, t.weight) : features_16.detach());
+    const torch::Tensor ce = torch::nn::functional::cross_entropy(logits, domains, cross_entropy_);
+    t.loss = reversed ? ce : ce + t.weight * DomainConfusionLoss(classifier_, features_16);
+    t.cross_entropy = ce.item<double>();
+    t.accuracy = (logits.argmax(1) == domains).to(torch::kFloat).mean().item<double>();
+    return t;
+  }
+
+  // The adversary catches up with the encoder that just moved, before the next step.
+  void CatchUp(const torch::Tensor& features_16) {
+    if (o_.domain_steps == 0) return;
+    torch::Tensor features = features_16.detach(), targets = labels_;
+    torch::Tensor replay_features, replay_labels;  // the whole buffer, concatenated once per step
+    if (o_.domain_replay_size > 0) {
+      replay_.push_back({features, labels_});
+      int64_t kept = 0;
+      for (const auto& r : replay_) kept += r.first.size(0);
+      while (kept - replay_.front().first.size(0) >= o_.domain_replay_size) {
+        kept -= replay_.front().first.size(0);
+        replay_.pop_front();
+      }
+      std::vector<torch::Tensor> f, l;
+      for (const auto& r : replay_) {
+        f.push_back(r.first);
+        l.push_back(r.second);
+      }
+      replay_features = torch::cat(f);
+      replay_labels = torch::cat(l);
+    }
+    for (int k = 0; k < o_.domain_steps; ++k) {
+      if (o_.domain_replay_size > 0) {
+        const int64_t n = std::min<int64_t>(o_.domain_replay_batch, replay_features.size(0));
+        const auto pick = torch::randperm(replay_features.size(0), torch::TensorOptions().dtype(torch::kLong))
+                              .narrow(0, 0, n)
+                              .to(features.device());
+        features = replay_features.index_select(0, pick);
+        targets = replay_labels.index_select(0, pick);
+      }
+      optimizer_.zero_grad();
+      torch::nn::functional::cross_entropy(classifier_->forward(features), targets, cross_entropy_).backward();
+      optimizer_.step();
+    }
+  }
+
+  void LoadOptimizer(const std::string& path, const torch::Device& device) { torch::load(optimizer_, path, device); }
+  void Save(const Stage1RunFiles& files) {
+    SaveAtomically(classifier_, files.domain_classifier);
+    SaveAtomically(optimizer_, files.domain_optimizer);
+  }
+
+ private:
+  DomainClassifier classifier_;
+  const Stage1Options& o_;
+  std::vector<double> counts_;  // running label counts (Laplace prior) for the balance
+  torch::optim::Adam optimizer_;
+  torch::nn::functional::CrossEntropyFuncOptions cross_entropy_;
+  torch::Tensor labels_;  // the step's
+  std::deque<std::pair<torch::Tensor, torch::Tensor>> replay_;  // recent (features_16, labels)
+};
+
+// The model checkpoint and, last, the run state that names its step.
+void SaveStage1State(const Stage1Options& o, const Stage1RunFiles& files, SuperNCNModel& model, int step) {
+  SaveCheckpoint(files.model, model, {"stage 1 checkpoint", "", "", "step " + std::to_string(step)}, false);
+  WriteRunState(files.state, step, {{"domain_adaptation", o.domain_adaptation}, {"stem_channels", o.stem_channels},
+                                    {"batch_norm", o.batch_norm},
+                                    {"train_keypoint_decoder_only", o.train_keypoint_decoder_only},
+                                    {"descriptor_loss", DescriptorLossName(o.descriptor_loss)},
+                                    {"domain_objective", DomainObjectiveName(o.domain_objective)}});
+}
+
+// One row of the CSV log per step; every 10th step also to stderr (and the log flushed).
+void LogStep(int step, int steps, double loss, double detector, const DescriptorLosses& desc,
+             const DomainAdversary::Terms& domain, double seconds, double elapsed, std::ofstream* log) {
+  *log << step << "," << loss << "," << detector << "," << desc.coarse.item<double>() << "," << desc.fine.item<double>()
+       << "," << domain.cross_entropy << "," << domain.accuracy << "," << domain.weight << "," << seconds << "\n";
+  if (step % 10 == 0) {
+    log->flush();
+    Log(LogLevel::kInfo) << "stage 1 step " << step << "/" << steps << " loss " << loss << " det " << detector << " d16 "
+              << desc.coarse.item<double>() << " d8 " << desc.fine.item<double>() << " dom " << domain.cross_entropy
+              << " (" << elapsed << " s)\n";
+  }
+}
+
 }  // namespace
 
 int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
@@ -214,74 +457,28 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
     throw std::runtime_error("Stage1Options::device is cuda, but this libtorch sees no CUDA device");
   }
   const torch::Device device(o.device == "cuda" ? torch::kCUDA : torch::kCPU);
-  const std::string model_path = o.run_dir + "/stage1.pt", legacy_optim_path = o.run_dir + "/stage1_optimizer.pt",
-                    adam_a_path = o.run_dir + "/stage1_adam_a.pt", adam_b_path = o.run_dir + "/stage1_adam_b.pt",
-                    domain_path = o.run_dir + "/domain_classifier.pt",
-                    domain_optim_path = o.run_dir + "/domain_optimizer.pt", state_path = o.run_dir + "/state.json",
-                    log_path = o.run_dir + "/log.csv";
+  const Stage1RunFiles files(o.run_dir);
   torch::manual_seed(o.seed);
-  ModelArchitecture arch;
-  arch.features.stem_channels = o.stem_channels;
-  arch.features.batch_norm = o.batch_norm;
-  SuperNCNModel model(arch);
-  DomainClassifier classifier(256, kNumDomains);
   int step = CheckStage1Resume(o);
   fs::create_directories(o.run_dir);
-  if (step > 0) {
-    model = LoadStage1Model(model_path, "the run to resume", o);
-    torch::load(classifier, domain_path);
-  } else if (!o.init_model.empty()) {
-    model = LoadStage1Model(o.init_model, "init_model", o);
-    std::cerr << "stage 1: " << o.run_dir << " starts from the feature network of " << o.init_model << "\n";
-  }
-  model->to(device);
-  classifier->to(device);
-  std::vector<torch::Tensor> params;
-  if (o.train_keypoint_decoder_only) {
-    for (const auto& p : model->features->named_parameters()) {
-      if (p.key().rfind("keypoint_decoder.", 0) == 0) params.push_back(p.value());
-    }
-  } else {
-    params = model->features->parameters();
-    for (const auto& p : classifier->parameters()) params.push_back(p);
-  }
+  SuperNCNModel model(nullptr);
+  DomainClassifier classifier(nullptr);
+  StartOrResumeNetworks(o, files, step, device, &model, &classifier);
+  const std::vector<torch::Tensor> params = TrainedParameters(model, classifier, o);
   const auto halves = SplitInHalves(params);
   torch::optim::Adam adam_a(halves.first, torch::optim::AdamOptions(o.learning_rate)),
       adam_b(halves.second, torch::optim::AdamOptions(o.learning_rate));
-  if (step > 0 && fs::exists(adam_a_path) && fs::exists(adam_b_path)) {
-    torch::load(adam_a, adam_a_path, device);
-    torch::load(adam_b, adam_b_path, device);
-  } else if (step > 0) {
-    std::cerr << "stage 1: " << o.run_dir << " has no split Adam state (" << legacy_optim_path
-              << " is from before the split): the Adam moments restart\n";
-  }
+  if (step > 0) ResumeAdam(o.run_dir, files, device, &adam_a, &adam_b);
   // The adversary's own optimiser for its extra steps (a run that did not have it starts one fresh).
-  torch::optim::Adam domain_optimizer(classifier->parameters(), torch::optim::AdamOptions(o.domain_learning_rate));
-  if (step > 0 && fs::exists(domain_optim_path)) torch::load(domain_optimizer, domain_optim_path, device);
+  DomainAdversary adversary(classifier, o);
+  if (step > 0 && fs::exists(files.domain_optimizer)) adversary.LoadOptimizer(files.domain_optimizer, device);
 
   std::mt19937 rng(o.seed * 7919u + static_cast<unsigned>(step));
-  std::vector<double> domain_counts(kNumDomains, 1.0);  // running label counts (Laplace prior) for the balance
-  std::deque<std::pair<torch::Tensor, torch::Tensor>> replay;  // recent (features_16, labels), not checkpointed
-  std::ofstream log(log_path, std::ios::app);
+  std::ofstream log(files.log, std::ios::app);
+  // The column "reversal" is the ramped domain weight (either objective); its name is kept for the logs of earlier runs.
   if (step == 0) log << "step,loss,detector,descriptor16,descriptor8,domain,domain_accuracy,reversal,seconds\n";
-  model->features->train();
-  for (const auto& module : model->features->named_modules("", /*include_self=*/false)) {
-    // A frozen encoder's statistics stay too: in training mode they would move, and with them the descriptors.
-    const bool frozen_encoder = o.train_keypoint_decoder_only && module.key().rfind("encoder.", 0) == 0;
-    if (auto* bn = module.value()->as<torch::nn::BatchNorm2d>(); bn && (o.freeze_batch_norm || frozen_encoder)) bn->eval();
-  }
-  const int H = o.data.crop_height, W = o.data.crop_width, P = o.batch_pairs;
-  auto save = [&]() {
-    SaveCheckpoint(model_path, model, {"stage 1 checkpoint", "", "", "step " + std::to_string(step)}, false);
-    SaveAtomically(adam_a, adam_a_path);
-    SaveAtomically(adam_b, adam_b_path);
-    SaveAtomically(classifier, domain_path);
-    SaveAtomically(domain_optimizer, domain_optim_path);
-    WriteRunState(state_path, step, {{"domain_adaptation", o.domain_adaptation}, {"stem_channels", o.stem_channels},
-                                     {"batch_norm", o.batch_norm},
-                                     {"train_keypoint_decoder_only", o.train_keypoint_decoder_only},
-                                     {"descriptor_loss", o.descriptor_loss}, {"domain_objective", o.domain_objective}});
-  };
+  SetTrainingModes(model, o);
+  const int H = o.data.crop_height, W = o.data.crop_width;
   const auto start = std::chrono::steady_clock::now();
   auto elapsed = [&start]() { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
   double last_save = 0;
@@ -291,7 +488,7 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
     for (auto* adam : {&adam_a, &adam_b}) {
       for (auto& group : adam->param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
     }
-    const Stage1Batch batch = sampler(P, &rng);
+    const Stage1Batch batch = sampler(o.batch_pairs, &rng);
     batch.Check(H, W);
     const auto x = batch.images.to(device);
     FeatureNetworkOutput out;
@@ -301,70 +498,12 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
       out = model->features->forward(x);
     }
     const auto det = DetectorLoss(out.keypoint_logits, batch.detector_targets.to(device), batch.detector_valid.to(device));
-    torch::Tensor desc16 = torch::zeros({}, x.options()), desc8 = torch::zeros({}, x.options());
-    // The hinge variant's 1/8 descriptor: the unit-normalised encoder map (the NCE loss normalises its samples).
-    const torch::Tensor fine =
-        o.descriptor_loss == "hinge" && o.fine_descriptor_weight > 0
-            ? torch::nn::functional::normalize(out.features_8, torch::nn::functional::NormalizeFuncOptions().dim(1))
-            : torch::Tensor();
-    const torch::Tensor valid16 = ValidCells(batch.valid_b, 16).to(device);
-    // A loss whose weight is 0 is not computed (its column in the log reads 0).
-    const bool coarse = o.descriptor_weight > 0, fine_loss = o.fine_descriptor_weight > 0;
-    for (int i = 0; i < P; ++i) {
-      const Homography& Hab = batch.homographies[i];
-      if (!batch.fundamentals.empty() && batch.fundamentals[i]) {
-        const FundamentalMatrix& F = *batch.fundamentals[i];
-        if (coarse) {
-          desc16 = desc16 + o.epipolar_weight *
-                                CellEpipolarNceLoss(out.descriptors[i], out.descriptors[P + i], 16, F, o.nce_temperature);
-        }
-        if (fine_loss) {
-          desc8 = desc8 + o.epipolar_weight * KeypointEpipolarNceLoss(out.features_8[i], out.features_8[P + i],
-                                                                      batch.keypoints_a[i], batch.keypoints_b[i], F,
-                                                                      W, H, o.nce_temperature);
-        }
-        continue;
-      }
-      if (o.descriptor_loss == "nce") {
-        if (coarse) {
-          desc16 = desc16 + DescriptorNceLoss(out.descriptors[i], out.descriptors[P + i], Hab, 16, valid16[i],
-                                              o.nce_temperature);
-        }
-        if (fine_loss) {
-          desc8 = desc8 + KeypointNceLoss(out.features_8[i], out.features_8[P + i], batch.keypoints_a[i], Hab,
-                                          batch.valid_b[i], o.nce_temperature);
-        }
-      } else {
-        if (coarse) desc16 = desc16 + DescriptorHingeLoss(out.descriptors[i], out.descriptors[P + i], Hab, 16, valid16[i]);
-        if (fine_loss) {
-          desc8 = desc8 + DescriptorHingeLoss(fine[i], fine[P + i], Hab, 8,
-                                              ValidCells(batch.valid_b.slice(0, i, i + 1), 8)[0].to(device));
-        }
-      }
-    }
-    desc16 = desc16 / P;
-    desc8 = desc8 / P;
-    torch::Tensor loss = o.detector_weight * det + o.descriptor_weight * desc16 + o.fine_descriptor_weight * desc8;
-    double domain_loss = 0, domain_accuracy = 0, reversal = 0;
-    auto domain_ce = torch::nn::functional::CrossEntropyFuncOptions();
-    const torch::Tensor labels = o.domain_adaptation ? batch.domains.to(device) : torch::Tensor();
-    if (o.domain_adaptation && o.balanced_domain_loss) {
-      const auto cpu_labels = batch.domains.to(torch::kCPU).contiguous();
-      for (int64_t k = 0; k < cpu_labels.numel(); ++k) domain_counts.at(cpu_labels[k].item<int64_t>()) += 1;
-      domain_ce.weight(DomainBalanceWeights(domain_counts).to(device));
-    }
+    const DescriptorLosses desc = ComputeDescriptorLosses(out, batch, o, device);
+    torch::Tensor loss = o.detector_weight * det + o.descriptor_weight * desc.coarse + o.fine_descriptor_weight * desc.fine;
+    DomainAdversary::Terms domain;
     if (o.domain_adaptation) {
-      reversal = o.reversal_weight * ReversalRamp(static_cast<double>(step) / o.steps);
-      // Reversal: the classifier's cross-entropy reaches the encoder reversed. Confusion: the classifier learns the
-      // labels on detached features, and the encoder, with the classifier frozen, is pulled towards a uniform output.
-      const bool reversed = o.domain_objective == "reversal";
-      const torch::Tensor logits = classifier->forward(
-          reversed ? GradientReversal(out.features_16, reversal) : out.features_16.detach());
-      const torch::Tensor ce = torch::nn::functional::cross_entropy(logits, labels, domain_ce);
-      loss = loss + ce;
-      if (!reversed) loss = loss + reversal * DomainConfusionLoss(classifier, out.features_16);
-      domain_loss = ce.item<double>();
-      domain_accuracy = (logits.argmax(1) == labels).to(torch::kFloat).mean().item<double>();
+      domain = adversary.StepLoss(out.features_16, batch.domains.to(device), step, o.steps);
+      loss = loss + domain.loss;
     }
     adam_a.zero_grad();
     adam_b.zero_grad();
@@ -372,56 +511,17 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
     torch::nn::utils::clip_grad_norm_(params, 10.0);  // one bad batch must not wreck the run
     adam_a.step();
     adam_b.step();
-    if (o.domain_adaptation && o.domain_steps > 0) {
-      // The encoder moved: the adversary catches up, on the step's features (detached) or on a draw from the
-      // replay buffer of recent ones, before the next step.
-      torch::Tensor features = out.features_16.detach(), targets = labels;
-      torch::Tensor replay_features, replay_labels;  // the whole buffer, concatenated once per step
-      if (o.domain_replay_size > 0) {
-        replay.push_back({features, labels});
-        int64_t kept = 0;
-        for (const auto& r : replay) kept += r.first.size(0);
-        while (kept - replay.front().first.size(0) >= o.domain_replay_size) {
-          kept -= replay.front().first.size(0);
-          replay.pop_front();
-        }
-        std::vector<torch::Tensor> f, l;
-        for (const auto& r : replay) {
-          f.push_back(r.first);
-          l.push_back(r.second);
-        }
-        replay_features = torch::cat(f);
-        replay_labels = torch::cat(l);
-      }
-      for (int k = 0; k < o.domain_steps; ++k) {
-        if (o.domain_replay_size > 0) {
-          const int64_t n = std::min<int64_t>(o.domain_replay_batch, replay_features.size(0));
-          const auto pick = torch::randperm(replay_features.size(0), torch::TensorOptions().dtype(torch::kLong))
-                                .narrow(0, 0, n)
-                                .to(device);
-          features = replay_features.index_select(0, pick);
-          targets = replay_labels.index_select(0, pick);
-        }
-        domain_optimizer.zero_grad();
-        torch::nn::functional::cross_entropy(classifier->forward(features), targets, domain_ce).backward();
-        domain_optimizer.step();
-      }
-    }
+    if (o.domain_adaptation) adversary.CatchUp(out.features_16);
     ++step;
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    log << step << "," << loss.item<double>() << "," << det.item<double>() << "," << desc16.item<double>() << ","
-        << desc8.item<double>() << "," << domain_loss << "," << domain_accuracy << "," << reversal << "," << seconds
-        << "\n";
-    if (step % 10 == 0) {
-      log.flush();
-      std::cerr << "stage 1 step " << step << "/" << o.steps << " loss " << loss.item<double>() << " det "
-                << det.item<double>() << " d16 " << desc16.item<double>() << " d8 " << desc8.item<double>()
-                << " dom " << domain_loss << " (" << elapsed() << " s)\n";
-    }
+    LogStep(step, o.steps, loss.item<double>(), det.item<double>(), desc, domain, seconds, elapsed(), &log);
     const bool out_of_time = o.max_seconds > 0 && elapsed() >= o.max_seconds;
     const bool timed_save = o.checkpoint_every_seconds > 0 && elapsed() - last_save >= o.checkpoint_every_seconds;
     if (step % o.checkpoint_every == 0 || step == o.steps || out_of_time || timed_save) {
-      save();
+      SaveAtomically(adam_a, files.adam_a);
+      SaveAtomically(adam_b, files.adam_b);
+      adversary.Save(files);
+      SaveStage1State(o, files, model, step);
       last_save = elapsed();
     }
     if (out_of_time) break;

@@ -17,9 +17,31 @@
 #include "training/domain.h"
 #include "training/epipolar.h"
 #include "training/homography.h"
+#include "util/choices.h"
 
 namespace superncn {
 
+// How the domain classifier pushes the encoder. kReversal (the paper, DANN): the reversed gradient of the
+// classifier's cross-entropy. kConfusion (Tzeng et al. 2015): the encoder minimises the cross-entropy of the
+// classifier's output against the uniform distribution while the classifier learns the true labels; a reversed
+// gradient can be satisfied by flipping the condition, a uniform target only by removing it.
+enum class DomainObjective { kReversal, kConfusion };
+// Its names: "reversal", "confusion". Parse throws std::invalid_argument listing them.
+const ChoiceTable<DomainObjective>& DomainObjectiveChoices();
+DomainObjective ParseDomainObjective(const std::string& name);
+std::string DomainObjectiveName(DomainObjective objective);
+
+// The descriptor losses. kNce: InfoNCE over 1/16 cells and at the teacher keypoints on the 1/8 map (v2 on);
+// kHinge: SuperPoint's hinge loss over 1/16 and 1/8 cells (v1).
+enum class DescriptorLoss { kNce, kHinge };
+// Its names: "nce", "hinge". Parse throws std::invalid_argument listing them.
+const ChoiceTable<DescriptorLoss>& DescriptorLossChoices();
+DescriptorLoss ParseDescriptorLoss(const std::string& name);
+std::string DescriptorLossName(DescriptorLoss loss);
+
+// The defaults are the shipped model's recipe (scripts/train.sh v9, its all-losses phase) but for the schedule (steps,
+// the learning-rate decay, which phases set), which the script sets per phase; the earlier versions' commands there
+// give every value they differ in.
 struct Stage1Options {
   // Training images (the OpenCV pipeline reads the folders; both pipelines read crop size, warps, domain share).
   DatasetOptions data;
@@ -28,25 +50,22 @@ struct Stage1Options {
   // Image pairs per step (each pair is two images).
   int batch_pairs = 2;
   // Adam learning rate.
-  double learning_rate = 5e-4;
+  double learning_rate = 1e-3;
   // Train the domain classifier behind the gradient reversal layer (false: the ablation without it).
   bool domain_adaptation = true;
-  // Final weight of the reversed gradient (ramped up as in DANN: 2 / (1 + exp(-10 p)) - 1).
-  double reversal_weight = 0.1;
-  // How the encoder is pushed by the domain classifier: "reversal" (the paper: the reversed gradient of its
-  // cross-entropy, DANN) or "confusion" (Tzeng et al. 2015: the encoder minimises the cross-entropy of the
-  // classifier's output against the uniform distribution, the classifier only learns the true labels; a reversed
-  // gradient can be satisfied by flipping the condition, a uniform target only by removing it). Weight:
-  // reversal_weight, with the same ramp.
-  std::string domain_objective = "reversal";
+  // Final weight of the domain objective's loss on the encoder, either objective (ramped up as in DANN:
+  // 2 / (1 + exp(-10 p)) - 1).
+  double domain_weight = 4.0;
+  // How the domain classifier pushes the encoder.
+  DomainObjective domain_objective = DomainObjective::kConfusion;
   // Extra updates of the domain classifier per step, on the step's detached features with its own Adam (rate
   // domain_learning_rate): an adversary that keeps up with an encoder pushed hard by the reversed gradient.
-  int domain_steps = 0;
+  int domain_steps = 5;
   double domain_learning_rate = 1e-3;
   // Features (detached, with labels) of this many recent images kept for the adversary's extra steps, which then
   // train on a draw of domain_replay_batch of them instead of the step's 4: closer to the converged classifier the
   // probe is (0: the step's own features only).
-  int domain_replay_size = 0;
+  int domain_replay_size = 256;
   int domain_replay_batch = 32;
   // Weight the domain cross-entropy by inverse label frequency (running counts). Unweighted, an adversary that
   // predicts the majority domain (day: every photo's A side) is already at its optimum and reverses no signal.
@@ -56,7 +75,7 @@ struct Stage1Options {
   int lr_decay_start = 0;
   double lr_final_fraction = 0.1;
   // Weight of the detector cross-entropy.
-  double detector_weight = 1.0;
+  double detector_weight = 4.0;
   // Weight of the 1/16 descriptor loss (the NC input); 0 with fine_descriptor_weight 0 trains the detector alone
   // (v7's first phase: an encoder pulled by the descriptor losses from the start does not learn to localise).
   double descriptor_weight = 1.0;
@@ -64,15 +83,14 @@ struct Stage1Options {
   double fine_descriptor_weight = 1.0;
   // Extra factor on both descriptor losses of the multi-view pairs (the epipolar InfoNCE, losses.h).
   double epipolar_weight = 1.0;
-  // "nce": InfoNCE over 1/16 cells and at the teacher keypoints on the 1/8 map (v2); "hinge": SuperPoint's hinge
-  // loss over 1/16 and 1/8 cells (v1).
-  std::string descriptor_loss = "nce";
+  // The descriptor losses.
+  DescriptorLoss descriptor_loss = DescriptorLoss::kNce;
   // Softmax temperature of the InfoNCE losses.
   double nce_temperature = 0.1;
   // Width of the full-resolution stem.
   int stem_channels = 32;
   // BatchNorm after every 3x3 conv (FeatureNetworkOptions::batch_norm); fixed for the life of a run.
-  bool batch_norm = false;
+  bool batch_norm = true;
   // Keep the BatchNorm layers in inference mode (their running statistics fixed; their scales and shifts still
   // train). In training mode each layer normalises by its batch of 2 x batch_pairs images, which hides a condition's
   // global shift from the domain classifier that inference then shows; frozen, the classifier and the confusion loss

@@ -1,5 +1,7 @@
 #include "training/stage1_flags.h"
 
+#include "util/choice_flag.h"
+
 namespace superncn {
 
 void AddStage1Flags(CLI::App* app, Stage1Options* o) {
@@ -8,12 +10,15 @@ void AddStage1Flags(CLI::App* app, Stage1Options* o) {
   app->add_option("--batch_pairs", o->batch_pairs)->capture_default_str();
   app->add_option("--learning_rate", o->learning_rate)->capture_default_str();
   app->add_option("--domain_adaptation", o->domain_adaptation, "0: the ablation without the domain classifier")->capture_default_str();
-  app->add_option("--reversal_weight", o->reversal_weight)->capture_default_str();
+  // --reversal_weight: the name before it also weighted the confusion objective; the recorded commands use it.
+  app->add_option("--domain_weight,--reversal_weight", o->domain_weight,
+                  "Final weight of the domain objective on the encoder (either objective)")
+      ->capture_default_str();
   app->add_option("--detector_weight", o->detector_weight, "Weight of the detector cross-entropy")->capture_default_str();
   app->add_option("--descriptor_weight", o->descriptor_weight, "Weight of the 1/16 descriptor loss")->capture_default_str();
   app->add_option("--fine_descriptor_weight", o->fine_descriptor_weight, "Weight of the 1/8 descriptor loss")->capture_default_str();
   app->add_option("--epipolar_weight", o->epipolar_weight, "Factor on the multi-view pairs' epipolar descriptor losses")->capture_default_str();
-  app->add_option("--domain_objective", o->domain_objective, "reversal | confusion")->capture_default_str();
+  AddChoiceFlag(app, "--domain_objective", &o->domain_objective, DomainObjectiveChoices(), "How the classifier pushes the encoder");
   app->add_option("--domain_steps", o->domain_steps, "Extra domain-classifier updates per step")->capture_default_str();
   app->add_option("--domain_learning_rate", o->domain_learning_rate)->capture_default_str();
   app->add_option("--domain_replay_size", o->domain_replay_size, "Recent images the adversary's extra steps draw from")->capture_default_str();
@@ -24,7 +29,7 @@ void AddStage1Flags(CLI::App* app, Stage1Options* o) {
   app->add_option("--stem_channels", o->stem_channels)->capture_default_str();
   app->add_option("--batch_norm", o->batch_norm, "BatchNorm after every 3x3 conv (v7 on)")->capture_default_str();
   app->add_option("--freeze_batch_norm", o->freeze_batch_norm, "BatchNorm in inference mode (a resumed run's statistics kept)")->capture_default_str();
-  app->add_option("--descriptor_loss", o->descriptor_loss, "nce (v2) | hinge (v1)")->capture_default_str();
+  AddChoiceFlag(app, "--descriptor_loss", &o->descriptor_loss, DescriptorLossChoices(), "Descriptor losses: nce (v2 on), hinge (v1)");
   app->add_option("--nce_temperature", o->nce_temperature)->capture_default_str();
   app->add_option("--checkpoint_every", o->checkpoint_every)->capture_default_str();
   app->add_option("--num_threads", o->num_threads)->capture_default_str();

@@ -3,12 +3,12 @@
 // Usage: superncn_train_packed --pack set.pt --run_dir DIR [--steps N] [--max_seconds S] [--device cuda] ...
 #include <CLI/CLI.hpp>
 #include <cstdlib>
-#include <iostream>
 #include <string>
 
 #include "training/packed_set.h"
 #include "training/stage1_flags.h"
 #include "util/command_main.h"
+#include "util/logging_flags.h"
 
 namespace superncn {
 
@@ -18,6 +18,7 @@ int RunTrainPacked(int argc, char** argv) {
   CLI::App app{"Stage 1 on a packed training set (superncn_train pack), libtorch alone."};
   app.add_option("--pack", pack_path, "Packed training set (superncn_train pack)")->required();
   AddStage1Flags(&app, &o);
+  AddLogLevelFlags(&app);
   app.add_option("--crop_width", o.data.crop_width)->capture_default_str();
   app.add_option("--crop_height", o.data.crop_height)->capture_default_str();
   try {
@@ -26,10 +27,10 @@ int RunTrainPacked(int argc, char** argv) {
     return app.exit(e);
   }
   PackedTrainingSet set = LoadPackedTrainingSet(pack_path);
-  std::cerr << "stage 1 (packed): " << set.size() << " images: " << set.description << "\n";
+  Log(LogLevel::kInfo) << "stage 1 (packed): " << set.size() << " images: " << set.description << "\n";
   const PackedSampler sampler(std::move(set), o.data);
   const int step = RunStage1(o, [&sampler](int pairs, std::mt19937* rng) { return sampler.Sample(pairs, rng); });
-  std::cerr << "stage 1 (packed): stopped at step " << step << " in " << o.run_dir << "\n";
+  Log(LogLevel::kInfo) << "stage 1 (packed): stopped at step " << step << " in " << o.run_dir << "\n";
   return EXIT_SUCCESS;
 }
 

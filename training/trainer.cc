@@ -4,10 +4,10 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <iostream>
 
 #include "matcher/sparse_consensus.h"
 #include "training/losses.h"
+#include "util/logging.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
@@ -59,13 +59,13 @@ void TrainStage1(const Stage1Options& o) {
   // A command that cannot resume fails, and one whose run is done returns, before minutes of loading and labelling.
   const int saved_step = CheckStage1Resume(o);
   if (saved_step >= o.steps) {
-    std::cerr << "stage 1: " << o.run_dir << " is at step " << saved_step << " of " << o.steps << ": nothing to do\n";
+    Log(LogLevel::kInfo) << "stage 1: " << o.run_dir << " is at step " << saved_step << " of " << o.steps << ": nothing to do\n";
     return;
   }
   at::set_num_threads(o.num_threads);  // a teacher model labels the images with the network
-  std::cerr << "stage 1: loading images and teacher keypoints...\n";
+  Log(LogLevel::kInfo) << "stage 1: loading images and teacher keypoints...\n";
   const TrainingSet data(o.data);
-  std::cerr << "stage 1: " << data.num_photos() << " photos, " << data.num_webcam_images() << " webcam images, "
+  Log(LogLevel::kInfo) << "stage 1: " << data.num_photos() << " photos, " << data.num_webcam_images() << " webcam images, "
             << data.validation_photos().size() << " photos held out\n";
   fs::create_directories(o.run_dir);
   {
@@ -105,7 +105,7 @@ void TrainNeighbourhoodConsensus(const NcOptions& o) {
   torch::optim::Adam optimizer(model->nc->parameters(), torch::optim::AdamOptions(o.learning_rate));
 
   // Stage 1 is frozen: its descriptors of the positive pairs are computed once.
-  std::cerr << "stage 2: loading images and precomputing " << o.num_pairs << " pairs...\n";
+  Log(LogLevel::kInfo) << "stage 2: loading images and precomputing " << o.num_pairs << " pairs...\n";
   const TrainingSet data(o.data);
   std::mt19937 rng(o.seed);
   std::vector<torch::Tensor> da, db;
@@ -151,7 +151,7 @@ void TrainNeighbourhoodConsensus(const NcOptions& o) {
         << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << "\n";
     if (step % 10 == 0) {
       log.flush();
-      std::cerr << "stage 2 step " << step << "/" << o.steps << " loss " << loss.item<double>() << " pos "
+      Log(LogLevel::kInfo) << "stage 2 step " << step << "/" << o.steps << " loss " << loss.item<double>() << " pos "
                 << positive.item<double>() << " neg " << negative.item<double>() << " ("
                 << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s)\n";
     }
@@ -165,7 +165,7 @@ void TrainNeighbourhoodConsensus(const NcOptions& o) {
   provenance.notes = stage1.provenance.notes + "; stage 2: " + std::to_string(o.steps) + " steps. " + provenance.notes;
   model->to(torch::kCPU);
   SaveCheckpoint(o.output_model, model, provenance, true);
-  std::cerr << "wrote " << o.output_model << "\n";
+  Log(LogLevel::kInfo) << "wrote " << o.output_model << "\n";
 }
 
 }  // namespace superncn

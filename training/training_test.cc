@@ -101,9 +101,9 @@ TEST(Losses, ConfusionLossMovesTheFeaturesNotTheClassifier) {
   Stage1Options o;
   o.run_dir = "run";
   EXPECT_NO_THROW(o.Check());
-  o.domain_objective = "flip";
-  EXPECT_THROW(o.Check(), std::invalid_argument);
-  o.domain_objective = "confusion";
+  EXPECT_THROW(ParseDomainObjective("flip"), std::invalid_argument);
+  EXPECT_EQ(ParseDomainObjective("confusion"), DomainObjective::kConfusion);
+  EXPECT_EQ(DescriptorLossName(ParseDescriptorLoss("hinge")), "hinge");
   o.detector_weight = -1;
   EXPECT_THROW(o.Check(), std::invalid_argument);
 }
@@ -349,7 +349,9 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
     TrainNeighbourhoodConsensus(nc);
     const std::vector<double> losses = testing::ReadLossColumn(dir.File(run + "/nc_log.csv"));
     EXPECT_EQ(losses.size(), 20u) << run;
-    if (losses.size() == 20u) EXPECT_LT(losses.back() + losses[18], losses[0] + losses[1]) << run;
+    if (losses.size() == 20u) {
+      EXPECT_LT(losses.back() + losses[18], losses[0] + losses[1]) << run;
+    }
     LoadedModel model = LoadCheckpoint(nc.output_model);
     EXPECT_TRUE(model.trained) << run;
     return model;

@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <unistd.h>
 
+#include "util/logging.h"
+
 namespace superncn {
 
 ProgressLine::ProgressLine(std::string what, int total)
@@ -10,6 +12,7 @@ ProgressLine::ProgressLine(std::string what, int total)
 
 void ProgressLine::Update(int done) {
   done_ = done;
+  if (!ShouldLog(LogLevel::kInfo)) return;
   const auto now = std::chrono::steady_clock::now();
   if (done < total_ && now - last_print_ < std::chrono::milliseconds(500)) return;
   last_print_ = now;
@@ -21,6 +24,7 @@ void ProgressLine::Update(int done) {
 }
 
 void ProgressLine::Finish() {
+  if (!ShouldLog(LogLevel::kInfo)) return;
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   std::fprintf(stderr, "%s%s: %d / %d done in %.1f s            \n", isatty(STDERR_FILENO) ? "\r" : "", what_.c_str(),
                done_, total_, elapsed);

@@ -1,4 +1,5 @@
-// A progress line on stderr: counts, rate and ETA, redrawn at most a few times a second.
+// A progress line on stderr: counts, rate and ETA, redrawn at most a few times a second; an info message
+// (util/logging.h), so --quiet hides it.
 #pragma once
 
 #include <chrono>
