@@ -351,7 +351,6 @@ const ChoiceTable<PipelineStage>& PipelineStageChoices() {
 PipelineStage ParsePipelineStage(const std::string& name) { return ParseChoice(PipelineStageChoices(), "--stage", name); }
 std::string PipelineStageName(PipelineStage stage) { return ChoiceName(PipelineStageChoices(), "--stage", stage); }
 
-
 std::string MatchPipelineOptions::FeaturesPath() const {
   return features_path.empty() ? BesideDatabase(import.database_path, ".features.h5") : features_path;
 }

@@ -32,10 +32,11 @@ KeypointRefinement ParseKeypointRefinement(const std::string& name);
 std::string KeypointRefinementName(KeypointRefinement refinement);
 
 // Picks up to 4 keypoints per 16x16 cell, one per 8x8 quadrant: prob is [H, W] row-major (H, W multiples of 16).
-// Keypoints with probability < threshold are dropped, and none is placed on a pixel whose prob is < 0 (masked). nms_radius 0: the quadrant's argmax (the paper). nms_radius r > 0:
-// the quadrant's strongest pixel that is a maximum of the whole map's (2r+1) x (2r+1) window around it, or none; a
-// quadrant's argmax that sits on the flank of a peak across the quadrant border is a product of the fixed grid, which
-// does not move with the scene, so it is not repeatable.
+// Keypoints with probability < threshold are dropped, and none is placed on a pixel whose prob is < 0 (masked).
+// nms_radius 0: the quadrant's argmax (the paper). nms_radius r > 0: the quadrant's strongest pixel that is a maximum
+// of the whole map's (2r+1) x (2r+1) window around it, or none; a quadrant's argmax that sits on the flank of a peak
+// across the quadrant border is a product of the fixed grid, which does not move with the scene, so it is not
+// repeatable.
 inline constexpr int kMaxKeypointNmsRadius = 8;
 CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, float threshold,
                                   KeypointRefinement refinement = KeypointRefinement::kNone, int nms_radius = 0);

@@ -15,12 +15,11 @@ template <typename Enum>
 CLI::Option* AddChoiceFlag(CLI::App* app, const std::string& flag, Enum* value, const ChoiceTable<Enum>& table,
                            const std::string& help, const std::string& group = "") {
   std::map<std::string, Enum> choices(table.begin(), table.end());
-  std::string names, default_name;
+  std::string default_name;
   for (const auto& [n, v] : table) {
-    names += (names.empty() ? "" : " | ") + n;
     if (v == *value) default_name = n;
   }
-  CLI::Option* option = app->add_option(flag, *value, help + " (" + names + ")")
+  CLI::Option* option = app->add_option(flag, *value, help + " (" + ChoiceNames(table, " | ") + ")")
                             ->transform(CLI::CheckedTransformer(choices))
                             ->default_str(default_name);
   if (!group.empty()) option->group(group);

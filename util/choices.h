@@ -13,15 +13,21 @@ namespace superncn {
 template <typename Enum>
 using ChoiceTable = std::vector<std::pair<std::string, Enum>>;
 
+// The table's names in its order, joined by separator (for help texts and errors).
+template <typename Enum>
+std::string ChoiceNames(const ChoiceTable<Enum>& table, const std::string& separator) {
+  std::string names;
+  for (const auto& entry : table) names += (names.empty() ? "" : separator) + entry.first;
+  return names;
+}
+
 // The choice named `name`; throws std::invalid_argument naming `what` and listing the valid names otherwise.
 template <typename Enum>
 Enum ParseChoice(const ChoiceTable<Enum>& table, const std::string& what, const std::string& name) {
-  std::string valid;
   for (const auto& [n, value] : table) {
     if (n == name) return value;
-    valid += (valid.empty() ? "" : ", ") + n;
   }
-  throw std::invalid_argument(what + " '" + name + "': expected one of " + valid);
+  throw std::invalid_argument(what + " '" + name + "': expected one of " + ChoiceNames(table, ", "));
 }
 
 // The name of `value` in table (throws std::invalid_argument for a value the table lacks: a programming error).

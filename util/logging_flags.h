@@ -9,11 +9,9 @@
 namespace superncn {
 
 inline void AddLogLevelFlags(CLI::App* app, const std::string& group = "Output") {
-  std::string names;
-  for (const auto& [name, level] : LogLevelChoices()) names += (names.empty() ? "" : " | ") + name;
   app->add_option_function<std::string>(
          "--log_level", [](const std::string& name) { SetLogLevel(ParseChoice(LogLevelChoices(), "--log_level", name)); },
-         "Messages below this level are not shown (" + names + "; default info)")
+         "Messages below this level are not shown (" + ChoiceNames(LogLevelChoices(), " | ") + "; default info)")
       ->check([](const std::string& name) {
         try {
           ParseChoice(LogLevelChoices(), "--log_level", name);
