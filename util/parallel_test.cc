@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <mutex>
 #include <set>
 #include <stdexcept>
@@ -48,14 +49,17 @@ TEST(ParallelFor, RunsOnSeveralThreadsWhenAsked) {
 }
 
 TEST(ParallelFor, RethrowsTheFirstErrorAndStopsHandingOutChunks) {
+  // Every other chunk takes 1 ms, so the 997 after the throwing one would need about a second on the other thread;
+  // a trivial body let that thread finish them all while the first throw of the process was still unwinding.
   std::atomic<int> started{0};
   EXPECT_THROW(ParallelFor(1000, 2, 1,
                            [&](int64_t begin, int64_t) {
                              ++started;
                              if (begin == 3) throw std::runtime_error("item 3");
+                             std::this_thread::sleep_for(std::chrono::milliseconds(1));
                            }),
                std::runtime_error);
-  EXPECT_LT(started.load(), 1000);
+  EXPECT_LT(started.load(), 500);
   EXPECT_THROW(ParallelFor(10, 0, 1, [](int64_t, int64_t) {}), std::invalid_argument);
   EXPECT_THROW(ParallelFor(10, 2, 0, [](int64_t, int64_t) {}), std::invalid_argument);
 }
