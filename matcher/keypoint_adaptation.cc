@@ -1,10 +1,12 @@
 #include "matcher/keypoint_adaptation.h"
 
-#include <cmath>
+#include <algorithm>
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <stdexcept>
 #include <string>
+
+#include "util/homography.h"
 
 namespace superncn {
 
@@ -13,26 +15,15 @@ std::vector<cv::Matx33d> AdaptationHomographies(int num_warps, int width, int he
     throw std::invalid_argument("AdaptationHomographies: needs num_warps >= 0 and a non-empty image");
   }
   std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> unit(-1.0, 1.0);
-  constexpr double kPi = 3.14159265358979323846;
-  const double cx = (width - 1) / 2.0, cy = (height - 1) / 2.0, side = std::max(width, height);
-  const cv::Matx33d to_centre(1, 0, -cx, 0, 1, -cy, 0, 0, 1), from_centre(1, 0, cx, 0, 1, cy, 0, 0, 1);
   std::vector<cv::Matx33d> out;
   for (int i = 0; i < num_warps; ++i) {
-    const double angle = unit(rng) * 15.0 * kPi / 180.0;
-    const double scale = std::pow(1.2, unit(rng));
-    const double px = unit(rng) * 0.08 / side, py = unit(rng) * 0.08 / side;
-    const double tx = unit(rng) * 0.05 * width, ty = unit(rng) * 0.05 * height;
-    const cv::Matx33d similarity(scale * std::cos(angle), -scale * std::sin(angle), tx,
-                                 scale * std::sin(angle), scale * std::cos(angle), ty, 0, 0, 1);
-    const cv::Matx33d perspective(1, 0, 0, 0, 1, 0, px, py, 1);
-    out.push_back(from_centre * similarity * perspective * to_centre);
+    out.emplace_back(RandomHomography(&rng, width, height, AdaptationHomographyOptions()).data());
   }
   return out;
 }
 
 cv::Mat AdaptedMap(const cv::Mat& image, const cv::Mat& map, const std::vector<cv::Matx33d>& homographies,
-                   const std::function<cv::Mat(const cv::Mat&)>& map_of) {
+                   const std::function<cv::Mat(const cv::Mat&)>& map_of, AdaptationBorder border) {
   if (image.empty() || image.type() != CV_32F) throw std::invalid_argument("AdaptedMap needs a CV_32F image");
   const auto checked = [&](const cv::Mat& map) {
     if (map.type() != CV_32F || map.size() != image.size()) {
@@ -48,8 +39,8 @@ cv::Mat AdaptedMap(const cv::Mat& image, const cv::Mat& map, const std::vector<c
   inside(cv::Rect(m, m, image.cols - 2 * m, image.rows - 2 * m)).setTo(1);
   for (const auto& H : homographies) {
     cv::Mat warped, back, seen;
-    // Border pixels of the warp are black, not reflected: a reflection's mirrored structure would add false peaks.
-    cv::warpPerspective(image, warped, H, image.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::warpPerspective(image, warped, H, image.size(), cv::INTER_LINEAR,
+                        border == AdaptationBorder::kBlack ? cv::BORDER_CONSTANT : cv::BORDER_REFLECT, cv::Scalar(0));
     const cv::Mat warped_map = checked(map_of(warped));
     // back(x) = warped_map(H x): WARP_INVERSE_MAP samples the source at H applied to each destination pixel.
     cv::warpPerspective(warped_map, back, H, image.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT,

@@ -13,15 +13,21 @@ namespace superncn {
 // The most warps SuperNCNMatcherOptions::keypoint_adaptation_warps accepts (each is one more detector pass).
 inline constexpr int kMaxKeypointAdaptationWarps = 64;
 
-// num_warps seeded random homographies of a width x height image (pixel centres at integers), each a rotation of up
-// to 15 degrees, a scale in [1/1.2, 1.2] and a perspective of up to 0.08 about the image centre, with a shift of up
-// to 5 % of the image (the teacher's mild warps in training). The same arguments give the same warps.
+// What a warp shows where the image does not reach.
+enum class AdaptationBorder {
+  kBlack,    // zeros: a network's map needs no mirrored structure, whose false peaks would survive the average
+  kReflect,  // the image mirrored: the Shi-Tomasi teacher's labels since v1
+};
+
+// num_warps seeded random homographies of a width x height image (pixel centres at integers) from the project's one
+// generator (util/homography.h) with AdaptationHomographyOptions(). The same arguments give the same warps.
 std::vector<cv::Matx33d> AdaptationHomographies(int num_warps, int width, int height, unsigned seed);
 
 // The mean of map (map_of(image), which the caller has already computed) and of map_of(warp of image by H), warped
 // back, for each H (image pixel -> warped pixel), over the warps that see each pixel. image, map and what map_of
 // returns: CV_32F of the image's size.
 cv::Mat AdaptedMap(const cv::Mat& image, const cv::Mat& map, const std::vector<cv::Matx33d>& homographies,
-                   const std::function<cv::Mat(const cv::Mat&)>& map_of);
+                   const std::function<cv::Mat(const cv::Mat&)>& map_of,
+                   AdaptationBorder border = AdaptationBorder::kBlack);
 
 }  // namespace superncn

@@ -26,10 +26,10 @@ TEST(KeypointAdaptation, HomographiesAreSeededAndMild) {
   EXPECT_EQ(cv::norm(a[5] - b[5]), 0.0);
   EXPECT_GT(cv::norm(a[0] - c[0]), 1e-3);
   for (const auto& H : a) {
-    // The image centre moves by at most the shift (5 %), and the warp is not degenerate.
+    // The image centre moves by at most the shift (5 %) and the corner moves (8 %), and the warp is not degenerate.
     const cv::Vec3d centre = H * cv::Vec3d(79.5, 59.5, 1);
-    EXPECT_NEAR(centre[0] / centre[2], 79.5, 0.05 * 160 + 1);
-    EXPECT_NEAR(centre[1] / centre[2], 59.5, 0.05 * 120 + 1);
+    EXPECT_NEAR(centre[0] / centre[2], 79.5, 0.13 * 160 + 1);
+    EXPECT_NEAR(centre[1] / centre[2], 59.5, 0.13 * 120 + 1);
     EXPECT_GT(std::abs(cv::determinant(H)), 0.4);
   }
   EXPECT_TRUE(AdaptationHomographies(0, 160, 120, 3).empty());
@@ -41,12 +41,12 @@ TEST(KeypointAdaptation, HomographiesAreSeededAndMild) {
 TEST(KeypointAdaptation, TheShippedWarpsStayTheSame) {
   const auto warps = AdaptationHomographies(8, 1600, 1072, 0);
   ASSERT_EQ(warps.size(), 8u);
-  const double first[9] = {1.1617398729719006,     -0.02664454219450348,   -95.272684656500587,
-                           0.073818182026651011,   1.1505793922911285,     -152.04718196454007,
-                           3.5794561998982985e-05, 3.4725173738433122e-05, 0.95278691714488217};
-  const double last[9] = {1.1727288965069171,     0.22163597497249654,     -279.47847011523072,
-                          -0.23858767094649708,   1.1423257376623166,      141.40896449345695,
-                          1.5314003235352381e-05, -3.2909041371414486e-05, 1.0053792460677282};
+  const double first[9] = {1.0815667200007533,      -0.20213809319127934,    20.881414758107471,
+                           -0.0030733789388071977,  1.013848961187136,       -9.0889543076325054,
+                           -6.2824256102820397e-06, -3.9029305680551355e-05, 1};
+  const double last[9] = {0.77363565835599868,     -0.24888302070977728,    189.13864944392481,
+                          0.092684536718269248,    0.92810177974036245,     -78.19279826877667,
+                          -5.9097206118782185e-05, -3.3703110541804625e-05, 1};
   for (int k = 0; k < 9; ++k) {
     EXPECT_NEAR(warps[0].val[k], first[k], 1e-12 * std::max(1.0, std::abs(first[k]))) << k;
     EXPECT_NEAR(warps[7].val[k], last[k], 1e-12 * std::max(1.0, std::abs(last[k]))) << k;

@@ -50,7 +50,7 @@ struct SuperNCNMatcherOptions {
   float keypoint_threshold = 0.0f;
   // No keypoints where the image is flat: its 9 x 9 window's standard deviation below this many gray levels (of 255;
   // keypoint_map.h SuppressFlatRegions). So a blank image has none (0: off).
-  float min_keypoint_contrast = 0.5f;
+  float min_keypoint_contrast = 0.2f;
   // Sub-pixel keypoint position around the argmax (cell_keypoints.h). Off: parabola raises the dev score but fails
   // the Sacre-Coeur acceptance test (models/MODEL_CARD.md).
   KeypointRefinement keypoint_refinement = KeypointRefinement::kNone;

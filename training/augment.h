@@ -7,7 +7,7 @@
 #include <string>
 
 #include "training/domain.h"
-#include "training/homography.h"
+#include "util/homography.h"
 
 namespace superncn {
 

@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "matcher/coordinates.h"
+#include "matcher/keypoint_adaptation.h"
 #include "matcher/keypoint_map.h"
 #include "matcher/superncn_model.h"
 #include "util/image_files.h"
@@ -79,23 +80,19 @@ std::vector<std::string> ValidationSplit(const std::vector<std::string>& names, 
 }
 
 std::vector<cv::Point2f> TeacherKeypoints(const cv::Mat& gray, int max_keypoints, int warps, std::mt19937* rng) {
-  cv::Mat acc(gray.size(), CV_32F, cv::Scalar(0)), count(gray.size(), CV_32F, cv::Scalar(0));
-  HomographyOptions mild;
-  mild.max_rotation_deg = 15;
-  mild.max_scale = 1.2;
-  mild.max_perspective = 0.08;
-  for (int w = 0; w <= warps; ++w) {
-    const cv::Matx33d H = w == 0 ? cv::Matx33d::eye() : ToMatx(RandomHomography(rng, gray.cols, gray.rows, mild));
-    cv::Mat warped, response, back, mask;
-    cv::warpPerspective(gray, warped, H, gray.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT);
-    cv::cornerMinEigenVal(warped, response, 3, 3);
-    cv::warpPerspective(response, back, H.inv(), gray.size(), cv::INTER_LINEAR | cv::WARP_FILL_OUTLIERS, cv::BORDER_CONSTANT);
-    cv::warpPerspective(cv::Mat(gray.size(), CV_32F, cv::Scalar(1)), mask, H.inv(), gray.size(), cv::INTER_NEAREST);
-    acc += back;
-    count += mask;
+  std::vector<cv::Matx33d> homographies;
+  for (int w = 0; w < warps; ++w) {
+    homographies.push_back(ToMatx(RandomHomography(rng, gray.cols, gray.rows, AdaptationHomographyOptions())));
   }
-  cv::divide(acc, cv::max(count, 1.0), acc);
-  return StrongestLocalMaxima(acc, max_keypoints);
+  const auto shi_tomasi = [](const cv::Mat& image) {
+    cv::Mat response;
+    cv::cornerMinEigenVal(image, response, 3, 3);
+    return response;
+  };
+  cv::Mat image;
+  gray.convertTo(image, CV_32F, 1.0 / 255.0);
+  const cv::Mat adapted = AdaptedMap(image, shi_tomasi(image), homographies, shi_tomasi, AdaptationBorder::kReflect);
+  return StrongestLocalMaxima(adapted, max_keypoints);
 }
 
 std::vector<cv::Point2f> StrongestLocalMaxima(const cv::Mat& response, int max_keypoints) {

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "training/homography.h"
+#include "util/homography.h"
 
 namespace superncn {
 

@@ -4,7 +4,7 @@
 
 #include <array>
 
-#include "training/homography.h"
+#include "util/homography.h"
 
 namespace superncn {
 

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "training/epipolar.h"
-#include "training/homography.h"
+#include "util/homography.h"
 
 namespace superncn {
 

@@ -16,7 +16,7 @@
 #include "training/dataset_options.h"
 #include "training/domain.h"
 #include "training/epipolar.h"
-#include "training/homography.h"
+#include "util/homography.h"
 #include "util/choices.h"
 
 namespace superncn {

@@ -8,7 +8,7 @@
 #include <random>
 
 #include "training/domain.h"
-#include "training/homography.h"
+#include "util/homography.h"
 
 namespace superncn {
 

@@ -1,4 +1,4 @@
-#include "training/homography.h"
+#include "util/homography.h"
 
 #include <gtest/gtest.h>
 

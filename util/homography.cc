@@ -1,4 +1,4 @@
-#include "training/homography.h"
+#include "util/homography.h"
 
 #include <cmath>
 #include <stdexcept>
@@ -93,6 +93,15 @@ Homography RandomHomography(std::mt19937* rng, int width, int height, const Homo
   const double s = 1.0 / H[8];
   for (double& x : H) x *= s;
   return H;
+}
+
+HomographyOptions AdaptationHomographyOptions() {
+  HomographyOptions mild;
+  mild.max_rotation_deg = 15.0;
+  mild.max_scale = 1.2;
+  mild.max_perspective = 0.08;
+  mild.max_translation = 0.05;
+  return mild;
 }
 
 }  // namespace superncn

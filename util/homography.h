@@ -1,5 +1,6 @@
-// Plain 3x3 homographies for training and its evaluation: no OpenCV, no libtorch, so the libtorch-only trainer (GPU
-// machines have no C++ OpenCV) and the OpenCV data pipeline draw their random warps from one generator.
+// Plain 3x3 homographies and the project's one random-warp generator: the training pairs, the evaluation's
+// ground-truth warps and the warps of homographic adaptation (inference and the training teacher) all draw from it.
+// No OpenCV, no libtorch, so the libtorch-only trainer (GPU machines have no C++ OpenCV) has it too.
 #pragma once
 
 #include <array>
@@ -33,5 +34,8 @@ Homography HomographyFromCorners(const std::array<double, 8>& from, const std::a
 // A random homography mapping image A (width x height) to image B of the same size: rotation, scale, perspective
 // and translation about the image centre.
 Homography RandomHomography(std::mt19937* rng, int width, int height, const HomographyOptions& options);
+
+// The mild warps of homographic adaptation: rotation 15 degrees, scale 1.2, perspective 0.08, translation 0.05.
+HomographyOptions AdaptationHomographyOptions();
 
 }  // namespace superncn
