@@ -21,7 +21,7 @@ namespace {
 // The NC input of one image: [1, C, H/16, W/16].
 torch::Tensor Descriptors16(SuperNCNMatcher& matcher, const std::string& path) {
   const cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
-  if (gray.empty()) throw std::invalid_argument(path + ": cannot decode image");
+  if (gray.empty()) throw std::runtime_error(path + ": cannot decode image");
   FeatureArrays f = SuperNCNMatcher::ToArrays(matcher.Extract(gray));
   return torch::from_blob(f.descriptors_16.data(), {1, f.descriptor_channels, f.cells_h, f.cells_w}, torch::kFloat).clone();
 }

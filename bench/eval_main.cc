@@ -76,40 +76,35 @@ std::string Fmt(const char* f, double v) {
   return buf;
 }
 
-std::vector<std::unique_ptr<EvalMethod>> MakeMethods(const EvalOptions& o) {
+// The report's methods, in its order: the SuperNCN presets the model card compares (colmap_plugin/presets.h; no_da:
+// the defaults with --weights_noda), then the baselines.
+std::vector<std::string> ReportMethodNames() {
+  return {"superncn",  "superncn_refined", "superncn_no_nc", "superncn_no_lc", "superncn_no_nc_lc", "superncn_no_da",
+          "superncn_no_ha", "superncn_nms4", "sift", "akaze", "orb_gms", "colmap_sift"};
+}
+
+std::unique_ptr<EvalMethod> MakeMethod(const EvalOptions& o, const std::string& name) {
+  if (name == "colmap_sift") return MakeColmapSiftMethod(o.work_dir + "/colmap_sift", o.num_threads);
+  if (name.rfind("superncn", 0) != 0) {
+    ClassicalOptions classical;
+    classical.method = ClassicalMethodFromName(name);
+    return MakeClassicalMethod(classical);
+  }
   SuperNCNMatcherOptions m;
   m.max_image_size = o.max_image_size;
   m.num_threads = o.num_threads;
+  if (name == "superncn_no_da") return MakeNamedSuperNCNMethod("superncn", name, o.weights_noda, m, NoRefinement(), false);
   const std::string weights = o.weights.empty() ? DefaultWeightsPath() : o.weights;
+  return MakeNamedSuperNCNMethod(name, name, weights, m, NoRefinement(), false);
+}
+
+std::vector<std::unique_ptr<EvalMethod>> MakeMethods(const EvalOptions& o) {
   std::vector<std::unique_ptr<EvalMethod>> methods;
-  methods.push_back(MakeSuperNCNMethod("superncn", weights, m, true));
-  methods.push_back(MakeSuperNCNMethod("superncn_refined", weights, m, true, false, KeypointRefinementOptions{}));
-  SuperNCNMatcherOptions paper_merge = m;  // the paper's merge: no local-consistency filter on the keypoint matches
-  paper_merge.local_consistency.max_residual = 0;  // (and so no guided matching)
-  methods.push_back(MakeSuperNCNMethod("superncn_no_nc", weights, paper_merge, false));
-  methods.push_back(MakeSuperNCNMethod("superncn_no_lc", weights, paper_merge, true));
-  methods.push_back(MakeSuperNCNMethod("superncn_no_nc_lc", weights, m, false));
-  if (!o.weights_noda.empty()) methods.push_back(MakeSuperNCNMethod("superncn_no_da", o.weights_noda, m, true));
-  SuperNCNMatcherOptions paper_keypoints = m;  // no homographic adaptation, quadrant argmax (MODEL_CARD.md)
-  paper_keypoints.keypoint_adaptation_warps = 0;
-  paper_keypoints.keypoint_nms_radius = 0;
-  methods.push_back(MakeSuperNCNMethod("superncn_no_ha", weights, paper_keypoints, true));
-  SuperNCNMatcherOptions precision_first = paper_keypoints;  // keypoint NMS alone (MODEL_CARD.md "Keypoint NMS")
-  precision_first.keypoint_nms_radius = 4;
-  methods.push_back(MakeSuperNCNMethod("superncn_nms4", weights, precision_first, true));
-  for (const ClassicalMethod c : {ClassicalMethod::kSift, ClassicalMethod::kAkaze, ClassicalMethod::kOrbGms}) {
-    ClassicalOptions co;
-    co.method = c;
-    methods.push_back(MakeClassicalMethod(co));
+  for (const std::string& name : o.methods.empty() ? ReportMethodNames() : o.methods) {
+    if (name == "superncn_no_da" && o.weights_noda.empty() && o.methods.empty()) continue;
+    methods.push_back(MakeMethod(o, name));
   }
-  methods.push_back(MakeColmapSiftMethod(o.work_dir + "/colmap_sift", o.num_threads));
-  if (o.methods.empty()) return methods;
-  std::vector<std::unique_ptr<EvalMethod>> chosen;
-  for (auto& m : methods) {
-    if (std::find(o.methods.begin(), o.methods.end(), m->name()) != o.methods.end()) chosen.push_back(std::move(m));
-  }
-  if (chosen.size() != o.methods.size()) throw std::invalid_argument("--methods: unknown method name among those given");
-  return chosen;
+  return methods;
 }
 
 // ---------------------------------------------------------------- relative pose
@@ -259,7 +254,10 @@ void AddEvalFlags(CLI::App* app, EvalOptions* o) {
   app->add_option("--frankfurt_pairs", o->frankfurt_pairs)->capture_default_str();
   app->add_option("--seed", o->seed)->capture_default_str();
   app->add_option("--protocols", o->protocols)->capture_default_str();
-  app->add_option("--methods", o->methods, "subset of superncn superncn_refined superncn_no_nc superncn_no_lc superncn_no_nc_lc superncn_no_da superncn_no_ha superncn_nms4 sift akaze orb_gms colmap_sift");
+  std::string names;
+  for (const std::string& name : ReportMethodNames()) names += " " + name;
+  app->add_option("--methods", o->methods,
+                  "default:" + names + "; also any superncn_<preset> (colmap_plugin/presets.h), with _refined");
   app->add_option("--num_threads", o->num_threads)->capture_default_str();
   app->add_option("--collections", o->collections, "subset of the reconstruction collections (sfm/<name>, strecha/<scene>)");
 }

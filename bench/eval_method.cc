@@ -8,6 +8,7 @@
 
 #include "colmap_plugin/colmap_runner.h"
 #include "colmap_plugin/keypoint_refinement.h"
+#include "colmap_plugin/presets.h"
 #include "colmap_plugin/database.h"
 #include "util/timer.h"
 
@@ -223,32 +224,15 @@ bool StripRefinedSuffix(std::string* name) {
   return true;
 }
 
-bool ApplySuperNCNVariant(const std::string& name, SuperNCNMatcherOptions* options, bool* use_nc) {
-  *use_nc = name.rfind("superncn_no_nc", 0) != 0;
-  if (name == "superncn" || name == "superncn_no_nc_lc") return true;
-  if (name == "superncn_no_lc" || name == "superncn_no_nc") {
-    options->local_consistency.max_residual = 0;
-  } else if (name == "superncn_cell_centres") {
-    options->keypoint_mode = KeypointMode::kCellCentres;
-  } else if (name == "superncn_coarse") {
-    options->merge_descriptor = MergeDescriptor::kCoarse;
-  } else if (name == "superncn_radius0") {
-    options->neighbour_radius = 0;
-  } else {
-    return false;
-  }
-  return true;
-}
-
 std::unique_ptr<EvalMethod> MakeNamedSuperNCNMethod(const std::string& method, const std::string& label,
                                                     const std::string& weights, SuperNCNMatcherOptions options,
                                                     KeypointRefinementOptions refinement, bool allow_untrained) {
   std::string variant = method;
   refinement.enabled = StripRefinedSuffix(&variant) || refinement.enabled;
-  bool use_nc = true;
-  if (!ApplySuperNCNVariant(variant, &options, &use_nc)) throw std::invalid_argument("--methods: unknown " + method);
+  const MatchPreset preset = PresetOfMethodName(variant);
+  ApplyMatchPreset(preset, &options, &refinement);
   if (weights.empty() && !allow_untrained) throw std::invalid_argument("no trained weights (pass --weights)");
-  return MakeSuperNCNMethod(label, weights, options, use_nc, allow_untrained, refinement);
+  return MakeSuperNCNMethod(label, weights, options, preset.neighbourhood_consensus, allow_untrained, refinement);
 }
 
 }  // namespace superncn

@@ -67,17 +67,11 @@ std::unique_ptr<EvalMethod> MakeSuperNCNMethod(const std::string& label, const s
                                                const SuperNCNMatcherOptions& options, bool use_nc,
                                                bool allow_untrained = false,
                                                const KeypointRefinementOptions& refinement = NoRefinement());
-// The named SuperNCN variants that the evaluation tools share, applied to `options` (the user's flags):
-//   superncn (as given), superncn_no_lc (no local-consistency filter, so no guided matching: the paper's merge),
-//   superncn_no_nc (stage-1 keypoints + mutual NN, no filter: the paper's SuperPoint+KNN), superncn_no_nc_lc (mutual
-//   NN with the filter), superncn_cell_centres, superncn_coarse (1/16 merge descriptors), superncn_radius0.
-// Returns false when `name` is not one of them.
 // A variant name with the suffix "_refined" (e.g. superncn_refined: that variant with the keypoint refinement):
 // the suffix removed, true. Else false.
 bool StripRefinedSuffix(std::string* name);
-bool ApplySuperNCNVariant(const std::string& name, SuperNCNMatcherOptions* options, bool* use_nc);
-// The method a --methods name asks for: its variant (above; "_refined": with the keypoint refinement) on the user's
-// options and refinement. Throws std::invalid_argument for an unknown name, or for no weights unless allow_untrained.
+// The method a --methods name asks for: superncn_<preset> (colmap_plugin/presets.h; superncn: the defaults), with
+// "_refined" the keypoint refinement, on the user's options and refinement. Throws std::invalid_argument for an unknown name, or for no weights unless allow_untrained.
 std::unique_ptr<EvalMethod> MakeNamedSuperNCNMethod(const std::string& method, const std::string& label,
                                                     const std::string& weights, SuperNCNMatcherOptions options,
                                                     KeypointRefinementOptions refinement, bool allow_untrained);

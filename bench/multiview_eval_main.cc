@@ -4,7 +4,6 @@
 // the ground-truth cameras: the share within 1 / 3 px, and the number within 3 px (true matches kept for COLMAP).
 #include <CLI/CLI.hpp>
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -16,6 +15,7 @@
 #include "util/command_main.h"
 #include "matcher/matcher_flags.h"
 #include "colmap_plugin/match_pipeline_flags.h"
+#include "util/timer.h"
 
 namespace superncn {
 namespace {
@@ -56,89 +56,124 @@ MultiviewSummary Summarise(const std::vector<PosePairResult>& results) {
   return s;
 }
 
-int Run(int argc, char** argv) {
-  std::vector<std::string> scenes, weights_list;
+struct MultiviewEvalOptions {
+  // Scene folders: images/ and <cameras_folder>/NNNN.jpg.camera.
+  std::vector<std::string> scenes;
+  // SuperNCN checkpoints, each evaluated (empty: the installed model).
+  std::vector<std::string> weights;
+  // superncn_<preset> (with _refined), sift, akaze, orb_gms.
   std::vector<std::string> methods = {"superncn", "superncn_no_lc", "sift"};
+  // Camera and image folders inside each scene.
   std::string cameras_folder = "cameras", images_folder = "images";
+  // Essential-matrix RANSAC threshold, evaluated pixels.
   double ransac_px = 1.0;
+  // Random weights when none are given (tests only).
   bool allow_untrained = false;
-  SuperNCNMatcherOptions base;
-  base.max_image_size = 640;
-  CLI::App app{"Relative pose and epipolar precision on strecha-format scenes with ground-truth cameras."};
-  app.add_option("--scene", scenes, "Scene folder: images/ and <cameras_folder>/NNNN.jpg.camera")->required();
-  app.add_option("--cameras_folder", cameras_folder, "Camera folder inside each scene")->capture_default_str();
-  app.add_option("--images_folder", images_folder, "Image folder inside each scene (images_2048: entry-P10 at 2048x1365)")
-      ->capture_default_str();
-  app.add_option("--methods", methods, "superncn variants (bench/eval_method.h) | sift | akaze | orb_gms")
-      ->capture_default_str();
-  app.add_option("--weights", weights_list, "SuperNCN checkpoints (each evaluated; default: the installed model)");
-  app.add_option("--ransac_px", ransac_px, "Essential-matrix RANSAC threshold, evaluated pixels")->capture_default_str();
-  app.add_flag("--allow_untrained", allow_untrained);
-  AddMatcherFlags(&app, &base);
+  // The SuperNCN methods' options before their preset; its max_image_size also sizes the classical methods' images.
+  SuperNCNMatcherOptions base = [] {
+    SuperNCNMatcherOptions m;
+    m.max_image_size = 640;
+    return m;
+  }();
   // Off unless asked for: the method names choose it (superncn_refined), so one run compares both.
   KeypointRefinementOptions refinement = NoRefinement();
-  AddKeypointRefinementFlags(&app, &refinement);
+  // Reconstruct each scene in this work folder instead ("": the pairs only).
   std::string reconstruct_dir;
-  app.add_option("--reconstruct_dir", reconstruct_dir,
-                 "Also reconstruct each scene (superncn methods through the pipeline, sift as COLMAP's) in this work "
-                 "folder and print the camera-centre error against the ground truth");
+};
+
+void AddMultiviewEvalFlags(CLI::App* app, MultiviewEvalOptions* o) {
+  app->add_option("--scene", o->scenes, "Scene folder: images/ and <cameras_folder>/NNNN.jpg.camera")->required();
+  app->add_option("--cameras_folder", o->cameras_folder, "Camera folder inside each scene")->capture_default_str();
+  app->add_option("--images_folder", o->images_folder,
+                  "Image folder inside each scene (images_2048: entry-P10 at 2048x1365)")
+      ->capture_default_str();
+  app->add_option("--methods", o->methods, "superncn_<preset> (colmap_plugin/presets.h) | sift | akaze | orb_gms")
+      ->capture_default_str();
+  app->add_option("--weights", o->weights, "SuperNCN checkpoints (each evaluated; default: the installed model)");
+  app->add_option("--ransac_px", o->ransac_px, "Essential-matrix RANSAC threshold, evaluated pixels")
+      ->capture_default_str();
+  app->add_flag("--allow_untrained", o->allow_untrained);
+  AddMatcherFlags(app, &o->base);
+  AddKeypointRefinementFlags(app, &o->refinement);
+  app->add_option("--reconstruct_dir", o->reconstruct_dir,
+                  "Also reconstruct each scene (superncn methods through the pipeline, sift as COLMAP's) in this work "
+                  "folder and print the camera-centre error against the ground truth");
+}
+
+void PrintPoseRow(const std::string& scene_name, const std::string& label, const MultiviewSummary& s,
+                  double seconds_per_pair) {
+  std::printf("| %s | %s | %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f | %.0f | %.3f | %.3f | %.0f | %.0f "
+              "| %.2f |\n",
+              scene_name.c_str(), label.c_str(), s.pose.num_pairs, s.pose.rotation_success[0],
+              s.pose.rotation_success[1], s.pose.rotation_success[2], s.pose.rotation_success[3],
+              s.pose.translation_success[0], s.pose.translation_success[1], s.median_rotation_deg, s.pose.mean_matches,
+              s.epipolar_1, s.epipolar_3, s.correct_3, s.pose.mean_inliers, seconds_per_pair);
+  std::fflush(stdout);
+}
+
+// Every pair of the scene through each method (and each checkpoint), a row each.
+void EvaluatePairs(const MultiviewEvalOptions& o, const std::string& scene, const std::string& scene_name) {
+  const auto pairs = LoadStrechaPairs(scene, scene_name, o.cameras_folder, o.images_folder);
+  const auto report = [&](const std::string& label, EvalMethod* method) {
+    const auto t0 = Clock::now();
+    const auto results = RunPosePairs(pairs, scene_name, o.base.max_image_size, o.ransac_px, method);
+    PrintPoseRow(scene_name, label, Summarise(results), SecondsSince(t0) / std::max<size_t>(pairs.size(), 1));
+  };
+  for (const auto& method : o.methods) {
+    if (method.rfind("superncn", 0) != 0) {
+      ClassicalOptions classical;
+      classical.method = ClassicalMethodFromName(method);
+      report(method, MakeClassicalMethod(classical).get());
+      continue;
+    }
+    for (const auto& w : o.weights) {
+      const std::string label =
+          method + " (" + (w.empty() ? std::string("untrained") : fs::path(w).filename().string()) + ")";
+      report(label, MakeNamedSuperNCNMethod(method, label, w, o.base, o.refinement, o.allow_untrained).get());
+    }
+  }
+}
+
+// The scene reconstructed by the pipeline (superncn, superncn_refined) and by COLMAP (sift), a row each.
+void ReconstructScene(const MultiviewEvalOptions& o, const std::string& scene, const std::string& scene_name) {
+  std::printf("\n| scene | method | registered | 3D points | track length | reproj. err | centre err mean / median (m) "
+              "| time (s) |\n|---|---|---|---|---|---|---|---|\n");
+  const CollectionSpec spec{"multiview/" + scene_name, scene + "/" + o.images_folder, ImagePairing::kExhaustive, 3,
+                            LoadStrechaCentres(scene, o.cameras_folder)};
+  for (const auto& method : o.methods) {
+    ReconstructionEvalOptions ro;
+    ro.max_image_size = o.base.max_image_size;
+    ro.weights = o.weights.front();
+    ro.num_threads = o.base.num_threads;
+    std::string variant = method;
+    ro.refinement = o.refinement;
+    ro.refinement.enabled = StripRefinedSuffix(&variant) || o.refinement.enabled;
+    if (variant != "superncn" && variant != "sift") continue;  // the pipeline has one superncn variant
+    const std::string dir = o.reconstruct_dir + "/" + scene_name + "_" + method;
+    const ReconstructionResult r =
+        variant == "sift" ? ReconstructWithColmapSift(spec, dir, ro) : ReconstructWithSuperNCN(spec, dir, ro);
+    std::printf("| %s | %s | %d/%d | %d | %.2f | %.2f | %.4f / %.4f | %.0f |\n", scene_name.c_str(), r.method.c_str(),
+                r.registered, r.num_images, r.points, r.track_length, r.reprojection_error, r.centre_error_mean,
+                r.centre_error_median, r.seconds);
+    std::fflush(stdout);
+  }
+}
+
+int Run(int argc, char** argv) {
+  MultiviewEvalOptions o;
+  CLI::App app{"Relative pose and epipolar precision on strecha-format scenes with ground-truth cameras."};
+  AddMultiviewEvalFlags(&app, &o);
   CLI11_PARSE(app, argc, argv);
-  if (weights_list.empty()) weights_list.push_back(DefaultWeightsPath());
+  if (o.weights.empty()) o.weights.push_back(DefaultWeightsPath());
   std::printf("| scene | method | pairs | R<1 | R<2 | R<5 | R<10 | t<0.1 | t<0.25 | median R err | matches | "
               "epi<1px | epi<3px | correct@3 | inliers | s/pair |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-  for (const auto& scene : scenes) {
+  for (const auto& scene : o.scenes) {
     const std::string scene_name = fs::path(scene).lexically_normal().filename().string();
-    const auto pairs = LoadStrechaPairs(scene, scene_name, cameras_folder, images_folder);
-    auto report = [&](const std::string& label, EvalMethod* method) {
-      const auto t0 = std::chrono::steady_clock::now();
-      const auto results = RunPosePairs(pairs, scene_name, base.max_image_size, ransac_px, method);
-      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      const MultiviewSummary s = Summarise(results);
-      std::printf("| %s | %s | %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f | %.0f | %.3f | %.3f | %.0f | %.0f "
-                  "| %.2f |\n",
-                  scene_name.c_str(), label.c_str(), s.pose.num_pairs, s.pose.rotation_success[0],
-                  s.pose.rotation_success[1], s.pose.rotation_success[2], s.pose.rotation_success[3],
-                  s.pose.translation_success[0], s.pose.translation_success[1], s.median_rotation_deg,
-                  s.pose.mean_matches, s.epipolar_1, s.epipolar_3, s.correct_3, s.pose.mean_inliers,
-                  seconds / std::max<size_t>(pairs.size(), 1));
-      std::fflush(stdout);
-    };
-    if (!reconstruct_dir.empty()) {
-      std::printf("\n| scene | method | registered | 3D points | track length | reproj. err | centre err mean / median (m) "
-                  "| time (s) |\n|---|---|---|---|---|---|---|---|\n");
-      const CollectionSpec spec{"multiview/" + scene_name, scene + "/" + images_folder, ImagePairing::kExhaustive, 3,
-                                LoadStrechaCentres(scene, cameras_folder)};
-      for (const auto& method : methods) {
-        ReconstructionEvalOptions ro;
-        ro.max_image_size = base.max_image_size;
-        ro.weights = weights_list.front();
-        ro.num_threads = base.num_threads;
-        std::string variant = method;
-        ro.refinement = refinement;
-        ro.refinement.enabled = StripRefinedSuffix(&variant) || refinement.enabled;
-        if (variant != "superncn" && variant != "sift") continue;  // the pipeline has one superncn variant
-        const std::string dir = reconstruct_dir + "/" + scene_name + "_" + method;
-        const ReconstructionResult r =
-            variant == "sift" ? ReconstructWithColmapSift(spec, dir, ro) : ReconstructWithSuperNCN(spec, dir, ro);
-        std::printf("| %s | %s | %d/%d | %d | %.2f | %.2f | %.4f / %.4f | %.0f |\n", scene_name.c_str(), r.method.c_str(),
-                    r.registered, r.num_images, r.points, r.track_length, r.reprojection_error, r.centre_error_mean,
-                    r.centre_error_median, r.seconds);
-        std::fflush(stdout);
-      }
-      continue;
-    }
-    for (const auto& method : methods) {
-      if (method.rfind("superncn", 0) != 0) {
-        ClassicalOptions o;
-        o.method = ClassicalMethodFromName(method);
-        report(method, MakeClassicalMethod(o).get());
-        continue;
-      }
-      for (const auto& w : weights_list) {
-        const std::string label = method + " (" + (w.empty() ? std::string("untrained") : fs::path(w).filename().string()) + ")";
-        report(label, MakeNamedSuperNCNMethod(method, label, w, base, refinement, allow_untrained).get());
-      }
+    if (o.reconstruct_dir.empty()) {
+      EvaluatePairs(o, scene, scene_name);
+    } else {
+      ReconstructScene(o, scene, scene_name);
     }
   }
   return EXIT_SUCCESS;

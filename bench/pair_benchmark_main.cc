@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <stdexcept>
 #include <vector>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -166,7 +167,7 @@ int Run(int argc, char** argv) {
     const double t0 = Now();
     const cv::Mat a = cv::imread(image_a, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
     const cv::Mat b = cv::imread(image_b, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
-    if (a.empty() || b.empty()) throw std::invalid_argument("cannot decode " + image_a + " or " + image_b);
+    if (a.empty() || b.empty()) throw std::runtime_error("cannot decode " + image_a + " or " + image_b);
     const double decode = Now() - t0;
     const ExtractedFeatures fa = matcher.Extract(a), fb = matcher.Extract(b);
     const StageTimes extracted = matcher.stage_times();

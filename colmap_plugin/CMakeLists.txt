@@ -23,9 +23,12 @@ endif()
 # The pipeline's stages need the importer (its HDF5 layer and the one database writer), which is added before this
 # folder.
 superncn_add_library(NAME superncn_colmap_plugin
-  SRCS feature_files.cc keypoint_refinement.cc match_pipeline.cc match_pipeline_flags.cc
+  SRCS feature_files.cc keypoint_refinement.cc match_pipeline.cc match_pipeline_flags.cc presets.cc
   PUBLIC_LINK superncn_colmap_db superncn_importer superncn_matcher superncn_refinement CLI11::CLI11)
 superncn_add_test(FOLDER colmap_plugin NAME match_pipeline_test SRCS match_pipeline_test.cc LINK superncn_colmap_plugin)
+superncn_add_test(FOLDER colmap_plugin NAME presets_test SRCS presets_test.cc LINK superncn_colmap_plugin)
+superncn_add_test(FOLDER colmap_plugin NAME match_pipeline_run_test SRCS match_pipeline_run_test.cc
+  LINK superncn_colmap_plugin superncn_examples TIMEOUT 300)
 superncn_add_test(FOLDER colmap_plugin NAME feature_files_test SRCS feature_files_test.cc LINK superncn_colmap_plugin
   opencv_imgcodecs opencv_imgproc opencv_core TIMEOUT 300)
 

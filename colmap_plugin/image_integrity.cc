@@ -72,14 +72,14 @@ std::optional<std::string> JpegDataProblem(const std::string& path) {
 cv::Mat DecodeImage(const std::string& path, ImageColour colour) {
   const int flags = (colour == ImageColour::kGray ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR) | cv::IMREAD_IGNORE_ORIENTATION;
   cv::Mat image = cv::imread(path, flags);
-  if (image.empty()) throw std::invalid_argument(path + ": cannot decode image (missing, corrupt or unsupported format)");
+  if (image.empty()) throw ImageDataError(path + ": cannot decode image (missing, corrupt or unsupported format)");
   return image;
 }
 
 cv::Mat DecodeCheckedImage(const std::string& path, ImageColour colour) {
   cv::Mat image = DecodeImage(path, colour);
   if (const auto problem = JpegDataProblem(path)) {
-    throw std::invalid_argument(path + ": corrupt or truncated JPEG (" + *problem + ")");
+    throw ImageDataError(path + ": corrupt or truncated JPEG (" + *problem + ")");
   }
   return image;
 }

@@ -5,9 +5,18 @@
 
 #include <opencv2/core.hpp>
 #include <optional>
+#include <stdexcept>
 #include <string>
 
 namespace superncn {
+
+// An image file that cannot be used: missing, undecodable, or a JPEG whose data is corrupt or truncated. A problem of
+// the data, not of the call (that is std::invalid_argument); the message names the file. Python raises it as
+// superncn.ImageDataError, a ValueError.
+class ImageDataError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 // For a JPEG file (by its SOI marker): the decoder's first error or corrupt-data warning ("Premature end of JPEG
 // file", "Corrupt JPEG data: ...") when it decodes the whole entropy-coded data, std::nullopt when the data is whole.
@@ -16,9 +25,9 @@ std::optional<std::string> JpegDataProblem(const std::string& path);
 
 enum class ImageColour { kGray, kBgr };
 // Decodes the stored pixel grid as COLMAP does (the EXIF orientation is not applied, so keypoints and sizes agree
-// with COLMAP's). Throws std::invalid_argument naming the file when it cannot be decoded.
+// with COLMAP's). Throws ImageDataError when it cannot be decoded.
 cv::Mat DecodeImage(const std::string& path, ImageColour colour);
-// DecodeImage, and also refuses a JPEG whose data is corrupt or truncated (JpegDataProblem); for images that were
+// DecodeImage, and also refuses (ImageDataError) a JPEG whose data is corrupt or truncated (JpegDataProblem); for images that were
 // not checked before (the pipeline checks its images once, when it plans them).
 cv::Mat DecodeCheckedImage(const std::string& path, ImageColour colour);
 

@@ -131,7 +131,7 @@ ImageFileInfo ReadImageFileInfo(const std::string& image_root, const std::string
   ImageFileInfo info;
   info.name = name;
   info.path = (fs::path(image_root) / name).string();
-  if (!fs::is_regular_file(info.path)) throw std::invalid_argument(info.path + ": image file does not exist");
+  if (!fs::is_regular_file(info.path)) throw ImageDataError(info.path + ": image file does not exist");
   // COLMAP does not apply the EXIF orientation: neither may we, or sizes and keypoints would disagree.
   const cv::Mat image = DecodeImage(info.path, ImageColour::kGray);
   if (const auto problem = JpegDataProblem(info.path)) {

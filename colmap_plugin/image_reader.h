@@ -40,7 +40,8 @@ struct ImageFileInfo {
   int exif_orientation = 1;             // EXIF orientation tag (1-8; 1 when absent)
 };
 
-// Reads the size (no EXIF rotation, as COLMAP) and EXIF focal length; throws naming the file when it cannot.
+// Reads the size (no EXIF rotation, as COLMAP) and EXIF focal length; throws ImageDataError naming the file when it
+// cannot.
 ImageFileInfo ReadImageFileInfo(const std::string& image_root, const std::string& name);
 // The EXIF orientation tag (1-8) of an image file; 1 when it has none or another value.
 int ReadExifOrientation(const std::string& path);

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 
+#include "colmap_plugin/image_integrity.h"
 #include "tests/test_support.h"
 #include "util/image_files.h"
 
@@ -40,10 +41,10 @@ TEST(ImageReader, NamesACorruptImage) {
   try {
     ReadImageFileInfo(dir.path(), "bad.jpg");
     ADD_FAILURE();
-  } catch (const std::invalid_argument& e) {
+  } catch (const ImageDataError& e) {
     EXPECT_NE(std::string(e.what()).find("bad.jpg: cannot decode"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(ReadImageFileInfo(dir.path(), "missing.jpg"), std::invalid_argument);
+  EXPECT_THROW(ReadImageFileInfo(dir.path(), "missing.jpg"), ImageDataError);
 }
 
 TEST(ImageReader, PlansCamerasAsColmapDoes) {

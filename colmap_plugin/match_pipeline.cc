@@ -65,7 +65,8 @@ std::string PipelineStamp(const MatchPipelineOptions& o) {
 RunInputs ReadRunInputs(const MatchPipelineOptions& o) {
   RunInputs in;
   const ImportOptions& db = o.import;
-  in.names = db.image_list_path.empty() ? ListImageNames(db.image_path) : ReadImageList(db.image_list_path);
+  const bool listed = !db.image_list_path.empty() || !db.image_names.empty();
+  in.names = listed ? ListedImages(db) : ListImageNames(db.image_path);
   if (in.names.size() < 2) {
     throw std::invalid_argument(db.image_path + ": need at least 2 images, found " + std::to_string(in.names.size()));
   }

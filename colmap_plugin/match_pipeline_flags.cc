@@ -1,5 +1,6 @@
 #include "colmap_plugin/match_pipeline_flags.h"
 
+#include "colmap_plugin/presets.h"
 #include "importer/import_flags.h"
 #include "matcher/matcher_flags.h"
 #include "util/choice_flag.h"
@@ -62,9 +63,37 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
       ->group("Advanced");
   app->add_option("--feature_cache_size", o->feature_cache_size, "Images' features the match stage keeps in memory")
       ->capture_default_str()->group("Advanced");
+  app->add_option("--preset")
+      ->description("A named configuration; the flags given win over its own:" + CommandPresetHelp())
+      ->type_name("TEXT")
+      ->check([](const std::string& name) {
+        try {
+          return FindMatchPreset(name).neighbourhood_consensus ? std::string()
+                                                                : "preset " + name + " is an evaluation ablation";
+        } catch (const std::invalid_argument& e) {
+          return std::string(e.what());
+        }
+      })
+      ->group("Matcher");
   AddMatcherFlags(app, &o->matcher);
   AddKeypointRefinementFlags(app, &o->refinement);
   AddLogLevelFlags(app, "Advanced");
+}
+
+void ParseMatchPipelineArguments(CLI::App* app, const std::vector<std::string>& arguments) {
+  const auto parse = [app](const std::vector<std::string>& in_order) {
+    std::vector<std::string> reversed(in_order.rbegin(), in_order.rend());  // CLI11 takes them reversed
+    app->parse(reversed);
+  };
+  parse(arguments);
+  if (app->count("--preset") == 0) return;
+  std::vector<std::string> with_preset;
+  for (const std::string& flag : FindMatchPreset(app->get_option("--preset")->as<std::string>()).flags) {
+    if (app->count(flag.substr(0, flag.find('='))) == 0) with_preset.push_back(flag);
+  }
+  if (with_preset.empty()) return;
+  with_preset.insert(with_preset.end(), arguments.begin(), arguments.end());
+  parse(with_preset);  // CLI11 clears the first parse's results
 }
 
 }  // namespace superncn

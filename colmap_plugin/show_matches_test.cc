@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "colmap_plugin/database.h"
+#include "colmap_plugin/image_integrity.h"
 #include "tests/test_support.h"
 
 namespace superncn {
@@ -90,7 +91,7 @@ TEST_F(ShowMatchesTest, BadInputNamesTheFileOrImageAndWritesNothing) {
             std::string::npos);
   options_.image_name2 = "20131016_075706.jpg";
   fs::remove(dir_.File("images/20131016_075706.jpg"));
-  EXPECT_NE(testing::ErrorOf<std::invalid_argument>([&] { ShowMatches(options_); })
+  EXPECT_NE(testing::ErrorOf<ImageDataError>([&] { ShowMatches(options_); })
                 .find("images/20131016_075706.jpg: cannot decode image"),
             std::string::npos);
   options_.database_path = dir_.File("missing.db");

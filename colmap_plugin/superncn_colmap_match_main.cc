@@ -2,6 +2,8 @@
 #include <CLI/CLI.hpp>
 #include <cstdlib>
 #include <iostream>
+#include <string>
+#include <vector>
 
 #include "colmap_plugin/match_pipeline_flags.h"
 #include "util/command_main.h"
@@ -14,8 +16,9 @@ int RunMatchCommand(int argc, char** argv) {
                "Stages: extract (features file) -> match (matches file) -> import (the database); each can run "
                "alone with --stage."};
   AddMatchPipelineFlags(&app, &o);
+  app.name(argv[0]);
   try {
-    app.parse(argc, argv);
+    ParseMatchPipelineArguments(&app, std::vector<std::string>(argv + 1, argv + argc));
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }

@@ -35,20 +35,6 @@ void CheckKeypointsInImage(const ImageFeatures& f, const ImageFileInfo& file) {
   }
 }
 
-// The images to import: image_list_path and image_names, each when given ("" in the result: all).
-std::vector<std::string> ListedImages(const ImportOptions& o) {
-  std::vector<std::string> listed;
-  if (!o.image_list_path.empty()) listed = ReadImageList(o.image_list_path);
-  if (o.image_names.empty()) return listed;
-  if (listed.empty()) return o.image_names;
-  const std::set<std::string> in_list(listed.begin(), listed.end());
-  std::vector<std::string> both;
-  for (const auto& name : o.image_names) {
-    if (in_list.count(name)) both.push_back(name);
-  }
-  return both;
-}
-
 // Keeps the listed images and the requested pairs; every one of them must be in the data.
 void KeepRequested(const ImportOptions& o, const std::vector<std::string>& listed, ImportData* data) {
   const std::string& source = o.format == ImportFormat::kColmapText ? o.keypoints_dir : o.features_path;
@@ -110,6 +96,19 @@ ImportData ReadInput(const ImportOptions& o) {
 }
 
 }  // namespace
+
+std::vector<std::string> ListedImages(const ImportOptions& o) {
+  std::vector<std::string> listed;
+  if (!o.image_list_path.empty()) listed = ReadImageList(o.image_list_path);
+  if (o.image_names.empty()) return listed;
+  if (listed.empty()) return o.image_names;
+  const std::set<std::string> in_list(listed.begin(), listed.end());
+  std::vector<std::string> both;
+  for (const auto& name : o.image_names) {
+    if (in_list.count(name)) both.push_back(name);
+  }
+  return both;
+}
 
 const ChoiceTable<ImportFormat>& ImportFormatChoices() {
   static const ChoiceTable<ImportFormat> kChoices = {{"colmap_text", ImportFormat::kColmapText},

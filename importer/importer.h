@@ -91,6 +91,9 @@ struct ImportSummary {
   std::string ToString() const;
 };
 
+// The images image_list_path and image_names ask for (both given: the images in both); empty when neither is given.
+std::vector<std::string> ListedImages(const ImportOptions& options);
+
 // Runs the import. Throws ImportError / DatabaseError / std::invalid_argument for bad input before anything is
 // written, std::runtime_error when COLMAP fails.
 ImportSummary RunImport(const ImportOptions& options);

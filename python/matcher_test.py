@@ -114,7 +114,9 @@ def test_bad_images_raise_with_the_reason(matcher, tmp_path):
     text.write_text("not an image")
     with pytest.raises(ValueError, match="notes.jpg: cannot decode image"):
         matcher.extract(text)
-    with pytest.raises(ValueError, match="missing.jpg: cannot decode image"):
+    # A problem of the file, not of the call: its own class, still a ValueError.
+    assert issubclass(superncn.ImageDataError, ValueError)
+    with pytest.raises(superncn.ImageDataError, match="missing.jpg: cannot decode image"):
         matcher.extract(tmp_path / "missing.jpg")
     whole = (shared_data(COURBEVOIE) / DAY).read_bytes()
     truncated = tmp_path / "truncated.jpg"

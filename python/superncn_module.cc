@@ -46,12 +46,14 @@ std::string PathText(const py::handle& path) { return py::module_::import("os").
 
 bool IsPath(const py::handle& value) { return py::isinstance<py::str>(value) || py::hasattr(value, "__fspath__"); }
 
-// Parses "--name=value" arguments with the flags registered on `app`. A CLI11 error (unknown name, bad value) becomes
-// std::invalid_argument, which pybind11 raises as ValueError.
-void ParseFlags(CLI::App* app, const std::vector<std::string>& arguments, const std::string& where) {
+// Parses "--name=value" arguments with the flags registered on `app`, by `parse` when given (the match command's,
+// which applies --preset), else by CLI11's. A CLI11 error (unknown name, bad value) becomes std::invalid_argument,
+// which pybind11 raises as ValueError.
+void ParseFlags(CLI::App* app, const std::vector<std::string>& arguments, const std::string& where,
+                void (*parse)(CLI::App*, const std::vector<std::string>&) = nullptr) {
   std::vector<std::string> reversed(arguments.rbegin(), arguments.rend());  // CLI11 takes the arguments reversed
   try {
-    app->parse(reversed);
+    parse ? parse(app, arguments) : app->parse(reversed);
   } catch (const CLI::ParseError& e) {
     throw std::invalid_argument(where + ": " + e.what());
   }
@@ -251,7 +253,7 @@ py::dict MatchCollection(const py::object& database_path, const py::object& imag
   MatchPipelineOptions options;
   CLI::App app;
   AddMatchPipelineFlags(&app, &options);
-  ParseFlags(&app, arguments, "superncn.match_collection");
+  ParseFlags(&app, arguments, "superncn.match_collection", ParseMatchPipelineArguments);
   MatchPipelineSummary summary;
   {
     py::gil_scoped_release release;
@@ -285,6 +287,7 @@ PYBIND11_MODULE(superncn, m) {
       "Options are the commands' flags by name: Matcher(max_image_size=1024) is --max_image_size 1024.";
   m.attr("__version__") = SUPERNCN_VERSION;
   py::register_exception<CheckpointError>(m, "CheckpointError", PyExc_RuntimeError);
+  py::register_exception<ImageDataError>(m, "ImageDataError", PyExc_ValueError);
 
   py::class_<PyFeatures>(m, "Features", "Keypoints of one image (and what match() needs of it).")
       .def_readonly("keypoints", &PyFeatures::keypoints, "[N, 2] float32, COLMAP's pixel convention")

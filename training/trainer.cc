@@ -1,13 +1,14 @@
 #include "training/trainer.h"
 
-#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <utility>
 
 #include "matcher/sparse_consensus.h"
 #include "training/losses.h"
 #include "util/logging.h"
+#include "util/timer.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
@@ -79,24 +80,62 @@ void TrainStage1(const Stage1Options& o) {
   });
 }
 
+namespace {
+
+// A model for stage 2: stage 1's features (weights and BatchNorm running statistics, so stage 2 reads the
+// features exactly as inference will) and a new NC, seeded.
+SuperNCNModel StageTwoModel(const LoadedModel& stage1, const NcOptions& o) {
+  ModelArchitecture arch = stage1.model->architecture();
+  arch.nc = o.nc;
+  torch::manual_seed(o.seed);
+  SuperNCNModel model(arch);
+  torch::NoGradGuard no_grad;
+  auto src = stage1.model->features->named_parameters();
+  for (auto& item : model->features->named_parameters()) item.value().copy_(src[item.key()]);
+  auto src_buffers = stage1.model->features->named_buffers();
+  for (auto& item : model->features->named_buffers()) item.value().copy_(src_buffers[item.key()]);
+  return model;
+}
+
+// Stage 1 is frozen: the descriptors of o.num_pairs positive pairs, computed once. [N, 256, h, w] each.
+std::pair<torch::Tensor, torch::Tensor> PositivePairDescriptors(SuperNCNModel& model, const NcOptions& o,
+                                                                const torch::Device& device) {
+  const TrainingSet data(o.data);
+  std::mt19937 rng(o.seed);
+  std::vector<torch::Tensor> da, db;
+  torch::NoGradGuard no_grad;
+  for (int i = 0; i < o.num_pairs; ++i) {
+    const PairSample s = data.Sample(&rng);
+    const auto out = model->features->forward(torch::cat({ToTensor(s.gray_a), ToTensor(s.gray_b)}).to(device));
+    da.push_back(out.descriptors[0]);
+    db.push_back(out.descriptors[1]);
+  }
+  return {torch::stack(da), torch::stack(db)};
+}
+
+// The mean NC match score of x[i] against y[i], dense or sparse as o says. x, y: [B, 256, h, w].
+torch::Tensor MeanConsensusScore(SuperNCNModel& model, const NcOptions& o, const torch::Tensor& x,
+                                 const torch::Tensor& y) {
+  if (!o.sparse) return MatchScore(ConsensusCorrelation(model->nc, x, y)).mean();
+  SparseConsensusOptions sparse;
+  sparse.num_neighbours = o.sparse_neighbours;
+  std::vector<torch::Tensor> scores;
+  for (int64_t i = 0; i < x.size(0); ++i) {
+    const torch::Tensor xi = x.slice(0, i, i + 1), yi = y.slice(0, i, i + 1);
+    scores.push_back(SparseMatchScore(SparseConsensus(model->nc, KnnCorrelation(xi, yi, sparse), sparse.block_sites)));
+  }
+  return torch::stack(scores).mean();
+}
+
+}  // namespace
+
 void TrainNeighbourhoodConsensus(const NcOptions& o) {
   o.Check();
   at::set_num_threads(o.num_threads);
   const torch::Device device(o.device == "cuda" ? torch::kCUDA : torch::kCPU);
   fs::create_directories(o.run_dir);
-  LoadedModel stage1 = LoadCheckpoint(o.features_checkpoint);
-  ModelArchitecture arch = stage1.model->architecture();
-  arch.nc = o.nc;
-  torch::manual_seed(o.seed);
-  SuperNCNModel model(arch);
-  {
-    torch::NoGradGuard no_grad;
-    // Weights and BatchNorm running statistics: stage 2 reads the features exactly as inference will.
-    auto src = stage1.model->features->named_parameters();
-    for (auto& item : model->features->named_parameters()) item.value().copy_(src[item.key()]);
-    auto src_buffers = stage1.model->features->named_buffers();
-    for (auto& item : model->features->named_buffers()) item.value().copy_(src_buffers[item.key()]);
-  }
+  const LoadedModel stage1 = LoadCheckpoint(o.features_checkpoint);
+  SuperNCNModel model = StageTwoModel(stage1, o);
   model->to(device);
   model->features->eval();
   const std::string nc_path = o.run_dir + "/nc.pt", state_path = o.run_dir + "/nc_state.json";
@@ -104,56 +143,33 @@ void TrainNeighbourhoodConsensus(const NcOptions& o) {
   if (step > 0) torch::load(model->nc, nc_path);
   torch::optim::Adam optimizer(model->nc->parameters(), torch::optim::AdamOptions(o.learning_rate));
 
-  // Stage 1 is frozen: its descriptors of the positive pairs are computed once.
   Log(LogLevel::kInfo) << "stage 2: loading images and precomputing " << o.num_pairs << " pairs...\n";
-  const TrainingSet data(o.data);
-  std::mt19937 rng(o.seed);
-  std::vector<torch::Tensor> da, db;
-  {
-    torch::NoGradGuard no_grad;
-    for (int i = 0; i < o.num_pairs; ++i) {
-      const PairSample s = data.Sample(&rng);
-      const auto out = model->features->forward(torch::cat({ToTensor(s.gray_a), ToTensor(s.gray_b)}).to(device));
-      da.push_back(out.descriptors[0]);
-      db.push_back(out.descriptors[1]);
-    }
-  }
-  const auto all_a = torch::stack(da), all_b = torch::stack(db);  // [N, 256, h, w]
+  const auto [all_a, all_b] = PositivePairDescriptors(model, o, device);
   std::ofstream log(o.run_dir + "/nc_log.csv", std::ios::app);
   if (step == 0) log << "step,loss,score_positive,score_negative,seconds\n";
   std::mt19937 batch_rng(o.seed + static_cast<unsigned>(step));
-  const auto start = std::chrono::steady_clock::now();
+  const auto start = Clock::now();
   while (step < o.steps) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto t0 = Clock::now();
     std::vector<int64_t> idx(o.batch);
     for (auto& i : idx) i = std::uniform_int_distribution<int64_t>(0, o.num_pairs - 1)(batch_rng);
     const auto index = torch::tensor(idx).to(device);
     const auto a = all_a.index_select(0, index), b = all_b.index_select(0, index);
-    const auto score = [&](const torch::Tensor& x, const torch::Tensor& y) {  // [B, 256, h, w] each -> mean score
-      if (!o.sparse) return MatchScore(ConsensusCorrelation(model->nc, x, y)).mean();
-      SparseConsensusOptions sparse;
-      sparse.num_neighbours = o.sparse_neighbours;
-      std::vector<torch::Tensor> scores;
-      for (int64_t i = 0; i < x.size(0); ++i) {
-        const torch::Tensor xi = x.slice(0, i, i + 1), yi = y.slice(0, i, i + 1);
-        scores.push_back(SparseMatchScore(SparseConsensus(model->nc, KnnCorrelation(xi, yi, sparse), sparse.block_sites)));
-      }
-      return torch::stack(scores).mean();
-    };
-    const auto positive = score(a, b);
-    const auto negative = score(a, b.roll(1, 0));
+    // Weak supervision (NCNet): the same place scores high, a rolled (different) pair low.
+    const auto positive = MeanConsensusScore(model, o, a, b);
+    const auto negative = MeanConsensusScore(model, o, a, b.roll(1, 0));
     const auto loss = negative - positive;
     optimizer.zero_grad();
     loss.backward();
     optimizer.step();
     ++step;
     log << step << "," << loss.item<double>() << "," << positive.item<double>() << "," << negative.item<double>() << ","
-        << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << "\n";
+        << SecondsSince(t0) << "\n";
     if (step % 10 == 0) {
       log.flush();
       Log(LogLevel::kInfo) << "stage 2 step " << step << "/" << o.steps << " loss " << loss.item<double>() << " pos "
-                << positive.item<double>() << " neg " << negative.item<double>() << " ("
-                << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s)\n";
+                           << positive.item<double>() << " neg " << negative.item<double>() << " ("
+                           << SecondsSince(start) << " s)\n";
     }
     if (step % o.checkpoint_every == 0 || step == o.steps) {
       torch::save(model->nc, nc_path + ".tmp");

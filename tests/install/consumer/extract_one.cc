@@ -2,6 +2,7 @@
 // and prints the model and the keypoint count.
 #include <cstdlib>
 #include <iostream>
+#include <stdexcept>
 #include <opencv2/imgcodecs.hpp>
 
 #include "matcher/superncn_matcher.h"
@@ -13,7 +14,7 @@ int main(int argc, char** argv) {
   }
   try {
     const cv::Mat gray = cv::imread(argv[1], cv::IMREAD_GRAYSCALE);
-    if (gray.empty()) throw std::invalid_argument(std::string(argv[1]) + ": cannot decode image");
+    if (gray.empty()) throw std::runtime_error(std::string(argv[1]) + ": cannot decode image");
     superncn::SuperNCNMatcherOptions options;
     options.max_image_size = 320;
     const std::string weights = argc > 2 ? argv[2] : superncn::DefaultWeightsPath();

@@ -1,0 +1,73 @@
+#include "colmap_plugin/presets.h"
+
+#include <CLI/CLI.hpp>
+#include <stdexcept>
+
+#include "colmap_plugin/match_pipeline_flags.h"
+#include "matcher/matcher_flags.h"
+
+namespace superncn {
+
+std::vector<MatchPreset> MatchPresets() {
+  const std::string paper_merge = "--local_consistency_px=0";
+  return {
+      {"default", "the shipped defaults", {}},
+      {"no_lc",
+       "the paper's merge: no local-consistency filter, so no guided matching (more matches, lower precision)",
+       {paper_merge}},
+      {"no_ha",
+       "the paper's keypoints: quadrant argmax, no homographic adaptation (one detector pass, not nine)",
+       {"--keypoint_adaptation_warps=0", "--keypoint_nms_radius=0"}},
+      {"nms4", "keypoint NMS of radius 4 without homographic adaptation",
+       {"--keypoint_adaptation_warps=0", "--keypoint_nms_radius=4"}},
+      {"cell_centres", "NC's cell matches at the cell centres, no keypoints (coarse)", {"--keypoint_mode=cell_centres"}},
+      {"coarse", "the merge on the 1/16 descriptors instead of the 1/8 features", {"--merge_descriptor=coarse"}},
+      {"radius0", "the merge searches the matched cell only", {"--neighbour_radius=0"}},
+      {"no_nc", "stage 1 alone: mutual nearest neighbours and the paper's merge (SuperPoint+KNN)", {paper_merge},
+       false},
+      {"no_nc_lc", "stage 1 alone: mutual nearest neighbours with the local-consistency filter", {}, false},
+  };
+}
+
+MatchPreset FindMatchPreset(const std::string& name) {
+  std::string names;
+  for (const MatchPreset& preset : MatchPresets()) {
+    if (preset.name == name) return preset;
+    names += (names.empty() ? "" : ", ") + preset.name;
+  }
+  throw std::invalid_argument("preset '" + name + "': expected one of " + names);
+}
+
+std::string CommandPresetHelp() {
+  std::string help;
+  for (const MatchPreset& preset : MatchPresets()) {
+    if (preset.neighbourhood_consensus) help += "\n  " + preset.name + ": " + preset.summary;
+  }
+  return help;
+}
+
+std::string PresetMethodName(const MatchPreset& preset) {
+  return preset.name == "default" ? "superncn" : "superncn_" + preset.name;
+}
+
+MatchPreset PresetOfMethodName(const std::string& method) {
+  for (const MatchPreset& preset : MatchPresets()) {
+    if (PresetMethodName(preset) == method) return preset;
+  }
+  throw std::invalid_argument("method '" + method + "': not a SuperNCN preset (superncn or superncn_<preset>)");
+}
+
+void ApplyMatchPreset(const MatchPreset& preset, SuperNCNMatcherOptions* matcher,
+                      KeypointRefinementOptions* refinement) {
+  CLI::App app;
+  AddMatcherFlags(&app, matcher);
+  AddKeypointRefinementFlags(&app, refinement);
+  std::vector<std::string> reversed(preset.flags.rbegin(), preset.flags.rend());  // CLI11 takes them reversed
+  try {
+    app.parse(reversed);
+  } catch (const CLI::ParseError& e) {
+    throw std::logic_error("preset " + preset.name + ": " + e.what());  // the table names a flag that is not one
+  }
+}
+
+}  // namespace superncn
