@@ -145,6 +145,7 @@ void ReconstructScene(const MultiviewEvalOptions& o, const std::string& scene, c
     ro.max_image_size = o.base.max_image_size;
     ro.weights = o.weights.front();
     ro.num_threads = o.base.num_threads;
+    ro.matcher = o.base;
     std::string variant = method;
     ro.refinement = o.refinement;
     ro.refinement.enabled = StripRefinedSuffix(&variant) || o.refinement.enabled;

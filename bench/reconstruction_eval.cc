@@ -86,6 +86,7 @@ ReconstructionResult ReconstructWithSuperNCN(const CollectionSpec& spec, const s
   m.pairing = spec.pairing;
   m.sequential_overlap = spec.sequential_overlap;
   m.weights = o.weights.empty() ? DefaultWeightsPath() : o.weights;
+  m.matcher = o.matcher;
   m.matcher.max_image_size = o.max_image_size;
   m.matcher.num_threads = o.num_threads;
   // COLMAP verifies and maps on one thread (ImportOptions::colmap_threads' default): reproducible runs.

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "colmap_plugin/pairs.h"
+#include "matcher/superncn_matcher.h"
 #include "refinement/keypoint_adjustment.h"
 
 namespace superncn {
@@ -43,6 +44,8 @@ struct ReconstructionEvalOptions {
   int num_threads = 2;
   // The SuperNCN pipeline's keypoint refinement (its method is reported as "superncn_refined" when enabled).
   KeypointRefinementOptions refinement;
+  // The SuperNCN pipeline's matcher, but for its max_image_size and num_threads (the fields above).
+  SuperNCNMatcherOptions matcher;
 
   void Check() const;
 };

@@ -12,7 +12,7 @@ if(SUPERNCN_BUILD_TESTS)
     add_test(NAME python/${name}
       COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/${name}.py)
     # Two libtorch threads each: PROCESSORS keeps ctest -j 2 from running them beside another test.
-    set_tests_properties(python/${name} PROPERTIES TIMEOUT 60 PROCESSORS 2 LABELS "e2e;python"
+    set_tests_properties(python/${name} PROPERTIES TIMEOUT 180 PROCESSORS 2 LABELS "e2e;python"
       ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=$<TARGET_FILE_DIR:superncn_python>;SUPERNCN_SHARED_DATA_DIR=${SUPERNCN_SHARED_DATA_DIR};SUPERNCN_BINARY_DIR=${PROJECT_BINARY_DIR}")
   endforeach()
 endif()

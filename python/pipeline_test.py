@@ -71,4 +71,19 @@ def test_pairs_as_a_list_and_bad_input(images, tmp_path):
         superncn.match_collection(database, images, **OPTIONS)
     with pytest.raises(ValueError, match="pairing"):
         superncn.match_collection(database, images, pairing="vocab_tree", **OPTIONS)
+    with pytest.raises(ValueError, match="expected one of default, no_lc"):
+        superncn.match_collection(database, images, preset="fastest", **OPTIONS)
     assert database.read_bytes() == before
+
+
+def test_a_preset_is_the_command_flags_it_names(images, tmp_path):
+    # no_ha: quadrant-argmax keypoints without adaptation; an explicit flag wins over the preset's.
+    keypoints = {}
+    for name, flags in [("default", {}), ("no_ha", {"preset": "no_ha"}),
+                        ("no_ha_nms", {"preset": "no_ha", "keypoint_nms_radius": 3})]:
+        database = tmp_path / (name + ".db")
+        superncn.match_collection(database, images, pairs=[(IMAGES[0], IMAGES[2])], skip_verification=True,
+                                  **OPTIONS, **flags)
+        keypoints[name] = database_rows(database)["keypoints"]
+    assert keypoints["no_ha"] != keypoints["default"]
+    assert keypoints["no_ha_nms"] != keypoints["no_ha"]

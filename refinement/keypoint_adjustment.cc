@@ -23,39 +23,59 @@ std::string KeypointRefinementOptions::Stamp() const {
   return s.str();
 }
 
+namespace {
+
+struct ToRefine {
+  int keypoint, track;
+};
+
+// Per image: the tracks whose reference it holds, and the observations it must refine (with their track).
+struct ImageWork {
+  std::vector<std::vector<int>> references_in;
+  std::vector<std::vector<ToRefine>> refine_in;
+};
+
+std::vector<int> KeypointCounts(const KeypointAdjustmentInput& input) {
+  std::vector<int> num_keypoints(input.network_xy.size());
+  for (size_t i = 0; i < num_keypoints.size(); ++i) {
+    if (input.network_xy[i].size() % 2 != 0) {
+      throw std::invalid_argument("AdjustKeypoints: image " + std::to_string(i) + " has an odd number of coordinates");
+    }
+    num_keypoints[i] = static_cast<int>(input.network_xy[i].size() / 2);
+  }
+  return num_keypoints;
+}
+
+ImageWork AssignObservations(const std::vector<Track>& tracks, size_t num_images, const std::vector<bool>& fixed) {
+  ImageWork work;
+  work.references_in.resize(num_images);
+  work.refine_in.resize(num_images);
+  for (size_t t = 0; t < tracks.size(); ++t) {
+    const Track& track = tracks[t];
+    for (size_t o = 0; o < track.observations.size(); ++o) {
+      const Observation& obs = track.observations[o];
+      if (static_cast<int>(o) == track.reference) {
+        work.references_in[obs.image].push_back(static_cast<int>(t));
+      } else if (fixed.empty() || !fixed[obs.image]) {
+        work.refine_in[obs.image].push_back({obs.keypoint, static_cast<int>(t)});
+      }
+    }
+  }
+  return work;
+}
+
+}  // namespace
+
 std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& input,
                                                 const std::function<DenseFeatureMap(int image)>& map_of,
                                                 const FeaturemetricOptions& options,
                                                 KeypointAdjustmentSummary* summary) {
   options.Check();
   const size_t num_images = input.network_xy.size();
-  std::vector<int> num_keypoints(num_images);
-  for (size_t i = 0; i < num_images; ++i) {
-    if (input.network_xy[i].size() % 2 != 0) {
-      throw std::invalid_argument("AdjustKeypoints: image " + std::to_string(i) + " has an odd number of coordinates");
-    }
-    num_keypoints[i] = static_cast<int>(input.network_xy[i].size() / 2);
-  }
-  const std::vector<Track> tracks = BuildTracks(num_keypoints, input.scores, input.pairs, input.fixed_images);
-  auto is_fixed = [&](int image) { return !input.fixed_images.empty() && input.fixed_images[image]; };
-
-  // Per image: the tracks whose reference it holds, and the observations it must refine (with their track).
-  struct ToRefine {
-    int keypoint, track;
-  };
-  std::vector<std::vector<int>> references_in(num_images);
-  std::vector<std::vector<ToRefine>> refine_in(num_images);
-  for (size_t t = 0; t < tracks.size(); ++t) {
-    const Track& track = tracks[t];
-    for (size_t o = 0; o < track.observations.size(); ++o) {
-      const Observation& obs = track.observations[o];
-      if (static_cast<int>(o) == track.reference) {
-        references_in[obs.image].push_back(static_cast<int>(t));
-      } else if (!is_fixed(obs.image)) {
-        refine_in[obs.image].push_back({obs.keypoint, static_cast<int>(t)});
-      }
-    }
-  }
+  const std::vector<Track> tracks = BuildTracks(KeypointCounts(input), input.scores, input.pairs, input.fixed_images);
+  const ImageWork work = AssignObservations(tracks, num_images, input.fixed_images);
+  const auto& references_in = work.references_in;
+  const auto& refine_in = work.refine_in;
   // Pass 1: each track's reference feature, [tracks, C]; every map has the first one's C channels.
   int channels = 0;
   auto check_channels = [&](const DenseFeatureMap& map, size_t i) {
