@@ -93,7 +93,10 @@ std::unique_ptr<EvalMethod> MakeMethod(const EvalOptions& o, const std::string& 
   SuperNCNMatcherOptions m;
   m.max_image_size = o.max_image_size;
   m.num_threads = o.num_threads;
-  if (name == "superncn_no_da") return MakeNamedSuperNCNMethod("superncn", name, o.weights_noda, m, NoRefinement(), false);
+  if (name == "superncn_no_da") {
+    if (o.weights_noda.empty()) throw std::invalid_argument("--methods superncn_no_da needs --weights_noda");
+    return MakeNamedSuperNCNMethod("superncn", name, o.weights_noda, m, NoRefinement(), false);
+  }
   const std::string weights = o.weights.empty() ? DefaultWeightsPath() : o.weights;
   return MakeNamedSuperNCNMethod(name, name, weights, m, NoRefinement(), false);
 }

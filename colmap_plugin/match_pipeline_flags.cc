@@ -5,6 +5,7 @@
 #include "matcher/matcher_flags.h"
 #include "util/choice_flag.h"
 #include "util/logging_flags.h"
+#include "util/parse_arguments.h"
 
 namespace superncn {
 
@@ -81,11 +82,7 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
 }
 
 void ParseMatchPipelineArguments(CLI::App* app, const std::vector<std::string>& arguments) {
-  const auto parse = [app](const std::vector<std::string>& in_order) {
-    std::vector<std::string> reversed(in_order.rbegin(), in_order.rend());  // CLI11 takes them reversed
-    app->parse(reversed);
-  };
-  parse(arguments);
+  ParseArgumentsInOrder(app, arguments);
   if (app->count("--preset") == 0) return;
   std::vector<std::string> with_preset;
   for (const std::string& flag : FindMatchPreset(app->get_option("--preset")->as<std::string>()).flags) {
@@ -93,7 +90,7 @@ void ParseMatchPipelineArguments(CLI::App* app, const std::vector<std::string>& 
   }
   if (with_preset.empty()) return;
   with_preset.insert(with_preset.end(), arguments.begin(), arguments.end());
-  parse(with_preset);  // CLI11 clears the first parse's results
+  ParseArgumentsInOrder(app, with_preset);  // CLI11 clears the first parse's results
 }
 
 }  // namespace superncn

@@ -5,6 +5,7 @@
 
 #include "colmap_plugin/match_pipeline_flags.h"
 #include "matcher/matcher_flags.h"
+#include "util/parse_arguments.h"
 
 namespace superncn {
 
@@ -62,9 +63,8 @@ void ApplyMatchPreset(const MatchPreset& preset, SuperNCNMatcherOptions* matcher
   CLI::App app;
   AddMatcherFlags(&app, matcher);
   AddKeypointRefinementFlags(&app, refinement);
-  std::vector<std::string> reversed(preset.flags.rbegin(), preset.flags.rend());  // CLI11 takes them reversed
   try {
-    app.parse(reversed);
+    ParseArgumentsInOrder(&app, preset.flags);
   } catch (const CLI::ParseError& e) {
     throw std::logic_error("preset " + preset.name + ": " + e.what());  // the table names a flag that is not one
   }

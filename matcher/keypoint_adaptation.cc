@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <opencv2/imgproc.hpp>
-#include <random>
 #include <stdexcept>
 #include <string>
 
@@ -11,13 +10,17 @@
 namespace superncn {
 
 std::vector<cv::Matx33d> AdaptationHomographies(int num_warps, int width, int height, unsigned seed) {
+  std::mt19937 rng(seed);
+  return DrawAdaptationHomographies(&rng, num_warps, width, height);
+}
+
+std::vector<cv::Matx33d> DrawAdaptationHomographies(std::mt19937* rng, int num_warps, int width, int height) {
   if (num_warps < 0 || width < 1 || height < 1) {
     throw std::invalid_argument("AdaptationHomographies: needs num_warps >= 0 and a non-empty image");
   }
-  std::mt19937 rng(seed);
   std::vector<cv::Matx33d> out;
   for (int i = 0; i < num_warps; ++i) {
-    out.emplace_back(RandomHomography(&rng, width, height, AdaptationHomographyOptions()).data());
+    out.emplace_back(RandomHomography(rng, width, height, AdaptationHomographyOptions()).data());
   }
   return out;
 }

@@ -6,6 +6,7 @@
 
 #include <functional>
 #include <opencv2/core.hpp>
+#include <random>
 #include <vector>
 
 namespace superncn {
@@ -22,6 +23,9 @@ enum class AdaptationBorder {
 // num_warps seeded random homographies of a width x height image (pixel centres at integers) from the project's one
 // generator (util/homography.h) with AdaptationHomographyOptions(). The same arguments give the same warps.
 std::vector<cv::Matx33d> AdaptationHomographies(int num_warps, int width, int height, unsigned seed);
+// AdaptationHomographies drawn from the caller's generator (the training teacher's, shared with the rest of its
+// sample).
+std::vector<cv::Matx33d> DrawAdaptationHomographies(std::mt19937* rng, int num_warps, int width, int height);
 
 // The mean of map (map_of(image), which the caller has already computed) and of map_of(warp of image by H), warped
 // back, for each H (image pixel -> warped pixel), over the warps that see each pixel. image, map and what map_of

@@ -25,6 +25,7 @@
 #include "matcher/matcher_flags.h"
 #include "matcher/superncn_matcher.h"
 #include "matcher/superncn_model.h"
+#include "util/parse_arguments.h"
 
 namespace py = pybind11;
 
@@ -46,14 +47,13 @@ std::string PathText(const py::handle& path) { return py::module_::import("os").
 
 bool IsPath(const py::handle& value) { return py::isinstance<py::str>(value) || py::hasattr(value, "__fspath__"); }
 
-// Parses "--name=value" arguments with the flags registered on `app`, by `parse` when given (the match command's,
-// which applies --preset), else by CLI11's. A CLI11 error (unknown name, bad value) becomes std::invalid_argument,
-// which pybind11 raises as ValueError.
+// Parses "--name=value" arguments with the flags registered on `app`, by `parse` (the match command's
+// ParseMatchPipelineArguments applies --preset). A CLI11 error (unknown name, bad value) becomes
+// std::invalid_argument, which pybind11 raises as ValueError.
 void ParseFlags(CLI::App* app, const std::vector<std::string>& arguments, const std::string& where,
-                void (*parse)(CLI::App*, const std::vector<std::string>&) = nullptr) {
-  std::vector<std::string> reversed(arguments.rbegin(), arguments.rend());  // CLI11 takes the arguments reversed
+                void (*parse)(CLI::App*, const std::vector<std::string>&) = ParseArgumentsInOrder) {
   try {
-    parse ? parse(app, arguments) : app->parse(reversed);
+    parse(app, arguments);
   } catch (const CLI::ParseError& e) {
     throw std::invalid_argument(where + ": " + e.what());
   }

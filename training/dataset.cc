@@ -80,10 +80,7 @@ std::vector<std::string> ValidationSplit(const std::vector<std::string>& names, 
 }
 
 std::vector<cv::Point2f> TeacherKeypoints(const cv::Mat& gray, int max_keypoints, int warps, std::mt19937* rng) {
-  std::vector<cv::Matx33d> homographies;
-  for (int w = 0; w < warps; ++w) {
-    homographies.push_back(ToMatx(RandomHomography(rng, gray.cols, gray.rows, AdaptationHomographyOptions())));
-  }
+  const std::vector<cv::Matx33d> homographies = DrawAdaptationHomographies(rng, warps, gray.cols, gray.rows);
   const auto shi_tomasi = [](const cv::Mat& image) {
     cv::Mat response;
     cv::cornerMinEigenVal(image, response, 3, 3);

@@ -11,6 +11,7 @@ superncn_add_test(FOLDER util NAME homography_test SRCS homography_test.cc LINK 
 superncn_add_test(FOLDER util NAME image_files_test SRCS image_files_test.cc LINK superncn_util)
 superncn_add_test(FOLDER util NAME progress_test SRCS progress_test.cc LINK superncn_util)
 superncn_add_test(FOLDER util NAME logging_test SRCS logging_test.cc LINK superncn_util CLI11::CLI11)
+superncn_add_test(FOLDER util NAME parse_arguments_test SRCS parse_arguments_test.cc LINK superncn_util CLI11::CLI11)
 superncn_add_test(FOLDER util NAME parallel_test SRCS parallel_test.cc LINK superncn_util TIMEOUT 60)
 superncn_add_test(FOLDER util NAME subprocess_test SRCS subprocess_test.cc LINK superncn_util TIMEOUT 60)
 # matplotlib (Debian: python3-matplotlib) draws the plots.
