@@ -65,6 +65,25 @@ cv::Mat LoadGray(const std::string& path, int max_size, cv::Size* original_size)
   return img;
 }
 
+const ScaledView& ScaledViewCache::Load(const std::string& path) {
+  auto it = views_.find(path);
+  if (it != views_.end()) return it->second;
+  cv::Size stored;
+  ScaledView v;
+  v.view = {path, LoadGray(path, max_size_, &stored)};
+  v.sx = static_cast<double>(v.view.gray.cols) / stored.width;
+  v.sy = static_cast<double>(v.view.gray.rows) / stored.height;
+  return views_.emplace(path, std::move(v)).first->second;
+}
+
+std::vector<cv::Point2d> ScaledViewCache::ToStoredPixelCentres(const ScaledView& view,
+                                                                const std::vector<cv::Point2f>& points) {
+  std::vector<cv::Point2d> out;
+  out.reserve(points.size());
+  for (const auto& p : points) out.emplace_back(p.x / view.sx - 0.5, p.y / view.sy - 0.5);
+  return out;
+}
+
 std::string BrightnessCondition(const cv::Mat& gray) {
   const double mean = cv::mean(gray)[0];
   return mean < 85 ? "night" : mean < 120 ? "twilight" : "day";

@@ -24,6 +24,25 @@ struct HomographyPair {
 // (INTER_AREA, never upscaled); original_size receives the decoded size. Throws naming the file.
 cv::Mat LoadGray(const std::string& path, int max_size, cv::Size* original_size = nullptr);
 
+// An image loaded by LoadGray at the evaluation size, with the scale back to its stored pixels.
+struct ScaledView {
+  EvalView view;
+  double sx = 1, sy = 1;  // evaluated pixels per stored pixel
+};
+// Each image loaded once (the protocols match every image in several pairs); references stay valid.
+class ScaledViewCache {
+ public:
+  explicit ScaledViewCache(int max_size) : max_size_(max_size) {}
+  const ScaledView& Load(const std::string& path);
+  // Points a method returned for `view` (COLMAP's convention at the evaluated size) in OpenCV's pixel-centre
+  // convention at the stored size: the frame of the protocols' ground truth.
+  static std::vector<cv::Point2d> ToStoredPixelCentres(const ScaledView& view, const std::vector<cv::Point2f>& points);
+
+ private:
+  int max_size_;
+  std::map<std::string, ScaledView> views_;
+};
+
 // Brightness condition of an image as in webcam_frankfurt's conditions.txt: night < 85 <= twilight < 120 <= day.
 std::string BrightnessCondition(const cv::Mat& gray);
 

@@ -14,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "colmap_plugin/colmap_runner.h"
+#include "util/choice_flag.h"
 #include "util/subprocess.h"
 #include "util/command_main.h"
 #include "matcher/superncn_matcher.h"
@@ -136,6 +137,8 @@ int Run(int argc, char** argv) {
   app.add_flag("--allow_untrained", allow_untrained);
   app.add_option("--num_threads", threads)->capture_default_str();
   app.add_option("--keypoint_adaptation_warps", adaptation_warps, "0: off")->capture_default_str();
+  KeypointDetector detector = SuperNCNMatcherOptions{}.keypoint_detector;
+  AddChoiceFlag(&app, "--keypoint_detector", &detector, KeypointDetectorChoices(), "Keypoint map", "");
   app.add_option("--consensus", consensus, "sparse | dense")->capture_default_str();
   app.add_flag("!--no_header", header, "Rows only (bench/pair_benchmark.sh runs one size per process)");
   bool throughput = false;
@@ -162,6 +165,7 @@ int Run(int argc, char** argv) {
     o.max_image_size = size;
     o.num_threads = threads;
     o.keypoint_adaptation_warps = adaptation_warps;
+    o.keypoint_detector = detector;
     o.consensus = ParseConsensusMode(consensus);
     SuperNCNMatcher matcher(o, weights.empty() ? DefaultWeightsPath() : weights, allow_untrained);
     const double t0 = Now();

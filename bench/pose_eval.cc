@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "bench/correspondence_eval.h"
 #include "bench/data_lines.h"
 #include "bench/homography_eval.h"
 #include "colmap_plugin/image_reader.h"
@@ -261,50 +262,24 @@ std::vector<double> EpipolarDistances(const PosePair& pair, const std::vector<cv
   const cv::Vec3d& t = pair.t;
   const cv::Matx33d t_cross(0, -t[2], t[1], t[2], 0, -t[0], -t[1], t[0], 0);
   const cv::Matx33d F = pair.view1.K.inv().t() * t_cross * pair.R * pair.view0.K.inv();
-  std::vector<double> d(points0.size());
-  for (size_t i = 0; i < points0.size(); ++i) {
-    const cv::Vec3d x0(points0[i].x, points0[i].y, 1), x1(points1[i].x, points1[i].y, 1);
-    const cv::Vec3d line1 = F * x0, line0 = F.t() * x1;  // epipolar lines in image 1 and image 0
-    const double residual = std::abs(x1.dot(line1));
-    const double d1 = residual / std::max(std::hypot(line1[0], line1[1]), 1e-12);
-    const double d0 = residual / std::max(std::hypot(line0[0], line0[1]), 1e-12);
-    d[i] = (d0 + d1) / 2;
-  }
-  return d;
+  return SymmetricEpipolarDistances(F, points0, points1);
 }
 
 std::vector<PosePairResult> RunPosePairs(const std::vector<PosePair>& pairs, const std::string& set_id,
                                          int max_image_size, double ransac_px, EvalMethod* method) {
-  struct LoadedView {
-    EvalView view;
-    double sx = 1, sy = 1;  // evaluated pixels per original pixel
-  };
-  std::map<std::string, LoadedView> views;
-  auto load = [&](const std::string& path) -> const LoadedView& {
-    auto it = views.find(path);
-    if (it != views.end()) return it->second;
-    cv::Size original;
-    LoadedView v;
-    v.view = {path, LoadGray(path, max_image_size, &original)};
-    v.sx = static_cast<double>(v.view.gray.cols) / original.width;
-    v.sy = static_cast<double>(v.view.gray.rows) / original.height;
-    return views.emplace(path, v).first->second;
-  };
+  ScaledViewCache views(max_image_size);
   std::vector<ViewPair> view_pairs;
-  for (const auto& p : pairs) view_pairs.emplace_back(&load(p.view0.path).view, &load(p.view1.path).view);
+  for (const auto& p : pairs) view_pairs.emplace_back(&views.Load(p.view0.path).view, &views.Load(p.view1.path).view);
   method->Prepare(set_id, view_pairs);
   std::vector<PosePairResult> results;
   for (const PosePair& p : pairs) {
-    const LoadedView& v0 = views.at(p.view0.path);
-    const LoadedView& v1 = views.at(p.view1.path);
+    const ScaledView& v0 = views.Load(p.view0.path);
+    const ScaledView& v1 = views.Load(p.view1.path);
     std::vector<cv::Point2f> pa, pb;
     method->Match(v0.view, v1.view, &pa, &pb);
-    // COLMAP convention at the evaluated size -> pixel-centre convention at the original size (K's frame).
-    std::vector<cv::Point2d> q0, q1;
-    for (size_t k = 0; k < pa.size(); ++k) {
-      q0.emplace_back(pa[k].x / v0.sx - 0.5, pa[k].y / v0.sy - 0.5);
-      q1.emplace_back(pb[k].x / v1.sx - 0.5, pb[k].y / v1.sy - 0.5);
-    }
+    // K's frame: the pixel-centre convention at the original size.
+    const std::vector<cv::Point2d> q0 = ScaledViewCache::ToStoredPixelCentres(v0, pa);
+    const std::vector<cv::Point2d> q1 = ScaledViewCache::ToStoredPixelCentres(v1, pb);
     const double scale = (v0.sx + v0.sy + v1.sx + v1.sy) / 4;
     PosePairResult r;
     r.error = EstimatePoseError(p, q0, q1, ransac_px, scale);

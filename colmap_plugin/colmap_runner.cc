@@ -333,11 +333,24 @@ std::optional<ColmapRunner> CheckBeforeFirstWrite(const std::string& database_pa
                                                   const std::vector<std::string>& image_names, bool verify,
                                                   const std::string& colmap_path) {
   Database::CheckWritable(database_path);
+  for (const auto& name : image_names) {
+    if (name.find_first_of("\n\r") != std::string::npos) {
+      std::string shown = name;
+      for (char& c : shown) c = (c == '\n' || c == '\r') ? '?' : c;
+      throw std::invalid_argument("image name '" + shown + "' contains a line break, which COLMAP's text files "
+                                  "(pairs lists, image lists, models) cannot carry; rename it");
+    }
+  }
   if (!verify) return std::nullopt;
   for (const auto& name : image_names) {
     if (name.find_first_of(" \t") != std::string::npos) {
       throw std::invalid_argument("image name '" + name + "' contains a space: COLMAP's pairs list (its verification "
                                   "of the imported pairs) splits on spaces; rename it, or pass --skip_verification");
+    }
+    if (!name.empty() && name[0] == '#') {
+      throw std::invalid_argument("image name '" + name + "' starts with '#': COLMAP's pairs list (its verification "
+                                  "of the imported pairs) reads such a line as a comment; rename it, or pass "
+                                  "--skip_verification");
     }
   }
   return ColmapRunner(colmap_path);

@@ -64,8 +64,9 @@ void MarkComplete(hid_t group) { h5::WriteStringAttribute(group, kComplete, "1")
 
 // Walks the groups under `group`: complete ones are reported (with their path) and not entered; unfinished ones
 // (datasets but no mark: a run killed while writing them) and empty ones are deleted when `writable`.
-void WalkEntries(hid_t group, const std::string& prefix, bool writable,
+void WalkEntries(hid_t group, const std::string& prefix, bool writable, h5::VisitedGroups* visited,
                  const std::function<void(const std::string&)>& on_complete) {
+  visited->Enter(group);
   for (const auto& child : h5::ChildNames(group)) {
     if (!h5::IsGroup(group, child)) continue;
     const std::string name = prefix.empty() ? child : prefix + "/" + child;
@@ -78,7 +79,7 @@ void WalkEntries(hid_t group, const std::string& prefix, bool writable,
       }
       bool has_dataset = false;
       for (const auto& c : h5::ChildNames(g.get())) has_dataset |= !h5::IsGroup(g.get(), c);
-      if (!has_dataset) WalkEntries(g.get(), name, writable, on_complete);
+      if (!has_dataset) WalkEntries(g.get(), name, writable, visited, on_complete);
       remove = has_dataset || h5::ChildNames(g.get()).empty();
     }
     if (remove && writable) H5Ldelete(group, child.c_str(), H5P_DEFAULT);
@@ -97,7 +98,8 @@ FileStamp ReadFileStamp(const std::string& path) {
 FeaturesFile::FeaturesFile(std::string path, FileStamp stamp, bool writable) : path_(std::move(path)) {
   h5::SilenceErrors silence;
   const h5::Handle file = OpenStamped(path_, kFeaturesFormat, stamp, writable);
-  WalkEntries(file.get(), "", writable, [&](const std::string& name) { names_.insert(name); });
+  h5::VisitedGroups visited;
+  WalkEntries(file.get(), "", writable, &visited, [&](const std::string& name) { names_.insert(name); });
 }
 
 void FeaturesFile::Write(const std::string& name, const FeatureArrays& f) {
@@ -206,7 +208,8 @@ std::vector<float> FeaturesFile::ReadDescriptorMap(const std::string& name, std:
 MatchesFile::MatchesFile(std::string path, FileStamp stamp, bool writable) : path_(std::move(path)) {
   h5::SilenceErrors silence;
   const h5::Handle file = OpenStamped(path_, kMatchesFormat, stamp, writable);
-  WalkEntries(file.get(), "", writable, [&](const std::string& key) { pair_keys_.insert(key); });
+  h5::VisitedGroups visited;
+  WalkEntries(file.get(), "", writable, &visited, [&](const std::string& key) { pair_keys_.insert(key); });
 }
 
 bool MatchesFile::Contains(const std::string& name0, const std::string& name1) const {

@@ -125,5 +125,33 @@ TEST_F(FeatureFilesTest, AnEntryAKilledRunLeftUnfinishedIsDroppedAndWrittenAgain
   EXPECT_EQ(ReadHlocH5(path, dir_.File("m.h5")).features.size(), 2u);
 }
 
+TEST_F(FeatureFilesTest, ALinkCycleOrASoftLinkIsRefusedAndTheFileLeftAsItWas) {
+  const std::string path = dir_.File("features.h5");
+  const FeatureArrays arrays = SuperNCNMatcher::ToArrays(matcher_.Extract(Texture(3, 96, 64)));
+  FeaturesFile(path, ExtractionStamp(), true).Write("sub/a.png", arrays);
+  {  // sub/again -> sub: every walk of the file once recursed until the stack overflowed
+    h5::SilenceErrors silence;
+    const h5::Handle file = h5::OpenFile(path, true);
+    const h5::Handle sub = h5::OpenGroup(file.get(), "sub");
+    H5Lcreate_hard(sub.get(), ".", sub.get(), "again", H5P_DEFAULT, H5P_DEFAULT);
+  }
+  const std::string before = testing::ReadFileBytes(path);
+  for (bool writable : {false, true}) {
+    EXPECT_NE(testing::ErrorOf([&] { FeaturesFile(path, ExtractionStamp(), writable); })
+                  .find("features.h5:/sub/again: a group reached a second time"),
+              std::string::npos);
+  }
+  EXPECT_EQ(testing::ReadFileBytes(path), before);
+  {
+    h5::SilenceErrors silence;
+    const h5::Handle file = h5::OpenFile(path, true);
+    H5Ldelete(file.get(), "sub/again", H5P_DEFAULT);
+    H5Lcreate_soft("/sub", file.get(), "loop", H5P_DEFAULT, H5P_DEFAULT);
+  }
+  EXPECT_NE(testing::ErrorOf([&] { FeaturesFile(path, ExtractionStamp(), false); })
+                .find("features.h5:/loop: a soft or external link"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace superncn

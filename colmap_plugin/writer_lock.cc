@@ -7,6 +7,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 #include <string>
 
 #include "colmap_plugin/database.h"
@@ -24,9 +25,14 @@ std::string ReadHolder(int fd) {
 
 }  // namespace
 
-std::string DatabaseWriterLock::LockPath(const std::string& database_path) { return database_path + ".lock"; }
+std::string DatabaseWriterLock::LockPath(const std::string& database_path) {
+  std::error_code error;
+  const std::filesystem::path resolved = std::filesystem::weakly_canonical(database_path, error);
+  return (error ? database_path : resolved.string()) + ".lock";
+}
 
-DatabaseWriterLock::DatabaseWriterLock(const std::string& database_path) : lock_path_(LockPath(database_path)) {
+DatabaseWriterLock::DatabaseWriterLock(const std::string& database_path, bool lock_file_itself)
+    : lock_path_(LockPath(database_path)) {
   // A holder that releases unlinks the file; a lock taken on such an unlinked file is no lock: retry on the new one.
   for (int attempt = 0; attempt < 100; ++attempt) {
     const int fd = open(lock_path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
@@ -52,6 +58,7 @@ DatabaseWriterLock::DatabaseWriterLock(const std::string& database_path) : lock_
         throw DatabaseError(lock_path_ + ": cannot write the writer lock file: " + std::strerror(errno));
       }
       fd_ = fd;
+      if (lock_file_itself) LockTheFileItself(database_path);
       return;
     }
     close(fd);
@@ -59,7 +66,25 @@ DatabaseWriterLock::DatabaseWriterLock(const std::string& database_path) : lock_
   throw DatabaseError(lock_path_ + ": the writer lock file keeps being replaced; is another writer looping?");
 }
 
+void DatabaseWriterLock::LockTheFileItself(const std::string& database_path) {
+  const int fd = open(database_path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return;  // not there yet: it is created under the lock above, and no other name can reach it
+  if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    const int error = errno;
+    close(fd);
+    unlink(lock_path_.c_str());
+    close(fd_);
+    fd_ = -1;
+    throw DatabaseError(database_path + (error == EWOULDBLOCK
+                                             ? ": another process is writing this database under another name (a "
+                                               "hard link to it); wait for it to finish"
+                                             : ": cannot lock: " + std::string(std::strerror(error))));
+  }
+  file_fd_ = fd;
+}
+
 DatabaseWriterLock::~DatabaseWriterLock() {
+  if (file_fd_ >= 0) close(file_fd_);
   if (fd_ < 0) return;
   unlink(lock_path_.c_str());  // before the release, so a waiter never locks a file that stays behind
   close(fd_);

@@ -1,6 +1,7 @@
 #include "importer/h5_file.h"
 
 #include <algorithm>
+#include <sys/types.h>
 #include <filesystem>
 
 namespace superncn::h5 {
@@ -30,16 +31,58 @@ bool IsGroup(hid_t parent, const std::string& name) {
   return info.type == H5O_TYPE_GROUP;
 }
 
+std::string ObjectPath(hid_t object) {
+  std::string file(static_cast<size_t>(std::max<ssize_t>(H5Fget_name(object, nullptr, 0), 0)), '\0');
+  if (!file.empty()) H5Fget_name(object, file.data(), file.size() + 1);
+  std::string path(static_cast<size_t>(std::max<ssize_t>(H5Iget_name(object, nullptr, 0), 0)), '\0');
+  if (!path.empty()) H5Iget_name(object, path.data(), path.size() + 1);
+  return file + ":" + (path.empty() ? "/" : path);
+}
+
 std::vector<std::string> ChildNames(hid_t group) {
-  std::vector<std::string> names;
+  struct Walk {
+    std::vector<std::string> names;
+    std::string foreign;  // the first soft or external link
+  } walk;
   H5Literate(
       group, H5_INDEX_NAME, H5_ITER_INC, nullptr,
-      [](hid_t, const char* name, const H5L_info_t*, void* out) -> herr_t {
-        static_cast<std::vector<std::string>*>(out)->push_back(name);
+      [](hid_t, const char* name, const H5L_info_t* info, void* out) -> herr_t {
+        auto* w = static_cast<Walk*>(out);
+        if (info->type != H5L_TYPE_HARD) {
+          if (w->foreign.empty()) w->foreign = name;
+          return 0;
+        }
+        w->names.push_back(name);
         return 0;
       },
-      &names);
-  return names;
+      &walk);
+  if (!walk.foreign.empty()) {
+    std::string where = ObjectPath(group);
+    if (where.back() != '/') where += "/";
+    throw ImportError(where + walk.foreign +
+                      ": a soft or external link; these files hold only groups and datasets (refused, not followed)");
+  }
+  return walk.names;
+}
+
+void VisitedGroups::Enter(hid_t group) {
+  std::string identity;
+#if H5_VERSION_GE(1, 12, 0)
+  H5O_info2_t info;
+  if (H5Oget_info3(group, &info, H5O_INFO_BASIC) >= 0) {
+    identity.assign(reinterpret_cast<const char*>(&info.token), sizeof(info.token));
+  }
+#else
+  H5O_info_t info;
+  if (H5Oget_info2(group, &info, H5O_INFO_BASIC) >= 0) {
+    identity.assign(reinterpret_cast<const char*>(&info.addr), sizeof(info.addr));
+  }
+#endif
+  if (identity.empty()) throw ImportError(ObjectPath(group) + ": cannot identify the group");
+  if (!seen_.insert(identity).second) {
+    throw ImportError(ObjectPath(group) +
+                      ": a group reached a second time (a hard-link cycle, or two links to one group)");
+  }
 }
 
 H5T_class_t DatasetTypeClass(hid_t parent, const std::string& name) {

@@ -4,6 +4,7 @@
 
 #include <hdf5.h>
 
+#include <set>
 #include <string>
 #include <vector>
 
@@ -41,7 +42,22 @@ Handle CreateFile(const std::string& path);
 
 bool HasLink(hid_t group, const std::string& name);
 bool IsGroup(hid_t parent, const std::string& name);
+// The names of a group's links. Stage and hloc files hold only hard links: a soft or external link (which could
+// point anywhere, a loop or another file among them) throws ImportError naming the file and the link.
 std::vector<std::string> ChildNames(hid_t group);
+// "file:/path" of an open object, for messages.
+std::string ObjectPath(hid_t object);
+
+// The groups a recursive walk has entered, by object identity, so that a hard-link cycle (or a second link to one
+// group) is refused instead of walked forever.
+class VisitedGroups {
+ public:
+  // Throws ImportError naming the group when it was entered before.
+  void Enter(hid_t group);
+
+ private:
+  std::set<std::string> seen_;  // object identities (address or token bytes)
+};
 // The type class of a dataset (H5T_NO_CLASS when it cannot be opened).
 H5T_class_t DatasetTypeClass(hid_t parent, const std::string& name);
 std::string ShapeString(const std::vector<hsize_t>& dims);

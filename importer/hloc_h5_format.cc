@@ -23,13 +23,14 @@ std::string DashName(const std::string& name) {
 
 // Walks the image groups of features.h5 (a group holding a `keypoints` dataset is an image).
 void CollectImages(hid_t group, const std::string& prefix, const std::string& file, bool with_descriptors,
-                   ImportData* data) {
+                   h5::VisitedGroups* visited, ImportData* data) {
+  visited->Enter(group);
   for (const auto& child : ChildNames(group)) {
     if (!IsGroup(group, child)) continue;
     h5::Handle g(H5Gopen2(group, child.c_str(), H5P_DEFAULT), H5Gclose);
     const std::string name = prefix.empty() ? child : prefix + "/" + child;
     if (!HasLink(g.get(), "keypoints")) {
-      CollectImages(g.get(), name, file, with_descriptors, data);
+      CollectImages(g.get(), name, file, with_descriptors, visited, data);
       continue;
     }
     const std::string where = file + ":/" + name;
@@ -141,7 +142,8 @@ ImportData ReadHlocH5(const std::vector<std::string>& features_paths, const std:
   ImportData data;
   for (const std::string& features_path : features_paths) {
     const h5::Handle file = h5::OpenFile(features_path, /*writable=*/false);
-    CollectImages(file.get(), "", features_path, with_descriptors, &data);
+    h5::VisitedGroups visited;
+    CollectImages(file.get(), "", features_path, with_descriptors, &visited, &data);
   }
   const std::string features_path = features_paths.empty() ? "" : features_paths.front();
   if (data.features.empty()) throw ImportError(features_path + ": no image group with a 'keypoints' dataset");

@@ -44,6 +44,38 @@ TEST(HlocH5Format, RoundTripsWithNestedNamesFloat16AndTheHalfPixelShift) {
   EXPECT_NO_THROW(ValidateImportData(data));
 }
 
+// Adds a link to a features file: `make` gets the file and its group "sub".
+void AddLink(const std::string& path, const std::function<void(hid_t file, hid_t sub)>& make) {
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  const hid_t sub = H5Gopen2(file, "sub", H5P_DEFAULT);
+  make(file, sub);
+  H5Gclose(sub);
+  H5Fclose(file);
+}
+
+TEST(HlocH5Format, RefusesLinkCyclesAndSoftOrExternalLinksNamingThem) {
+  testing::TempDir dir;
+  const auto fresh = [&] {
+    WriteHlocFeatures(dir.File("f.h5"), {"sub/a.jpg", "b.jpg"}, {Features(4, 10), Features(3, 20)},
+                      {{64, 48}, {64, 48}}, true);
+    WriteHlocMatches(dir.File("m.h5"), {{"b.jpg", "sub/a.jpg", {{0, 3}}, "", 0, ""}}, {3});
+  };
+  const auto error = [&] {
+    return testing::ErrorOf<ImportError>([&] { ReadHlocH5(dir.File("f.h5"), dir.File("m.h5")); });
+  };
+  fresh();  // a hard link back to the group itself: the walk once recursed until the stack overflowed
+  AddLink(dir.File("f.h5"), [](hid_t, hid_t sub) { H5Lcreate_hard(sub, ".", sub, "again", H5P_DEFAULT, H5P_DEFAULT); });
+  EXPECT_NE(error().find("f.h5:/sub/again: a group reached a second time"), std::string::npos) << error();
+  fresh();
+  AddLink(dir.File("f.h5"), [](hid_t, hid_t sub) { H5Lcreate_soft("/sub", sub, "loop", H5P_DEFAULT, H5P_DEFAULT); });
+  EXPECT_NE(error().find("f.h5:/sub/loop: a soft or external link"), std::string::npos) << error();
+  fresh();
+  AddLink(dir.File("f.h5"), [](hid_t file, hid_t) {
+    H5Lcreate_external("/etc/passwd", "/", file, "elsewhere", H5P_DEFAULT, H5P_DEFAULT);
+  });
+  EXPECT_NE(error().find("f.h5:/elsewhere: a soft or external link"), std::string::npos) << error();
+}
+
 TEST(HlocH5Format, NamesFileAndKeyOfEveryMalformedInput) {
   testing::TempDir dir;
   WriteHlocFeatures(dir.File("f.h5"), {"a.jpg", "b.jpg"}, {Features(4, 10), Features(3, 20)}, {{64, 48}, {64, 48}}, false);

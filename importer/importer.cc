@@ -309,7 +309,7 @@ ImportSummary RunImport(const ImportOptions& options) {
   }
   const std::optional<ColmapRunner> colmap =
       CheckBeforeFirstWrite(options.database_path, names, !options.skip_verification, options.colmap_path);
-  const DatabaseWriterLock writer_lock(options.database_path);
+  const DatabaseWriterLock writer_lock(options.database_path, /*lock_file_itself=*/true);
   std::optional<Database> existing;
   if (fs::exists(options.database_path)) existing.emplace(Database::Open(options.database_path, Database::Mode::kReadWrite));
   const ImagePlan plan = PlanImages(existing ? &*existing : nullptr, options.camera, files);

@@ -117,6 +117,17 @@ TEST_F(ImporterTest, WhatVerificationNeedsIsCheckedBeforeTheFirstWrite) {
   WriteMatches("a.png b.png\n0 0\n\n");  // the match list itself splits on spaces: the image has keypoints only
   options_.colmap_path.clear();
   ExpectRefusedBeforeCreating("'c c.png' contains a space");
+  // A leading '#' makes its pairs-list line a comment; a line break splits every text file COLMAP reads.
+  std::filesystem::rename(dir_.File("images/c c.png"), dir_.File("images/#c.png"));
+  std::filesystem::rename(dir_.File("kp/c c.png.txt"), dir_.File("kp/#c.png.txt"));
+  ExpectRefusedBeforeCreating("'#c.png' starts with '#'");
+  std::filesystem::rename(dir_.File("images/#c.png"), dir_.File("images/c\n.png"));
+  std::filesystem::rename(dir_.File("kp/#c.png.txt"), dir_.File("kp/c\n.png.txt"));
+  options_.skip_verification = true;
+  ExpectRefusedBeforeCreating("'c?.png' contains a line break");
+  options_.skip_verification = false;
+  std::filesystem::rename(dir_.File("images/c\n.png"), dir_.File("images/c c.png"));
+  std::filesystem::rename(dir_.File("kp/c\n.png.txt"), dir_.File("kp/c c.png.txt"));
   // The one-writer lock: held here, the import is refused before writing.
   options_.skip_verification = true;
   RunImport(options_);
@@ -127,6 +138,23 @@ TEST_F(ImporterTest, WhatVerificationNeedsIsCheckedBeforeTheFirstWrite) {
   }
   EXPECT_EQ(DbBytes(), before);
   EXPECT_FALSE(std::filesystem::exists(options_.database_path + ".lock"));
+  // The lock follows the file, not its spelling: held through a symbolic link or a hard link, it still refuses.
+  const std::string symbolic = dir_.File("symbolic.db"), hard = dir_.File("hard.db");
+  std::filesystem::create_symlink(options_.database_path, symbolic);
+  std::filesystem::create_hard_link(options_.database_path, hard);
+  for (const std::string& other_name : {symbolic, hard}) {
+    const DatabaseWriterLock held(other_name, /*lock_file_itself=*/true);
+    EXPECT_THROW(RunImport(options_), DatabaseError) << other_name;
+  }
+  {
+    const DatabaseWriterLock held(options_.database_path, /*lock_file_itself=*/true);
+    for (const std::string& other_name : {symbolic, hard}) {
+      ImportOptions through_link = options_;
+      through_link.database_path = other_name;
+      EXPECT_THROW(RunImport(through_link), DatabaseError) << other_name;
+    }
+  }
+  EXPECT_EQ(DbBytes(), before);
 }
 
 TEST_F(ImporterTest, OverwriteReplacesKeypointsAndTheirMatches) {

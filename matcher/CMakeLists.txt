@@ -8,7 +8,7 @@ if(SUPERNCN_TORCH_ONLY)
 endif()
 
 superncn_add_library(NAME superncn_matcher
-  SRCS coordinates.cc global_descriptor.cc keypoint_adaptation.cc keypoint_map.cc local_consistency.cc matcher_flags.cc cell_keypoints.cc merge.cc
+  SRCS coordinates.cc corner_map.cc global_descriptor.cc keypoint_adaptation.cc keypoint_map.cc local_consistency.cc matcher_flags.cc cell_keypoints.cc merge.cc
        superncn_matcher.cc
   PUBLIC_LINK superncn_network ${OpenCV_LIBS} ${TORCH_LIBRARIES} CLI11::CLI11
   PRIVATE_LINK nlohmann_json::nlohmann_json)
@@ -23,6 +23,7 @@ superncn_add_test(FOLDER matcher NAME neighbourhood_consensus_test SRCS neighbou
 superncn_add_test(FOLDER matcher NAME sparse_consensus_test SRCS sparse_consensus_test.cc LINK superncn_matcher TIMEOUT 60)
 superncn_add_test(FOLDER matcher NAME local_consistency_test SRCS local_consistency_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME keypoint_adaptation_test SRCS keypoint_adaptation_test.cc LINK superncn_matcher)
+superncn_add_test(FOLDER matcher NAME corner_map_test SRCS corner_map_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME keypoint_map_test SRCS keypoint_map_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME cell_keypoints_test SRCS cell_keypoints_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME merge_test SRCS merge_test.cc LINK superncn_matcher)

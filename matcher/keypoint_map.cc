@@ -30,6 +30,14 @@ cv::Mat KeypointProbabilityMap(FeatureNetwork& features, const cv::Mat& image, i
   return AdaptedMap(image, map, AdaptationHomographies(warps, W, H, seed), map_of);
 }
 
+cv::Mat DetectorKeypointMap(FeatureNetwork& features, const cv::Mat& image, KeypointDetector detector, int warps,
+                            const torch::Tensor& logits) {
+  if (detector == KeypointDetector::kShiTomasi) return ShiTomasiKeypointMap(image, warps, /*seed=*/0);
+  cv::Mat map = KeypointProbabilityMap(features, image, warps, /*seed=*/0, logits);
+  if (detector == KeypointDetector::kNetworkTimesShiTomasi) map = map.mul(ShiTomasiKeypointMap(image, warps, 0));
+  return map;
+}
+
 void SuppressFlatRegions(const cv::Mat& image, float min_contrast, cv::Mat* prob) {
   if (image.type() != CV_32F || prob->type() != CV_32F || image.size() != prob->size()) {
     throw std::invalid_argument("SuppressFlatRegions needs a CV_32F image and map of the same size");

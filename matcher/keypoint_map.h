@@ -7,6 +7,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "matcher/corner_map.h"
 #include "matcher/feature_network.h"
 
 namespace superncn {
@@ -17,6 +18,12 @@ namespace superncn {
 // device, without gradients. Returns [H, W] CV_32F.
 cv::Mat KeypointProbabilityMap(FeatureNetwork& features, const cv::Mat& image, int warps, unsigned seed,
                                const torch::Tensor& logits = {});
+
+// The keypoint map of `detector` ([H, W] CV_32F): the network's (KeypointProbabilityMap, seed 0), Shi-Tomasi's
+// (ShiTomasiKeypointMap, seed 0, no encoder pass beyond `logits`) or their product, each with `warps` adaptation
+// warps. image and logits as KeypointProbabilityMap's.
+cv::Mat DetectorKeypointMap(FeatureNetwork& features, const cv::Mat& image, KeypointDetector detector, int warps,
+                            const torch::Tensor& logits = {});
 
 // Marks *prob [H, W] CV_32F -1 (no keypoint: cell_keypoints.h) wherever the image (CV_32F in [0, 1], the same size)
 // is flat: the standard deviation of its 9 x 9 window below min_contrast gray levels (of 255). The network answers

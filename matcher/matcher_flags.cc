@@ -19,6 +19,8 @@ void AddMatcherFlags(CLI::App* app, SuperNCNMatcherOptions* o) {
   app->add_option("--keypoint_nms_radius", o->keypoint_nms_radius,
                   "Keypoints must be maxima of the keypoint map within this radius (0: quadrant argmax)")
       ->capture_default_str()->group(tuning);
+  AddChoiceFlag(app, "--keypoint_detector", &o->keypoint_detector, KeypointDetectorChoices(),
+                "Keypoint map: the network's, the Shi-Tomasi teacher's, or their product", user);
   app->add_option("--keypoint_adaptation_warps", o->keypoint_adaptation_warps,
                   "Average the keypoint map over this many seeded warps of the image (0: off)")
       ->capture_default_str()->group(user);

@@ -119,6 +119,7 @@ std::string SuperNCNMatcherOptions::ExtractionStamp() const {
      << "\nmin_keypoint_contrast=" << min_keypoint_contrast
      << "\nkeypoint_refinement=" << KeypointRefinementName(keypoint_refinement)
      << "\nkeypoint_nms_radius=" << keypoint_nms_radius
+     << "\nkeypoint_detector=" << KeypointDetectorName(keypoint_detector)
      << "\nkeypoint_adaptation_warps=" << keypoint_adaptation_warps << "\nkeypoint_mode=" << KeypointModeName(keypoint_mode)
      << "\nmerge_descriptor=" << MergeDescriptorName(merge_descriptor) << "\n";
   return ss.str();
@@ -366,8 +367,8 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   if (options_.keypoint_mode == KeypointMode::kCellCentres) {
     k = CellCentreKeypoints(H / 16, W / 16);
   } else {
-    cv::Mat prob = KeypointProbabilityMap(impl_->model->features, resized, options_.keypoint_adaptation_warps,
-                                          /*seed=*/0, net.keypoint_logits);
+    cv::Mat prob = DetectorKeypointMap(impl_->model->features, resized, options_.keypoint_detector,
+                                       options_.keypoint_adaptation_warps, net.keypoint_logits);
     SuppressFlatRegions(resized, options_.min_keypoint_contrast, &prob);
     k = SelectCellKeypoints(std::vector<float>(prob.ptr<float>(), prob.ptr<float>() + H * W), H, W,
                             options_.keypoint_threshold, options_.keypoint_refinement,

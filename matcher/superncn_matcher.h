@@ -11,6 +11,7 @@
 
 #include "matcher/cell_keypoints.h"
 #include "matcher/coordinates.h"
+#include "matcher/corner_map.h"
 #include "matcher/local_consistency.h"
 #include "util/choices.h"
 
@@ -57,6 +58,9 @@ struct SuperNCNMatcherOptions {
   // Keypoints must be maxima of the keypoint map within this radius (cell_keypoints.h SelectCellKeypoints; 0: the paper's
   // quadrant argmax).
   int keypoint_nms_radius = 3;
+  // The keypoint map the cell keypoints are picked from (corner_map.h): the network's, the Shi-Tomasi teacher's or
+  // their product.
+  KeypointDetector keypoint_detector = KeypointDetector::kNetwork;
   // Homographic adaptation of the keypoint map (keypoint_adaptation.h): the map is averaged over the image and this
   // many seeded warps of it before the keypoints are picked (0: off). Each warp is one more pass of the encoder's
   // first three blocks. With radius 3: the best validation score among the settings that pass both acceptance tests

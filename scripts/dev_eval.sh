@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# The validation tables of models/MODEL_CARD.md: validation data only (train/webcam/courbevoie, the held-out photos
-# and train/multiview/strecha_entry-P10; never eval/ or sfm/). Every choice (schedule, loss, thresholds) is made on
-# these numbers.
+# The validation tables of models/MODEL_CARD.md: validation data only (train/webcam/courbevoie, the held-out photos,
+# train/multiview/strecha_entry-P10 and train/multiview/magsac_pairs; never eval/ or sfm/). Every choice (schedule,
+# loss, thresholds) is made on these numbers together, by the rule in the model card.
 # Usage: scripts/dev_eval.sh MAX_PAIRS MODEL.pt [MODEL.pt ...]   (from the repository root, after scripts/build.sh;
-# about 10 minutes a model with 15 pairs, most of it the 1024 px multi-view pass)
+# about 15 minutes a model with 40 pairs at one-pass keypoints; 8 adaptation warps make magsac_pairs alone ~15)
+# DEV_EVAL_METHODS replaces the SuperNCN methods (default: superncn superncn_no_lc); DEV_EVAL_OUT is where the
+# per-pair CSV of magsac_pairs goes (default: build/dev_eval).
 # DEV_EVAL_FLAGS adds matcher flags, e.g. DEV_EVAL_FLAGS="--keypoint_adaptation_warps 0 --keypoint_nms_radius 0"
 # (the paper's keypoint selection, the defaults before 2026-12-16).
 set -euo pipefail
@@ -12,13 +14,20 @@ pairs=${1:?usage: scripts/dev_eval.sh MAX_PAIRS MODEL.pt [MODEL.pt ...]}
 shift
 data=${SUPERNCN_TRAIN_DATA:-$root/../shared/data/train}
 photos=$root/models/superncn_validation_photos.txt
+methods=${DEV_EVAL_METHODS:-superncn superncn_no_lc}
+out=${DEV_EVAL_OUT:-$root/build/dev_eval}
+mkdir -p "$out"
 cd "$root"  # the photo list holds paths relative to the repository root
 "$root/build/bench/superncn_homography_eval" --set "webcam:$data/webcam/courbevoie" --set "photos:$photos" \
-  --set "photos_warp:$photos" --methods superncn superncn_no_lc superncn_no_nc sift --weights "$@" --max_pairs "$pairs" \
+  --set "photos_warp:$photos" --methods $methods superncn_no_nc sift --weights "$@" --max_pairs "$pairs" \
   --max_image_size 480 ${DEV_EVAL_FLAGS:-}
+# Wide baselines with scale, rotation and viewpoint change (held out of training): magsac_pairs at the command's
+# size (its images are <= 1024 px, so whole), beside OpenCV SIFT and COLMAP SIFT; a row per pair in the CSV.
+"$root/build/bench/superncn_correspondence_eval" --dir "$data/multiview/magsac_pairs" --methods $methods sift \
+  colmap_sift --weights "$@" --csv "$out/magsac_pairs.csv" --work_dir "$out/work" ${DEV_EVAL_FLAGS:-}
 # Real 3D structure (held out of training): relative pose and the matches' epipolar error on strecha_entry-P10's 21
-# pairs, at 640 px and at the command's default 1024 px.
-for size in 640 1024; do
-  "$root/build/bench/superncn_multiview_eval" --scene "$data/multiview/strecha_entry-P10" \
-    --methods superncn superncn_no_lc sift --weights "$@" --max_image_size "$size" ${DEV_EVAL_FLAGS:-}
-done
+# pairs at 640 px, and at the command's 1600 px from the 2048 px views.
+"$root/build/bench/superncn_multiview_eval" --scene "$data/multiview/strecha_entry-P10" \
+  --methods $methods sift --weights "$@" --max_image_size 640 ${DEV_EVAL_FLAGS:-}
+"$root/build/bench/superncn_multiview_eval" --scene "$data/multiview/strecha_entry-P10" --images_folder images_2048 \
+  --cameras_folder cameras_2048 --methods $methods sift --weights "$@" --max_image_size 1600 ${DEV_EVAL_FLAGS:-}

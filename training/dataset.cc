@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "matcher/coordinates.h"
+#include "matcher/corner_map.h"
 #include "matcher/keypoint_adaptation.h"
 #include "matcher/keypoint_map.h"
 #include "matcher/superncn_model.h"
@@ -81,14 +82,10 @@ std::vector<std::string> ValidationSplit(const std::vector<std::string>& names, 
 
 std::vector<cv::Point2f> TeacherKeypoints(const cv::Mat& gray, int max_keypoints, int warps, std::mt19937* rng) {
   const std::vector<cv::Matx33d> homographies = DrawAdaptationHomographies(rng, warps, gray.cols, gray.rows);
-  const auto shi_tomasi = [](const cv::Mat& image) {
-    cv::Mat response;
-    cv::cornerMinEigenVal(image, response, 3, 3);
-    return response;
-  };
   cv::Mat image;
   gray.convertTo(image, CV_32F, 1.0 / 255.0);
-  const cv::Mat adapted = AdaptedMap(image, shi_tomasi(image), homographies, shi_tomasi, AdaptationBorder::kReflect);
+  const cv::Mat adapted =
+      AdaptedMap(image, ShiTomasiResponse(image), homographies, ShiTomasiResponse, AdaptationBorder::kReflect);
   return StrongestLocalMaxima(adapted, max_keypoints);
 }
 
