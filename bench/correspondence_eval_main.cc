@@ -7,7 +7,6 @@
 #include <filesystem>
 #include <fstream>
 
-#include "bench/classical_features.h"
 #include "bench/correspondence_eval.h"
 #include "bench/eval_method.h"
 #include "colmap_plugin/match_pipeline_flags.h"
@@ -40,13 +39,8 @@ struct CorrespondenceEvalOptions {
 
 std::unique_ptr<EvalMethod> MakeMethod(const CorrespondenceEvalOptions& o, const std::string& method,
                                        const std::string& weights, const std::string& label) {
-  if (method == "colmap_sift") return MakeColmapSiftMethod(o.work_dir + "/colmap_sift", o.base.num_threads);
-  if (method.rfind("superncn", 0) == 0) {
-    return MakeNamedSuperNCNMethod(method, label, weights, o.base, o.refinement, o.allow_untrained);
-  }
-  ClassicalOptions classical;
-  classical.method = ClassicalMethodFromName(method);
-  return MakeClassicalMethod(classical);
+  if (method.rfind("superncn", 0) != 0) return MakeBaselineMethod(method, o.work_dir, o.base.num_threads);
+  return MakeNamedSuperNCNMethod(method, label, weights, o.base, o.refinement, o.allow_untrained);
 }
 
 int Run(int argc, char** argv) {

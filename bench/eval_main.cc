@@ -84,12 +84,7 @@ std::vector<std::string> ReportMethodNames() {
 }
 
 std::unique_ptr<EvalMethod> MakeMethod(const EvalOptions& o, const std::string& name) {
-  if (name == "colmap_sift") return MakeColmapSiftMethod(o.work_dir + "/colmap_sift", o.num_threads);
-  if (name.rfind("superncn", 0) != 0) {
-    ClassicalOptions classical;
-    classical.method = ClassicalMethodFromName(name);
-    return MakeClassicalMethod(classical);
-  }
+  if (name.rfind("superncn", 0) != 0) return MakeBaselineMethod(name, o.work_dir, o.num_threads);
   SuperNCNMatcherOptions m;
   m.max_image_size = o.max_image_size;
   m.num_threads = o.num_threads;

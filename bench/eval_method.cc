@@ -215,6 +215,13 @@ std::unique_ptr<EvalMethod> MakeColmapSiftMethod(const std::string& work_dir, in
   return std::make_unique<ColmapSiftMethod>(work_dir, num_threads);
 }
 
+std::unique_ptr<EvalMethod> MakeBaselineMethod(const std::string& name, const std::string& work_dir, int num_threads) {
+  if (name == "colmap_sift") return MakeColmapSiftMethod(work_dir + "/colmap_sift", num_threads);
+  ClassicalOptions classical;
+  classical.method = ClassicalMethodFromName(name);
+  return MakeClassicalMethod(classical);
+}
+
 bool StripRefinedSuffix(std::string* name) {
   const std::string suffix = "_refined";
   if (name->size() <= suffix.size() || name->compare(name->size() - suffix.size(), suffix.size(), suffix) != 0) {

@@ -79,5 +79,8 @@ std::unique_ptr<EvalMethod> MakeNamedSuperNCNMethod(const std::string& method, c
 // COLMAP's own SIFT (colmap feature_extractor + matches_importer on the CPU, work_dir for its images and database);
 // the raw matches (before COLMAP's verification) are read back from the database.
 std::unique_ptr<EvalMethod> MakeColmapSiftMethod(const std::string& work_dir, int num_threads);
+// A baseline by its --methods name: colmap_sift (its work folder `work_dir`/colmap_sift) or a classical method
+// (sift, akaze, orb_gms). Throws std::invalid_argument for another name.
+std::unique_ptr<EvalMethod> MakeBaselineMethod(const std::string& name, const std::string& work_dir, int num_threads);
 
 }  // namespace superncn
