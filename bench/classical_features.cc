@@ -1,6 +1,7 @@
 #include "bench/classical_features.h"
 
 #include "bench/gms.h"
+#include "matcher/sift_features.h"
 
 #include <algorithm>
 #include <cmath>
@@ -73,14 +74,7 @@ ClassicalFeatures DetectClassical(const cv::Mat& gray, const ClassicalOptions& o
   }
   detector->compute(gray, f.keypoints, f.descriptors);
   if (options.method == ClassicalMethod::kSift && !f.descriptors.empty()) {
-    // RootSIFT (Arandjelovic & Zisserman 2012): L1-normalise, square root; L2 distances then compare Hellinger
-    // kernels, which matches markedly better than raw SIFT at no cost. Values stay in [0, 1] x 512 for uint8 export.
-    for (int r = 0; r < f.descriptors.rows; ++r) {
-      cv::Mat row = f.descriptors.row(r);
-      const double l1 = cv::norm(row, cv::NORM_L1) + 1e-12;
-      cv::sqrt(row / l1, row);
-      row *= 512.0;
-    }
+    ToRootSift(&f.descriptors);  // matches markedly better than raw SIFT at no cost
   }
   return f;
 }

@@ -79,7 +79,7 @@ std::string Fmt(const char* f, double v) {
 // The report's methods, in its order: the SuperNCN presets the model card compares (colmap_plugin/presets.h; no_da:
 // the defaults with --weights_noda), then the baselines.
 std::vector<std::string> ReportMethodNames() {
-  return {"superncn",  "superncn_refined", "superncn_no_nc", "superncn_no_lc", "superncn_no_nc_lc", "superncn_no_da",
+  return {"superncn",  "superncn_refined", "superncn_network", "superncn_network_refined", "superncn_no_nc", "superncn_no_lc", "superncn_no_nc_lc", "superncn_no_da",
           "superncn_no_ha", "superncn_nms4", "sift", "akaze", "orb_gms", "colmap_sift"};
 }
 
@@ -272,9 +272,11 @@ void WriteReportHead(const EvalOptions& o, const SuperNCNMatcher& probe, std::os
          << probe.ModelDescription() << ")"
          << (o.weights_noda.empty() ? "" : "; no-DA ablation: `" + fs::path(o.weights_noda).filename().string() + "`")
          << ".\n\n"
-         << "Methods: `superncn` (the shipped model through SuperNCNMatcher, the code path of superncn_colmap_match), "
+         << "Methods: `superncn` (the shipped model and defaults through SuperNCNMatcher, the code path of "
+            "superncn_colmap_match: the network's matches and SIFT's in one keypoint list), "
             "`superncn_refined` (superncn with the featuremetric keypoint refinement of refinement/, on each pair's "
-            "two-view tracks), `superncn_no_nc` (its stage-1 keypoints + mutual nearest neighbour: the paper's SuperPoint+KNN), "
+            "two-view tracks), `superncn_network` / `superncn_network_refined` (the network alone, without SIFT), "
+            "`superncn_no_nc` (its stage-1 keypoints + mutual nearest neighbour: the paper's SuperPoint+KNN, no SIFT), "
             "`superncn_no_lc` (the paper's merge, without the local-consistency filter on keypoint matches), "
             "`superncn_no_nc_lc` (mutual nearest neighbour + the local-consistency filter and guided matching: NC "
             "alone ablated from the shipped pipeline), "

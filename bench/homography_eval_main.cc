@@ -20,7 +20,7 @@ namespace {
 
 int Run(int argc, char** argv) {
   std::vector<std::string> sets, weights_list;
-  std::vector<std::string> methods = {"superncn", "superncn_cell_centres", "sift", "akaze", "orb_gms"};
+  std::vector<std::string> methods = {"superncn", "superncn_network", "superncn_cell_centres", "sift", "akaze", "orb_gms"};
   HomographyPairsOptions pairs_options;
   bool allow_untrained = false;
   CLI::App app{"Cross-condition homography benchmark."};

@@ -62,7 +62,7 @@ struct MultiviewEvalOptions {
   // SuperNCN checkpoints, each evaluated (empty: the installed model).
   std::vector<std::string> weights;
   // superncn_<preset> (with _refined), sift, akaze, orb_gms.
-  std::vector<std::string> methods = {"superncn", "superncn_no_lc", "sift"};
+  std::vector<std::string> methods = {"superncn", "superncn_network", "sift"};
   // Camera and image folders inside each scene.
   std::string cameras_folder = "cameras", images_folder = "images";
   // Essential-matrix RANSAC threshold, evaluated pixels.

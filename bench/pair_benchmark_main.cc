@@ -140,6 +140,8 @@ int Run(int argc, char** argv) {
   KeypointDetector detector = SuperNCNMatcherOptions{}.keypoint_detector;
   AddChoiceFlag(&app, "--keypoint_detector", &detector, KeypointDetectorChoices(), "Keypoint map", "");
   app.add_option("--consensus", consensus, "sparse | dense")->capture_default_str();
+  int sift_features = 0;
+  app.add_option("--sift_max_features", sift_features, "Also SIFT inside the matcher (0: off)")->capture_default_str();
   app.add_flag("!--no_header", header, "Rows only (bench/pair_benchmark.sh runs one size per process)");
   bool throughput = false;
   app.add_flag("--throughput", throughput, "Instead: the encoder's throughput against this machine's GEMM and conv");
@@ -167,6 +169,7 @@ int Run(int argc, char** argv) {
     o.keypoint_adaptation_warps = adaptation_warps;
     o.keypoint_detector = detector;
     o.consensus = ParseConsensusMode(consensus);
+    o.sift_max_features = sift_features;
     SuperNCNMatcher matcher(o, weights.empty() ? DefaultWeightsPath() : weights, allow_untrained);
     const double t0 = Now();
     const cv::Mat a = cv::imread(image_a, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
@@ -182,15 +185,18 @@ int Run(int argc, char** argv) {
       const StageTimes before = matcher.stage_times();
       m = matcher.Match(fa, fb);
       const StageTimes& after = matcher.stage_times();
-      repetitions.push_back({0, 0, after.search - before.search, after.nc - before.nc, after.merge - before.merge});
+      repetitions.push_back({0, 0, after.search - before.search, after.nc - before.nc, after.merge - before.merge,
+                             after.sift - before.sift});
     }
     std::sort(repetitions.begin(), repetitions.end(), [](const StageTimes& x, const StageTimes& y) {
-      return x.search + x.nc + x.merge < y.search + y.nc + y.merge;
+      return x.search + x.nc + x.merge + x.sift < y.search + y.nc + y.merge + y.sift;
     });
     StageTimes t = repetitions[kPairRepetitions / 2];
     t.resize = extracted.resize;
     t.encoder = extracted.encoder;
-    const double per_image = decode + t.resize + t.encoder, per_pair = t.search + t.nc + t.merge;
+    // With --sift_max_features, SIFT's extraction counts with the encoder's, its matching with the pair's.
+    t.encoder += extracted.sift;
+    const double per_image = decode + t.resize + t.encoder, per_pair = t.search + t.nc + t.merge + t.sift;
     const SiftSeconds sift = ColmapSift(image_a, image_b, size, work);
     std::printf("| %d | %s | %dx%d | %.2f | %.2f | %.3f | %.3f | %.3f | %.3f | %zu | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n",
                 size, consensus.c_str(), fa.transform.net_width, fa.transform.net_height, decode + t.resize, t.encoder,

@@ -11,6 +11,7 @@ superncn_add_test(FOLDER colmap_plugin NAME database_test SRCS database_test.cc 
 superncn_add_test(FOLDER colmap_plugin NAME batched_transaction_test SRCS batched_transaction_test.cc LINK superncn_colmap_db)
 superncn_add_test(FOLDER colmap_plugin NAME types_test SRCS types_test.cc LINK superncn_colmap_db)
 superncn_add_test(FOLDER colmap_plugin NAME image_reader_test SRCS image_reader_test.cc LINK superncn_colmap_db opencv_imgcodecs opencv_core)
+superncn_add_test(FOLDER colmap_plugin NAME image_integrity_test SRCS image_integrity_test.cc LINK superncn_colmap_db JPEG::JPEG opencv_core)
 superncn_add_test(FOLDER colmap_plugin NAME colmap_runner_test SRCS colmap_runner_test.cc LINK superncn_colmap_db)
 superncn_add_test(FOLDER colmap_plugin NAME pairs_test SRCS pairs_test.cc LINK superncn_colmap_db)
 superncn_add_test(FOLDER colmap_plugin NAME show_matches_test SRCS show_matches_test.cc LINK superncn_colmap_db

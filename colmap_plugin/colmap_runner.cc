@@ -206,6 +206,81 @@ bool IsColmapModel(const std::string& path) {
   return false;
 }
 
+namespace {
+
+std::vector<std::pair<int64_t, std::string>> ReadModelImagesBinary(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  auto fail = [&](const std::string& what) { throw std::invalid_argument(path + ": " + what); };
+  if (!in) fail("cannot read");
+  const auto size = static_cast<uint64_t>(fs::file_size(path));
+  auto read = [&](void* out, size_t bytes) {
+    if (!in.read(static_cast<char*>(out), static_cast<std::streamsize>(bytes))) fail("truncated (not a whole images.bin)");
+  };
+  uint64_t num_images = 0;
+  read(&num_images, sizeof num_images);
+  // Each image takes at least 4 + 7 * 8 + 4 + 1 + 8 bytes: a count beyond the file's size is damage, not a model.
+  if (num_images > size / 73) fail("holds " + std::to_string(num_images) + " images in " + std::to_string(size) + " bytes");
+  std::vector<std::pair<int64_t, std::string>> images;
+  for (uint64_t i = 0; i < num_images; ++i) {
+    uint32_t image_id = 0, camera_id = 0;
+    double pose[7];
+    read(&image_id, sizeof image_id);
+    read(pose, sizeof pose);
+    read(&camera_id, sizeof camera_id);
+    std::string name;
+    for (char c = 0;;) {
+      read(&c, 1);
+      if (c == '\0') break;
+      name.push_back(c);
+    }
+    uint64_t num_points = 0;
+    read(&num_points, sizeof num_points);
+    if (num_points > size / 24) fail("image '" + name + "' holds more 2D points than the file has bytes for");
+    in.seekg(static_cast<std::streamoff>(num_points * 24), std::ios::cur);  // x, y (double), point3D_id (int64)
+    if (!in || static_cast<uint64_t>(in.tellg()) > size) fail("truncated in image '" + name + "'");
+    images.emplace_back(image_id, name);
+  }
+  if (static_cast<uint64_t>(in.tellg()) != size) fail("has bytes after its last image");
+  return images;
+}
+
+std::vector<std::pair<int64_t, std::string>> ReadModelImagesText(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::invalid_argument(path + ": cannot read");
+  std::vector<std::pair<int64_t, std::string>> images;
+  std::string line;
+  int line_no = 0;
+  bool points_line = false;  // every image line is followed by its 2D points line
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty() && !points_line) continue;
+    if (!line.empty() && line[0] == '#') continue;
+    if (points_line) {
+      points_line = false;
+      continue;
+    }
+    std::istringstream ss(line);
+    int64_t id = 0, camera_id = 0;
+    double pose[7];
+    std::string name;
+    ss >> id;
+    for (double& v : pose) ss >> v;
+    ss >> camera_id >> name;
+    if (!ss) throw std::invalid_argument(path + ":" + std::to_string(line_no) + ": not an image line of images.txt");
+    images.emplace_back(id, name);
+    points_line = true;
+  }
+  return images;
+}
+
+}  // namespace
+
+std::vector<std::pair<int64_t, std::string>> ReadModelImages(const std::string& model_path) {
+  const fs::path binary = fs::path(model_path) / "images.bin";
+  if (fs::is_regular_file(binary)) return ReadModelImagesBinary(binary.string());
+  return ReadModelImagesText((fs::path(model_path) / "images.txt").string());
+}
+
 ReconstructionSummary ColmapRunner::Register(const std::string& database_path, const std::string& input_model,
                                              const std::string& output_path, const MapperOptions& options) const {
   options.Check();
@@ -308,8 +383,8 @@ namespace superncn {
 int VerifyPairs(const ColmapRunner& colmap, const std::string& database_path,
                 const std::vector<std::pair<std::string, std::string>>& pairs, const VerificationOptions& options) {
   if (pairs.empty()) return 0;
-  const std::string pairs_path =
-      (fs::temp_directory_path() / ("superncn_pairs_" + std::to_string(getpid()) + ".txt")).string();
+  // Beside the database, under its writer lock: a killed run leaves it where the next run overwrites it.
+  const std::string pairs_path = database_path + ".verify_pairs.txt";
   WritePairsFile(pairs_path, pairs);
   try {
     colmap.VerifyMatches(database_path, pairs_path, options);

@@ -88,6 +88,10 @@ ReconstructionSummary ParseModelAnalyzerOutput(const std::string& output);
 // Whether `path` is a folder holding a COLMAP model (cameras, images and points3D, binary or text).
 bool IsColmapModel(const std::string& path);
 
+// The (image_id, name) of every image of a COLMAP model's images.bin (or images.txt), read whole; throws
+// std::invalid_argument naming the file when it is truncated or malformed (image_registrator would abort on it).
+std::vector<std::pair<int64_t, std::string>> ReadModelImages(const std::string& model_path);
+
 // The `colmap matches_importer` arguments that verify imported matches on the CPU, with the option names of `version`.
 std::vector<std::string> VerificationArgs(const ColmapVersion& version, const std::string& database_path,
                                           const std::string& pairs_path, const VerificationOptions& options);

@@ -6,6 +6,7 @@
 
 #include <cerrno>
 
+#include <cstdio>
 #include <cstring>
 #include <sstream>
 
@@ -171,17 +172,37 @@ void Database::Exec(const std::string& sql) const {
 
 Database Database::Create(const std::string& path) {
   if (FileExists(path)) throw DatabaseError(path + ": cannot create, the file exists");
-  sqlite3* db = nullptr;
-  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) != SQLITE_OK) {
-    const std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
-    sqlite3_close_v2(db);
-    throw DatabaseError(path + ": cannot create database: " + msg);
+  // The schema goes into a file beside `path` that is linked into place once whole: a run killed while creating
+  // leaves no database or a COLMAP one, never the empty file SQLite makes first (COLMAP opens it, a rerun refuses).
+  const std::string creating = path + ".creating";
+  std::remove(creating.c_str());  // left by a killed run; the caller holds the database's writer lock
+  {
+    sqlite3* db = nullptr;
+    if (sqlite3_open_v2(creating.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) != SQLITE_OK) {
+      const std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
+      sqlite3_close_v2(db);
+      std::remove(creating.c_str());
+      throw DatabaseError(path + ": cannot create database: " + msg);
+    }
+    Database schema(db, creating);
+    try {
+      schema.Exec(std::string("BEGIN;") + Colmap38SchemaSql() + "COMMIT;");
+    } catch (const DatabaseError& e) {
+      std::remove(creating.c_str());
+      throw DatabaseError(path + ": cannot create database: " + e.what());
+    }
   }
-  sqlite3_busy_timeout(db, kBusyTimeoutMs);
-  Database database(db, path);
-  database.Exec(std::string("BEGIN;") + Colmap38SchemaSql() + "COMMIT;");
-  database.DetectSchema();
-  return database;
+  // link() never replaces a file that appeared meanwhile; rename() where the file system has no hard links.
+  if (link(creating.c_str(), path.c_str()) != 0) {
+    const int error = errno;
+    if (error == EEXIST || (error != EPERM && error != ENOTSUP && error != EOPNOTSUPP) ||
+        std::rename(creating.c_str(), path.c_str()) != 0) {
+      std::remove(creating.c_str());
+      throw DatabaseError(path + ": cannot create database: " + std::strerror(error));
+    }
+  }
+  std::remove(creating.c_str());
+  return Open(path, Mode::kReadWrite);
 }
 
 Database Database::Open(const std::string& path, Mode mode) {
@@ -524,14 +545,23 @@ void Database::WriteDescriptors(image_t image_id, const Descriptors& d) {
   stmt.Step();
 }
 
-void Database::WriteMatches(image_t image_id1, image_t image_id2, const FeatureMatches& matches) {
+void Database::WriteMatchesRow(const char* insert, image_t image_id1, image_t image_id2,
+                               const FeatureMatches& matches) {
   if (image_id1 == image_id2) Fail("cannot match image " + std::to_string(image_id1) + " with itself");
   const auto blob = MatchesToBlob(matches, SwapImagePair(image_id1, image_id2));
-  Statement stmt(db_, "INSERT INTO matches(pair_id, rows, cols, data) VALUES(?,?,2,?)", path_);
+  Statement stmt(db_, std::string(insert) + " INTO matches(pair_id, rows, cols, data) VALUES(?,?,2,?)", path_);
   stmt.Bind(1, ImagePairToPairId(image_id1, image_id2));
   stmt.Bind(2, static_cast<int64_t>(matches.size()));
   stmt.BindBlob(3, blob.data(), blob.size() * sizeof(uint32_t));
   stmt.Step();
+}
+
+void Database::WriteMatches(image_t image_id1, image_t image_id2, const FeatureMatches& matches) {
+  WriteMatchesRow("INSERT", image_id1, image_id2, matches);
+}
+
+void Database::ReplaceMatches(image_t image_id1, image_t image_id2, const FeatureMatches& matches) {
+  WriteMatchesRow("INSERT OR REPLACE", image_id1, image_id2, matches);
 }
 
 void Database::WriteTwoViewGeometry(image_t image_id1, image_t image_id2, const TwoViewGeometry& g) {

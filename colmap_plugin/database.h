@@ -102,6 +102,8 @@ class Database {
   void WriteDescriptors(image_t image_id, const Descriptors& descriptors);
   // Stores matches under COLMAP's pair_id rule: swapped columns when image_id1 > image_id2.
   void WriteMatches(image_t image_id1, image_t image_id2, const FeatureMatches& matches);
+  // The pair's matches row as given, whether or not it has one (its two-view geometry stays).
+  void ReplaceMatches(image_t image_id1, image_t image_id2, const FeatureMatches& matches);
   void WriteTwoViewGeometry(image_t image_id1, image_t image_id2, const TwoViewGeometry& geometry);
   // Deletes the rows of one image's features (keypoints, descriptors) and every matches / two_view_geometries row
   // of a pair that contains it. Only for an explicit --overwrite.
@@ -112,6 +114,8 @@ class Database {
   Database(sqlite3* db, std::string path);
   void DetectSchema();
   void Exec(const std::string& sql) const;
+  // A matches row by `insert` ("INSERT" or "INSERT OR REPLACE").
+  void WriteMatchesRow(const char* insert, image_t image_id1, image_t image_id2, const FeatureMatches& matches);
   bool HasTable(const std::string& table) const;
   bool HasColumn(const std::string& table, const std::string& column) const;
   [[noreturn]] void Fail(const std::string& what) const;

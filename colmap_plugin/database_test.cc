@@ -3,7 +3,12 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
 #include <cstring>
 #include <fstream>
 
@@ -55,6 +60,45 @@ TEST(Database, CreateWritesTheColmap38Schema) {
   EXPECT_EQ(db.schema(), SchemaVersion::kColmap38);
   EXPECT_EQ(db.user_version(), 3800);
   EXPECT_THROW(Database::Create(dir.File("a.db")), DatabaseError);
+}
+
+// A process killed at any moment of Create leaves no database or a whole COLMAP one (SQLite makes an empty file
+// first, which COLMAP opens and a rerun refused): kills at spread-out moments of a loop of creations.
+TEST(Database, AKillDuringCreateLeavesNoDatabaseOrAWholeOne) {
+  TempDir dir;
+  const std::string path = dir.File("db.db");
+  int found_whole = 0, found_none = 0;
+  for (int attempt = 0; attempt < 40; ++attempt) {
+    const pid_t child = fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      for (;;) {
+        std::remove(path.c_str());
+        try {
+          Database::Create(path);
+        } catch (...) {
+          _exit(3);
+        }
+      }
+    }
+    usleep(2000 + 700 * attempt);  // spread over the loop's phases
+    kill(child, SIGKILL);
+    int status = 0;
+    waitpid(child, &status, 0);
+    ASSERT_TRUE(WIFSIGNALED(status)) << "the creating loop failed by itself";
+    if (!std::filesystem::exists(path)) {
+      ++found_none;
+      continue;
+    }
+    EXPECT_EQ(Database::Open(path, Database::Mode::kReadOnly).schema(), SchemaVersion::kColmap38) << attempt;
+    ++found_whole;
+  }
+  EXPECT_EQ(found_whole + found_none, 40);
+  // A leftover of a killed creation does not stand in the way.
+  std::filesystem::remove(path);
+  { std::ofstream(path + ".creating") << "half"; }
+  EXPECT_EQ(Database::Create(path).schema(), SchemaVersion::kColmap38);
+  EXPECT_FALSE(std::filesystem::exists(path + ".creating"));
 }
 
 TEST(Database, OpensAFileCreatedByTheRealColmap) {

@@ -7,6 +7,7 @@
 
 #include "importer/h5_file.h"
 #include "importer/hloc_h5_format.h"
+#include "matcher/sift_features.h"
 
 namespace superncn {
 namespace {
@@ -14,6 +15,10 @@ namespace {
 constexpr const char* kFeaturesFormat = "superncn features 1";
 constexpr const char* kMatchesFormat = "superncn matches 1";
 constexpr const char* kComplete = "superncn_complete";
+// hloc's `descriptors` describe every keypoint; with SIFT's keypoints in the list the network's describe the first N
+// only, so they take their own name there (hloc's readers then see keypoints and matches, no descriptors).
+constexpr const char* kNetworkDescriptors = "superncn_merge_descriptors";
+constexpr const char* kMaskAttribute = "superncn_mask";
 
 // The first line where two stamps differ, as "expected / found".
 std::string FirstDifference(const std::string& want, const std::string& have) {
@@ -28,16 +33,22 @@ std::string FirstDifference(const std::string& want, const std::string& have) {
   }
 }
 
-// Opens or creates a stamped file; an existing one must carry `format` and `stamp`.
+// A new stamped file.
+h5::Handle CreateStamped(const std::string& path, const char* format, const FileStamp& stamp) {
+  h5::Handle file = h5::CreateFile(path);
+  h5::WriteStringAttribute(file.get(), "superncn_format", format);
+  h5::WriteStringAttribute(file.get(), "superncn_model", stamp.model);
+  h5::WriteStringAttribute(file.get(), "superncn_options", stamp.options);
+  H5Fflush(file.get(), H5F_SCOPE_GLOBAL);
+  return file;
+}
+
+// Opens a stamped file, which must carry `format` and `stamp`; a missing one is created at its first write
+// (writable) or refused.
 h5::Handle OpenStamped(const std::string& path, const char* format, const FileStamp& stamp, bool writable) {
   if (!std::filesystem::exists(path)) {
     if (!writable) throw ImportError(path + ": no such file (run the earlier stage first)");
-    h5::Handle file = h5::CreateFile(path);
-    h5::WriteStringAttribute(file.get(), "superncn_format", format);
-    h5::WriteStringAttribute(file.get(), "superncn_model", stamp.model);
-    h5::WriteStringAttribute(file.get(), "superncn_options", stamp.options);
-    H5Fflush(file.get(), H5F_SCOPE_GLOBAL);
-    return file;
+    return h5::Handle(H5I_INVALID_HID, nullptr);
   }
   h5::Handle file = h5::OpenFile(path, writable);
   const std::string found = h5::ReadStringAttribute(file.get(), "superncn_format");
@@ -95,31 +106,39 @@ FileStamp ReadFileStamp(const std::string& path) {
   return {h5::ReadStringAttribute(file.get(), "superncn_model"), h5::ReadStringAttribute(file.get(), "superncn_options")};
 }
 
-FeaturesFile::FeaturesFile(std::string path, FileStamp stamp, bool writable) : path_(std::move(path)) {
+FeaturesFile::FeaturesFile(std::string path, FileStamp stamp, bool writable)
+    : path_(std::move(path)), stamp_(std::move(stamp)) {
   h5::SilenceErrors silence;
-  const h5::Handle file = OpenStamped(path_, kFeaturesFormat, stamp, writable);
+  const h5::Handle file = OpenStamped(path_, kFeaturesFormat, stamp_, writable);
+  if (!file.ok()) return;  // created at the first write
   h5::VisitedGroups visited;
   WalkEntries(file.get(), "", writable, &visited, [&](const std::string& name) { names_.insert(name); });
 }
 
-void FeaturesFile::Write(const std::string& name, const FeatureArrays& f) {
+void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const std::string& mask) {
   h5::SilenceErrors silence;
   f.Check(path_ + ":/" + name);
   if (Contains(name)) throw ImportError(path_ + ":/" + name + ": already written");
-  const h5::Handle file = h5::OpenFile(path_, /*writable=*/true);
+  const h5::Handle file = std::filesystem::exists(path_) ? h5::OpenFile(path_, /*writable=*/true)
+                                                         : CreateStamped(path_, kFeaturesFormat, stamp_);
   {
     const h5::Handle g = h5::OpenOrCreateGroups(file.get(), name);
-    const hsize_t n = f.scores.size();
+    const hsize_t n_all = f.scores.size(), n = f.cell.size();
     std::vector<float> hloc_xy = f.keypoints;  // hloc: pixel centres at integers
     for (float& v : hloc_xy) v -= 0.5f;
-    h5::WriteDataset(g.get(), "keypoints", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {n, 2}, hloc_xy.data());
-    h5::WriteDataset(g.get(), "scores", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {n}, f.scores.data());
+    h5::WriteDataset(g.get(), "keypoints", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {n_all, 2}, hloc_xy.data());
+    h5::WriteDataset(g.get(), "scores", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {n_all}, f.scores.data());
+    if (n_all > n) {
+      h5::WriteDataset(g.get(), "superncn_sift_descriptors", H5T_STD_U8LE, H5T_NATIVE_UINT8,
+                       {n_all - n, static_cast<hsize_t>(kSiftDimension)}, f.sift_descriptors.data());
+    }
     std::vector<float> transposed(f.merge_descriptors.size());  // hloc: [D, N]
     const size_t d = f.merge_dim;
     for (size_t i = 0; i < n; ++i) {
       for (size_t j = 0; j < d; ++j) transposed[j * n + i] = f.merge_descriptors[i * d + j];
     }
-    h5::WriteDataset(g.get(), "descriptors", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {d, n}, transposed.data());
+    h5::WriteDataset(g.get(), n_all > n ? kNetworkDescriptors : "descriptors", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {d, n},
+                     transposed.data());
     const int64_t size[2] = {f.transform.original_width, f.transform.original_height};
     h5::WriteDataset(g.get(), "image_size", H5T_STD_I64LE, H5T_NATIVE_INT64, {2}, size);
     const int64_t net_size[2] = {f.transform.net_width, f.transform.net_height};
@@ -130,6 +149,7 @@ void FeaturesFile::Write(const std::string& name, const FeatureArrays& f) {
                      {static_cast<hsize_t>(f.descriptor_channels), static_cast<hsize_t>(f.cells_h),
                       static_cast<hsize_t>(f.cells_w)},
                      f.descriptors_16.data());
+    if (!mask.empty()) h5::WriteStringAttribute(g.get(), kMaskAttribute, mask);
     MarkComplete(g.get());
   }
   if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw ImportError(path_ + ": cannot flush (disk full?)");
@@ -166,9 +186,11 @@ FeatureArrays FeaturesFile::Read(const std::string& name) const {
     f.keypoints = h5::ReadDataset<float>(g, "keypoints", H5T_NATIVE_FLOAT, where, &dims);
     for (float& v : f.keypoints) v += 0.5f;
     f.scores = h5::ReadDataset<float>(g, "scores", H5T_NATIVE_FLOAT, where, &dims);
-    const std::vector<float> transposed = h5::ReadDataset<float>(g, "descriptors", H5T_NATIVE_FLOAT, where, &dims);
-    if (dims.size() != 2 || dims[1] != f.scores.size()) {
-      throw ImportError(where + "/descriptors: expected [D, N], got " + h5::ShapeString(dims));
+    const char* descriptors = h5::HasLink(g, kNetworkDescriptors) ? kNetworkDescriptors : "descriptors";
+    const std::vector<float> transposed = h5::ReadDataset<float>(g, descriptors, H5T_NATIVE_FLOAT, where, &dims);
+    if (dims.size() != 2 || dims[1] > f.scores.size()) {
+      throw ImportError(where + "/" + descriptors + ": expected [D, N] with N at most the " +
+                        std::to_string(f.scores.size()) + " keypoints, got " + h5::ShapeString(dims));
     }
     const size_t d = dims[0], n = dims[1];
     f.merge_dim = static_cast<int>(d);
@@ -183,6 +205,12 @@ FeatureArrays FeaturesFile::Read(const std::string& name) const {
                    static_cast<int>(net_size[1])};
     f.network_xy = h5::ReadDataset<float>(g, "superncn_network_xy", H5T_NATIVE_FLOAT, where, &dims);
     f.cell = h5::ReadDataset<int32_t>(g, "superncn_cells", H5T_NATIVE_INT32, where, &dims);
+    if (h5::HasLink(g, "superncn_sift_descriptors")) {
+      f.sift_descriptors = h5::ReadDataset<uint8_t>(g, "superncn_sift_descriptors", H5T_NATIVE_UINT8, where, &dims);
+      if (dims.size() != 2 || dims[1] != static_cast<hsize_t>(kSiftDimension)) {
+        throw ImportError(where + "/superncn_sift_descriptors: expected [M, 128], got " + h5::ShapeString(dims));
+      }
+    }
     f.descriptors_16 = ReadDescriptorMapOf(g, where, &dims);
     f.descriptor_channels = static_cast<int>(dims[0]);
     f.cells_h = static_cast<int>(dims[1]);
@@ -196,6 +224,12 @@ FeatureArrays FeaturesFile::Read(const std::string& name) const {
   });
 }
 
+std::string FeaturesFile::MaskFingerprint(const std::string& name) const {
+  return ReadImageGroup(path_, Contains(name), name, [](hid_t g, const std::string&) {
+    return h5::ReadStringAttribute(g, kMaskAttribute);
+  });
+}
+
 std::vector<float> FeaturesFile::ReadDescriptorMap(const std::string& name, std::vector<int>* dims) const {
   return ReadImageGroup(path_, Contains(name), name, [&](hid_t g, const std::string& where) {
     std::vector<hsize_t> shape;
@@ -205,9 +239,11 @@ std::vector<float> FeaturesFile::ReadDescriptorMap(const std::string& name, std:
   });
 }
 
-MatchesFile::MatchesFile(std::string path, FileStamp stamp, bool writable) : path_(std::move(path)) {
+MatchesFile::MatchesFile(std::string path, FileStamp stamp, bool writable)
+    : path_(std::move(path)), stamp_(std::move(stamp)) {
   h5::SilenceErrors silence;
-  const h5::Handle file = OpenStamped(path_, kMatchesFormat, stamp, writable);
+  const h5::Handle file = OpenStamped(path_, kMatchesFormat, stamp_, writable);
+  if (!file.ok()) return;  // created at the first write
   h5::VisitedGroups visited;
   WalkEntries(file.get(), "", writable, &visited, [&](const std::string& key) { pair_keys_.insert(key); });
 }
@@ -229,7 +265,8 @@ void MatchesFile::Write(const std::string& name0, const std::string& name1, int 
     matches0[a] = static_cast<int32_t>(b);
     scores0[a] = m.scores.empty() ? 1.0f : m.scores[i];
   }
-  const h5::Handle file = h5::OpenFile(path_, /*writable=*/true);
+  const h5::Handle file = std::filesystem::exists(path_) ? h5::OpenFile(path_, /*writable=*/true)
+                                                         : CreateStamped(path_, kMatchesFormat, stamp_);
   {
     const h5::Handle g = h5::OpenOrCreateGroups(file.get(), key);
     h5::WriteDataset(g.get(), "matches0", H5T_STD_I32LE, H5T_NATIVE_INT32, {matches0.size()}, matches0.data());

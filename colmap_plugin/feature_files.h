@@ -3,7 +3,10 @@
 //  - features: a group per image with hloc's `keypoints` [N, 2] (pixel centres at integers), `scores` [N],
 //    `descriptors` [D, N] (the merge descriptors) and `image_size` (w, h), plus what NC and the merge need:
 //    `superncn_descriptors_16` [C, H/16, W/16] (float32), `superncn_network_xy` [N, 2], `superncn_cells` [N] and
-//    `superncn_network_size` (w, h).
+//    `superncn_network_size` (w, h). With SIFT's keypoints (sift_max_features), `keypoints` and `scores` hold the
+//    network's N keypoints then SIFT's M, the superncn_ datasets the first N (the merge descriptors as
+//    `superncn_merge_descriptors` [D, N] instead of hloc's `descriptors`, which would describe all N + M), and
+//    `superncn_sift_descriptors` [M, 128] (uint8 RootSIFT) the rest: matches index the one list, as COLMAP's do.
 //  - matches: a group `<name0>/<name1>` ('/' in names -> '-') with `matches0` [N0] (int32, -1: unmatched) and
 //    `matching_scores0` [N0].
 // Each file is stamped (root attributes) with the model and the options that made it; opening it with another
@@ -31,14 +34,18 @@ FileStamp ReadFileStamp(const std::string& path);
 
 class FeaturesFile {
  public:
-  // Opens `path`, creating it when missing (writable) or refusing when missing (read-only). Throws ImportError
-  // naming the file when it is not HDF5 or carries another stamp (and the first line that differs).
+  // Opens `path`; a missing one is created at the first Write (writable: a stage refused before writing leaves no
+  // file) or refused (read-only). Throws ImportError naming the file when it is not HDF5 or carries another stamp
+  // (and the first line that differs).
   FeaturesFile(std::string path, FileStamp stamp, bool writable);
 
   const std::string& path() const { return path_; }
   bool Contains(const std::string& name) const { return names_.count(name) > 0; }
   const std::set<std::string>& names() const { return names_; }
-  void Write(const std::string& name, const FeatureArrays& features);
+  // mask: what identifies the mask the keypoints were picked under ("": not recorded).
+  void Write(const std::string& name, const FeatureArrays& features, const std::string& mask = "");
+  // The `mask` the image was written with ("" when none was recorded, as in files from before 2026-12-23).
+  std::string MaskFingerprint(const std::string& name) const;
   // Throws ImportError naming the file and the image when it is absent or its datasets disagree.
   FeatureArrays Read(const std::string& name) const;
   // Only the 1/16 descriptor map [C, H/16, W/16] (retrieval needs no more): values, and the shape in `dims`.
@@ -46,6 +53,7 @@ class FeaturesFile {
 
  private:
   std::string path_;
+  FileStamp stamp_;              // what a new file is stamped with
   std::set<std::string> names_;  // complete images
 };
 
@@ -62,6 +70,7 @@ class MatchesFile {
 
  private:
   std::string path_;
+  FileStamp stamp_;
   std::set<std::string> pair_keys_;  // complete pairs, by hloc's key "<name0>/<name1>" ('/' in names -> '-')
 };
 

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <opencv2/core.hpp>
@@ -74,7 +76,10 @@ TEST_F(FeatureFilesTest, MatchingFeaturesReadBackGivesTheInMemoryMatches) {
   EXPECT_TRUE(matches.Contains("dir/b.png", "a.png"));
   const ImportData hloc = ReadHlocH5(path, dir_.File("matches.h5"));
   EXPECT_EQ(hloc.features.at("dir/b.png").keypoints.data, b.keypoints);
-  EXPECT_EQ(hloc.features.at("a.png").descriptors.cols, SuperNCNMatcher::ToArrays(a).merge_dim);
+  // SIFT's keypoints are in the list (the default), so the network's descriptors, which describe the first N only,
+  // are not hloc's `descriptors`.
+  ASSERT_GT(SuperNCNMatcher::ToArrays(a).sift_descriptors.size(), 0u);
+  EXPECT_EQ(hloc.features.at("a.png").descriptors.rows, 0);
   ASSERT_EQ(hloc.pairs.size(), 1u);
   std::vector<std::pair<uint32_t, uint32_t>> read, expected = in_memory.matches;
   for (const FeatureMatch& m : hloc.pairs[0].matches) read.emplace_back(m.idx1, m.idx2);
@@ -93,7 +98,7 @@ TEST_F(FeatureFilesTest, AFileOfAnotherModelOrOtherOptionsIsRefused) {
   const std::string e2 = testing::ErrorOf([&] { FeaturesFile(path, {"superncn_v9.pt, fnv1a64 0", ExtractionStamp().options}, false); });
   EXPECT_NE(e2.find("made by another model"), std::string::npos) << e2;
   // A matches file is not a features file, and a file that is not HDF5 is named as such.
-  MatchesFile(dir_.File("m.h5"), MatchingStamp(), true);
+  MatchesFile(dir_.File("m.h5"), MatchingStamp(), true).Write("a.png", "b.png", 1, MatchedKeypoints{});
   EXPECT_NE(testing::ErrorOf([&] { FeaturesFile(dir_.File("m.h5"), ExtractionStamp(), true); }).find("m.h5: not a file of"),
             std::string::npos);
   std::ofstream(dir_.File("junk.h5")) << "junk";
@@ -151,6 +156,56 @@ TEST_F(FeatureFilesTest, ALinkCycleOrASoftLinkIsRefusedAndTheFileLeftAsItWas) {
   EXPECT_NE(testing::ErrorOf([&] { FeaturesFile(path, ExtractionStamp(), false); })
                 .find("features.h5:/loop: a soft or external link"),
             std::string::npos);
+}
+
+}  // namespace
+}  // namespace superncn
+
+namespace superncn {
+namespace {
+
+// Overwrites a float dataset of a features file entry with `values` (what a damaged or hand-edited file holds).
+void OverwriteFloats(const std::string& path, const std::string& dataset, const std::vector<float>& values) {
+  h5::SilenceErrors silence;
+  const h5::Handle file = h5::OpenFile(path, /*writable=*/true);
+  const h5::Handle ds(H5Dopen2(file.get(), dataset.c_str(), H5P_DEFAULT), H5Dclose);
+  ASSERT_TRUE(ds.ok()) << dataset;
+  ASSERT_GE(H5Dwrite(ds.get(), H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), 0);
+}
+
+// A writable file that nothing is written to is never created, so a stage refused before its first entry leaves
+// no file; damaged entries are refused where they are read, naming the file, the image and what is wrong.
+TEST_F(FeatureFilesTest, NothingWrittenCreatesNoFileAndDamagedEntriesAreRefusedByName) {
+  const std::string path = dir_.File("features.h5");
+  {
+    FeaturesFile file(path, ExtractionStamp(), /*writable=*/true);
+    MatchesFile matches(dir_.File("matches.h5"), MatchingStamp(), /*writable=*/true);
+  }
+  EXPECT_FALSE(std::filesystem::exists(path));
+  EXPECT_FALSE(std::filesystem::exists(dir_.File("matches.h5")));
+
+  const FeatureArrays arrays = SuperNCNMatcher::ToArrays(matcher_.Extract(Texture(3, 160, 120)));
+  ASSERT_GT(arrays.scores.size(), 4u);
+  FeaturesFile file(path, ExtractionStamp(), /*writable=*/true);
+  FeatureArrays nan = arrays;
+  nan.keypoints[1] = std::nanf("");
+  EXPECT_NE(testing::ErrorOf([&] { file.Write("a.png", nan); }).find(path + ":/a.png: keypoint 0"), std::string::npos);
+  file.Write("a.png", arrays);
+  const std::string good = testing::ReadFileBytes(path);
+
+  const size_t n = arrays.scores.size();
+  std::vector<float> outside(2 * n, 10.0f);
+  outside[2] = 161.0f;  // keypoint 1 to the right of the 160 px image (hloc's convention: centres at integers)
+  OverwriteFloats(path, "a.png/keypoints", outside);
+  std::string error = testing::ErrorOf([&] { FeaturesFile(path, ExtractionStamp(), false).Read("a.png"); });
+  EXPECT_NE(error.find(path + ":/a.png: keypoint 1 (161.5"), std::string::npos) << error;
+  EXPECT_NE(error.find("not inside the 160x120 image"), std::string::npos) << error;
+
+  { std::ofstream(path, std::ios::binary) << good; }
+  std::vector<float> network(2 * n, std::nanf(""));
+  OverwriteFloats(path, "a.png/superncn_network_xy", network);
+  error = testing::ErrorOf([&] { FeaturesFile(path, ExtractionStamp(), false).Read("a.png"); });
+  EXPECT_NE(error.find(path + ":/a.png: network position 0"), std::string::npos) << error;
 }
 
 }  // namespace

@@ -57,7 +57,8 @@ std::optional<std::string> JpegDataProblem(const std::string& path) {
     // 1/8 scale: the entropy-coded data is still decoded whole (that is where damage shows), at a fraction of the cost.
     info.scale_num = 1;
     info.scale_denom = 8;
-    info.out_color_space = JCS_GRAYSCALE;
+    // libjpeg converts CMYK and YCCK to no gray; those decode in their own space (OpenCV and COLMAP read them).
+    if (info.jpeg_color_space != JCS_CMYK && info.jpeg_color_space != JCS_YCCK) info.out_color_space = JCS_GRAYSCALE;
     jpeg_start_decompress(&info);
     row.resize(static_cast<size_t>(info.output_width) * info.output_components);
     JSAMPROW rows[1] = {row.data()};

@@ -1,5 +1,6 @@
 #include "colmap_plugin/keypoint_refinement.h"
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 
@@ -18,9 +19,22 @@ KeypointAdjustmentSummary RefineKeypoints(const KeypointRefinementOptions& optio
   KeypointAdjustmentInput input;
   for (const FeatureArrays& f : *features) {
     input.network_xy.push_back(f.network_xy);
-    input.scores.push_back(f.scores);
+    input.scores.emplace_back(f.scores.begin(), f.scores.begin() + f.num_network_keypoints());
   }
-  input.pairs = pairs;
+  // The network's keypoints only: SIFT's (after them in the list) have their DoG sub-pixel positions and no
+  // network position to refine.
+  for (PairKeypointMatches p : pairs) {
+    const auto num_images = static_cast<int>(features->size());
+    if (p.image_a < 0 || p.image_b < 0 || p.image_a >= num_images || p.image_b >= num_images) {
+      throw std::invalid_argument("RefineKeypoints: a pair names an image beyond the " + std::to_string(num_images));
+    }
+    const auto n1 = static_cast<uint32_t>((*features)[p.image_a].num_network_keypoints());
+    const auto n2 = static_cast<uint32_t>((*features)[p.image_b].num_network_keypoints());
+    p.matches.erase(std::remove_if(p.matches.begin(), p.matches.end(),
+                                   [&](const auto& m) { return m.first >= n1 || m.second >= n2; }),
+                    p.matches.end());
+    input.pairs.push_back(std::move(p));
+  }
   input.fixed_images = fixed_images;
   auto map_of = [&](int i) {
     DenseFeatures d = dense_of(i);

@@ -43,7 +43,7 @@ TEST_P(RefineKeypointsOnAShiftedPhoto, RecoversTheKnownSubpixelTranslation) {
   std::uniform_real_distribution<float> noise(-1.5f, 1.5f);
   PairKeypointMatches pair{0, 1, {}};
   std::vector<float> truth;
-  for (int k = 0; k < static_cast<int>(fa.scores.size()); ++k) {
+  for (int k = 0; k < fa.num_network_keypoints(); ++k) {
     const float x = fa.network_xy[2 * k], y = fa.network_xy[2 * k + 1];
     if (x < 12 || y < 12 || x > a.cols - 12 || y > a.rows - 12) continue;  // away from the reflected border
     pair.matches.emplace_back(k, k);
@@ -54,15 +54,22 @@ TEST_P(RefineKeypointsOnAShiftedPhoto, RecoversTheKnownSubpixelTranslation) {
     fb.scores[k] = 0.5f * fa.scores[k];
   }
   ASSERT_GT(pair.matches.size(), 100u);
+  // SIFT's keypoints (after the network's in the list) are matched too, and must come out as they went in.
+  const auto num_network = static_cast<uint32_t>(fa.num_network_keypoints());
+  ASSERT_GT(fa.scores.size(), num_network + 10);
+  PairKeypointMatches with_sift = pair;
+  for (uint32_t k = num_network; k < fa.scores.size(); ++k) with_sift.matches.emplace_back(k, k);
   std::vector<FeatureArrays> features = {fa, fb};
   KeypointRefinementOptions options;
   options.feature_stride = stride;
   const cv::Mat* images[2] = {&a, &b};
   const KeypointAdjustmentSummary summary = RefineKeypoints(
-      options, {pair}, {1, 1}, [&](int i) { return matcher.ExtractDenseFeatures(*images[i], 1, options.feature_stride); },
+      options, {with_sift}, {1, 1}, [&](int i) { return matcher.ExtractDenseFeatures(*images[i], 1, options.feature_stride); },
       &features);
   EXPECT_EQ(summary.num_refined, static_cast<int>(pair.matches.size()));
   EXPECT_EQ(features[0].network_xy, fa.network_xy);
+  EXPECT_EQ(std::vector<float>(features[1].keypoints.begin() + 2 * num_network, features[1].keypoints.end()),
+            std::vector<float>(fb.keypoints.begin() + 2 * num_network, fb.keypoints.end()));
   std::vector<double> errors;
   for (size_t m = 0; m < pair.matches.size(); ++m) {
     const int k = static_cast<int>(pair.matches[m].second);

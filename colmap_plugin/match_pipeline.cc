@@ -1,5 +1,6 @@
 #include "colmap_plugin/match_pipeline.h"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <list>
@@ -33,6 +34,7 @@ struct RunInputs {
   std::vector<std::string> names;
   std::vector<ImageFileInfo> files;
   std::vector<std::string> mask_files;  // per image, "" when it has no mask
+  bool masked = false;                  // --mask_path given
   ImagePairNames pairs;
 };
 
@@ -62,16 +64,33 @@ std::string PipelineStamp(const MatchPipelineOptions& o) {
   return stamp;
 }
 
+// hloc's pair key writes '/' in names as '-', so "sub/x.jpg" and "sub-x.jpg" would share their pairs' entries in the
+// matches file: refused before the first write, naming both.
+void RefuseHlocKeyCollisions(const std::vector<std::string>& names) {
+  std::map<std::string, std::string> owner;
+  for (const auto& name : names) {
+    std::string key = name;
+    std::replace(key.begin(), key.end(), '/', '-');
+    const auto [it, fresh] = owner.emplace(key, name);
+    if (!fresh) {
+      throw std::invalid_argument("images '" + it->second + "' and '" + name + "' share hloc's pair key '" + key +
+                                  "' (it writes '/' in names as '-'); rename one of them");
+    }
+  }
+}
+
 RunInputs ReadRunInputs(const MatchPipelineOptions& o) {
   RunInputs in;
   const ImportOptions& db = o.import;
   const bool listed = !db.image_list_path.empty() || !db.image_names.empty();
   in.names = listed ? ListedImages(db) : ListImageNames(db.image_path);
+  RefuseHlocKeyCollisions(in.names);
   if (in.names.size() < 2) {
     throw std::invalid_argument(db.image_path + ": need at least 2 images, found " + std::to_string(in.names.size()));
   }
   for (const auto& name : in.names) in.files.push_back(ReadImageFileInfo(db.image_path, name));
   in.mask_files = MaskFilesOf(o.mask_path, in.files);
+  in.masked = !o.mask_path.empty();
   if (!o.apply_exif_orientation) {
     for (auto& f : in.files) f.exif_orientation = 1;
   }
@@ -152,6 +171,30 @@ void RequireEveryPairMatched(const std::string& matches_path, const FileStamp& s
   }
 }
 
+// What the features file records of image i's mask: its bytes' fingerprint, "none" for an image without a mask file
+// under --mask_path, "" without --mask_path (the file's stamp already says there are no masks).
+std::string MaskFingerprintOf(const RunInputs& in, size_t i) {
+  if (!in.masked) return "";
+  return in.mask_files[i].empty() ? "none" : FileFingerprint(in.mask_files[i]);
+}
+
+// The keypoints of an image were picked under its mask, and the files' stamps name only the mask folder: a mask
+// file changed, added or removed since would leave its keypoints stale, so the run is refused before the first write.
+void RefuseChangedMasks(const RunInputs& in, const FeatureFileSet& files) {
+  if (!in.masked) return;
+  for (size_t i = 0; i < in.names.size(); ++i) {
+    const FeaturesFile* file = files.Find(in.names[i]);
+    if (!file) continue;
+    const std::string then = file->MaskFingerprint(in.names[i]);
+    if (!then.empty() && then != MaskFingerprintOf(in, i)) {
+      throw ImportError(file->path() + ":/" + in.names[i] + ": its mask (" +
+                        (in.mask_files[i].empty() ? "now none" : in.mask_files[i]) +
+                        ") changed since its keypoints were extracted; pass another --features_path (or delete the "
+                        "file) to extract them again");
+    }
+  }
+}
+
 void ExtractImages(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& shard, const FeatureFileSet& done,
                    FeaturesFile& file, MatchPipelineSummary* s) {
   std::vector<size_t> todo;
@@ -175,7 +218,7 @@ void ExtractImages(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& s
                                      in.mask_files[i]);
     }
     t0 = Clock::now();
-    file.Write(f.name, features);
+    file.Write(f.name, features, MaskFingerprintOf(in, i));
     s->seconds_write += SecondsSince(t0);
     progress.Update(++s->images_extracted);
   }
@@ -222,7 +265,14 @@ class FeatureCache {
     const auto t0 = Clock::now();
     order_.push_front(name);
     Entry& e = entries_[name];
-    e.features = matcher_.FromArrays(files_.Require(name, "run --stage extract first").Read(name));
+    const FeaturesFile& file = files_.Require(name, "run --stage extract first");
+    try {
+      e.features = matcher_.FromArrays(file.Read(name));
+    } catch (const std::invalid_argument& error) {  // a shape this model cannot take: damage, named by its place
+      entries_.erase(name);
+      order_.pop_front();
+      throw ImportError(file.path() + ":/" + name + ": " + error.what());
+    }
     e.position = order_.begin();
     seconds_read_ += SecondsSince(t0);
     return e.features;
@@ -397,7 +447,7 @@ std::string MatchPipelineSummary::ToString() const {
   }
   ss
      << "  time per stage:    decode " << seconds_decode << " s, encoder " << seconds_encoder << " s, read "
-     << seconds_read << " s, NC " << seconds_nc << " s, merge " << seconds_merge << " s, files " << seconds_write
+     << seconds_read << " s, NC " << seconds_nc << " s, merge " << seconds_merge << " s, SIFT " << seconds_sift << " s, files " << seconds_write
      << " s\n";
   if (import) ss << import->ToString();
   return ss.str();
@@ -460,6 +510,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   summary.num_pairs = static_cast<int>(in.pairs.size());
   if (import) {
     CheckBeforeFirstWrite(o.import.database_path, in.names, !o.import.skip_verification, o.import.colmap_path);
+    CheckDatabaseBeforeImport(ImportOptionsOf(o, &in), in.files);
   }
   const std::string weights = o.weights.empty() ? DefaultWeightsPath() : o.weights;
   SuperNCNMatcher matcher(o.matcher, weights, o.allow_untrained);
@@ -472,6 +523,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   const std::string own_features = ShardPath(summary.features_path, shard);
   const std::string own_matches = ShardPath(summary.matches_path, shard);
   RefuseForeignFiles(o, feature_stamp, match_stamp);
+  RefuseChangedMasks(in, FeatureFileSet(summary.features_path, feature_stamp));
   if (extract) {
     const DatabaseWriterLock lock(own_features);
     FeaturesFile file(own_features, feature_stamp, /*writable=*/true);
@@ -508,6 +560,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   summary.seconds_encoder = st.encoder;
   summary.seconds_nc = st.search + st.nc;
   summary.seconds_merge = st.merge;
+  summary.seconds_sift = st.sift;
   if (import) summary.import = ImportStage(o, in, feature_stamp, match_stamp);
   return summary;
 }

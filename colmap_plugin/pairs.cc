@@ -1,6 +1,7 @@
 #include "colmap_plugin/pairs.h"
 
 #include <algorithm>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -43,6 +44,8 @@ ImagePairNames RetrievalPairs(const std::vector<std::string>& names, const std::
 }
 
 ImagePairNames ReadPairsFile(const std::string& path, const std::vector<std::string>& known_names) {
+  // A folder opens as an empty stream: it would read as no pairs and the run would match nothing.
+  if (std::filesystem::is_directory(path)) throw std::invalid_argument(path + ": is a folder, not a pairs file");
   std::ifstream in(path);
   if (!in) throw std::invalid_argument(path + ": cannot open pairs file");
   const std::set<std::string> known(known_names.begin(), known_names.end());

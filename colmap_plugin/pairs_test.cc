@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 
 #include "tests/test_support.h"
@@ -31,6 +32,10 @@ TEST(Pairs, ReadsAPairsFileAndNamesBadLines) {
   EXPECT_THROW(ReadPairsFile(dir.File("q.txt"), {}), std::invalid_argument);
   std::ofstream(dir.File("s.txt")) << "a a\n";
   EXPECT_THROW(ReadPairsFile(dir.File("s.txt"), {}), std::invalid_argument);
+  // A folder reads as an empty stream: refused by name, not taken for a list without pairs.
+  std::filesystem::create_directories(dir.File("folder"));
+  EXPECT_EQ(testing::ErrorOf<std::invalid_argument>([&] { ReadPairsFile(dir.File("folder"), {"a"}); }),
+            dir.File("folder") + ": is a folder, not a pairs file");
 }
 
 }  // namespace

@@ -11,11 +11,17 @@ namespace superncn {
 
 std::vector<MatchPreset> MatchPresets() {
   const std::string paper_merge = "--local_consistency_px=0";
+  const std::string no_sift = "--sift_max_features=0";
   return {
-      {"default", "the shipped defaults", {}},
+      {"default", "the shipped defaults: the network's matches and SIFT's in one keypoint list", {}},
+      {"network", "the network alone, no SIFT (the paper's method)", {no_sift}},
       {"no_lc",
        "the paper's merge: no local-consistency filter, so no guided matching (more matches, lower precision)",
        {paper_merge}},
+      {"better_model", "per pair, the network's or SIFT's matches, whichever has the better fundamental matrix",
+       {"--sift_combination=better_model"}},
+      {"better_model_no_lc", "as better_model, with the paper's merge (no local-consistency filter)",
+       {"--sift_combination=better_model", paper_merge}},
       {"no_ha",
        "the paper's keypoints: quadrant argmax, no homographic adaptation (one detector pass, not nine)",
        {"--keypoint_adaptation_warps=0", "--keypoint_nms_radius=0"}},
@@ -28,12 +34,18 @@ std::vector<MatchPreset> MatchPresets() {
        {"--keypoint_detector=shi_tomasi", "--keypoint_adaptation_warps=8"}},
       {"net_x_st", "keypoints from the product of the network's and Shi-Tomasi's maps, one pass",
        {"--keypoint_detector=network_x_shi_tomasi", "--keypoint_adaptation_warps=0"}},
-      {"cell_centres", "NC's cell matches at the cell centres, no keypoints (coarse)", {"--keypoint_mode=cell_centres"}},
-      {"coarse", "the merge on the 1/16 descriptors instead of the 1/8 features", {"--merge_descriptor=coarse"}},
-      {"radius0", "the merge searches the matched cell only", {"--neighbour_radius=0"}},
-      {"no_nc", "stage 1 alone: mutual nearest neighbours and the paper's merge (SuperPoint+KNN)", {paper_merge},
+      // The network's ablations: the network alone, one part changed.
+      {"cell_centres", "NC's cell matches at the cell centres, no keypoints (coarse; no SIFT)",
+       {"--keypoint_mode=cell_centres", no_sift}},
+      {"coarse", "the merge on the 1/16 descriptors instead of the 1/8 features (no SIFT)",
+       {"--merge_descriptor=coarse", no_sift}},
+      {"radius0", "the merge searches the matched cell only (no SIFT)", {"--neighbour_radius=0", no_sift}},
+      {"network_no_lc", "the network alone with the paper's merge (no SIFT, no local-consistency filter)",
+       {paper_merge, no_sift}},
+      {"no_nc", "stage 1 alone: mutual nearest neighbours and the paper's merge (SuperPoint+KNN; no SIFT)",
+       {paper_merge, no_sift}, false},
+      {"no_nc_lc", "stage 1 alone: mutual nearest neighbours with the local-consistency filter (no SIFT)", {no_sift},
        false},
-      {"no_nc_lc", "stage 1 alone: mutual nearest neighbours with the local-consistency filter", {}, false},
   };
 }
 

@@ -95,6 +95,20 @@ ImportData ReadInput(const ImportOptions& o) {
   return data;
 }
 
+// Whether `inner` is `outer` or lies under it (as the paths resolve).
+bool IsInside(const std::string& inner, const std::string& outer) {
+  auto resolved = [](const std::string& path) {
+    fs::path p = fs::weakly_canonical(fs::absolute(path)).lexically_normal();
+    return p.filename().empty() ? p.parent_path() : p;  // no trailing separator
+  };
+  const fs::path a = resolved(inner), b = resolved(outer);
+  auto ia = a.begin();
+  for (auto ib = b.begin(); ib != b.end(); ++ib, ++ia) {
+    if (ia == a.end() || *ia != *ib) return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 std::vector<std::string> ListedImages(const ImportOptions& o) {
@@ -143,6 +157,17 @@ void ImportOptions::Check() const {
     if (std::filesystem::equivalent(register_into, output_path, ec)) {
       throw std::invalid_argument("--output_path must differ from --register_into (the input model is kept as it is)");
     }
+    if (IsInside(output_path, register_into)) {
+      throw std::invalid_argument(output_path + ": --output_path lies inside the input model " + register_into +
+                                  " (which is kept as it is); pass a folder outside it");
+    }
+    if (IsColmapModel(output_path) && !overwrite) {
+      throw std::invalid_argument(output_path + ": --output_path already holds a model; pass another folder, or "
+                                  "--overwrite to replace it");
+    }
+  }
+  if (!output_path.empty() && fs::exists(output_path) && !fs::is_directory(output_path)) {
+    throw std::invalid_argument(output_path + ": --output_path is a file, not a folder");
   }
   if (image_batch_size < 1) throw std::invalid_argument("--image_batch_size must be >= 1");
   if (pair_batch_size < 1) throw std::invalid_argument("--pair_batch_size must be >= 1");
@@ -224,9 +249,14 @@ WriteDecisions DecideWrites(const ImportOptions& options, const ImportData& data
   return d;
 }
 
-// The images with their keypoints and descriptors, then the matches, each in committed batches. Returns the pairs
-// to verify (all of the input's, written now or before).
-std::vector<std::pair<std::string, std::string>> WriteInBatches(const ImportOptions& options, const ImportData& data,
+// The pairs of the input, for verification: all of them (written now or before), and those whose rows were there
+// before this run.
+struct PairsToVerify {
+  std::vector<std::pair<std::string, std::string>> all, kept;
+};
+
+// The images with their keypoints and descriptors, then the matches, each in committed batches.
+PairsToVerify WriteInBatches(const ImportOptions& options, const ImportData& data,
                                                                 const ImagePlan& plan, const WriteDecisions& d,
                                                                 bool float_descriptors_fit, Database* db,
                                                                 ImportSummary* summary) {
@@ -250,12 +280,15 @@ std::vector<std::pair<std::string, std::string>> WriteInBatches(const ImportOpti
         ++summary->keypoints_written;
       },
       &summary->images_added);
-  std::vector<std::pair<std::string, std::string>> verify_pairs;
+  PairsToVerify verify_pairs;
   BatchedTransaction batch(db, options.pair_batch_size);
   for (size_t i = 0; i < data.pairs.size(); ++i) {
     const auto& pm = data.pairs[i];
-    verify_pairs.emplace_back(pm.name1, pm.name2);
-    if (!d.write_pair[i]) continue;
+    verify_pairs.all.emplace_back(pm.name1, pm.name2);
+    if (!d.write_pair[i]) {
+      verify_pairs.kept.emplace_back(pm.name1, pm.name2);
+      continue;
+    }
     const image_t id1 = ids.at(pm.name1), id2 = ids.at(pm.name2);
     if (d.replace_pair[i]) db->DeleteMatchesAndGeometry(id1, id2);
     db->WriteMatches(id1, id2, pm.matches);
@@ -267,15 +300,71 @@ std::vector<std::pair<std::string, std::string>> WriteInBatches(const ImportOpti
   return verify_pairs;
 }
 
-// COLMAP's verification of exactly these pairs (it skips the ones verified before), then the mapper or the
-// registration into an existing model when asked.
-void VerifyAndMap(const ImportOptions& options, const ColmapRunner& colmap,
-                  const std::vector<std::pair<std::string, std::string>>& verify_pairs, ImportSummary* summary) {
-  if (!options.skip_verification && !verify_pairs.empty()) {
+// --register_into's model must be whole and of this database: image_registrator aborts on a truncated model and on
+// one whose images (by id and name) the database does not hold.
+void CheckModelOfDatabase(const ImportOptions& options, const Database* database) {
+  if (options.register_into.empty()) return;
+  for (const auto& [id, name] : ReadModelImages(options.register_into)) {
+    const auto found = database ? database->ReadImageWithName(name) : std::nullopt;
+    if (!found || found->image_id != id) {
+      throw DatabaseError(options.register_into + ": the model's image '" + name + "' (id " + std::to_string(id) +
+                          ") is not in " + options.database_path + (found ? " under that id" : "") +
+                          ": --register_into needs a model of this database");
+    }
+  }
+}
+
+// A matches row that was in the database before this run.
+struct KeptMatches {
+  image_t image_id1 = 0, image_id2 = 0;
+  FeatureMatches matches;
+};
+
+// The kept pairs that COLMAP has not verified yet, with their rows: its verification rewrites the matches of the
+// pairs it verifies (those below min_num_inliers become empty), and rows that were there before are the user's.
+std::vector<KeptMatches> UnverifiedKeptRows(const std::string& database_path,
+                                            const std::vector<std::pair<std::string, std::string>>& kept_pairs) {
+  std::vector<KeptMatches> rows;
+  if (kept_pairs.empty()) return rows;
+  const Database db = Database::Open(database_path, Database::Mode::kReadOnly);
+  for (const auto& [a, b] : kept_pairs) {
+    const auto ia = db.ReadImageWithName(a), ib = db.ReadImageWithName(b);
+    if (!ia || !ib || db.ExistsTwoViewGeometry(ia->image_id, ib->image_id)) continue;
+    rows.push_back({ia->image_id, ib->image_id, db.ReadMatches(ia->image_id, ib->image_id)});
+  }
+  return rows;
+}
+
+// Writes back every kept row that verification changed, in one transaction; returns how many.
+int RestoreKeptRows(const std::string& database_path, const std::vector<KeptMatches>& rows) {
+  if (rows.empty()) return 0;
+  Database db = Database::Open(database_path, Database::Mode::kReadWrite);
+  Database::Transaction transaction(&db);
+  int restored = 0;
+  for (const KeptMatches& row : rows) {
+    if (db.ReadMatches(row.image_id1, row.image_id2) == row.matches) continue;
+    db.ReplaceMatches(row.image_id1, row.image_id2, row.matches);
+    ++restored;
+  }
+  transaction.Commit();
+  return restored;
+}
+
+// COLMAP's verification of exactly these pairs (it skips the ones verified before; the rows of kept pairs stay as
+// they were), then the mapper or the registration into an existing model when asked.
+void VerifyAndMap(const ImportOptions& options, const ColmapRunner& colmap, const PairsToVerify& pairs,
+                  ImportSummary* summary) {
+  if (!options.skip_verification && !pairs.all.empty()) {
     const auto t0 = std::chrono::steady_clock::now();
     VerificationOptions verification = options.verification;
     verification.num_threads = options.colmap_threads;
-    summary->pairs_verified = VerifyPairs(colmap, options.database_path, verify_pairs, verification);
+    const std::vector<KeptMatches> kept = UnverifiedKeptRows(options.database_path, pairs.kept);
+    summary->pairs_verified = VerifyPairs(colmap, options.database_path, pairs.all, verification);
+    const int restored = RestoreKeptRows(options.database_path, kept);
+    if (restored > 0) {
+      Log(LogLevel::kInfo) << "kept " << restored << " matches rows from before this run as they were (COLMAP's "
+                           << "verification rewrote them; their two-view geometries are its verdict)\n";
+    }
     summary->verify_seconds = SecondsSince(t0);
   }
   if (options.reconstruct || !options.register_into.empty()) {
@@ -291,6 +380,20 @@ void VerifyAndMap(const ImportOptions& options, const ColmapRunner& colmap,
 }
 
 }  // namespace
+
+void CheckDatabaseBeforeImport(const ImportOptions& options, const std::vector<ImageFileInfo>& files) {
+  const std::string& path = options.database_path;
+  if (!fs::exists(path)) {
+    PlanImages(nullptr, options.camera, files);
+    CheckModelOfDatabase(options, nullptr);
+    return;
+  }
+  if (fs::is_directory(path)) throw DatabaseError(path + ": is a folder, not a database");
+  const DatabaseWriterLock writer_lock(path, /*lock_file_itself=*/true);
+  const Database database = Database::Open(path, Database::Mode::kReadWrite);
+  PlanImages(&database, options.camera, files);
+  CheckModelOfDatabase(options, &database);
+}
 
 ImportSummary RunImport(const ImportOptions& options) {
   options.Check();
@@ -313,6 +416,7 @@ ImportSummary RunImport(const ImportOptions& options) {
   std::optional<Database> existing;
   if (fs::exists(options.database_path)) existing.emplace(Database::Open(options.database_path, Database::Mode::kReadWrite));
   const ImagePlan plan = PlanImages(existing ? &*existing : nullptr, options.camera, files);
+  CheckModelOfDatabase(options, existing ? &*existing : nullptr);
   const bool float_descriptors_fit = existing ? existing->SupportsFloatDescriptors() : false;
   const WriteDecisions decisions = DecideWrites(options, data, plan, existing ? &*existing : nullptr, &summary);
   summary.read_seconds = SecondsSince(t0);

@@ -98,4 +98,9 @@ std::vector<std::string> ListedImages(const ImportOptions& options);
 // written, std::runtime_error when COLMAP fails.
 ImportSummary RunImport(const ImportOptions& options);
 
+// What the import of these images would refuse about the database, for stages that write files before it: the
+// database opens as COLMAP's (or is absent), no other writer holds it, and the images agree with its cameras and
+// with options.camera (single-camera sizes, models, parameters). Writes nothing; throws as RunImport would.
+void CheckDatabaseBeforeImport(const ImportOptions& options, const std::vector<ImageFileInfo>& files);
+
 }  // namespace superncn

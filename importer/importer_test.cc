@@ -157,6 +157,26 @@ TEST_F(ImporterTest, WhatVerificationNeedsIsCheckedBeforeTheFirstWrite) {
   EXPECT_EQ(DbBytes(), before);
 }
 
+// Rows written by an earlier run stay as they were when a later run verifies them: COLMAP's matches_importer empties
+// the matches of the pairs below min_num_inliers it verifies; without --overwrite they are written back.
+TEST_F(ImporterTest, VerificationLeavesTheRowsOfEarlierRunsAsTheyWere) {
+  RunImport(options_);  // skip_verification: rows of 2 and 1 matches, no two-view geometry
+  Database before = Database::Open(options_.database_path, Database::Mode::kReadOnly);
+  const auto a = before.ReadImageWithName("a.png")->image_id, b = before.ReadImageWithName("b.png")->image_id;
+  const auto c = before.ReadImageWithName("c.png")->image_id;
+  const FeatureMatches ab = before.ReadMatches(a, b), bc = before.ReadMatches(b, c);
+  ASSERT_EQ(ab.size(), 2u);
+  ASSERT_EQ(bc.size(), 1u);
+  options_.skip_verification = false;
+  const ImportSummary verified = RunImport(options_);
+  EXPECT_EQ(verified.pairs_skipped, 2);
+  EXPECT_EQ(verified.pairs_written, 0);
+  const Database after = Database::Open(options_.database_path, Database::Mode::kReadOnly);
+  EXPECT_EQ(after.ReadMatches(a, b), ab);
+  EXPECT_EQ(after.ReadMatches(b, c), bc);
+  EXPECT_EQ(after.NumRows("two_view_geometries"), 2);  // COLMAP's verdict on each pair is kept
+}
+
 TEST_F(ImporterTest, OverwriteReplacesKeypointsAndTheirMatches) {
   RunImport(options_);
   ImageFeatures f;

@@ -8,7 +8,7 @@ if(SUPERNCN_TORCH_ONLY)
 endif()
 
 superncn_add_library(NAME superncn_matcher
-  SRCS coordinates.cc corner_map.cc global_descriptor.cc keypoint_adaptation.cc keypoint_map.cc local_consistency.cc matcher_flags.cc cell_keypoints.cc merge.cc
+  SRCS coordinates.cc corner_map.cc global_descriptor.cc keypoint_adaptation.cc keypoint_map.cc local_consistency.cc matcher_flags.cc cell_keypoints.cc merge.cc sift_features.cc
        superncn_matcher.cc
   PUBLIC_LINK superncn_network ${OpenCV_LIBS} ${TORCH_LIBRARIES} CLI11::CLI11
   PRIVATE_LINK nlohmann_json::nlohmann_json)
@@ -29,4 +29,5 @@ superncn_add_test(FOLDER matcher NAME cell_keypoints_test SRCS cell_keypoints_te
 superncn_add_test(FOLDER matcher NAME merge_test SRCS merge_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME superncn_model_test SRCS superncn_model_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME superncn_matcher_test SRCS superncn_matcher_test.cc LINK superncn_matcher)
+superncn_add_test(FOLDER matcher NAME sift_features_test SRCS sift_features_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME global_descriptor_test SRCS global_descriptor_test.cc LINK superncn_matcher TIMEOUT 60)

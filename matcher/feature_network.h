@@ -82,6 +82,10 @@ class DescriptorDecoderImpl : public torch::nn::Module {
 };
 TORCH_MODULE(DescriptorDecoder);
 
+// Channels of the descriptor map (NC's input) and of the 1/8 encoder features (the fine merge descriptors).
+inline constexpr int kDescriptorChannels = 256;
+inline constexpr int kFineFeatureChannels = 128;
+
 struct FeatureNetworkOutput {
   torch::Tensor keypoint_logits;  // [B, 65, H/8, W/8]
   torch::Tensor features_8;       // [B, 128, H/8, W/8] (encoder, for the domain classifier and fine matching)

@@ -50,6 +50,17 @@ void AddMatcherFlags(CLI::App* app, SuperNCNMatcherOptions* o) {
                   "Guided matching of unmatched keypoints by the local affine map: minimum descriptor similarity "
                   "(> 1: off)")
       ->capture_default_str()->group(tuning);
+  app->add_option("--sift_max_features", o->sift_max_features,
+                  "Also SIFT keypoints, up to this many per image, matched by mutual nearest neighbour and ratio, in "
+                  "the same keypoint list after the network's (0: off)")
+      ->capture_default_str()->group(user);
+  app->add_option("--sift_max_ratio", o->sift_max_ratio, "Lowe's ratio of the SIFT matches")
+      ->capture_default_str()->group(tuning);
+  AddChoiceFlag(app, "--sift_combination", &o->sift_combination, SiftCombinationChoices(),
+                "SIFT's matches with the network's: both, or per pair the set with the better fundamental matrix", user);
+  app->add_option("--sift_combination_max_error", o->sift_combination_max_error,
+                  "better_model: inlier distance from the epipolar line, original pixels")
+      ->capture_default_str()->group(tuning);
   app->add_option("--num_threads", o->num_threads, "Threads")->capture_default_str()->group(user);
   app->add_option("--device", o->device, "cpu | cuda")->capture_default_str()->group(user);
 }

@@ -17,8 +17,10 @@
 #include "matcher/keypoint_adaptation.h"
 #include "matcher/keypoint_map.h"
 #include "matcher/merge.h"
+#include "matcher/sift_features.h"
 #include "matcher/sparse_consensus.h"
 #include "matcher/superncn_model.h"
+#include "util/image_files.h"
 #include "util/timer.h"
 
 #ifndef SUPERNCN_MODEL_DIR
@@ -56,6 +58,18 @@ const ChoiceTable<KeypointMode>& KeypointModeChoices() {
 KeypointMode ParseKeypointMode(const std::string& name) { return ParseChoice(KeypointModeChoices(), "keypoint mode", name); }
 std::string KeypointModeName(KeypointMode mode) { return ChoiceName(KeypointModeChoices(), "keypoint mode", mode); }
 
+const ChoiceTable<SiftCombination>& SiftCombinationChoices() {
+  static const ChoiceTable<SiftCombination> kChoices = {{"union", SiftCombination::kUnion},
+                                                        {"better_model", SiftCombination::kBetterModel}};
+  return kChoices;
+}
+SiftCombination ParseSiftCombination(const std::string& name) {
+  return ParseChoice(SiftCombinationChoices(), "SIFT combination", name);
+}
+std::string SiftCombinationName(SiftCombination combination) {
+  return ChoiceName(SiftCombinationChoices(), "SIFT combination", combination);
+}
+
 const ChoiceTable<MergeDescriptor>& MergeDescriptorChoices() {
   static const ChoiceTable<MergeDescriptor> kChoices = {{"fine", MergeDescriptor::kFine}, {"coarse", MergeDescriptor::kCoarse}};
   return kChoices;
@@ -70,6 +84,7 @@ std::string MergeDescriptorName(MergeDescriptor descriptor) {
 struct ExtractedFeatures::Internal {
   torch::Tensor descriptors_16;  // [1, 256, h16, w16] on the matcher's device
   CellKeypoints keypoints;       // network grid, with merge descriptors
+  std::vector<uint8_t> sift_descriptors;  // [M, 128] of the keypoints after the network's
 };
 
 struct SuperNCNMatcher::Impl {
@@ -110,6 +125,19 @@ void SuperNCNMatcherOptions::Check() const {
   if (num_threads < 1 || num_threads > kMaxThreads) {
     throw std::invalid_argument("SuperNCNMatcherOptions::num_threads must be in [1, " + std::to_string(kMaxThreads) + "]");
   }
+  if (sift_max_features < 0 || sift_max_features > kMaxSiftFeatures) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::sift_max_features must be in [0, " +
+                                std::to_string(kMaxSiftFeatures) + "]");
+  }
+  if (!(sift_max_ratio > 0 && sift_max_ratio <= 1)) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::sift_max_ratio must be in (0, 1]");
+  }
+  if (sift_combination != SiftCombination::kUnion && sift_combination != SiftCombination::kBetterModel) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::sift_combination must be union or better_model");
+  }
+  if (!(sift_combination_max_error > 0 && sift_combination_max_error <= 100)) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::sift_combination_max_error must be in (0, 100] px");
+  }
   if (device != "cpu" && device != "cuda") throw std::invalid_argument("SuperNCNMatcherOptions::device must be cpu or cuda");
 }
 
@@ -122,6 +150,7 @@ std::string SuperNCNMatcherOptions::ExtractionStamp() const {
      << "\nkeypoint_detector=" << KeypointDetectorName(keypoint_detector)
      << "\nkeypoint_adaptation_warps=" << keypoint_adaptation_warps << "\nkeypoint_mode=" << KeypointModeName(keypoint_mode)
      << "\nmerge_descriptor=" << MergeDescriptorName(merge_descriptor) << "\n";
+  if (sift_max_features > 0) ss << "sift_max_features=" << sift_max_features << "\n";  // older files stay valid
   return ss.str();
 }
 
@@ -136,14 +165,39 @@ std::string SuperNCNMatcherOptions::MatchingStamp() const {
      << "\nlocal_consistency.num_hypotheses=" << local_consistency.num_hypotheses
      << "\nlocal_consistency.seed=" << local_consistency.seed << "\nguided_min_similarity=" << guided_min_similarity
      << "\n";
+  if (sift_max_features > 0) ss << "sift_max_ratio=" << sift_max_ratio << "\n";
+  if (sift_max_features > 0 && sift_combination != SiftCombination::kUnion) {  // union's files stay valid
+    ss << "sift_combination=" << SiftCombinationName(sift_combination)
+       << "\nsift_combination_max_error=" << sift_combination_max_error << "\n";
+  }
   return ss.str();
 }
 
 void FeatureArrays::Check(const std::string& where) const {
   auto fail = [&](const std::string& what) { throw std::invalid_argument(where + ": " + what); };
-  const size_t n = scores.size();
-  if (keypoints.size() != 2 * n || network_xy.size() != 2 * n || cell.size() != n) {
+  const size_t n_all = scores.size(), n = cell.size();
+  if (keypoints.size() != 2 * n_all || network_xy.size() != 2 * n || n > n_all) {
     fail("keypoints, scores, network positions and cells disagree on the number of keypoints");
+  }
+  if (sift_descriptors.size() != (n_all - n) * kSiftDimension) {
+    fail("the " + std::to_string(n_all - n) + " keypoints after the network's " + std::to_string(n) + " have " +
+         std::to_string(sift_descriptors.size() / kSiftDimension) + " SIFT descriptors");
+  }
+  for (size_t i = 0; i < n_all; ++i) {  // COLMAP's convention: the image covers [0, w] x [0, h]
+    const float x = keypoints[2 * i], y = keypoints[2 * i + 1];
+    if (!(x >= 0 && y >= 0 && x <= transform.original_width && y <= transform.original_height)) {
+      fail("keypoint " + std::to_string(i) + " (" + std::to_string(x) + ", " + std::to_string(y) +
+           ") is not inside the " + std::to_string(transform.original_width) + "x" +
+           std::to_string(transform.original_height) + " image");
+    }
+  }
+  for (size_t i = 0; i < n; ++i) {  // network pixel centres at integers: the grid covers [-0.5, W - 0.5]
+    const float x = network_xy[2 * i], y = network_xy[2 * i + 1];
+    if (!(x >= -0.5f && y >= -0.5f && x <= transform.net_width - 0.5f && y <= transform.net_height - 0.5f)) {
+      fail("network position " + std::to_string(i) + " (" + std::to_string(x) + ", " + std::to_string(y) +
+           ") is not inside the " + std::to_string(transform.net_width) + "x" + std::to_string(transform.net_height) +
+           " network grid");
+    }
   }
   if (transform.net_width % 16 != 0 || transform.net_height % 16 != 0 || transform.net_width <= 0 ||
       transform.net_height <= 0 || transform.original_width <= 0 || transform.original_height <= 0) {
@@ -170,27 +224,33 @@ FeatureArrays KeepKeypointsInMask(FeatureArrays a, const cv::Mat& mask, const st
                                 ", its image " + std::to_string(a.transform.original_width) + "x" +
                                 std::to_string(a.transform.original_height));
   }
-  size_t kept = 0;
-  const size_t n = a.scores.size(), dim = static_cast<size_t>(a.merge_dim);
-  for (size_t i = 0; i < n; ++i) {
+  // The network's keypoints first, then SIFT's: each part keeps its own order and its own descriptors.
+  size_t kept = 0, kept_network = 0;
+  const size_t n_all = a.scores.size(), n = a.cell.size(), dim = static_cast<size_t>(a.merge_dim);
+  for (size_t i = 0; i < n_all; ++i) {
     // COLMAP's convention: pixel (col, row) covers [col, col + 1) x [row, row + 1).
     const int col = std::clamp(static_cast<int>(std::floor(a.keypoints[2 * i])), 0, mask.cols - 1);
     const int row = std::clamp(static_cast<int>(std::floor(a.keypoints[2 * i + 1])), 0, mask.rows - 1);
     if (mask.at<uint8_t>(row, col) == 0) continue;
-    for (int c = 0; c < 2; ++c) {
-      a.keypoints[2 * kept + c] = a.keypoints[2 * i + c];
-      a.network_xy[2 * kept + c] = a.network_xy[2 * i + c];
-    }
+    for (int c = 0; c < 2; ++c) a.keypoints[2 * kept + c] = a.keypoints[2 * i + c];
     a.scores[kept] = a.scores[i];
-    a.cell[kept] = a.cell[i];
-    std::copy_n(a.merge_descriptors.begin() + i * dim, dim, a.merge_descriptors.begin() + kept * dim);
+    if (i < n) {
+      for (int c = 0; c < 2; ++c) a.network_xy[2 * kept + c] = a.network_xy[2 * i + c];
+      a.cell[kept] = a.cell[i];
+      std::copy_n(a.merge_descriptors.begin() + i * dim, dim, a.merge_descriptors.begin() + kept * dim);
+      ++kept_network;
+    } else {
+      std::copy_n(a.sift_descriptors.begin() + (i - n) * kSiftDimension, kSiftDimension,
+                  a.sift_descriptors.begin() + (kept - kept_network) * kSiftDimension);
+    }
     ++kept;
   }
   a.keypoints.resize(2 * kept);
-  a.network_xy.resize(2 * kept);
+  a.network_xy.resize(2 * kept_network);
   a.scores.resize(kept);
-  a.cell.resize(kept);
-  a.merge_descriptors.resize(kept * dim);
+  a.cell.resize(kept_network);
+  a.merge_descriptors.resize(kept_network * dim);
+  a.sift_descriptors.resize((kept - kept_network) * kSiftDimension);
   return a;
 }
 
@@ -205,6 +265,7 @@ FeatureArrays SuperNCNMatcher::ToArrays(const ExtractedFeatures& f) {
   a.cell.assign(k.cell.begin(), k.cell.end());
   a.merge_descriptors = k.descriptors;
   a.merge_dim = k.dim;
+  a.sift_descriptors = f.internal->sift_descriptors;
   const torch::Tensor d = f.internal->descriptors_16.contiguous().cpu();  // [1, C, h16, w16]
   a.descriptor_channels = static_cast<int>(d.size(1));
   a.cells_h = static_cast<int>(d.size(2));
@@ -215,6 +276,18 @@ FeatureArrays SuperNCNMatcher::ToArrays(const ExtractedFeatures& f) {
 
 ExtractedFeatures SuperNCNMatcher::FromArrays(FeatureArrays a) const {
   a.Check("FromArrays");
+  // Arrays from a file of this model's stamp have its shapes; anything else is damage, named here rather than as a
+  // tensor shape deep in NC.
+  if (a.descriptor_channels != kDescriptorChannels) {
+    throw std::invalid_argument("the descriptor map has " + std::to_string(a.descriptor_channels) +
+                                " channels, the model's " + std::to_string(kDescriptorChannels));
+  }
+  const bool fine = options_.merge_descriptor == MergeDescriptor::kFine && options_.keypoint_mode == KeypointMode::kKeypoints;
+  const int merge_dim = fine ? kFineFeatureChannels : kDescriptorChannels;
+  if (a.merge_dim != merge_dim) {
+    throw std::invalid_argument("the merge descriptors have " + std::to_string(a.merge_dim) + " dimensions, the " +
+                                "options' " + std::to_string(merge_dim));
+  }
   ExtractedFeatures f;
   f.transform = a.transform;
   f.keypoints = std::move(a.keypoints);
@@ -227,32 +300,19 @@ ExtractedFeatures SuperNCNMatcher::FromArrays(FeatureArrays a) const {
   CellKeypoints& k = internal->keypoints;
   k.cells_h = a.cells_h;
   k.cells_w = a.cells_w;
+  k.score.assign(a.scores.begin(), a.scores.begin() + a.num_network_keypoints());
   k.xy = std::move(a.network_xy);
-  k.score = std::move(a.scores);
   k.cell.assign(a.cell.begin(), a.cell.end());
   k.by_cell.assign(static_cast<size_t>(k.cells_h) * k.cells_w, {});
   for (int i = 0; i < k.size(); ++i) k.by_cell[k.cell[i]].push_back(i);
   k.descriptors = std::move(a.merge_descriptors);
   k.dim = a.merge_dim;
+  internal->sift_descriptors = std::move(a.sift_descriptors);
   f.internal = std::move(internal);
   return f;
 }
 
 namespace {
-
-// FNV-1a over the file's bytes: identifies a checkpoint in the stamps of features files, not a security hash.
-std::string HashFileBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::invalid_argument(path + ": cannot read");
-  uint64_t h = 1469598103934665603ull;
-  char buffer[1 << 16];
-  while (in.read(buffer, sizeof buffer) || in.gcount() > 0) {
-    for (std::streamsize i = 0; i < in.gcount(); ++i) h = (h ^ static_cast<unsigned char>(buffer[i])) * 1099511628211ull;
-  }
-  std::ostringstream ss;
-  ss << std::hex << std::setw(16) << std::setfill('0') << h;
-  return ss.str();
-}
 
 // Model folders of an install that was moved or installed with another --prefix than configured: beside the binary
 // this code is linked into, an executable in <prefix>/bin or the Python module in <prefix>/lib/pythonX.Y/dist-packages.
@@ -312,7 +372,7 @@ SuperNCNMatcher::SuperNCNMatcher(const SuperNCNMatcherOptions& options, const st
     impl_->model = loaded.model;
     impl_->provenance = loaded.provenance;
     impl_->trained = loaded.trained;
-    impl_->fingerprint = std::filesystem::path(weights_path).filename().string() + ", fnv1a64 " + HashFileBytes(weights_path);
+    impl_->fingerprint = std::filesystem::path(weights_path).filename().string() + ", fnv1a64 " + FileFingerprint(weights_path);
   }
   impl_->model->to(impl_->device);
   impl_->model->eval();
@@ -389,6 +449,21 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
     out.keypoints.push_back(static_cast<float>(p.y));
   }
   out.scores = k.score;
+  if (options_.sift_max_features > 0) {
+    // On the network's image, so that the network and SIFT see the same pixels at the same size.
+    t0 = std::chrono::steady_clock::now();
+    cv::Mat gray8;
+    resized.convertTo(gray8, CV_8U, 255.0);
+    SiftKeypoints sift = DetectSift(gray8, options_.sift_max_features);
+    for (int i = 0; i < sift.size(); ++i) {
+      const cv::Point2d p = NetworkToColmap(out.transform, {sift.xy[2 * i], sift.xy[2 * i + 1]});
+      out.keypoints.push_back(static_cast<float>(p.x));
+      out.keypoints.push_back(static_cast<float>(p.y));
+    }
+    out.scores.insert(out.scores.end(), sift.response.begin(), sift.response.end());
+    internal->sift_descriptors = std::move(sift.descriptors);
+    times_.sift += SecondsSince(t0);
+  }
   out.internal = internal;
   return out;
 }
@@ -459,7 +534,46 @@ MatchedKeypoints SuperNCNMatcher::Match(const ExtractedFeatures& a, const Extrac
   }
   KeepLocallyConsistent(ka, kb, &out);
   times_.merge += SecondsSince(t0);
+  AppendSiftMatches(a, b, &out);
   return out;
+}
+
+void SuperNCNMatcher::AppendSiftMatches(const ExtractedFeatures& a, const ExtractedFeatures& b,
+                                        MatchedKeypoints* matches) {
+  if (options_.sift_max_features == 0) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  // Indices into the one keypoint list: SIFT's keypoints come after the network's.
+  const auto offset_a = static_cast<uint32_t>(a.internal->keypoints.size());
+  const auto offset_b = static_cast<uint32_t>(b.internal->keypoints.size());
+  MatchedKeypoints sift;
+  const auto pairs = MatchSiftDescriptors(a.internal->sift_descriptors, b.internal->sift_descriptors,
+                                          options_.sift_max_ratio, &sift.scores);
+  for (const auto& [i, j] : pairs) sift.matches.emplace_back(i + offset_a, j + offset_b);
+  bool keep_network = true, keep_sift = true;
+  if (options_.sift_combination == SiftCombination::kBetterModel) {
+    const int network_inliers = FundamentalInliersOf(a, b, *matches), sift_inliers = FundamentalInliersOf(a, b, sift);
+    keep_network = network_inliers >= sift_inliers;
+    keep_sift = !keep_network;
+  }
+  if (!keep_network) {
+    matches->matches.clear();
+    matches->scores.clear();
+  }
+  if (keep_sift) {
+    matches->matches.insert(matches->matches.end(), sift.matches.begin(), sift.matches.end());
+    matches->scores.insert(matches->scores.end(), sift.scores.begin(), sift.scores.end());
+  }
+  times_.sift += SecondsSince(t0);
+}
+
+int SuperNCNMatcher::FundamentalInliersOf(const ExtractedFeatures& a, const ExtractedFeatures& b,
+                                          const MatchedKeypoints& matches) const {
+  std::vector<cv::Point2f> pa, pb;
+  for (const auto& [ia, ib] : matches.matches) {
+    pa.emplace_back(a.keypoints[2 * ia], a.keypoints[2 * ia + 1]);
+    pb.emplace_back(b.keypoints[2 * ib], b.keypoints[2 * ib + 1]);
+  }
+  return FundamentalInliers(pa, pb, options_.sift_combination_max_error);
 }
 
 void SuperNCNMatcher::KeepLocallyConsistent(const CellKeypoints& ka, const CellKeypoints& kb,
@@ -516,6 +630,7 @@ MatchedKeypoints SuperNCNMatcher::MatchMutualNearest(const ExtractedFeatures& a,
   }
   KeepLocallyConsistent(ka, kb, &out);
   times_.merge += SecondsSince(t0);
+  AppendSiftMatches(a, b, &out);
   return out;
 }
 

@@ -19,6 +19,8 @@ namespace superncn {
 
 // More kernel threads than this is a typo, not a machine.
 inline constexpr int kMaxThreads = 256;
+// More SIFT features than this per image is a typo (COLMAP's default is 8192).
+inline constexpr int kMaxSiftFeatures = 65536;
 
 // How stage 2 runs. kSparse: NC on each cell's k most similar cells of the other image, in both directions
 // (matcher/sparse_consensus.h, Sparse-NCNet); kDense: NC on the full 4D volume (the paper; its time and memory grow
@@ -36,6 +38,14 @@ enum class KeypointMode { kKeypoints, kCellCentres };
 const ChoiceTable<KeypointMode>& KeypointModeChoices();
 KeypointMode ParseKeypointMode(const std::string& name);
 std::string KeypointModeName(KeypointMode mode);
+
+// How SIFT's matches join the network's (sift_max_features). kUnion: both, and verification's RANSAC decides;
+// kBetterModel: per pair, the set whose fundamental matrix has more inliers (sift_features.h FundamentalInliers).
+enum class SiftCombination { kUnion, kBetterModel };
+// Its names: "union" / "better_model". Parse throws std::invalid_argument listing them.
+const ChoiceTable<SiftCombination>& SiftCombinationChoices();
+SiftCombination ParseSiftCombination(const std::string& name);
+std::string SiftCombinationName(SiftCombination combination);
 
 // The merge's descriptor. kFine: the encoder's 1/8 features, sampled bilinearly; kCoarse: the 1/16 descriptor map.
 enum class MergeDescriptor { kFine, kCoarse };
@@ -90,6 +100,17 @@ struct SuperNCNMatcherOptions {
   // similarity is >= guided_min_similarity (> 1: off). 0.6 on the dev sets (v4, 480 px): 1.9-2.2x the correct
   // matches of the paper's merge and the most homographies within 10 px; off (2) keeps the filter's precision.
   float guided_min_similarity = 0.6f;
+  // SIFT keypoints beside the network's (sift_features.h), up to this many per image (COLMAP's default: 8192), in
+  // the same keypoint list after them, matched by mutual nearest neighbour and ratio; verification sees both. SIFT
+  // solves the scale changes and in-plane rotations the network's consensus loses (0: the network alone).
+  int sift_max_features = 8192;
+  // Lowe's ratio of the SIFT matches (COLMAP's SiftMatching.max_ratio).
+  float sift_max_ratio = 0.8f;
+  // How the SIFT matches join the network's.
+  SiftCombination sift_combination = SiftCombination::kUnion;
+  // kBetterModel: a match is an inlier within this many pixels of the original image from its epipolar line
+  // (COLMAP's verification: 4).
+  float sift_combination_max_error = 4.0f;
   // Threads of libtorch's kernels.
   int num_threads = 2;
   // "cpu" or "cuda" (a CUDA build of libtorch).
@@ -106,8 +127,10 @@ struct SuperNCNMatcherOptions {
 // Per-image features; opaque tensors stay inside the matcher.
 struct ExtractedFeatures {
   ResizeTransform transform;
-  std::vector<float> keypoints;  // [N, 2] in COLMAP's convention ((0,0) = top-left corner of the original image)
-  std::vector<float> scores;     // [N]
+  // [N + M, 2] in COLMAP's convention ((0,0) = top-left corner of the original image): the network's N keypoints,
+  // then M SIFT keypoints (sift_max_features).
+  std::vector<float> keypoints;
+  std::vector<float> scores;     // [N + M] keypoint probability, then DoG response
   struct Internal;
   std::shared_ptr<const Internal> internal;
   int num_keypoints() const { return static_cast<int>(scores.size()); }
@@ -116,14 +139,16 @@ struct ExtractedFeatures {
 // Everything Match() needs of one image as plain arrays, for a features file on disk (colmap_plugin/feature_files.h).
 struct FeatureArrays {
   ResizeTransform transform;
-  std::vector<float> keypoints;          // [N, 2] COLMAP's convention
-  std::vector<float> scores;             // [N]
+  std::vector<float> keypoints;          // [N + M, 2] COLMAP's convention: the network's, then SIFT's
+  std::vector<float> scores;             // [N + M]
   std::vector<float> network_xy;         // [N, 2] network pixel grid (centres at integers)
   std::vector<int32_t> cell;             // [N] 16x16 cell index, row * cells_w + col
   std::vector<float> merge_descriptors;  // [N, merge_dim], unit norm
   int merge_dim = 0;
   std::vector<float> descriptors_16;     // [C, cells_h, cells_w], the NC input
   int descriptor_channels = 0, cells_h = 0, cells_w = 0;
+  std::vector<uint8_t> sift_descriptors;  // [M, 128] RootSIFT bytes of the SIFT keypoints
+  int num_network_keypoints() const { return static_cast<int>(network_xy.size() / 2); }
   // Throws std::invalid_argument naming `where` when the sizes disagree with each other or with the transform.
   void Check(const std::string& where) const;
 };
@@ -135,7 +160,7 @@ FeatureArrays KeepKeypointsInMask(FeatureArrays arrays, const cv::Mat& mask, con
 
 struct MatchedKeypoints {
   std::vector<std::pair<uint32_t, uint32_t>> matches;  // keypoint indices in a and b
-  std::vector<float> scores;  // merge: NC cell score x descriptor similarity; guided and mutual-NN matches: similarity
+  std::vector<float> scores;  // merge: NC cell score x descriptor similarity; guided, mutual-NN and SIFT matches: similarity
   int num_cell_matches = 0;  // mutual NC cell matches before the merge
 };
 
@@ -150,7 +175,7 @@ struct DenseFeatures {
 // Accumulated wall time per stage, in seconds (search: the sparse path's k-NN candidate search; the dense path's
 // correlation counts as nc).
 struct StageTimes {
-  double resize = 0, encoder = 0, search = 0, nc = 0, merge = 0;
+  double resize = 0, encoder = 0, search = 0, nc = 0, merge = 0, sift = 0;
 };
 
 class SuperNCNMatcher {
@@ -188,6 +213,11 @@ class SuperNCNMatcher {
   const std::string& ModelFingerprint() const;
 
  private:
+  // SIFT's matches (options_.sift_max_features), appended with their indices after the network's keypoints.
+  void AppendSiftMatches(const ExtractedFeatures& a, const ExtractedFeatures& b, MatchedKeypoints* matches);
+  // Inliers of the fundamental matrix of `matches` (indices into a's and b's keypoints).
+  int FundamentalInliersOf(const ExtractedFeatures& a, const ExtractedFeatures& b,
+                           const MatchedKeypoints& matches) const;
   // The local-consistency filter and guided matching of `matches` (options_), in place.
   void KeepLocallyConsistent(const CellKeypoints& ka, const CellKeypoints& kb, MatchedKeypoints* matches) const;
 

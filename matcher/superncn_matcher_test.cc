@@ -3,10 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <set>
 
+#include "matcher/sift_features.h"
 #include "tests/test_support.h"
 
 namespace superncn {
@@ -123,6 +125,7 @@ TEST(SuperNCNMatcher, ExtractsAFixedKeypointSetInColmapCoordinatesAndMatchesOneT
 TEST(SuperNCNMatcher, MaskDropsTheKeypointsOnZeroPixelsAndKeepsTheRestWhole) {
   SuperNCNMatcherOptions o;
   o.max_image_size = 160;
+  o.sift_max_features = 0;  // the network's part; SiftKeypointsFollow... masks both
   SuperNCNMatcher matcher(o, "", true);
   const cv::Mat img = Textured(200, 150);
   const FeatureArrays all = SuperNCNMatcher::ToArrays(matcher.Extract(img));
@@ -172,11 +175,14 @@ TEST(SuperNCNMatcher, ExtractsTheUprightImageAndReturnsStoredGridKeypoints) {
     EXPECT_EQ(f.transform.original_height, stored.rows);
     ASSERT_EQ(f.keypoints.size(), reference.keypoints.size()) << orientation;
     const FeatureArrays arrays = SuperNCNMatcher::ToArrays(f);
+    ASSERT_GT(f.keypoints.size(), arrays.network_xy.size()) << "SIFT's keypoints follow the network's";
     for (size_t i = 0; i < f.keypoints.size(); i += 2) {
       // The network grid's positions map to the same stored-grid keypoints (what refined positions go through).
-      const cv::Point2d q = NetworkToStored(f.transform, orientation, {arrays.network_xy[i], arrays.network_xy[i + 1]});
-      ASSERT_NEAR(f.keypoints[i], q.x, 1e-3) << orientation;
-      ASSERT_NEAR(f.keypoints[i + 1], q.y, 1e-3) << orientation;
+      if (i < arrays.network_xy.size()) {
+        const cv::Point2d q = NetworkToStored(f.transform, orientation, {arrays.network_xy[i], arrays.network_xy[i + 1]});
+        ASSERT_NEAR(f.keypoints[i], q.x, 1e-3) << orientation;
+        ASSERT_NEAR(f.keypoints[i + 1], q.y, 1e-3) << orientation;
+      }
       const cv::Point2d p = UprightToStored(orientation, stored.cols, stored.rows,
                                             {reference.keypoints[i], reference.keypoints[i + 1]});
       ASSERT_NEAR(f.keypoints[i], p.x, 1e-3) << orientation;
@@ -217,6 +223,7 @@ TEST(SuperNCNMatcher, PaperSelectionKeepsFourPerCellAndAdaptationMovesThem) {
   paper.keypoint_adaptation_warps = 0;
   paper.keypoint_nms_radius = 0;
   paper.min_keypoint_contrast = 0;  // the paper places keypoints on the flat background too
+  paper.sift_max_features = 0;      // the network's keypoints alone
   SuperNCNMatcherOptions adapted = paper;
   adapted.keypoint_adaptation_warps = 4;
   SuperNCNMatcher plain_matcher(paper, "", true), adapted_matcher(adapted, "", true);
@@ -277,6 +284,105 @@ TEST(SuperNCNMatcher, LocalConsistencyOnlyFiltersAndGuidedMatchingOnlyAdds) {
     EXPECT_TRUE(used_a.insert(ia).second);
     EXPECT_TRUE(used_b.insert(ib).second);
   }
+}
+
+}  // namespace
+}  // namespace superncn
+
+namespace superncn {
+namespace {
+
+// SIFT beside the network: one keypoint list (the network's N, then SIFT's M), SIFT's matches indexed after the
+// network's, the network's part exactly what it is without SIFT, and every array operation keeping both parts whole.
+TEST(SuperNCNMatcher, SiftKeypointsFollowTheNetworksInOneListThroughMatchMaskAndArrays) {
+  SUPERNCN_REQUIRE_SHARED_DATA(photos, "train/photos/debian/skimage");
+  const cv::Mat photo = cv::imread(photos + "/astronaut.jpg", cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(photo.empty());
+  cv::Mat turned;  // a quarter turn at 60 %: the network's consensus does not see it, SIFT does
+  cv::resize(photo, turned, cv::Size(), 0.6, 0.6, cv::INTER_AREA);
+  cv::rotate(turned, turned, cv::ROTATE_90_CLOCKWISE);
+  SuperNCNMatcherOptions o;
+  o.max_image_size = 320;
+  o.keypoint_adaptation_warps = 0;
+  o.sift_max_features = 0;
+  SuperNCNMatcher plain(o, DefaultWeightsPath(), false);
+  o.sift_max_features = 400;
+  SuperNCNMatcher with_sift(o, DefaultWeightsPath(), false);
+  EXPECT_EQ(o.ExtractionStamp(), plain.options().ExtractionStamp() + "sift_max_features=400\n");
+  EXPECT_NE(o.MatchingStamp().find("sift_max_ratio=0.8\n"), std::string::npos);
+
+  const ExtractedFeatures network_only = plain.Extract(photo);
+  const ExtractedFeatures a = with_sift.Extract(photo), b = with_sift.Extract(turned);
+  const FeatureArrays arrays_a = SuperNCNMatcher::ToArrays(a);
+  const size_t n = arrays_a.num_network_keypoints(), m = a.scores.size() - n;
+  ASSERT_EQ(n, network_only.scores.size());
+  EXPECT_GT(m, 200u);
+  EXPECT_LE(m, 400u);
+  EXPECT_EQ(std::vector<float>(a.keypoints.begin(), a.keypoints.begin() + 2 * n), network_only.keypoints);
+  EXPECT_EQ(arrays_a.sift_descriptors.size(), m * kSiftDimension);
+  for (size_t i = n; i < a.scores.size(); ++i) {  // COLMAP's convention, inside the image
+    ASSERT_GE(a.keypoints[2 * i], 0);
+    ASSERT_LE(a.keypoints[2 * i], photo.cols);
+    ASSERT_LE(a.keypoints[2 * i + 1], photo.rows);
+  }
+
+  const MatchedKeypoints matches = with_sift.Match(a, b);
+  const size_t nb = SuperNCNMatcher::ToArrays(b).num_network_keypoints();
+  int sift_matches = 0, sift_correct = 0;
+  for (const auto& [ia, ib] : matches.matches) {
+    ASSERT_LT(ia, a.scores.size());
+    ASSERT_LT(ib, b.scores.size());
+    ASSERT_EQ(ia >= n, ib >= nb) << "a match joins a network keypoint to a SIFT keypoint";
+    if (ia < n) continue;
+    ++sift_matches;
+    // COLMAP's convention (corners): x' = w' - y * sy, y' = x * sx, w' the turned image's width.
+    const double sx = static_cast<double>(turned.rows) / photo.cols, sy = static_cast<double>(turned.cols) / photo.rows;
+    sift_correct += std::hypot(turned.cols - a.keypoints[2 * ia + 1] * sy - b.keypoints[2 * ib],
+                               a.keypoints[2 * ia] * sx - b.keypoints[2 * ib + 1]) < 3.0;
+  }
+  EXPECT_GE(sift_correct, 40);
+  EXPECT_GE(sift_correct, 0.8 * sift_matches) << sift_correct << " of " << sift_matches;
+  EXPECT_EQ(matches.scores.size(), matches.matches.size());
+
+  // Per pair the better model: on the quarter turn the network's consensus finds no model, so SIFT's set alone.
+  SuperNCNMatcherOptions better = o;
+  better.sift_combination = SiftCombination::kBetterModel;
+  EXPECT_NE(better.MatchingStamp().find("sift_combination=better_model\n"), std::string::npos);
+  SuperNCNMatcher with_better(better, DefaultWeightsPath(), false);
+  const MatchedKeypoints chosen = with_better.Match(a, b);
+  EXPECT_EQ(static_cast<int>(chosen.matches.size()), sift_matches);
+  for (const auto& [ia, ib] : chosen.matches) ASSERT_GE(ia, n);
+  EXPECT_EQ(ParseSiftCombination(SiftCombinationName(SiftCombination::kBetterModel)), SiftCombination::kBetterModel);
+  EXPECT_THROW(ParseSiftCombination("both"), std::invalid_argument);
+
+  // The arrays (the features file's content) give the same matches back.
+  const MatchedKeypoints again = with_sift.Match(with_sift.FromArrays(arrays_a), with_sift.FromArrays(SuperNCNMatcher::ToArrays(b)));
+  EXPECT_EQ(again.matches, matches.matches);
+
+  // A mask keeps the keypoints of both parts on its non-zero pixels, each part with its own descriptors.
+  cv::Mat mask(photo.size(), CV_8UC1, cv::Scalar(255));
+  mask.colRange(0, photo.cols / 2).setTo(0);
+  const FeatureArrays kept = KeepKeypointsInMask(arrays_a, mask, "mask.png");
+  EXPECT_NO_THROW(kept.Check("kept"));
+  const size_t kept_n = kept.num_network_keypoints(), kept_m = kept.scores.size() - kept_n;
+  EXPECT_GT(kept_n, 0u);
+  EXPECT_GT(kept_m, 0u);
+  EXPECT_LT(kept_m, m);
+  for (size_t i = 0; i < kept.scores.size(); ++i) ASSERT_GE(kept.keypoints[2 * i], photo.cols / 2);
+  for (size_t i = 0, k = kept_n; i < m; ++i) {  // SIFT's part in order, descriptors with their keypoints
+    if (arrays_a.keypoints[2 * (n + i)] < photo.cols / 2) continue;
+    ASSERT_EQ(kept.keypoints[2 * k], arrays_a.keypoints[2 * (n + i)]);
+    ASSERT_EQ(kept.sift_descriptors[(k - kept_n) * kSiftDimension + 7], arrays_a.sift_descriptors[i * kSiftDimension + 7]);
+    ++k;
+  }
+
+  // Damaged arrays are refused naming the place.
+  FeatureArrays bad = arrays_a;
+  bad.sift_descriptors.resize(bad.sift_descriptors.size() - kSiftDimension);
+  EXPECT_THROW(bad.Check("x.h5:/a.jpg"), std::invalid_argument);
+  bad = arrays_a;
+  bad.keypoints[2 * n] = std::nanf("");
+  EXPECT_THROW(bad.Check("x.h5:/a.jpg"), std::invalid_argument);
 }
 
 }  // namespace

@@ -71,9 +71,26 @@ def test_pairs_as_a_list_and_bad_input(images, tmp_path):
         superncn.match_collection(database, images, **OPTIONS)
     with pytest.raises(ValueError, match="pairing"):
         superncn.match_collection(database, images, pairing="vocab_tree", **OPTIONS)
-    with pytest.raises(ValueError, match="expected one of default, no_lc"):
+    with pytest.raises(ValueError, match="expected one of default, network, no_lc"):
         superncn.match_collection(database, images, preset="fastest", **OPTIONS)
     assert database.read_bytes() == before
+
+
+def test_every_bad_input_is_a_value_error_and_wrong_types_a_type_error(images, tmp_path):
+    # The README's promise: bad input raises a ValueError subclass naming the file, a wrong type TypeError.
+    junk = tmp_path / "junk.db"
+    junk.write_bytes(b"junk\n")
+    with pytest.raises(superncn.DatabaseError, match="junk.db") as raised:
+        superncn.match_collection(junk, images, **OPTIONS)
+    assert isinstance(raised.value, ValueError) and junk.read_bytes() == b"junk\n"
+    with pytest.raises(ValueError, match="no_such_folder"):
+        superncn.match_collection(tmp_path / "a.db", tmp_path / "no_such_folder", **OPTIONS)
+    database = tmp_path / "stages.db"
+    with pytest.raises(superncn.InputFileError, match="run --stage extract first") as raised:
+        superncn.match_collection(database, images, stage="match", **OPTIONS)
+    assert isinstance(raised.value, ValueError)
+    with pytest.raises(TypeError, match="pairs: expected None, a path or a list"):
+        superncn.match_collection(database, images, pairs=123, **OPTIONS)
 
 
 def test_a_preset_is_the_command_flags_it_names(images, tmp_path):

@@ -19,9 +19,11 @@
 #include <unistd.h>
 #include <vector>
 
+#include "colmap_plugin/database.h"
 #include "colmap_plugin/image_integrity.h"
 #include "colmap_plugin/image_reader.h"
 #include "colmap_plugin/match_pipeline_flags.h"
+#include "importer/import_data.h"
 #include "matcher/matcher_flags.h"
 #include "matcher/superncn_matcher.h"
 #include "matcher/superncn_model.h"
@@ -244,7 +246,14 @@ py::dict MatchCollection(const py::object& database_path, const py::object& imag
     if (IsPath(pairs)) {
       arguments.push_back("--pairs_path=" + PathText(pairs));
     } else {
-      pairs_file.emplace(pairs.cast<std::vector<std::pair<std::string, std::string>>>());
+      std::vector<std::pair<std::string, std::string>> list;
+      try {
+        list = pairs.cast<std::vector<std::pair<std::string, std::string>>>();
+      } catch (const py::cast_error&) {
+        throw py::type_error("pairs: expected None, a path or a list of (name, name), got " +
+                             py::str(py::type::of(pairs)).cast<std::string>());
+      }
+      pairs_file.emplace(list);
       arguments.push_back("--pairs_path=" + pairs_file->path());
     }
   }
@@ -286,8 +295,11 @@ PYBIND11_MODULE(superncn, m) {
       "database; hloc's h5 files (the pipeline's features / matches files) put pixel centres at integers.\n"
       "Options are the commands' flags by name: Matcher(max_image_size=1024) is --max_image_size 1024.";
   m.attr("__version__") = SUPERNCN_VERSION;
-  py::register_exception<CheckpointError>(m, "CheckpointError", PyExc_RuntimeError);
+  // Bad input is a ValueError, whichever file it is in (README, "Python").
+  py::register_exception<CheckpointError>(m, "CheckpointError", PyExc_ValueError);
   py::register_exception<ImageDataError>(m, "ImageDataError", PyExc_ValueError);
+  py::register_exception<DatabaseError>(m, "DatabaseError", PyExc_ValueError);
+  py::register_exception<ImportError>(m, "InputFileError", PyExc_ValueError);
 
   py::class_<PyFeatures>(m, "Features", "Keypoints of one image (and what match() needs of it).")
       .def_readonly("keypoints", &PyFeatures::keypoints, "[N, 2] float32, COLMAP's pixel convention")

@@ -4,7 +4,8 @@
 # loss, thresholds) is made on these numbers together, by the rule in the model card.
 # Usage: scripts/dev_eval.sh MAX_PAIRS MODEL.pt [MODEL.pt ...]   (from the repository root, after scripts/build.sh;
 # about 15 minutes a model with 40 pairs at one-pass keypoints; 8 adaptation warps make magsac_pairs alone ~15)
-# DEV_EVAL_METHODS replaces the SuperNCN methods (default: superncn superncn_no_lc); DEV_EVAL_OUT is where the
+# DEV_EVAL_METHODS replaces the SuperNCN methods (default: superncn superncn_network superncn_no_lc: the shipped
+# defaults, the network alone without SIFT, the paper's merge); DEV_EVAL_OUT is where the
 # per-pair CSV of magsac_pairs goes (default: build/dev_eval).
 # DEV_EVAL_FLAGS adds matcher flags, e.g. DEV_EVAL_FLAGS="--keypoint_adaptation_warps 0 --keypoint_nms_radius 0"
 # (the paper's keypoint selection, the defaults before 2026-12-16).
@@ -14,7 +15,7 @@ pairs=${1:?usage: scripts/dev_eval.sh MAX_PAIRS MODEL.pt [MODEL.pt ...]}
 shift
 data=${SUPERNCN_TRAIN_DATA:-$root/../shared/data/train}
 photos=$root/models/superncn_validation_photos.txt
-methods=${DEV_EVAL_METHODS:-superncn superncn_no_lc}
+methods=${DEV_EVAL_METHODS:-superncn superncn_network superncn_no_lc}
 out=${DEV_EVAL_OUT:-$root/build/dev_eval}
 mkdir -p "$out"
 cd "$root"  # the photo list holds paths relative to the repository root

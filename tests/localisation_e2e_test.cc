@@ -83,6 +83,34 @@ TEST(Localisation, RegistersANewViewIntoAModelAndLeavesTheModelAndOldRowsAsTheyW
   not_a_model[not_a_model.size() - 3] = images;
   const ProcessResult refused2 = RunProcess(not_a_model);
   EXPECT_NE(refused2.output.find("--register_into is not a COLMAP model"), std::string::npos) << refused2.output;
+  // An existing model at --output_path, a folder inside the input model, a file, a truncated model, a model of
+  // another database: each refused naming it, before the first write (issue 36).
+  std::filesystem::copy(model, dir.File("truncated"));
+  std::filesystem::resize_file(dir.File("truncated/images.bin"), std::filesystem::file_size(model + "/images.bin") - 9);
+  { std::ofstream(dir.File("a_file")) << "x"; }
+  auto with = [&](int from_end, const std::string& value) {
+    auto args = localise;
+    args[args.size() - from_end] = value;
+    return args;
+  };
+  auto another_database = localise;
+  another_database[2] = dir.File("another.db");
+  another_database.back() = dir.File("out_another");
+  auto truncated = with(3, dir.File("truncated"));
+  truncated.back() = dir.File("out_truncated");
+  const std::vector<std::pair<std::vector<std::string>, std::string>> bad = {
+      {localise, "already holds a model"},
+      {with(1, model + "/inside"), "lies inside the input model"},
+      {with(1, dir.File("a_file")), "--output_path is a file"},
+      {truncated, "truncated/images.bin: truncated"},
+      {another_database, "--register_into needs a model of this database"}};
+  for (const auto& [args, expected] : bad) {
+    const ProcessResult r = RunProcess(args);
+    EXPECT_NE(r.exit_code, 0) << expected;
+    EXPECT_NE(r.output.find(expected), std::string::npos) << expected << ": " << r.Tail(5);
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.File("another.db")));
+  EXPECT_FALSE(std::filesystem::exists(model + "/inside"));
   EXPECT_EQ(testing::ReadFileBytes(db), before);
 }
 

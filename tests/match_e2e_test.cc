@@ -175,10 +175,11 @@ TEST_F(MatchCommand, RefinementMovesTrackedKeypointsWithinTheBound) {
   std::ofstream(list_) << "02928139_3448003521.jpg\n03903474_1471484089.jpg\n10265353_3838484249.jpg\n";
   const std::string plain = dir_.File("plain.db"), refined = dir_.File("refined.db");
   auto plain_args = Args(plain);
-  plain_args.insert(plain_args.end(), {"--skip_verification", "--refine_keypoints", "0"});
+  // The network's keypoints alone: SIFT's are not refined (keypoint_refinement_test checks that they stay).
+  plain_args.insert(plain_args.end(), {"--skip_verification", "--refine_keypoints", "0", "--sift_max_features", "0"});
   ASSERT_EQ(RunProcess(plain_args).exit_code, 0);
   auto refined_args = Args(refined);
-  refined_args.insert(refined_args.end(), {"--skip_verification", "--refine_keypoints", "1"});
+  refined_args.insert(refined_args.end(), {"--skip_verification", "--refine_keypoints", "1", "--sift_max_features", "0"});
   const ProcessResult r = RunProcess(refined_args);
   ASSERT_EQ(r.exit_code, 0) << r.Tail(20);
   EXPECT_NE(r.output.find("refinement:"), std::string::npos) << r.output;
@@ -212,7 +213,7 @@ TEST_F(MatchCommand, RefinementMovesTrackedKeypointsWithinTheBound) {
   const std::string staged = dir_.File("staged.db");
   for (const std::string stage : {"extract", "match", "refine", "import"}) {
     auto args = Args(staged);
-    args.insert(args.end(), {"--skip_verification", "--refine_keypoints", "1", "--stage", stage});
+    args.insert(args.end(), {"--skip_verification", "--refine_keypoints", "1", "--sift_max_features", "0", "--stage", stage});
     const ProcessResult s = RunProcess(args);
     ASSERT_EQ(s.exit_code, 0) << stage << ": " << s.Tail(20);
   }
@@ -222,7 +223,7 @@ TEST_F(MatchCommand, RefinementMovesTrackedKeypointsWithinTheBound) {
   // tracks; the new pair's matches are added.
   const auto keypoints_before = KeypointsByName(refined);
   auto more_pairs = Args(refined);
-  more_pairs.insert(more_pairs.end(), {"--skip_verification", "--sequential_overlap", "2"});
+  more_pairs.insert(more_pairs.end(), {"--skip_verification", "--sift_max_features", "0", "--sequential_overlap", "2"});
   more_pairs.erase(std::find(more_pairs.begin(), more_pairs.end(), "--sequential_overlap"),
                    std::find(more_pairs.begin(), more_pairs.end(), "--sequential_overlap") + 2);
   const ProcessResult more = RunProcess(more_pairs);

@@ -46,6 +46,18 @@ TEST(ImageFiles, ReadsAListAndNamesTheLineOfABadName) {
     EXPECT_NE(std::string(e.what()).find("bad.txt:2"), std::string::npos) << e.what();
   }
   EXPECT_THROW(ReadImageList(dir.File("none.txt")), std::invalid_argument);
+  // The empty file's fingerprint is the offset basis; one byte changes it; a missing file is named. (The values are
+  // those the stamps of existing files carry: a changed hash would refuse every file as another model's.)
+  std::ofstream(dir.File("empty.bin"));
+  std::ofstream(dir.File("a.bin")) << "a";
+  EXPECT_EQ(FileFingerprint(dir.File("empty.bin")), "14650fb0739d0383");
+  EXPECT_EQ(FileFingerprint(dir.File("a.bin")), "44bd8ad473cd9906");
+  EXPECT_NE(testing::ErrorOf<std::invalid_argument>([&] { FileFingerprint(dir.File("none.bin")); }).find("none.bin"),
+            std::string::npos);
+  // A name listed twice would be extracted twice (the second write of its entry fails after the first).
+  std::ofstream(dir.File("twice.txt")) << "a.jpg\nb.jpg\na.jpg\n";
+  EXPECT_EQ(testing::ErrorOf<std::invalid_argument>([&] { ReadImageList(dir.File("twice.txt")); }),
+            dir.File("twice.txt") + ":3: image 'a.jpg' is listed again (first on line 1)");
 }
 
 }  // namespace

@@ -15,7 +15,8 @@ struct ProcessResult {
 
 // Runs argv[0] (searched in PATH) with the arguments; when `echo` is true, also copies the output to stderr as it
 // comes. A program that cannot be executed gives exit code 127 and "cannot run <program>: <reason>" in the output;
-// throws std::runtime_error when no child process can be made (pipe, fork).
+// throws std::runtime_error when no child process can be made (pipe, fork). The child is killed when the calling
+// process dies.
 ProcessResult RunProcess(const std::vector<std::string>& argv, bool echo = false);
 
 // Full path of `program` found in PATH, or "" when absent.
