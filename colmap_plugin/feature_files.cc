@@ -230,6 +230,15 @@ std::string FeaturesFile::MaskFingerprint(const std::string& name) const {
   });
 }
 
+std::pair<int, int> FeaturesFile::ReadImageSize(const std::string& name) const {
+  return ReadImageGroup(path_, Contains(name), name, [](hid_t g, const std::string& where) {
+    std::vector<hsize_t> dims;
+    const auto size = h5::ReadDataset<int64_t>(g, "image_size", H5T_NATIVE_INT64, where, &dims);
+    if (size.size() != 2) throw ImportError(where + "/image_size: expected (w, h)");
+    return std::make_pair(static_cast<int>(size[0]), static_cast<int>(size[1]));
+  });
+}
+
 std::vector<float> FeaturesFile::ReadDescriptorMap(const std::string& name, std::vector<int>* dims) const {
   return ReadImageGroup(path_, Contains(name), name, [&](hid_t g, const std::string& where) {
     std::vector<hsize_t> shape;

@@ -178,13 +178,22 @@ std::string MaskFingerprintOf(const RunInputs& in, size_t i) {
   return in.mask_files[i].empty() ? "none" : FileFingerprint(in.mask_files[i]);
 }
 
-// The keypoints of an image were picked under its mask, and the files' stamps name only the mask folder: a mask
-// file changed, added or removed since would leave its keypoints stale, so the run is refused before the first write.
-void RefuseChangedMasks(const RunInputs& in, const FeatureFileSet& files) {
-  if (!in.masked) return;
+// The keypoints of an image were picked from it under its mask, and the files' stamps name only the mask folder: an
+// image of another size or a mask file changed, added or removed since would leave its keypoints stale, so the run
+// is refused before the first write.
+void RefuseStaleEntries(const RunInputs& in, const FeatureFileSet& files) {
   for (size_t i = 0; i < in.names.size(); ++i) {
     const FeaturesFile* file = files.Find(in.names[i]);
     if (!file) continue;
+    // An entry of another image of the same name (replaced, or another folder) is refused as well.
+    const auto [width, height] = file->ReadImageSize(in.names[i]);
+    if (width != in.files[i].width || height != in.files[i].height) {
+      throw ImportError(file->path() + ":/" + in.names[i] + ": extracted from a " + std::to_string(width) + "x" +
+                        std::to_string(height) + " image, but " + in.files[i].path + " is " +
+                        std::to_string(in.files[i].width) + "x" + std::to_string(in.files[i].height) +
+                        "; pass another --features_path (or delete the file) to extract it again");
+    }
+    if (!in.masked) continue;
     const std::string then = file->MaskFingerprint(in.names[i]);
     if (!then.empty() && then != MaskFingerprintOf(in, i)) {
       throw ImportError(file->path() + ":/" + in.names[i] + ": its mask (" +
@@ -523,7 +532,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   const std::string own_features = ShardPath(summary.features_path, shard);
   const std::string own_matches = ShardPath(summary.matches_path, shard);
   RefuseForeignFiles(o, feature_stamp, match_stamp);
-  RefuseChangedMasks(in, FeatureFileSet(summary.features_path, feature_stamp));
+  RefuseStaleEntries(in, FeatureFileSet(summary.features_path, feature_stamp));
   if (extract) {
     const DatabaseWriterLock lock(own_features);
     FeaturesFile file(own_features, feature_stamp, /*writable=*/true);

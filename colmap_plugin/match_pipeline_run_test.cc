@@ -3,6 +3,7 @@
 // are refused with the database untouched unless overwrite. The colmap binary's part is in tests/match_e2e_test.cc.
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <sqlite3.h>
 
@@ -192,6 +193,27 @@ TEST_F(MatchPipelineRun, AChangedMaskIsRefusedInsteadOfKeepingStaleKeypoints) {
   std::filesystem::remove(mask1);
   EXPECT_EQ(RunMatchPipeline(o).images_extracted, 0);
   EXPECT_EQ(ReadFileBytes(dir_.File("db.db")), database);
+}
+
+// An image replaced by another of the same name and another size has stale keypoints in the features file: refused
+// before the first write, naming the entry and both sizes.
+TEST_F(MatchPipelineRun, AnEntryOfAnImageOfAnotherSizeIsRefused) {
+  MatchPipelineOptions o = Options(2);
+  o.import.skip_verification = true;
+  o.stage = PipelineStage::kExtract;
+  RunMatchPipeline(o);
+  const std::string features = ReadFileBytes(o.FeaturesPath());
+  const std::string image = dir_.File("images/" + names_[0]);
+  cv::Mat smaller;
+  cv::resize(cv::imread(image), smaller, cv::Size(160, 120), 0, 0, cv::INTER_AREA);
+  cv::imwrite(image, smaller);
+  o.stage = PipelineStage::kAll;
+  const std::string error = testing::ErrorOf([&] { RunMatchPipeline(o); });
+  EXPECT_NE(error.find(names_[0] + ": extracted from a 320x240 image, but " + image + " is 160x120"),
+            std::string::npos) << error;
+  EXPECT_EQ(ReadFileBytes(o.FeaturesPath()), features);
+  EXPECT_FALSE(std::filesystem::exists(o.MatchesPath()));
+  EXPECT_FALSE(std::filesystem::exists(dir_.File("db.db")));
 }
 
 // SIFT inside the pipeline: each image's rows are the network's keypoints then SIFT's, each pair's rows the network's
