@@ -43,6 +43,11 @@ h5::Handle CreateStamped(const std::string& path, const char* format, const File
   return file;
 }
 
+// A stamped file for writing an entry: the existing one (its stamp checked when it was opened), or a new one.
+h5::Handle OpenForWrite(const std::string& path, const char* format, const FileStamp& stamp) {
+  return std::filesystem::exists(path) ? h5::OpenFile(path, /*writable=*/true) : CreateStamped(path, format, stamp);
+}
+
 // Opens a stamped file, which must carry `format` and `stamp`; a missing one is created at its first write
 // (writable) or refused.
 h5::Handle OpenStamped(const std::string& path, const char* format, const FileStamp& stamp, bool writable) {
@@ -119,8 +124,7 @@ void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const 
   h5::SilenceErrors silence;
   f.Check(path_ + ":/" + name);
   if (Contains(name)) throw ImportError(path_ + ":/" + name + ": already written");
-  const h5::Handle file = std::filesystem::exists(path_) ? h5::OpenFile(path_, /*writable=*/true)
-                                                         : CreateStamped(path_, kFeaturesFormat, stamp_);
+  const h5::Handle file = OpenForWrite(path_, kFeaturesFormat, stamp_);
   {
     const h5::Handle g = h5::OpenOrCreateGroups(file.get(), name);
     const hsize_t n_all = f.scores.size(), n = f.cell.size();
@@ -224,18 +228,12 @@ FeatureArrays FeaturesFile::Read(const std::string& name) const {
   });
 }
 
-std::string FeaturesFile::MaskFingerprint(const std::string& name) const {
-  return ReadImageGroup(path_, Contains(name), name, [](hid_t g, const std::string&) {
-    return h5::ReadStringAttribute(g, kMaskAttribute);
-  });
-}
-
-std::pair<int, int> FeaturesFile::ReadImageSize(const std::string& name) const {
+FeaturesFile::Origin FeaturesFile::ReadOrigin(const std::string& name) const {
   return ReadImageGroup(path_, Contains(name), name, [](hid_t g, const std::string& where) {
     std::vector<hsize_t> dims;
     const auto size = h5::ReadDataset<int64_t>(g, "image_size", H5T_NATIVE_INT64, where, &dims);
     if (size.size() != 2) throw ImportError(where + "/image_size: expected (w, h)");
-    return std::make_pair(static_cast<int>(size[0]), static_cast<int>(size[1]));
+    return Origin{static_cast<int>(size[0]), static_cast<int>(size[1]), h5::ReadStringAttribute(g, kMaskAttribute)};
   });
 }
 
@@ -274,8 +272,7 @@ void MatchesFile::Write(const std::string& name0, const std::string& name1, int 
     matches0[a] = static_cast<int32_t>(b);
     scores0[a] = m.scores.empty() ? 1.0f : m.scores[i];
   }
-  const h5::Handle file = std::filesystem::exists(path_) ? h5::OpenFile(path_, /*writable=*/true)
-                                                         : CreateStamped(path_, kMatchesFormat, stamp_);
+  const h5::Handle file = OpenForWrite(path_, kMatchesFormat, stamp_);
   {
     const h5::Handle g = h5::OpenOrCreateGroups(file.get(), key);
     h5::WriteDataset(g.get(), "matches0", H5T_STD_I32LE, H5T_NATIVE_INT32, {matches0.size()}, matches0.data());

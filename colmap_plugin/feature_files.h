@@ -44,10 +44,13 @@ class FeaturesFile {
   const std::set<std::string>& names() const { return names_; }
   // mask: what identifies the mask the keypoints were picked under ("": not recorded).
   void Write(const std::string& name, const FeatureArrays& features, const std::string& mask = "");
-  // The `mask` the image was written with ("" when none was recorded, as in files from before 2026-12-23).
-  std::string MaskFingerprint(const std::string& name) const;
-  // The (width, height) the image's entry was extracted from; throws ImportError naming the entry when unreadable.
-  std::pair<int, int> ReadImageSize(const std::string& name) const;
+  // What an image's entry was extracted from: the image's size and the `mask` it was written with ("" when none
+  // was recorded, as in files from before 2026-12-23). Throws ImportError naming the entry when unreadable.
+  struct Origin {
+    int width = 0, height = 0;
+    std::string mask;
+  };
+  Origin ReadOrigin(const std::string& name) const;
   // Throws ImportError naming the file and the image when it is absent or its datasets disagree.
   FeatureArrays Read(const std::string& name) const;
   // Only the 1/16 descriptor map [C, H/16, W/16] (retrieval needs no more): values, and the shape in `dims`.

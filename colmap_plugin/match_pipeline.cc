@@ -1,6 +1,5 @@
 #include "colmap_plugin/match_pipeline.h"
 
-#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <list>
@@ -69,8 +68,7 @@ std::string PipelineStamp(const MatchPipelineOptions& o) {
 void RefuseHlocKeyCollisions(const std::vector<std::string>& names) {
   std::map<std::string, std::string> owner;
   for (const auto& name : names) {
-    std::string key = name;
-    std::replace(key.begin(), key.end(), '/', '-');
+    const std::string key = HlocKeyName(name);
     const auto [it, fresh] = owner.emplace(key, name);
     if (!fresh) {
       throw std::invalid_argument("images '" + it->second + "' and '" + name + "' share hloc's pair key '" + key +
@@ -186,16 +184,14 @@ void RefuseStaleEntries(const RunInputs& in, const FeatureFileSet& files) {
     const FeaturesFile* file = files.Find(in.names[i]);
     if (!file) continue;
     // An entry of another image of the same name (replaced, or another folder) is refused as well.
-    const auto [width, height] = file->ReadImageSize(in.names[i]);
-    if (width != in.files[i].width || height != in.files[i].height) {
-      throw ImportError(file->path() + ":/" + in.names[i] + ": extracted from a " + std::to_string(width) + "x" +
-                        std::to_string(height) + " image, but " + in.files[i].path + " is " +
+    const FeaturesFile::Origin origin = file->ReadOrigin(in.names[i]);
+    if (origin.width != in.files[i].width || origin.height != in.files[i].height) {
+      throw ImportError(file->path() + ":/" + in.names[i] + ": extracted from a " + std::to_string(origin.width) +
+                        "x" + std::to_string(origin.height) + " image, but " + in.files[i].path + " is " +
                         std::to_string(in.files[i].width) + "x" + std::to_string(in.files[i].height) +
                         "; pass another --features_path (or delete the file) to extract it again");
     }
-    if (!in.masked) continue;
-    const std::string then = file->MaskFingerprint(in.names[i]);
-    if (!then.empty() && then != MaskFingerprintOf(in, i)) {
+    if (in.masked && !origin.mask.empty() && origin.mask != MaskFingerprintOf(in, i)) {
       throw ImportError(file->path() + ":/" + in.names[i] + ": its mask (" +
                         (in.mask_files[i].empty() ? "now none" : in.mask_files[i]) +
                         ") changed since its keypoints were extracted; pass another --features_path (or delete the "

@@ -15,12 +15,6 @@ using h5::ShapeString;
 using h5::WriteDataset;
 namespace {
 
-std::string DashName(const std::string& name) {
-  std::string out = name;
-  std::replace(out.begin(), out.end(), '/', '-');
-  return out;
-}
-
 // Walks the image groups of features.h5 (a group holding a `keypoints` dataset is an image).
 void CollectImages(hid_t group, const std::string& prefix, const std::string& file, bool with_descriptors,
                    h5::VisitedGroups* visited, ImportData* data) {
@@ -128,8 +122,14 @@ void ReadMatchesFile(const std::string& matches_path, const std::string& feature
 
 }  // namespace
 
+std::string HlocKeyName(const std::string& name) {
+  std::string out = name;
+  std::replace(out.begin(), out.end(), '/', '-');
+  return out;
+}
+
 std::string HlocPairKey(const std::string& name0, const std::string& name1) {
-  return DashName(name0) + "/" + DashName(name1);
+  return HlocKeyName(name0) + "/" + HlocKeyName(name1);
 }
 
 ImportData ReadHlocH5(const std::string& features_path, const std::string& matches_path, bool with_descriptors) {
@@ -151,7 +151,7 @@ ImportData ReadHlocH5(const std::vector<std::string>& features_paths, const std:
   std::map<std::string, std::string> by_dashed;
   std::map<std::string, bool> ambiguous;
   for (const auto& [name, f] : data.features) {
-    const std::string dashed = DashName(name);
+    const std::string dashed = HlocKeyName(name);
     if (by_dashed.count(dashed)) ambiguous[dashed] = true;
     by_dashed[dashed] = name;
   }

@@ -29,7 +29,9 @@ void WriteHlocFeatures(const std::string& path, const std::vector<std::string>& 
 void WriteHlocMatches(const std::string& path, const std::vector<PairMatches>& pairs,
                       const std::vector<int>& num_keypoints_of_name1);
 
-// hloc's pair key: names with '/' replaced by '-', joined by '/'.
+// A name as hloc's pair key writes it: '/' replaced by '-'.
+std::string HlocKeyName(const std::string& name);
+// hloc's pair key: the two HlocKeyName()s joined by '/'.
 std::string HlocPairKey(const std::string& name0, const std::string& name1);
 
 }  // namespace superncn
