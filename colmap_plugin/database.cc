@@ -5,10 +5,11 @@
 #include <unistd.h>
 
 #include <cerrno>
-
 #include <cstdio>
 #include <cstring>
 #include <sstream>
+
+#include "util/files.h"
 
 namespace superncn {
 namespace {
@@ -174,7 +175,7 @@ Database Database::Create(const std::string& path) {
   if (FileExists(path)) throw DatabaseError(path + ": cannot create, the file exists");
   // The schema goes into a file beside `path` that is linked into place once whole: a run killed while creating
   // leaves no database or a COLMAP one, never the empty file SQLite makes first (COLMAP opens it, a rerun refuses).
-  const std::string creating = path + ".creating";
+  const std::string creating = CreatingPathOf(path);
   std::remove(creating.c_str());  // left by a killed run; the caller holds the database's writer lock
   {
     sqlite3* db = nullptr;
@@ -192,16 +193,9 @@ Database Database::Create(const std::string& path) {
       throw DatabaseError(path + ": cannot create database: " + e.what());
     }
   }
-  // link() never replaces a file that appeared meanwhile; rename() where the file system has no hard links.
-  if (link(creating.c_str(), path.c_str()) != 0) {
-    const int error = errno;
-    if (error == EEXIST || (error != EPERM && error != ENOTSUP && error != EOPNOTSUPP) ||
-        std::rename(creating.c_str(), path.c_str()) != 0) {
-      std::remove(creating.c_str());
-      throw DatabaseError(path + ": cannot create database: " + std::strerror(error));
-    }
+  if (const int error = LinkWholeFileIntoPlace(creating, path)) {
+    throw DatabaseError(path + ": cannot create database: " + std::strerror(error));
   }
-  std::remove(creating.c_str());
   return Open(path, Mode::kReadWrite);
 }
 

@@ -1,6 +1,8 @@
 #include "colmap_plugin/feature_files.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <functional>
 #include <sstream>
@@ -8,6 +10,7 @@
 #include "importer/h5_file.h"
 #include "importer/hloc_h5_format.h"
 #include "matcher/sift_features.h"
+#include "util/files.h"
 
 namespace superncn {
 namespace {
@@ -33,14 +36,25 @@ std::string FirstDifference(const std::string& want, const std::string& have) {
   }
 }
 
-// A new stamped file.
+// A new stamped file, built beside its name and linked into place with its stamp: a run killed while creating it
+// leaves no file, which a rerun creates, never one without a stamp, which it would refuse.
 h5::Handle CreateStamped(const std::string& path, const char* format, const FileStamp& stamp) {
-  h5::Handle file = h5::CreateFile(path);
-  h5::WriteStringAttribute(file.get(), "superncn_format", format);
-  h5::WriteStringAttribute(file.get(), "superncn_model", stamp.model);
-  h5::WriteStringAttribute(file.get(), "superncn_options", stamp.options);
-  H5Fflush(file.get(), H5F_SCOPE_GLOBAL);
-  return file;
+  const std::string creating = CreatingPathOf(path);
+  std::remove(creating.c_str());  // left by a killed run; the caller holds the file's writer lock
+  {
+    const h5::Handle file = h5::CreateFile(creating);
+    h5::WriteStringAttribute(file.get(), "superncn_format", format);
+    h5::WriteStringAttribute(file.get(), "superncn_model", stamp.model);
+    h5::WriteStringAttribute(file.get(), "superncn_options", stamp.options);
+    if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) {
+      std::remove(creating.c_str());
+      throw ImportError(path + ": cannot create (disk full?)");
+    }
+  }
+  if (const int error = LinkWholeFileIntoPlace(creating, path)) {
+    throw ImportError(path + ": cannot create: " + std::strerror(error));
+  }
+  return h5::OpenFile(path, /*writable=*/true);
 }
 
 // A stamped file for writing an entry: the existing one (its stamp checked when it was opened), or a new one.

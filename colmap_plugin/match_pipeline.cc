@@ -118,10 +118,13 @@ ImportOptions ImportOptionsOf(const MatchPipelineOptions& o, const RunInputs* in
 }
 
 // The features files of a run (the unsharded one and every shard file), read-only: where each image's features are.
+// An extraction shard leaves out the files of the shards running beside it (FilesWithShardsExceptSiblings).
 class FeatureFileSet {
  public:
-  FeatureFileSet(const std::string& path, const FileStamp& stamp) : path_(path) {
-    for (const auto& file : FilesWithShards(path)) files_.emplace_back(file, stamp, /*writable=*/false);
+  FeatureFileSet(const std::string& path, const FileStamp& stamp, const Shard& extracting = {}) : path_(path) {
+    for (const auto& file : FilesWithShardsExceptSiblings(path, extracting)) {
+      files_.emplace_back(file, stamp, /*writable=*/false);
+    }
   }
   // The first file that holds the image, or nullptr.
   const FeaturesFile* Find(const std::string& name) const {
@@ -460,10 +463,16 @@ std::string MatchPipelineSummary::ToString() const {
 
 namespace {
 
-// Files of other models or options are refused before the first write, not after hours of extraction.
-void RefuseForeignFiles(const MatchPipelineOptions& o, const FileStamp& feature_stamp, const FileStamp& match_stamp) {
-  for (const auto& path : FilesWithShards(o.FeaturesPath())) FeaturesFile(path, feature_stamp, /*writable=*/false);
-  for (const auto& path : FilesWithShards(o.MatchesPath())) MatchesFile(path, match_stamp, /*writable=*/false);
+// Files of other models or options are refused before the first write, not after hours of extraction; a shard
+// leaves out the files that the shards beside it are writing (each of those checks its own).
+void RefuseForeignFiles(const MatchPipelineOptions& o, const FileStamp& feature_stamp, const FileStamp& match_stamp,
+                        const Shard& extracting, const Shard& matching) {
+  for (const auto& path : FilesWithShardsExceptSiblings(o.FeaturesPath(), extracting)) {
+    FeaturesFile(path, feature_stamp, /*writable=*/false);
+  }
+  for (const auto& path : FilesWithShardsExceptSiblings(o.MatchesPath(), matching)) {
+    MatchesFile(path, match_stamp, /*writable=*/false);
+  }
   const std::string refined_path = o.RefinedFeaturesPath();
   if (o.refinement.enabled && std::filesystem::exists(refined_path)) {
     FeaturesFile(refined_path, RefinedStamp(feature_stamp, match_stamp, o), /*writable=*/false);
@@ -527,12 +536,13 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   const Shard shard = ParseShard(o.shard);
   const std::string own_features = ShardPath(summary.features_path, shard);
   const std::string own_matches = ShardPath(summary.matches_path, shard);
-  RefuseForeignFiles(o, feature_stamp, match_stamp);
-  RefuseStaleEntries(in, FeatureFileSet(summary.features_path, feature_stamp));
+  const Shard extracting = extract ? shard : Shard{}, matching = match ? shard : Shard{};
+  RefuseForeignFiles(o, feature_stamp, match_stamp, extracting, matching);
+  RefuseStaleEntries(in, FeatureFileSet(summary.features_path, feature_stamp, extracting));
   if (extract) {
     const DatabaseWriterLock lock(own_features);
     FeaturesFile file(own_features, feature_stamp, /*writable=*/true);
-    const FeatureFileSet done(summary.features_path, feature_stamp);
+    const FeatureFileSet done(summary.features_path, feature_stamp, extracting);
     ExtractImages(matcher, in, shard, done, file, &summary);
   }
   if (match || refine || (import && UsesRetrieval(o))) {
@@ -546,7 +556,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
       const DatabaseWriterLock lock(own_matches);
       MatchesFile file(own_matches, match_stamp, /*writable=*/true);
       std::vector<MatchesFile> done;
-      for (const auto& path : FilesWithShards(summary.matches_path)) {
+      for (const auto& path : FilesWithShardsExceptSiblings(summary.matches_path, matching)) {
         if (path != own_matches) done.emplace_back(path, match_stamp, /*writable=*/false);
       }
       MatchPairs(matcher, in, shard, features, done, file, o.feature_cache_size, &summary);

@@ -12,7 +12,7 @@ Handle OpenFile(const std::string& path, bool writable) {
   Handle file(H5Fopen(path.c_str(), writable ? H5F_ACC_RDWR : H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!file.ok()) {
     throw ImportError(path + (writable ? ": cannot open HDF5 file for writing (truncated, or open in another process?)"
-                                       : ": cannot open HDF5 file (truncated?)"));
+                                       : ": cannot open HDF5 file (truncated, or being written by another process?)"));
   }
   return file;
 }

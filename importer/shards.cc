@@ -51,4 +51,18 @@ std::vector<std::string> FilesWithShards(const std::string& path) {
   return files;
 }
 
+std::vector<std::string> FilesWithShardsExceptSiblings(const std::string& path, const Shard& running) {
+  std::vector<std::string> files = FilesWithShards(path);
+  if (!running.sharded()) return files;
+  files.erase(std::remove_if(files.begin(), files.end(),
+                             [&](const std::string& file) {
+                               for (int k = 1; k <= running.count; ++k) {
+                                 if (k != running.index && file == ShardPath(path, {k, running.count})) return true;
+                               }
+                               return false;
+                             }),
+              files.end());
+  return files;
+}
+
 }  // namespace superncn

@@ -22,5 +22,9 @@ Shard ParseShard(const std::string& text);
 std::string ShardPath(const std::string& path, const Shard& shard);
 // path (when it exists) and every shard file of it that exists, in name order.
 std::vector<std::string> FilesWithShards(const std::string& path);
+// FilesWithShards(path) less the other shards of `running`'s count: the tasks beside it (one Slurm array) write
+// those while it runs, so opening them would race their writers (HDF5 locks a file while it is open), and, holding
+// the other items, they never hold its own. For 1/1, FilesWithShards(path).
+std::vector<std::string> FilesWithShardsExceptSiblings(const std::string& path, const Shard& running);
 
 }  // namespace superncn

@@ -37,5 +37,19 @@ TEST(Shards, FilesLieBesideTheUnshardedOneAndAreFoundInNameOrder) {
                                                              dir.File("run.features.shard-2-of-4.h5")}));
 }
 
+TEST(Shards, ARunningShardLeavesOutTheFilesOfTheShardsBesideIt) {
+  testing::TempDir dir;
+  const std::string path = dir.File("run.matches.h5");
+  for (const std::string name : {"run.matches.h5", "run.matches.shard-1-of-3.h5", "run.matches.shard-2-of-3.h5",
+                                 "run.matches.shard-3-of-3.h5", "run.matches.shard-1-of-2.h5"}) {
+    std::ofstream(dir.File(name)) << "x";
+  }
+  // Shard 2/3 keeps its own file, the unsharded one and an earlier run's 1/2, not 1/3 and 3/3.
+  EXPECT_EQ(FilesWithShardsExceptSiblings(path, ParseShard("2/3")),
+            (std::vector<std::string>{path, dir.File("run.matches.shard-1-of-2.h5"),
+                                      dir.File("run.matches.shard-2-of-3.h5")}));
+  EXPECT_EQ(FilesWithShardsExceptSiblings(path, ParseShard("")), FilesWithShards(path));
+}
+
 }  // namespace
 }  // namespace superncn

@@ -3,8 +3,11 @@
 // tests/trained_model_test.cc.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -232,16 +235,23 @@ TEST_F(MatchCommand, RefinementMovesTrackedKeypointsWithinTheBound) {
   EXPECT_EQ(MatchesByNames(refined).size(), 3u);
 }
 
-// Two shards of each stage (as two Slurm array tasks would run them) and one import give one run's database.
+// Two shards of each stage (as two Slurm array tasks would run them) and one import give one run's database. Shard
+// 1/2 runs while shard 2/2's file is locked, as HDF5 locks a file its writer has open: a shard never opens the
+// files of the shards beside it.
 TEST_F(MatchCommand, ShardedStagesGiveTheDatabaseOfOneRun) {
   const std::string one_run = dir_.File("one.db");
   ASSERT_EQ(RunProcess(Args(one_run)).exit_code, 0);
   const std::string sharded = dir_.File("sharded.db");
   for (const std::string stage : {"extract", "match"}) {
-    for (const std::string shard : {"1/2", "2/2"}) {
+    for (const std::string shard : {"2/2", "1/2"}) {
       auto args = Args(sharded);
       args.insert(args.end(), {"--stage", stage, "--shard", shard});
+      const std::string beside =
+          dir_.File(std::string("sharded.") + (stage == "extract" ? "features" : "matches") + ".shard-2-of-2.h5");
+      const int fd = shard == "1/2" ? open(beside.c_str(), O_RDONLY) : -1;
+      if (shard == "1/2") ASSERT_TRUE(fd >= 0 && flock(fd, LOCK_EX | LOCK_NB) == 0) << beside;
       const ProcessResult r = RunProcess(args);
+      if (fd >= 0) close(fd);
       ASSERT_EQ(r.exit_code, 0) << stage << " " << shard << ": " << r.Tail(20);
     }
   }

@@ -1,12 +1,13 @@
-# superncn_util: the helpers every folder uses (the executables' main, image lists, threads, memory, subprocesses,
-# progress, timers, plots); depends on nothing of the project, so every build (torch-only, torch-free, full) has it.
+# superncn_util: the helpers every folder uses (the executables' main, whole-file writes, image lists, threads,
+# memory, subprocesses, progress, timers, plots); depends on nothing of the project, so every build (torch-only, torch-free, full) has it.
 superncn_add_library(NAME superncn_util
-  SRCS command_main.cc homography.cc image_files.cc logging.cc parallel.cc plot.cc process_memory.cc progress.cc subprocess.cc
+  SRCS command_main.cc files.cc homography.cc image_files.cc logging.cc parallel.cc plot.cc process_memory.cc progress.cc subprocess.cc
   PUBLIC_LINK Threads::Threads)
 target_compile_definitions(superncn_util PRIVATE SUPERNCN_SOURCE_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_csv.py")
 install(PROGRAMS plot_csv.py DESTINATION share/superncn)
 
 superncn_add_test(FOLDER util NAME command_main_test SRCS command_main_test.cc LINK superncn_util)
+superncn_add_test(FOLDER util NAME files_test SRCS files_test.cc LINK superncn_util)
 superncn_add_test(FOLDER util NAME homography_test SRCS homography_test.cc LINK superncn_util)
 superncn_add_test(FOLDER util NAME image_files_test SRCS image_files_test.cc LINK superncn_util)
 superncn_add_test(FOLDER util NAME progress_test SRCS progress_test.cc LINK superncn_util)

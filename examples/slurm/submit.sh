@@ -8,7 +8,8 @@
 #                                 [--binary PATH] [--wait] -- FLAGS OF superncn_colmap_match
 #   e.g. examples/slurm/submit.sh --shards 16 --cpus 4 --mem 8G -- --database_path /shared/run/db.db \
 #          --image_path /shared/images --pairing sequential --sequential_overlap 20 --reconstruct --output_path /shared/run/sparse
-# --wait blocks until the import job ends and exits with its exit code. Prints the three job ids.
+# --wait blocks until the import job ends and exits with its exit code, or 1 when a failed task kept the import from
+# running. Prints the three job ids.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 shards=4
@@ -49,10 +50,17 @@ match=$(sbatch "${common[@]}" --job-name=superncn-match --array=1-"$shards" --de
 import_flags=(--job-name=superncn-import --dependency=afterok:"$match" --kill-on-invalid-dep=yes
               --output="$log_dir/import.log")
 echo "submit.sh: extract $extract, match $match (logs in $log_dir)"
+rm -f "$log_dir/import.log"  # its presence tells that the import ran
 if [ "$wait" -eq 1 ]; then
   set +e
   sbatch "${common[@]}" "${import_flags[@]}" --wait "$here/stage.sbatch" import "$shards" "$binary" "$@"
   rc=$?
+  # Slurm cancels the import when a task it depends on fails, and sbatch --wait then exits 0.
+  if [ "$rc" -eq 0 ] && [ ! -f "$log_dir/import.log" ]; then
+    echo "submit.sh: the import never ran: an extract or match task failed (see $log_dir/extract-*.log and" \
+      "match-*.log); fix it and submit again, which keeps what the tasks finished" >&2
+    exit 1
+  fi
   echo "submit.sh: import ended with exit code $rc"
   exit $rc
 fi

@@ -50,4 +50,14 @@ if ! cmp -s "$work/one.txt" "$work/sharded.txt"; then
   diff <(cut -c1-120 "$work/one.txt") <(cut -c1-120 "$work/sharded.txt") | head -20
   exit 1
 fi
-echo "PASS: the Slurm run's database equals the single-process run's"
+# A failed extract task keeps the import from running (Slurm cancels it): --wait must say so, not exit 0.
+set +e
+timeout 120 "$source/examples/slurm/submit.sh" --shards 2 --cpus 1 --mem 2G --wait --log_dir "$work/failed_logs" \
+  --binary "$build/colmap_plugin/superncn_colmap_match" -- --database_path "$work/failed/db.db" \
+  --image_path "$work/no_such_folder" > "$work/failed.log" 2>&1
+rc=$?
+set -e
+[ "$rc" -ne 0 ] && grep -q "the import never ran" "$work/failed.log" ||
+  { echo "FAIL: a run whose extract tasks failed exited $rc:"; cat "$work/failed.log"; exit 1; }
+[ ! -e "$work/failed/db.db" ] || { echo "FAIL: the failed run left a database"; exit 1; }
+echo "PASS: the Slurm run's database equals the single-process run's; a failed task fails --wait"
