@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "colmap_plugin/types.h"
+#include "colmap_db/types.h"
 
 namespace superncn {
 

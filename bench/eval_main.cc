@@ -22,7 +22,7 @@
 #include "util/plot.h"
 #include "bench/pose_eval.h"
 #include "bench/reconstruction_eval.h"
-#include "colmap_plugin/colmap_runner.h"
+#include "colmap_db/colmap_runner.h"
 #include "util/command_main.h"
 #include "util/timer.h"
 

@@ -6,10 +6,10 @@
 #include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
 
-#include "colmap_plugin/colmap_runner.h"
+#include "colmap_db/colmap_runner.h"
 #include "colmap_plugin/keypoint_refinement.h"
 #include "colmap_plugin/presets.h"
-#include "colmap_plugin/database.h"
+#include "colmap_db/database.h"
 #include "util/timer.h"
 
 namespace superncn {

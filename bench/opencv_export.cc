@@ -6,8 +6,8 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
-#include "importer/colmap_text_format.h"
-#include "importer/hloc_h5_format.h"
+#include "formats/colmap_text_format.h"
+#include "formats/hloc_h5_format.h"
 #include "util/image_files.h"
 
 namespace superncn {

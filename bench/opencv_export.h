@@ -5,7 +5,7 @@
 #include <string>
 
 #include "bench/classical_features.h"
-#include "colmap_plugin/pairs.h"
+#include "colmap_db/pairs.h"
 #include "importer/importer.h"
 
 namespace superncn {

@@ -13,7 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "colmap_plugin/colmap_runner.h"
+#include "colmap_db/colmap_runner.h"
 #include "util/choice_flag.h"
 #include "util/subprocess.h"
 #include "util/command_main.h"

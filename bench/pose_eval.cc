@@ -12,7 +12,7 @@
 #include "bench/correspondence_eval.h"
 #include "bench/data_lines.h"
 #include "bench/homography_eval.h"
-#include "colmap_plugin/image_reader.h"
+#include "colmap_db/image_reader.h"
 #include "training/dataset.h"
 
 namespace superncn {

@@ -10,7 +10,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "colmap_plugin/colmap_runner.h"
+#include "colmap_db/colmap_runner.h"
 #include "colmap_plugin/match_pipeline.h"
 #include "util/image_files.h"
 #include "util/timer.h"

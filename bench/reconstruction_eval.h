@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "colmap_plugin/pairs.h"
+#include "colmap_db/pairs.h"
 #include "matcher/superncn_matcher.h"
 #include "refinement/keypoint_adjustment.h"
 

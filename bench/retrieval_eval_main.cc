@@ -9,9 +9,9 @@
 #include <map>
 
 #include "bench/retrieval_eval.h"
-#include "colmap_plugin/database.h"
+#include "colmap_db/database.h"
 #include "colmap_plugin/feature_files.h"
-#include "colmap_plugin/pairs.h"
+#include "colmap_db/pairs.h"
 #include "matcher/global_descriptor.h"
 #include "util/command_main.h"
 

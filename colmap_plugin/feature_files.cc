@@ -7,8 +7,8 @@
 #include <functional>
 #include <sstream>
 
-#include "importer/h5_file.h"
-#include "importer/hloc_h5_format.h"
+#include "formats/h5_file.h"
+#include "formats/hloc_h5_format.h"
 #include "matcher/sift_features.h"
 #include "util/files.h"
 
@@ -48,11 +48,11 @@ h5::Handle CreateStamped(const std::string& path, const char* format, const File
     h5::WriteStringAttribute(file.get(), "superncn_options", stamp.options);
     if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) {
       std::remove(creating.c_str());
-      throw ImportError(path + ": cannot create (disk full?)");
+      throw InputFileError(path + ": cannot create (disk full?)");
     }
   }
   if (const int error = LinkWholeFileIntoPlace(creating, path)) {
-    throw ImportError(path + ": cannot create: " + std::strerror(error));
+    throw InputFileError(path + ": cannot create: " + std::strerror(error));
   }
   return h5::OpenFile(path, /*writable=*/true);
 }
@@ -66,23 +66,23 @@ h5::Handle OpenForWrite(const std::string& path, const char* format, const FileS
 // (writable) or refused.
 h5::Handle OpenStamped(const std::string& path, const char* format, const FileStamp& stamp, bool writable) {
   if (!std::filesystem::exists(path)) {
-    if (!writable) throw ImportError(path + ": no such file (run the earlier stage first)");
+    if (!writable) throw InputFileError(path + ": no such file (run the earlier stage first)");
     return h5::Handle(H5I_INVALID_HID, nullptr);
   }
   h5::Handle file = h5::OpenFile(path, writable);
   const std::string found = h5::ReadStringAttribute(file.get(), "superncn_format");
   if (found != format) {
-    throw ImportError(path + ": not a file of '" + std::string(format) + "' (found '" + found +
+    throw InputFileError(path + ": not a file of '" + std::string(format) + "' (found '" + found +
                       "': another tool's file, or an older layout); pass another path");
   }
   const std::string model = h5::ReadStringAttribute(file.get(), "superncn_model");
   if (model != stamp.model) {
-    throw ImportError(path + ": made by another model ('" + model + "'; this run: '" + stamp.model +
+    throw InputFileError(path + ": made by another model ('" + model + "'; this run: '" + stamp.model +
                       "'); pass another path or delete the file");
   }
   const std::string options = h5::ReadStringAttribute(file.get(), "superncn_options");
   if (options != stamp.options) {
-    throw ImportError(path + ": made with other options (" + FirstDifference(stamp.options, options) +
+    throw InputFileError(path + ": made with other options (" + FirstDifference(stamp.options, options) +
                       "); pass another path or delete the file");
   }
   return file;
@@ -121,7 +121,7 @@ void WalkEntries(hid_t group, const std::string& prefix, bool writable, h5::Visi
 FileStamp ReadFileStamp(const std::string& path) {
   h5::SilenceErrors silence;
   const h5::Handle file = h5::OpenFile(path, /*writable=*/false);
-  if (h5::ReadStringAttribute(file.get(), "superncn_format").empty()) throw ImportError(path + ": no SuperNCN stamp");
+  if (h5::ReadStringAttribute(file.get(), "superncn_format").empty()) throw InputFileError(path + ": no SuperNCN stamp");
   return {h5::ReadStringAttribute(file.get(), "superncn_model"), h5::ReadStringAttribute(file.get(), "superncn_options")};
 }
 
@@ -137,7 +137,7 @@ FeaturesFile::FeaturesFile(std::string path, FileStamp stamp, bool writable)
 void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const std::string& mask) {
   h5::SilenceErrors silence;
   f.Check(path_ + ":/" + name);
-  if (Contains(name)) throw ImportError(path_ + ":/" + name + ": already written");
+  if (Contains(name)) throw InputFileError(path_ + ":/" + name + ": already written");
   const h5::Handle file = OpenForWrite(path_, kFeaturesFormat, stamp_);
   {
     const h5::Handle g = h5::OpenOrCreateGroups(file.get(), name);
@@ -170,7 +170,7 @@ void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const 
     if (!mask.empty()) h5::WriteStringAttribute(g.get(), kMaskAttribute, mask);
     MarkComplete(g.get());
   }
-  if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw ImportError(path_ + ": cannot flush (disk full?)");
+  if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw InputFileError(path_ + ": cannot flush (disk full?)");
   names_.insert(name);
 }
 
@@ -181,17 +181,17 @@ template <typename Read>
 auto ReadImageGroup(const std::string& path, bool contains, const std::string& name, Read read) {
   h5::SilenceErrors silence;
   const std::string where = path + ":/" + name;
-  if (!contains) throw ImportError(where + ": no features for this image");
+  if (!contains) throw InputFileError(where + ": no features for this image");
   const h5::Handle file = h5::OpenFile(path, /*writable=*/false);
   const h5::Handle g = h5::OpenGroup(file.get(), name);
-  if (!g.ok()) throw ImportError(where + ": group missing (file changed since it was opened?)");
+  if (!g.ok()) throw InputFileError(where + ": group missing (file changed since it was opened?)");
   return read(g.get(), where);
 }
 
 // The 1/16 descriptor map [C, H/16, W/16] of an image group; its shape in dims.
 std::vector<float> ReadDescriptorMapOf(hid_t g, const std::string& where, std::vector<hsize_t>* dims) {
   std::vector<float> map = h5::ReadDataset<float>(g, "superncn_descriptors_16", H5T_NATIVE_FLOAT, where, dims);
-  if (dims->size() != 3) throw ImportError(where + "/superncn_descriptors_16: expected [C, H/16, W/16]");
+  if (dims->size() != 3) throw InputFileError(where + "/superncn_descriptors_16: expected [C, H/16, W/16]");
   return map;
 }
 
@@ -207,7 +207,7 @@ FeatureArrays FeaturesFile::Read(const std::string& name) const {
     const char* descriptors = h5::HasLink(g, kNetworkDescriptors) ? kNetworkDescriptors : "descriptors";
     const std::vector<float> transposed = h5::ReadDataset<float>(g, descriptors, H5T_NATIVE_FLOAT, where, &dims);
     if (dims.size() != 2 || dims[1] > f.scores.size()) {
-      throw ImportError(where + "/" + descriptors + ": expected [D, N] with N at most the " +
+      throw InputFileError(where + "/" + descriptors + ": expected [D, N] with N at most the " +
                         std::to_string(f.scores.size()) + " keypoints, got " + h5::ShapeString(dims));
     }
     const size_t d = dims[0], n = dims[1];
@@ -218,7 +218,7 @@ FeatureArrays FeaturesFile::Read(const std::string& name) const {
     }
     const auto size = h5::ReadDataset<int64_t>(g, "image_size", H5T_NATIVE_INT64, where, &dims);
     const auto net_size = h5::ReadDataset<int64_t>(g, "superncn_network_size", H5T_NATIVE_INT64, where, &dims);
-    if (size.size() != 2 || net_size.size() != 2) throw ImportError(where + ": image sizes must hold (w, h)");
+    if (size.size() != 2 || net_size.size() != 2) throw InputFileError(where + ": image sizes must hold (w, h)");
     f.transform = {static_cast<int>(size[0]), static_cast<int>(size[1]), static_cast<int>(net_size[0]),
                    static_cast<int>(net_size[1])};
     f.network_xy = h5::ReadDataset<float>(g, "superncn_network_xy", H5T_NATIVE_FLOAT, where, &dims);
@@ -226,7 +226,7 @@ FeatureArrays FeaturesFile::Read(const std::string& name) const {
     if (h5::HasLink(g, "superncn_sift_descriptors")) {
       f.sift_descriptors = h5::ReadDataset<uint8_t>(g, "superncn_sift_descriptors", H5T_NATIVE_UINT8, where, &dims);
       if (dims.size() != 2 || dims[1] != static_cast<hsize_t>(kSiftDimension)) {
-        throw ImportError(where + "/superncn_sift_descriptors: expected [M, 128], got " + h5::ShapeString(dims));
+        throw InputFileError(where + "/superncn_sift_descriptors: expected [M, 128], got " + h5::ShapeString(dims));
       }
     }
     f.descriptors_16 = ReadDescriptorMapOf(g, where, &dims);
@@ -236,7 +236,7 @@ FeatureArrays FeaturesFile::Read(const std::string& name) const {
     try {
       f.Check(where);
     } catch (const std::invalid_argument& e) {
-      throw ImportError(e.what());
+      throw InputFileError(e.what());
     }
     return f;
   });
@@ -246,7 +246,7 @@ FeaturesFile::Origin FeaturesFile::ReadOrigin(const std::string& name) const {
   return ReadImageGroup(path_, Contains(name), name, [](hid_t g, const std::string& where) {
     std::vector<hsize_t> dims;
     const auto size = h5::ReadDataset<int64_t>(g, "image_size", H5T_NATIVE_INT64, where, &dims);
-    if (size.size() != 2) throw ImportError(where + "/image_size: expected (w, h)");
+    if (size.size() != 2) throw InputFileError(where + "/image_size: expected (w, h)");
     return Origin{static_cast<int>(size[0]), static_cast<int>(size[1]), h5::ReadStringAttribute(g, kMaskAttribute)};
   });
 }
@@ -277,7 +277,7 @@ void MatchesFile::Write(const std::string& name0, const std::string& name1, int 
                         const MatchedKeypoints& m) {
   h5::SilenceErrors silence;
   const std::string key = HlocPairKey(name0, name1);
-  if (Contains(name0, name1)) throw ImportError(path_ + ":/" + key + ": already written");
+  if (Contains(name0, name1)) throw InputFileError(path_ + ":/" + key + ": already written");
   std::vector<int32_t> matches0(num_keypoints0, -1);
   std::vector<float> scores0(num_keypoints0, 0.0f);
   for (size_t i = 0; i < m.matches.size(); ++i) {
@@ -293,7 +293,7 @@ void MatchesFile::Write(const std::string& name0, const std::string& name1, int 
     h5::WriteDataset(g.get(), "matching_scores0", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {scores0.size()}, scores0.data());
     MarkComplete(g.get());
   }
-  if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw ImportError(path_ + ": cannot flush (disk full?)");
+  if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw InputFileError(path_ + ": cannot flush (disk full?)");
   pair_keys_.insert(key);
 }
 

@@ -1,5 +1,5 @@
 // The files between the pipeline's stages, in hloc's HDF5 layout so that hloc and pycolmap users read them as they
-// are (importer/hloc_h5_format.h has the layout and its pixel convention):
+// are (formats/hloc_h5_format.h has the layout and its pixel convention):
 //  - features: a group per image with hloc's `keypoints` [N, 2] (pixel centres at integers), `scores` [N],
 //    `descriptors` [D, N] (the merge descriptors) and `image_size` (w, h), plus what NC and the merge need:
 //    `superncn_descriptors_16` [C, H/16, W/16] (float32), `superncn_network_xy` [N, 2], `superncn_cells` [N] and
@@ -29,13 +29,13 @@ struct FileStamp {
   std::string options;  // SuperNCNMatcherOptions::ExtractionStamp() or MatchingStamp()
 };
 
-// The stamp a features or matches file carries (for tools that open any file); throws ImportError when absent.
+// The stamp a features or matches file carries (for tools that open any file); throws InputFileError when absent.
 FileStamp ReadFileStamp(const std::string& path);
 
 class FeaturesFile {
  public:
   // Opens `path`; a missing one is created at the first Write (writable: a stage refused before writing leaves no
-  // file) or refused (read-only). Throws ImportError naming the file when it is not HDF5 or carries another stamp
+  // file) or refused (read-only). Throws InputFileError naming the file when it is not HDF5 or carries another stamp
   // (and the first line that differs).
   FeaturesFile(std::string path, FileStamp stamp, bool writable);
 
@@ -45,13 +45,13 @@ class FeaturesFile {
   // mask: what identifies the mask the keypoints were picked under ("": not recorded).
   void Write(const std::string& name, const FeatureArrays& features, const std::string& mask = "");
   // What an image's entry was extracted from: the image's size and the `mask` it was written with ("" when none
-  // was recorded, as in files from before 2026-12-23). Throws ImportError naming the entry when unreadable.
+  // was recorded, as in files from before 2026-12-23). Throws InputFileError naming the entry when unreadable.
   struct Origin {
     int width = 0, height = 0;
     std::string mask;
   };
   Origin ReadOrigin(const std::string& name) const;
-  // Throws ImportError naming the file and the image when it is absent or its datasets disagree.
+  // Throws InputFileError naming the file and the image when it is absent or its datasets disagree.
   FeatureArrays Read(const std::string& name) const;
   // Only the 1/16 descriptor map [C, H/16, W/16] (retrieval needs no more): values, and the shape in `dims`.
   std::vector<float> ReadDescriptorMap(const std::string& name, std::vector<int>* dims) const;

@@ -11,8 +11,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "importer/h5_file.h"
-#include "importer/hloc_h5_format.h"
+#include "formats/h5_file.h"
+#include "formats/hloc_h5_format.h"
 #include "tests/test_support.h"
 
 namespace superncn {

@@ -8,13 +8,13 @@
 #include <sstream>
 
 #include "colmap_plugin/feature_files.h"
-#include "colmap_plugin/image_integrity.h"
+#include "colmap_db/image_integrity.h"
 #include "colmap_plugin/keypoint_refinement.h"
-#include "colmap_plugin/pairs.h"
-#include "colmap_plugin/writer_lock.h"
-#include "importer/hloc_h5_format.h"
-#include "importer/import_data.h"
-#include "importer/shards.h"
+#include "colmap_db/pairs.h"
+#include "colmap_db/writer_lock.h"
+#include "formats/hloc_h5_format.h"
+#include "formats/import_data.h"
+#include "formats/shards.h"
 #include "matcher/global_descriptor.h"
 #include "util/image_files.h"
 #include "util/progress.h"
@@ -133,11 +133,11 @@ class FeatureFileSet {
     }
     return nullptr;
   }
-  // As Find, but an image without features throws ImportError naming the file and `hint` (what to do).
+  // As Find, but an image without features throws InputFileError naming the file and `hint` (what to do).
   const FeaturesFile& Require(const std::string& name, const std::string& hint) const {
     const FeaturesFile* file = Find(name);
     if (!file) {
-      throw ImportError(path_ + ": no features for image '" + name + "' in it or its shard files (" + hint + ")");
+      throw InputFileError(path_ + ": no features for image '" + name + "' in it or its shard files (" + hint + ")");
     }
     return *file;
   }
@@ -155,7 +155,7 @@ bool AnyHoldsPair(const std::vector<MatchesFile>& files, const std::string& a, c
   return false;
 }
 
-// Throws ImportError naming the matches file unless it or its shards hold every pair. Opening each file writable
+// Throws InputFileError naming the matches file unless it or its shards hold every pair. Opening each file writable
 // drops an entry a killed stage left unfinished, which the importer's reader would refuse; the locks refuse files
 // that a stage is still writing.
 void RequireEveryPairMatched(const std::string& matches_path, const FileStamp& stamp, const ImagePairNames& pairs) {
@@ -166,7 +166,7 @@ void RequireEveryPairMatched(const std::string& matches_path, const FileStamp& s
   }
   for (const auto& [a, b] : pairs) {
     if (!AnyHoldsPair(matches, a, b)) {
-      throw ImportError(matches_path + ": no matches for pair '" + a + "' '" + b +
+      throw InputFileError(matches_path + ": no matches for pair '" + a + "' '" + b +
                         "' in it or its shard files (run --stage match first)");
     }
   }
@@ -189,13 +189,13 @@ void RefuseStaleEntries(const RunInputs& in, const FeatureFileSet& files) {
     // An entry of another image of the same name (replaced, or another folder) is refused as well.
     const FeaturesFile::Origin origin = file->ReadOrigin(in.names[i]);
     if (origin.width != in.files[i].width || origin.height != in.files[i].height) {
-      throw ImportError(file->path() + ":/" + in.names[i] + ": extracted from a " + std::to_string(origin.width) +
+      throw InputFileError(file->path() + ":/" + in.names[i] + ": extracted from a " + std::to_string(origin.width) +
                         "x" + std::to_string(origin.height) + " image, but " + in.files[i].path + " is " +
                         std::to_string(in.files[i].width) + "x" + std::to_string(in.files[i].height) +
                         "; pass another --features_path (or delete the file) to extract it again");
     }
     if (in.masked && !origin.mask.empty() && origin.mask != MaskFingerprintOf(in, i)) {
-      throw ImportError(file->path() + ":/" + in.names[i] + ": its mask (" +
+      throw InputFileError(file->path() + ":/" + in.names[i] + ": its mask (" +
                         (in.mask_files[i].empty() ? "now none" : in.mask_files[i]) +
                         ") changed since its keypoints were extracted; pass another --features_path (or delete the "
                         "file) to extract them again");
@@ -247,7 +247,7 @@ ImagePairNames RetrievalPairsOf(const MatchPipelineOptions& o, const std::vector
     std::vector<int> dims;
     const std::vector<float> map = file.ReadDescriptorMap(name, &dims);
     const std::vector<float> g = GlobalDescriptor(map, dims[0], dims[1], dims[2], pooling);
-    if (dim != 0 && static_cast<int>(g.size()) != dim) throw ImportError(file.path() + ": descriptor sizes differ");
+    if (dim != 0 && static_cast<int>(g.size()) != dim) throw InputFileError(file.path() + ": descriptor sizes differ");
     dim = static_cast<int>(g.size());
     descriptors.insert(descriptors.end(), g.begin(), g.end());
   }
@@ -279,7 +279,7 @@ class FeatureCache {
     } catch (const std::invalid_argument& error) {  // a shape this model cannot take: damage, named by its place
       entries_.erase(name);
       order_.pop_front();
-      throw ImportError(file.path() + ":/" + name + ": " + error.what());
+      throw InputFileError(file.path() + ":/" + name + ": " + error.what());
     }
     e.position = order_.begin();
     seconds_read_ += SecondsSince(t0);
@@ -492,13 +492,13 @@ ImportSummary ImportStage(const MatchPipelineOptions& o, const RunInputs& in, co
   if (o.refinement.enabled) {
     const std::string refined_path = o.RefinedFeaturesPath();
     if (!std::filesystem::exists(refined_path)) {
-      throw ImportError(refined_path + ": no refined features (run --stage refine first)");
+      throw InputFileError(refined_path + ": no refined features (run --stage refine first)");
     }
     const DatabaseWriterLock lock(refined_path);
     const FeaturesFile refined(refined_path, RefinedStamp(feature_stamp, match_stamp, o), /*writable=*/true);
     for (const auto& name : in.names) {
       if (!refined.Contains(name)) {
-        throw ImportError(refined_path + ": no refined features for image '" + name + "' (run --stage refine)");
+        throw InputFileError(refined_path + ": no refined features for image '" + name + "' (run --stage refine)");
       }
     }
   }

@@ -14,7 +14,7 @@
 #include <optional>
 #include <string>
 
-#include "colmap_plugin/image_reader.h"
+#include "colmap_db/image_reader.h"
 #include "importer/importer.h"
 #include "matcher/global_descriptor.h"
 #include "matcher/superncn_matcher.h"
@@ -71,7 +71,7 @@ struct MatchPipelineOptions {
   // Images whose features the match stage keeps in memory (least recently used go).
   int feature_cache_size = 8;
   // "K/N": the extract or match stage takes every N-th image or pair from the K-th on, into its own shard file
-  // (importer/shards.h); the match and import stages read every shard file. "": all.
+  // (formats/shards.h); the match and import stages read every shard file. "": all.
   std::string shard;
 
   // Throws std::invalid_argument naming the field.

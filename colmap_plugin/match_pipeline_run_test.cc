@@ -12,12 +12,12 @@
 #include <string>
 #include <vector>
 
-#include "colmap_plugin/database.h"
+#include "colmap_db/database.h"
 #include "colmap_plugin/feature_files.h"
 #include "colmap_plugin/match_pipeline.h"
-#include "colmap_plugin/writer_lock.h"
+#include "colmap_db/writer_lock.h"
 #include "examples/synthetic_scene.h"
-#include "importer/import_data.h"
+#include "formats/import_data.h"
 #include "matcher/sift_features.h"
 #include "tests/test_support.h"
 

@@ -1,8 +1,8 @@
-// superncn_show_matches: one PNG of an image pair's matches from any COLMAP database (colmap_plugin/show_matches.h).
+// superncn_show_matches: one PNG of an image pair's matches from any COLMAP database (colmap_db/show_matches.h).
 #include <CLI/CLI.hpp>
 #include <cstdio>
 
-#include "colmap_plugin/show_matches.h"
+#include "colmap_db/show_matches.h"
 #include "util/command_main.h"
 
 namespace superncn {

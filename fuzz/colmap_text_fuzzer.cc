@@ -1,10 +1,10 @@
 // COLMAP text keypoint files and match lists (superncn_import --format colmap_text): any bytes give features,
-// matches or an ImportError naming the file, never a crash, a sanitizer report or an unbounded allocation.
+// matches or an InputFileError naming the file, never a crash, a sanitizer report or an unbounded allocation.
 #include <cstddef>
 #include <cstdint>
 
 #include "fuzz/fuzz_input_file.h"
-#include "importer/colmap_text_format.h"
+#include "formats/colmap_text_format.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size < 1) return 0;
@@ -15,7 +15,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     } else {
       superncn::ReadColmapTextFeatures(path);
     }
-  } catch (const superncn::ImportError&) {
+  } catch (const superncn::InputFileError&) {
   }
   return 0;
 }

@@ -1,7 +1,7 @@
 // hloc's features.h5 / matches.h5 import, structure-aware: the fuzz input decides a valid HDF5 file's layout (image
 // and pair groups, dataset names, ranks, shapes, element types, values), which is written and then imported and
 // validated as superncn_import --format hloc_h5 does. Raw-byte fuzzing of HDF5 would only exercise libhdf5's own
-// parser; this reaches ours: every shape, type and index check. Any input gives data or an ImportError, never a
+// parser; this reaches ours: every shape, type and index check. Any input gives data or an InputFileError, never a
 // crash, a sanitizer report or a wrapped index.
 #include <fuzzer/FuzzedDataProvider.h>
 #include <hdf5.h>
@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "fuzz/fuzz_input_file.h"
-#include "importer/hloc_h5_format.h"
+#include "formats/hloc_h5_format.h"
 
 namespace {
 
@@ -102,7 +102,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   try {
     superncn::ValidateImportData(superncn::ReadHlocH5(features, matches));
-  } catch (const superncn::ImportError&) {
+  } catch (const superncn::InputFileError&) {
   }
   return 0;
 }

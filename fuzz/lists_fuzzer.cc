@@ -5,8 +5,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "colmap_plugin/image_reader.h"
-#include "colmap_plugin/pairs.h"
+#include "colmap_db/image_reader.h"
+#include "colmap_db/pairs.h"
 #include "fuzz/fuzz_input_file.h"
 #include "util/image_files.h"
 

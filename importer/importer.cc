@@ -7,13 +7,13 @@
 #include <set>
 #include <sstream>
 
-#include "colmap_plugin/batched_transaction.h"
-#include "colmap_plugin/colmap_runner.h"
-#include "colmap_plugin/database.h"
-#include "colmap_plugin/writer_lock.h"
-#include "importer/colmap_text_format.h"
-#include "importer/hloc_h5_format.h"
-#include "importer/shards.h"
+#include "colmap_db/batched_transaction.h"
+#include "colmap_db/colmap_runner.h"
+#include "colmap_db/database.h"
+#include "colmap_db/writer_lock.h"
+#include "formats/colmap_text_format.h"
+#include "formats/hloc_h5_format.h"
+#include "formats/shards.h"
 #include "util/timer.h"
 #include "util/image_files.h"
 #include "util/logging.h"
@@ -28,7 +28,7 @@ void CheckKeypointsInImage(const ImageFeatures& f, const ImageFileInfo& file) {
   for (int i = 0; i < kp.rows(); ++i) {
     const float x = kp.data[static_cast<size_t>(i) * kp.cols], y = kp.data[static_cast<size_t>(i) * kp.cols + 1];
     if (x < 0 || y < 0 || x > file.width || y > file.height) {
-      throw ImportError(f.source + ": keypoint " + std::to_string(i) + " (" + std::to_string(x) + ", " +
+      throw InputFileError(f.source + ": keypoint " + std::to_string(i) + " (" + std::to_string(x) + ", " +
                         std::to_string(y) + ") lies outside image " + file.path + " of size " +
                         std::to_string(file.width) + "x" + std::to_string(file.height));
     }
@@ -41,7 +41,7 @@ void KeepRequested(const ImportOptions& o, const std::vector<std::string>& liste
   if (!listed.empty()) {
     const std::set<std::string> keep(listed.begin(), listed.end());
     for (const auto& name : listed) {
-      if (!data->features.count(name)) throw ImportError(source + ": no features for listed image '" + name + "'");
+      if (!data->features.count(name)) throw InputFileError(source + ": no features for listed image '" + name + "'");
     }
     for (auto it = data->features.begin(); it != data->features.end();) {
       it = keep.count(it->first) ? std::next(it) : data->features.erase(it);
@@ -61,7 +61,7 @@ void KeepRequested(const ImportOptions& o, const std::vector<std::string>& liste
     pairs.push_back(std::move(p));
   }
   if (!wanted.empty()) {
-    throw ImportError(o.matches_path + ": no matches for pair '" + wanted.begin()->first + "' '" +
+    throw InputFileError(o.matches_path + ": no matches for pair '" + wanted.begin()->first + "' '" +
                       wanted.begin()->second + "'" +
                       (wanted.size() > 1 ? " (and " + std::to_string(wanted.size() - 1) + " more)" : ""));
   }
@@ -73,12 +73,12 @@ ImportData ReadInput(const ImportOptions& o) {
   ImportData data;
   if (o.format == ImportFormat::kColmapText) {
     const auto names = listed.empty() ? ListColmapTextFeatureNames(o.keypoints_dir) : listed;
-    if (names.empty()) throw ImportError(o.keypoints_dir + ": no '<image name>.txt' keypoint files");
+    if (names.empty()) throw InputFileError(o.keypoints_dir + ": no '<image name>.txt' keypoint files");
     data = ReadColmapText(o.keypoints_dir, names, o.matches_path);
   } else {
     auto files = [&](const std::string& path) {
       std::vector<std::string> found = o.with_shards ? FilesWithShards(path) : std::vector<std::string>{path};
-      if (found.empty()) throw ImportError(path + ": no such file, and no shard files of it");
+      if (found.empty()) throw InputFileError(path + ": no such file, and no shard files of it");
       return found;
     };
     data = ReadHlocH5(files(o.features_path), files(o.matches_path), o.import_descriptors);

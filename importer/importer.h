@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "colmap_plugin/colmap_runner.h"
-#include "colmap_plugin/image_reader.h"
-#include "colmap_plugin/pairs.h"
+#include "colmap_db/colmap_runner.h"
+#include "colmap_db/image_reader.h"
+#include "colmap_db/pairs.h"
 #include "util/choices.h"
 
 namespace superncn {
@@ -41,7 +41,7 @@ struct ImportOptions {
   // hloc_h5: features.h5.
   std::string features_path;
   // hloc_h5: also read every shard file beside features_path and matches_path (<stem>.shard-K-of-N.h5,
-  // importer/shards.h); an image in two files must have the same keypoints in both.
+  // formats/shards.h); an image in two files must have the same keypoints in both.
   bool with_shards = false;
   // colmap_text: match list; hloc_h5: matches.h5.
   std::string matches_path;
@@ -94,7 +94,7 @@ struct ImportSummary {
 // The images image_list_path and image_names ask for (both given: the images in both); empty when neither is given.
 std::vector<std::string> ListedImages(const ImportOptions& options);
 
-// Runs the import. Throws ImportError / DatabaseError / std::invalid_argument for bad input before anything is
+// Runs the import. Throws InputFileError / DatabaseError / std::invalid_argument for bad input before anything is
 // written, std::runtime_error when COLMAP fails.
 ImportSummary RunImport(const ImportOptions& options);
 

@@ -6,9 +6,9 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 
-#include "colmap_plugin/database.h"
-#include "colmap_plugin/writer_lock.h"
-#include "importer/colmap_text_format.h"
+#include "colmap_db/database.h"
+#include "colmap_db/writer_lock.h"
+#include "formats/colmap_text_format.h"
 #include "tests/test_support.h"
 
 namespace superncn {
@@ -95,13 +95,13 @@ TEST_F(ImporterTest, BadInputLeavesTheDatabaseByteIdentical) {
   // A keypoint outside the image.
   f.keypoints = Keypoints{4, {500.5f, 5.5f, 1, 0}};
   WriteColmapTextFeatures(dir_.File("kp/a.png.txt"), f);
-  EXPECT_THROW(RunImport(options_), ImportError);
+  EXPECT_THROW(RunImport(options_), InputFileError);
   EXPECT_EQ(DbBytes(), before);
 }
 
 TEST_F(ImporterTest, BadInputCreatesNoDatabase) {
   WriteMatches("a.png c.png\n0 9\n\n");
-  EXPECT_THROW(RunImport(options_), ImportError);
+  EXPECT_THROW(RunImport(options_), InputFileError);
   EXPECT_FALSE(std::filesystem::exists(options_.database_path));
 }
 

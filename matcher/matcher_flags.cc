@@ -42,10 +42,18 @@ void AddMatcherFlags(CLI::App* app, SuperNCNMatcherOptions* o) {
                   "Keep a keypoint match only if a local affine fit to its neighbouring matches predicts it within "
                   "this many px (0: off)")
       ->capture_default_str()->group(tuning);
-  app->add_option("--local_consistency_neighbours", o->local_consistency.num_neighbours)->capture_default_str()->group(tuning);
-  app->add_option("--local_consistency_radius", o->local_consistency.radius)->capture_default_str()->group(tuning);
-  app->add_option("--local_consistency_min_support", o->local_consistency.min_support)->capture_default_str()->group(tuning);
-  app->add_option("--local_consistency_hypotheses", o->local_consistency.num_hypotheses)->capture_default_str()->group(tuning);
+  app->add_option("--local_consistency_neighbours", o->local_consistency.num_neighbours,
+                  "Local consistency: neighbouring matches the local affine map is fitted to")
+      ->capture_default_str()->group(tuning);
+  app->add_option("--local_consistency_radius", o->local_consistency.radius,
+                  "Local consistency: neighbours farther than this many px are not used")
+      ->capture_default_str()->group(tuning);
+  app->add_option("--local_consistency_min_support", o->local_consistency.min_support,
+                  "Local consistency: neighbours that must agree with the fitted map for it to predict")
+      ->capture_default_str()->group(tuning);
+  app->add_option("--local_consistency_hypotheses", o->local_consistency.num_hypotheses,
+                  "Local consistency: RANSAC hypotheses (affine maps from 3 neighbours) per match")
+      ->capture_default_str()->group(tuning);
   app->add_option("--guided_min_similarity", o->guided_min_similarity,
                   "Guided matching of unmatched keypoints by the local affine map: minimum descriptor similarity "
                   "(> 1: off)")
@@ -61,7 +69,7 @@ void AddMatcherFlags(CLI::App* app, SuperNCNMatcherOptions* o) {
   app->add_option("--sift_combination_max_error", o->sift_combination_max_error,
                   "better_model: inlier distance from the epipolar line, original pixels")
       ->capture_default_str()->group(tuning);
-  app->add_option("--num_threads", o->num_threads, "Threads")->capture_default_str()->group(user);
+  app->add_option("--num_threads", o->num_threads, "Threads of the network's kernels (libtorch)")->capture_default_str()->group(user);
   app->add_option("--device", o->device, "cpu | cuda")->capture_default_str()->group(user);
 }
 

@@ -14,6 +14,7 @@
 
 #include "matcher/feature_network.h"
 #include "matcher/neighbourhood_consensus.h"
+#include "util/input_error.h"
 
 namespace superncn {
 
@@ -50,9 +51,10 @@ struct LoadedModel {
   bool trained = false;  // false for a randomly initialised model saved by tests
 };
 
-class CheckpointError : public std::runtime_error {
+// A weights file that is missing or not a SuperNCN checkpoint of this layout; the message names the file.
+class CheckpointError : public InputError {
  public:
-  using std::runtime_error::runtime_error;
+  using InputError::InputError;
 };
 
 void SaveCheckpoint(const std::string& path, SuperNCNModel& model, const ModelProvenance& provenance, bool trained);

@@ -99,7 +99,7 @@ def test_bad_options_raise_value_error_naming_them(options, message):
 def test_missing_weights_raise_naming_the_file(tmp_path):
     with pytest.raises(superncn.CheckpointError, match="missing.pt") as raised:
         superncn.Matcher(weights=str(tmp_path / "missing.pt"))
-    assert isinstance(raised.value, ValueError)
+    assert isinstance(raised.value, superncn.InputError) and isinstance(raised.value, ValueError)
 
 
 def test_bad_images_raise_with_the_reason(matcher, tmp_path):

@@ -82,13 +82,17 @@ def test_every_bad_input_is_a_value_error_and_wrong_types_a_type_error(images, t
     junk.write_bytes(b"junk\n")
     with pytest.raises(superncn.DatabaseError, match="junk.db") as raised:
         superncn.match_collection(junk, images, **OPTIONS)
-    assert isinstance(raised.value, ValueError) and junk.read_bytes() == b"junk\n"
+    assert isinstance(raised.value, superncn.InputError) and junk.read_bytes() == b"junk\n"
     with pytest.raises(ValueError, match="no_such_folder"):
         superncn.match_collection(tmp_path / "a.db", tmp_path / "no_such_folder", **OPTIONS)
     database = tmp_path / "stages.db"
     with pytest.raises(superncn.InputFileError, match="run --stage extract first") as raised:
         superncn.match_collection(database, images, stage="match", **OPTIONS)
-    assert isinstance(raised.value, ValueError)
+    assert isinstance(raised.value, superncn.InputError)
+    # One family: every kind of bad input in a file is a superncn.InputError, which is a ValueError.
+    assert issubclass(superncn.InputError, ValueError)
+    for kind in (superncn.DatabaseError, superncn.InputFileError, superncn.ImageDataError, superncn.CheckpointError):
+        assert issubclass(kind, superncn.InputError), kind
     with pytest.raises(TypeError, match="pairs: expected None, a path or a list"):
         superncn.match_collection(database, images, pairs=123, **OPTIONS)
 

@@ -19,11 +19,11 @@
 #include <unistd.h>
 #include <vector>
 
-#include "colmap_plugin/database.h"
-#include "colmap_plugin/image_integrity.h"
-#include "colmap_plugin/image_reader.h"
+#include "colmap_db/database.h"
+#include "colmap_db/image_integrity.h"
+#include "colmap_db/image_reader.h"
 #include "colmap_plugin/match_pipeline_flags.h"
-#include "importer/import_data.h"
+#include "formats/import_data.h"
 #include "matcher/matcher_flags.h"
 #include "matcher/superncn_matcher.h"
 #include "matcher/superncn_model.h"
@@ -295,11 +295,13 @@ PYBIND11_MODULE(superncn, m) {
       "database; hloc's h5 files (the pipeline's features / matches files) put pixel centres at integers.\n"
       "Options are the commands' flags by name: Matcher(max_image_size=1024) is --max_image_size 1024.";
   m.attr("__version__") = SUPERNCN_VERSION;
-  // Bad input is a ValueError, whichever file it is in (README, "Python").
-  py::register_exception<CheckpointError>(m, "CheckpointError", PyExc_ValueError);
-  py::register_exception<ImageDataError>(m, "ImageDataError", PyExc_ValueError);
-  py::register_exception<DatabaseError>(m, "DatabaseError", PyExc_ValueError);
-  py::register_exception<ImportError>(m, "InputFileError", PyExc_ValueError);
+  // Bad input is a ValueError, whichever file it is in (README, "Python"): superncn.InputError, or one of its named
+  // subclasses (pybind11 tries the last registered translator first, so the base is registered first).
+  const auto& input_error = py::register_exception<InputError>(m, "InputError", PyExc_ValueError);
+  py::register_exception<CheckpointError>(m, "CheckpointError", input_error.ptr());
+  py::register_exception<ImageDataError>(m, "ImageDataError", input_error.ptr());
+  py::register_exception<DatabaseError>(m, "DatabaseError", input_error.ptr());
+  py::register_exception<InputFileError>(m, "InputFileError", input_error.ptr());
 
   py::class_<PyFeatures>(m, "Features", "Keypoints of one image (and what match() needs of it).")
       .def_readonly("keypoints", &PyFeatures::keypoints, "[N, 2] float32, COLMAP's pixel convention")

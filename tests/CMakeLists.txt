@@ -1,6 +1,13 @@
 add_library(superncn_test_support STATIC test_support.cc)
 target_include_directories(superncn_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(superncn_test_support PUBLIC GTest::gtest SQLite::SQLite3)
+# The folders are the architecture: every include on its own floor or a lower one (README's table).
+if(SUPERNCN_BUILD_TESTS)
+  find_package(Python3 COMPONENTS Interpreter REQUIRED)
+  add_test(NAME layout/include_floors
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_include_floors.py ${PROJECT_SOURCE_DIR})
+  set_tests_properties(layout/include_floors PROPERTIES TIMEOUT 60 LABELS unit)
+endif()
 if(SUPERNCN_TORCH_FREE)
   return()
 endif()

@@ -11,7 +11,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "colmap_plugin/database.h"
+#include "colmap_db/database.h"
 #include "util/subprocess.h"
 #include "tests/test_support.h"
 

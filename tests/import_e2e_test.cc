@@ -11,8 +11,8 @@
 #include <thread>
 
 #include "bench/opencv_export.h"
-#include "colmap_plugin/colmap_runner.h"
-#include "colmap_plugin/database.h"
+#include "colmap_db/colmap_runner.h"
+#include "colmap_db/database.h"
 #include "util/subprocess.h"
 #include "tests/test_support.h"
 

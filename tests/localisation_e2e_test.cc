@@ -8,8 +8,8 @@
 #include <fstream>
 #include <regex>
 
-#include "colmap_plugin/colmap_runner.h"
-#include "colmap_plugin/database.h"
+#include "colmap_db/colmap_runner.h"
+#include "colmap_db/database.h"
 #include "tests/test_support.h"
 #include "util/subprocess.h"
 

@@ -4,7 +4,7 @@
 
 #include <filesystem>
 
-#include "colmap_plugin/colmap_runner.h"
+#include "colmap_db/colmap_runner.h"
 #include "tests/test_support.h"
 
 namespace superncn {

@@ -19,8 +19,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <regex>
+#include <sstream>
 
-#include "colmap_plugin/database.h"
+#include "colmap_db/database.h"
 #include "util/subprocess.h"
 #include "tests/test_support.h"
 
@@ -249,7 +250,9 @@ TEST_F(MatchCommand, ShardedStagesGiveTheDatabaseOfOneRun) {
       const std::string beside =
           dir_.File(std::string("sharded.") + (stage == "extract" ? "features" : "matches") + ".shard-2-of-2.h5");
       const int fd = shard == "1/2" ? open(beside.c_str(), O_RDONLY) : -1;
-      if (shard == "1/2") ASSERT_TRUE(fd >= 0 && flock(fd, LOCK_EX | LOCK_NB) == 0) << beside;
+      if (shard == "1/2") {
+        ASSERT_TRUE(fd >= 0 && flock(fd, LOCK_EX | LOCK_NB) == 0) << beside;
+      }
       const ProcessResult r = RunProcess(args);
       if (fd >= 0) close(fd);
       ASSERT_EQ(r.exit_code, 0) << stage << " " << shard << ": " << r.Tail(20);
@@ -370,6 +373,39 @@ TEST_F(MatchCommand, MasksRemoveKeypointsWhereTheyAreZero) {
   EXPECT_NE(refused.output.find("bad_masks/" + masked + ".png: mask is " + std::to_string(image.cols) + "x10, its image"),
             std::string::npos) << refused.output;
   EXPECT_EQ(testing::ReadFileBytes(db), before);
+}
+
+// Each command's --help reads as COLMAP's: every flag has a description, choices print as {a, b, c}.
+TEST(Help, EveryFlagOfEveryCommandHasADescriptionAndChoicesAreNames) {
+  for (const std::string binary : {MatchBinary(), testing::BinaryDir() + "/importer/superncn_import",
+                                   testing::BinaryDir() + "/colmap_plugin/superncn_show_matches"}) {
+    const ProcessResult help = RunProcess({binary, "--help"});
+    ASSERT_EQ(help.exit_code, 0) << help.output;
+    EXPECT_EQ(help.output.find("ENUM"), std::string::npos) << binary << ":\n" << help.output;
+    EXPECT_EQ(help.output.find("->0"), std::string::npos) << binary << ":\n" << help.output;
+    std::vector<std::string> lines;
+    std::istringstream in(help.output);
+    for (std::string line; std::getline(in, line);) lines.push_back(line);
+    const std::regex option(R"(^  (-[a-z],)?--[a-z][a-z0-9_]*)");
+    const std::regex next_line(R"(^ {10,}\S)");  // a description on the line below the flag
+    // CLI11 starts a description in column 30, on the flag's line when the flag fits before it.
+    const auto same_line = [](const std::string& l) { return l.size() > 30 && l[29] == ' ' && l[30] != ' '; };
+    int options = 0;
+    for (size_t i = 0; i < lines.size(); ++i) {
+      if (!std::regex_search(lines[i], option)) continue;
+      ++options;
+      const bool described = same_line(lines[i]) ||
+                             (i + 1 < lines.size() && std::regex_search(lines[i + 1], next_line) &&
+                              !std::regex_search(lines[i + 1], option));
+      EXPECT_TRUE(described) << binary << ": no description for '" << lines[i] << "'";
+    }
+    EXPECT_GE(options, 5) << binary;
+  }
+  const ProcessResult help = RunProcess({MatchBinary(), "--help"});
+  EXPECT_NE(help.output.find("--pairing {exhaustive, sequential, retrieval}=exhaustive"), std::string::npos)
+      << help.output;
+  EXPECT_NE(help.output.find("extract (the features file) -> match (the matches file) -> refine"), std::string::npos)
+      << help.output;
 }
 
 // Every flag the README shows for the commands is one that the command knows (its --help).

@@ -19,8 +19,20 @@ CLI::Option* AddChoiceFlag(CLI::App* app, const std::string& flag, Enum* value, 
   for (const auto& [n, v] : table) {
     if (v == *value) default_name = n;
   }
-  CLI::Option* option = app->add_option(flag, *value, help + " (" + ChoiceNames(table, " | ") + ")")
-                            ->transform(CLI::CheckedTransformer(choices))
+  // Printed as COLMAP prints choices, {a, b, c}, not as CLI11's map of names to the enum's numbers; a number is
+  // refused, so every value on a command line is a name. The name becomes its number, which CLI11 casts to Enum.
+  const std::string names = ChoiceNames(table, ", ");
+  const CLI::Validator by_name(
+      [choices, names](std::string& text) {
+        const auto it = choices.find(text);
+        if (it == choices.end()) return "'" + text + "' is not one of " + names;
+        text = std::to_string(static_cast<long long>(it->second));
+        return std::string();
+      },
+      "");
+  CLI::Option* option = app->add_option(flag, *value, help)
+                            ->transform(by_name)
+                            ->type_name("{" + names + "}")
                             ->default_str(default_name);
   if (!group.empty()) option->group(group);
   return option;

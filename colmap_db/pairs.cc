@@ -1,0 +1,82 @@
+#include "colmap_db/pairs.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+namespace superncn {
+
+ImagePairNames ExhaustivePairs(const std::vector<std::string>& names) {
+  ImagePairNames pairs;
+  for (size_t i = 0; i < names.size(); ++i) {
+    for (size_t j = i + 1; j < names.size(); ++j) pairs.emplace_back(names[i], names[j]);
+  }
+  return pairs;
+}
+
+ImagePairNames SequentialPairs(const std::vector<std::string>& names, int overlap) {
+  if (overlap < 1) throw std::invalid_argument("sequential_overlap must be >= 1, got " + std::to_string(overlap));
+  ImagePairNames pairs;
+  for (size_t i = 0; i < names.size(); ++i) {
+    for (size_t j = i + 1; j < names.size() && j <= i + overlap; ++j) pairs.emplace_back(names[i], names[j]);
+  }
+  return pairs;
+}
+
+ImagePairNames RetrievalPairs(const std::vector<std::string>& names, const std::vector<std::vector<int>>& neighbours,
+                              int sequential_overlap) {
+  if (neighbours.size() != names.size()) throw std::invalid_argument("RetrievalPairs: one neighbour list per image");
+  std::set<std::pair<int, int>> chosen;
+  const int n = static_cast<int>(names.size());
+  for (int i = 0; i < n; ++i) {
+    for (const int j : neighbours[i]) {
+      if (j < 0 || j >= n || j == i) throw std::invalid_argument("RetrievalPairs: neighbour index out of range");
+      chosen.insert({std::min(i, j), std::max(i, j)});
+    }
+    for (int j = i + 1; j < n && j <= i + sequential_overlap; ++j) chosen.insert({i, j});
+  }
+  ImagePairNames pairs;
+  for (const auto& [i, j] : chosen) pairs.emplace_back(names[i], names[j]);
+  return pairs;
+}
+
+ImagePairNames ReadPairsFile(const std::string& path, const std::vector<std::string>& known_names) {
+  // A folder opens as an empty stream: it would read as no pairs and the run would match nothing.
+  if (std::filesystem::is_directory(path)) throw std::invalid_argument(path + ": is a folder, not a pairs file");
+  std::ifstream in(path);
+  if (!in) throw std::invalid_argument(path + ": cannot open pairs file");
+  const std::set<std::string> known(known_names.begin(), known_names.end());
+  std::set<std::pair<std::string, std::string>> seen;
+  ImagePairNames pairs;
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    std::istringstream ss(line);
+    std::string a, b, extra;
+    if (!(ss >> a) || a[0] == '#') continue;
+    const std::string where = path + ":" + std::to_string(line_no);
+    if (!(ss >> b) || (ss >> extra)) throw std::invalid_argument(where + ": expected 'name1 name2'");
+    if (a == b) throw std::invalid_argument(where + ": image '" + a + "' is paired with itself");
+    for (const auto& name : {a, b}) {
+      if (!known.empty() && !known.count(name)) throw std::invalid_argument(where + ": unknown image '" + name + "'");
+    }
+    const auto key = a < b ? std::make_pair(a, b) : std::make_pair(b, a);
+    if (seen.insert(key).second) pairs.emplace_back(a, b);
+  }
+  return pairs;
+}
+
+const ChoiceTable<ImagePairing>& ImagePairingChoices() {
+  static const ChoiceTable<ImagePairing> kChoices = {{"exhaustive", ImagePairing::kExhaustive},
+                                                     {"sequential", ImagePairing::kSequential},
+                                                     {"retrieval", ImagePairing::kRetrieval}};
+  return kChoices;
+}
+ImagePairing ParseImagePairing(const std::string& name) { return ParseChoice(ImagePairingChoices(), "--pairing", name); }
+std::string ImagePairingName(ImagePairing pairing) { return ChoiceName(ImagePairingChoices(), "--pairing", pairing); }
+
+}  // namespace superncn
