@@ -34,7 +34,7 @@ struct CorrespondenceEvalOptions {
   // The SuperNCN methods' options before their preset; max_image_size also sizes the classical methods' images.
   SuperNCNMatcherOptions base;
   // Off unless asked for: superncn_refined turns it on, so one run compares both.
-  KeypointRefinementOptions refinement = NoRefinement();
+  KeypointAdjustmentOptions refinement = NoRefinement();
 };
 
 std::unique_ptr<EvalMethod> MakeMethod(const CorrespondenceEvalOptions& o, const std::string& method,

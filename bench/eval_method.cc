@@ -7,7 +7,7 @@
 #include <stdexcept>
 
 #include "colmap_db/colmap_runner.h"
-#include "colmap_plugin/keypoint_refinement.h"
+#include "colmap_plugin/feature_adjustment.h"
 #include "colmap_plugin/presets.h"
 #include "colmap_db/database.h"
 #include "util/timer.h"
@@ -81,7 +81,7 @@ class ClassicalEvalMethod : public CachingMethod<ClassicalFeatures> {
 class SuperNCNMethod : public CachingMethod<ExtractedFeatures> {
  public:
   SuperNCNMethod(std::string label, const std::string& weights, const SuperNCNMatcherOptions& options, bool use_nc,
-                 bool allow_untrained, const KeypointRefinementOptions& refinement)
+                 bool allow_untrained, const KeypointAdjustmentOptions& refinement)
       : label_(std::move(label)), matcher_(options, weights, allow_untrained), use_nc_(use_nc),
         refinement_(refinement) {
     refinement.Check();
@@ -97,7 +97,7 @@ class SuperNCNMethod : public CachingMethod<ExtractedFeatures> {
       // The pair alone makes the tracks: each match's lower-scoring keypoint moves onto the other's feature.
       std::vector<FeatureArrays> arrays = {SuperNCNMatcher::ToArrays(fa), SuperNCNMatcher::ToArrays(fb)};
       const EvalView* views[2] = {&a, &b};
-      RefineKeypoints(refinement_, {{0, 1, m.matches}}, {1, 1},
+      AdjustTrackedKeypoints(refinement_, {{0, 1, m.matches}}, {1, 1},
                       [&](int i) { return DenseOf(*views[i]); }, &arrays);
       ka = arrays[0].keypoints;
       kb = arrays[1].keypoints;
@@ -125,7 +125,7 @@ class SuperNCNMethod : public CachingMethod<ExtractedFeatures> {
   std::string label_;
   SuperNCNMatcher matcher_;
   bool use_nc_;
-  KeypointRefinementOptions refinement_;
+  KeypointAdjustmentOptions refinement_;
   std::map<std::string, DenseFeatures> dense_;
 };
 
@@ -208,7 +208,7 @@ std::unique_ptr<EvalMethod> MakeClassicalMethod(const ClassicalOptions& options)
 std::unique_ptr<EvalMethod> MakeSuperNCNMethod(const std::string& label, const std::string& weights,
                                                const SuperNCNMatcherOptions& options, bool use_nc,
                                                bool allow_untrained,
-                                               const KeypointRefinementOptions& refinement) {
+                                               const KeypointAdjustmentOptions& refinement) {
   return std::make_unique<SuperNCNMethod>(label, weights, options, use_nc, allow_untrained, refinement);
 }
 std::unique_ptr<EvalMethod> MakeColmapSiftMethod(const std::string& work_dir, int num_threads) {
@@ -233,7 +233,7 @@ bool StripRefinedSuffix(std::string* name) {
 
 std::unique_ptr<EvalMethod> MakeNamedSuperNCNMethod(const std::string& method, const std::string& label,
                                                     const std::string& weights, SuperNCNMatcherOptions options,
-                                                    KeypointRefinementOptions refinement, bool allow_untrained) {
+                                                    KeypointAdjustmentOptions refinement, bool allow_untrained) {
   std::string variant = method;
   refinement.enabled = StripRefinedSuffix(&variant) || refinement.enabled;
   const MatchPreset preset = PresetOfMethodName(variant);

@@ -47,8 +47,8 @@ class EvalMethod {
 };
 
 // Refinement off, the variants' default (a `_refined` name turns it on).
-inline KeypointRefinementOptions NoRefinement() {
-  KeypointRefinementOptions o;
+inline KeypointAdjustmentOptions NoRefinement() {
+  KeypointAdjustmentOptions o;
   o.enabled = false;
   return o;
 }
@@ -66,7 +66,7 @@ std::unique_ptr<EvalMethod> MakeClassicalMethod(const ClassicalOptions& options)
 std::unique_ptr<EvalMethod> MakeSuperNCNMethod(const std::string& label, const std::string& weights,
                                                const SuperNCNMatcherOptions& options, bool use_nc,
                                                bool allow_untrained = false,
-                                               const KeypointRefinementOptions& refinement = NoRefinement());
+                                               const KeypointAdjustmentOptions& refinement = NoRefinement());
 // A variant name with the suffix "_refined" (e.g. superncn_refined: that variant with the keypoint refinement):
 // the suffix removed, true. Else false.
 bool StripRefinedSuffix(std::string* name);
@@ -74,7 +74,7 @@ bool StripRefinedSuffix(std::string* name);
 // "_refined" the keypoint refinement, on the user's options and refinement. Throws std::invalid_argument for an unknown name, or for no weights unless allow_untrained.
 std::unique_ptr<EvalMethod> MakeNamedSuperNCNMethod(const std::string& method, const std::string& label,
                                                     const std::string& weights, SuperNCNMatcherOptions options,
-                                                    KeypointRefinementOptions refinement, bool allow_untrained);
+                                                    KeypointAdjustmentOptions refinement, bool allow_untrained);
 
 // COLMAP's own SIFT (colmap feature_extractor + matches_importer on the CPU, work_dir for its images and database);
 // the raw matches (before COLMAP's verification) are read back from the database.

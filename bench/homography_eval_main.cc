@@ -31,7 +31,7 @@ int Run(int argc, char** argv) {
   base.max_image_size = pairs_options.max_image_size;
   AddMatcherFlags(&app, &base);
   // Off unless asked for: the method names choose it (superncn_refined), so one run compares both.
-  KeypointRefinementOptions refinement = NoRefinement();
+  KeypointAdjustmentOptions refinement = NoRefinement();
   AddKeypointRefinementFlags(&app, &refinement);
   app.add_option("--max_pairs", pairs_options.max_pairs)->capture_default_str();
   app.add_option("--seed", pairs_options.seed)->capture_default_str();

@@ -76,7 +76,7 @@ struct MultiviewEvalOptions {
     return m;
   }();
   // Off unless asked for: the method names choose it (superncn_refined), so one run compares both.
-  KeypointRefinementOptions refinement = NoRefinement();
+  KeypointAdjustmentOptions refinement = NoRefinement();
   // Reconstruct each scene in this work folder instead ("": the pairs only).
   std::string reconstruct_dir;
 };

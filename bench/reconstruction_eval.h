@@ -43,7 +43,7 @@ struct ReconstructionEvalOptions {
   // CPU threads.
   int num_threads = 2;
   // The SuperNCN pipeline's keypoint refinement (its method is reported as "superncn_refined" when enabled).
-  KeypointRefinementOptions refinement;
+  KeypointAdjustmentOptions refinement;
   // The SuperNCN pipeline's matcher, but for its max_image_size and num_threads (the fields above).
   SuperNCNMatcherOptions matcher;
 

@@ -9,7 +9,7 @@
 
 #include "colmap_plugin/feature_files.h"
 #include "colmap_db/image_integrity.h"
-#include "colmap_plugin/keypoint_refinement.h"
+#include "colmap_plugin/feature_adjustment.h"
 #include "colmap_db/pairs.h"
 #include "colmap_db/writer_lock.h"
 #include "formats/hloc_h5_format.h"
@@ -373,7 +373,7 @@ void RefineImages(SuperNCNMatcher& matcher, const MatchPipelineOptions& o, const
   }
   ProgressLine progress("refining keypoints", 2 * static_cast<int>(in.names.size()));
   int maps = 0;
-  const KeypointAdjustmentSummary summary = RefineKeypoints(
+  const KeypointAdjustmentSummary summary = AdjustTrackedKeypoints(
       o.refinement, pairs, orientation,
       [&](int i) {
         progress.Update(++maps);

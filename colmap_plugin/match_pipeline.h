@@ -42,7 +42,7 @@ struct MatchPipelineOptions {
   // Refined features file, what the import reads with refinement on ("": <database stem>.refined.h5).
   std::string refined_features_path;
   // Featuremetric keypoint refinement between matching and verification.
-  KeypointRefinementOptions refinement;
+  KeypointAdjustmentOptions refinement;
   // Masks as COLMAP's ImageReader reads them: <mask_path>/<image name>.png, no keypoints where the mask is 0 (the
   // network still sees the whole image); an image without a mask file is not masked. "": none.
   std::string mask_path;

@@ -9,7 +9,7 @@
 
 namespace superncn {
 
-void AddKeypointRefinementFlags(CLI::App* app, KeypointRefinementOptions* o) {
+void AddKeypointRefinementFlags(CLI::App* app, KeypointAdjustmentOptions* o) {
   const std::string group = "Refinement";
   app->add_option("--refine_keypoints", o->enabled,
                   "Featuremetric refinement of every track's keypoints before verification (0|1)")

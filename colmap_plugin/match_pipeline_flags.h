@@ -19,6 +19,6 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* options);
 // does (--help and an unknown preset included).
 void ParseMatchPipelineArguments(CLI::App* app, const std::vector<std::string>& arguments);
 // The keypoint refinement's flags (--refine_keypoints, --refinement_*), also used by the evaluation tools.
-void AddKeypointRefinementFlags(CLI::App* app, KeypointRefinementOptions* options);
+void AddKeypointRefinementFlags(CLI::App* app, KeypointAdjustmentOptions* options);
 
 }  // namespace superncn

@@ -80,15 +80,26 @@ TEST(MatchPipelineOptions, ChoiceFlagsParseToTheirEnumsAndRefuseTypos) {
     app.parse(static_cast<int>(argv.size()), argv.data());
   };
   MatchPipelineOptions o;
-  parse({"--stage", "refine", "--pairing", "retrieval", "--retrieval_pooling", "max", "--keypoint_refinement",
+  parse({"--stage", "refine", "--pairing", "retrieval", "--retrieval_pooling", "max", "--keypoint_subpixel",
          "centroid", "--consensus", "dense"},
         &o);
   EXPECT_EQ(o.stage, PipelineStage::kRefine);
   EXPECT_EQ(o.pairing, ImagePairing::kRetrieval);
   EXPECT_EQ(o.retrieval_pooling, GlobalPooling::kMax);
-  EXPECT_EQ(o.matcher.keypoint_refinement, KeypointRefinement::kCentroid);
+  EXPECT_EQ(o.matcher.keypoint_subpixel, SubpixelMethod::kCentroid);
   EXPECT_EQ(o.matcher.consensus, ConsensusMode::kDense);
-  for (const std::string flag : {"--stage", "--pairing", "--retrieval_pooling", "--keypoint_refinement"}) {
+  // The old spelling of --keypoint_subpixel still works for one release, with a warning.
+  MatchPipelineOptions old;
+  ::testing::internal::CaptureStderr();
+  parse({"--keypoint_refinement", "parabola"}, &old);
+  const std::string warned = ::testing::internal::GetCapturedStderr();
+  EXPECT_EQ(old.matcher.keypoint_subpixel, SubpixelMethod::kParabola);
+  EXPECT_NE(warned.find("--keypoint_refinement is deprecated and goes in the next release: use --keypoint_subpixel"),
+            std::string::npos) << warned;
+  MatchPipelineOptions numbered;
+  EXPECT_THROW(parse({"--pairing", "2"}, &numbered), CLI::ParseError);  // names only, not the enum's numbers
+  for (const std::string flag :
+       {"--stage", "--pairing", "--retrieval_pooling", "--keypoint_subpixel", "--keypoint_refinement"}) {
     MatchPipelineOptions typo;
     try {
       parse({flag, "vocab_tree"}, &typo);

@@ -78,7 +78,7 @@ MatchPreset PresetOfMethodName(const std::string& method) {
 }
 
 void ApplyMatchPreset(const MatchPreset& preset, SuperNCNMatcherOptions* matcher,
-                      KeypointRefinementOptions* refinement) {
+                      KeypointAdjustmentOptions* refinement) {
   CLI::App app;
   AddMatcherFlags(&app, matcher);
   AddKeypointRefinementFlags(&app, refinement);

@@ -33,6 +33,6 @@ std::string PresetMethodName(const MatchPreset& preset);
 MatchPreset PresetOfMethodName(const std::string& method);
 // `matcher` and `refinement` with the preset's flags applied on top.
 void ApplyMatchPreset(const MatchPreset& preset, SuperNCNMatcherOptions* matcher,
-                      KeypointRefinementOptions* refinement);
+                      KeypointAdjustmentOptions* refinement);
 
 }  // namespace superncn

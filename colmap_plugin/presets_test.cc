@@ -28,7 +28,7 @@ TEST(MatchPresets, EveryPresetParsesAndNamesAreUnique) {
     EXPECT_TRUE(names.insert(preset.name).second) << preset.name;
     EXPECT_FALSE(preset.summary.empty()) << preset.name;
     SuperNCNMatcherOptions matcher;
-    KeypointRefinementOptions refinement;
+    KeypointAdjustmentOptions refinement;
     EXPECT_NO_THROW(ApplyMatchPreset(preset, &matcher, &refinement)) << preset.name;
     EXPECT_EQ(PresetOfMethodName(PresetMethodName(preset)).name, preset.name);
   }
@@ -42,7 +42,7 @@ TEST(MatchPresets, EveryPresetParsesAndNamesAreUnique) {
 TEST(MatchPresets, APresetSetsItsFlagsOnTopOfTheGivenOptions) {
   SuperNCNMatcherOptions matcher;
   matcher.max_image_size = 512;  // the evaluation's own size stays
-  KeypointRefinementOptions refinement;
+  KeypointAdjustmentOptions refinement;
   ApplyMatchPreset(FindMatchPreset("no_ha"), &matcher, &refinement);
   EXPECT_EQ(matcher.keypoint_adaptation_warps, 0);
   EXPECT_EQ(matcher.keypoint_nms_radius, 0);

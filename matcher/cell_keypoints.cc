@@ -6,29 +6,29 @@
 
 namespace superncn {
 
-const ChoiceTable<KeypointRefinement>& KeypointRefinementChoices() {
-  static const ChoiceTable<KeypointRefinement> kChoices = {
-      {"none", KeypointRefinement::kNone}, {"parabola", KeypointRefinement::kParabola},
-      {"centroid", KeypointRefinement::kCentroid}};
+const ChoiceTable<SubpixelMethod>& SubpixelMethodChoices() {
+  static const ChoiceTable<SubpixelMethod> kChoices = {
+      {"none", SubpixelMethod::kNone}, {"parabola", SubpixelMethod::kParabola},
+      {"centroid", SubpixelMethod::kCentroid}};
   return kChoices;
 }
 
-KeypointRefinement ParseKeypointRefinement(const std::string& name) {
-  return ParseChoice(KeypointRefinementChoices(), "keypoint refinement", name);
+SubpixelMethod ParseSubpixelMethod(const std::string& name) {
+  return ParseChoice(SubpixelMethodChoices(), "keypoint sub-pixel method", name);
 }
 
-std::string KeypointRefinementName(KeypointRefinement refinement) {
-  return ChoiceName(KeypointRefinementChoices(), "keypoint refinement", refinement);
+std::string SubpixelMethodName(SubpixelMethod subpixel) {
+  return ChoiceName(SubpixelMethodChoices(), "keypoint sub-pixel method", subpixel);
 }
 
 namespace {
 
 // The sub-pixel offset (dx, dy) of the argmax pixel (x, y) of prob [H, W].
-void RefineOffset(const std::vector<float>& prob, int H, int W, int x, int y, KeypointRefinement refinement,
+void SubpixelOffset(const std::vector<float>& prob, int H, int W, int x, int y, SubpixelMethod subpixel,
                   float* dx, float* dy) {
   *dx = *dy = 0;
   auto p = [&](int xx, int yy) { return prob[static_cast<size_t>(std::clamp(yy, 0, H - 1)) * W + std::clamp(xx, 0, W - 1)]; };
-  if (refinement == KeypointRefinement::kParabola) {
+  if (subpixel == SubpixelMethod::kParabola) {
     auto peak = [](float before, float at, float after) {
       const double l0 = std::log(std::max(before, 1e-12f)), l1 = std::log(std::max(at, 1e-12f)),
                    l2 = std::log(std::max(after, 1e-12f));
@@ -38,7 +38,7 @@ void RefineOffset(const std::vector<float>& prob, int H, int W, int x, int y, Ke
     };
     *dx = peak(p(x - 1, y), p(x, y), p(x + 1, y));
     *dy = peak(p(x, y - 1), p(x, y), p(x, y + 1));
-  } else if (refinement == KeypointRefinement::kCentroid) {
+  } else if (subpixel == SubpixelMethod::kCentroid) {
     double sum = 0, sx = 0, sy = 0;
     for (int oy = -1; oy <= 1; ++oy) {
       for (int ox = -1; ox <= 1; ++ox) {
@@ -79,7 +79,7 @@ std::vector<float> WindowMaximum(const std::vector<float>& prob, int H, int W, i
 }  // namespace
 
 CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, float threshold,
-                                  KeypointRefinement refinement, int nms_radius) {
+                                  SubpixelMethod subpixel, int nms_radius) {
   if (H % 16 != 0 || W % 16 != 0 || prob.size() != static_cast<size_t>(H) * W) {
     throw std::invalid_argument("SelectCellKeypoints: prob must be H x W with H, W multiples of 16");
   }
@@ -111,7 +111,7 @@ CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, 
         }
         if (best < 0 || best < threshold) continue;  // best < 0: no local maximum in the quadrant
         float dx = 0, dy = 0;
-        RefineOffset(prob, H, W, best_x, best_y, refinement, &dx, &dy);
+        SubpixelOffset(prob, H, W, best_x, best_y, subpixel, &dx, &dy);
         k.by_cell[cell].push_back(k.size());
         k.xy.insert(k.xy.end(), {best_x + dx, best_y + dy});
         k.score.push_back(best);

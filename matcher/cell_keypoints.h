@@ -25,11 +25,11 @@ struct CellKeypoints {
 // Sub-pixel position of a keypoint around its argmax pixel: none (the pixel), parabola (per axis, the peak of the
 // parabola through the log-probabilities at -1, 0, +1: within half a pixel), centroid (probability-weighted mean of
 // the 3x3 window).
-enum class KeypointRefinement { kNone, kParabola, kCentroid };
+enum class SubpixelMethod { kNone, kParabola, kCentroid };
 // Its names: "none", "parabola", "centroid". Parse throws std::invalid_argument listing them.
-const ChoiceTable<KeypointRefinement>& KeypointRefinementChoices();
-KeypointRefinement ParseKeypointRefinement(const std::string& name);
-std::string KeypointRefinementName(KeypointRefinement refinement);
+const ChoiceTable<SubpixelMethod>& SubpixelMethodChoices();
+SubpixelMethod ParseSubpixelMethod(const std::string& name);
+std::string SubpixelMethodName(SubpixelMethod subpixel);
 
 // Picks up to 4 keypoints per 16x16 cell, one per 8x8 quadrant: prob is [H, W] row-major (H, W multiples of 16).
 // Keypoints with probability < threshold are dropped, and none is placed on a pixel whose prob is < 0 (masked).
@@ -39,7 +39,7 @@ std::string KeypointRefinementName(KeypointRefinement refinement);
 // repeatable.
 inline constexpr int kMaxKeypointNmsRadius = 8;
 CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, float threshold,
-                                  KeypointRefinement refinement = KeypointRefinement::kNone, int nms_radius = 0);
+                                  SubpixelMethod subpixel = SubpixelMethod::kNone, int nms_radius = 0);
 // One keypoint per cell at its centre (the "plain cell-centre" variant).
 CellKeypoints CellCentreKeypoints(int cells_h, int cells_w);
 

@@ -37,17 +37,17 @@ TEST(CellKeypoints, NmsKeepsOnlyLocalMaxima) {
   ASSERT_EQ(plain.size(), 4);
   EXPECT_EQ(plain.xy[2 * 1], 8);  // quadrant 1's argmax: the border column next to the peak
   EXPECT_EQ(plain.xy[2 * 1 + 1], 3);
-  const CellKeypoints nms = SelectCellKeypoints(prob, H, W, 0.0f, KeypointRefinement::kNone, 2);
+  const CellKeypoints nms = SelectCellKeypoints(prob, H, W, 0.0f, SubpixelMethod::kNone, 2);
   ASSERT_EQ(nms.size(), 1);
   EXPECT_EQ(nms.xy[0], 7);
   EXPECT_EQ(nms.xy[1], 3);
   // A second peak 3 px from the first survives radius 2, not radius 3.
   prob[3 * W + 10] = 0.6f;
-  EXPECT_EQ(SelectCellKeypoints(prob, H, W, 0.0f, KeypointRefinement::kNone, 2).size(), 2);
-  const CellKeypoints wide = SelectCellKeypoints(prob, H, W, 0.0f, KeypointRefinement::kNone, 3);
+  EXPECT_EQ(SelectCellKeypoints(prob, H, W, 0.0f, SubpixelMethod::kNone, 2).size(), 2);
+  const CellKeypoints wide = SelectCellKeypoints(prob, H, W, 0.0f, SubpixelMethod::kNone, 3);
   ASSERT_EQ(wide.size(), 1);
   EXPECT_EQ(wide.xy[0], 10);
-  EXPECT_THROW(SelectCellKeypoints(prob, H, W, 0.0f, KeypointRefinement::kNone, 9), std::invalid_argument);
+  EXPECT_THROW(SelectCellKeypoints(prob, H, W, 0.0f, SubpixelMethod::kNone, 9), std::invalid_argument);
 }
 
 // A Gaussian peak centred between pixels: the parabola on the log-probabilities finds its centre exactly, the 3x3
@@ -60,8 +60,8 @@ TEST(CellKeypoints, RefinesKeypointsToTheSubPixelPeak) {
     for (int x = 0; x < W; ++x) prob[y * W + x] = 0.5f * std::exp(-((x - cx) * (x - cx) + (y - cy) * (y - cy)) / 2.0f);
   }
   const CellKeypoints plain = SelectCellKeypoints(prob, H, W, 0.1f);
-  const CellKeypoints parabola = SelectCellKeypoints(prob, H, W, 0.1f, KeypointRefinement::kParabola);
-  const CellKeypoints centroid = SelectCellKeypoints(prob, H, W, 0.1f, KeypointRefinement::kCentroid);
+  const CellKeypoints parabola = SelectCellKeypoints(prob, H, W, 0.1f, SubpixelMethod::kParabola);
+  const CellKeypoints centroid = SelectCellKeypoints(prob, H, W, 0.1f, SubpixelMethod::kCentroid);
   ASSERT_EQ(plain.size(), 1);  // only the quadrant holding the peak passes the threshold
   ASSERT_EQ(parabola.size(), 1);
   EXPECT_EQ(plain.xy[0], 5);
@@ -70,18 +70,18 @@ TEST(CellKeypoints, RefinesKeypointsToTheSubPixelPeak) {
   EXPECT_NEAR(parabola.xy[1], cy, 1e-3);
   EXPECT_LT(std::abs(centroid.xy[0] - cx), std::abs(plain.xy[0] - cx));
   EXPECT_LT(std::abs(centroid.xy[1] - cy), std::abs(plain.xy[1] - cy));
-  EXPECT_EQ(ParseKeypointRefinement("parabola"), KeypointRefinement::kParabola);
-  EXPECT_THROW(ParseKeypointRefinement("bicubic"), std::invalid_argument);
+  EXPECT_EQ(ParseSubpixelMethod("parabola"), SubpixelMethod::kParabola);
+  EXPECT_THROW(ParseSubpixelMethod("bicubic"), std::invalid_argument);
 }
 
 // Image B is image A shifted right by one cell (16 px): keypoints and their descriptors move with it.
 
 TEST(CellKeypoints, ParsesEachRefinementAndNamesTheChoicesOnATypo) {
-  EXPECT_EQ(ParseKeypointRefinement("none"), KeypointRefinement::kNone);
-  EXPECT_EQ(ParseKeypointRefinement("parabola"), KeypointRefinement::kParabola);
-  EXPECT_EQ(ParseKeypointRefinement("centroid"), KeypointRefinement::kCentroid);
+  EXPECT_EQ(ParseSubpixelMethod("none"), SubpixelMethod::kNone);
+  EXPECT_EQ(ParseSubpixelMethod("parabola"), SubpixelMethod::kParabola);
+  EXPECT_EQ(ParseSubpixelMethod("centroid"), SubpixelMethod::kCentroid);
   try {
-    ParseKeypointRefinement("parabol");
+    ParseSubpixelMethod("parabol");
     FAIL() << "no error for a typo";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("parabola"), std::string::npos) << e.what();

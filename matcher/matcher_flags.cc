@@ -14,8 +14,10 @@ void AddMatcherFlags(CLI::App* app, SuperNCNMatcherOptions* o) {
   app->add_option("--min_keypoint_contrast", o->min_keypoint_contrast,
                   "No keypoints where the image's 9x9 standard deviation is below this many gray levels (0: off)")
       ->capture_default_str()->group(tuning);
-  AddChoiceFlag(app, "--keypoint_refinement", &o->keypoint_refinement, KeypointRefinementChoices(), "Sub-pixel keypoints",
-                tuning);
+  AddChoiceFlag(app, "--keypoint_subpixel", &o->keypoint_subpixel, SubpixelMethodChoices(),
+                "Sub-pixel keypoint positions from the keypoint map around each maximum", tuning);
+  AddDeprecatedChoiceAlias(app, "--keypoint_refinement", "--keypoint_subpixel", &o->keypoint_subpixel,
+                           SubpixelMethodChoices());
   app->add_option("--keypoint_nms_radius", o->keypoint_nms_radius,
                   "Keypoints must be maxima of the keypoint map within this radius (0: quadrant argmax)")
       ->capture_default_str()->group(tuning);

@@ -145,7 +145,7 @@ std::string SuperNCNMatcherOptions::ExtractionStamp() const {
   std::ostringstream ss;
   ss << "max_image_size=" << max_image_size << "\nkeypoint_threshold=" << keypoint_threshold
      << "\nmin_keypoint_contrast=" << min_keypoint_contrast
-     << "\nkeypoint_refinement=" << KeypointRefinementName(keypoint_refinement)
+     << "\nkeypoint_refinement=" << SubpixelMethodName(keypoint_subpixel)  // the stamps' old key: files stay valid
      << "\nkeypoint_nms_radius=" << keypoint_nms_radius
      << "\nkeypoint_detector=" << KeypointDetectorName(keypoint_detector)
      << "\nkeypoint_adaptation_warps=" << keypoint_adaptation_warps << "\nkeypoint_mode=" << KeypointModeName(keypoint_mode)
@@ -431,7 +431,7 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
                                        options_.keypoint_adaptation_warps, net.keypoint_logits);
     SuppressFlatRegions(resized, options_.min_keypoint_contrast, &prob);
     k = SelectCellKeypoints(std::vector<float>(prob.ptr<float>(), prob.ptr<float>() + H * W), H, W,
-                            options_.keypoint_threshold, options_.keypoint_refinement,
+                            options_.keypoint_threshold, options_.keypoint_subpixel,
                             options_.keypoint_nms_radius);
   }
   const torch::Tensor& source =

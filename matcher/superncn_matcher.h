@@ -64,7 +64,7 @@ struct SuperNCNMatcherOptions {
   float min_keypoint_contrast = 0.2f;
   // Sub-pixel keypoint position around the argmax (cell_keypoints.h). Off: parabola raises the dev score but fails
   // the Sacre-Coeur acceptance test (models/MODEL_CARD.md).
-  KeypointRefinement keypoint_refinement = KeypointRefinement::kNone;
+  SubpixelMethod keypoint_subpixel = SubpixelMethod::kNone;
   // Keypoints must be maxima of the keypoint map within this radius (cell_keypoints.h SelectCellKeypoints; 0: the paper's
   // quadrant argmax).
   int keypoint_nms_radius = 3;

@@ -135,13 +135,13 @@ std::vector<float> SampleFeature(const DenseFeatureMap& map, double x, double y)
   }
 }
 
-std::vector<float> RefineTowardsReferences(const DenseFeatureMap& map, const std::vector<float>& xy,
+std::vector<float> AdjustTowardsReferences(const DenseFeatureMap& map, const std::vector<float>& xy,
                                            const std::vector<float>& references, const FeaturemetricOptions& options) {
-  map.Check("RefineTowardsReferences");
+  map.Check("AdjustTowardsReferences");
   options.Check();
   const size_t c = map.channels;
   if (xy.size() % 2 != 0 || references.size() != xy.size() / 2 * c) {
-    throw std::invalid_argument("RefineTowardsReferences: " + std::to_string(xy.size()) + " coordinates and " +
+    throw std::invalid_argument("AdjustTowardsReferences: " + std::to_string(xy.size()) + " coordinates and " +
                                 std::to_string(references.size()) + " reference values do not match [N, 2] and [N, " +
                                 std::to_string(c) + "]");
   }

@@ -42,7 +42,7 @@ std::vector<float> SampleFeature(const DenseFeatureMap& map, double x, double y)
 // out of the image (width x height x stride network pixels), to minimise the robust distance
 // between `map` sampled there and references[k * channels ...] ([N, channels]). Returns the refined [N, 2]; a
 // keypoint whose solve does not converge to a usable point keeps its position.
-std::vector<float> RefineTowardsReferences(const DenseFeatureMap& map, const std::vector<float>& xy,
+std::vector<float> AdjustTowardsReferences(const DenseFeatureMap& map, const std::vector<float>& xy,
                                            const std::vector<float>& references, const FeaturemetricOptions& options);
 
 }  // namespace superncn

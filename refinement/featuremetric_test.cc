@@ -32,7 +32,7 @@ TEST(Featuremetric, RecoversKnownSubpixelOffsets) {
   }
   FeaturemetricOptions options;
   options.max_shift = 4;
-  const std::vector<float> refined = RefineTowardsReferences(b, start, references, options);
+  const std::vector<float> refined = AdjustTowardsReferences(b, start, references, options);
   for (size_t k = 0; k < truth.size() / 2; ++k) {
     EXPECT_NEAR(refined[2 * k], truth[2 * k], 0.3) << "keypoint " << k;
     EXPECT_NEAR(refined[2 * k + 1], truth[2 * k + 1], 0.3) << "keypoint " << k;
@@ -49,7 +49,7 @@ TEST(Featuremetric, NeverMovesFurtherThanTheBound) {
   const std::vector<float> start = {40, 40, 60, 80};
   std::vector<float> references = reference;
   references.insert(references.end(), reference.begin(), reference.end());
-  const std::vector<float> refined = RefineTowardsReferences(map, start, references, options);
+  const std::vector<float> refined = AdjustTowardsReferences(map, start, references, options);
   for (size_t i = 0; i < start.size(); ++i) EXPECT_LE(std::abs(refined[i] - start[i]), 2.0f + 1e-4f);
 }
 
@@ -63,7 +63,7 @@ TEST(Featuremetric, NeverLeavesTheImage) {
     const std::vector<float> f = SampleFeature(map, x, y);
     references.insert(references.end(), f.begin(), f.end());
   }
-  const std::vector<float> refined = RefineTowardsReferences(map, start, references, FeaturemetricOptions{});
+  const std::vector<float> refined = AdjustTowardsReferences(map, start, references, FeaturemetricOptions{});
   for (const float v : refined) {
     EXPECT_GT(v, -0.5f);
     EXPECT_LT(v, 127.5f);
@@ -74,7 +74,7 @@ TEST(Featuremetric, RefusesBadInput) {
   const SmoothField field(1);
   DenseFeatureMap map = field.Map(8, 8, 4, 0, 0);
   FeaturemetricOptions options;
-  EXPECT_THROW(RefineTowardsReferences(map, {1, 2}, {}, options), std::invalid_argument);
+  EXPECT_THROW(AdjustTowardsReferences(map, {1, 2}, {}, options), std::invalid_argument);
   options.max_shift = 0;
   EXPECT_THROW(options.Check(), std::invalid_argument);
   map.data.pop_back();

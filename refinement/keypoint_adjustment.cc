@@ -7,14 +7,14 @@
 
 namespace superncn {
 
-void KeypointRefinementOptions::Check() const {
+void KeypointAdjustmentOptions::Check() const {
   if (feature_stride != 1 && feature_stride != 2 && feature_stride != 4 && feature_stride != 8) {
-    throw std::invalid_argument("KeypointRefinementOptions::feature_stride must be 1, 2, 4 or 8");
+    throw std::invalid_argument("KeypointAdjustmentOptions::feature_stride must be 1, 2, 4 or 8");
   }
   featuremetric.Check();
 }
 
-std::string KeypointRefinementOptions::Stamp() const {
+std::string KeypointAdjustmentOptions::Stamp() const {
   if (!enabled) return "";
   std::ostringstream s;
   s << "refinement_feature_stride=" << feature_stride << "\nrefinement_max_shift=" << featuremetric.max_shift
@@ -114,7 +114,7 @@ std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& i
       const auto begin = reference_features.begin() + static_cast<size_t>(r.track) * channels;
       references.insert(references.end(), begin, begin + channels);
     }
-    const std::vector<float> moved = RefineTowardsReferences(map, xy, references, options);
+    const std::vector<float> moved = AdjustTowardsReferences(map, xy, references, options);
     for (size_t k = 0; k < refine_in[i].size(); ++k) {
       const int kp = refine_in[i][k].keypoint;
       refined[i][2 * kp] = moved[2 * k];

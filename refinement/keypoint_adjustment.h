@@ -12,7 +12,7 @@
 
 namespace superncn {
 
-struct KeypointRefinementOptions {
+struct KeypointAdjustmentOptions {
   // Refine the keypoints of every track before verification.
   bool enabled = true;
   // Dense features refined on: the encoder's block 1, 2 or 3 (stride 1, 2, 4: the last conv before each pool) or

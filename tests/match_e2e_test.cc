@@ -179,7 +179,7 @@ TEST_F(MatchCommand, RefinementMovesTrackedKeypointsWithinTheBound) {
   std::ofstream(list_) << "02928139_3448003521.jpg\n03903474_1471484089.jpg\n10265353_3838484249.jpg\n";
   const std::string plain = dir_.File("plain.db"), refined = dir_.File("refined.db");
   auto plain_args = Args(plain);
-  // The network's keypoints alone: SIFT's are not refined (keypoint_refinement_test checks that they stay).
+  // The network's keypoints alone: SIFT's are not refined (feature_adjustment_test checks that they stay).
   plain_args.insert(plain_args.end(), {"--skip_verification", "--refine_keypoints", "0", "--sift_max_features", "0"});
   ASSERT_EQ(RunProcess(plain_args).exit_code, 0);
   auto refined_args = Args(refined);

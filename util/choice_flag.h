@@ -7,6 +7,7 @@
 #include <string>
 
 #include "util/choices.h"
+#include "util/logging.h"
 
 namespace superncn {
 
@@ -35,6 +36,18 @@ CLI::Option* AddChoiceFlag(CLI::App* app, const std::string& flag, Enum* value, 
                             ->type_name("{" + names + "}")
                             ->default_str(default_name);
   if (!group.empty()) option->group(group);
+  return option;
+}
+
+// The old spelling of a renamed choice flag, kept for one release: it sets the same value and warns; --help lists it
+// under "Deprecated".
+template <typename Enum>
+CLI::Option* AddDeprecatedChoiceAlias(CLI::App* app, const std::string& old_flag, const std::string& new_flag,
+                                      Enum* value, const ChoiceTable<Enum>& table) {
+  CLI::Option* option = AddChoiceFlag(app, old_flag, value, table, "The old name of " + new_flag, "Deprecated");
+  option->each([old_flag, new_flag](const std::string&) {
+    Log(LogLevel::kWarning) << old_flag << " is deprecated and goes in the next release: use " << new_flag;
+  });
   return option;
 }
 

@@ -16,7 +16,7 @@ namespace superncn {
 // (1: as stored). dense_of(i): image i's dense features at options.feature_stride
 // (SuperNCNMatcher::ExtractDenseFeatures), asked for at most twice per image. Throws std::invalid_argument when a
 // map's grid does not fit its image's features.
-KeypointAdjustmentSummary RefineKeypoints(const KeypointRefinementOptions& options,
+KeypointAdjustmentSummary AdjustTrackedKeypoints(const KeypointAdjustmentOptions& options,
                                           const std::vector<PairKeypointMatches>& pairs,
                                           const std::vector<int>& exif_orientation,
                                           const std::function<DenseFeatures(int image)>& dense_of,

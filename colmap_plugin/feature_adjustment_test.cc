@@ -1,4 +1,4 @@
-#include "colmap_plugin/keypoint_refinement.h"
+#include "colmap_plugin/feature_adjustment.h"
 
 #include <gtest/gtest.h>
 
@@ -60,10 +60,10 @@ TEST_P(RefineKeypointsOnAShiftedPhoto, RecoversTheKnownSubpixelTranslation) {
   PairKeypointMatches with_sift = pair;
   for (uint32_t k = num_network; k < fa.scores.size(); ++k) with_sift.matches.emplace_back(k, k);
   std::vector<FeatureArrays> features = {fa, fb};
-  KeypointRefinementOptions options;
+  KeypointAdjustmentOptions options;
   options.feature_stride = stride;
   const cv::Mat* images[2] = {&a, &b};
-  const KeypointAdjustmentSummary summary = RefineKeypoints(
+  const KeypointAdjustmentSummary summary = AdjustTrackedKeypoints(
       options, {with_sift}, {1, 1}, [&](int i) { return matcher.ExtractDenseFeatures(*images[i], 1, options.feature_stride); },
       &features);
   EXPECT_EQ(summary.num_refined, static_cast<int>(pair.matches.size()));
