@@ -10,7 +10,7 @@
 #include "bench/correspondence_eval.h"
 #include "bench/eval_method.h"
 #include "colmap_plugin/match_pipeline_flags.h"
-#include "matcher/matcher_flags.h"
+#include "colmap_plugin/matcher_flags.h"
 #include "util/command_main.h"
 #include "util/timer.h"
 

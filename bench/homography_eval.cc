@@ -84,11 +84,6 @@ std::vector<cv::Point2d> ScaledViewCache::ToStoredPixelCentres(const ScaledView&
   return out;
 }
 
-std::string BrightnessCondition(const cv::Mat& gray) {
-  const double mean = cv::mean(gray)[0];
-  return mean < 85 ? "night" : mean < 120 ? "twilight" : "day";
-}
-
 std::vector<HomographyPair> MakeWebcamDayNightPairs(const std::string& folder, const HomographyPairsOptions& o) {
   std::vector<std::pair<double, std::pair<std::string, cv::Mat>>> by_brightness;
   for (const auto& name : ListImageNames(folder)) {

@@ -43,9 +43,6 @@ class ScaledViewCache {
   std::map<std::string, ScaledView> views_;
 };
 
-// Brightness condition of an image as in webcam_frankfurt's conditions.txt: night < 85 <= twilight < 120 <= day.
-std::string BrightnessCondition(const cv::Mat& gray);
-
 struct HomographyPairsOptions {
   // Long side the images are resized to.
   int max_image_size = 640;

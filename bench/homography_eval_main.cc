@@ -11,7 +11,7 @@
 #include "bench/homography_eval.h"
 #include "colmap_plugin/match_pipeline_flags.h"
 #include "util/command_main.h"
-#include "matcher/matcher_flags.h"
+#include "colmap_plugin/matcher_flags.h"
 #include "matcher/superncn_matcher.h"
 #include "util/image_files.h"
 

@@ -13,7 +13,7 @@
 #include "bench/pose_eval.h"
 #include "bench/reconstruction_eval.h"
 #include "util/command_main.h"
-#include "matcher/matcher_flags.h"
+#include "colmap_plugin/matcher_flags.h"
 #include "colmap_plugin/match_pipeline_flags.h"
 #include "util/timer.h"
 

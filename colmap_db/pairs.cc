@@ -77,6 +77,5 @@ const ChoiceTable<ImagePairing>& ImagePairingChoices() {
   return kChoices;
 }
 ImagePairing ParseImagePairing(const std::string& name) { return ParseChoice(ImagePairingChoices(), "--pairing", name); }
-std::string ImagePairingName(ImagePairing pairing) { return ChoiceName(ImagePairingChoices(), "--pairing", pairing); }
 
 }  // namespace superncn

@@ -16,7 +16,6 @@ enum class ImagePairing { kExhaustive, kSequential, kRetrieval };
 // Its names: "exhaustive", "sequential", "retrieval". Parse throws std::invalid_argument listing them.
 const ChoiceTable<ImagePairing>& ImagePairingChoices();
 ImagePairing ParseImagePairing(const std::string& name);
-std::string ImagePairingName(ImagePairing pairing);
 
 // Every unordered pair, in the order of `names`.
 ImagePairNames ExhaustivePairs(const std::vector<std::string>& names);

@@ -3,7 +3,7 @@
 # superncn_show_matches (over the database layer alone).
 superncn_add_executable(NAME superncn_show_matches SRCS show_matches_main.cc LINK superncn_colmap_db CLI11::CLI11)
 superncn_add_library(NAME superncn_colmap_plugin
-  SRCS feature_adjustment.cc feature_files.cc match_pipeline.cc match_pipeline_flags.cc presets.cc
+  SRCS feature_adjustment.cc feature_files.cc match_pipeline.cc match_pipeline_flags.cc matcher_flags.cc presets.cc
   PUBLIC_LINK superncn_importer superncn_matcher superncn_refinement CLI11::CLI11)
 superncn_add_test(FOLDER colmap_plugin NAME match_pipeline_test SRCS match_pipeline_test.cc LINK superncn_colmap_plugin)
 superncn_add_test(FOLDER colmap_plugin NAME presets_test SRCS presets_test.cc LINK superncn_colmap_plugin)

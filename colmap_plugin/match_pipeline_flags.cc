@@ -2,7 +2,7 @@
 
 #include "colmap_plugin/presets.h"
 #include "importer/import_flags.h"
-#include "matcher/matcher_flags.h"
+#include "colmap_plugin/matcher_flags.h"
 #include "util/choice_flag.h"
 #include "util/logging_flags.h"
 #include "util/parse_arguments.h"

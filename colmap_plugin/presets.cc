@@ -4,7 +4,7 @@
 #include <stdexcept>
 
 #include "colmap_plugin/match_pipeline_flags.h"
-#include "matcher/matcher_flags.h"
+#include "colmap_plugin/matcher_flags.h"
 #include "util/parse_arguments.h"
 
 namespace superncn {

@@ -130,7 +130,6 @@ const ChoiceTable<ImportFormat>& ImportFormatChoices() {
   return kChoices;
 }
 ImportFormat ParseImportFormat(const std::string& name) { return ParseChoice(ImportFormatChoices(), "--format", name); }
-std::string ImportFormatName(ImportFormat format) { return ChoiceName(ImportFormatChoices(), "--format", format); }
 
 void ImportOptions::Check() const {
   auto need = [](const std::string& v, const char* field) {

@@ -19,7 +19,6 @@ enum class ImportFormat { kColmapText, kHlocH5 };
 // Its names: "colmap_text", "hloc_h5". Parse throws std::invalid_argument listing them.
 const ChoiceTable<ImportFormat>& ImportFormatChoices();
 ImportFormat ParseImportFormat(const std::string& name);
-std::string ImportFormatName(ImportFormat format);
 
 struct ImportOptions {
   // COLMAP database (created with the 3.8 layout when it does not exist).

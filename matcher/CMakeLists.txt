@@ -8,9 +8,9 @@ if(SUPERNCN_TORCH_ONLY)
 endif()
 
 superncn_add_library(NAME superncn_matcher
-  SRCS coordinates.cc corner_map.cc global_descriptor.cc keypoint_adaptation.cc keypoint_map.cc local_consistency.cc matcher_flags.cc cell_keypoints.cc merge.cc sift_features.cc
+  SRCS coordinates.cc corner_map.cc global_descriptor.cc keypoint_adaptation.cc keypoint_map.cc local_consistency.cc cell_keypoints.cc merge.cc sift_features.cc
        superncn_matcher.cc
-  PUBLIC_LINK superncn_network ${OpenCV_LIBS} ${TORCH_LIBRARIES} CLI11::CLI11
+  PUBLIC_LINK superncn_network ${OpenCV_LIBS} ${TORCH_LIBRARIES}
   PRIVATE_LINK nlohmann_json::nlohmann_json)
 target_compile_definitions(superncn_matcher PRIVATE
   SUPERNCN_MODEL_DIR="${SUPERNCN_MODEL_DIR}" SUPERNCN_SOURCE_MODEL_DIR="${PROJECT_SOURCE_DIR}/models"

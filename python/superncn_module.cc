@@ -1,6 +1,6 @@
 // The Python module `superncn` (pybind11) over the C++ library, no reimplementation: the matcher facade (extract per
 // image, match per pair) and the staged pipeline of superncn_colmap_match. Options are the commands' flags by name
-// (max_image_size=1024 is --max_image_size 1024), parsed by the commands' own registration (matcher/matcher_flags.h,
+// (max_image_size=1024 is --max_image_size 1024), parsed by the commands' own registration (colmap_plugin/matcher_flags.h,
 // colmap_plugin/match_pipeline_flags.h), so names, defaults and errors are the commands'.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -24,7 +24,7 @@
 #include "colmap_db/image_reader.h"
 #include "colmap_plugin/match_pipeline_flags.h"
 #include "formats/import_data.h"
-#include "matcher/matcher_flags.h"
+#include "colmap_plugin/matcher_flags.h"
 #include "matcher/superncn_matcher.h"
 #include "matcher/superncn_model.h"
 #include "util/parse_arguments.h"

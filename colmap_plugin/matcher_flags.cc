@@ -1,4 +1,4 @@
-#include "matcher/matcher_flags.h"
+#include "colmap_plugin/matcher_flags.h"
 
 #include "util/choice_flag.h"
 
