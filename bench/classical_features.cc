@@ -1,13 +1,13 @@
 #include "bench/classical_features.h"
 
-#include "bench/gms.h"
-#include "matcher/sift_features.h"
-
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <opencv2/features2d.hpp>
 #include <stdexcept>
+
+#include "bench/gms.h"
+#include "matcher/sift_features.h"
 
 namespace superncn {
 namespace {
@@ -36,9 +36,12 @@ ClassicalMethod ClassicalMethodFromName(const std::string& name) {
 
 std::string ClassicalMethodName(ClassicalMethod method) {
   switch (method) {
-    case ClassicalMethod::kSift: return "sift";
-    case ClassicalMethod::kAkaze: return "akaze";
-    case ClassicalMethod::kOrbGms: return "orb_gms";
+    case ClassicalMethod::kSift:
+      return "sift";
+    case ClassicalMethod::kAkaze:
+      return "akaze";
+    case ClassicalMethod::kOrbGms:
+      return "orb_gms";
   }
   return "?";
 }
@@ -56,8 +59,12 @@ ClassicalFeatures DetectClassical(const cv::Mat& gray, const ClassicalOptions& o
   f.image_size = gray.size();
   cv::Ptr<cv::Feature2D> detector;
   switch (options.method) {
-    case ClassicalMethod::kSift: detector = cv::SIFT::create(n); break;
-    case ClassicalMethod::kAkaze: detector = cv::AKAZE::create(); break;
+    case ClassicalMethod::kSift:
+      detector = cv::SIFT::create(n);
+      break;
+    case ClassicalMethod::kAkaze:
+      detector = cv::AKAZE::create();
+      break;
     case ClassicalMethod::kOrbGms: {
       auto orb = cv::ORB::create(n);
       orb->setFastThreshold(0);  // as in the GMS paper: many keypoints even in flat regions
@@ -98,7 +105,8 @@ FeatureMatches MatchClassical(const ClassicalFeatures& a, const ClassicalFeature
   matcher.match(b.descriptors, a.descriptors, back);
   std::vector<cv::DMatch> good;
   for (const auto& k : knn) {
-    if (k.size() == 2 && k[0].distance < options.ratio * k[1].distance && back[k[0].trainIdx].trainIdx == k[0].queryIdx) {
+    if (k.size() == 2 && k[0].distance < options.ratio * k[1].distance &&
+        back[k[0].trainIdx].trainIdx == k[0].queryIdx) {
       good.push_back(k[0]);
     }
   }
@@ -109,8 +117,8 @@ Keypoints ToColmapKeypoints(const ClassicalFeatures& f) {
   Keypoints kp;
   kp.cols = 4;
   for (const auto& k : f.keypoints) {
-    kp.data.insert(kp.data.end(), {k.pt.x + 0.5f, k.pt.y + 0.5f, k.size / 2.0f,
-                                   static_cast<float>(k.angle * M_PI / 180.0)});
+    kp.data.insert(kp.data.end(),
+                   {k.pt.x + 0.5f, k.pt.y + 0.5f, k.size / 2.0f, static_cast<float>(k.angle * M_PI / 180.0)});
   }
   return kp;
 }
@@ -122,8 +130,7 @@ Descriptors ToColmapDescriptors(const ClassicalFeatures& f) {
   d.data_u8.resize(static_cast<size_t>(d.rows) * d.cols);
   for (int r = 0; r < d.rows; ++r) {
     for (int c = 0; c < d.cols; ++c) {
-      const double v = f.descriptors.type() == CV_8U ? f.descriptors.at<uint8_t>(r, c)
-                                                     : f.descriptors.at<float>(r, c);
+      const double v = f.descriptors.type() == CV_8U ? f.descriptors.at<uint8_t>(r, c) : f.descriptors.at<float>(r, c);
       d.data_u8[static_cast<size_t>(r) * d.cols + c] = static_cast<uint8_t>(std::clamp(std::lround(v), 0L, 255L));
     }
   }

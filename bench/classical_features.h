@@ -1,5 +1,6 @@
-// The paper's classical baselines with OpenCV: SIFT+KNN and AKAZE+KNN (Lowe ratio test) and ORB+GMS (the project's own GMS: Debian's OpenCV has no xfeatures2d).
-// Also the "external tool" of the import tests and the example. Keypoints are converted to COLMAP's convention.
+// The paper's classical baselines with OpenCV: SIFT+KNN and AKAZE+KNN (Lowe ratio test) and ORB+GMS (the project's own
+// GMS: Debian's OpenCV has no xfeatures2d). Also the "external tool" of the import tests and the example. Keypoints are
+// converted to COLMAP's convention.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -23,7 +24,9 @@ struct ClassicalOptions {
   double ratio = 0.75;
 
   void Check() const;
-  int EffectiveMaxKeypoints() const { return max_keypoints > 0 ? max_keypoints : (method == ClassicalMethod::kOrbGms ? 10000 : 1000); }
+  int EffectiveMaxKeypoints() const {
+    return max_keypoints > 0 ? max_keypoints : (method == ClassicalMethod::kOrbGms ? 10000 : 1000);
+  }
 };
 
 struct ClassicalFeatures {

@@ -23,7 +23,8 @@ torch::Tensor Descriptors16(SuperNCNMatcher& matcher, const std::string& path) {
   const cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
   if (gray.empty()) throw std::runtime_error(path + ": cannot decode image");
   FeatureArrays f = SuperNCNMatcher::ToArrays(matcher.Extract(gray));
-  return torch::from_blob(f.descriptors_16.data(), {1, f.descriptor_channels, f.cells_h, f.cells_w}, torch::kFloat).clone();
+  return torch::from_blob(f.descriptors_16.data(), {1, f.descriptor_channels, f.cells_h, f.cells_w}, torch::kFloat)
+      .clone();
 }
 
 using CellPair = std::tuple<int, int, int, int>;
@@ -63,9 +64,10 @@ int Run(int argc, char** argv) {
   LoadedModel model = LoadCheckpoint(weights);
   model.model->eval();
   torch::NoGradGuard no_grad;
-  std::printf("| pair | cells | k | dense cell matches | sparse cell matches | dense found by sparse | sparse in dense | "
-              "dense matches at sparse sites | dense's better half found | dense NC s | k-NN s | sparse NC s | sites |\n"
-              "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| pair | cells | k | dense cell matches | sparse cell matches | dense found by sparse | sparse in dense | "
+      "dense matches at sparse sites | dense's better half found | dense NC s | k-NN s | sparse NC s | sites |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::vector<double> found_share(neighbours.size(), 0.0);
   for (size_t i = 0; i + 1 < images.size(); ++i) {
     const torch::Tensor dA = Descriptors16(matcher, images[i]), dB = Descriptors16(matcher, images[i + 1]);
@@ -89,22 +91,24 @@ int Run(int argc, char** argv) {
         std::set<int64_t> sites;  // a * cells_b + b
         const torch::Tensor keys = (v.a * v.cells_b() + v.b).contiguous();
         sites.insert(keys.data_ptr<int64_t>(), keys.data_ptr<int64_t>() + keys.numel());
-        for (const auto& [ar, ac, br, bc] : dense) reachable += sites.count((ar * v.wA + ac) * v.cells_b() + br * v.wB + bc);
+        for (const auto& [ar, ac, br, bc] : dense)
+          reachable += sites.count((ar * v.wA + ac) * v.cells_b() + br * v.wB + bc);
       }
       const double found = dense.empty() ? 1.0 : static_cast<double>(common) / dense.size();
       found_share[j] += found;
-      std::printf("| %zu-%zu | %lldx%lld | %d | %zu | %zu | %.3f | %.3f | %.3f | %.3f | %.2f | %.3f | %.3f | %lld |\n", i,
-                  i + 1, static_cast<long long>(dA.size(2)), static_cast<long long>(dA.size(3)), neighbours[j],
-                  dense.size(), sparse.size(), found, sparse.empty() ? 1.0 : static_cast<double>(common) / sparse.size(),
+      std::printf("| %zu-%zu | %lldx%lld | %d | %zu | %zu | %.3f | %.3f | %.3f | %.3f | %.2f | %.3f | %.3f | %lld |\n",
+                  i, i + 1, static_cast<long long>(dA.size(2)), static_cast<long long>(dA.size(3)), neighbours[j],
+                  dense.size(), sparse.size(), found,
+                  sparse.empty() ? 1.0 : static_cast<double>(common) / sparse.size(),
                   dense.empty() ? 1.0 : static_cast<double>(reachable) / dense.size(),
-                  confident.empty() ? 1.0 : static_cast<double>(common_confident) / confident.size(), dense_s, knn_s, sparse_s,
-                  static_cast<long long>(v.size()));
+                  confident.empty() ? 1.0 : static_cast<double>(common_confident) / confident.size(), dense_s, knn_s,
+                  sparse_s, static_cast<long long>(v.size()));
       std::fflush(stdout);
     }
   }
   for (size_t j = 0; j < neighbours.size(); ++j) {
-    std::printf("\nk = %d: mean share of the dense cell matches found by sparse NC: %.3f over %zu pairs\n", neighbours[j],
-                found_share[j] / (images.size() - 1), images.size() - 1);
+    std::printf("\nk = %d: mean share of the dense cell matches found by sparse NC: %.3f over %zu pairs\n",
+                neighbours[j], found_share[j] / (images.size() - 1), images.size() - 1);
   }
   return EXIT_SUCCESS;
 }

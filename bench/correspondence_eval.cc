@@ -24,14 +24,15 @@ CorrespondencePair LoadPair(const fs::path& subset_dir, const std::string& name)
   for (const std::string& path : {p.path_a, p.path_b}) {
     if (!fs::is_regular_file(path)) throw std::runtime_error(path + ": missing image of pair " + name);
   }
-  ForEachDataLine((subset_dir / (name + kCorrSuffix)).string(), [&](std::istringstream& fields, const std::string& where) {
-    double xa, ya, xb, yb;
-    if (!(fields >> xa >> ya >> xb >> yb) || !std::isfinite(xa + ya + xb + yb)) {
-      throw std::runtime_error(where + ": expected four finite numbers xA yA xB yB");
-    }
-    p.gt_a.emplace_back(xa, ya);
-    p.gt_b.emplace_back(xb, yb);
-  });
+  ForEachDataLine((subset_dir / (name + kCorrSuffix)).string(),
+                  [&](std::istringstream& fields, const std::string& where) {
+                    double xa, ya, xb, yb;
+                    if (!(fields >> xa >> ya >> xb >> yb) || !std::isfinite(xa + ya + xb + yb)) {
+                      throw std::runtime_error(where + ": expected four finite numbers xA yA xB yB");
+                    }
+                    p.gt_a.emplace_back(xa, ya);
+                    p.gt_b.emplace_back(xb, yb);
+                  });
   if (p.gt_a.empty()) throw std::runtime_error((subset_dir / (name + kCorrSuffix)).string() + ": no correspondences");
   return p;
 }

@@ -45,10 +45,12 @@ std::unique_ptr<EvalMethod> MakeMethod(const CorrespondenceEvalOptions& o, const
 
 int Run(int argc, char** argv) {
   CorrespondenceEvalOptions o;
-  CLI::App app{"Wide-baseline matching on magsac_pairs: recall of the ground-truth correspondences under the F of "
-               "each method's raw matches."};
+  CLI::App app{
+      "Wide-baseline matching on magsac_pairs: recall of the ground-truth correspondences under the F of "
+      "each method's raw matches."};
   app.add_option("--dir", o.dir, "magsac_pairs folder (fundamental/, homography/)")->required();
-  app.add_option("--methods", o.methods, "superncn_<preset> (colmap_plugin/presets.h) | sift | akaze | orb_gms | colmap_sift")
+  app.add_option("--methods", o.methods,
+                 "superncn_<preset> (colmap_plugin/presets.h) | sift | akaze | orb_gms | colmap_sift")
       ->capture_default_str();
   app.add_option("--weights", o.weights, "SuperNCN checkpoints (each evaluated; default: the installed model)");
   app.add_option("--csv", o.csv_path, "Write a row per pair and method here");
@@ -74,11 +76,11 @@ int Run(int argc, char** argv) {
           superncn ? method + " (" + (w.empty() ? std::string("untrained") : fs::path(w).filename().string()) + ")"
                    : method;
       const auto t0 = Clock::now();
-      const auto scores = RunCorrespondencePairs(pairs, "magsac_pairs", o.base.max_image_size,
-                                                 MakeMethod(o, method, w, label).get());
+      const auto scores =
+          RunCorrespondencePairs(pairs, "magsac_pairs", o.base.max_image_size, MakeMethod(o, method, w, label).get());
       const CorrespondenceSummary s = SummariseCorrespondences(scores);
-      std::printf("| %s | %d | %.3f | %.3f | %.3f | %d | %.0f | %.2f |\n", label.c_str(), s.num_pairs,
-                  s.mean_recall[0], s.mean_recall[1], s.mean_recall[2], s.pairs_below_half, s.mean_matches,
+      std::printf("| %s | %d | %.3f | %.3f | %.3f | %d | %.0f | %.2f |\n", label.c_str(), s.num_pairs, s.mean_recall[0],
+                  s.mean_recall[1], s.mean_recall[2], s.pairs_below_half, s.mean_matches,
                   SecondsSince(t0) / std::max(s.num_pairs, 1));
       std::fflush(stdout);
       for (size_t i = 0; csv.is_open() && i < pairs.size(); ++i) {

@@ -19,11 +19,11 @@
 
 #include "bench/eval_method.h"
 #include "bench/homography_eval.h"
-#include "util/plot.h"
 #include "bench/pose_eval.h"
 #include "bench/reconstruction_eval.h"
 #include "colmap_db/colmap_runner.h"
 #include "util/command_main.h"
+#include "util/plot.h"
 #include "util/timer.h"
 
 namespace superncn {
@@ -79,8 +79,20 @@ std::string Fmt(const char* f, double v) {
 // The report's methods, in its order: the SuperNCN presets the model card compares (colmap_plugin/presets.h; no_da:
 // the defaults with --weights_noda), then the baselines.
 std::vector<std::string> ReportMethodNames() {
-  return {"superncn",  "superncn_refined", "superncn_network", "superncn_network_refined", "superncn_no_nc", "superncn_no_lc", "superncn_no_nc_lc", "superncn_no_da",
-          "superncn_no_ha", "superncn_nms4", "sift", "akaze", "orb_gms", "colmap_sift"};
+  return {"superncn",
+          "superncn_refined",
+          "superncn_network",
+          "superncn_network_refined",
+          "superncn_no_nc",
+          "superncn_no_lc",
+          "superncn_no_nc_lc",
+          "superncn_no_da",
+          "superncn_no_ha",
+          "superncn_nms4",
+          "sift",
+          "akaze",
+          "orb_gms",
+          "colmap_sift"};
 }
 
 std::unique_ptr<EvalMethod> MakeMethod(const EvalOptions& o, const std::string& name) {
@@ -126,8 +138,8 @@ std::vector<PoseSet> LoadPoseSets(const std::string& eval) {
   sets.push_back({"megadepth_pair", LoadSuperGluePairs(eval + "/megadepth_pair/pair_with_gt.txt",
                                                        eval + "/megadepth_pair", "megadepth_pair")});
   sets.push_back({"aachen_night_sample",
-                  LoadColmapPosePairs(eval + "/aachen_night_sample/poses_intrinsics.txt",
-                                      eval + "/aachen_night_sample", "aachen_night_sample"),
+                  LoadColmapPosePairs(eval + "/aachen_night_sample/poses_intrinsics.txt", eval + "/aachen_night_sample",
+                                      "aachen_night_sample"),
                   true});
   return sets;
 }
@@ -174,13 +186,15 @@ std::vector<std::string> MethodNames(const std::vector<std::unique_ptr<EvalMetho
 std::string PoseTable(const std::vector<PoseRecord>& records, const std::vector<std::string>& sets,
                       const std::vector<std::string>& methods, const std::string& label) {
   std::ostringstream out;
-  out << "| " << label << " | method | pairs | R<1° | R<2° | R<5° | R<10° | t<0.1 | t<0.25 | t<0.5 | matches | inliers |\n"
+  out << "| " << label
+      << " | method | pairs | R<1° | R<2° | R<5° | R<10° | t<0.1 | t<0.25 | t<0.5 | matches | inliers |\n"
       << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& set : sets) {
     for (const auto& method : methods) {
       std::vector<PoseError> errors;
       for (const auto& r : records) {
-        if (r.method == method && (set == "all" ? r.set.rfind("aachen", 0) != 0 : r.set == set)) errors.push_back(r.error);
+        if (r.method == method && (set == "all" ? r.set.rfind("aachen", 0) != 0 : r.set == set))
+          errors.push_back(r.error);
       }
       if (errors.empty()) continue;
       const PoseMetrics m = SummarisePose(errors);
@@ -203,7 +217,8 @@ void PosePlot(const std::string& path, const std::string& set, const std::vector
   std::sort(baselines.begin(), baselines.end());
   const int bins = std::clamp(static_cast<int>(baselines.size()) / 6, 1, 5);
   std::vector<double> edges;  // upper edges
-  for (int b = 1; b <= bins; ++b) edges.push_back(baselines[std::min(baselines.size() - 1, baselines.size() * b / bins)]);
+  for (int b = 1; b <= bins; ++b)
+    edges.push_back(baselines[std::min(baselines.size() - 1, baselines.size() * b / bins)]);
   edges.back() = baselines.back();
   PlotPanel rot{set + ": rotation error < 5 deg", "distance between camera centres", "success ratio", {}};
   PlotPanel trans{set + ": translation error < 0.25 |T|", "distance between camera centres", "success ratio", {}};
@@ -257,7 +272,8 @@ void AddEvalFlags(CLI::App* app, EvalOptions* o) {
   app->add_option("--methods", o->methods,
                   "default:" + names + "; also any superncn_<preset> (colmap_plugin/presets.h), with _refined");
   app->add_option("--num_threads", o->num_threads)->capture_default_str();
-  app->add_option("--collections", o->collections, "subset of the reconstruction collections (sfm/<name>, strecha/<scene>)");
+  app->add_option("--collections", o->collections,
+                  "subset of the reconstruction collections (sfm/<name>, strecha/<scene>)");
 }
 
 // The report's head: date, machine, model, methods and the rules every protocol follows.
@@ -265,32 +281,32 @@ void WriteReportHead(const EvalOptions& o, const SuperNCNMatcher& probe, std::os
   const std::time_t now = std::time(nullptr);
   char date[32];
   std::strftime(date, sizeof(date), "%Y-%m-%d", std::gmtime(&now));
-  report << "# SuperNCN evaluation report (" << date << ")\n\n"
-         << "Produced by `bench/run_eval.sh` (`superncn_eval`), CPU only, " << o.num_threads << " threads, "
-         << std::thread::hardware_concurrency() << " cores.\n"
-         << "Model: `" << fs::path(o.weights.empty() ? DefaultWeightsPath() : o.weights).filename().string() << "` ("
-         << probe.ModelDescription() << ")"
-         << (o.weights_noda.empty() ? "" : "; no-DA ablation: `" + fs::path(o.weights_noda).filename().string() + "`")
-         << ".\n\n"
-         << "Methods: `superncn` (the shipped model and defaults through SuperNCNMatcher, the code path of "
-            "superncn_colmap_match: the network's matches and SIFT's in one keypoint list), "
-            "`superncn_refined` (superncn with the featuremetric keypoint refinement of refinement/, on each pair's "
-            "two-view tracks), `superncn_network` / `superncn_network_refined` (the network alone, without SIFT), "
-            "`superncn_no_nc` (its stage-1 keypoints + mutual nearest neighbour: the paper's SuperPoint+KNN, no SIFT), "
-            "`superncn_no_lc` (the paper's merge, without the local-consistency filter on keypoint matches), "
-            "`superncn_no_nc_lc` (mutual nearest neighbour + the local-consistency filter and guided matching: NC "
-            "alone ablated from the shipped pipeline), "
-            "`superncn_no_da` (the same schedule without the domain classifier), `superncn_no_ha` (the shipped "
-            "pipeline with the paper's keypoints: no homographic adaptation, quadrant argmax), `superncn_nms4` "
-            "(superncn_no_ha with keypoint NMS of radius 4, the precision-first setting), `sift` / `akaze` (OpenCV, 1000 "
-            "strongest keypoints, KNN + Lowe ratio 0.75), `orb_gms` (10000 ORB + the project's GMS: Debian's OpenCV "
-            "has no xfeatures2d), `colmap_sift` (colmap feature_extractor + matches_importer, CPU, its raw matches "
-            "read back from the database).\n\n"
-         << "Rules: every method sees the same images at the same resolution (long side " << o.max_image_size
-         << " px for pose and homography; intrinsics rescaled with the image); per-image features are computed once "
-            "per set; a pair with too few matches or a failed RANSAC counts as a failure (infinite error), never "
-            "dropped.\n\n";
-
+  report
+      << "# SuperNCN evaluation report (" << date << ")\n\n"
+      << "Produced by `bench/run_eval.sh` (`superncn_eval`), CPU only, " << o.num_threads << " threads, "
+      << std::thread::hardware_concurrency() << " cores.\n"
+      << "Model: `" << fs::path(o.weights.empty() ? DefaultWeightsPath() : o.weights).filename().string() << "` ("
+      << probe.ModelDescription() << ")"
+      << (o.weights_noda.empty() ? "" : "; no-DA ablation: `" + fs::path(o.weights_noda).filename().string() + "`")
+      << ".\n\n"
+      << "Methods: `superncn` (the shipped model and defaults through SuperNCNMatcher, the code path of "
+         "superncn_colmap_match: the network's matches and SIFT's in one keypoint list), "
+         "`superncn_refined` (superncn with the featuremetric keypoint refinement of refinement/, on each pair's "
+         "two-view tracks), `superncn_network` / `superncn_network_refined` (the network alone, without SIFT), "
+         "`superncn_no_nc` (its stage-1 keypoints + mutual nearest neighbour: the paper's SuperPoint+KNN, no SIFT), "
+         "`superncn_no_lc` (the paper's merge, without the local-consistency filter on keypoint matches), "
+         "`superncn_no_nc_lc` (mutual nearest neighbour + the local-consistency filter and guided matching: NC "
+         "alone ablated from the shipped pipeline), "
+         "`superncn_no_da` (the same schedule without the domain classifier), `superncn_no_ha` (the shipped "
+         "pipeline with the paper's keypoints: no homographic adaptation, quadrant argmax), `superncn_nms4` "
+         "(superncn_no_ha with keypoint NMS of radius 4, the precision-first setting), `sift` / `akaze` (OpenCV, 1000 "
+         "strongest keypoints, KNN + Lowe ratio 0.75), `orb_gms` (10000 ORB + the project's GMS: Debian's OpenCV "
+         "has no xfeatures2d), `colmap_sift` (colmap feature_extractor + matches_importer, CPU, its raw matches "
+         "read back from the database).\n\n"
+      << "Rules: every method sees the same images at the same resolution (long side " << o.max_image_size
+      << " px for pose and homography; intrinsics rescaled with the image); per-image features are computed once "
+         "per set; a pair with too few matches or a failed RANSAC counts as a failure (infinite error), never "
+         "dropped.\n\n";
 }
 
 // Section 1: relative pose on every pose set (pose_pairs.csv, one plot per set of 6 or more pairs).
@@ -351,7 +367,8 @@ void ReportHomographies(const EvalOptions& o, const std::string& eval,
             "warped by a seeded random homography from the trainer's generator (the ground truth; the static "
             "camera itself is good to ~2 px). EVD: 15 extreme-viewpoint pairs, H rescaled to the resized images. "
             "RANSAC homography (3 px); share of pairs with mean corner error below 3 / 5 / 10 px; MMA = share of "
-            "matches within t px of the ground truth, averaged over pairs; rep@3 = the detector's repeatability at 3 px.\n\n"
+            "matches within t px of the ground truth, averaged over pairs; rep@3 = the detector's repeatability at 3 "
+            "px.\n\n"
          << "| set | method | pairs | H err<3px | <5px | <10px | MMA@3 | MMA@5 | MMA@10 | matches | rep@3 |\n"
          << "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (size_t s = 0; s < sets.size(); ++s) {
@@ -361,8 +378,8 @@ void ReportHomographies(const EvalOptions& o, const std::string& eval,
       const HomographyMetrics m =
           EvaluateHomography("homography_" + std::to_string(s), sets[s].second, method.get(), &per_pair);
       for (const auto& r : per_pair) {
-        csv << sets[s].first << "," << r.name << "," << method->name() << "," << r.corner_error << ","
-            << r.precision_3 << "," << r.num_matches << "\n";
+        csv << sets[s].first << "," << r.name << "," << method->name() << "," << r.corner_error << "," << r.precision_3
+            << "," << r.num_matches << "\n";
       }
       report << "| " << sets[s].first << " | " << method->name() << " | " << m.num_pairs << " | "
              << Fmt("%.3f", m.success_3) << " | " << Fmt("%.3f", m.success_5) << " | " << Fmt("%.3f", m.success_10)
@@ -385,8 +402,7 @@ void ReportHomographies(const EvalOptions& o, const std::string& eval,
   for (const auto& s : sets) {
     report << "![" << s.first << "](homography_" << SafeName(s.first) << ".png)\n";
   }
-  report << "\nPer-pair results: `homography_pairs.csv`. Protocol time: " << Fmt("%.0f", SecondsSince(t0))
-         << " s.\n\n";
+  report << "\nPer-pair results: `homography_pairs.csv`. Protocol time: " << Fmt("%.0f", SecondsSince(t0)) << " s.\n\n";
 }
 
 // The per-stage timings of the matching protocols.
@@ -396,9 +412,8 @@ void ReportTimings(const EvalOptions& o, const std::vector<std::unique_ptr<EvalM
          << "| method | images | s / image (features) | pairs | s / pair (matching) |\n|---|---|---|---|---|\n";
   for (const auto& m : methods) {
     const MethodTimes& t = m->times();
-    report << "| " << m->name() << " | " << t.images << " | "
-           << Fmt("%.3f", t.images ? t.features / t.images : 0.0) << " | " << t.pairs << " | "
-           << Fmt("%.3f", t.pairs ? t.matching / t.pairs : 0.0) << " |\n";
+    report << "| " << m->name() << " | " << t.images << " | " << Fmt("%.3f", t.images ? t.features / t.images : 0.0)
+           << " | " << t.pairs << " | " << Fmt("%.3f", t.pairs ? t.matching / t.pairs : 0.0) << " |\n";
   }
   report << "\nSuperNCN's matching time is the 4D neighbourhood consensus (the merge takes < 0.01 s); colmap_sift's "
             "times include process start and database I/O.\n\n";
@@ -421,19 +436,20 @@ void ReportReconstructions(const EvalOptions& o, const std::string& eval, const 
   ro.max_image_size = o.reconstruction_image_size;
   ro.weights = o.weights;
   ro.num_threads = o.num_threads;
-  report << "## 3. Reconstruction\n\n"
-         << "Each collection through `superncn_colmap_match` (RunMatchPipeline: SuperNCN matches + COLMAP "
-            "verification) and COLMAP's own SIFT pipeline (feature_extractor, exhaustive_matcher or "
-            "sequential_matcher), both at a long side of "
-         << o.reconstruction_image_size
-         << " px, the same pairing (exhaustive; opensfm_lund sequential with 3 neighbours), then `colmap mapper` "
-            "as `superncn_colmap_match --reconstruct` runs it: COLMAP's defaults (minimum model size 10), and when that "
-            "keeps no model a second run keeping models of >= 3 images (camera model SIMPLE_RADIAL, focal from EXIF "
-            "or 1.2 x max side); the largest model is reported. strecha: camera "
-            "centre error in metres after a similarity alignment (Umeyama) of the registered images to the ground "
-            "truth.\n\n"
-         << "| collection | method | images | registered | 3D points | track length | reproj. err (px) | "
-            "centre err mean / median (m) | time (s) |\n|---|---|---|---|---|---|---|---|---|\n";
+  report
+      << "## 3. Reconstruction\n\n"
+      << "Each collection through `superncn_colmap_match` (RunMatchPipeline: SuperNCN matches + COLMAP "
+         "verification) and COLMAP's own SIFT pipeline (feature_extractor, exhaustive_matcher or "
+         "sequential_matcher), both at a long side of "
+      << o.reconstruction_image_size
+      << " px, the same pairing (exhaustive; opensfm_lund sequential with 3 neighbours), then `colmap mapper` "
+         "as `superncn_colmap_match --reconstruct` runs it: COLMAP's defaults (minimum model size 10), and when that "
+         "keeps no model a second run keeping models of >= 3 images (camera model SIMPLE_RADIAL, focal from EXIF "
+         "or 1.2 x max side); the largest model is reported. strecha: camera "
+         "centre error in metres after a similarity alignment (Umeyama) of the registered images to the ground "
+         "truth.\n\n"
+      << "| collection | method | images | registered | 3D points | track length | reproj. err (px) | "
+         "centre err mean / median (m) | time (s) |\n|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& c : collections) {
     if (!o.collections.empty() &&
         std::find(o.collections.begin(), o.collections.end(), c.name) == o.collections.end()) {
@@ -456,8 +472,9 @@ void ReportReconstructions(const EvalOptions& o, const std::string& eval, const 
       report << "| " << c.name << " | " << r.method << " | " << r.num_images << " | "
              << (r.ok ? std::to_string(r.registered) : "0 (" + r.error + ")") << " | " << r.points << " | "
              << Fmt("%.2f", r.track_length) << " | " << Fmt("%.2f", r.reprojection_error) << " | "
-             << (r.centre_error_mean < 0 ? std::string("-")
-                                         : Fmt("%.3f", r.centre_error_mean) + " / " + Fmt("%.3f", r.centre_error_median))
+             << (r.centre_error_mean < 0
+                     ? std::string("-")
+                     : Fmt("%.3f", r.centre_error_mean) + " / " + Fmt("%.3f", r.centre_error_median))
              << " | " << Fmt("%.0f", r.seconds) << " |\n";
       std::cerr << "reconstruction " << c.name << " " << r.method << ": " << r.registered << "/" << r.num_images
                 << " in " << Fmt("%.0f", r.seconds) << " s\n";
@@ -477,7 +494,9 @@ int Run(int argc, char** argv) {
   const std::string eval = o.data_dir + "/eval", sfm = o.data_dir + "/sfm";
   fs::create_directories(o.output_dir);
   fs::create_directories(o.work_dir);
-  auto has = [&](const std::string& p) { return std::find(o.protocols.begin(), o.protocols.end(), p) != o.protocols.end(); };
+  auto has = [&](const std::string& p) {
+    return std::find(o.protocols.begin(), o.protocols.end(), p) != o.protocols.end();
+  };
   auto methods = MakeMethods(o);
   const std::vector<std::string> names = MethodNames(methods);
   const SuperNCNMatcher probe(SuperNCNMatcherOptions{}, o.weights.empty() ? DefaultWeightsPath() : o.weights, false);

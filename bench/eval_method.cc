@@ -7,21 +7,21 @@
 #include <stdexcept>
 
 #include "colmap_db/colmap_runner.h"
+#include "colmap_db/database.h"
 #include "colmap_plugin/feature_adjustment.h"
 #include "colmap_plugin/presets.h"
-#include "colmap_db/database.h"
 #include "util/timer.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
 namespace {
 
-
 class FunctionMethod : public EvalMethod {
  public:
   FunctionMethod(std::string name, PointMatchFunction match) : name_(std::move(name)), match_(std::move(match)) {}
   std::string name() const override { return name_; }
-  void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa, std::vector<cv::Point2f>* pb) override {
+  void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa,
+             std::vector<cv::Point2f>* pb) override {
     const auto t0 = Clock::now();
     match_(a, b, pa, pb);
     times_.matching += SecondsSince(t0);
@@ -57,7 +57,8 @@ class ClassicalEvalMethod : public CachingMethod<ClassicalFeatures> {
  public:
   explicit ClassicalEvalMethod(const ClassicalOptions& options) : options_(options) { options.Check(); }
   std::string name() const override { return ClassicalMethodName(options_.method); }
-  void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa, std::vector<cv::Point2f>* pb) override {
+  void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa,
+             std::vector<cv::Point2f>* pb) override {
     const ClassicalFeatures& fa = FeaturesOf(a);
     const ClassicalFeatures& fb = FeaturesOf(b);
     const auto t0 = Clock::now();
@@ -82,12 +83,15 @@ class SuperNCNMethod : public CachingMethod<ExtractedFeatures> {
  public:
   SuperNCNMethod(std::string label, const std::string& weights, const SuperNCNMatcherOptions& options, bool use_nc,
                  bool allow_untrained, const KeypointAdjustmentOptions& refinement)
-      : label_(std::move(label)), matcher_(options, weights, allow_untrained), use_nc_(use_nc),
+      : label_(std::move(label)),
+        matcher_(options, weights, allow_untrained),
+        use_nc_(use_nc),
         refinement_(refinement) {
     refinement.Check();
   }
   std::string name() const override { return label_; }
-  void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa, std::vector<cv::Point2f>* pb) override {
+  void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa,
+             std::vector<cv::Point2f>* pb) override {
     const ExtractedFeatures& fa = FeaturesOf(a);
     const ExtractedFeatures& fb = FeaturesOf(b);
     const auto t0 = Clock::now();
@@ -97,8 +101,8 @@ class SuperNCNMethod : public CachingMethod<ExtractedFeatures> {
       // The pair alone makes the tracks: each match's lower-scoring keypoint moves onto the other's feature.
       std::vector<FeatureArrays> arrays = {SuperNCNMatcher::ToArrays(fa), SuperNCNMatcher::ToArrays(fb)};
       const EvalView* views[2] = {&a, &b};
-      AdjustTrackedKeypoints(refinement_, {{0, 1, m.matches}}, {1, 1},
-                      [&](int i) { return DenseOf(*views[i]); }, &arrays);
+      AdjustTrackedKeypoints(
+          refinement_, {{0, 1, m.matches}}, {1, 1}, [&](int i) { return DenseOf(*views[i]); }, &arrays);
       ka = arrays[0].keypoints;
       kb = arrays[1].keypoints;
     }
@@ -119,7 +123,8 @@ class SuperNCNMethod : public CachingMethod<ExtractedFeatures> {
   ExtractedFeatures Compute(const cv::Mat& gray) override { return matcher_.Extract(gray); }
   const DenseFeatures& DenseOf(const EvalView& v) {
     auto it = dense_.find(v.key);
-    if (it == dense_.end()) it = dense_.emplace(v.key, matcher_.ExtractDenseFeatures(v.gray, 1, refinement_.feature_stride)).first;
+    if (it == dense_.end())
+      it = dense_.emplace(v.key, matcher_.ExtractDenseFeatures(v.gray, 1, refinement_.feature_stride)).first;
     return it->second;
   }
   std::string label_;
@@ -184,9 +189,11 @@ class ColmapSiftMethod : public EvalMethod {
     times_.pairs += static_cast<int>(pairs.size());
   }
 
-  void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa, std::vector<cv::Point2f>* pb) override {
+  void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa,
+             std::vector<cv::Point2f>* pb) override {
     const auto it = matches_.find({a.key, b.key});
-    if (it == matches_.end()) throw std::logic_error("colmap_sift: pair " + a.key + " / " + b.key + " was not prepared");
+    if (it == matches_.end())
+      throw std::logic_error("colmap_sift: pair " + a.key + " / " + b.key + " was not prepared");
     *pa = it->second.first;
     *pb = it->second.second;
   }
@@ -206,8 +213,7 @@ std::unique_ptr<EvalMethod> MakeClassicalMethod(const ClassicalOptions& options)
   return std::make_unique<ClassicalEvalMethod>(options);
 }
 std::unique_ptr<EvalMethod> MakeSuperNCNMethod(const std::string& label, const std::string& weights,
-                                               const SuperNCNMatcherOptions& options, bool use_nc,
-                                               bool allow_untrained,
+                                               const SuperNCNMatcherOptions& options, bool use_nc, bool allow_untrained,
                                                const KeypointAdjustmentOptions& refinement) {
   return std::make_unique<SuperNCNMethod>(label, weights, options, use_nc, allow_untrained, refinement);
 }

@@ -71,7 +71,8 @@ std::unique_ptr<EvalMethod> MakeSuperNCNMethod(const std::string& label, const s
 // the suffix removed, true. Else false.
 bool StripRefinedSuffix(std::string* name);
 // The method a --methods name asks for: superncn_<preset> (colmap_plugin/presets.h; superncn: the defaults), with
-// "_refined" the keypoint refinement, on the user's options and refinement. Throws std::invalid_argument for an unknown name, or for no weights unless allow_untrained.
+// "_refined" the keypoint refinement, on the user's options and refinement. Throws std::invalid_argument for an unknown
+// name, or for no weights unless allow_untrained.
 std::unique_ptr<EvalMethod> MakeNamedSuperNCNMethod(const std::string& method, const std::string& label,
                                                     const std::string& weights, SuperNCNMatcherOptions options,
                                                     KeypointAdjustmentOptions refinement, bool allow_untrained);

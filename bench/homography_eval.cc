@@ -48,8 +48,8 @@ std::vector<HomographyPair> DrawPairs(const std::vector<std::pair<std::string, c
   std::sort(combos.begin(), combos.end());
   std::vector<HomographyPair> pairs;
   for (const auto& [i, j] : combos) {
-    pairs.push_back(Warped(day[i].first + "|" + night[j].first, folder + "/" + day[i].first, day[i].second,
-                           night[j].second, &rng));
+    pairs.push_back(
+        Warped(day[i].first + "|" + night[j].first, folder + "/" + day[i].first, day[i].second, night[j].second, &rng));
   }
   return pairs;
 }
@@ -77,7 +77,7 @@ const ScaledView& ScaledViewCache::Load(const std::string& path) {
 }
 
 std::vector<cv::Point2d> ScaledViewCache::ToStoredPixelCentres(const ScaledView& view,
-                                                                const std::vector<cv::Point2f>& points) {
+                                                               const std::vector<cv::Point2f>& points) {
   std::vector<cv::Point2d> out;
   out.reserve(points.size());
   for (const auto& p : points) out.emplace_back(p.x / view.sx - 0.5, p.y / view.sy - 0.5);
@@ -132,7 +132,8 @@ std::vector<HomographyPair> MakeEvdPairs(const std::string& folder, const Homogr
     for (double& v : H.val) {
       if (!(in >> v)) throw std::runtime_error(h_path + ": expected 9 numbers (x2 ~ H x1)");
     }
-    const std::string path_a = (fs::path(folder) / "1" / name).string(), path_b = (fs::path(folder) / "2" / name).string();
+    const std::string path_a = (fs::path(folder) / "1" / name).string(),
+                      path_b = (fs::path(folder) / "2" / name).string();
     cv::Size full_a, full_b;
     HomographyPair p;
     p.name = stem;
@@ -174,7 +175,7 @@ double MeanCornerError(const cv::Matx33d& H_gt, const cv::Mat& H_est, const cv::
   const cv::Matx33d He(H_est);
   double total = 0;
   for (const cv::Vec3d& c : {cv::Vec3d(0, 0, 1), cv::Vec3d(size.width - 1, 0, 1),
-                            cv::Vec3d(size.width - 1, size.height - 1, 1), cv::Vec3d(0, size.height - 1, 1)}) {
+                             cv::Vec3d(size.width - 1, size.height - 1, 1), cv::Vec3d(0, size.height - 1, 1)}) {
     const cv::Vec3d g = H_gt * c, e = He * c;
     total += std::hypot(g[0] / g[2] - e[0] / e[2], g[1] / g[2] - e[1] / e[2]);
   }
@@ -239,7 +240,8 @@ HomographyMetrics EvaluateHomography(const std::string& set_id, const std::vecto
         const double e = std::hypot(g[0] / g[2] - pb[i].x, g[1] / g[2] - pb[i].y);
         for (size_t k = 0; k < thresholds.size(); ++k) within[k] += e < thresholds[k];
       }
-      for (size_t k = 0; k < thresholds.size(); ++k) m.precision[thresholds[k]] += static_cast<double>(within[k]) / pa.size();
+      for (size_t k = 0; k < thresholds.size(); ++k)
+        m.precision[thresholds[k]] += static_cast<double>(within[k]) / pa.size();
       result.precision_3 = static_cast<double>(within[2]) / pa.size();  // thresholds[2] == 3
     }
     cv::Mat H_est;

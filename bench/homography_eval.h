@@ -67,8 +67,8 @@ std::vector<HomographyPair> MakePhotoWarpPairs(const std::vector<std::string>& p
 
 struct HomographyMetrics {
   int num_pairs = 0;
-  double success_3 = 0, success_5 = 0, success_10 = 0;      // share of pairs, mean corner error below t px
-  std::map<int, double> precision;                          // t -> mean over pairs of the share of matches within t px
+  double success_3 = 0, success_5 = 0, success_10 = 0;  // share of pairs, mean corner error below t px
+  std::map<int, double> precision;                      // t -> mean over pairs of the share of matches within t px
   double mean_matches = 0;
   double seconds_per_pair = 0;
   // SuperPoint's repeatability at 3 px, mean over pairs: the share of keypoints (of A warped into B and of B warped

@@ -10,9 +10,9 @@
 #include "bench/eval_method.h"
 #include "bench/homography_eval.h"
 #include "colmap_plugin/match_pipeline_flags.h"
-#include "util/command_main.h"
 #include "colmap_plugin/matcher_flags.h"
 #include "matcher/superncn_matcher.h"
+#include "util/command_main.h"
 #include "util/image_files.h"
 
 namespace superncn {
@@ -20,11 +20,15 @@ namespace {
 
 int Run(int argc, char** argv) {
   std::vector<std::string> sets, weights_list;
-  std::vector<std::string> methods = {"superncn", "superncn_network", "superncn_cell_centres", "sift", "akaze", "orb_gms"};
+  std::vector<std::string> methods = {"superncn", "superncn_network", "superncn_cell_centres", "sift",
+                                      "akaze",    "orb_gms"};
   HomographyPairsOptions pairs_options;
   bool allow_untrained = false;
   CLI::App app{"Cross-condition homography benchmark."};
-  app.add_option("--set", sets, "webcam:<folder> | photos:<image list> (vs own warp + synthetic night) | photos_warp:<image list> (vs own warp)")->required();
+  app.add_option("--set", sets,
+                 "webcam:<folder> | photos:<image list> (vs own warp + synthetic night) | photos_warp:<image list> (vs "
+                 "own warp)")
+      ->required();
   app.add_option("--methods", methods)->capture_default_str();
   app.add_option("--weights", weights_list, "SuperNCN checkpoints (each evaluated; default: the installed model)");
   SuperNCNMatcherOptions base;  // the SuperNCN methods' options; --max_image_size also sizes the pairs
@@ -41,7 +45,9 @@ int Run(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   pairs_options.max_image_size = base.max_image_size;
   if (weights_list.empty()) weights_list.push_back(DefaultWeightsPath());
-  std::printf("| set | method | pairs | H err<3px | <5px | <10px | MMA@1 | MMA@3 | MMA@5 | MMA@10 | matches | rep@3 | s/pair |\n");
+  std::printf(
+      "| set | method | pairs | H err<3px | <5px | <10px | MMA@1 | MMA@3 | MMA@5 | MMA@10 | matches | rep@3 | s/pair "
+      "|\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& set : sets) {
     std::vector<HomographyPair> pairs;
@@ -59,8 +65,8 @@ int Run(int argc, char** argv) {
       auto report = [&](const std::string& label, const HomographyMetrics& m) {
         std::printf("| %s | %s | %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.0f | %.3f | %.2f |\n",
                     set.c_str(), label.c_str(), m.num_pairs, m.success_3, m.success_5, m.success_10, m.precision.at(1),
-                    m.precision.at(3),
-                    m.precision.at(5), m.precision.at(10), m.mean_matches, m.repeatability_3, m.seconds_per_pair);
+                    m.precision.at(3), m.precision.at(5), m.precision.at(10), m.mean_matches, m.repeatability_3,
+                    m.seconds_per_pair);
         std::fflush(stdout);
       };
       if (method.rfind("superncn", 0) == 0) {

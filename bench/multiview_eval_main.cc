@@ -12,9 +12,9 @@
 #include "bench/eval_method.h"
 #include "bench/pose_eval.h"
 #include "bench/reconstruction_eval.h"
-#include "util/command_main.h"
-#include "colmap_plugin/matcher_flags.h"
 #include "colmap_plugin/match_pipeline_flags.h"
+#include "colmap_plugin/matcher_flags.h"
+#include "util/command_main.h"
 #include "util/timer.h"
 
 namespace superncn {
@@ -102,12 +102,13 @@ void AddMultiviewEvalFlags(CLI::App* app, MultiviewEvalOptions* o) {
 
 void PrintPoseRow(const std::string& scene_name, const std::string& label, const MultiviewSummary& s,
                   double seconds_per_pair) {
-  std::printf("| %s | %s | %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f | %.0f | %.3f | %.3f | %.0f | %.0f "
-              "| %.2f |\n",
-              scene_name.c_str(), label.c_str(), s.pose.num_pairs, s.pose.rotation_success[0],
-              s.pose.rotation_success[1], s.pose.rotation_success[2], s.pose.rotation_success[3],
-              s.pose.translation_success[0], s.pose.translation_success[1], s.median_rotation_deg, s.pose.mean_matches,
-              s.epipolar_1, s.epipolar_3, s.correct_3, s.pose.mean_inliers, seconds_per_pair);
+  std::printf(
+      "| %s | %s | %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f | %.0f | %.3f | %.3f | %.0f | %.0f "
+      "| %.2f |\n",
+      scene_name.c_str(), label.c_str(), s.pose.num_pairs, s.pose.rotation_success[0], s.pose.rotation_success[1],
+      s.pose.rotation_success[2], s.pose.rotation_success[3], s.pose.translation_success[0],
+      s.pose.translation_success[1], s.median_rotation_deg, s.pose.mean_matches, s.epipolar_1, s.epipolar_3,
+      s.correct_3, s.pose.mean_inliers, seconds_per_pair);
   std::fflush(stdout);
 }
 
@@ -136,8 +137,9 @@ void EvaluatePairs(const MultiviewEvalOptions& o, const std::string& scene, cons
 
 // The scene reconstructed by the pipeline (superncn, superncn_refined) and by COLMAP (sift), a row each.
 void ReconstructScene(const MultiviewEvalOptions& o, const std::string& scene, const std::string& scene_name) {
-  std::printf("\n| scene | method | registered | 3D points | track length | reproj. err | centre err mean / median (m) "
-              "| time (s) |\n|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "\n| scene | method | registered | 3D points | track length | reproj. err | centre err mean / median (m) "
+      "| time (s) |\n|---|---|---|---|---|---|---|---|\n");
   const CollectionSpec spec{"multiview/" + scene_name, scene + "/" + o.images_folder, ImagePairing::kExhaustive, 3,
                             LoadStrechaCentres(scene, o.cameras_folder)};
   for (const auto& method : o.methods) {
@@ -166,8 +168,9 @@ int Run(int argc, char** argv) {
   AddMultiviewEvalFlags(&app, &o);
   CLI11_PARSE(app, argc, argv);
   if (o.weights.empty()) o.weights.push_back(DefaultWeightsPath());
-  std::printf("| scene | method | pairs | R<1 | R<2 | R<5 | R<10 | t<0.1 | t<0.25 | median R err | matches | "
-              "epi<1px | epi<3px | correct@3 | inliers | s/pair |\n");
+  std::printf(
+      "| scene | method | pairs | R<1 | R<2 | R<5 | R<10 | t<0.1 | t<0.25 | median R err | matches | "
+      "epi<1px | epi<3px | correct@3 | inliers | s/pair |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& scene : o.scenes) {
     const std::string scene_name = fs::path(scene).lexically_normal().filename().string();

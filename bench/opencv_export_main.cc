@@ -17,8 +17,10 @@ int RunOpenCVExportCommand(int argc, char** argv) {
   app.add_option("--output_dir", o.output_dir, "Output folder")->required();
   AddChoiceFlag(&app, "--format", &o.format, ImportFormatChoices(), "Import format");
   AddChoiceFlag(&app, "--pairing", &o.pairing, ImagePairingChoices(), "Pairs (not retrieval)");
-  app.add_option("--sequential_overlap", o.sequential_overlap, "Neighbours for sequential pairing")->capture_default_str();
-  app.add_option("--max_image_size", o.max_image_size, "Resize long side before detection (0 = no)")->capture_default_str();
+  app.add_option("--sequential_overlap", o.sequential_overlap, "Neighbours for sequential pairing")
+      ->capture_default_str();
+  app.add_option("--max_image_size", o.max_image_size, "Resize long side before detection (0 = no)")
+      ->capture_default_str();
   app.add_option("--method", method, "sift | akaze | orb_gms")->capture_default_str();
   app.add_option("--max_keypoints", o.features.max_keypoints, "Keypoints per image (0 = method default)");
   app.add_option("--ratio", o.features.ratio, "Lowe ratio")->capture_default_str();

@@ -8,17 +8,17 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-#include <stdexcept>
-#include <vector>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <stdexcept>
+#include <vector>
 
 #include "colmap_db/colmap_runner.h"
-#include "util/choice_flag.h"
-#include "util/subprocess.h"
-#include "util/command_main.h"
 #include "matcher/superncn_matcher.h"
 #include "matcher/superncn_model.h"
+#include "util/choice_flag.h"
+#include "util/command_main.h"
+#include "util/subprocess.h"
 #include "util/timer.h"
 
 namespace superncn {
@@ -27,9 +27,7 @@ namespace {
 // Match() runs per pair, timed as the median of this many runs.
 constexpr int kPairRepetitions = 3;
 
-double Now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+double Now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 double PeakRssGb() {
   rusage u{};
@@ -58,10 +56,11 @@ SiftSeconds ColmapSift(const std::string& a, const std::string& b, int size, con
                               work + "/images", "--SiftExtraction.use_gpu", "0"});
   t.extract = Now() - t0;
   t0 = Now();
-  const auto r2 = RunProcess({"colmap", "exhaustive_matcher", "--database_path", work + "/db.db",
-                              "--SiftMatching.use_gpu", "0"});
+  const auto r2 =
+      RunProcess({"colmap", "exhaustive_matcher", "--database_path", work + "/db.db", "--SiftMatching.use_gpu", "0"});
   t.match = Now() - t0;
-  if (r1.exit_code != 0 || r2.exit_code != 0) throw std::runtime_error("colmap SIFT failed:\n" + r1.Tail(5) + r2.Tail(5));
+  if (r1.exit_code != 0 || r2.exit_code != 0)
+    throw std::runtime_error("colmap SIFT failed:\n" + r1.Tail(5) + r2.Tail(5));
   return t;
 }
 
@@ -81,8 +80,12 @@ double MedianSeconds(int repeats, F&& f) {
 
 // Downsampling of a conv of the feature network by its module name (the encoder's blocks, the two decoders).
 int ScaleOf(const std::string& name) {
-  for (const auto& [prefix, scale] : std::vector<std::pair<std::string, int>>{{"encoder.conv1", 1}, {"encoder.conv2", 2},
-           {"encoder.conv3", 4}, {"encoder.conv4", 8}, {"keypoint_decoder", 8}, {"descriptor_decoder", 16}}) {
+  for (const auto& [prefix, scale] : std::vector<std::pair<std::string, int>>{{"encoder.conv1", 1},
+                                                                              {"encoder.conv2", 2},
+                                                                              {"encoder.conv3", 4},
+                                                                              {"encoder.conv4", 8},
+                                                                              {"keypoint_decoder", 8},
+                                                                              {"descriptor_decoder", 16}}) {
     if (name.rfind(prefix, 0) == 0) return scale;
   }
   throw std::runtime_error("no scale known for conv " + name);
@@ -116,10 +119,11 @@ void PrintThroughput(const std::string& weights, int size, int threads) {
   const torch::Tensor m = torch::rand({2048, 2048});
   const double gemm = 2.0 * 2048 * 2048 * 2048 / 1e9 / MedianSeconds(3, [&] { m.mm(m); });
   const torch::Tensor x = torch::rand({1, 64, 480, 640}), w = torch::rand({64, 64, 3, 3});
-  const double conv_ref = 2.0 * 64 * 64 * 9 * 480 * 640 / 1e9 / MedianSeconds(3, [&] { torch::conv2d(x, w, {}, 1, 1); });
-  std::printf("| %lldx%lld | %.1f | %.2f | %.2f | %.1f | %.2f | %.1f | %.1f | %.1f | %.2f |\n", static_cast<long long>(W),
-              static_cast<long long>(H), gflop, unfolded_s, network_s, gflop / network_s, conv_s, gflop / conv_s, conv_ref,
-              gemm, gflop / network_s / conv_ref);
+  const double conv_ref =
+      2.0 * 64 * 64 * 9 * 480 * 640 / 1e9 / MedianSeconds(3, [&] { torch::conv2d(x, w, {}, 1, 1); });
+  std::printf("| %lldx%lld | %.1f | %.2f | %.2f | %.1f | %.2f | %.1f | %.1f | %.1f | %.2f |\n",
+              static_cast<long long>(W), static_cast<long long>(H), gflop, unfolded_s, network_s, gflop / network_s,
+              conv_s, gflop / conv_s, conv_ref, gemm, gflop / network_s / conv_ref);
 }
 
 int Run(int argc, char** argv) {
@@ -148,18 +152,20 @@ int Run(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   if (throughput) {
     if (header) {
-      std::printf("| network input (3:2) | conv GFLOP | network s, BatchNorm unfolded | network s (no adaptation) | "
-                  "network GFLOP/s | its convs alone s | convs alone GFLOP/s | 3x3 conv 64-64 480x640 GFLOP/s | "
-                  "GEMM 2048 GFLOP/s | network / conv reference |\n"
-                  "|---|---|---|---|---|---|---|---|---|---|\n");
+      std::printf(
+          "| network input (3:2) | conv GFLOP | network s, BatchNorm unfolded | network s (no adaptation) | "
+          "network GFLOP/s | its convs alone s | convs alone GFLOP/s | 3x3 conv 64-64 480x640 GFLOP/s | "
+          "GEMM 2048 GFLOP/s | network / conv reference |\n"
+          "|---|---|---|---|---|---|---|---|---|---|\n");
     }
     for (int size : sizes) PrintThroughput(weights.empty() ? DefaultWeightsPath() : weights, size, threads);
     return EXIT_SUCCESS;
   }
   if (header) {
-    std::printf("| size | NC | network input | decode+resize s (2 images) | encoder s (2 images) | k-NN s | NC s | merge s | "
-                "per pair s | matches | peak RSS GB | SIFT extract s (2 images) | SIFT match s | SuperNCN / SIFT per "
-                "image | per pair | total |\n");
+    std::printf(
+        "| size | NC | network input | decode+resize s (2 images) | encoder s (2 images) | k-NN s | NC s | merge s | "
+        "per pair s | matches | peak RSS GB | SIFT extract s (2 images) | SIFT match s | SuperNCN / SIFT per "
+        "image | per pair | total |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   }
   for (int size : sizes) {
@@ -198,10 +204,12 @@ int Run(int argc, char** argv) {
     t.encoder += extracted.sift;
     const double per_image = decode + t.resize + t.encoder, per_pair = t.search + t.nc + t.merge + t.sift;
     const SiftSeconds sift = ColmapSift(image_a, image_b, size, work);
-    std::printf("| %d | %s | %dx%d | %.2f | %.2f | %.3f | %.3f | %.3f | %.3f | %zu | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n",
-                size, consensus.c_str(), fa.transform.net_width, fa.transform.net_height, decode + t.resize, t.encoder,
-                t.search, t.nc, t.merge, per_pair, m.matches.size(), PeakRssGb(), sift.extract, sift.match,
-                per_image / sift.extract, per_pair / sift.match, (per_image + per_pair) / (sift.extract + sift.match));
+    std::printf(
+        "| %d | %s | %dx%d | %.2f | %.2f | %.3f | %.3f | %.3f | %.3f | %zu | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f "
+        "|\n",
+        size, consensus.c_str(), fa.transform.net_width, fa.transform.net_height, decode + t.resize, t.encoder,
+        t.search, t.nc, t.merge, per_pair, m.matches.size(), PeakRssGb(), sift.extract, sift.match,
+        per_image / sift.extract, per_pair / sift.match, (per_image + per_pair) / (sift.extract + sift.match));
     std::fflush(stdout);
   }
   return EXIT_SUCCESS;

@@ -134,7 +134,8 @@ std::map<std::string, cv::Vec3d> LoadStrechaCentres(const std::string& scene_dir
 std::vector<PosePair> LoadMiddleburyPairs(const std::string& dir, const std::string& set_name) {
   std::string par;
   for (const auto& e : fs::directory_iterator(dir)) {
-    if (e.path().filename().string().size() > 8 && e.path().string().rfind("_par.txt") == e.path().string().size() - 8) {
+    if (e.path().filename().string().size() > 8 &&
+        e.path().string().rfind("_par.txt") == e.path().string().size() - 8) {
       par = e.path().string();
     }
   }
@@ -195,9 +196,9 @@ std::vector<PosePair> LoadColmapPosePairs(const std::string& poses_file, const s
     c.view.K = cv::Matx33d(v[2], 0, v[3] - 0.5, 0, v[2], v[4] - 0.5, 0, 0, 1);
     c.view.radial_k1 = v[5];
     const double w = v[6], x = v[7], y = v[8], z = v[9];
-    c.R = cv::Matx33d(1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
-                      2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
-                      2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y));
+    c.R = cv::Matx33d(1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w), 2 * (x * y + z * w),
+                      1 - 2 * (x * x + z * z), 2 * (y * z - x * w), 2 * (x * z - y * w), 2 * (y * z + x * w),
+                      1 - 2 * (x * x + y * y));
     c.t = cv::Vec3d(v[10], v[11], v[12]);
     cams.push_back(c);
   });
@@ -223,8 +224,8 @@ PoseError EstimatePoseError(const PosePair& pair, const std::vector<cv::Point2d>
   const auto n0 = Normalise(points0, pair.view0), n1 = Normalise(points1, pair.view1);
   const double focal = (pair.view0.K(0, 0) + pair.view0.K(1, 1) + pair.view1.K(0, 0) + pair.view1.K(1, 1)) / 4 * scale;
   cv::Mat mask;
-  const cv::Mat E = cv::findEssentialMat(n0, n1, cv::Mat::eye(3, 3, CV_64F), cv::RANSAC, 0.9999,
-                                         ransac_threshold_px / focal, mask);
+  const cv::Mat E =
+      cv::findEssentialMat(n0, n1, cv::Mat::eye(3, 3, CV_64F), cv::RANSAC, 0.9999, ransac_threshold_px / focal, mask);
   if (E.rows < 3 || E.cols != 3) return e;
   cv::Mat R, t;
   // findEssentialMat may return several stacked solutions; recoverPose's cheirality test picks the pose of the first.
@@ -240,7 +241,8 @@ PoseMetrics SummarisePose(const std::vector<PoseError>& errors) {
   m.rotation_success.assign(kRotationThresholds.size(), 0);
   m.translation_success.assign(kTranslationThresholds.size(), 0);
   for (const auto& e : errors) {
-    for (size_t k = 0; k < kRotationThresholds.size(); ++k) m.rotation_success[k] += e.rotation_deg < kRotationThresholds[k];
+    for (size_t k = 0; k < kRotationThresholds.size(); ++k)
+      m.rotation_success[k] += e.rotation_deg < kRotationThresholds[k];
     for (size_t k = 0; k < kTranslationThresholds.size(); ++k) {
       m.translation_success[k] += e.translation < kTranslationThresholds[k];
     }

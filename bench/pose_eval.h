@@ -18,16 +18,16 @@
 namespace superncn {
 
 struct PoseView {
-  std::string path;     // image file
-  cv::Matx33d K;        // pixel-centre convention, original resolution
+  std::string path;      // image file
+  cv::Matx33d K;         // pixel-centre convention, original resolution
   double radial_k1 = 0;  // SIMPLE_RADIAL distortion (aachen); 0 for pinhole data
 };
 
 struct PosePair {
-  std::string set;      // e.g. "strecha/fountain-P11"
+  std::string set;  // e.g. "strecha/fountain-P11"
   PoseView view0, view1;
-  cv::Matx33d R;        // camera 0 -> camera 1
-  cv::Vec3d t;          // x_1 = R x_0 + t; |t| is the distance between the camera centres
+  cv::Matx33d R;  // camera 0 -> camera 1
+  cv::Vec3d t;    // x_1 = R x_0 + t; |t| is the distance between the camera centres
 };
 
 // strecha scene folder (images/, <cameras_folder>/NNNN.jpg.camera; R camera-to-world, C centre): all pairs.
@@ -48,8 +48,8 @@ std::vector<PosePair> LoadColmapPosePairs(const std::string& poses_file, const s
                                           const std::string& set_name);
 
 struct PoseError {
-  double rotation_deg = 0;     // infinity on failure
-  double translation = 0;      // share of |T|; infinity on failure
+  double rotation_deg = 0;  // infinity on failure
+  double translation = 0;   // share of |T|; infinity on failure
   int num_matches = 0;
   int num_inliers = 0;
 };

@@ -19,7 +19,6 @@ namespace superncn {
 namespace fs = std::filesystem;
 namespace {
 
-
 // The mapper and the analysis shared by both pipelines; a mapper that builds no model is a result, not an error.
 void MapAndScore(const CollectionSpec& spec, const std::string& db_path, const std::string& sparse_dir,
                  const ReconstructionEvalOptions& o, ReconstructionResult* r) {

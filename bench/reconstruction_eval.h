@@ -16,22 +16,22 @@
 namespace superncn {
 
 struct CollectionSpec {
-  std::string name;                          // "sfm/hloc_sacre_coeur"
-  std::string image_path;                    // image folder
+  std::string name;                                  // "sfm/hloc_sacre_coeur"
+  std::string image_path;                            // image folder
   ImagePairing pairing = ImagePairing::kExhaustive;  // or sequential
-  int sequential_overlap = 3;                // neighbours per image for sequential pairing
-  std::map<std::string, cv::Vec3d> centres;  // ground-truth camera centres by image name (may be empty)
+  int sequential_overlap = 3;                        // neighbours per image for sequential pairing
+  std::map<std::string, cv::Vec3d> centres;          // ground-truth camera centres by image name (may be empty)
 };
 
 struct ReconstructionResult {
   std::string collection, method;
   int num_images = 0;
-  bool ok = false;          // the mapper built a model
-  std::string error;        // why not
+  bool ok = false;    // the mapper built a model
+  std::string error;  // why not
   int registered = 0, points = 0;
   double track_length = 0, reprojection_error = 0;
   double seconds = 0;
-  int aligned = 0;                                  // registered images with ground truth
+  int aligned = 0;                                          // registered images with ground truth
   double centre_error_mean = -1, centre_error_median = -1;  // after the similarity alignment; -1: no ground truth
 };
 

@@ -10,8 +10,8 @@
 
 #include "bench/retrieval_eval.h"
 #include "colmap_db/database.h"
-#include "colmap_plugin/feature_files.h"
 #include "colmap_db/pairs.h"
+#include "colmap_plugin/feature_files.h"
 #include "matcher/global_descriptor.h"
 #include "util/command_main.h"
 
@@ -49,9 +49,10 @@ int RunRetrievalEval(int argc, char** argv) {
       }
     }
   }
-  std::cout << names.size() << " images, " << std::set<std::string>(labels.begin(), labels.end()).size()
-            << " scenes" << (database_path.empty() ? "" : ", " + std::to_string(verified.size()) +
-                                                             " pairs verified by the exhaustive run")
+  std::cout << names.size() << " images, " << std::set<std::string>(labels.begin(), labels.end()).size() << " scenes"
+            << (database_path.empty()
+                    ? ""
+                    : ", " + std::to_string(verified.size()) + " pairs verified by the exhaustive run")
             << "\n\n| pooling | mAP | P@5 |";
   for (int k : ks) std::cout << " recall@" << k << " (pairs) |";
   std::cout << "\n|---|---|---|";

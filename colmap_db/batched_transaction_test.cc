@@ -32,7 +32,7 @@ TEST(BatchedTransaction, CommitsWholeBatchesAndRollsTheOpenOneBack) {
       batches.Step();
     }
     EXPECT_EQ(CountRows(path, "cameras"), 2);  // the third is in the open batch
-  }  // destroyed without Finish(): an interrupted run
+  }                                            // destroyed without Finish(): an interrupted run
   EXPECT_EQ(CountRows(path, "cameras"), 2);
   EXPECT_EQ(db.NumRows("cameras"), 2);
 }

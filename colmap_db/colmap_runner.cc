@@ -10,8 +10,8 @@
 #include <stdexcept>
 
 #include "colmap_db/database.h"
-#include "util/subprocess.h"
 #include "util/logging.h"
+#include "util/subprocess.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
@@ -38,7 +38,8 @@ ColmapVersion ParseColmapVersion(const std::string& help_output) {
 void VerificationOptions::Check() const {
   if (!(max_error > 0)) throw std::invalid_argument("VerificationOptions::max_error must be > 0");
   if (min_num_inliers < 1) throw std::invalid_argument("VerificationOptions::min_num_inliers must be >= 1");
-  if (!(confidence > 0 && confidence < 1)) throw std::invalid_argument("VerificationOptions::confidence must be in (0, 1)");
+  if (!(confidence > 0 && confidence < 1))
+    throw std::invalid_argument("VerificationOptions::confidence must be in (0, 1)");
   if (max_num_trials < 1) throw std::invalid_argument("VerificationOptions::max_num_trials must be >= 1");
   if (!(min_inlier_ratio >= 0 && min_inlier_ratio < 1)) {
     throw std::invalid_argument("VerificationOptions::min_inlier_ratio must be in [0, 1)");
@@ -81,14 +82,23 @@ ReconstructionSummary ParseModelAnalyzerOutput(const std::string& output) {
     std::string key = m[1];
     while (!key.empty() && key.front() == ' ') key.erase(key.begin());
     const double v = std::stod(m[2]);
-    if (key == "Cameras") s.num_cameras = static_cast<int>(v);
-    else if (key == "Images") s.num_images = static_cast<int>(v);
-    else if (key == "Registered images") { s.num_registered_images = static_cast<int>(v); found = true; }
-    else if (key == "Points") s.num_points = static_cast<int>(v);
-    else if (key == "Observations") s.num_observations = static_cast<int>(v);
-    else if (key == "Mean track length") s.mean_track_length = v;
-    else if (key == "Mean observations per image") s.mean_observations_per_image = v;
-    else if (key == "Mean reprojection error") s.mean_reprojection_error = v;
+    if (key == "Cameras")
+      s.num_cameras = static_cast<int>(v);
+    else if (key == "Images")
+      s.num_images = static_cast<int>(v);
+    else if (key == "Registered images") {
+      s.num_registered_images = static_cast<int>(v);
+      found = true;
+    } else if (key == "Points")
+      s.num_points = static_cast<int>(v);
+    else if (key == "Observations")
+      s.num_observations = static_cast<int>(v);
+    else if (key == "Mean track length")
+      s.mean_track_length = v;
+    else if (key == "Mean observations per image")
+      s.mean_observations_per_image = v;
+    else if (key == "Mean reprojection error")
+      s.mean_reprojection_error = v;
   }
   if (!found) throw std::runtime_error("model_analyzer printed no 'Registered images' line:\n" + output);
   return s;
@@ -128,12 +138,22 @@ std::vector<std::string> VerificationArgs(const ColmapVersion& version, const st
   // 3.13+: FeatureMatching.use_gpu.
   const std::string ransac = version.AtLeast(3, 9) ? "--TwoViewGeometry." : "--SiftMatching.";
   const std::string gpu = version.AtLeast(3, 13) ? "--FeatureMatching." : "--SiftMatching.";
-  std::vector<std::string> args = {"matches_importer", "--database_path", database_path, "--match_list_path",
-                                   pairs_path, "--match_type", "pairs", gpu + "use_gpu", "0",
-                                   gpu + "num_threads", std::to_string(o.num_threads)};
+  std::vector<std::string> args = {"matches_importer",
+                                   "--database_path",
+                                   database_path,
+                                   "--match_list_path",
+                                   pairs_path,
+                                   "--match_type",
+                                   "pairs",
+                                   gpu + "use_gpu",
+                                   "0",
+                                   gpu + "num_threads",
+                                   std::to_string(o.num_threads)};
   const std::vector<std::pair<std::string, std::string>> ransac_options = {
-      {"min_num_inliers", std::to_string(o.min_num_inliers)}, {"max_error", Num(o.max_error)},
-      {"confidence", Num(o.confidence)}, {"max_num_trials", std::to_string(o.max_num_trials)},
+      {"min_num_inliers", std::to_string(o.min_num_inliers)},
+      {"max_error", Num(o.max_error)},
+      {"confidence", Num(o.confidence)},
+      {"max_num_trials", std::to_string(o.max_num_trials)},
       {"min_inlier_ratio", Num(o.min_inlier_ratio)}};
   for (const auto& [name, value] : ransac_options) {
     args.push_back(ransac + name);
@@ -151,8 +171,15 @@ void ColmapRunner::VerifyMatches(const std::string& database_path, const std::st
 void ColmapRunner::ExtractSift(const std::string& database_path, const std::string& image_path, int num_threads,
                                int max_image_size) const {
   const std::string prefix = version_.AtLeast(3, 13) ? "--FeatureExtraction." : "--SiftExtraction.";
-  std::vector<std::string> args = {"feature_extractor", "--database_path", database_path, "--image_path", image_path,
-                                   prefix + "use_gpu", "0", prefix + "num_threads", std::to_string(num_threads)};
+  std::vector<std::string> args = {"feature_extractor",
+                                   "--database_path",
+                                   database_path,
+                                   "--image_path",
+                                   image_path,
+                                   prefix + "use_gpu",
+                                   "0",
+                                   prefix + "num_threads",
+                                   std::to_string(num_threads)};
   if (max_image_size > 0) {
     args.push_back(prefix + "max_image_size");
     args.push_back(std::to_string(max_image_size));
@@ -165,8 +192,8 @@ void ColmapRunner::MatchSift(const std::string& database_path, ImagePairing pair
   const std::string gpu = version_.AtLeast(3, 13) ? "--FeatureMatching." : "--SiftMatching.";
   std::vector<std::string> args;
   if (!pairs_path.empty()) {
-    args = {"matches_importer", "--database_path", database_path, "--match_list_path", pairs_path,
-            "--match_type", "pairs"};
+    args = {"matches_importer", "--database_path", database_path, "--match_list_path",
+            pairs_path,         "--match_type",    "pairs"};
   } else if (pairing == ImagePairing::kExhaustive) {
     args = {"exhaustive_matcher", "--database_path", database_path};
   } else if (pairing == ImagePairing::kSequential) {
@@ -200,7 +227,8 @@ bool HasModel(const std::string& output_path) {
 bool IsColmapModel(const std::string& path) {
   for (const char* ext : {".bin", ".txt"}) {
     bool all = true;
-    for (const char* part : {"cameras", "images", "points3D"}) all = all && fs::is_regular_file(fs::path(path) / (std::string(part) + ext));
+    for (const char* part : {"cameras", "images", "points3D"})
+      all = all && fs::is_regular_file(fs::path(path) / (std::string(part) + ext));
     if (all) return true;
   }
   return false;
@@ -214,12 +242,14 @@ std::vector<std::pair<int64_t, std::string>> ReadModelImagesBinary(const std::st
   if (!in) fail("cannot read");
   const auto size = static_cast<uint64_t>(fs::file_size(path));
   auto read = [&](void* out, size_t bytes) {
-    if (!in.read(static_cast<char*>(out), static_cast<std::streamsize>(bytes))) fail("truncated (not a whole images.bin)");
+    if (!in.read(static_cast<char*>(out), static_cast<std::streamsize>(bytes)))
+      fail("truncated (not a whole images.bin)");
   };
   uint64_t num_images = 0;
   read(&num_images, sizeof num_images);
   // Each image takes at least 4 + 7 * 8 + 4 + 1 + 8 bytes: a count beyond the file's size is damage, not a model.
-  if (num_images > size / 73) fail("holds " + std::to_string(num_images) + " images in " + std::to_string(size) + " bytes");
+  if (num_images > size / 73)
+    fail("holds " + std::to_string(num_images) + " images in " + std::to_string(size) + " bytes");
   std::vector<std::pair<int64_t, std::string>> images;
   for (uint64_t i = 0; i < num_images; ++i) {
     uint32_t image_id = 0, camera_id = 0;
@@ -286,13 +316,22 @@ ReconstructionSummary ColmapRunner::Register(const std::string& database_path, c
   options.Check();
   if (!IsColmapModel(input_model)) throw std::invalid_argument(input_model + ": not a COLMAP model");
   fs::create_directories(output_path);
-  std::vector<std::string> args = {
-      "image_registrator", "--database_path", database_path, "--input_path", input_model, "--output_path", output_path,
-      "--Mapper.ba_refine_focal_length", options.refine_focal_length ? "1" : "0",
-      "--Mapper.ba_refine_extra_params", options.refine_extra_params ? "1" : "0",
-      "--Mapper.num_threads", std::to_string(options.num_threads)};
+  std::vector<std::string> args = {"image_registrator",
+                                   "--database_path",
+                                   database_path,
+                                   "--input_path",
+                                   input_model,
+                                   "--output_path",
+                                   output_path,
+                                   "--Mapper.ba_refine_focal_length",
+                                   options.refine_focal_length ? "1" : "0",
+                                   "--Mapper.ba_refine_extra_params",
+                                   options.refine_extra_params ? "1" : "0",
+                                   "--Mapper.num_threads",
+                                   std::to_string(options.num_threads)};
   if (options.relaxed_abs_pose_min_num_inliers > 0) {
-    args.insert(args.end(), {"--Mapper.abs_pose_min_num_inliers", std::to_string(options.relaxed_abs_pose_min_num_inliers)});
+    args.insert(args.end(),
+                {"--Mapper.abs_pose_min_num_inliers", std::to_string(options.relaxed_abs_pose_min_num_inliers)});
   }
   Run(args);
   Run({"bundle_adjuster", "--input_path", output_path, "--output_path", output_path,
@@ -306,12 +345,21 @@ ReconstructionSummary ColmapRunner::Map(const std::string& database_path, const 
   options.Check();
   fs::create_directories(output_path);
   auto run_mapper = [&](int min_model_size, int abs_pose_min_num_inliers) {
-    std::vector<std::string> args = {
-        "mapper", "--database_path", database_path, "--image_path", image_path, "--output_path", output_path,
-        "--Mapper.ba_refine_focal_length", options.refine_focal_length ? "1" : "0",
-        "--Mapper.ba_refine_extra_params", options.refine_extra_params ? "1" : "0",
-        "--Mapper.min_model_size", std::to_string(min_model_size),
-        "--Mapper.num_threads", std::to_string(options.num_threads)};
+    std::vector<std::string> args = {"mapper",
+                                     "--database_path",
+                                     database_path,
+                                     "--image_path",
+                                     image_path,
+                                     "--output_path",
+                                     output_path,
+                                     "--Mapper.ba_refine_focal_length",
+                                     options.refine_focal_length ? "1" : "0",
+                                     "--Mapper.ba_refine_extra_params",
+                                     options.refine_extra_params ? "1" : "0",
+                                     "--Mapper.min_model_size",
+                                     std::to_string(min_model_size),
+                                     "--Mapper.num_threads",
+                                     std::to_string(options.num_threads)};
     if (abs_pose_min_num_inliers > 0) {
       args.insert(args.end(), {"--Mapper.abs_pose_min_num_inliers", std::to_string(abs_pose_min_num_inliers)});
     }
@@ -324,9 +372,9 @@ ReconstructionSummary ColmapRunner::Map(const std::string& database_path, const 
   };
   std::vector<Attempt> attempts = {{options.min_model_size, 0, ""}};
   if (options.relaxed_abs_pose_min_num_inliers > 0) {
-    attempts.push_back({options.min_model_size, options.relaxed_abs_pose_min_num_inliers,
-                        "registering images on >= " + std::to_string(options.relaxed_abs_pose_min_num_inliers) +
-                            " inliers"});
+    attempts.push_back(
+        {options.min_model_size, options.relaxed_abs_pose_min_num_inliers,
+         "registering images on >= " + std::to_string(options.relaxed_abs_pose_min_num_inliers) + " inliers"});
   }
   if (options.fallback_min_model_size > 0) {
     attempts.push_back({options.fallback_min_model_size, options.relaxed_abs_pose_min_num_inliers,
@@ -338,8 +386,8 @@ ReconstructionSummary ColmapRunner::Map(const std::string& database_path, const 
       break;
     } catch (const std::runtime_error&) {
       if (i + 1 == attempts.size() || HasModel(output_path)) throw;
-      Log(LogLevel::kWarning) << "colmap mapper kept no model of >= " << attempts[i].min_model_size << " images; mapping again, "
-                << attempts[i + 1].what << "\n";
+      Log(LogLevel::kWarning) << "colmap mapper kept no model of >= " << attempts[i].min_model_size
+                              << " images; mapping again, " << attempts[i + 1].what << "\n";
     }
   }
   ReconstructionSummary best;
@@ -368,8 +416,8 @@ void WritePairsFile(const std::string& path, const std::vector<std::pair<std::st
   if (!out) throw std::runtime_error(path + ": cannot write pairs file");
   for (const auto& [a, b] : pairs) {
     if (a.find(' ') != std::string::npos || b.find(' ') != std::string::npos) {
-      throw std::invalid_argument("image names with spaces cannot be passed to COLMAP's pairs list: '" + a +
-                                  "', '" + b + "'");
+      throw std::invalid_argument("image names with spaces cannot be passed to COLMAP's pairs list: '" + a + "', '" +
+                                  b + "'");
     }
     out << a << " " << b << "\n";
   }
@@ -412,18 +460,21 @@ std::optional<ColmapRunner> CheckBeforeFirstWrite(const std::string& database_pa
     if (name.find_first_of("\n\r") != std::string::npos) {
       std::string shown = name;
       for (char& c : shown) c = (c == '\n' || c == '\r') ? '?' : c;
-      throw std::invalid_argument("image name '" + shown + "' contains a line break, which COLMAP's text files "
+      throw std::invalid_argument("image name '" + shown +
+                                  "' contains a line break, which COLMAP's text files "
                                   "(pairs lists, image lists, models) cannot carry; rename it");
     }
   }
   if (!verify) return std::nullopt;
   for (const auto& name : image_names) {
     if (name.find_first_of(" \t") != std::string::npos) {
-      throw std::invalid_argument("image name '" + name + "' contains a space: COLMAP's pairs list (its verification "
+      throw std::invalid_argument("image name '" + name +
+                                  "' contains a space: COLMAP's pairs list (its verification "
                                   "of the imported pairs) splits on spaces; rename it, or pass --skip_verification");
     }
     if (!name.empty() && name[0] == '#') {
-      throw std::invalid_argument("image name '" + name + "' starts with '#': COLMAP's pairs list (its verification "
+      throw std::invalid_argument("image name '" + name +
+                                  "' starts with '#': COLMAP's pairs list (its verification "
                                   "of the imported pairs) reads such a line as a comment; rename it, or pass "
                                   "--skip_verification");
     }

@@ -146,7 +146,8 @@ void WritePairsFile(const std::string& path, const std::vector<std::pair<std::st
 // The checks that both commands writing a database (superncn_colmap_match and superncn_import, through the one
 // writer, RunImport) make before their first write, so that input they would fail on later leaves the database
 // untouched: the database (or its folder) can be written, and, when COLMAP will run (verify), its binary runs with a
-// known version and every image name fits COLMAP's pairs list (3.8 splits its lines on spaces). Returns that runner (std::nullopt without verification).
+// known version and every image name fits COLMAP's pairs list (3.8 splits its lines on spaces). Returns that runner
+// (std::nullopt without verification).
 std::optional<ColmapRunner> CheckBeforeFirstWrite(const std::string& database_path,
                                                   const std::vector<std::string>& image_names, bool verify,
                                                   const std::string& colmap_path);

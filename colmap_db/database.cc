@@ -132,10 +132,14 @@ PRAGMA user_version = 3800;
 
 std::string SchemaVersionName(SchemaVersion version) {
   switch (version) {
-    case SchemaVersion::kColmap38: return "COLMAP 3.8/3.9";
-    case SchemaVersion::kColmap310: return "COLMAP 3.10/3.11";
-    case SchemaVersion::kColmap312: return "COLMAP 3.12/3.13";
-    case SchemaVersion::kColmap4: return "COLMAP 4.x";
+    case SchemaVersion::kColmap38:
+      return "COLMAP 3.8/3.9";
+    case SchemaVersion::kColmap310:
+      return "COLMAP 3.10/3.11";
+    case SchemaVersion::kColmap312:
+      return "COLMAP 3.12/3.13";
+    case SchemaVersion::kColmap4:
+      return "COLMAP 4.x";
   }
   return "unknown";
 }
@@ -359,8 +363,9 @@ bool Database::ExistsDescriptors(image_t image_id) const {
 
 Descriptors Database::ReadDescriptors(image_t image_id) const {
   const bool typed = SupportsFloatDescriptors();
-  Statement stmt(db_, std::string("SELECT rows, cols, data") + (typed ? ", type" : "") +
-                          " FROM descriptors WHERE image_id=?", path_);
+  Statement stmt(
+      db_, std::string("SELECT rows, cols, data") + (typed ? ", type" : "") + " FROM descriptors WHERE image_id=?",
+      path_);
   stmt.Bind(1, image_id);
   Descriptors d;
   if (!stmt.Step()) return d;
@@ -450,11 +455,12 @@ camera_t Database::WriteCamera(const Camera& camera) {
     Fail("camera model " + CameraModelName(camera.model) + " needs " +
          std::to_string(CameraModelNumParams(camera.model)) + " params, got " + std::to_string(camera.params.size()));
   }
-  Statement stmt(db_,
-                 camera.camera_id >= 0
-                     ? "INSERT INTO cameras(camera_id, model, width, height, params, prior_focal_length) VALUES(?6,?1,?2,?3,?4,?5)"
-                     : "INSERT INTO cameras(model, width, height, params, prior_focal_length) VALUES(?1,?2,?3,?4,?5)",
-                 path_);
+  Statement stmt(
+      db_,
+      camera.camera_id >= 0
+          ? "INSERT INTO cameras(camera_id, model, width, height, params, prior_focal_length) VALUES(?6,?1,?2,?3,?4,?5)"
+          : "INSERT INTO cameras(model, width, height, params, prior_focal_length) VALUES(?1,?2,?3,?4,?5)",
+      path_);
   stmt.Bind(1, static_cast<int64_t>(camera.model));
   stmt.Bind(2, static_cast<int64_t>(camera.width));
   stmt.Bind(3, static_cast<int64_t>(camera.height));
@@ -623,8 +629,9 @@ void Database::DeleteFeaturesAndMatchesOfImage(image_t image_id) {
   }
   // pair_id = id1 * K + id2 with id1 < id2: the image is id1 when pair_id / K == id, id2 when pair_id % K == id.
   for (const char* table : {"matches", "two_view_geometries"}) {
-    Statement stmt(db_, std::string("DELETE FROM ") + table +
-                            " WHERE pair_id / 2147483647 = ?1 OR pair_id % 2147483647 = ?1", path_);
+    Statement stmt(
+        db_, std::string("DELETE FROM ") + table + " WHERE pair_id / 2147483647 = ?1 OR pair_id % 2147483647 = ?1",
+        path_);
     stmt.Bind(1, image_id);
     stmt.Step();
   }

@@ -1,19 +1,18 @@
 #include "colmap_db/database.h"
 
 #include <gtest/gtest.h>
-#include <sqlite3.h>
-
 #include <signal.h>
+#include <sqlite3.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
-#include <filesystem>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 
-#include "util/subprocess.h"
 #include "tests/test_support.h"
+#include "util/subprocess.h"
 
 namespace superncn {
 namespace {
@@ -255,8 +254,9 @@ TEST(Database, Colmap312WritesRigsAndFramesOnlyWhenTheDatabaseHasFrames) {
     db.WriteImage(Image{-1, "a.jpg", cam});
     EXPECT_EQ(db.NumRows("frames"), 0);  // COLMAP derives them itself
   }
-  ExecSql(path, "INSERT INTO rigs(ref_sensor_id, ref_sensor_type) VALUES(1, 0); INSERT INTO frames(rig_id) VALUES(1);"
-                "INSERT INTO frame_data VALUES(1, 1, 1, 0);");
+  ExecSql(path,
+          "INSERT INTO rigs(ref_sensor_id, ref_sensor_type) VALUES(1, 0); INSERT INTO frames(rig_id) VALUES(1);"
+          "INSERT INTO frame_data VALUES(1, 1, 1, 0);");
   Database db = Database::Open(path, Database::Mode::kReadWrite);
   const image_t b = db.WriteImage(Image{-1, "b.jpg", 1});
   const camera_t cam2 = db.WriteCamera(MakeCamera());
@@ -272,8 +272,9 @@ TEST(Database, Colmap4StoresFloatDescriptorsWithType) {
   const std::string path = dir.File("4.db");
   Database::Create(path);
   AddRigsAndFrames(path);
-  ExecSql(path, "DROP TABLE descriptors; CREATE TABLE descriptors (image_id INTEGER PRIMARY KEY NOT NULL, type INTEGER "
-                "NOT NULL, rows INTEGER NOT NULL, cols INTEGER NOT NULL, data BLOB); PRAGMA user_version = 4010000;");
+  ExecSql(path,
+          "DROP TABLE descriptors; CREATE TABLE descriptors (image_id INTEGER PRIMARY KEY NOT NULL, type INTEGER "
+          "NOT NULL, rows INTEGER NOT NULL, cols INTEGER NOT NULL, data BLOB); PRAGMA user_version = 4010000;");
   Database db = Database::Open(path, Database::Mode::kReadWrite);
   EXPECT_EQ(db.schema(), SchemaVersion::kColmap4);
   const image_t img = db.WriteImage(Image{-1, "a.jpg", db.WriteCamera(MakeCamera())});

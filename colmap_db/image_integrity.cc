@@ -71,7 +71,8 @@ std::optional<std::string> JpegDataProblem(const std::string& path) {
 }
 
 cv::Mat DecodeImage(const std::string& path, ImageColour colour) {
-  const int flags = (colour == ImageColour::kGray ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR) | cv::IMREAD_IGNORE_ORIENTATION;
+  const int flags =
+      (colour == ImageColour::kGray ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR) | cv::IMREAD_IGNORE_ORIENTATION;
   cv::Mat image = cv::imread(path, flags);
   if (image.empty()) throw ImageDataError(path + ": cannot decode image (missing, corrupt or unsupported format)");
   return image;

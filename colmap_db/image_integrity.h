@@ -29,8 +29,8 @@ enum class ImageColour { kGray, kBgr };
 // Decodes the stored pixel grid as COLMAP does (the EXIF orientation is not applied, so keypoints and sizes agree
 // with COLMAP's). Throws ImageDataError when it cannot be decoded.
 cv::Mat DecodeImage(const std::string& path, ImageColour colour);
-// DecodeImage, and also refuses (ImageDataError) a JPEG whose data is corrupt or truncated (JpegDataProblem); for images that were
-// not checked before (the pipeline checks its images once, when it plans them).
+// DecodeImage, and also refuses (ImageDataError) a JPEG whose data is corrupt or truncated (JpegDataProblem); for
+// images that were not checked before (the pipeline checks its images once, when it plans them).
 cv::Mat DecodeCheckedImage(const std::string& path, ImageColour colour);
 
 }  // namespace superncn

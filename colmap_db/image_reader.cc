@@ -1,8 +1,5 @@
 #include "colmap_db/image_reader.h"
 
-#include "colmap_db/batched_transaction.h"
-#include "colmap_db/image_integrity.h"
-
 #include <libexif/exif-data.h>
 
 #include <algorithm>
@@ -13,6 +10,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <stdexcept>
+
+#include "colmap_db/batched_transaction.h"
+#include "colmap_db/image_integrity.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
@@ -31,7 +31,8 @@ std::vector<double> ParseParams(const std::string& text) {
       used = 0;
     }
     while (used < item.size() && std::isspace(static_cast<unsigned char>(item[used]))) ++used;
-    if (used != item.size() || item.empty()) throw std::invalid_argument("camera_params: '" + item + "' is not a number");
+    if (used != item.size() || item.empty())
+      throw std::invalid_argument("camera_params: '" + item + "' is not a number");
     params.push_back(v);
   }
   return params;
@@ -206,8 +207,8 @@ ImagePlan PlanImages(const Database* database, const ImageReaderOptions& options
                      const std::vector<ImageFileInfo>& files) {
   options.Check();
   const CameraModel model = CameraModelFromName(options.camera_model);
-  const std::vector<double> user_params = options.camera_params.empty() ? std::vector<double>{}
-                                                                          : ParseParams(options.camera_params);
+  const std::vector<double> user_params =
+      options.camera_params.empty() ? std::vector<double>{} : ParseParams(options.camera_params);
   const auto cameras = database ? database->ReadAllCameras() : std::vector<Camera>{};
   auto find_image = [&](const std::string& name) -> std::optional<Image> {
     return database ? database->ReadImageWithName(name) : std::nullopt;
@@ -259,8 +260,9 @@ ImagePlan PlanImages(const Database* database, const ImageReaderOptions& options
       const Camera& shared = plan.new_cameras.front();
       if (shared.width != file.width || shared.height != file.height) {
         throw std::invalid_argument(file.path + ": single_camera needs one image size, but this image is " +
-                                    std::to_string(file.width) + "x" + std::to_string(file.height) + " and the first is " +
-                                    std::to_string(shared.width) + "x" + std::to_string(shared.height));
+                                    std::to_string(file.width) + "x" + std::to_string(file.height) +
+                                    " and the first is " + std::to_string(shared.width) + "x" +
+                                    std::to_string(shared.height));
       }
       planned.new_camera_index = 0;
       plan.images.push_back(std::move(planned));

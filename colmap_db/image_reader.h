@@ -50,7 +50,7 @@ std::optional<double> ReadExifFocalLengthPx(const std::string& path, int width, 
 
 struct PlannedImage {
   ImageFileInfo file;
-  image_t existing_image_id = -1;   // >= 0 when the database already has the image
+  image_t existing_image_id = -1;    // >= 0 when the database already has the image
   camera_t existing_camera_id = -1;  // camera to use when it exists already
   int new_camera_index = -1;         // index into ImagePlan::new_cameras otherwise
 };

@@ -76,6 +76,8 @@ const ChoiceTable<ImagePairing>& ImagePairingChoices() {
                                                      {"retrieval", ImagePairing::kRetrieval}};
   return kChoices;
 }
-ImagePairing ParseImagePairing(const std::string& name) { return ParseChoice(ImagePairingChoices(), "--pairing", name); }
+ImagePairing ParseImagePairing(const std::string& name) {
+  return ParseChoice(ImagePairingChoices(), "--pairing", name);
+}
 
 }  // namespace superncn

@@ -45,7 +45,8 @@ Image RequireImage(const Database& db, const std::string& name, const std::strin
 void ShowMatchesOptions::Check() const {
   if (database_path.empty()) throw std::invalid_argument("ShowMatchesOptions::database_path is required");
   if (image_path.empty()) throw std::invalid_argument("ShowMatchesOptions::image_path is required");
-  if (image_name1.empty() || image_name2.empty()) throw std::invalid_argument("ShowMatchesOptions: a pair of image names is required");
+  if (image_name1.empty() || image_name2.empty())
+    throw std::invalid_argument("ShowMatchesOptions: a pair of image names is required");
   if (image_name1 == image_name2) throw std::invalid_argument("ShowMatchesOptions: the two images are the same");
   if (max_side < 64) throw std::invalid_argument("ShowMatchesOptions::max_side must be >= 64");
   if (max_lines < 0) throw std::invalid_argument("ShowMatchesOptions::max_lines must be >= 0");
@@ -54,7 +55,8 @@ void ShowMatchesOptions::Check() const {
 
 ShowMatchesSummary ShowMatches(const ShowMatchesOptions& o) {
   o.Check();
-  if (!std::filesystem::is_regular_file(o.database_path)) throw std::invalid_argument(o.database_path + ": no such database");
+  if (!std::filesystem::is_regular_file(o.database_path))
+    throw std::invalid_argument(o.database_path + ": no such database");
   const Database db = Database::Open(o.database_path, Database::Mode::kReadOnly);
   const Image image1 = RequireImage(db, o.image_name1, o.database_path);
   const Image image2 = RequireImage(db, o.image_name2, o.database_path);
@@ -85,7 +87,8 @@ ShowMatchesSummary ShowMatches(const ShowMatchesOptions& o) {
   p2.bgr.copyTo(picture(cv::Rect(p1.bgr.cols, title, p2.bgr.cols, p2.bgr.rows)));
   cv::Mat body = picture(cv::Rect(0, title, picture.cols, picture.rows - title));
   for (int i = 0; i < k1.rows(); ++i) cv::circle(body, ToPicture(k1, i, p1.scale, 0), 1, kKeypoint, cv::FILLED);
-  for (int i = 0; i < k2.rows(); ++i) cv::circle(body, ToPicture(k2, i, p2.scale, p1.bgr.cols), 1, kKeypoint, cv::FILLED);
+  for (int i = 0; i < k2.rows(); ++i)
+    cv::circle(body, ToPicture(k2, i, p2.scale, p1.bgr.cols), 1, kKeypoint, cv::FILLED);
   const size_t stride = o.max_lines == 0 ? 1 : (matches.size() + o.max_lines - 1) / o.max_lines;
   // Outliers first, so that the inliers are drawn over them.
   for (const bool inlier_pass : {false, true}) {
@@ -97,9 +100,9 @@ ShowMatchesSummary ShowMatches(const ShowMatchesOptions& o) {
                inlier ? kInlier : kOutlier, 1, cv::LINE_AA);
     }
   }
-  const std::string text = o.image_name1 + " - " + o.image_name2 + ": " + std::to_string(summary.num_matches) +
-                           " matches, " + (geometry ? std::to_string(summary.num_inliers) + " verified (green)"
-                                                    : std::string("not verified"));
+  const std::string text =
+      o.image_name1 + " - " + o.image_name2 + ": " + std::to_string(summary.num_matches) + " matches, " +
+      (geometry ? std::to_string(summary.num_inliers) + " verified (green)" : std::string("not verified"));
   cv::putText(picture, text, {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   if (!cv::imwrite(o.output_path, picture)) throw std::invalid_argument(o.output_path + ": cannot write the picture");
   summary.width = picture.cols;

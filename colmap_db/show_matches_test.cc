@@ -87,16 +87,19 @@ TEST_F(ShowMatchesTest, VerifiedOnlyLeavesTheOutlierOut) {
 
 TEST_F(ShowMatchesTest, BadInputNamesTheFileOrImageAndWritesNothing) {
   options_.image_name2 = "no_such.jpg";
-  EXPECT_NE(testing::ErrorOf<std::invalid_argument>([&] { ShowMatches(options_); }).find("no image named 'no_such.jpg'"),
-            std::string::npos);
+  EXPECT_NE(
+      testing::ErrorOf<std::invalid_argument>([&] { ShowMatches(options_); }).find("no image named 'no_such.jpg'"),
+      std::string::npos);
   options_.image_name2 = "20131016_075706.jpg";
   fs::remove(dir_.File("images/20131016_075706.jpg"));
-  EXPECT_NE(testing::ErrorOf<ImageDataError>([&] { ShowMatches(options_); })
-                .find("images/20131016_075706.jpg: cannot decode image"),
+  EXPECT_NE(testing::ErrorOf<ImageDataError>([&] {
+              ShowMatches(options_);
+            }).find("images/20131016_075706.jpg: cannot decode image"),
             std::string::npos);
   options_.database_path = dir_.File("missing.db");
-  EXPECT_NE(testing::ErrorOf<std::invalid_argument>([&] { ShowMatches(options_); }).find("missing.db: no such database"),
-            std::string::npos);
+  EXPECT_NE(
+      testing::ErrorOf<std::invalid_argument>([&] { ShowMatches(options_); }).find("missing.db: no such database"),
+      std::string::npos);
   EXPECT_FALSE(fs::exists(options_.output_path));
   options_.max_side = 10;
   EXPECT_THROW(options_.Check(), std::invalid_argument);

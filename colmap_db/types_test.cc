@@ -9,11 +9,17 @@ namespace {
 
 TEST(Types, CameraModelNamesRoundTripWithColmapsParameterCounts) {
   // COLMAP 3.8's models: id, name, parameters.
-  const std::vector<std::tuple<int, std::string, int>> models = {
-      {0, "SIMPLE_PINHOLE", 3}, {1, "PINHOLE", 4},         {2, "SIMPLE_RADIAL", 4},
-      {3, "RADIAL", 5},         {4, "OPENCV", 8},          {5, "OPENCV_FISHEYE", 8},
-      {6, "FULL_OPENCV", 12},   {7, "FOV", 5},             {8, "SIMPLE_RADIAL_FISHEYE", 4},
-      {9, "RADIAL_FISHEYE", 5}, {10, "THIN_PRISM_FISHEYE", 12}};
+  const std::vector<std::tuple<int, std::string, int>> models = {{0, "SIMPLE_PINHOLE", 3},
+                                                                 {1, "PINHOLE", 4},
+                                                                 {2, "SIMPLE_RADIAL", 4},
+                                                                 {3, "RADIAL", 5},
+                                                                 {4, "OPENCV", 8},
+                                                                 {5, "OPENCV_FISHEYE", 8},
+                                                                 {6, "FULL_OPENCV", 12},
+                                                                 {7, "FOV", 5},
+                                                                 {8, "SIMPLE_RADIAL_FISHEYE", 4},
+                                                                 {9, "RADIAL_FISHEYE", 5},
+                                                                 {10, "THIN_PRISM_FISHEYE", 12}};
   for (const auto& [id, name, params] : models) {
     const CameraModel model = CameraModelFromName(name);
     EXPECT_EQ(static_cast<int>(model), id) << name;

@@ -44,12 +44,15 @@ DatabaseWriterLock::DatabaseWriterLock(const std::string& database_path, bool lo
       const std::string holder = ReadHolder(fd);
       close(fd);
       if (error == EWOULDBLOCK) {
-        throw DatabaseError(database_path + ": another process (pid " + holder + ") is writing this database (it "
-                            "holds " + lock_path_ + "); wait for it to finish");
+        throw DatabaseError(database_path + ": another process (pid " + holder +
+                            ") is writing this database (it "
+                            "holds " +
+                            lock_path_ + "); wait for it to finish");
       }
       throw DatabaseError(lock_path_ + ": cannot lock: " + std::strerror(error));
     }
-    struct stat held {}, named {};
+    struct stat held {
+    }, named{};
     if (fstat(fd, &held) == 0 && stat(lock_path_.c_str(), &named) == 0 && held.st_ino == named.st_ino &&
         held.st_dev == named.st_dev) {
       const std::string pid = std::to_string(getpid()) + "\n";

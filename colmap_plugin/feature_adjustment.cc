@@ -7,11 +7,11 @@
 namespace superncn {
 
 KeypointAdjustmentSummary AdjustTrackedKeypoints(const KeypointAdjustmentOptions& options,
-                                          const std::vector<PairKeypointMatches>& pairs,
-                                          const std::vector<int>& exif_orientation,
-                                          const std::function<DenseFeatures(int image)>& dense_of,
-                                          std::vector<FeatureArrays>* features,
-                                          const std::vector<bool>& fixed_images) {
+                                                 const std::vector<PairKeypointMatches>& pairs,
+                                                 const std::vector<int>& exif_orientation,
+                                                 const std::function<DenseFeatures(int image)>& dense_of,
+                                                 std::vector<FeatureArrays>* features,
+                                                 const std::vector<bool>& fixed_images) {
   options.Check();
   if (exif_orientation.size() != features->size()) {
     throw std::invalid_argument("AdjustTrackedKeypoints: one EXIF orientation per image");
@@ -26,7 +26,8 @@ KeypointAdjustmentSummary AdjustTrackedKeypoints(const KeypointAdjustmentOptions
   for (PairKeypointMatches p : pairs) {
     const auto num_images = static_cast<int>(features->size());
     if (p.image_a < 0 || p.image_b < 0 || p.image_a >= num_images || p.image_b >= num_images) {
-      throw std::invalid_argument("AdjustTrackedKeypoints: a pair names an image beyond the " + std::to_string(num_images));
+      throw std::invalid_argument("AdjustTrackedKeypoints: a pair names an image beyond the " +
+                                  std::to_string(num_images));
     }
     const auto n1 = static_cast<uint32_t>((*features)[p.image_a].num_network_keypoints());
     const auto n2 = static_cast<uint32_t>((*features)[p.image_b].num_network_keypoints());
@@ -40,7 +41,8 @@ KeypointAdjustmentSummary AdjustTrackedKeypoints(const KeypointAdjustmentOptions
     DenseFeatures d = dense_of(i);
     const ResizeTransform& t = (*features)[i].transform;
     // The transform's network grid is the upright image's (Extract(stored, orientation)), as is the map's.
-    if (d.stride != options.feature_stride || d.width * d.stride != t.net_width || d.height * d.stride != t.net_height) {
+    if (d.stride != options.feature_stride || d.width * d.stride != t.net_width ||
+        d.height * d.stride != t.net_height) {
       throw std::invalid_argument("AdjustTrackedKeypoints: image " + std::to_string(i) + "'s dense features (" +
                                   std::to_string(d.width) + "x" + std::to_string(d.height) + ", stride " +
                                   std::to_string(d.stride) + ") do not cover its network grid " +

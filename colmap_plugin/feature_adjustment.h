@@ -17,10 +17,10 @@ namespace superncn {
 // (SuperNCNMatcher::ExtractDenseFeatures), asked for at most twice per image. Throws std::invalid_argument when a
 // map's grid does not fit its image's features.
 KeypointAdjustmentSummary AdjustTrackedKeypoints(const KeypointAdjustmentOptions& options,
-                                          const std::vector<PairKeypointMatches>& pairs,
-                                          const std::vector<int>& exif_orientation,
-                                          const std::function<DenseFeatures(int image)>& dense_of,
-                                          std::vector<FeatureArrays>* features,
-                                          const std::vector<bool>& fixed_images = {});
+                                                 const std::vector<PairKeypointMatches>& pairs,
+                                                 const std::vector<int>& exif_orientation,
+                                                 const std::function<DenseFeatures(int image)>& dense_of,
+                                                 std::vector<FeatureArrays>* features,
+                                                 const std::vector<bool>& fixed_images = {});
 
 }  // namespace superncn

@@ -64,8 +64,8 @@ TEST_P(RefineKeypointsOnAShiftedPhoto, RecoversTheKnownSubpixelTranslation) {
   options.feature_stride = stride;
   const cv::Mat* images[2] = {&a, &b};
   const KeypointAdjustmentSummary summary = AdjustTrackedKeypoints(
-      options, {with_sift}, {1, 1}, [&](int i) { return matcher.ExtractDenseFeatures(*images[i], 1, options.feature_stride); },
-      &features);
+      options, {with_sift}, {1, 1},
+      [&](int i) { return matcher.ExtractDenseFeatures(*images[i], 1, options.feature_stride); }, &features);
   EXPECT_EQ(summary.num_refined, static_cast<int>(pair.matches.size()));
   EXPECT_EQ(features[0].network_xy, fa.network_xy);
   EXPECT_EQ(std::vector<float>(features[1].keypoints.begin() + 2 * num_network, features[1].keypoints.end()),
@@ -73,7 +73,8 @@ TEST_P(RefineKeypointsOnAShiftedPhoto, RecoversTheKnownSubpixelTranslation) {
   std::vector<double> errors;
   for (size_t m = 0; m < pair.matches.size(); ++m) {
     const int k = static_cast<int>(pair.matches[m].second);
-    errors.push_back(std::hypot(features[1].network_xy[2 * k] - truth[2 * m], features[1].network_xy[2 * k + 1] - truth[2 * m + 1]));
+    errors.push_back(
+        std::hypot(features[1].network_xy[2 * k] - truth[2 * m], features[1].network_xy[2 * k + 1] - truth[2 * m + 1]));
     // COLMAP's keypoint follows the network position (scale 1: + 0.5).
     EXPECT_NEAR(features[1].keypoints[2 * k], features[1].network_xy[2 * k] + 0.5f, 1e-3);
   }

@@ -73,17 +73,17 @@ h5::Handle OpenStamped(const std::string& path, const char* format, const FileSt
   const std::string found = h5::ReadStringAttribute(file.get(), "superncn_format");
   if (found != format) {
     throw InputFileError(path + ": not a file of '" + std::string(format) + "' (found '" + found +
-                      "': another tool's file, or an older layout); pass another path");
+                         "': another tool's file, or an older layout); pass another path");
   }
   const std::string model = h5::ReadStringAttribute(file.get(), "superncn_model");
   if (model != stamp.model) {
     throw InputFileError(path + ": made by another model ('" + model + "'; this run: '" + stamp.model +
-                      "'); pass another path or delete the file");
+                         "'); pass another path or delete the file");
   }
   const std::string options = h5::ReadStringAttribute(file.get(), "superncn_options");
   if (options != stamp.options) {
     throw InputFileError(path + ": made with other options (" + FirstDifference(stamp.options, options) +
-                      "); pass another path or delete the file");
+                         "); pass another path or delete the file");
   }
   return file;
 }
@@ -121,8 +121,10 @@ void WalkEntries(hid_t group, const std::string& prefix, bool writable, h5::Visi
 FileStamp ReadFileStamp(const std::string& path) {
   h5::SilenceErrors silence;
   const h5::Handle file = h5::OpenFile(path, /*writable=*/false);
-  if (h5::ReadStringAttribute(file.get(), "superncn_format").empty()) throw InputFileError(path + ": no SuperNCN stamp");
-  return {h5::ReadStringAttribute(file.get(), "superncn_model"), h5::ReadStringAttribute(file.get(), "superncn_options")};
+  if (h5::ReadStringAttribute(file.get(), "superncn_format").empty())
+    throw InputFileError(path + ": no SuperNCN stamp");
+  return {h5::ReadStringAttribute(file.get(), "superncn_model"),
+          h5::ReadStringAttribute(file.get(), "superncn_options")};
 }
 
 FeaturesFile::FeaturesFile(std::string path, FileStamp stamp, bool writable)
@@ -163,10 +165,10 @@ void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const 
     h5::WriteDataset(g.get(), "superncn_network_size", H5T_STD_I64LE, H5T_NATIVE_INT64, {2}, net_size);
     h5::WriteDataset(g.get(), "superncn_network_xy", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {n, 2}, f.network_xy.data());
     h5::WriteDataset(g.get(), "superncn_cells", H5T_STD_I32LE, H5T_NATIVE_INT32, {n}, f.cell.data());
-    h5::WriteDataset(g.get(), "superncn_descriptors_16", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT,
-                     {static_cast<hsize_t>(f.descriptor_channels), static_cast<hsize_t>(f.cells_h),
-                      static_cast<hsize_t>(f.cells_w)},
-                     f.descriptors_16.data());
+    h5::WriteDataset(
+        g.get(), "superncn_descriptors_16", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT,
+        {static_cast<hsize_t>(f.descriptor_channels), static_cast<hsize_t>(f.cells_h), static_cast<hsize_t>(f.cells_w)},
+        f.descriptors_16.data());
     if (!mask.empty()) h5::WriteStringAttribute(g.get(), kMaskAttribute, mask);
     MarkComplete(g.get());
   }
@@ -208,7 +210,7 @@ FeatureArrays FeaturesFile::Read(const std::string& name) const {
     const std::vector<float> transposed = h5::ReadDataset<float>(g, descriptors, H5T_NATIVE_FLOAT, where, &dims);
     if (dims.size() != 2 || dims[1] > f.scores.size()) {
       throw InputFileError(where + "/" + descriptors + ": expected [D, N] with N at most the " +
-                        std::to_string(f.scores.size()) + " keypoints, got " + h5::ShapeString(dims));
+                           std::to_string(f.scores.size()) + " keypoints, got " + h5::ShapeString(dims));
     }
     const size_t d = dims[0], n = dims[1];
     f.merge_dim = static_cast<int>(d);

@@ -89,22 +89,34 @@ TEST_F(FeatureFilesTest, MatchingFeaturesReadBackGivesTheInMemoryMatches) {
 
 TEST_F(FeatureFilesTest, AFileOfAnotherModelOrOtherOptionsIsRefused) {
   const std::string path = dir_.File("features.h5");
-  FeaturesFile(path, ExtractionStamp(), true).Write("a.png", SuperNCNMatcher::ToArrays(matcher_.Extract(Texture(2, 96, 96))));
+  FeaturesFile(path, ExtractionStamp(), true)
+      .Write("a.png", SuperNCNMatcher::ToArrays(matcher_.Extract(Texture(2, 96, 96))));
   SuperNCNMatcherOptions other = SmallOptions();
   other.max_image_size = 320;
-  const std::string e1 = testing::ErrorOf([&] { FeaturesFile(path, {matcher_.ModelFingerprint(), other.ExtractionStamp()}, true); });
+  const std::string e1 = testing::ErrorOf([&] {
+    FeaturesFile(path, {matcher_.ModelFingerprint(), other.ExtractionStamp()}, true);
+  });
   EXPECT_NE(e1.find("features.h5: made with other options (this run has 'max_image_size=320', the file "
-                    "'max_image_size=160')"), std::string::npos) << e1;
-  const std::string e2 = testing::ErrorOf([&] { FeaturesFile(path, {"superncn_v9.pt, fnv1a64 0", ExtractionStamp().options}, false); });
+                    "'max_image_size=160')"),
+            std::string::npos)
+      << e1;
+  const std::string e2 = testing::ErrorOf([&] {
+    FeaturesFile(path, {"superncn_v9.pt, fnv1a64 0", ExtractionStamp().options}, false);
+  });
   EXPECT_NE(e2.find("made by another model"), std::string::npos) << e2;
   // A matches file is not a features file, and a file that is not HDF5 is named as such.
   MatchesFile(dir_.File("m.h5"), MatchingStamp(), true).Write("a.png", "b.png", 1, MatchedKeypoints{});
-  EXPECT_NE(testing::ErrorOf([&] { FeaturesFile(dir_.File("m.h5"), ExtractionStamp(), true); }).find("m.h5: not a file of"),
-            std::string::npos);
+  EXPECT_NE(
+      testing::ErrorOf([&] { FeaturesFile(dir_.File("m.h5"), ExtractionStamp(), true); }).find("m.h5: not a file of"),
+      std::string::npos);
   std::ofstream(dir_.File("junk.h5")) << "junk";
-  EXPECT_NE(testing::ErrorOf([&] { FeaturesFile(dir_.File("junk.h5"), ExtractionStamp(), true); }).find("junk.h5: not an HDF5 file"),
+  EXPECT_NE(testing::ErrorOf([&] {
+              FeaturesFile(dir_.File("junk.h5"), ExtractionStamp(), true);
+            }).find("junk.h5: not an HDF5 file"),
             std::string::npos);
-  EXPECT_NE(testing::ErrorOf([&] { FeaturesFile(dir_.File("none.h5"), ExtractionStamp(), false); }).find("none.h5: no such file"),
+  EXPECT_NE(testing::ErrorOf([&] {
+              FeaturesFile(dir_.File("none.h5"), ExtractionStamp(), false);
+            }).find("none.h5: no such file"),
             std::string::npos);
 }
 
@@ -142,8 +154,9 @@ TEST_F(FeatureFilesTest, ALinkCycleOrASoftLinkIsRefusedAndTheFileLeftAsItWas) {
   }
   const std::string before = testing::ReadFileBytes(path);
   for (bool writable : {false, true}) {
-    EXPECT_NE(testing::ErrorOf([&] { FeaturesFile(path, ExtractionStamp(), writable); })
-                  .find("features.h5:/sub/again: a group reached a second time"),
+    EXPECT_NE(testing::ErrorOf([&] {
+                FeaturesFile(path, ExtractionStamp(), writable);
+              }).find("features.h5:/sub/again: a group reached a second time"),
               std::string::npos);
   }
   EXPECT_EQ(testing::ReadFileBytes(path), before);
@@ -153,8 +166,9 @@ TEST_F(FeatureFilesTest, ALinkCycleOrASoftLinkIsRefusedAndTheFileLeftAsItWas) {
     H5Ldelete(file.get(), "sub/again", H5P_DEFAULT);
     H5Lcreate_soft("/sub", file.get(), "loop", H5P_DEFAULT, H5P_DEFAULT);
   }
-  EXPECT_NE(testing::ErrorOf([&] { FeaturesFile(path, ExtractionStamp(), false); })
-                .find("features.h5:/loop: a soft or external link"),
+  EXPECT_NE(testing::ErrorOf([&] {
+              FeaturesFile(path, ExtractionStamp(), false);
+            }).find("features.h5:/loop: a soft or external link"),
             std::string::npos);
 }
 

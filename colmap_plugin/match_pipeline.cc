@@ -7,11 +7,11 @@
 #include <set>
 #include <sstream>
 
-#include "colmap_plugin/feature_files.h"
 #include "colmap_db/image_integrity.h"
-#include "colmap_plugin/feature_adjustment.h"
 #include "colmap_db/pairs.h"
 #include "colmap_db/writer_lock.h"
+#include "colmap_plugin/feature_adjustment.h"
+#include "colmap_plugin/feature_files.h"
 #include "formats/hloc_h5_format.h"
 #include "formats/import_data.h"
 #include "formats/shards.h"
@@ -167,7 +167,7 @@ void RequireEveryPairMatched(const std::string& matches_path, const FileStamp& s
   for (const auto& [a, b] : pairs) {
     if (!AnyHoldsPair(matches, a, b)) {
       throw InputFileError(matches_path + ": no matches for pair '" + a + "' '" + b +
-                        "' in it or its shard files (run --stage match first)");
+                           "' in it or its shard files (run --stage match first)");
     }
   }
 }
@@ -190,15 +190,15 @@ void RefuseStaleEntries(const RunInputs& in, const FeatureFileSet& files) {
     const FeaturesFile::Origin origin = file->ReadOrigin(in.names[i]);
     if (origin.width != in.files[i].width || origin.height != in.files[i].height) {
       throw InputFileError(file->path() + ":/" + in.names[i] + ": extracted from a " + std::to_string(origin.width) +
-                        "x" + std::to_string(origin.height) + " image, but " + in.files[i].path + " is " +
-                        std::to_string(in.files[i].width) + "x" + std::to_string(in.files[i].height) +
-                        "; pass another --features_path (or delete the file) to extract it again");
+                           "x" + std::to_string(origin.height) + " image, but " + in.files[i].path + " is " +
+                           std::to_string(in.files[i].width) + "x" + std::to_string(in.files[i].height) +
+                           "; pass another --features_path (or delete the file) to extract it again");
     }
     if (in.masked && !origin.mask.empty() && origin.mask != MaskFingerprintOf(in, i)) {
       throw InputFileError(file->path() + ":/" + in.names[i] + ": its mask (" +
-                        (in.mask_files[i].empty() ? "now none" : in.mask_files[i]) +
-                        ") changed since its keypoints were extracted; pass another --features_path (or delete the "
-                        "file) to extract them again");
+                           (in.mask_files[i].empty() ? "now none" : in.mask_files[i]) +
+                           ") changed since its keypoints were extracted; pass another --features_path (or delete the "
+                           "file) to extract them again");
     }
   }
 }
@@ -222,8 +222,8 @@ void ExtractImages(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& s
     s->seconds_decode += SecondsSince(t0);
     FeatureArrays features = SuperNCNMatcher::ToArrays(matcher.Extract(gray, f.exif_orientation));
     if (!in.mask_files[i].empty()) {
-      features = KeepKeypointsInMask(std::move(features), DecodeImage(in.mask_files[i], ImageColour::kGray),
-                                     in.mask_files[i]);
+      features =
+          KeepKeypointsInMask(std::move(features), DecodeImage(in.mask_files[i], ImageColour::kGray), in.mask_files[i]);
     }
     t0 = Clock::now();
     file.Write(f.name, features, MaskFingerprintOf(in, i));
@@ -233,7 +233,9 @@ void ExtractImages(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& s
   if (!todo.empty()) progress.Finish();
 }
 
-bool UsesRetrieval(const MatchPipelineOptions& o) { return o.pairs_path.empty() && o.pairing == ImagePairing::kRetrieval; }
+bool UsesRetrieval(const MatchPipelineOptions& o) {
+  return o.pairs_path.empty() && o.pairing == ImagePairing::kRetrieval;
+}
 
 // Retrieval pairs from the extracted features: a deterministic function of the features, so every stage and shard
 // computes the same pairs.
@@ -407,7 +409,9 @@ const ChoiceTable<PipelineStage>& PipelineStageChoices() {
                                                       {"import", PipelineStage::kImport}};
   return kChoices;
 }
-PipelineStage ParsePipelineStage(const std::string& name) { return ParseChoice(PipelineStageChoices(), "--stage", name); }
+PipelineStage ParsePipelineStage(const std::string& name) {
+  return ParseChoice(PipelineStageChoices(), "--stage", name);
+}
 std::string PipelineStageName(PipelineStage stage) { return ChoiceName(PipelineStageChoices(), "--stage", stage); }
 
 std::string MatchPipelineOptions::FeaturesPath() const {
@@ -430,13 +434,15 @@ void MatchPipelineOptions::Check() const {
   if (parsed.sharded() && stage != PipelineStage::kExtract && stage != PipelineStage::kMatch) {
     throw std::invalid_argument("--shard needs --stage extract or match (the import reads every shard file)");
   }
-  if (feature_cache_size < 2) throw std::invalid_argument("--feature_cache_size must be >= 2 (the two images of a pair)");
+  if (feature_cache_size < 2)
+    throw std::invalid_argument("--feature_cache_size must be >= 2 (the two images of a pair)");
   ImportOptionsOf(*this, nullptr).Check();
   if (FeaturesPath() == MatchesPath()) throw std::invalid_argument("--features_path and --matches_path must differ");
   if (RefinedFeaturesPath() == FeaturesPath() || RefinedFeaturesPath() == MatchesPath()) {
     throw std::invalid_argument("--refined_features_path must differ from --features_path and --matches_path");
   }
-  if (stage == PipelineStage::kRefine && !refinement.enabled) throw std::invalid_argument("--stage refine needs --refine_keypoints 1");
+  if (stage == PipelineStage::kRefine && !refinement.enabled)
+    throw std::invalid_argument("--stage refine needs --refine_keypoints 1");
   refinement.Check();
   matcher.Check();
 }
@@ -446,17 +452,16 @@ std::string MatchPipelineSummary::ToString() const {
   ss << "SuperNCN match summary (model: " << model << ")\n"
      << "  images:            " << num_images << " (" << images_extracted << " extracted, " << images_in_file
      << " already in " << features_path << ")\n"
-     << "  pairs:             " << num_pairs << " (" << pairs_matched << " matched, " << pairs_in_file
-     << " already in " << matches_path << ")\n"
+     << "  pairs:             " << num_pairs << " (" << pairs_matched << " matched, " << pairs_in_file << " already in "
+     << matches_path << ")\n"
      << "  matches per pair:  " << (pairs_matched ? static_cast<double>(num_matches) / pairs_matched : 0.0) << "\n";
   if (images_refined > 0) {
     ss << "  refinement:        " << images_refined << " images written, " << num_tracks << " tracks, mean shift "
        << mean_refinement_shift << " network px, " << seconds_refine << " s\n";
   }
-  ss
-     << "  time per stage:    decode " << seconds_decode << " s, encoder " << seconds_encoder << " s, read "
-     << seconds_read << " s, NC " << seconds_nc << " s, merge " << seconds_merge << " s, SIFT " << seconds_sift << " s, files " << seconds_write
-     << " s\n";
+  ss << "  time per stage:    decode " << seconds_decode << " s, encoder " << seconds_encoder << " s, read "
+     << seconds_read << " s, NC " << seconds_nc << " s, merge " << seconds_merge << " s, SIFT " << seconds_sift
+     << " s, files " << seconds_write << " s\n";
   if (import) ss << import->ToString();
   return ss.str();
 }

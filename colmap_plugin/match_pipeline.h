@@ -85,12 +85,12 @@ struct MatchPipelineSummary {
   int num_images = 0, images_extracted = 0, images_in_file = 0;
   int num_pairs = 0, pairs_matched = 0, pairs_in_file = 0;
   int images_refined = 0, num_tracks = 0;  // refinement: images written, tracks refined
-  double mean_refinement_shift = 0;         // network pixels, over the moved observations
+  double mean_refinement_shift = 0;        // network pixels, over the moved observations
   size_t num_matches = 0;
-  double seconds_decode = 0, seconds_encoder = 0, seconds_read = 0, seconds_nc = 0, seconds_merge = 0,
-         seconds_sift = 0, seconds_refine = 0, seconds_write = 0;
+  double seconds_decode = 0, seconds_encoder = 0, seconds_read = 0, seconds_nc = 0, seconds_merge = 0, seconds_sift = 0,
+         seconds_refine = 0, seconds_write = 0;
   std::string model, features_path, matches_path;
-  std::string refined_features_path;  // with refinement: the features file the import reads (hloc's layout)
+  std::string refined_features_path;    // with refinement: the features file the import reads (hloc's layout)
   std::optional<ImportSummary> import;  // when the import stage ran
   std::string ToString() const;
 };

@@ -1,8 +1,8 @@
 #include "colmap_plugin/match_pipeline_flags.h"
 
+#include "colmap_plugin/matcher_flags.h"
 #include "colmap_plugin/presets.h"
 #include "importer/import_flags.h"
-#include "colmap_plugin/matcher_flags.h"
 #include "util/choice_flag.h"
 #include "util/logging_flags.h"
 #include "util/parse_arguments.h"
@@ -13,20 +13,27 @@ void AddKeypointRefinementFlags(CLI::App* app, KeypointAdjustmentOptions* o) {
   const std::string group = "Refinement";
   app->add_option("--refine_keypoints", o->enabled,
                   "Featuremetric refinement of every track's keypoints before verification (0|1)")
-      ->capture_default_str()->group(group);
-  app->add_option("--refinement_feature_stride", o->feature_stride,
-                  "Dense features refined on: 1 | 2 | 4 (the encoder's blocks before their pools) | 8 (the 1/8 features)")
-      ->capture_default_str()->group("Advanced");
+      ->capture_default_str()
+      ->group(group);
+  app->add_option(
+         "--refinement_feature_stride", o->feature_stride,
+         "Dense features refined on: 1 | 2 | 4 (the encoder's blocks before their pools) | 8 (the 1/8 features)")
+      ->capture_default_str()
+      ->group("Advanced");
   app->add_option("--refinement_max_shift", o->featuremetric.max_shift,
                   "Largest move of a refined keypoint per axis, network pixels")
-      ->capture_default_str()->group(group);
+      ->capture_default_str()
+      ->group(group);
   app->add_option("--refinement_loss_scale", o->featuremetric.loss_scale,
                   "Cauchy loss scale on the squared feature distance")
-      ->capture_default_str()->group("Advanced");
+      ->capture_default_str()
+      ->group("Advanced");
   app->add_option("--refinement_max_iterations", o->featuremetric.max_iterations, "Solver iterations per keypoint")
-      ->capture_default_str()->group("Advanced");
+      ->capture_default_str()
+      ->group("Advanced");
   app->add_option("--refinement_threads", o->featuremetric.num_threads, "Threads solving keypoints in parallel")
-      ->capture_default_str()->group("Advanced");
+      ->capture_default_str()
+      ->group("Advanced");
 }
 
 void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
@@ -36,7 +43,8 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
       ->group("Input");
   app->add_option("--apply_exif_orientation", o->apply_exif_orientation,
                   "The network sees photos upright by their EXIF tag; keypoints stay in the stored grid (0|1)")
-      ->capture_default_str()->group("Input");
+      ->capture_default_str()
+      ->group("Input");
   const std::string pipeline = "Pipeline";
   AddChoiceFlag(app, "--stage", &o->stage, PipelineStageChoices(), "All stages, or one", pipeline);
   app->add_option("--features_path", o->features_path, "Features file (default: <database stem>.features.h5)")
@@ -51,26 +59,30 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
   app->add_option("--pairs_path", o->pairs_path, "Pairs file ('name1 name2' lines)")->group(pipeline);
   AddChoiceFlag(app, "--pairing", &o->pairing, ImagePairingChoices(), "Pairs without --pairs_path", pipeline);
   app->add_option("--num_neighbours", o->num_neighbours, "Retrieval: most similar images paired with each image")
-      ->capture_default_str()->group(pipeline);
+      ->capture_default_str()
+      ->group(pipeline);
   app->add_option("--retrieval_sequential_overlap", o->retrieval_sequential_overlap,
                   "Retrieval: also pair each image with its next this many (0: off)")
-      ->capture_default_str()->group(pipeline);
+      ->capture_default_str()
+      ->group(pipeline);
   AddChoiceFlag(app, "--retrieval_pooling", &o->retrieval_pooling, GlobalPoolingChoices(), "Retrieval descriptor",
                 "Advanced");
   app->add_option("--sequential_overlap", o->sequential_overlap, "Neighbours per image (sequential)")
-      ->capture_default_str()->group(pipeline);
+      ->capture_default_str()
+      ->group(pipeline);
   app->add_option("--weights", o->weights, "SuperNCN checkpoint (default: the installed model)")->group(pipeline);
   app->add_flag("--allow_untrained", o->allow_untrained, "Run with random weights when none are found (tests only)")
       ->group("Advanced");
   app->add_option("--feature_cache_size", o->feature_cache_size, "Images' features the match stage keeps in memory")
-      ->capture_default_str()->group("Advanced");
+      ->capture_default_str()
+      ->group("Advanced");
   app->add_option("--preset")
       ->description("A named configuration; the flags given win over its own:" + CommandPresetHelp())
       ->type_name("TEXT")
       ->check([](const std::string& name) {
         try {
           return FindMatchPreset(name).neighbourhood_consensus ? std::string()
-                                                                : "preset " + name + " is an evaluation ablation";
+                                                               : "preset " + name + " is an evaluation ablation";
         } catch (const std::invalid_argument& e) {
           return std::string(e.what());
         }

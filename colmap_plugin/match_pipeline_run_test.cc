@@ -2,20 +2,19 @@
 // a rerun writes nothing, a run over more images adds only theirs, and keypoints that differ from the stored ones
 // are refused with the database untouched unless overwrite. The colmap binary's part is in tests/match_e2e_test.cc.
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <sqlite3.h>
 
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
 #include "colmap_db/database.h"
+#include "colmap_db/writer_lock.h"
 #include "colmap_plugin/feature_files.h"
 #include "colmap_plugin/match_pipeline.h"
-#include "colmap_db/writer_lock.h"
 #include "examples/synthetic_scene.h"
 #include "formats/import_data.h"
 #include "matcher/sift_features.h"
@@ -209,8 +208,8 @@ TEST_F(MatchPipelineRun, AnEntryOfAnImageOfAnotherSizeIsRefused) {
   cv::imwrite(image, smaller);
   o.stage = PipelineStage::kAll;
   const std::string error = testing::ErrorOf([&] { RunMatchPipeline(o); });
-  EXPECT_NE(error.find(names_[0] + ": extracted from a 320x240 image, but " + image + " is 160x120"),
-            std::string::npos) << error;
+  EXPECT_NE(error.find(names_[0] + ": extracted from a 320x240 image, but " + image + " is 160x120"), std::string::npos)
+      << error;
   EXPECT_EQ(ReadFileBytes(o.FeaturesPath()), features);
   EXPECT_FALSE(std::filesystem::exists(o.MatchesPath()));
   EXPECT_FALSE(std::filesystem::exists(dir_.File("db.db")));
@@ -260,7 +259,8 @@ TEST_F(MatchPipelineRun, SiftRowsAreTheNetworksThenSiftsWithTheirIndicesOffset) 
     for (const FeatureMatch& m : m_with) (m.idx1 < na ? network : sift).push_back(m);
     EXPECT_EQ(network, m_without) << a << "-" << b;
     FeatureMatches expected;
-    for (const auto& [i, j] : MatchSiftDescriptors(arrays[a].sift_descriptors, arrays[b].sift_descriptors, 0.8f, nullptr)) {
+    for (const auto& [i, j] :
+         MatchSiftDescriptors(arrays[a].sift_descriptors, arrays[b].sift_descriptors, 0.8f, nullptr)) {
       expected.push_back({i + na, j + nb});
     }
     std::sort(expected.begin(), expected.end(), [](auto& x, auto& y) { return x.idx1 < y.idx1; });

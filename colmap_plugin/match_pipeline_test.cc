@@ -1,9 +1,8 @@
 #include "colmap_plugin/match_pipeline.h"
 
-#include <CLI/CLI.hpp>
-
 #include <gtest/gtest.h>
 
+#include <CLI/CLI.hpp>
 #include <string>
 #include <vector>
 
@@ -80,8 +79,8 @@ TEST(MatchPipelineOptions, ChoiceFlagsParseToTheirEnumsAndRefuseTypos) {
     app.parse(static_cast<int>(argv.size()), argv.data());
   };
   MatchPipelineOptions o;
-  parse({"--stage", "refine", "--pairing", "retrieval", "--retrieval_pooling", "max", "--keypoint_subpixel",
-         "centroid", "--consensus", "dense"},
+  parse({"--stage", "refine", "--pairing", "retrieval", "--retrieval_pooling", "max", "--keypoint_subpixel", "centroid",
+         "--consensus", "dense"},
         &o);
   EXPECT_EQ(o.stage, PipelineStage::kRefine);
   EXPECT_EQ(o.pairing, ImagePairing::kRetrieval);
@@ -95,7 +94,8 @@ TEST(MatchPipelineOptions, ChoiceFlagsParseToTheirEnumsAndRefuseTypos) {
   const std::string warned = ::testing::internal::GetCapturedStderr();
   EXPECT_EQ(old.matcher.keypoint_subpixel, SubpixelMethod::kParabola);
   EXPECT_NE(warned.find("--keypoint_refinement is deprecated and goes in the next release: use --keypoint_subpixel"),
-            std::string::npos) << warned;
+            std::string::npos)
+      << warned;
   MatchPipelineOptions numbered;
   EXPECT_THROW(parse({"--pairing", "2"}, &numbered), CLI::ParseError);  // names only, not the enum's numbers
   for (const std::string flag :
@@ -109,7 +109,8 @@ TEST(MatchPipelineOptions, ChoiceFlagsParseToTheirEnumsAndRefuseTypos) {
       EXPECT_NE(std::string(e.what()).find("vocab_tree"), std::string::npos) << e.what();
     }
   }
-  for (const auto& [name, stage] : PipelineStageChoices()) EXPECT_EQ(ParsePipelineStage(PipelineStageName(stage)), stage);
+  for (const auto& [name, stage] : PipelineStageChoices())
+    EXPECT_EQ(ParsePipelineStage(PipelineStageName(stage)), stage);
   for (const auto& [name, pairing] : ImagePairingChoices()) EXPECT_EQ(ParseImagePairing(name), pairing);
   try {
     ParseImagePairing("vocab_tree");

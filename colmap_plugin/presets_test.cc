@@ -1,8 +1,8 @@
 #include "colmap_plugin/presets.h"
 
-#include <CLI/CLI.hpp>
 #include <gtest/gtest.h>
 
+#include <CLI/CLI.hpp>
 #include <set>
 #include <stdexcept>
 #include <string>

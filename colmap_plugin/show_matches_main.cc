@@ -17,14 +17,16 @@ int Run(int argc, char** argv) {
   app.add_option("--pair", pair, "The two image names, as stored in the database")->required()->expected(2);
   app.add_flag("--verified", o.verified_only, "Draw only the verified inlier matches");
   app.add_option("--max_side", o.max_side, "Long side of each image in the picture")->capture_default_str();
-  app.add_option("--max_lines", o.max_lines, "Draw at most this many matches, an even subset (0: all)")->capture_default_str();
+  app.add_option("--max_lines", o.max_lines, "Draw at most this many matches, an even subset (0: all)")
+      ->capture_default_str();
   app.add_option("--output", o.output_path, "PNG to write")->required();
   CLI11_PARSE(app, argc, argv);
   o.image_name1 = pair[0];
   o.image_name2 = pair[1];
   const ShowMatchesSummary s = ShowMatches(o);
   std::printf("%s: %d x %d keypoints, %d matches, %s\n", o.output_path.c_str(), s.num_keypoints1, s.num_keypoints2,
-              s.num_matches, s.num_inliers < 0 ? "no two-view geometry" : (std::to_string(s.num_inliers) + " verified").c_str());
+              s.num_matches,
+              s.num_inliers < 0 ? "no two-view geometry" : (std::to_string(s.num_inliers) + " verified").c_str());
   return EXIT_SUCCESS;
 }
 

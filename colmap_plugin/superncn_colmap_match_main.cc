@@ -12,10 +12,11 @@ namespace superncn {
 
 int RunMatchCommand(int argc, char** argv) {
   MatchPipelineOptions o;
-  CLI::App app{"Match images with SuperNCN into a COLMAP database, verify with COLMAP, optionally reconstruct.\n"
-               "Stages, as they run: extract (the features file) -> match (the matches file) -> refine (the refined\n"
-               "features file; --refine_keypoints 0 skips it) -> import (the database, then COLMAP's verification and,\n"
-               "with --reconstruct, its mapper); each runs alone with --stage."};
+  CLI::App app{
+      "Match images with SuperNCN into a COLMAP database, verify with COLMAP, optionally reconstruct.\n"
+      "Stages, as they run: extract (the features file) -> match (the matches file) -> refine (the refined\n"
+      "features file; --refine_keypoints 0 skips it) -> import (the database, then COLMAP's verification and,\n"
+      "with --reconstruct, its mapper); each runs alone with --stage."};
   AddMatchPipelineFlags(&app, &o);
   app.name(argv[0]);
   try {

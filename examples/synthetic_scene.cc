@@ -26,9 +26,15 @@ cv::Mat MakeTexture(std::mt19937* rng, int size) {
     const cv::Scalar color(c(*rng), c(*rng), c(*rng));
     const cv::Point p(pos(*rng), pos(*rng));
     switch (kind(*rng)) {
-      case 0: cv::circle(tex, p, rad(*rng), color, cv::FILLED, cv::LINE_AA); break;
-      case 1: cv::rectangle(tex, p, p + cv::Point(rad(*rng) * 2, rad(*rng)), color, cv::FILLED); break;
-      default: cv::line(tex, p, cv::Point(pos(*rng), pos(*rng)), color, 1 + rad(*rng) / 8, cv::LINE_AA); break;
+      case 0:
+        cv::circle(tex, p, rad(*rng), color, cv::FILLED, cv::LINE_AA);
+        break;
+      case 1:
+        cv::rectangle(tex, p, p + cv::Point(rad(*rng) * 2, rad(*rng)), color, cv::FILLED);
+        break;
+      default:
+        cv::line(tex, p, cv::Point(pos(*rng), pos(*rng)), color, 1 + rad(*rng) / 8, cv::LINE_AA);
+        break;
     }
   }
   cv::GaussianBlur(tex, tex, cv::Size(3, 3), 0.7);
@@ -43,11 +49,11 @@ std::vector<Quad> MakeScene() {
   // Box A: [-1.2, 1.2] x [-1, 1] x [0, 1.6]; box B: [1.8, 2.8] x [1.2, 2.4] x [0, 2.4].
   auto box = [&q](cv::Vec3d lo, cv::Vec3d hi, int tex) {
     const cv::Vec3d d = hi - lo;
-    q.push_back({lo, {d[0], 0, 0}, {0, 0, d[2]}, tex, 0.5});                                   // front (y = lo)
-    q.push_back({{lo[0], hi[1], lo[2]}, {d[0], 0, 0}, {0, 0, d[2]}, tex, 0.5});                // back
-    q.push_back({lo, {0, d[1], 0}, {0, 0, d[2]}, tex + 1, 0.5});                                // left
-    q.push_back({{hi[0], lo[1], lo[2]}, {0, d[1], 0}, {0, 0, d[2]}, tex + 1, 0.5});            // right
-    q.push_back({{lo[0], lo[1], hi[2]}, {d[0], 0, 0}, {0, d[1], 0}, tex + 2, 0.5});             // top
+    q.push_back({lo, {d[0], 0, 0}, {0, 0, d[2]}, tex, 0.5});                         // front (y = lo)
+    q.push_back({{lo[0], hi[1], lo[2]}, {d[0], 0, 0}, {0, 0, d[2]}, tex, 0.5});      // back
+    q.push_back({lo, {0, d[1], 0}, {0, 0, d[2]}, tex + 1, 0.5});                     // left
+    q.push_back({{hi[0], lo[1], lo[2]}, {0, d[1], 0}, {0, 0, d[2]}, tex + 1, 0.5});  // right
+    q.push_back({{lo[0], lo[1], hi[2]}, {d[0], 0, 0}, {0, d[1], 0}, tex + 2, 0.5});  // top
   };
   box({-1.2, -1, 0}, {1.2, 1, 1.6}, 2);
   box({1.8, 1.2, 0}, {2.8, 2.4, 2.4}, 5);
@@ -61,7 +67,8 @@ cv::Vec3f SampleTexture(const cv::Mat& tex, double s, double t) {
   const double ax = x - x0, ay = y - y0;
   cv::Vec3f out;
   for (int c = 0; c < 3; ++c) {
-    out[c] = static_cast<float>((1 - ax) * (1 - ay) * tex.at<cv::Vec3b>(y0, x0)[c] + ax * (1 - ay) * tex.at<cv::Vec3b>(y0, x1)[c] +
+    out[c] = static_cast<float>((1 - ax) * (1 - ay) * tex.at<cv::Vec3b>(y0, x0)[c] +
+                                ax * (1 - ay) * tex.at<cv::Vec3b>(y0, x1)[c] +
                                 (1 - ax) * ay * tex.at<cv::Vec3b>(y1, x0)[c] + ax * ay * tex.at<cv::Vec3b>(y1, x1)[c]);
   }
   return out;

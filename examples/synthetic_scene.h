@@ -25,11 +25,11 @@ struct SyntheticSceneOptions {
 };
 
 struct SyntheticView {
-  std::string name;           // file name, e.g. "view_03_night.png"
-  cv::Mat image;              // 8-bit BGR
-  cv::Matx33d K;              // intrinsics (pixel centres at integer coordinates + 0.5: COLMAP's convention)
-  cv::Matx33d R;              // world -> camera rotation
-  cv::Vec3d t;                // world -> camera translation
+  std::string name;  // file name, e.g. "view_03_night.png"
+  cv::Mat image;     // 8-bit BGR
+  cv::Matx33d K;     // intrinsics (pixel centres at integer coordinates + 0.5: COLMAP's convention)
+  cv::Matx33d R;     // world -> camera rotation
+  cv::Vec3d t;       // world -> camera translation
 };
 
 // Renders every view. Deterministic for a seed.

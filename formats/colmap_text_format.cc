@@ -67,8 +67,8 @@ ImageFeatures ReadColmapTextFeatures(const std::string& path) {
   const uint64_t most_lines = size_error ? n : file_bytes / (2 * (4 + d));
   if (n > most_lines) {
     throw InputFileError(path + ": truncated: the header promises " + std::to_string(n) + " keypoints with " +
-                      std::to_string(d) + " descriptor values each, more than its " + std::to_string(file_bytes) +
-                      " bytes can hold");
+                         std::to_string(d) + " descriptor values each, more than its " + std::to_string(file_bytes) +
+                         " bytes can hold");
   }
   f.keypoints.cols = 4;
   f.keypoints.data.reserve(n * 4);
@@ -82,8 +82,8 @@ ImageFeatures ReadColmapTextFeatures(const std::string& path) {
     if (tokens.empty()) continue;
     if (tokens.size() != 4 + d) {
       throw InputFileError(Loc(path, line_no) + ": keypoint line has " + std::to_string(tokens.size()) +
-                        " values, expected " + std::to_string(4 + d) + " (x y scale orientation + " +
-                        std::to_string(d) + " descriptor values)");
+                           " values, expected " + std::to_string(4 + d) + " (x y scale orientation + " +
+                           std::to_string(d) + " descriptor values)");
     }
     for (int i = 0; i < 4; ++i) {
       float v = 0;
@@ -96,7 +96,7 @@ ImageFeatures ReadColmapTextFeatures(const std::string& path) {
       uint64_t v = 0;
       if (!ParseIndex(tokens[4 + i], 255, &v)) {
         throw InputFileError(Loc(path, line_no) + ": descriptor value '" + tokens[4 + i] +
-                          "' is not an integer in [0, 255]");
+                             "' is not an integer in [0, 255]");
       }
       f.descriptors.data_u8.push_back(static_cast<uint8_t>(v));
     }
@@ -104,7 +104,7 @@ ImageFeatures ReadColmapTextFeatures(const std::string& path) {
   }
   if (read < n) {
     throw InputFileError(path + ": truncated: the header promises " + std::to_string(n) + " keypoints, the file has " +
-                      std::to_string(read));
+                         std::to_string(read));
   }
   while (std::getline(in, line)) {
     ++line_no;
@@ -134,7 +134,7 @@ std::vector<PairMatches> ReadColmapTextMatches(const std::string& path) {
       if (tokens[0][0] == '#') continue;
       if (tokens.size() != 2) {
         throw InputFileError(Loc(path, line_no) + ": expected a pair header 'name1 name2', got " +
-                          std::to_string(tokens.size()) + " fields");
+                             std::to_string(tokens.size()) + " fields");
       }
       PairMatches p;
       p.name1 = tokens[0];
@@ -148,8 +148,10 @@ std::vector<PairMatches> ReadColmapTextMatches(const std::string& path) {
     }
     uint64_t a = 0, b = 0;
     if (tokens.size() != 2 || !ParseIndex(tokens[0], UINT32_MAX, &a) || !ParseIndex(tokens[1], UINT32_MAX, &b)) {
-      throw InputFileError(Loc(path, line_no) + ": expected a match line 'idx1 idx2' (non-negative integers) or a blank "
-                        "line ending pair " + pairs.back().name1 + " " + pairs.back().name2);
+      throw InputFileError(Loc(path, line_no) +
+                           ": expected a match line 'idx1 idx2' (non-negative integers) or a blank "
+                           "line ending pair " +
+                           pairs.back().name1 + " " + pairs.back().name2);
     }
     PairMatches& p = pairs.back();
     p.matches.push_back(FeatureMatch{static_cast<uint32_t>(a), static_cast<uint32_t>(b)});

@@ -2,7 +2,8 @@
 //  - Per-image keypoints (feature_importer): `<keypoints_dir>/<image name>.txt`, header `N D`, then N lines
 //    `x y scale orientation d_1 .. d_D` (D may be 0; descriptors are integers in [0, 255]). x, y in COLMAP's
 //    convention ((0,0) = top-left corner).
-//  - Match lists (matches_importer --match_type raw): a `name1 name2` line, one `idx1 idx2` line per match, a blank line.
+//  - Match lists (matches_importer --match_type raw): a `name1 name2` line, one `idx1 idx2` line per match, a blank
+//  line.
 #pragma once
 
 #include <string>

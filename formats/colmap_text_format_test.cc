@@ -22,7 +22,8 @@ TEST(ColmapTextFormat, RoundTripsFeaturesAndMatches) {
   EXPECT_EQ(back.keypoints.data, f.keypoints.data);
   EXPECT_EQ(back.descriptors.data_u8, f.descriptors.data_u8);
 
-  const std::vector<PairMatches> pairs = {{"a.jpg", "b.jpg", {{0, 1}, {1, 0}}, "", 0, ""}, {"a.jpg", "c.jpg", {}, "", 0, ""}};
+  const std::vector<PairMatches> pairs = {{"a.jpg", "b.jpg", {{0, 1}, {1, 0}}, "", 0, ""},
+                                          {"a.jpg", "c.jpg", {}, "", 0, ""}};
   WriteColmapTextMatches(dir.File("m.txt"), pairs);
   const auto mback = ReadColmapTextMatches(dir.File("m.txt"));
   ASSERT_EQ(mback.size(), 2u);
@@ -51,7 +52,8 @@ TEST(ColmapTextFormat, NamesFileAndLineOfEveryMalformedInput) {
   // A header promising more than the file can hold is refused before its keypoints are allocated (found by the
   // fuzzer: "992999 99994" reserved 99 GB).
   EXPECT_NE(features_error("992999 99994\n1").find("more than its 14 bytes can hold"), std::string::npos);
-  EXPECT_NE(features_error("1 1\n1 2 1 0\n").find("k.txt:2: keypoint line has 4 values, expected 5"), std::string::npos);
+  EXPECT_NE(features_error("1 1\n1 2 1 0\n").find("k.txt:2: keypoint line has 4 values, expected 5"),
+            std::string::npos);
   EXPECT_NE(features_error("1 0\nnan 2 1 0\n").find("k.txt:2: 'nan' is not a finite number"), std::string::npos);
   EXPECT_NE(features_error("1 1\n1 2 1 0 300\n").find("k.txt:2: descriptor value '300'"), std::string::npos);
   EXPECT_NE(features_error("1 0\n1 2 1 0\n5 5 1 0\n").find("k.txt:3: more keypoint lines"), std::string::npos);
@@ -77,15 +79,20 @@ TEST(ColmapTextFormat, ValidationNamesTheBadMatchLine) {
 
   std::ofstream(dir.File("m.txt")) << "a b\n0 0\n1 0\n\n";
   data.pairs = ReadColmapTextMatches(dir.File("m.txt"));
-  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ValidateImportData(data); }).find("m.txt:3: match 1 (1, 0) is a duplicate"), std::string::npos);
+  EXPECT_NE(testing::ErrorOf<InputFileError>([&] {
+              ValidateImportData(data);
+            }).find("m.txt:3: match 1 (1, 0) is a duplicate"),
+            std::string::npos);
 
   std::ofstream(dir.File("m.txt")) << "a b\n0 0\n\nb a\n1 1\n\n";
   data.pairs = ReadColmapTextMatches(dir.File("m.txt"));
-  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ValidateImportData(data); }).find("listed twice"), std::string::npos);
+  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ValidateImportData(data); }).find("listed twice"),
+            std::string::npos);
 
   std::ofstream(dir.File("m.txt")) << "a zz\n0 0\n";
   data.pairs = ReadColmapTextMatches(dir.File("m.txt"));
-  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ValidateImportData(data); }).find("unknown image 'zz'"), std::string::npos);
+  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ValidateImportData(data); }).find("unknown image 'zz'"),
+            std::string::npos);
 }
 
 }  // namespace

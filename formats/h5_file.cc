@@ -1,7 +1,8 @@
 #include "formats/h5_file.h"
 
-#include <algorithm>
 #include <sys/types.h>
+
+#include <algorithm>
 #include <filesystem>
 
 namespace superncn::h5 {
@@ -11,8 +12,9 @@ Handle OpenFile(const std::string& path, bool writable) {
   if (H5Fis_hdf5(path.c_str()) <= 0) throw InputFileError(path + ": not an HDF5 file");
   Handle file(H5Fopen(path.c_str(), writable ? H5F_ACC_RDWR : H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
   if (!file.ok()) {
-    throw InputFileError(path + (writable ? ": cannot open HDF5 file for writing (truncated, or open in another process?)"
-                                       : ": cannot open HDF5 file (truncated, or being written by another process?)"));
+    throw InputFileError(path + (writable
+                                     ? ": cannot open HDF5 file for writing (truncated, or open in another process?)"
+                                     : ": cannot open HDF5 file (truncated, or being written by another process?)"));
   }
   return file;
 }
@@ -59,8 +61,9 @@ std::vector<std::string> ChildNames(hid_t group) {
   if (!walk.foreign.empty()) {
     std::string where = ObjectPath(group);
     if (where.back() != '/') where += "/";
-    throw InputFileError(where + walk.foreign +
-                      ": a soft or external link; these files hold only groups and datasets (refused, not followed)");
+    throw InputFileError(
+        where + walk.foreign +
+        ": a soft or external link; these files hold only groups and datasets (refused, not followed)");
   }
   return walk.names;
 }
@@ -81,7 +84,7 @@ void VisitedGroups::Enter(hid_t group) {
   if (identity.empty()) throw InputFileError(ObjectPath(group) + ": cannot identify the group");
   if (!seen_.insert(identity).second) {
     throw InputFileError(ObjectPath(group) +
-                      ": a group reached a second time (a hard-link cycle, or two links to one group)");
+                         ": a group reached a second time (a hard-link cycle, or two links to one group)");
   }
 }
 
@@ -121,7 +124,8 @@ Handle OpenGroup(hid_t file, const std::string& path) {
   while (current >= 0 && start <= path.size()) {
     const size_t end = std::min(path.find('/', start), path.size());
     const std::string part = path.substr(start, end - start);
-    const hid_t next = HasLink(current, part) && IsGroup(current, part) ? H5Gopen2(current, part.c_str(), H5P_DEFAULT) : -1;
+    const hid_t next =
+        HasLink(current, part) && IsGroup(current, part) ? H5Gopen2(current, part.c_str(), H5P_DEFAULT) : -1;
     H5Gclose(current);
     current = next;
     start = end + 1;

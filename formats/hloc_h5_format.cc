@@ -42,7 +42,7 @@ void CollectImages(hid_t group, const std::string& prefix, const std::string& fi
       std::vector<float> t = ReadDataset<float>(g.get(), "descriptors", H5T_NATIVE_FLOAT, where, &dims);
       if (dims.size() != 2 || dims[1] != static_cast<hsize_t>(f.keypoints.rows())) {
         throw InputFileError(where + "/descriptors: expected shape [D, N] with N = " +
-                          std::to_string(f.keypoints.rows()) + " keypoints");
+                             std::to_string(f.keypoints.rows()) + " keypoints");
       }
       const int d = static_cast<int>(dims[0]), n = static_cast<int>(dims[1]);
       f.descriptors.is_float = true;
@@ -50,7 +50,8 @@ void CollectImages(hid_t group, const std::string& prefix, const std::string& fi
       f.descriptors.cols = d;
       f.descriptors.data_f32.resize(t.size());
       for (int i = 0; i < n; ++i) {
-        for (int j = 0; j < d; ++j) f.descriptors.data_f32[static_cast<size_t>(i) * d + j] = t[static_cast<size_t>(j) * n + i];
+        for (int j = 0; j < d; ++j)
+          f.descriptors.data_f32[static_cast<size_t>(i) * d + j] = t[static_cast<size_t>(j) * n + i];
       }
     }
     const auto seen = data->features.find(name);
@@ -70,10 +71,12 @@ void ReadMatchesFile(const std::string& matches_path, const std::string& feature
   ImportData& data = *out;
   const h5::Handle file = h5::OpenFile(matches_path, /*writable=*/false);
   auto resolve = [&](const std::string& dashed, const std::string& key) {
-    if (ambiguous.count(dashed)) throw InputFileError(matches_path + ":/" + key + ": image name '" + dashed + "' is ambiguous");
+    if (ambiguous.count(dashed))
+      throw InputFileError(matches_path + ":/" + key + ": image name '" + dashed + "' is ambiguous");
     const auto it = by_dashed.find(dashed);
     if (it == by_dashed.end()) {
-      throw InputFileError(matches_path + ":/" + key + ": unknown image '" + dashed + "' (not in " + features_path + ")");
+      throw InputFileError(matches_path + ":/" + key + ": unknown image '" + dashed + "' (not in " + features_path +
+                           ")");
     }
     return it->second;
   };
@@ -82,9 +85,10 @@ void ReadMatchesFile(const std::string& matches_path, const std::string& feature
     h5::Handle g0(H5Gopen2(file.get(), g0_name.c_str(), H5P_DEFAULT), H5Gclose);
     if (HasLink(g0.get(), "matches0")) {
       // hloc before 1.3 keyed a pair by one group "<name0>-<name1>"; names may hold '-', so the key cannot be split.
-      throw InputFileError(matches_path + ":/" + g0_name + ": a pair group at the top level (hloc's old flat layout, "
-                        "'name0-name1'), whose image names cannot be split reliably; export with hloc's nested "
-                        "layout (<name0>/<name1>/matches0)");
+      throw InputFileError(matches_path + ":/" + g0_name +
+                           ": a pair group at the top level (hloc's old flat layout, "
+                           "'name0-name1'), whose image names cannot be split reliably; export with hloc's nested "
+                           "layout (<name0>/<name1>/matches0)");
     }
     for (const auto& g1_name : ChildNames(g0.get())) {
       const std::string key = g0_name + "/" + g1_name;
@@ -96,8 +100,9 @@ void ReadMatchesFile(const std::string& matches_path, const std::string& feature
       p.source = matches_path + ":/" + key;
       std::vector<hsize_t> dims;
       if (HasLink(g1.get(), "matches0") && h5::DatasetTypeClass(g1.get(), "matches0") != H5T_INTEGER) {
-        throw InputFileError(p.source + "/matches0: keypoint indices must be integers (hloc stores int16/int32); this "
-                          "dataset is not an integer type");
+        throw InputFileError(p.source +
+                             "/matches0: keypoint indices must be integers (hloc stores int16/int32); this "
+                             "dataset is not an integer type");
       }
       const std::vector<int64_t> m0 = ReadDataset<int64_t>(g1.get(), "matches0", H5T_NATIVE_INT64, p.source, &dims);
       if (dims.size() != 1) throw InputFileError(p.source + "/matches0: expected shape [N0], got " + ShapeString(dims));
@@ -105,13 +110,14 @@ void ReadMatchesFile(const std::string& matches_path, const std::string& feature
       const int64_t n1 = data.features[p.name2].keypoints.rows();
       if (m0.size() != n0) {
         throw InputFileError(p.source + "/matches0: has " + std::to_string(m0.size()) + " entries, image '" + p.name1 +
-                          "' has " + std::to_string(n0) + " keypoints");
+                             "' has " + std::to_string(n0) + " keypoints");
       }
       for (size_t i = 0; i < m0.size(); ++i) {
-        if (m0[i] < -1) throw InputFileError(p.source + "/matches0[" + std::to_string(i) + "]: negative index other than -1");
+        if (m0[i] < -1)
+          throw InputFileError(p.source + "/matches0[" + std::to_string(i) + "]: negative index other than -1");
         if (m0[i] >= n1) {
           throw InputFileError(p.source + "/matches0[" + std::to_string(i) + "]: index " + std::to_string(m0[i]) +
-                            " is out of range: image '" + p.name2 + "' has " + std::to_string(n1) + " keypoints");
+                               " is out of range: image '" + p.name2 + "' has " + std::to_string(n1) + " keypoints");
         }
         if (m0[i] >= 0) p.matches.push_back(FeatureMatch{static_cast<uint32_t>(i), static_cast<uint32_t>(m0[i])});
       }
@@ -155,13 +161,13 @@ ImportData ReadHlocH5(const std::vector<std::string>& features_paths, const std:
     if (by_dashed.count(dashed)) ambiguous[dashed] = true;
     by_dashed[dashed] = name;
   }
-  for (const std::string& matches_path : matches_paths) ReadMatchesFile(matches_path, features_path, by_dashed, ambiguous, &data);
+  for (const std::string& matches_path : matches_paths)
+    ReadMatchesFile(matches_path, features_path, by_dashed, ambiguous, &data);
   if (data.pairs.empty()) {
     throw InputFileError(matches_paths.front() + ": no pair groups <name0>/<name1> with a 'matches0' dataset");
   }
   return data;
 }
-
 
 void WriteHlocFeatures(const std::string& path, const std::vector<std::string>& names,
                        const std::vector<ImageFeatures>& features, const std::vector<std::pair<int, int>>& image_sizes,
@@ -186,12 +192,12 @@ void WriteHlocFeatures(const std::string& path, const std::vector<std::string>& 
       for (int k = 0; k < n; ++k) {
         for (int j = 0; j < d; ++j) {
           const size_t src = static_cast<size_t>(k) * d + j;
-          t[static_cast<size_t>(j) * n + k] = f.descriptors.is_float ? f.descriptors.data_f32[src]
-                                                                     : static_cast<float>(f.descriptors.data_u8[src]);
+          t[static_cast<size_t>(j) * n + k] =
+              f.descriptors.is_float ? f.descriptors.data_f32[src] : static_cast<float>(f.descriptors.data_u8[src]);
         }
       }
-      WriteDataset(g.get(), "descriptors", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {static_cast<hsize_t>(d), static_cast<hsize_t>(n)},
-                   t.data());
+      WriteDataset(g.get(), "descriptors", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT,
+                   {static_cast<hsize_t>(d), static_cast<hsize_t>(n)}, t.data());
     }
     std::vector<float> scores(n, 1.0f);
     WriteDataset(g.get(), "scores", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {static_cast<hsize_t>(n)}, scores.data());
@@ -210,7 +216,8 @@ void WriteHlocMatches(const std::string& path, const std::vector<PairMatches>& p
     std::vector<int16_t> m0(num_keypoints_of_name1[i], -1);
     std::vector<float> s0(num_keypoints_of_name1[i], 0.0f);
     for (const auto& m : p.matches) {
-      if (m.idx2 > 32767) throw std::invalid_argument(path + ": hloc's int16 matches0 cannot hold index " + std::to_string(m.idx2));
+      if (m.idx2 > 32767)
+        throw std::invalid_argument(path + ": hloc's int16 matches0 cannot hold index " + std::to_string(m.idx2));
       m0.at(m.idx1) = static_cast<int16_t>(m.idx2);
       s0.at(m.idx1) = 1.0f;
     }

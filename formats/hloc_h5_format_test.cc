@@ -78,32 +78,41 @@ TEST(HlocH5Format, RefusesLinkCyclesAndSoftOrExternalLinksNamingThem) {
 
 TEST(HlocH5Format, NamesFileAndKeyOfEveryMalformedInput) {
   testing::TempDir dir;
-  WriteHlocFeatures(dir.File("f.h5"), {"a.jpg", "b.jpg"}, {Features(4, 10), Features(3, 20)}, {{64, 48}, {64, 48}}, false);
+  WriteHlocFeatures(dir.File("f.h5"), {"a.jpg", "b.jpg"}, {Features(4, 10), Features(3, 20)}, {{64, 48}, {64, 48}},
+                    false);
   // Unknown image in a pair key.
   WriteHlocMatches(dir.File("m.h5"), {{"a.jpg", "zz.jpg", {{0, 1}}, "", 0, ""}}, {4});
-  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ReadHlocH5(dir.File("f.h5"), dir.File("m.h5")); }).find("a.jpg/zz.jpg: unknown image 'zz.jpg'"),
+  EXPECT_NE(testing::ErrorOf<InputFileError>([&] {
+              ReadHlocH5(dir.File("f.h5"), dir.File("m.h5"));
+            }).find("a.jpg/zz.jpg: unknown image 'zz.jpg'"),
             std::string::npos);
   // matches0 of the wrong length.
   WriteHlocMatches(dir.File("m.h5"), {{"a.jpg", "b.jpg", {{0, 1}}, "", 0, ""}}, {2});
-  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ReadHlocH5(dir.File("f.h5"), dir.File("m.h5")); }).find("matches0: has 2 entries"),
+  EXPECT_NE(testing::ErrorOf<InputFileError>([&] {
+              ReadHlocH5(dir.File("f.h5"), dir.File("m.h5"));
+            }).find("matches0: has 2 entries"),
             std::string::npos);
   // Index out of range: refused while reading, naming the key and the image.
   WriteHlocMatches(dir.File("m.h5"), {{"a.jpg", "b.jpg", {{0, 7}}, "", 0, ""}}, {4});
-  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ReadHlocH5(dir.File("f.h5"), dir.File("m.h5")); })
-                .find("m.h5:/a.jpg/b.jpg/matches0[0]: index 7 is out of range: image 'b.jpg' has 3 keypoints"),
+  EXPECT_NE(testing::ErrorOf<InputFileError>([&] {
+              ReadHlocH5(dir.File("f.h5"), dir.File("m.h5"));
+            }).find("m.h5:/a.jpg/b.jpg/matches0[0]: index 7 is out of range: image 'b.jpg' has 3 keypoints"),
             std::string::npos);
   // Truncated / not HDF5.
   const std::string bytes = testing::ReadFileBytes(dir.File("f.h5"));
   std::ofstream(dir.File("t.h5"), std::ios::binary) << bytes.substr(0, bytes.size() / 3);
-  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ReadHlocH5(dir.File("t.h5"), dir.File("m.h5")); }).find("t.h5"), std::string::npos);
+  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ReadHlocH5(dir.File("t.h5"), dir.File("m.h5")); }).find("t.h5"),
+            std::string::npos);
   std::ofstream(dir.File("x.h5")) << "not hdf5";
-  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ReadHlocH5(dir.File("x.h5"), dir.File("m.h5")); }).find("x.h5: not an HDF5 file"),
+  EXPECT_NE(testing::ErrorOf<InputFileError>([&] {
+              ReadHlocH5(dir.File("x.h5"), dir.File("m.h5"));
+            }).find("x.h5: not an HDF5 file"),
             std::string::npos);
 }
 
 // Writes one dataset `path` (groups created) of `type` with `values` (memory type `mem_type`) into a new file.
-void WriteRawDataset(const std::string& file_path, const std::string& group_path, const std::string& name,
-                     hid_t type, hid_t mem_type, const std::vector<hsize_t>& dims, const void* values) {
+void WriteRawDataset(const std::string& file_path, const std::string& group_path, const std::string& name, hid_t type,
+                     hid_t mem_type, const std::vector<hsize_t>& dims, const void* values) {
   const hid_t file = H5Fcreate(file_path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   ASSERT_GE(file, 0);
   const hid_t lcpl = H5Pcreate(H5P_LINK_CREATE);
@@ -122,29 +131,40 @@ void WriteRawDataset(const std::string& file_path, const std::string& group_path
 // Issue 21, case 1 and 8: indices are never narrowed silently, odd layouts and shapes are named.
 TEST(HlocH5Format, RefusesIndicesThatWouldBeNarrowedAndOldLayouts) {
   testing::TempDir dir;
-  WriteHlocFeatures(dir.File("f.h5"), {"a.jpg", "b.jpg"}, {Features(4, 10), Features(3, 20)}, {{64, 48}, {64, 48}}, false);
+  WriteHlocFeatures(dir.File("f.h5"), {"a.jpg", "b.jpg"}, {Features(4, 10), Features(3, 20)}, {{64, 48}, {64, 48}},
+                    false);
   // int64 2^32 + 1 once wrapped to keypoint 1.
   const std::vector<int64_t> wide = {(int64_t{1} << 32) + 1, -1, -1, -1};
   WriteRawDataset(dir.File("m.h5"), "a.jpg/b.jpg", "matches0", H5T_STD_I64LE, H5T_NATIVE_INT64, {4}, wide.data());
-  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ReadHlocH5(dir.File("f.h5"), dir.File("m.h5")); }).find("index 4294967297 is out of range"),
+  EXPECT_NE(testing::ErrorOf<InputFileError>([&] {
+              ReadHlocH5(dir.File("f.h5"), dir.File("m.h5"));
+            }).find("index 4294967297 is out of range"),
             std::string::npos);
   // A float index 3.9 was stored as 3.
   const std::vector<double> fractional = {3.9, -1, -1, -1};
   WriteRawDataset(dir.File("m.h5"), "a.jpg/b.jpg", "matches0", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {4},
                   fractional.data());
-  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ReadHlocH5(dir.File("f.h5"), dir.File("m.h5")); }).find("matches0: keypoint indices must be integers"),
+  EXPECT_NE(testing::ErrorOf<InputFileError>([&] {
+              ReadHlocH5(dir.File("f.h5"), dir.File("m.h5"));
+            }).find("matches0: keypoint indices must be integers"),
             std::string::npos);
   // hloc's old flat layout ("a.jpg-b.jpg" at the top level) imported 0 pairs without a word.
   const std::vector<int32_t> flat = {1, -1, -1, -1};
   WriteRawDataset(dir.File("m.h5"), "a.jpg-b.jpg", "matches0", H5T_STD_I32LE, H5T_NATIVE_INT32, {4}, flat.data());
-  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ReadHlocH5(dir.File("f.h5"), dir.File("m.h5")); }).find("old flat layout"), std::string::npos);
+  EXPECT_NE(
+      testing::ErrorOf<InputFileError>([&] { ReadHlocH5(dir.File("f.h5"), dir.File("m.h5")); }).find("old flat layout"),
+      std::string::npos);
   // A matches file without any pair.
   WriteRawDataset(dir.File("m.h5"), "meta", "version", H5T_STD_I32LE, H5T_NATIVE_INT32, {1}, flat.data());
-  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ReadHlocH5(dir.File("f.h5"), dir.File("m.h5")); }).find("no pair groups"), std::string::npos);
+  EXPECT_NE(
+      testing::ErrorOf<InputFileError>([&] { ReadHlocH5(dir.File("f.h5"), dir.File("m.h5")); }).find("no pair groups"),
+      std::string::npos);
   // Keypoints [N, 3] are named by their shape, not "rank 2".
   const std::vector<float> xyz(12, 1.0f);
   WriteRawDataset(dir.File("f3.h5"), "a.jpg", "keypoints", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {4, 3}, xyz.data());
-  EXPECT_NE(testing::ErrorOf<InputFileError>([&] { ReadHlocH5(dir.File("f3.h5"), dir.File("m.h5")); }).find("expected shape [N, 2], got [4, 3]"),
+  EXPECT_NE(testing::ErrorOf<InputFileError>([&] {
+              ReadHlocH5(dir.File("f3.h5"), dir.File("m.h5"));
+            }).find("expected shape [N, 2], got [4, 3]"),
             std::string::npos);
 }
 

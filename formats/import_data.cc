@@ -12,15 +12,16 @@ void ValidateImportData(const ImportData& data) {
     for (size_t i = 0; i < kp.data.size(); ++i) {
       if (!std::isfinite(kp.data[i])) {
         throw InputFileError(f.source + ": keypoint " + std::to_string(i / kp.cols) + " of image '" + name +
-                          "' is not finite");
+                             "' is not finite");
       }
     }
     if (f.descriptors.rows != 0 && f.descriptors.rows != kp.rows()) {
       throw InputFileError(f.source + ": image '" + name + "' has " + std::to_string(kp.rows()) + " keypoints but " +
-                        std::to_string(f.descriptors.rows) + " descriptors");
+                           std::to_string(f.descriptors.rows) + " descriptors");
     }
     for (float v : f.descriptors.data_f32) {
-      if (!std::isfinite(v)) throw InputFileError(f.source + ": image '" + name + "' has a descriptor that is not finite");
+      if (!std::isfinite(v))
+        throw InputFileError(f.source + ": image '" + name + "' has a descriptor that is not finite");
     }
   }
   std::set<std::pair<std::string, std::string>> seen_pairs;
@@ -40,13 +41,14 @@ void ValidateImportData(const ImportData& data) {
     for (size_t i = 0; i < p.matches.size(); ++i) {
       const auto& m = p.matches[i];
       if (m.idx1 >= n1 || m.idx2 >= n2) {
-        throw InputFileError(p.MatchLocation(i) + ": match " + std::to_string(i) + " (" + std::to_string(m.idx1) + ", " +
-                          std::to_string(m.idx2) + ") is out of range: '" + p.name1 + "' has " + std::to_string(n1) +
-                          " keypoints, '" + p.name2 + "' has " + std::to_string(n2));
+        throw InputFileError(p.MatchLocation(i) + ": match " + std::to_string(i) + " (" + std::to_string(m.idx1) +
+                             ", " + std::to_string(m.idx2) + ") is out of range: '" + p.name1 + "' has " +
+                             std::to_string(n1) + " keypoints, '" + p.name2 + "' has " + std::to_string(n2));
       }
       if (!used1.insert(m.idx1).second || !used2.insert(m.idx2).second) {
-        throw InputFileError(p.MatchLocation(i) + ": match " + std::to_string(i) + " (" + std::to_string(m.idx1) + ", " +
-                          std::to_string(m.idx2) + ") is a duplicate correspondence: a keypoint is used twice");
+        throw InputFileError(p.MatchLocation(i) + ": match " + std::to_string(i) + " (" + std::to_string(m.idx1) +
+                             ", " + std::to_string(m.idx2) +
+                             ") is a duplicate correspondence: a keypoint is used twice");
       }
     }
   }

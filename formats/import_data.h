@@ -27,8 +27,8 @@ struct ImageFeatures {
 struct PairMatches {
   std::string name1;
   std::string name2;
-  FeatureMatches matches;  // idx1 into name1's keypoints, idx2 into name2's
-  std::string source;      // file and line or key, for error messages
+  FeatureMatches matches;    // idx1 into name1's keypoints, idx2 into name2's
+  std::string source;        // file and line or key, for error messages
   int first_match_line = 0;  // text formats: line of matches[0] in `source_file` (0: not line based)
   std::string source_file;   // text formats: the file, so an error can name the line of one match
   // Where match i came from: "file:line" for text formats, else the source.

@@ -16,8 +16,8 @@ namespace superncn::fuzz {
 inline std::string WriteInputFile(const std::string& name, const uint8_t* data, size_t size) {
   const std::string dir = std::filesystem::is_directory("/dev/shm") ? "/dev/shm" : "/tmp";
   const std::string path = dir + "/superncn_fuzz_" + std::to_string(getpid()) + "_" + name;
-  std::ofstream(path, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(data),
-                                                                 static_cast<std::streamsize>(size));
+  std::ofstream(path, std::ios::binary | std::ios::trunc)
+      .write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   return path;
 }
 

@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "fuzz/fuzz_input_file.h"
 #include "formats/hloc_h5_format.h"
+#include "fuzz/fuzz_input_file.h"
 
 namespace {
 
@@ -25,13 +25,20 @@ struct TypeChoice {
 
 TypeChoice PickType(FuzzedDataProvider* in) {
   switch (in->ConsumeIntegralInRange<int>(0, 6)) {
-    case 0: return {H5T_STD_I16LE, H5T_NATIVE_INT16, 2};
-    case 1: return {H5T_STD_I32LE, H5T_NATIVE_INT32, 4};
-    case 2: return {H5T_STD_I64LE, H5T_NATIVE_INT64, 8};
-    case 3: return {H5T_STD_U64LE, H5T_NATIVE_UINT64, 8};
-    case 4: return {H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 8};
-    case 5: return {H5T_STD_U8LE, H5T_NATIVE_UINT8, 1};
-    default: return {H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, 4};
+    case 0:
+      return {H5T_STD_I16LE, H5T_NATIVE_INT16, 2};
+    case 1:
+      return {H5T_STD_I32LE, H5T_NATIVE_INT32, 4};
+    case 2:
+      return {H5T_STD_I64LE, H5T_NATIVE_INT64, 8};
+    case 3:
+      return {H5T_STD_U64LE, H5T_NATIVE_UINT64, 8};
+    case 4:
+      return {H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 8};
+    case 5:
+      return {H5T_STD_U8LE, H5T_NATIVE_UINT8, 1};
+    default:
+      return {H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, 4};
   }
 }
 

@@ -21,9 +21,17 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     } else if (mode == 1) {
       superncn::ReadImageList(superncn::fuzz::WriteInputFile("list.txt", data + 1, size - 1));
     } else {
-      static const char* kModels[] = {"SIMPLE_PINHOLE", "PINHOLE", "SIMPLE_RADIAL", "RADIAL", "OPENCV",
-                                      "OPENCV_FISHEYE", "FULL_OPENCV", "FOV", "SIMPLE_RADIAL_FISHEYE",
-                                      "RADIAL_FISHEYE", "THIN_PRISM_FISHEYE"};
+      static const char* kModels[] = {"SIMPLE_PINHOLE",
+                                      "PINHOLE",
+                                      "SIMPLE_RADIAL",
+                                      "RADIAL",
+                                      "OPENCV",
+                                      "OPENCV_FISHEYE",
+                                      "FULL_OPENCV",
+                                      "FOV",
+                                      "SIMPLE_RADIAL_FISHEYE",
+                                      "RADIAL_FISHEYE",
+                                      "THIN_PRISM_FISHEYE"};
       superncn::ImageReaderOptions options;
       options.camera_model = kModels[(size - 1 + (text.empty() ? 0 : text[0])) % 11];
       options.camera_params = text;

@@ -20,7 +20,8 @@ int RunImportCommand(int argc, char** argv) {
       ->group("Input");
   app.add_option("--features_path", o.features_path, "hloc_h5: features.h5")->group("Input");
   app.add_option("--matches_path", o.matches_path, "colmap_text: match list; hloc_h5: matches.h5")
-      ->required()->group("Input");
+      ->required()
+      ->group("Input");
   AddLogLevelFlags(&app);
   try {
     app.parse(argc, argv);

@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <chrono>
-#include <tuple>
 #include <filesystem>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "colmap_db/batched_transaction.h"
 #include "colmap_db/colmap_runner.h"
@@ -14,9 +14,9 @@
 #include "formats/colmap_text_format.h"
 #include "formats/hloc_h5_format.h"
 #include "formats/shards.h"
-#include "util/timer.h"
 #include "util/image_files.h"
 #include "util/logging.h"
+#include "util/timer.h"
 
 namespace superncn {
 namespace fs = std::filesystem;
@@ -29,8 +29,8 @@ void CheckKeypointsInImage(const ImageFeatures& f, const ImageFileInfo& file) {
     const float x = kp.data[static_cast<size_t>(i) * kp.cols], y = kp.data[static_cast<size_t>(i) * kp.cols + 1];
     if (x < 0 || y < 0 || x > file.width || y > file.height) {
       throw InputFileError(f.source + ": keypoint " + std::to_string(i) + " (" + std::to_string(x) + ", " +
-                        std::to_string(y) + ") lies outside image " + file.path + " of size " +
-                        std::to_string(file.width) + "x" + std::to_string(file.height));
+                           std::to_string(y) + ") lies outside image " + file.path + " of size " +
+                           std::to_string(file.width) + "x" + std::to_string(file.height));
     }
   }
 }
@@ -55,15 +55,16 @@ void KeepRequested(const ImportOptions& o, const std::vector<std::string>& liste
   for (auto& p : data->pairs) {
     // Pairs with an image that is not listed are left out; without a list, ValidateImportData names unknown images.
     if (!listed.empty() && (!data->features.count(p.name1) || !data->features.count(p.name2))) continue;
-    if (o.pairs && !wanted.erase(p.name1 < p.name2 ? std::make_pair(p.name1, p.name2) : std::make_pair(p.name2, p.name1))) {
+    if (o.pairs &&
+        !wanted.erase(p.name1 < p.name2 ? std::make_pair(p.name1, p.name2) : std::make_pair(p.name2, p.name1))) {
       continue;
     }
     pairs.push_back(std::move(p));
   }
   if (!wanted.empty()) {
     throw InputFileError(o.matches_path + ": no matches for pair '" + wanted.begin()->first + "' '" +
-                      wanted.begin()->second + "'" +
-                      (wanted.size() > 1 ? " (and " + std::to_string(wanted.size() - 1) + " more)" : ""));
+                         wanted.begin()->second + "'" +
+                         (wanted.size() > 1 ? " (and " + std::to_string(wanted.size() - 1) + " more)" : ""));
   }
   data->pairs = std::move(pairs);
 }
@@ -144,13 +145,15 @@ void ImportOptions::Check() const {
     need(features_path, "features_path");
   }
   if (reconstruct && output_path.empty()) throw std::invalid_argument("--reconstruct needs --output_path");
-  if (reconstruct && skip_verification) throw std::invalid_argument("--reconstruct needs verification (drop --skip_verification)");
+  if (reconstruct && skip_verification)
+    throw std::invalid_argument("--reconstruct needs verification (drop --skip_verification)");
   if (!register_into.empty()) {
     if (reconstruct) throw std::invalid_argument("--register_into and --reconstruct exclude each other");
     if (output_path.empty()) throw std::invalid_argument("--register_into needs --output_path");
     if (skip_verification) throw std::invalid_argument("--register_into needs verification (drop --skip_verification)");
     if (!IsColmapModel(register_into)) {
-      throw std::invalid_argument(register_into + ": --register_into is not a COLMAP model (cameras, images, points3D)");
+      throw std::invalid_argument(register_into +
+                                  ": --register_into is not a COLMAP model (cameras, images, points3D)");
     }
     std::error_code ec;
     if (std::filesystem::equivalent(register_into, output_path, ec)) {
@@ -161,7 +164,8 @@ void ImportOptions::Check() const {
                                   " (which is kept as it is); pass a folder outside it");
     }
     if (IsColmapModel(output_path) && !overwrite) {
-      throw std::invalid_argument(output_path + ": --output_path already holds a model; pass another folder, or "
+      throw std::invalid_argument(output_path +
+                                  ": --output_path already holds a model; pass another folder, or "
                                   "--overwrite to replace it");
     }
   }
@@ -255,10 +259,9 @@ struct PairsToVerify {
 };
 
 // The images with their keypoints and descriptors, then the matches, each in committed batches.
-PairsToVerify WriteInBatches(const ImportOptions& options, const ImportData& data,
-                                                                const ImagePlan& plan, const WriteDecisions& d,
-                                                                bool float_descriptors_fit, Database* db,
-                                                                ImportSummary* summary) {
+PairsToVerify WriteInBatches(const ImportOptions& options, const ImportData& data, const ImagePlan& plan,
+                             const WriteDecisions& d, bool float_descriptors_fit, Database* db,
+                             ImportSummary* summary) {
   bool warned_descriptors = false;
   const std::map<std::string, image_t> ids = WritePlannedImagesInBatches(
       db, plan, options.image_batch_size,
@@ -273,7 +276,7 @@ PairsToVerify WriteInBatches(const ImportOptions& options, const ImportData& dat
           if (!db->ExistsDescriptors(id)) db->WriteDescriptors(id, f.descriptors);
         } else if (has_descriptors && !warned_descriptors) {
           Log(LogLevel::kWarning) << "note: float descriptors are not stored in a " << SchemaVersionName(db->schema())
-                    << " database (COLMAP needs none for verification and mapping)\n";
+                                  << " database (COLMAP needs none for verification and mapping)\n";
           warned_descriptors = true;
         }
         ++summary->keypoints_written;
@@ -413,7 +416,8 @@ ImportSummary RunImport(const ImportOptions& options) {
       CheckBeforeFirstWrite(options.database_path, names, !options.skip_verification, options.colmap_path);
   const DatabaseWriterLock writer_lock(options.database_path, /*lock_file_itself=*/true);
   std::optional<Database> existing;
-  if (fs::exists(options.database_path)) existing.emplace(Database::Open(options.database_path, Database::Mode::kReadWrite));
+  if (fs::exists(options.database_path))
+    existing.emplace(Database::Open(options.database_path, Database::Mode::kReadWrite));
   const ImagePlan plan = PlanImages(existing ? &*existing : nullptr, options.camera, files);
   CheckModelOfDatabase(options, existing ? &*existing : nullptr);
   const bool float_descriptors_fit = existing ? existing->SupportsFloatDescriptors() : false;

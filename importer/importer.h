@@ -78,13 +78,13 @@ struct ImportOptions {
 };
 
 struct ImportSummary {
-  int images_added = 0;          // new image rows
-  int keypoints_written = 0;     // images whose keypoints were written
-  int keypoints_unchanged = 0;   // images whose identical keypoints were already in the database
+  int images_added = 0;         // new image rows
+  int keypoints_written = 0;    // images whose keypoints were written
+  int keypoints_unchanged = 0;  // images whose identical keypoints were already in the database
   int pairs_written = 0;
-  int pairs_skipped = 0;         // pairs that already had matches (kept as they were)
+  int pairs_skipped = 0;  // pairs that already had matches (kept as they were)
   size_t matches_written = 0;
-  int pairs_verified = 0;        // pairs with a geometry after verification (of the imported ones)
+  int pairs_verified = 0;  // pairs with a geometry after verification (of the imported ones)
   double read_seconds = 0, write_seconds = 0, verify_seconds = 0, map_seconds = 0;
   std::optional<ReconstructionSummary> reconstruction;  // with --reconstruct or --register_into
   std::string ToString() const;

@@ -7,9 +7,9 @@
 namespace superncn {
 
 const ChoiceTable<SubpixelMethod>& SubpixelMethodChoices() {
-  static const ChoiceTable<SubpixelMethod> kChoices = {
-      {"none", SubpixelMethod::kNone}, {"parabola", SubpixelMethod::kParabola},
-      {"centroid", SubpixelMethod::kCentroid}};
+  static const ChoiceTable<SubpixelMethod> kChoices = {{"none", SubpixelMethod::kNone},
+                                                       {"parabola", SubpixelMethod::kParabola},
+                                                       {"centroid", SubpixelMethod::kCentroid}};
   return kChoices;
 }
 
@@ -24,10 +24,12 @@ std::string SubpixelMethodName(SubpixelMethod subpixel) {
 namespace {
 
 // The sub-pixel offset (dx, dy) of the argmax pixel (x, y) of prob [H, W].
-void SubpixelOffset(const std::vector<float>& prob, int H, int W, int x, int y, SubpixelMethod subpixel,
-                  float* dx, float* dy) {
+void SubpixelOffset(const std::vector<float>& prob, int H, int W, int x, int y, SubpixelMethod subpixel, float* dx,
+                    float* dy) {
   *dx = *dy = 0;
-  auto p = [&](int xx, int yy) { return prob[static_cast<size_t>(std::clamp(yy, 0, H - 1)) * W + std::clamp(xx, 0, W - 1)]; };
+  auto p = [&](int xx, int yy) {
+    return prob[static_cast<size_t>(std::clamp(yy, 0, H - 1)) * W + std::clamp(xx, 0, W - 1)];
+  };
   if (subpixel == SubpixelMethod::kParabola) {
     auto peak = [](float before, float at, float after) {
       const double l0 = std::log(std::max(before, 1e-12f)), l1 = std::log(std::max(at, 1e-12f)),
@@ -62,14 +64,16 @@ std::vector<float> WindowMaximum(const std::vector<float>& prob, int H, int W, i
   for (int y = 0; y < H; ++y) {
     for (int x = 0; x < W; ++x) {
       float m = prob[static_cast<size_t>(y) * W + x];
-      for (int xx = std::max(0, x - r); xx <= std::min(W - 1, x + r); ++xx) m = std::max(m, prob[static_cast<size_t>(y) * W + xx]);
+      for (int xx = std::max(0, x - r); xx <= std::min(W - 1, x + r); ++xx)
+        m = std::max(m, prob[static_cast<size_t>(y) * W + xx]);
       rows[static_cast<size_t>(y) * W + x] = m;
     }
   }
   for (int y = 0; y < H; ++y) {
     for (int x = 0; x < W; ++x) {
       float m = rows[static_cast<size_t>(y) * W + x];
-      for (int yy = std::max(0, y - r); yy <= std::min(H - 1, y + r); ++yy) m = std::max(m, rows[static_cast<size_t>(yy) * W + x]);
+      for (int yy = std::max(0, y - r); yy <= std::min(H - 1, y + r); ++yy)
+        m = std::max(m, rows[static_cast<size_t>(yy) * W + x]);
       out[static_cast<size_t>(y) * W + x] = m;
     }
   }
@@ -84,7 +88,8 @@ CellKeypoints SelectCellKeypoints(const std::vector<float>& prob, int H, int W, 
     throw std::invalid_argument("SelectCellKeypoints: prob must be H x W with H, W multiples of 16");
   }
   if (nms_radius < 0 || nms_radius > kMaxKeypointNmsRadius) {
-    throw std::invalid_argument("SelectCellKeypoints: nms_radius must be in [0, " + std::to_string(kMaxKeypointNmsRadius) + "]");
+    throw std::invalid_argument("SelectCellKeypoints: nms_radius must be in [0, " +
+                                std::to_string(kMaxKeypointNmsRadius) + "]");
   }
   const std::vector<float> window_max = nms_radius > 0 ? WindowMaximum(prob, H, W, nms_radius) : std::vector<float>();
   CellKeypoints k;

@@ -12,12 +12,12 @@ namespace superncn {
 
 // An image's keypoints on the network's pixel grid, grouped by 16x16 cell.
 struct CellKeypoints {
-  int cells_h = 0, cells_w = 0;            // grid of 16x16 cells
-  std::vector<float> xy;                   // [N, 2] network pixel coordinates (centres at integers)
-  std::vector<float> score;                // [N] keypoint probability
-  std::vector<int> cell;                   // [N] cell index row * cells_w + col
-  std::vector<std::vector<int>> by_cell;   // cell index -> keypoint indices
-  std::vector<float> descriptors;          // [N, dim], unit norm
+  int cells_h = 0, cells_w = 0;           // grid of 16x16 cells
+  std::vector<float> xy;                  // [N, 2] network pixel coordinates (centres at integers)
+  std::vector<float> score;               // [N] keypoint probability
+  std::vector<int> cell;                  // [N] cell index row * cells_w + col
+  std::vector<std::vector<int>> by_cell;  // cell index -> keypoint indices
+  std::vector<float> descriptors;         // [N, dim], unit norm
   int dim = 0;
   int size() const { return static_cast<int>(score.size()); }
 };

@@ -11,9 +11,9 @@ namespace {
 TEST(CellKeypoints, SelectsTheArgmaxOfEachQuadrant) {
   const int H = 32, W = 48;
   std::vector<float> prob(H * W, 0.001f);
-  prob[3 * W + 5] = 0.9f;     // cell (0,0), quadrant 0
-  prob[12 * W + 13] = 0.8f;   // cell (0,0), quadrant 3
-  prob[20 * W + 40] = 0.7f;   // cell (1,2), quadrant 1
+  prob[3 * W + 5] = 0.9f;    // cell (0,0), quadrant 0
+  prob[12 * W + 13] = 0.8f;  // cell (0,0), quadrant 3
+  prob[20 * W + 40] = 0.7f;  // cell (1,2), quadrant 1
   const CellKeypoints k = SelectCellKeypoints(prob, H, W, 0.0f);
   EXPECT_EQ(k.size(), 4 * 2 * 3);
   EXPECT_EQ(k.xy[0], 5);

@@ -9,7 +9,9 @@
 namespace superncn {
 
 Conv4dImpl::Conv4dImpl(int in_channels, int out_channels, int kernel_size, int64_t max_chunk_elements)
-    : in_channels_(in_channels), out_channels_(out_channels), kernel_size_(kernel_size),
+    : in_channels_(in_channels),
+      out_channels_(out_channels),
+      kernel_size_(kernel_size),
       max_chunk_elements_(max_chunk_elements) {
   if (kernel_size % 2 != 1) throw std::invalid_argument("Conv4d: kernel_size must be odd");
   if (in_channels < 1 || out_channels < 1) throw std::invalid_argument("Conv4d: channels must be >= 1");
@@ -35,7 +37,8 @@ torch::Tensor Conv4dImpl::ForwardConv3d(const torch::Tensor& x) const {
   const torch::Tensor rows = x.permute({0, 2, 1, 3, 4, 5});
   torch::Tensor out = torch::empty({B, hA, out_channels_, wA, hB, wB}, x.options());
   const int64_t per_row = B * out_channels_ * wA * hB * wB;
-  const int64_t chunk = std::max<int64_t>(1, std::min<int64_t>(hA, max_chunk_elements_ / std::max<int64_t>(1, per_row)));
+  const int64_t chunk =
+      std::max<int64_t>(1, std::min<int64_t>(hA, max_chunk_elements_ / std::max<int64_t>(1, per_row)));
   for (int64_t i0 = 0; i0 < hA; i0 += chunk) {
     const int64_t i1 = std::min(hA, i0 + chunk);
     // Input rows this chunk's outputs read: [i0 - p, i1 + p) clipped to the volume (zero padding elsewhere).
@@ -67,9 +70,11 @@ torch::Tensor Conv4dImpl::ForwardConv2d(const torch::Tensor& x) const {
     // The k^2 shifts over (hA, wA) become input channels, so one conv2d over (hB, wB) applies the whole kernel:
     // weight [Cout, (a, c, Cin), e, g].
     const torch::Tensor w = weight.permute({0, 2, 3, 1, 4, 5}).reshape({cout, k * k * cin, k, k}).contiguous();
-    const int64_t chunk = std::clamp<int64_t>(max_chunk_elements_ / std::max<int64_t>(1, wA * k * k * cin * plane), 1, hA);
+    const int64_t chunk =
+        std::clamp<int64_t>(max_chunk_elements_ / std::max<int64_t>(1, wA * k * k * cin * plane), 1, hA);
     for (int64_t b = 0; b < B; ++b) {
-      const torch::Tensor padded = torch::constant_pad_nd(x[b], {0, 0, 0, 0, p, p, p, p});  // [Cin, hA+2p, wA+2p, hB, wB]
+      const torch::Tensor padded =
+          torch::constant_pad_nd(x[b], {0, 0, 0, 0, p, p, p, p});  // [Cin, hA+2p, wA+2p, hB, wB]
       for (int64_t i0 = 0; i0 < hA; i0 += chunk) {
         const int64_t n = std::min(hA, i0 + chunk) - i0;
         torch::Tensor cols = torch::empty({n, wA, k * k, cin, hB, wB}, x.options());
@@ -94,8 +99,8 @@ torch::Tensor Conv4dImpl::ForwardConv2d(const torch::Tensor& x) const {
       for (int64_t i0 = 0; i0 < hA; i0 += chunk) {
         const int64_t i1 = std::min(hA, i0 + chunk);
         const int64_t r0 = std::max<int64_t>(0, i0 - p), r1 = std::min(hA, i1 + p), m = r1 - r0;
-        const torch::Tensor z =
-            torch::conv2d(rows.slice(0, r0, r1).reshape({m * wA, cin, hB, wB}), w, {}, 1, p).view({m, wA, k, k, cout, hB, wB});
+        const torch::Tensor z = torch::conv2d(rows.slice(0, r0, r1).reshape({m * wA, cin, hB, wB}), w, {}, 1, p)
+                                    .view({m, wA, k, k, cout, hB, wB});
         const torch::Tensor zp = torch::constant_pad_nd(z, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, p, p});  // zero wA borders
         torch::Tensor acc = torch::zeros({i1 - i0, wA, cout, hB, wB}, x.options());
         for (int64_t a = 0; a < k; ++a) {
@@ -104,7 +109,8 @@ torch::Tensor Conv4dImpl::ForwardConv2d(const torch::Tensor& x) const {
           if (o0 >= o1) continue;
           const int64_t z0 = o0 + a - p - r0;
           for (int64_t c = 0; c < k; ++c) {
-            acc.slice(0, o0 - i0, o1 - i0).add_(zp.slice(0, z0, z0 + (o1 - o0)).slice(1, c, c + wA).select(2, a).select(2, c));
+            acc.slice(0, o0 - i0, o1 - i0)
+                .add_(zp.slice(0, z0, z0 + (o1 - o0)).slice(1, c, c + wA).select(2, a).select(2, c));
           }
         }
         out[b].slice(1, i0, i1).copy_(acc.permute({2, 0, 1, 3, 4}));
@@ -135,7 +141,8 @@ torch::Tensor Conv4dReference(const torch::Tensor& x, const torch::Tensor& weigh
                     for (int64_t e = 0; e < k; ++e)
                       for (int64_t g = 0; g < k; ++g) {
                         const int64_t ii = i + a - p, jj = j + c - p, uu = u + e - p, vv = v + g - p;
-                        if (ii < 0 || jj < 0 || uu < 0 || vv < 0 || ii >= hA || jj >= wA || uu >= hB || vv >= wB) continue;
+                        if (ii < 0 || jj < 0 || uu < 0 || vv < 0 || ii >= hA || jj >= wA || uu >= hB || vv >= wB)
+                          continue;
                         s += xa[b][ci][ii][jj][uu][vv] * wa[co][ci][a][c][e][g];
                       }
               oa[b][co][i][j][u][v] = static_cast<float>(s);

@@ -1,10 +1,9 @@
 #include "matcher/coordinates.h"
 
-#include <utility>
-
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <utility>
 
 namespace superncn {
 
@@ -20,7 +19,10 @@ ResizeTransform MakeResizeTransform(int width, int height, int max_image_size) {
   t.net_height = round16(height * scale);
   // Rounding must not push the long side over the limit.
   while (std::max(t.net_width, t.net_height) > std::max(16, max_image_size)) {
-    if (t.net_width >= t.net_height) t.net_width -= 16; else t.net_height -= 16;
+    if (t.net_width >= t.net_height)
+      t.net_width -= 16;
+    else
+      t.net_height -= 16;
   }
   return t;
 }
@@ -36,14 +38,33 @@ cv::Point2d ColmapToNetwork(const ResizeTransform& t, const cv::Point2d& x) {
 cv::Mat ToUpright(const cv::Mat& stored, int exif_orientation) {
   cv::Mat out;
   switch (exif_orientation) {
-    case 2: cv::flip(stored, out, 1); break;
-    case 3: cv::flip(stored, out, -1); break;
-    case 4: cv::flip(stored, out, 0); break;
-    case 5: cv::transpose(stored, out); break;
-    case 6: cv::transpose(stored, out); cv::flip(out, out, 1); break;
-    case 7: cv::transpose(stored, out); cv::flip(out, out, -1); break;
-    case 8: cv::transpose(stored, out); cv::flip(out, out, 0); break;
-    default: out = stored; break;
+    case 2:
+      cv::flip(stored, out, 1);
+      break;
+    case 3:
+      cv::flip(stored, out, -1);
+      break;
+    case 4:
+      cv::flip(stored, out, 0);
+      break;
+    case 5:
+      cv::transpose(stored, out);
+      break;
+    case 6:
+      cv::transpose(stored, out);
+      cv::flip(out, out, 1);
+      break;
+    case 7:
+      cv::transpose(stored, out);
+      cv::flip(out, out, -1);
+      break;
+    case 8:
+      cv::transpose(stored, out);
+      cv::flip(out, out, 0);
+      break;
+    default:
+      out = stored;
+      break;
   }
   return out;
 }
@@ -51,14 +72,22 @@ cv::Mat ToUpright(const cv::Mat& stored, int exif_orientation) {
 cv::Point2d UprightToStored(int exif_orientation, int w, int h, const cv::Point2d& p) {
   // The inverse of ToUpright's pixel map, e.g. 6 (transpose, then mirror): stored (x, y) -> upright (h - y, x).
   switch (exif_orientation) {
-    case 2: return {w - p.x, p.y};
-    case 3: return {w - p.x, h - p.y};
-    case 4: return {p.x, h - p.y};
-    case 5: return {p.y, p.x};
-    case 6: return {p.y, h - p.x};
-    case 7: return {w - p.y, h - p.x};
-    case 8: return {w - p.y, p.x};
-    default: return p;
+    case 2:
+      return {w - p.x, p.y};
+    case 3:
+      return {w - p.x, h - p.y};
+    case 4:
+      return {p.x, h - p.y};
+    case 5:
+      return {p.y, p.x};
+    case 6:
+      return {p.y, h - p.x};
+    case 7:
+      return {w - p.y, h - p.x};
+    case 8:
+      return {w - p.y, p.x};
+    default:
+      return p;
   }
 }
 

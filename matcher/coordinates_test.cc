@@ -2,10 +2,10 @@
 
 #include <gtest/gtest.h>
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <cmath>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <vector>
 
@@ -35,7 +35,8 @@ TEST(Coordinates, RoundTripsAndUsesColmapsHalfPixelConvention) {
 }
 
 TEST(Coordinates, ABrightBlockKeepsItsColmapPositionThroughResize) {
-  // A 2x2 block at original pixels 20..21 x 30..31 covers [20, 22) x [30, 32): its centre in COLMAP's convention is (21, 31).
+  // A 2x2 block at original pixels 20..21 x 30..31 covers [20, 22) x [30, 32): its centre in COLMAP's convention is
+  // (21, 31).
   cv::Mat img(64, 96, CV_32F, cv::Scalar(0));
   img(cv::Rect(20, 30, 2, 2)).setTo(1.0);
   const ResizeTransform t = MakeResizeTransform(96, 64, 48);  // scale 0.5

@@ -8,10 +8,10 @@
 namespace superncn {
 
 const ChoiceTable<KeypointDetector>& KeypointDetectorChoices() {
-  static const ChoiceTable<KeypointDetector> kChoices = {{"network", KeypointDetector::kNetwork},
-                                                         {"shi_tomasi", KeypointDetector::kShiTomasi},
-                                                         {"network_x_shi_tomasi",
-                                                          KeypointDetector::kNetworkTimesShiTomasi}};
+  static const ChoiceTable<KeypointDetector> kChoices = {
+      {"network", KeypointDetector::kNetwork},
+      {"shi_tomasi", KeypointDetector::kShiTomasi},
+      {"network_x_shi_tomasi", KeypointDetector::kNetworkTimesShiTomasi}};
   return kChoices;
 }
 

@@ -51,16 +51,18 @@ void FeatureNetworkOptions::Check() const {
 
 torch::Tensor SampleUnitDescriptors(const torch::Tensor& map, const std::vector<float>& xy, int W, int H) {
   CheckShape(map, {1, -1, -1, -1}, "SampleUnitDescriptors map");
-  if (xy.size() % 2 != 0 || W < 1 || H < 1) throw std::invalid_argument("SampleUnitDescriptors: xy must be [N, 2], W, H >= 1");
+  if (xy.size() % 2 != 0 || W < 1 || H < 1)
+    throw std::invalid_argument("SampleUnitDescriptors: xy must be [N, 2], W, H >= 1");
   const int64_t n = static_cast<int64_t>(xy.size() / 2);
   if (n == 0) return torch::zeros({0, map.size(1)}, map.options());
   auto grid = torch::from_blob(const_cast<float*>(xy.data()), {1, 1, n, 2}, torch::kFloat).clone();
   grid.select(3, 0).add_(0.5).div_(W).mul_(2).sub_(1);
   grid.select(3, 1).add_(0.5).div_(H).mul_(2).sub_(1);
   namespace F = torch::nn::functional;
-  const auto d = F::grid_sample(map, grid.to(map.device()),
-                                F::GridSampleFuncOptions().mode(torch::kBilinear).align_corners(false));  // [1, C, 1, N]
-  return F::normalize(d.view({map.size(1), n}).t(), F::NormalizeFuncOptions().dim(1));  // [N, C]
+  const auto d =
+      F::grid_sample(map, grid.to(map.device()),
+                     F::GridSampleFuncOptions().mode(torch::kBilinear).align_corners(false));  // [1, C, 1, N]
+  return F::normalize(d.view({map.size(1), n}).t(), F::NormalizeFuncOptions().dim(1));         // [N, C]
 }
 
 void CheckShape(const torch::Tensor& t, const std::vector<int64_t>& sizes, const char* what) {
@@ -69,7 +71,8 @@ void CheckShape(const torch::Tensor& t, const std::vector<int64_t>& sizes, const
   if (!ok) {
     std::ostringstream want;
     want << "[";
-    for (size_t i = 0; i < sizes.size(); ++i) want << (i ? ", " : "") << (sizes[i] < 0 ? std::string("*") : std::to_string(sizes[i]));
+    for (size_t i = 0; i < sizes.size(); ++i)
+      want << (i ? ", " : "") << (sizes[i] < 0 ? std::string("*") : std::to_string(sizes[i]));
     want << "]";
     throw std::invalid_argument(std::string(what) + ": expected shape " + want.str() + ", got " +
                                 (t.defined() ? ShapeString(t) : "undefined"));
@@ -151,7 +154,7 @@ torch::Tensor KeypointDecoderImpl::forward(const torch::Tensor& features_8) {
 torch::Tensor KeypointLogitsToProbability(const torch::Tensor& logits) {
   CheckShape(logits, {-1, 65, -1, -1}, "keypoint logits");
   const auto prob = torch::softmax(logits, 1).slice(1, 0, 64);  // [B,64,h,w], dustbin dropped
-  return torch::pixel_shuffle(prob, 8);                          // [B,1,8h,8w]
+  return torch::pixel_shuffle(prob, 8);                         // [B,1,8h,8w]
 }
 
 DescriptorDecoderImpl::DescriptorDecoderImpl(bool batch_norm) {

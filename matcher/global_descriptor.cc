@@ -58,15 +58,15 @@ std::vector<std::vector<int>> NearestNeighbours(const std::vector<float>& d, int
   std::vector<int> order(n);
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
-      sim[j] = std::inner_product(d.begin() + static_cast<size_t>(i) * dim, d.begin() + static_cast<size_t>(i + 1) * dim,
-                                  d.begin() + static_cast<size_t>(j) * dim, 0.0);
+      sim[j] =
+          std::inner_product(d.begin() + static_cast<size_t>(i) * dim, d.begin() + static_cast<size_t>(i + 1) * dim,
+                             d.begin() + static_cast<size_t>(j) * dim, 0.0);
     }
     std::iota(order.begin(), order.end(), 0);
     order.erase(order.begin() + i);
     const int take = std::min<int>(k, static_cast<int>(order.size()));
-    std::partial_sort(order.begin(), order.begin() + take, order.end(), [&](int a, int b) {
-      return sim[a] != sim[b] ? sim[a] > sim[b] : a < b;
-    });
+    std::partial_sort(order.begin(), order.begin() + take, order.end(),
+                      [&](int a, int b) { return sim[a] != sim[b] ? sim[a] > sim[b] : a < b; });
     out[i].assign(order.begin(), order.begin() + take);
     order.resize(n);
   }

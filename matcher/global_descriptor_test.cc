@@ -25,7 +25,9 @@ TEST(GlobalDescriptor, PoolsEachChannelAndNormalises) {
 
 TEST(NearestNeighbours, MostSimilarFirstTiesToTheLowerIndexNeverItself) {
   // Unit vectors at angles 0, 10, 20 and 90 degrees; the last two copies are equal, so they tie.
-  auto unit = [](double deg) { return std::vector<float>{float(std::cos(deg * M_PI / 180)), float(std::sin(deg * M_PI / 180))}; };
+  auto unit = [](double deg) {
+    return std::vector<float>{float(std::cos(deg * M_PI / 180)), float(std::sin(deg * M_PI / 180))};
+  };
   std::vector<float> d;
   for (double a : {0.0, 10.0, 20.0, 90.0, 90.0}) {
     const auto u = unit(a);

@@ -72,9 +72,9 @@ TEST(KeypointMap, FlatRegionsGetNoKeypoints) {
   cv::Mat prob(32, 64, CV_32F, cv::Scalar(0.01f));
   SuppressFlatRegions(image, 0.5f, &prob);
   for (int y = 0; y < 32; ++y) {
-    EXPECT_EQ(prob.at<float>(y, 10), -1.0f) << y;   // flat
-    EXPECT_EQ(prob.at<float>(y, 28), 0.01f) << y;   // within 4 px of the texture
-    EXPECT_EQ(prob.at<float>(y, 50), 0.01f) << y;   // textured
+    EXPECT_EQ(prob.at<float>(y, 10), -1.0f) << y;  // flat
+    EXPECT_EQ(prob.at<float>(y, 28), 0.01f) << y;  // within 4 px of the texture
+    EXPECT_EQ(prob.at<float>(y, 50), 0.01f) << y;  // textured
   }
   cv::Mat untouched(32, 64, CV_32F, cv::Scalar(0.01f));
   SuppressFlatRegions(image, 0.0f, &untouched);

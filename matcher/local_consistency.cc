@@ -35,8 +35,7 @@ constexpr int64_t kMatchesPerChunk = 256;
 using Affine = std::array<double, 6>;
 
 // Least-squares affine map of the listed correspondences (>= 3, not collinear); false when degenerate.
-bool FitAffine(const std::vector<float>& xy_a, const std::vector<float>& xy_b, const std::vector<int>& idx,
-               Affine* m) {
+bool FitAffine(const std::vector<float>& xy_a, const std::vector<float>& xy_b, const std::vector<int>& idx, Affine* m) {
   // Normal equations for each output coordinate, centred for conditioning.
   double ca_x = 0, ca_y = 0, cb_x = 0, cb_y = 0;
   for (int i : idx) {
@@ -99,7 +98,8 @@ class MatchGrid {
     out->clear();
     std::vector<std::pair<float, int>>& near = *scratch;
     near.clear();
-    const int bx = static_cast<int>(std::floor((x - min_x_) / radius_)), by = static_cast<int>(std::floor((y - min_y_) / radius_));
+    const int bx = static_cast<int>(std::floor((x - min_x_) / radius_)),
+              by = static_cast<int>(std::floor((y - min_y_) / radius_));
     for (int yy = std::max(0, by - 1); yy <= std::min(h_ - 1, by + 1); ++yy) {
       for (int xx = std::max(0, bx - 1); xx <= std::min(w_ - 1, bx + 1); ++xx) {
         for (int j : buckets_[static_cast<size_t>(yy) * w_ + xx]) {
@@ -138,8 +138,10 @@ bool FitLocalAffine(const std::vector<float>& xy_a, const std::vector<float>& xy
   const double tolerance2 = static_cast<double>(options.max_residual) * options.max_residual;
   for (int h = 0; h < options.num_hypotheses; ++h) {
     sample[0] = pick(rng);
-    do sample[1] = pick(rng); while (sample[1] == sample[0]);
-    do sample[2] = pick(rng); while (sample[2] == sample[0] || sample[2] == sample[1]);
+    do sample[1] = pick(rng);
+    while (sample[1] == sample[0]);
+    do sample[2] = pick(rng);
+    while (sample[2] == sample[0] || sample[2] == sample[1]);
     for (int& s : sample) s = neighbours[s];
     if (!FitAffine(xy_a, xy_b, sample, m)) continue;
     inliers.clear();
@@ -194,7 +196,8 @@ std::vector<GuidedMatch> GuidedMatches(const std::vector<float>& xy_a, const std
   std::vector<bool> used_a(na, false), used_b(nb, false);
   std::vector<float> match_a, match_b;  // [M, 2] positions of the given matches
   for (const auto& [ia, ib] : matches) {
-    if (ia < 0 || ia >= na || ib < 0 || ib >= nb) throw std::invalid_argument("GuidedMatches: match index out of range");
+    if (ia < 0 || ia >= na || ib < 0 || ib >= nb)
+      throw std::invalid_argument("GuidedMatches: match index out of range");
     used_a[ia] = used_b[ib] = true;
     match_a.insert(match_a.end(), {xy_a[2 * ia], xy_a[2 * ia + 1]});
     match_b.insert(match_b.end(), {xy_b[2 * ib], xy_b[2 * ib + 1]});
@@ -206,7 +209,8 @@ std::vector<GuidedMatch> GuidedMatches(const std::vector<float>& xy_a, const std
   auto key = [](int cx, int cy) { return (static_cast<int64_t>(cy) << 32) ^ static_cast<uint32_t>(cx); };
   for (int j = 0; j < nb; ++j) {
     if (used_b[j]) continue;
-    b_cells[key(static_cast<int>(std::floor(xy_b[2 * j] / cell)), static_cast<int>(std::floor(xy_b[2 * j + 1] / cell)))].push_back(j);
+    b_cells[key(static_cast<int>(std::floor(xy_b[2 * j] / cell)), static_cast<int>(std::floor(xy_b[2 * j + 1] / cell)))]
+        .push_back(j);
   }
   const double tol2 = static_cast<double>(options.max_residual) * options.max_residual;
   std::vector<int> proposed_b(na, -1);  // per A keypoint: its proposal's B keypoint (-1: none) and similarity

@@ -7,14 +7,16 @@
 namespace superncn {
 
 void MergeOptions::Check() const {
-  if (neighbour_radius < 0 || neighbour_radius > 3) throw std::invalid_argument("MergeOptions::neighbour_radius must be in [0, 3]");
+  if (neighbour_radius < 0 || neighbour_radius > 3)
+    throw std::invalid_argument("MergeOptions::neighbour_radius must be in [0, 3]");
   if (!(max_ratio > 0 && max_ratio <= 1)) throw std::invalid_argument("MergeOptions::max_ratio must be in (0, 1]");
 }
 
 std::vector<KeypointMatch> MergeCellMatches(const std::vector<CellMatch>& cell_matches, const CellKeypoints& a,
                                             const CellKeypoints& b, const MergeOptions& options) {
   options.Check();
-  if (a.dim != b.dim || a.dim <= 0) throw std::invalid_argument("MergeCellMatches: descriptor dimensions differ or are 0");
+  if (a.dim != b.dim || a.dim <= 0)
+    throw std::invalid_argument("MergeCellMatches: descriptor dimensions differ or are 0");
   const int d = a.dim, r = options.neighbour_radius;
   auto dot = [d](const float* x, const float* y) {
     float s = 0;
@@ -40,7 +42,8 @@ std::vector<KeypointMatch> MergeCellMatches(const std::vector<CellMatch>& cell_m
     sim.assign(na * nb, 0);
     for (size_t i = 0; i < na; ++i) {
       for (size_t j = 0; j < nb; ++j) {
-        sim[i * nb + j] = dot(&a.descriptors[static_cast<size_t>(cand_a[i]) * d], &b.descriptors[static_cast<size_t>(cand_b[j]) * d]);
+        sim[i * nb + j] =
+            dot(&a.descriptors[static_cast<size_t>(cand_a[i]) * d], &b.descriptors[static_cast<size_t>(cand_b[j]) * d]);
       }
     }
     for (size_t i = 0; i < na; ++i) {
@@ -56,10 +59,12 @@ std::vector<KeypointMatch> MergeCellMatches(const std::vector<CellMatch>& cell_m
           if (jj != j) second = std::max(second, sim[i * nb + jj]);
         }
         // Unit descriptors: distance^2 = 2 - 2 similarity.
-        const float d1 = std::sqrt(std::max(0.0f, 2 - 2 * sim[i * nb + j])), d2 = std::sqrt(std::max(0.0f, 2 - 2 * second));
+        const float d1 = std::sqrt(std::max(0.0f, 2 - 2 * sim[i * nb + j])),
+                    d2 = std::sqrt(std::max(0.0f, 2 - 2 * second));
         if (d1 >= options.max_ratio * d2) continue;
       }
-      proposals.push_back({static_cast<uint32_t>(cand_a[i]), static_cast<uint32_t>(cand_b[j]), m.score * sim[i * nb + j]});
+      proposals.push_back(
+          {static_cast<uint32_t>(cand_a[i]), static_cast<uint32_t>(cand_b[j]), m.score * sim[i * nb + j]});
     }
   }
   // One-to-one over the whole pair: a keypoint can be proposed by several cell matches (neighbour search).

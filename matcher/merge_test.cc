@@ -84,8 +84,8 @@ TEST(Merge, RatioTestDropsAMutualMatchWithoutADistinctiveCandidate) {
   };
   add(&a, e1);
   add(&a, e2);
-  add(&b, e1);                           // a0's true match
-  add(&b, unit({0, 0.30f, 1, 0}));       // a1's best, by a hair
+  add(&b, e1);                      // a0's true match
+  add(&b, unit({0, 0.30f, 1, 0}));  // a1's best, by a hair
   add(&b, unit({0, 0.28f, 0, 1}));
   const std::vector<CellMatch> cells = {{0, 0, 0, 0, 1.0f}};
   MergeOptions mutual_only;

@@ -14,7 +14,8 @@ torch::Tensor SwapImages(const torch::Tensor& x) { return x.permute({0, 1, 4, 5,
 
 void NeighbourhoodConsensusOptions::Check() const {
   if (kernel_sizes.empty() || kernel_sizes.size() != channels.size()) {
-    throw std::invalid_argument("NeighbourhoodConsensusOptions: kernel_sizes and channels need the same, non-zero length");
+    throw std::invalid_argument(
+        "NeighbourhoodConsensusOptions: kernel_sizes and channels need the same, non-zero length");
   }
   for (int k : kernel_sizes) {
     if (k < 1 || k % 2 == 0) throw std::invalid_argument("NeighbourhoodConsensusOptions::kernel_sizes must be odd");
@@ -22,7 +23,8 @@ void NeighbourhoodConsensusOptions::Check() const {
   for (int c : channels) {
     if (c < 1) throw std::invalid_argument("NeighbourhoodConsensusOptions::channels must be >= 1");
   }
-  if (channels.back() != 1) throw std::invalid_argument("NeighbourhoodConsensusOptions: the last layer needs 1 channel");
+  if (channels.back() != 1)
+    throw std::invalid_argument("NeighbourhoodConsensusOptions: the last layer needs 1 channel");
 }
 
 torch::Tensor FeatureCorrelation(const torch::Tensor& fA, const torch::Tensor& fB) {
@@ -30,7 +32,7 @@ torch::Tensor FeatureCorrelation(const torch::Tensor& fA, const torch::Tensor& f
   CheckShape(fB, {fA.size(0), fA.size(1), -1, -1}, "FeatureCorrelation fB");
   const int64_t B = fA.size(0), C = fA.size(1), hA = fA.size(2), wA = fA.size(3), hB = fB.size(2), wB = fB.size(3);
   const auto a = fA.reshape({B, C, hA * wA}).transpose(1, 2);  // [B, hA*wA, C]
-  const auto b = fB.reshape({B, C, hB * wB});                    // [B, C, hB*wB]
+  const auto b = fB.reshape({B, C, hB * wB});                  // [B, C, hB*wB]
   return torch::bmm(a, b).view({B, 1, hA, wA, hB, wB});
 }
 
@@ -49,7 +51,8 @@ NeighbourhoodConsensusImpl::NeighbourhoodConsensusImpl(const NeighbourhoodConsen
   options.Check();
   int in = 1;
   for (size_t i = 0; i < options.kernel_sizes.size(); ++i) {
-    layers_.push_back(register_module("conv" + std::to_string(i), Conv4d(in, options.channels[i], options.kernel_sizes[i])));
+    layers_.push_back(
+        register_module("conv" + std::to_string(i), Conv4d(in, options.channels[i], options.kernel_sizes[i])));
     // A small positive bias keeps the ReLU stack alive at initialisation, so the weakly supervised loss has a
     // gradient from the first step (with PyTorch's default init the last ReLU can be dead everywhere).
     torch::NoGradGuard no_grad;
@@ -89,8 +92,8 @@ std::vector<CellMatch> MutualCellMatches(const torch::Tensor& corr, float min_sc
   const int64_t hA = corr.size(2), wA = corr.size(3), hB = corr.size(4), wB = corr.size(5);
   const auto flat = corr.reshape({hA * wA, hB * wB}).to(torch::kCPU, torch::kFloat);
   const auto soft_b = torch::softmax(flat, 1);
-  const auto [score_b, best_b] = soft_b.max(1);             // [nA]
-  const auto best_a = std::get<1>(flat.max(0));             // [nB]
+  const auto [score_b, best_b] = soft_b.max(1);  // [nA]
+  const auto best_a = std::get<1>(flat.max(0));  // [nB]
   auto sb = score_b.accessor<float, 1>();
   auto bb = best_b.accessor<int64_t, 1>();
   auto ba = best_a.accessor<int64_t, 1>();

@@ -9,7 +9,8 @@ torch::Tensor Swap(const torch::Tensor& x) { return x.permute({0, 1, 4, 5, 2, 3}
 
 torch::Tensor RandomDescriptors(int h, int w, int seed) {
   torch::manual_seed(seed);
-  return torch::nn::functional::normalize(torch::randn({1, 16, h, w}), torch::nn::functional::NormalizeFuncOptions().dim(1));
+  return torch::nn::functional::normalize(torch::randn({1, 16, h, w}),
+                                          torch::nn::functional::NormalizeFuncOptions().dim(1));
 }
 
 TEST(NeighbourhoodConsensus, CorrelationIsTheDotProductOfCells) {

@@ -1,12 +1,12 @@
 #include "matcher/sparse_consensus.h"
 
+#include <ATen/Parallel.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
 #include <stdexcept>
-
-#include <ATen/Parallel.h>
 
 #include "matcher/feature_network.h"
 
@@ -99,7 +99,11 @@ torch::Tensor SparseConv4dInference(const torch::Tensor& values, const torch::Te
 class ColumnTopK {
  public:
   ColumnTopK(int64_t columns, int64_t k)
-      : columns_(columns), k_(k), count_(columns, 0), values_(columns * k), rows_(columns * k),
+      : columns_(columns),
+        k_(k),
+        count_(columns, 0),
+        values_(columns * k),
+        rows_(columns * k),
         threshold_(columns, -std::numeric_limits<float>::infinity()) {}
 
   // block [r, columns] holds the rows first_row .. first_row + r - 1.
@@ -149,7 +153,7 @@ class ColumnTopK {
 // Both stacks of the symmetric mode in one pass: the first layer's output channels are [conv | swapped conv] of the
 // same input, later layers are block-diagonal over the two stacks' channels, so every gather serves both.
 std::pair<torch::Tensor, torch::Tensor> SymmetricLayerWeights(const Conv4d& layer, bool first) {
-  const torch::Tensor& w = layer->weight;  // [Cout, Cin, k, k, k, k]
+  const torch::Tensor& w = layer->weight;                       // [Cout, Cin, k, k, k, k]
   const torch::Tensor swapped = w.permute({0, 1, 4, 5, 2, 3});  // the A and B kernel axes exchanged
   const torch::Tensor bias = torch::cat({layer->bias, layer->bias});
   if (first) return {torch::cat({w, swapped}), bias};
@@ -176,12 +180,13 @@ SparseVolume KnnCorrelation(const torch::Tensor& dA, const torch::Tensor& dB, co
   const int64_t kb = std::min<int64_t>(options.num_neighbours, nB), ka = std::min<int64_t>(options.num_neighbours, nA);
   const auto index_options = torch::TensorOptions().dtype(torch::kLong).device(dA.device());
   std::vector<torch::Tensor> keys;  // site key a * nB + b
-  ColumnTopK columns(nB, ka);        // each B cell's best A cells among the rows so far
+  ColumnTopK columns(nB, ka);       // each B cell's best A cells among the rows so far
   for (int64_t r0 = 0; r0 < nA; r0 += options.block_rows) {
     const int64_t r1 = std::min(nA, r0 + options.block_rows);
     // [r, nB], as a 1x1 convolution of dB with the block's rows as filters: libtorch's CPU convolutions run at 4-5x
     // the throughput of its matrix product here (bench/results/2026-12-17-sparse/PAIR_BENCHMARK.md).
-    const torch::Tensor similarity = torch::conv2d(dB, a.slice(0, r0, r1).reshape({r1 - r0, C, 1, 1})).view({r1 - r0, nB});
+    const torch::Tensor similarity =
+        torch::conv2d(dB, a.slice(0, r0, r1).reshape({r1 - r0, C, 1, 1})).view({r1 - r0, nB});
     const torch::Tensor row_columns = std::get<1>(similarity.topk(kb, 1));  // [r, kb]
     keys.push_back((torch::arange(r0, r1, index_options).unsqueeze(1) * nB + row_columns).reshape(-1));
     columns.Add(similarity, r0);
@@ -208,7 +213,8 @@ SparseVolume KnnCorrelation(const torch::Tensor& dA, const torch::Tensor& dB, co
 }
 
 torch::Tensor SubmanifoldNeighbours(const SparseVolume& v, int kernel_size) {
-  if (kernel_size < 1 || kernel_size % 2 == 0) throw std::invalid_argument("SubmanifoldNeighbours: kernel_size must be odd");
+  if (kernel_size < 1 || kernel_size % 2 == 0)
+    throw std::invalid_argument("SubmanifoldNeighbours: kernel_size must be odd");
   const int64_t S = v.size(), p = kernel_size / 2, k = kernel_size, taps = k * k * k * k, nB = v.cells_b();
   torch::Tensor out = torch::empty({S, taps}, torch::kLong);
   const torch::Tensor ac = v.a.to(torch::kCPU).contiguous(), bc = v.b.to(torch::kCPU).contiguous();
@@ -269,8 +275,11 @@ torch::Tensor SparseConv4d(const torch::Tensor& values, const torch::Tensor& nei
   if (S == 0) return torch::empty({0, cout}, values.options());
   const bool differentiable =
       torch::GradMode::is_enabled() && (values.requires_grad() || weight.requires_grad() || bias.requires_grad());
-  const auto is_cpu_float = [](const torch::Tensor& t) { return t.device().is_cpu() && t.scalar_type() == torch::kFloat; };
-  if (!differentiable && is_cpu_float(values) && is_cpu_float(weight) && is_cpu_float(bias) && neighbours.device().is_cpu()) {
+  const auto is_cpu_float = [](const torch::Tensor& t) {
+    return t.device().is_cpu() && t.scalar_type() == torch::kFloat;
+  };
+  if (!differentiable && is_cpu_float(values) && is_cpu_float(weight) && is_cpu_float(bias) &&
+      neighbours.device().is_cpu()) {
     return SparseConv4dInference(values, neighbours, weight, bias);
   }
   // Row S is the zero every inactive neighbour reads. Each block moves S x taps x min(Cin, Cout) numbers: with
@@ -292,8 +301,9 @@ torch::Tensor SparseConv4d(const torch::Tensor& values, const torch::Tensor& nei
     // contributions[t, o * Cout + c]: what site t adds to output c of the site that sees it at offset o.
     const torch::Tensor contributions = torch::cat({values, zero_row}).mm(w).view(-1);
     const auto index_options = neighbours.options();
-    const torch::Tensor slot = (torch::arange(taps, index_options).unsqueeze(1) * cout +
-                                torch::arange(cout, index_options).unsqueeze(0)).unsqueeze(0);  // [1, taps, Cout]
+    const torch::Tensor slot =
+        (torch::arange(taps, index_options).unsqueeze(1) * cout + torch::arange(cout, index_options).unsqueeze(0))
+            .unsqueeze(0);  // [1, taps, Cout]
     for (int64_t s0 = 0; s0 < S; s0 += block_sites) {
       const int64_t s1 = std::min(S, s0 + block_sites);
       const torch::Tensor index = neighbours.slice(0, s0, s1).unsqueeze(2) * (taps * cout) + slot;  // [n, taps, Cout]
@@ -320,8 +330,8 @@ SparseVolume SparseConsensus(const NeighbourhoodConsensus& nc, SparseVolume v, i
   for (size_t i = 0; i < layers.size(); ++i) {
     const int64_t k = layers[i]->weight.size(2);
     if (!neighbours.count(k)) neighbours[k] = SubmanifoldNeighbours(v, static_cast<int>(k));
-    const auto [w, bias] = symmetric ? SymmetricLayerWeights(layers[i], i == 0)
-                                     : std::make_pair(layers[i]->weight, layers[i]->bias);
+    const auto [w, bias] =
+        symmetric ? SymmetricLayerWeights(layers[i], i == 0) : std::make_pair(layers[i]->weight, layers[i]->bias);
     x = torch::relu(SparseConv4d(x, neighbours[k], w, bias, block_sites));
   }
   v.values = symmetric ? x.slice(1, 0, 1) + x.slice(1, 1, 2) : x;  // conv(x) + swap(conv(swap(x)))
@@ -368,10 +378,11 @@ namespace {
 
 // Mean over the groups of each group's best softmax probability, its inactive members (of `members` per group) at 0.
 torch::Tensor MeanBestSoftmax(const torch::Tensor& x, const torch::Tensor& group, int64_t groups, int64_t members) {
-  const torch::Tensor best = GroupMax(x, group, groups);                   // [groups], with gradients
-  const torch::Tensor shift = best.detach().clamp_min(0);                 // for range only
+  const torch::Tensor best = GroupMax(x, group, groups);   // [groups], with gradients
+  const torch::Tensor shift = best.detach().clamp_min(0);  // for range only
   const torch::Tensor active = torch::zeros({groups}, x.options()).index_add(0, group, torch::ones_like(x));
-  const torch::Tensor sum = torch::zeros({groups}, x.options()).index_add(0, group, torch::exp(x - shift.index_select(0, group)));
+  const torch::Tensor sum =
+      torch::zeros({groups}, x.options()).index_add(0, group, torch::exp(x - shift.index_select(0, group)));
   const torch::Tensor denominator = sum + (members - active) * torch::exp(-shift);
   return (torch::exp(best - shift) / denominator).mean();
 }

@@ -150,7 +150,8 @@ TEST(SparseConsensus, InferenceAndTrainingConvolutionsAgree) {
   ASSERT_TRUE(training.requires_grad());
   // The whole symmetric stack too (its second layer is block-diagonal over the two stacks' channels).
   NeighbourhoodConsensus nc(NeighbourhoodConsensusOptions{});
-  const SparseVolume knn = KnnCorrelation(RandomDescriptors(5, 6, 33), RandomDescriptors(6, 4, 34), SparseConsensusOptions{});
+  const SparseVolume knn =
+      KnnCorrelation(RandomDescriptors(5, 6, 33), RandomDescriptors(6, 4, 34), SparseConsensusOptions{});
   const torch::Tensor trained = SparseConsensus(nc, knn, 64).values;
   ASSERT_TRUE(trained.requires_grad());
   torch::NoGradGuard no_grad;
@@ -173,8 +174,10 @@ TEST(SparseConsensus, WithEveryCellAsNeighbourItIsTheDensePath) {
   const auto sparse_matches = SparseMutualCellMatches(v, 0), dense_matches = MutualCellMatches(dense, 0);
   ASSERT_EQ(sparse_matches.size(), dense_matches.size());
   for (size_t i = 0; i < dense_matches.size(); ++i) {
-    EXPECT_EQ(sparse_matches[i].a_row * 100 + sparse_matches[i].a_col, dense_matches[i].a_row * 100 + dense_matches[i].a_col);
-    EXPECT_EQ(sparse_matches[i].b_row * 100 + sparse_matches[i].b_col, dense_matches[i].b_row * 100 + dense_matches[i].b_col);
+    EXPECT_EQ(sparse_matches[i].a_row * 100 + sparse_matches[i].a_col,
+              dense_matches[i].a_row * 100 + dense_matches[i].a_col);
+    EXPECT_EQ(sparse_matches[i].b_row * 100 + sparse_matches[i].b_col,
+              dense_matches[i].b_row * 100 + dense_matches[i].b_col);
     EXPECT_NEAR(sparse_matches[i].score, dense_matches[i].score, 1e-5);
   }
 }

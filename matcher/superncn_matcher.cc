@@ -1,12 +1,12 @@
 #include "matcher/superncn_matcher.h"
 
+#include <dlfcn.h>
 #include <torch/torch.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
-#include <dlfcn.h>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -44,10 +44,13 @@ MergeOptions MergeOptionsOf(const SuperNCNMatcherOptions& o) {
 }  // namespace
 
 const ChoiceTable<ConsensusMode>& ConsensusModeChoices() {
-  static const ChoiceTable<ConsensusMode> kChoices = {{"sparse", ConsensusMode::kSparse}, {"dense", ConsensusMode::kDense}};
+  static const ChoiceTable<ConsensusMode> kChoices = {{"sparse", ConsensusMode::kSparse},
+                                                      {"dense", ConsensusMode::kDense}};
   return kChoices;
 }
-ConsensusMode ParseConsensusMode(const std::string& name) { return ParseChoice(ConsensusModeChoices(), "consensus mode", name); }
+ConsensusMode ParseConsensusMode(const std::string& name) {
+  return ParseChoice(ConsensusModeChoices(), "consensus mode", name);
+}
 std::string ConsensusModeName(ConsensusMode mode) { return ChoiceName(ConsensusModeChoices(), "consensus mode", mode); }
 
 const ChoiceTable<KeypointMode>& KeypointModeChoices() {
@@ -55,7 +58,9 @@ const ChoiceTable<KeypointMode>& KeypointModeChoices() {
                                                      {"cell_centres", KeypointMode::kCellCentres}};
   return kChoices;
 }
-KeypointMode ParseKeypointMode(const std::string& name) { return ParseChoice(KeypointModeChoices(), "keypoint mode", name); }
+KeypointMode ParseKeypointMode(const std::string& name) {
+  return ParseChoice(KeypointModeChoices(), "keypoint mode", name);
+}
 std::string KeypointModeName(KeypointMode mode) { return ChoiceName(KeypointModeChoices(), "keypoint mode", mode); }
 
 const ChoiceTable<SiftCombination>& SiftCombinationChoices() {
@@ -71,7 +76,8 @@ std::string SiftCombinationName(SiftCombination combination) {
 }
 
 const ChoiceTable<MergeDescriptor>& MergeDescriptorChoices() {
-  static const ChoiceTable<MergeDescriptor> kChoices = {{"fine", MergeDescriptor::kFine}, {"coarse", MergeDescriptor::kCoarse}};
+  static const ChoiceTable<MergeDescriptor> kChoices = {{"fine", MergeDescriptor::kFine},
+                                                        {"coarse", MergeDescriptor::kCoarse}};
   return kChoices;
 }
 MergeDescriptor ParseMergeDescriptor(const std::string& name) {
@@ -82,8 +88,8 @@ std::string MergeDescriptorName(MergeDescriptor descriptor) {
 }
 
 struct ExtractedFeatures::Internal {
-  torch::Tensor descriptors_16;  // [1, 256, h16, w16] on the matcher's device
-  CellKeypoints keypoints;       // network grid, with merge descriptors
+  torch::Tensor descriptors_16;           // [1, 256, h16, w16] on the matcher's device
+  CellKeypoints keypoints;                // network grid, with merge descriptors
   std::vector<uint8_t> sift_descriptors;  // [M, 128] of the keypoints after the network's
 };
 
@@ -114,16 +120,20 @@ void SuperNCNMatcherOptions::Check() const {
   if (consensus != ConsensusMode::kSparse && consensus != ConsensusMode::kDense) {
     throw std::invalid_argument("SuperNCNMatcherOptions::consensus must be sparse or dense");
   }
-  if (consensus_neighbours < 1) throw std::invalid_argument("SuperNCNMatcherOptions::consensus_neighbours must be >= 1");
-  if (min_cell_score < 0 || min_cell_score > 1) throw std::invalid_argument("SuperNCNMatcherOptions::min_cell_score must be in [0, 1]");
+  if (consensus_neighbours < 1)
+    throw std::invalid_argument("SuperNCNMatcherOptions::consensus_neighbours must be >= 1");
+  if (min_cell_score < 0 || min_cell_score > 1)
+    throw std::invalid_argument("SuperNCNMatcherOptions::min_cell_score must be in [0, 1]");
   MergeOptions merge;  // checked with the radius as given, which the cell-centre variant then ignores
   merge.neighbour_radius = neighbour_radius;
   merge.max_ratio = merge_max_ratio;
   merge.Check();
   local_consistency.Check();
-  if (!(guided_min_similarity >= -1)) throw std::invalid_argument("SuperNCNMatcherOptions::guided_min_similarity must be >= -1 (> 1: off)");
+  if (!(guided_min_similarity >= -1))
+    throw std::invalid_argument("SuperNCNMatcherOptions::guided_min_similarity must be >= -1 (> 1: off)");
   if (num_threads < 1 || num_threads > kMaxThreads) {
-    throw std::invalid_argument("SuperNCNMatcherOptions::num_threads must be in [1, " + std::to_string(kMaxThreads) + "]");
+    throw std::invalid_argument("SuperNCNMatcherOptions::num_threads must be in [1, " + std::to_string(kMaxThreads) +
+                                "]");
   }
   if (sift_max_features < 0 || sift_max_features > kMaxSiftFeatures) {
     throw std::invalid_argument("SuperNCNMatcherOptions::sift_max_features must be in [0, " +
@@ -138,7 +148,8 @@ void SuperNCNMatcherOptions::Check() const {
   if (!(sift_combination_max_error > 0 && sift_combination_max_error <= 100)) {
     throw std::invalid_argument("SuperNCNMatcherOptions::sift_combination_max_error must be in (0, 100] px");
   }
-  if (device != "cpu" && device != "cuda") throw std::invalid_argument("SuperNCNMatcherOptions::device must be cpu or cuda");
+  if (device != "cpu" && device != "cuda")
+    throw std::invalid_argument("SuperNCNMatcherOptions::device must be cpu or cuda");
 }
 
 std::string SuperNCNMatcherOptions::ExtractionStamp() const {
@@ -148,7 +159,8 @@ std::string SuperNCNMatcherOptions::ExtractionStamp() const {
      << "\nkeypoint_refinement=" << SubpixelMethodName(keypoint_subpixel)  // the stamps' old key: files stay valid
      << "\nkeypoint_nms_radius=" << keypoint_nms_radius
      << "\nkeypoint_detector=" << KeypointDetectorName(keypoint_detector)
-     << "\nkeypoint_adaptation_warps=" << keypoint_adaptation_warps << "\nkeypoint_mode=" << KeypointModeName(keypoint_mode)
+     << "\nkeypoint_adaptation_warps=" << keypoint_adaptation_warps
+     << "\nkeypoint_mode=" << KeypointModeName(keypoint_mode)
      << "\nmerge_descriptor=" << MergeDescriptorName(merge_descriptor) << "\n";
   if (sift_max_features > 0) ss << "sift_max_features=" << sift_max_features << "\n";  // older files stay valid
   return ss.str();
@@ -157,8 +169,9 @@ std::string SuperNCNMatcherOptions::ExtractionStamp() const {
 std::string SuperNCNMatcherOptions::MatchingStamp() const {
   std::ostringstream ss;
   ss << ExtractionStamp() << "consensus=" << ConsensusModeName(consensus)
-     << "\nconsensus_neighbours=" << consensus_neighbours << "\nmin_cell_score=" << min_cell_score << "\nneighbour_radius=" << neighbour_radius
-     << "\nmerge_max_ratio=" << merge_max_ratio << "\nlocal_consistency.max_residual=" << local_consistency.max_residual
+     << "\nconsensus_neighbours=" << consensus_neighbours << "\nmin_cell_score=" << min_cell_score
+     << "\nneighbour_radius=" << neighbour_radius << "\nmerge_max_ratio=" << merge_max_ratio
+     << "\nlocal_consistency.max_residual=" << local_consistency.max_residual
      << "\nlocal_consistency.num_neighbours=" << local_consistency.num_neighbours
      << "\nlocal_consistency.radius=" << local_consistency.radius
      << "\nlocal_consistency.min_support=" << local_consistency.min_support
@@ -204,8 +217,9 @@ void FeatureArrays::Check(const std::string& where) const {
     fail("invalid image / network size");
   }
   if (cells_h != transform.net_height / 16 || cells_w != transform.net_width / 16) {
-    fail("descriptor grid " + std::to_string(cells_h) + "x" + std::to_string(cells_w) + " does not match network size " +
-         std::to_string(transform.net_width) + "x" + std::to_string(transform.net_height));
+    fail("descriptor grid " + std::to_string(cells_h) + "x" + std::to_string(cells_w) +
+         " does not match network size " + std::to_string(transform.net_width) + "x" +
+         std::to_string(transform.net_height));
   }
   if (descriptor_channels <= 0 ||
       descriptors_16.size() != static_cast<size_t>(descriptor_channels) * cells_h * cells_w) {
@@ -282,7 +296,8 @@ ExtractedFeatures SuperNCNMatcher::FromArrays(FeatureArrays a) const {
     throw std::invalid_argument("the descriptor map has " + std::to_string(a.descriptor_channels) +
                                 " channels, the model's " + std::to_string(kDescriptorChannels));
   }
-  const bool fine = options_.merge_descriptor == MergeDescriptor::kFine && options_.keypoint_mode == KeypointMode::kKeypoints;
+  const bool fine =
+      options_.merge_descriptor == MergeDescriptor::kFine && options_.keypoint_mode == KeypointMode::kKeypoints;
   const int merge_dim = fine ? kFineFeatureChannels : kDescriptorChannels;
   if (a.merge_dim != merge_dim) {
     throw std::invalid_argument("the merge descriptors have " + std::to_string(a.merge_dim) + " dimensions, the " +
@@ -353,13 +368,16 @@ SuperNCNMatcher::SuperNCNMatcher(const SuperNCNMatcherOptions& options, const st
   options.Check();
   at::set_num_threads(options.num_threads);  // Debian's libtorch starts with 1 thread
   if (options.device == "cuda") {
-    if (!torch::cuda::is_available()) throw std::invalid_argument("device cuda requested but this libtorch has no CUDA device");
+    if (!torch::cuda::is_available())
+      throw std::invalid_argument("device cuda requested but this libtorch has no CUDA device");
     impl_->device = torch::Device(torch::kCUDA);
   }
   if (weights_path.empty()) {
     if (!allow_untrained) {
-      throw std::invalid_argument("no trained weights found (pass --weights, set SUPERNCN_WEIGHTS, or install "
-                                  "models/" + std::string(kDefaultModelFile) + "); an untrained model needs --allow_untrained");
+      throw std::invalid_argument(
+          "no trained weights found (pass --weights, set SUPERNCN_WEIGHTS, or install "
+          "models/" +
+          std::string(kDefaultModelFile) + "); an untrained model needs --allow_untrained");
     }
     torch::manual_seed(0);  // a reproducible random model
     impl_->model = SuperNCNModel(ModelArchitecture{});
@@ -372,7 +390,8 @@ SuperNCNMatcher::SuperNCNMatcher(const SuperNCNMatcherOptions& options, const st
     impl_->model = loaded.model;
     impl_->provenance = loaded.provenance;
     impl_->trained = loaded.trained;
-    impl_->fingerprint = std::filesystem::path(weights_path).filename().string() + ", fnv1a64 " + FileFingerprint(weights_path);
+    impl_->fingerprint =
+        std::filesystem::path(weights_path).filename().string() + ", fnv1a64 " + FileFingerprint(weights_path);
   }
   impl_->model->to(impl_->device);
   impl_->model->eval();
@@ -408,7 +427,8 @@ NetworkInput MakeNetworkInput(const cv::Mat& gray, const ResizeTransform& t, con
 }  // namespace
 
 ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
-  if (gray.empty() || gray.type() != CV_8UC1) throw std::invalid_argument("Extract needs an 8-bit single-channel image");
+  if (gray.empty() || gray.type() != CV_8UC1)
+    throw std::invalid_argument("Extract needs an 8-bit single-channel image");
   torch::NoGradGuard no_grad;
   auto t0 = std::chrono::steady_clock::now();
   ExtractedFeatures out;
@@ -431,12 +451,12 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
                                        options_.keypoint_adaptation_warps, net.keypoint_logits);
     SuppressFlatRegions(resized, options_.min_keypoint_contrast, &prob);
     k = SelectCellKeypoints(std::vector<float>(prob.ptr<float>(), prob.ptr<float>() + H * W), H, W,
-                            options_.keypoint_threshold, options_.keypoint_subpixel,
-                            options_.keypoint_nms_radius);
+                            options_.keypoint_threshold, options_.keypoint_subpixel, options_.keypoint_nms_radius);
   }
   const torch::Tensor& source =
       options_.merge_descriptor == MergeDescriptor::kFine && options_.keypoint_mode == KeypointMode::kKeypoints
-                                    ? net.features_8 : net.descriptors;
+          ? net.features_8
+          : net.descriptors;
   const torch::Tensor d = SampleUnitDescriptors(source, k.xy, W, H).contiguous().cpu();
   k.dim = static_cast<int>(d.size(1));
   k.descriptors.assign(d.data_ptr<float>(), d.data_ptr<float>() + d.numel());
@@ -472,7 +492,8 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& stored, int exif_orien
   if (exif_orientation < 2 || exif_orientation > 8) return Extract(stored);
   ExtractedFeatures f = Extract(ToUpright(stored, exif_orientation));
   for (size_t i = 0; i + 1 < f.keypoints.size(); i += 2) {
-    const cv::Point2d p = UprightToStored(exif_orientation, stored.cols, stored.rows, {f.keypoints[i], f.keypoints[i + 1]});
+    const cv::Point2d p =
+        UprightToStored(exif_orientation, stored.cols, stored.rows, {f.keypoints[i], f.keypoints[i + 1]});
     f.keypoints[i] = static_cast<float>(p.x);
     f.keypoints[i + 1] = static_cast<float>(p.y);
   }
@@ -493,7 +514,9 @@ DenseFeatures SuperNCNMatcher::ExtractDenseFeatures(const cv::Mat& stored, int e
   const torch::Tensor map = impl_->model->features->dense_features(image, stride);
   const torch::Tensor hwc =
       torch::nn::functional::normalize(map, torch::nn::functional::NormalizeFuncOptions().dim(1))[0]
-          .permute({1, 2, 0}).contiguous().cpu();
+          .permute({1, 2, 0})
+          .contiguous()
+          .cpu();
   DenseFeatures out;
   out.height = static_cast<int>(hwc.size(0));
   out.width = static_cast<int>(hwc.size(1));

@@ -65,8 +65,8 @@ struct SuperNCNMatcherOptions {
   // Sub-pixel keypoint position around the argmax (cell_keypoints.h). Off: parabola raises the dev score but fails
   // the Sacre-Coeur acceptance test (models/MODEL_CARD.md).
   SubpixelMethod keypoint_subpixel = SubpixelMethod::kNone;
-  // Keypoints must be maxima of the keypoint map within this radius (cell_keypoints.h SelectCellKeypoints; 0: the paper's
-  // quadrant argmax).
+  // Keypoints must be maxima of the keypoint map within this radius (cell_keypoints.h SelectCellKeypoints; 0: the
+  // paper's quadrant argmax).
   int keypoint_nms_radius = 3;
   // The keypoint map the cell keypoints are picked from (corner_map.h): the network's, the Shi-Tomasi teacher's or
   // their product.
@@ -130,7 +130,7 @@ struct ExtractedFeatures {
   // [N + M, 2] in COLMAP's convention ((0,0) = top-left corner of the original image): the network's N keypoints,
   // then M SIFT keypoints (sift_max_features).
   std::vector<float> keypoints;
-  std::vector<float> scores;     // [N + M] keypoint probability, then DoG response
+  std::vector<float> scores;  // [N + M] keypoint probability, then DoG response
   struct Internal;
   std::shared_ptr<const Internal> internal;
   int num_keypoints() const { return static_cast<int>(scores.size()); }
@@ -145,7 +145,7 @@ struct FeatureArrays {
   std::vector<int32_t> cell;             // [N] 16x16 cell index, row * cells_w + col
   std::vector<float> merge_descriptors;  // [N, merge_dim], unit norm
   int merge_dim = 0;
-  std::vector<float> descriptors_16;     // [C, cells_h, cells_w], the NC input
+  std::vector<float> descriptors_16;  // [C, cells_h, cells_w], the NC input
   int descriptor_channels = 0, cells_h = 0, cells_w = 0;
   std::vector<uint8_t> sift_descriptors;  // [M, 128] RootSIFT bytes of the SIFT keypoints
   int num_network_keypoints() const { return static_cast<int>(network_xy.size() / 2); }
@@ -160,7 +160,8 @@ FeatureArrays KeepKeypointsInMask(FeatureArrays arrays, const cv::Mat& mask, con
 
 struct MatchedKeypoints {
   std::vector<std::pair<uint32_t, uint32_t>> matches;  // keypoint indices in a and b
-  std::vector<float> scores;  // merge: NC cell score x descriptor similarity; guided, mutual-NN and SIFT matches: similarity
+  std::vector<float>
+      scores;  // merge: NC cell score x descriptor similarity; guided, mutual-NN and SIFT matches: similarity
   int num_cell_matches = 0;  // mutual NC cell matches before the merge
 };
 

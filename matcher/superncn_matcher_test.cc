@@ -61,8 +61,10 @@ TEST(SuperNCNMatcher, ChoicesParseFromTheirNamesAndPrintBack) {
   for (const MergeDescriptor d : {MergeDescriptor::kFine, MergeDescriptor::kCoarse}) {
     EXPECT_EQ(ParseMergeDescriptor(MergeDescriptorName(d)), d);
   }
-  EXPECT_EQ(testing::ErrorOf([] { ParseKeypointMode("cells"); }), "keypoint mode 'cells': expected one of keypoints, cell_centres");
-  EXPECT_EQ(testing::ErrorOf([] { ParseMergeDescriptor("1/8"); }), "merge descriptor '1/8': expected one of fine, coarse");
+  EXPECT_EQ(testing::ErrorOf([] { ParseKeypointMode("cells"); }),
+            "keypoint mode 'cells': expected one of keypoints, cell_centres");
+  EXPECT_EQ(testing::ErrorOf([] { ParseMergeDescriptor("1/8"); }),
+            "merge descriptor '1/8': expected one of fine, coarse");
   SuperNCNMatcherOptions coarse;
   coarse.merge_descriptor = MergeDescriptor::kCoarse;
   EXPECT_NE(coarse.ExtractionStamp().find("merge_descriptor=coarse\n"), std::string::npos);
@@ -80,7 +82,7 @@ TEST(SuperNCNMatcher, ConsensusModesParseStampAndBothRun) {
   o.consensus_neighbours = 10;
   SuperNCNMatcherOptions dense = o;
   dense.consensus = ConsensusMode::kDense;
-  EXPECT_NE(o.MatchingStamp(), dense.MatchingStamp());  // matches files of the two modes never mix
+  EXPECT_NE(o.MatchingStamp(), dense.MatchingStamp());      // matches files of the two modes never mix
   EXPECT_EQ(o.ExtractionStamp(), dense.ExtractionStamp());  // but they share the features
   const cv::Mat img = Textured(200, 150);
   for (const SuperNCNMatcherOptions& options : {o, dense}) {
@@ -179,12 +181,13 @@ TEST(SuperNCNMatcher, ExtractsTheUprightImageAndReturnsStoredGridKeypoints) {
     for (size_t i = 0; i < f.keypoints.size(); i += 2) {
       // The network grid's positions map to the same stored-grid keypoints (what refined positions go through).
       if (i < arrays.network_xy.size()) {
-        const cv::Point2d q = NetworkToStored(f.transform, orientation, {arrays.network_xy[i], arrays.network_xy[i + 1]});
+        const cv::Point2d q =
+            NetworkToStored(f.transform, orientation, {arrays.network_xy[i], arrays.network_xy[i + 1]});
         ASSERT_NEAR(f.keypoints[i], q.x, 1e-3) << orientation;
         ASSERT_NEAR(f.keypoints[i + 1], q.y, 1e-3) << orientation;
       }
-      const cv::Point2d p = UprightToStored(orientation, stored.cols, stored.rows,
-                                            {reference.keypoints[i], reference.keypoints[i + 1]});
+      const cv::Point2d p =
+          UprightToStored(orientation, stored.cols, stored.rows, {reference.keypoints[i], reference.keypoints[i + 1]});
       ASSERT_NEAR(f.keypoints[i], p.x, 1e-3) << orientation;
       ASSERT_NEAR(f.keypoints[i + 1], p.y, 1e-3) << orientation;
     }
@@ -356,7 +359,8 @@ TEST(SuperNCNMatcher, SiftKeypointsFollowTheNetworksInOneListThroughMatchMaskAnd
   EXPECT_THROW(ParseSiftCombination("both"), std::invalid_argument);
 
   // The arrays (the features file's content) give the same matches back.
-  const MatchedKeypoints again = with_sift.Match(with_sift.FromArrays(arrays_a), with_sift.FromArrays(SuperNCNMatcher::ToArrays(b)));
+  const MatchedKeypoints again =
+      with_sift.Match(with_sift.FromArrays(arrays_a), with_sift.FromArrays(SuperNCNMatcher::ToArrays(b)));
   EXPECT_EQ(again.matches, matches.matches);
 
   // A mask keeps the keypoints of both parts on its non-zero pixels, each part with its own descriptors.
@@ -372,7 +376,8 @@ TEST(SuperNCNMatcher, SiftKeypointsFollowTheNetworksInOneListThroughMatchMaskAnd
   for (size_t i = 0, k = kept_n; i < m; ++i) {  // SIFT's part in order, descriptors with their keypoints
     if (arrays_a.keypoints[2 * (n + i)] < photo.cols / 2) continue;
     ASSERT_EQ(kept.keypoints[2 * k], arrays_a.keypoints[2 * (n + i)]);
-    ASSERT_EQ(kept.sift_descriptors[(k - kept_n) * kSiftDimension + 7], arrays_a.sift_descriptors[i * kSiftDimension + 7]);
+    ASSERT_EQ(kept.sift_descriptors[(k - kept_n) * kSiftDimension + 7],
+              arrays_a.sift_descriptors[i * kSiftDimension + 7]);
     ++k;
   }
 

@@ -26,10 +26,10 @@ struct ModelArchitecture {
 
 // Where the weights came from (the model card repeats it).
 struct ModelProvenance {
-  std::string command;       // the exact training command
-  std::string data;          // folders and image counts
-  std::string commit;        // git commit of the trainer
-  std::string notes;         // iterations, wall time, hardware
+  std::string command;  // the exact training command
+  std::string data;     // folders and image counts
+  std::string commit;   // git commit of the trainer
+  std::string notes;    // iterations, wall time, hardware
 };
 
 class SuperNCNModelImpl : public torch::nn::Module {

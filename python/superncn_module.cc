@@ -1,10 +1,12 @@
 // The Python module `superncn` (pybind11) over the C++ library, no reimplementation: the matcher facade (extract per
 // image, match per pair) and the staged pipeline of superncn_colmap_match. Options are the commands' flags by name
-// (max_image_size=1024 is --max_image_size 1024), parsed by the commands' own registration (colmap_plugin/matcher_flags.h,
-// colmap_plugin/match_pipeline_flags.h), so names, defaults and errors are the commands'.
+// (max_image_size=1024 is --max_image_size 1024), parsed by the commands' own registration
+// (colmap_plugin/matcher_flags.h, colmap_plugin/match_pipeline_flags.h), so names, defaults and errors are the
+// commands'.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -16,15 +18,14 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
-#include <unistd.h>
 #include <vector>
 
 #include "colmap_db/database.h"
 #include "colmap_db/image_integrity.h"
 #include "colmap_db/image_reader.h"
 #include "colmap_plugin/match_pipeline_flags.h"
-#include "formats/import_data.h"
 #include "colmap_plugin/matcher_flags.h"
+#include "formats/import_data.h"
 #include "matcher/superncn_matcher.h"
 #include "matcher/superncn_model.h"
 #include "util/parse_arguments.h"
@@ -45,7 +46,9 @@ std::string FlagValue(const py::handle& value) {
   return py::str(value).cast<std::string>();
 }
 
-std::string PathText(const py::handle& path) { return py::module_::import("os").attr("fspath")(path).cast<std::string>(); }
+std::string PathText(const py::handle& path) {
+  return py::module_::import("os").attr("fspath")(path).cast<std::string>();
+}
 
 bool IsPath(const py::handle& value) { return py::isinstance<py::str>(value) || py::hasattr(value, "__fspath__"); }
 
@@ -83,8 +86,9 @@ cv::Mat GrayImage(const py::handle& image) {
     throw py::type_error("image: dtype " + py::str(array.dtype()).cast<std::string>() +
                          ", expected uint8 (convert with array.astype(numpy.uint8))");
   }
-  const auto shape_text = py::str(py::tuple(py::cast(std::vector<py::ssize_t>(array.shape(), array.shape() + array.ndim()))))
-                              .cast<std::string>();
+  const auto shape_text =
+      py::str(py::tuple(py::cast(std::vector<py::ssize_t>(array.shape(), array.shape() + array.ndim()))))
+          .cast<std::string>();
   const bool gray = array.ndim() == 2 || (array.ndim() == 3 && array.shape(2) == 1);
   const bool rgb = array.ndim() == 3 && array.shape(2) == 3;
   if (!gray && !rgb) throw std::invalid_argument("image: shape " + shape_text + ", expected (H, W) or (H, W, 3)");
@@ -306,8 +310,9 @@ PYBIND11_MODULE(superncn, m) {
   py::class_<PyFeatures>(m, "Features", "Keypoints of one image (and what match() needs of it).")
       .def_readonly("keypoints", &PyFeatures::keypoints, "[N, 2] float32, COLMAP's pixel convention")
       .def_readonly("scores", &PyFeatures::scores, "[N] float32, keypoint probability")
-      .def_property_readonly("image_size", [](const PyFeatures& f) { return py::make_tuple(f.width, f.height); },
-                             "(width, height) of the image")
+      .def_property_readonly(
+          "image_size", [](const PyFeatures& f) { return py::make_tuple(f.width, f.height); },
+          "(width, height) of the image")
       .def("__len__", [](const PyFeatures& f) { return f.features.num_keypoints(); })
       .def("__repr__", [](const PyFeatures& f) {
         return "<superncn.Features " + std::to_string(f.features.num_keypoints()) + " keypoints of a " +
@@ -336,16 +341,23 @@ PYBIND11_MODULE(superncn, m) {
         "Runs superncn_colmap_match: keypoints and matches of the images into the COLMAP database, COLMAP's\n"
         "verification, optionally mapping (reconstruct=True, output_path=...). pairs: None (pairing=...), a pairs\n"
         "file, or a list of (name, name). Other keywords: the command's flags. Returns the summary as a dict.");
-  m.def("read_image", [](const py::object& path) {
+  m.def(
+      "read_image",
+      [](const py::object& path) {
         const cv::Mat gray = DecodeCheckedImage(PathText(path), ImageColour::kGray);
         py::array_t<uint8_t> out({static_cast<py::ssize_t>(gray.rows), static_cast<py::ssize_t>(gray.cols)});
-        for (int y = 0; y < gray.rows; ++y) std::copy(gray.ptr<uint8_t>(y), gray.ptr<uint8_t>(y) + gray.cols, out.mutable_data(y, 0));
+        for (int y = 0; y < gray.rows; ++y)
+          std::copy(gray.ptr<uint8_t>(y), gray.ptr<uint8_t>(y) + gray.cols, out.mutable_data(y, 0));
         return out;
-      }, py::arg("path"), "The image as the command decodes it: HxW uint8 gray, EXIF orientation not applied.");
+      },
+      py::arg("path"), "The image as the command decodes it: HxW uint8 gray, EXIF orientation not applied.");
   m.def("matcher_defaults", &MatcherDefaults, "The matcher's flags and their defaults (the command's).");
-  m.def("default_weights", []() -> py::object {
+  m.def(
+      "default_weights",
+      []() -> py::object {
         const std::string path = DefaultWeightsPath();
         if (path.empty()) return py::none();
         return py::str(path);
-      }, "The checkpoint used when weights=None ($SUPERNCN_WEIGHTS or the installed model), or None.");
+      },
+      "The checkpoint used when weights=None ($SUPERNCN_WEIGHTS or the installed model), or None.");
 }

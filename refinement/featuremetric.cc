@@ -87,7 +87,8 @@ std::vector<float> RefineOf(const DenseFeatureMap& map, const std::vector<float>
       // so that COLMAP's bounds check holds after the conversion).
       for (int axis = 0; axis < 2; ++axis) {
         problem.SetParameterLowerBound(p, axis, std::max(xy[2 * k + axis] - options.max_shift, -0.5 + kInside));
-        problem.SetParameterUpperBound(p, axis, std::min(xy[2 * k + axis] + options.max_shift, extent[axis] - 0.5 - kInside));
+        problem.SetParameterUpperBound(p, axis,
+                                       std::min(xy[2 * k + axis] + options.max_shift, extent[axis] - 0.5 - kInside));
       }
       ceres::Solver::Summary summary;
       ceres::Solve(solver, &problem, &summary);
@@ -118,9 +119,11 @@ void DenseFeatureMap::Check(const std::string& where) const {
 }
 
 void FeaturemetricOptions::Check() const {
-  if (!(max_shift > 0 && max_shift <= 16)) throw std::invalid_argument("FeaturemetricOptions::max_shift must be in (0, 16]");
+  if (!(max_shift > 0 && max_shift <= 16))
+    throw std::invalid_argument("FeaturemetricOptions::max_shift must be in (0, 16]");
   if (!(loss_scale > 0)) throw std::invalid_argument("FeaturemetricOptions::loss_scale must be > 0");
-  if (num_threads < 1 || num_threads > 256) throw std::invalid_argument("FeaturemetricOptions::num_threads must be in [1, 256]");
+  if (num_threads < 1 || num_threads > 256)
+    throw std::invalid_argument("FeaturemetricOptions::num_threads must be in [1, 256]");
   if (max_iterations < 1 || max_iterations > 1000) {
     throw std::invalid_argument("FeaturemetricOptions::max_iterations must be in [1, 1000]");
   }
@@ -129,9 +132,12 @@ void FeaturemetricOptions::Check() const {
 std::vector<float> SampleFeature(const DenseFeatureMap& map, double x, double y) {
   map.Check("SampleFeature");
   switch (map.channels) {
-    case 32: return SampleFeatureOf<32>(map, x, y);
-    case 64: return SampleFeatureOf<64>(map, x, y);
-    default: return SampleFeatureOf<128>(map, x, y);
+    case 32:
+      return SampleFeatureOf<32>(map, x, y);
+    case 64:
+      return SampleFeatureOf<64>(map, x, y);
+    default:
+      return SampleFeatureOf<128>(map, x, y);
   }
 }
 
@@ -146,9 +152,12 @@ std::vector<float> AdjustTowardsReferences(const DenseFeatureMap& map, const std
                                 std::to_string(c) + "]");
   }
   switch (map.channels) {
-    case 32: return RefineOf<32>(map, xy, references, options);
-    case 64: return RefineOf<64>(map, xy, references, options);
-    default: return RefineOf<128>(map, xy, references, options);
+    case 32:
+      return RefineOf<32>(map, xy, references, options);
+    case 64:
+      return RefineOf<64>(map, xy, references, options);
+    default:
+      return RefineOf<128>(map, xy, references, options);
   }
 }
 

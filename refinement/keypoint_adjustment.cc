@@ -18,8 +18,8 @@ std::string KeypointAdjustmentOptions::Stamp() const {
   if (!enabled) return "";
   std::ostringstream s;
   s << "refinement_feature_stride=" << feature_stride << "\nrefinement_max_shift=" << featuremetric.max_shift
-    << "\nrefinement_loss_scale=" << featuremetric.loss_scale << "\nrefinement_max_iterations="
-    << featuremetric.max_iterations << "\n";
+    << "\nrefinement_loss_scale=" << featuremetric.loss_scale
+    << "\nrefinement_max_iterations=" << featuremetric.max_iterations << "\n";
   return s.str();
 }
 
@@ -93,8 +93,8 @@ std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& i
     reference_features.resize(tracks.size() * channels);
     for (const int t : references_in[i]) {
       const Observation& ref = tracks[t].observations[tracks[t].reference];
-      const std::vector<float> f = SampleFeature(map, input.network_xy[i][2 * ref.keypoint],
-                                                 input.network_xy[i][2 * ref.keypoint + 1]);
+      const std::vector<float> f =
+          SampleFeature(map, input.network_xy[i][2 * ref.keypoint], input.network_xy[i][2 * ref.keypoint + 1]);
       std::copy(f.begin(), f.end(), reference_features.begin() + static_cast<size_t>(t) * channels);
     }
   }

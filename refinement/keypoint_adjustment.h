@@ -35,12 +35,13 @@ struct KeypointAdjustmentInput {
 
 struct KeypointAdjustmentSummary {
   int num_tracks = 0;
-  int num_refined = 0;       // observations that were optimised (not references)
-  double mean_shift = 0;     // mean move of the refined observations, network pixels
+  int num_refined = 0;    // observations that were optimised (not references)
+  double mean_shift = 0;  // mean move of the refined observations, network pixels
 };
 
-// The refined network_xy per image (untracked keypoints, references and fixed images unchanged). map_of(i) returns image i's map;
-// it is called at most twice per image (references first, then refinement) and never for an image without tracks.
+// The refined network_xy per image (untracked keypoints, references and fixed images unchanged). map_of(i) returns
+// image i's map; it is called at most twice per image (references first, then refinement) and never for an image
+// without tracks.
 std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& input,
                                                 const std::function<DenseFeatureMap(int image)>& map_of,
                                                 const FeaturemetricOptions& options,

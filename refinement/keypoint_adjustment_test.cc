@@ -42,7 +42,12 @@ TEST(AdjustKeypoints, MovesEveryObservationOntoItsReference) {
   std::map<int, int> calls;
   KeypointAdjustmentSummary summary;
   const auto refined = AdjustKeypoints(
-      input, [&](int i) { ++calls[i]; return maps[i]; }, FeaturemetricOptions{}, &summary);
+      input,
+      [&](int i) {
+        ++calls[i];
+        return maps[i];
+      },
+      FeaturemetricOptions{}, &summary);
   EXPECT_EQ(summary.num_tracks, n);
   EXPECT_EQ(summary.num_refined, 2 * n);
   EXPECT_EQ(refined[0], input.network_xy[0]);
@@ -53,7 +58,8 @@ TEST(AdjustKeypoints, MovesEveryObservationOntoItsReference) {
 
   // View 1 fixed (its keypoints already in a database): it keeps its positions and anchors the tracks.
   input.fixed_images = {false, true, false};
-  const auto anchored = AdjustKeypoints(input, [&](int i) { return maps[i]; }, FeaturemetricOptions{});
+  const auto anchored = AdjustKeypoints(
+      input, [&](int i) { return maps[i]; }, FeaturemetricOptions{});
   EXPECT_EQ(anchored[1], input.network_xy[1]);
   EXPECT_NE(anchored[0], input.network_xy[0]);
 }

@@ -34,8 +34,7 @@ class UnionFind {
 }  // namespace
 
 std::vector<Track> BuildTracks(const std::vector<int>& num_keypoints, const std::vector<std::vector<float>>& scores,
-                               const std::vector<PairKeypointMatches>& pairs,
-                               const std::vector<bool>& fixed_images) {
+                               const std::vector<PairKeypointMatches>& pairs, const std::vector<bool>& fixed_images) {
   if (scores.size() != num_keypoints.size()) throw std::invalid_argument("BuildTracks: one score list per image");
   if (!fixed_images.empty() && fixed_images.size() != num_keypoints.size()) {
     throw std::invalid_argument("BuildTracks: one fixed flag per image");
@@ -45,8 +44,8 @@ std::vector<Track> BuildTracks(const std::vector<int>& num_keypoints, const std:
   for (size_t i = 0; i < num_keypoints.size(); ++i) {
     if (num_keypoints[i] < 0 || scores[i].size() != static_cast<size_t>(num_keypoints[i])) {
       throw std::invalid_argument("BuildTracks: image " + std::to_string(i) + " has " +
-                                  std::to_string(scores[i].size()) + " scores for " +
-                                  std::to_string(num_keypoints[i]) + " keypoints");
+                                  std::to_string(scores[i].size()) + " scores for " + std::to_string(num_keypoints[i]) +
+                                  " keypoints");
     }
     first[i + 1] = first[i] + num_keypoints[i];
   }
@@ -59,7 +58,8 @@ std::vector<Track> BuildTracks(const std::vector<int>& num_keypoints, const std:
                                   std::to_string(p.image_b) + " out of range");
     }
     for (const auto& [ka, kb] : p.matches) {
-      if (ka >= static_cast<uint32_t>(num_keypoints[p.image_a]) || kb >= static_cast<uint32_t>(num_keypoints[p.image_b])) {
+      if (ka >= static_cast<uint32_t>(num_keypoints[p.image_a]) ||
+          kb >= static_cast<uint32_t>(num_keypoints[p.image_b])) {
         throw std::invalid_argument("BuildTracks: match " + std::to_string(ka) + " -> " + std::to_string(kb) +
                                     " out of range in pair " + std::to_string(p.image_a) + ", " +
                                     std::to_string(p.image_b));

@@ -17,6 +17,7 @@ packages=(
   python3-matplotlib      # the plots (util/plot_csv.py): report, loss curves, benchmarks
   colmap                  # verification and mapping (3.8 on Debian 12)
   clang libclang-rt-dev   # the sanitizer and fuzz build (scripts/fuzz.sh: ASan, UBSan, libFuzzer)
+  clang-format            # the sources kept as .clang-format writes them (ctest layout/clang_format)
   slurm-wlm               # the Slurm example's test: a one-node cluster (examples/slurm/, tests/slurm/)
   time                    # GNU time: the benchmarks' peak memory (bench/)
 )

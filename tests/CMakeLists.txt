@@ -7,6 +7,8 @@ if(SUPERNCN_BUILD_TESTS)
   add_test(NAME layout/include_floors
     COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check_include_floors.py ${PROJECT_SOURCE_DIR})
   set_tests_properties(layout/include_floors PROPERTIES TIMEOUT 60 LABELS unit)
+  add_test(NAME layout/clang_format COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_format.sh ${PROJECT_SOURCE_DIR})
+  set_tests_properties(layout/clang_format PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 LABELS unit)
 endif()
 if(SUPERNCN_TORCH_FREE)
   return()

@@ -3,17 +3,16 @@
 // absurd thread counts. Each checks the clear error and that the database is byte-identical (or not created).
 // Untrained weights at 320 px keep them quick; the real colmap binary runs where verification does.
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <sys/file.h>
 #include <unistd.h>
-
-#include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
 #include "colmap_db/database.h"
-#include "util/subprocess.h"
 #include "tests/test_support.h"
+#include "util/subprocess.h"
 
 namespace superncn {
 namespace {
@@ -32,8 +31,18 @@ class BadInput : public ::testing::Test {
     fs::create_directories(images_);
   }
   std::vector<std::string> Args(const std::string& db, const std::string& image_path) const {
-    return {MatchBinary(), "--database_path", db, "--image_path", image_path, "--max_image_size", "320",
-            "--allow_untrained", "--weights", "", "--keypoint_adaptation_warps", "0"};
+    return {MatchBinary(),
+            "--database_path",
+            db,
+            "--image_path",
+            image_path,
+            "--max_image_size",
+            "320",
+            "--allow_untrained",
+            "--weights",
+            "",
+            "--keypoint_adaptation_warps",
+            "0"};
   }
   // Two photos in images_ as a.jpg and b.jpg.
   void CopyTwoPhotos() {
@@ -122,8 +131,9 @@ TEST_F(BadInput, BrokenJpegsAreRefusedBeforeWriting) {
   ASSERT_GT(bytes.size(), 10000u);
   std::string corrupted = bytes;
   for (size_t i = 0; i < 200; ++i) corrupted[bytes.size() / 2 + i] = static_cast<char>(0xFF);
-  const std::vector<std::pair<std::string, std::string>> cases = {
-      {"third.jpg", bytes.substr(0, bytes.size() / 3)}, {"header.jpg", bytes.substr(0, 700)}, {"corrupt.jpg", corrupted}};
+  const std::vector<std::pair<std::string, std::string>> cases = {{"third.jpg", bytes.substr(0, bytes.size() / 3)},
+                                                                  {"header.jpg", bytes.substr(0, 700)},
+                                                                  {"corrupt.jpg", corrupted}};
   const std::string db = dir_.File("db.db");
   for (const auto& [name, content] : cases) {
     const std::string folder = dir_.File("case_" + name);
@@ -158,11 +168,11 @@ TEST_F(BadInput, ImpossibleValuesAreRefusedBeforeWriting) {
   ExpectRefused(with({"--camera_model", "SIMPLE_RADIAL", "--camera_params", "nan,100,100,0"}), db, "not finite");
   ExpectRefused(with({"--camera_model", "SIMPLE_RADIAL", "--camera_params", "-500,100,100,0"}), db,
                 "focal length -500");
-  ExpectRefused(with({"--camera_model", "SIMPLE_RADIAL", "--camera_params", "500,100000,100,0"}), db,
-                "lies outside");
+  ExpectRefused(with({"--camera_model", "SIMPLE_RADIAL", "--camera_params", "500,100000,100,0"}), db, "lies outside");
   ExpectRefused(with({"--num_threads", "100000"}), db, "num_threads must be in [1, 256]");
   std::ofstream(dir_.File("list.txt")) << "a.jpg\n../images/b.jpg\n";
-  ExpectRefused(with({"--image_list_path", dir_.File("list.txt")}), db, "image name '../images/b.jpg' is not a name inside the image folder");
+  ExpectRefused(with({"--image_list_path", dir_.File("list.txt")}), db,
+                "image name '../images/b.jpg' is not a name inside the image folder");
 }
 
 // Case 8: a database that cannot be written is refused before the images are encoded.

@@ -5,9 +5,9 @@
 #include <filesystem>
 #include <regex>
 
-#include "util/subprocess.h"
 #include "matcher/superncn_matcher.h"
 #include "tests/test_support.h"
+#include "util/subprocess.h"
 
 namespace superncn {
 namespace {
@@ -21,7 +21,8 @@ TEST(Example, ReconstructsTheSyntheticDayNightScene) {
   std::cerr << r.Tail(30);
   const std::regex registered(R"(registered images:\s+(\d+) / (\d+))"), error(R"(mean reproj. error:\s+([0-9.]+))");
   std::vector<int> counts;
-  for (auto it = std::sregex_iterator(r.output.begin(), r.output.end(), registered); it != std::sregex_iterator(); ++it) {
+  for (auto it = std::sregex_iterator(r.output.begin(), r.output.end(), registered); it != std::sregex_iterator();
+       ++it) {
     EXPECT_EQ(std::stoi((*it)[2]), 10);
     counts.push_back(std::stoi((*it)[1]));
   }

@@ -13,8 +13,8 @@
 #include "bench/opencv_export.h"
 #include "colmap_db/colmap_runner.h"
 #include "colmap_db/database.h"
-#include "util/subprocess.h"
 #include "tests/test_support.h"
+#include "util/subprocess.h"
 
 namespace superncn {
 namespace {
@@ -25,9 +25,11 @@ std::vector<std::string> ImportArgs(const std::string& format, const std::string
                                     const std::string& features_dir) {
   std::vector<std::string> args = {ImportBinary(), "--database_path", db, "--image_path", images, "--format", format};
   if (format == "colmap_text") {
-    args.insert(args.end(), {"--keypoints_dir", features_dir + "/keypoints", "--matches_path", features_dir + "/matches.txt"});
+    args.insert(args.end(),
+                {"--keypoints_dir", features_dir + "/keypoints", "--matches_path", features_dir + "/matches.txt"});
   } else {
-    args.insert(args.end(), {"--features_path", features_dir + "/features.h5", "--matches_path", features_dir + "/matches.h5"});
+    args.insert(args.end(),
+                {"--features_path", features_dir + "/features.h5", "--matches_path", features_dir + "/matches.h5"});
   }
   return args;
 }

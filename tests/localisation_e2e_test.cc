@@ -38,9 +38,9 @@ TEST(Localisation, RegistersANewViewIntoAModelAndLeavesTheModelAndOldRowsAsTheyW
     }
     all << kQuery << "\n";
   }
-  const ProcessResult mapped = RunProcess({binary, "--database_path", db, "--image_path", images, "--image_list_path",
-                                           dir.File("model.txt"), "--max_image_size", "640", "--reconstruct",
-                                           "--output_path", dir.File("sparse")});
+  const ProcessResult mapped =
+      RunProcess({binary, "--database_path", db, "--image_path", images, "--image_list_path", dir.File("model.txt"),
+                  "--max_image_size", "640", "--reconstruct", "--output_path", dir.File("sparse")});
   ASSERT_EQ(mapped.exit_code, 0) << mapped.Tail(30);
   ASSERT_EQ(RegisteredImages(mapped.output), 5) << mapped.Tail(30);
   const std::string model = dir.File("sparse/0");
@@ -51,10 +51,21 @@ TEST(Localisation, RegistersANewViewIntoAModelAndLeavesTheModelAndOldRowsAsTheyW
     for (const auto& image : database.ReadAllImages()) old_keypoints.push_back(database.ReadKeypoints(image.image_id));
   }
 
-  const std::vector<std::string> localise = {binary, "--database_path", db, "--image_path", images,
-                                             "--image_list_path", dir.File("all.txt"), "--pairs_path",
-                                             dir.File("pairs.txt"), "--max_image_size", "640", "--register_into",
-                                             model, "--output_path", dir.File("localised")};
+  const std::vector<std::string> localise = {binary,
+                                             "--database_path",
+                                             db,
+                                             "--image_path",
+                                             images,
+                                             "--image_list_path",
+                                             dir.File("all.txt"),
+                                             "--pairs_path",
+                                             dir.File("pairs.txt"),
+                                             "--max_image_size",
+                                             "640",
+                                             "--register_into",
+                                             model,
+                                             "--output_path",
+                                             dir.File("localised")};
   const ProcessResult r = RunProcess(localise);
   ASSERT_EQ(r.exit_code, 0) << r.Tail(30);
   EXPECT_EQ(RegisteredImages(r.output), 6) << r.Tail(30);

@@ -18,7 +18,8 @@ TEST(MapperEndToEnd, KeepsAPartialModelWhenNoneReachesMinModelSize) {
   const std::string castle = testing::SharedDataPath("sfm/openmvg_sceaux_castle/images");
   const std::string fountain = testing::SharedDataPath("eval/strecha/fountain-P11/images");
   if (castle.empty() || fountain.empty()) {
-    if (testing::RunningInCI()) FAIL() << "CI=true but ../shared/data (sfm/openmvg_sceaux_castle, eval/strecha) is missing";
+    if (testing::RunningInCI())
+      FAIL() << "CI=true but ../shared/data (sfm/openmvg_sceaux_castle, eval/strecha) is missing";
     GTEST_SKIP() << "../shared/data is absent: skipping";
   }
   testing::TempDir dir;

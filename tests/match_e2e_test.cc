@@ -1,9 +1,8 @@
 // End to end: superncn_colmap_match on real photos with the real colmap (verification), rerun, SIGKILL and bad input.
 // Untrained weights (--allow_untrained) keep these tests independent of the shipped model; its quality is tested in
 // tests/trained_model_test.cc.
-#include <gtest/gtest.h>
-
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/file.h>
 #include <sys/wait.h>
@@ -12,7 +11,6 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
-#include <thread>
 #include <fstream>
 #include <iterator>
 #include <map>
@@ -20,10 +18,11 @@
 #include <opencv2/imgcodecs.hpp>
 #include <regex>
 #include <sstream>
+#include <thread>
 
 #include "colmap_db/database.h"
-#include "util/subprocess.h"
 #include "tests/test_support.h"
+#include "util/subprocess.h"
 
 namespace superncn {
 namespace {
@@ -36,9 +35,10 @@ std::string MatchBinary() { return testing::BinaryDir() + "/colmap_plugin/supern
 class MatchCommand : public ::testing::Test {
  protected:
   std::vector<std::string> Args(const std::string& db) {
-    return {MatchBinary(), "--database_path", db, "--image_path", images_, "--image_list_path", list_,
-            "--pairing", "sequential", "--sequential_overlap", "1", "--max_image_size", "640", "--allow_untrained",
-            "--weights", ""};
+    return {MatchBinary(), "--database_path",      db,          "--image_path",
+            images_,       "--image_list_path",    list_,       "--pairing",
+            "sequential",  "--sequential_overlap", "1",         "--max_image_size",
+            "640",         "--allow_untrained",    "--weights", ""};
   }
   void SetUp() override {
     SUPERNCN_REQUIRE_SHARED_DATA(images, "sfm/hloc_sacre_coeur/images");
@@ -168,7 +168,8 @@ TEST_F(MatchCommand, StagesRunOneByOneGiveTheDatabaseOfOneRun) {
   const ProcessResult r = RunProcess(early);
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("early.features.h5: no features for image '02928139_3448003521.jpg' in it or its shard "
-                          "files (run --stage extract first)"), std::string::npos)
+                          "files (run --stage extract first)"),
+            std::string::npos)
       << r.output;
 }
 
@@ -183,7 +184,8 @@ TEST_F(MatchCommand, RefinementMovesTrackedKeypointsWithinTheBound) {
   plain_args.insert(plain_args.end(), {"--skip_verification", "--refine_keypoints", "0", "--sift_max_features", "0"});
   ASSERT_EQ(RunProcess(plain_args).exit_code, 0);
   auto refined_args = Args(refined);
-  refined_args.insert(refined_args.end(), {"--skip_verification", "--refine_keypoints", "1", "--sift_max_features", "0"});
+  refined_args.insert(refined_args.end(),
+                      {"--skip_verification", "--refine_keypoints", "1", "--sift_max_features", "0"});
   const ProcessResult r = RunProcess(refined_args);
   ASSERT_EQ(r.exit_code, 0) << r.Tail(20);
   EXPECT_NE(r.output.find("refinement:"), std::string::npos) << r.output;
@@ -217,7 +219,8 @@ TEST_F(MatchCommand, RefinementMovesTrackedKeypointsWithinTheBound) {
   const std::string staged = dir_.File("staged.db");
   for (const std::string stage : {"extract", "match", "refine", "import"}) {
     auto args = Args(staged);
-    args.insert(args.end(), {"--skip_verification", "--refine_keypoints", "1", "--sift_max_features", "0", "--stage", stage});
+    args.insert(args.end(),
+                {"--skip_verification", "--refine_keypoints", "1", "--sift_max_features", "0", "--stage", stage});
     const ProcessResult s = RunProcess(args);
     ASSERT_EQ(s.exit_code, 0) << stage << ": " << s.Tail(20);
   }
@@ -328,8 +331,9 @@ TEST_F(MatchCommand, BadInputGetsOneClearErrorAndLeavesTheDatabaseUntouched) {
   // Features of other options are not mixed with this run's.
   auto other_size = Args(db);
   other_size[std::find(other_size.begin(), other_size.end(), "640") - other_size.begin()] = "480";
-  expect_error(other_size, "db.features.h5: made with other options (this run has 'max_image_size=480', the file "
-                           "'max_image_size=640')");
+  expect_error(other_size,
+               "db.features.h5: made with other options (this run has 'max_image_size=480', the file "
+               "'max_image_size=640')");
 
   auto unwritable = Args(dir_.File("no_such_dir/db.db"));
   const ProcessResult r = RunProcess(unwritable);
@@ -370,8 +374,10 @@ TEST_F(MatchCommand, MasksRemoveKeypointsWhereTheyAreZero) {
   bad.insert(bad.end(), {"--mask_path", dir_.File("bad_masks"), "--skip_verification"});
   const ProcessResult refused = RunProcess(bad);
   EXPECT_NE(refused.exit_code, 0);
-  EXPECT_NE(refused.output.find("bad_masks/" + masked + ".png: mask is " + std::to_string(image.cols) + "x10, its image"),
-            std::string::npos) << refused.output;
+  EXPECT_NE(
+      refused.output.find("bad_masks/" + masked + ".png: mask is " + std::to_string(image.cols) + "x10, its image"),
+      std::string::npos)
+      << refused.output;
   EXPECT_EQ(testing::ReadFileBytes(db), before);
 }
 
@@ -394,9 +400,9 @@ TEST(Help, EveryFlagOfEveryCommandHasADescriptionAndChoicesAreNames) {
     for (size_t i = 0; i < lines.size(); ++i) {
       if (!std::regex_search(lines[i], option)) continue;
       ++options;
-      const bool described = same_line(lines[i]) ||
-                             (i + 1 < lines.size() && std::regex_search(lines[i + 1], next_line) &&
-                              !std::regex_search(lines[i + 1], option));
+      const bool described =
+          same_line(lines[i]) || (i + 1 < lines.size() && std::regex_search(lines[i + 1], next_line) &&
+                                  !std::regex_search(lines[i + 1], option));
       EXPECT_TRUE(described) << binary << ": no description for '" << lines[i] << "'";
     }
     EXPECT_GE(options, 5) << binary;

@@ -5,15 +5,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <chrono>
-#include <thread>
-
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <thread>
 
 namespace superncn::testing {
 namespace fs = std::filesystem;
@@ -21,7 +20,8 @@ namespace fs = std::filesystem;
 TempDir::TempDir() {
   std::random_device rd;
   for (;;) {
-    const fs::path p = fs::temp_directory_path() / ("superncn_test_" + std::to_string(getpid()) + "_" + std::to_string(rd()));
+    const fs::path p =
+        fs::temp_directory_path() / ("superncn_test_" + std::to_string(getpid()) + "_" + std::to_string(rd()));
     if (fs::create_directory(p)) {
       path_ = p.string();
       return;
@@ -60,10 +60,11 @@ std::string WithExifOrientation(const std::string& jpeg, int orientation) {
     throw std::invalid_argument("WithExifOrientation: not a JPEG");
   }
   // APP1: "Exif\0\0", a big-endian TIFF header, IFD0 with one entry (0x0112 orientation, SHORT, count 1), no next IFD.
-  const unsigned char app1[] = {0xFF, 0xE1, 0x00, 0x22, 'E', 'x', 'i', 'f', 0, 0, 'M', 'M', 0x00, 0x2A,
-                                0x00, 0x00, 0x00, 0x08, 0x00, 0x01, 0x01, 0x12, 0x00, 0x03, 0x00, 0x00,
-                                0x00, 0x01, 0x00, static_cast<unsigned char>(orientation), 0x00, 0x00,
-                                0x00, 0x00, 0x00, 0x00};
+  const unsigned char app1[] = {
+      0xFF, 0xE1, 0x00, 0x22, 'E',  'x',  'i',  'f',  0,    0,
+      'M',  'M',  0x00, 0x2A, 0x00, 0x00, 0x00, 0x08, 0x00, 0x01,
+      0x01, 0x12, 0x00, 0x03, 0x00, 0x00, 0x00, 0x01, 0x00, static_cast<unsigned char>(orientation),
+      0x00, 0x00, 0x00, 0x00, 0x00, 0x00};
   return jpeg.substr(0, 2) + std::string(reinterpret_cast<const char*>(app1), sizeof app1) + jpeg.substr(2);
 }
 
@@ -89,7 +90,8 @@ void CopyImages(const std::string& src, const std::string& dest, int max_files) 
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(src)) {
     const auto ext = e.path().extension().string();
-    if (e.is_regular_file() && (ext == ".jpg" || ext == ".JPG" || ext == ".png" || ext == ".jpeg")) files.push_back(e.path());
+    if (e.is_regular_file() && (ext == ".jpg" || ext == ".JPG" || ext == ".png" || ext == ".jpeg"))
+      files.push_back(e.path());
   }
   std::sort(files.begin(), files.end());
   for (size_t i = 0; i < files.size() && (max_files < 0 || static_cast<int>(i) < max_files); ++i) {
@@ -163,7 +165,8 @@ int KillWhenRowsReach(int pid, const std::string& db_path, const std::string& ta
       continue;
     }
     // No busy timeout: retry at once, so the lock is back the moment the writer's commit releases it.
-    const int n = sqlite3_exec(reader, "BEGIN", nullptr, nullptr, nullptr) == SQLITE_OK ? CountRowsNow(reader, table) : -1;
+    const int n =
+        sqlite3_exec(reader, "BEGIN", nullptr, nullptr, nullptr) == SQLITE_OK ? CountRowsNow(reader, table) : -1;
     if (n < 0) {
       const int error = sqlite3_errcode(reader);
       sqlite3_exec(reader, "ROLLBACK", nullptr, nullptr, nullptr);

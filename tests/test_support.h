@@ -63,9 +63,9 @@ int KillWhenRowsReach(int pid, const std::string& db_path, const std::string& ta
 }  // namespace superncn::testing
 
 // Sets `var` to the shared data folder `relative`, or skips the test (fails it under CI) when absent.
-#define SUPERNCN_REQUIRE_SHARED_DATA(var, relative)                                                 \
-  const std::string var = ::superncn::testing::SharedDataPath(relative);                            \
-  if (var.empty()) {                                                                                \
+#define SUPERNCN_REQUIRE_SHARED_DATA(var, relative)                                                               \
+  const std::string var = ::superncn::testing::SharedDataPath(relative);                                          \
+  if (var.empty()) {                                                                                              \
     if (::superncn::testing::RunningInCI()) FAIL() << "CI=true but ../shared/data/" << relative << " is missing"; \
-    GTEST_SKIP() << "../shared/data/" << relative << " is absent: skipping (it is present in CI)";    \
+    GTEST_SKIP() << "../shared/data/" << relative << " is absent: skipping (it is present in CI)";                \
   }

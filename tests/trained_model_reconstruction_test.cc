@@ -8,8 +8,8 @@
 #include <iostream>
 #include <regex>
 
-#include "util/subprocess.h"
 #include "tests/test_support.h"
+#include "util/subprocess.h"
 
 namespace superncn {
 namespace {

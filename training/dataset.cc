@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cstring>
-#include <fstream>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -104,7 +104,8 @@ std::vector<cv::Point2f> StrongestLocalMaxima(const cv::Mat& response, int max_k
   }
   std::sort(candidates.begin(), candidates.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
   std::vector<cv::Point2f> out;
-  for (size_t i = 0; i < candidates.size() && static_cast<int>(i) < max_keypoints; ++i) out.push_back(candidates[i].second);
+  for (size_t i = 0; i < candidates.size() && static_cast<int>(i) < max_keypoints; ++i)
+    out.push_back(candidates[i].second);
   return out;
 }
 
@@ -124,7 +125,8 @@ std::vector<cv::Point2f> KeypointTeacher::Keypoints(const cv::Mat& gray, int max
   image.convertTo(image, CV_32F, 1.0 / 255.0);
   const unsigned seed = (*rng)();
   std::vector<cv::Point2f> out;
-  for (const auto& p : StrongestLocalMaxima(KeypointProbabilityMap(model_features_, image, warps_, seed), max_keypoints)) {
+  for (const auto& p :
+       StrongestLocalMaxima(KeypointProbabilityMap(model_features_, image, warps_, seed), max_keypoints)) {
     // COLMAP's corner convention back to the labels' pixel centres at integers.
     const cv::Point2d xy = NetworkToColmap(grid, p) - cv::Point2d(0.5, 0.5);
     out.emplace_back(std::clamp(static_cast<float>(std::lround(xy.x)), 0.f, gray.cols - 1.f),
@@ -140,7 +142,8 @@ cv::Mat LoadCentreCrop(const std::string& path, int w, int h) {
   return img(cv::Rect((img.cols - w) / 2, (img.rows - h) / 2, w, h)).clone();
 }
 
-std::vector<TrainingImageEntry> ListTrainingImages(const DatasetOptions& options, std::vector<std::string>* validation) {
+std::vector<TrainingImageEntry> ListTrainingImages(const DatasetOptions& options,
+                                                   std::vector<std::string>* validation) {
   std::vector<TrainingImageEntry> entries;
   for (const auto& dir : options.photo_dirs) {
     const auto names = ListImageNames(dir);
@@ -224,7 +227,8 @@ std::vector<std::pair<std::string, StrechaCameraPose>> ReadStrechaScene(const st
     std::copy(v.begin() + 21, v.begin() + 24, c.centre.begin());
     views.emplace_back((fs::path(scene_dir) / images_folder / name).string(), c);
   }
-  if (views.size() < 2) throw std::runtime_error(scene_dir + ": a multi-view scene needs at least 2 images with cameras");
+  if (views.size() < 2)
+    throw std::runtime_error(scene_dir + ": a multi-view scene needs at least 2 images with cameras");
   return views;
 }
 
@@ -251,7 +255,8 @@ TrainingSet::TrainingSet(const DatasetOptions& options) : options_(options) {
     cv::cvtColor(images_[i].bgr, gray, cv::COLOR_BGR2GRAY);
     images_[i].keypoints = teacher.Keypoints(gray, options.max_teacher_keypoints, &rng);
     // A teacher model takes minutes over a few hundred images: say how far it is.
-    if (teacher.is_model() && (i + 1) % 100 == 0) Log(LogLevel::kInfo) << "  labelled " << i + 1 << " of " << images_.size() << "\n";
+    if (teacher.is_model() && (i + 1) % 100 == 0)
+      Log(LogLevel::kInfo) << "  labelled " << i + 1 << " of " << images_.size() << "\n";
   }
   for (const auto& scene : options.multiview_dirs) {
     const int first = static_cast<int>(multiview_images_.size());

@@ -20,19 +20,19 @@ namespace superncn {
 
 struct TrainingImage {
   std::string name;
-  cv::Mat bgr;                          // 8-bit, long side <= max_side
-  std::vector<cv::Point2f> keypoints;   // teacher keypoints (pixel centres at integers)
+  cv::Mat bgr;                         // 8-bit, long side <= max_side
+  std::vector<cv::Point2f> keypoints;  // teacher keypoints (pixel centres at integers)
   Domain domain = Domain::kDay;
-  int camera = -1;                      // webcam folder index, -1 for photos
+  int camera = -1;  // webcam folder index, -1 for photos
 };
 
 // One Siamese sample: B = warp(A-like image) with known homography H (A pixel -> B pixel, centres at integers), or
 // another view of A's scene with known epipolar geometry F (then H is the identity and unused).
 struct PairSample {
-  cv::Mat gray_a, gray_b;                        // CV_32F in [0, 1], crop_height x crop_width
-  cv::Mat valid_b;                               // CV_32F, 1 where B has warped content
-  Homography H;                                  // A pixel -> B pixel
-  std::optional<FundamentalMatrix> F;            // multi-view pairs: x_b^T F x_a = 0 in crop pixels
+  cv::Mat gray_a, gray_b;              // CV_32F in [0, 1], crop_height x crop_width
+  cv::Mat valid_b;                     // CV_32F, 1 where B has warped content
+  Homography H;                        // A pixel -> B pixel
+  std::optional<FundamentalMatrix> F;  // multi-view pairs: x_b^T F x_a = 0 in crop pixels
   std::vector<cv::Point2f> keypoints_a, keypoints_b;
   Domain domain_a = Domain::kDay, domain_b = Domain::kDay;
 };
@@ -110,7 +110,7 @@ class TrainingSet {
     StrechaCameraPose camera;  // K scaled to the loaded image
   };
   DatasetOptions options_;
-  std::vector<TrainingImage> images_;  // photos first, then webcam images
+  std::vector<TrainingImage> images_;      // photos first, then webcam images
   std::vector<std::vector<int>> cameras_;  // webcam image indices per camera
   std::vector<std::string> validation_;
   int num_photos_ = 0;

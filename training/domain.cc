@@ -6,11 +6,16 @@ namespace superncn {
 
 std::string DomainName(Domain d) {
   switch (d) {
-    case Domain::kDay: return "day";
-    case Domain::kTwilight: return "twilight";
-    case Domain::kNight: return "night";
-    case Domain::kFog: return "fog";
-    case Domain::kSnow: return "snow";
+    case Domain::kDay:
+      return "day";
+    case Domain::kTwilight:
+      return "twilight";
+    case Domain::kNight:
+      return "night";
+    case Domain::kFog:
+      return "fog";
+    case Domain::kSnow:
+      return "snow";
   }
   return "?";
 }
@@ -24,9 +29,12 @@ bool DomainFromCaptureTime(const std::string& file_name, Domain* domain) {
   }
   if (digits.size() < 10) return false;
   const int hour = std::stoi(digits.substr(8, 2));
-  if (hour >= 8 && hour < 17) *domain = Domain::kDay;
-  else if ((hour >= 6 && hour < 8) || (hour >= 17 && hour < 20)) *domain = Domain::kTwilight;
-  else *domain = Domain::kNight;
+  if (hour >= 8 && hour < 17)
+    *domain = Domain::kDay;
+  else if ((hour >= 6 && hour < 8) || (hour >= 17 && hour < 20))
+    *domain = Domain::kTwilight;
+  else
+    *domain = Domain::kNight;
   return true;
 }
 

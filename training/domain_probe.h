@@ -37,7 +37,7 @@ struct DomainProbeOptions {
 struct DomainProbeResult {
   int num_train = 0, num_test = 0;
   double train_accuracy = 0, test_accuracy = 0;
-  double chance = 0;  // share of the most frequent test label
+  double chance = 0;             // share of the most frequent test label
   std::vector<int> test_counts;  // per domain
 };
 

@@ -21,8 +21,8 @@ namespace {
 // capture times to train on, courbevoie's to test on.
 class DomainProbeTest : public ::testing::Test {
  protected:
-  static DomainProbeOptions SmallProbe(const std::string& model, const std::string& photos, const std::string& train_cam,
-                                       const std::string& test_cam) {
+  static DomainProbeOptions SmallProbe(const std::string& model, const std::string& photos,
+                                       const std::string& train_cam, const std::string& test_cam) {
     DomainProbeOptions o;
     o.model_path = model;
     o.photo_dirs = {photos};
@@ -62,7 +62,8 @@ TEST_F(DomainProbeTest, TheTwinWithoutAdaptationShowsTheConditionsTheShippedMode
   const DomainProbeResult r = RunDomainProbe(o);
   // Every photo in four conditions; the held-out photos (the trainer's split) test, the others train.
   const int photos_total = static_cast<int>(ListImageNames(photos).size());
-  const int held_out = static_cast<int>(ValidationSplit(ListImageNames(photos), o.validation_fraction, o.split_seed).size());
+  const int held_out =
+      static_cast<int>(ValidationSplit(ListImageNames(photos), o.validation_fraction, o.split_seed).size());
   ASSERT_GT(held_out, 0);
   std::vector<int> train_counts = CapturesPerDomain(chamonix);
   for (const Domain d : {Domain::kDay, Domain::kNight, Domain::kFog, Domain::kSnow}) {
@@ -72,8 +73,10 @@ TEST_F(DomainProbeTest, TheTwinWithoutAdaptationShowsTheConditionsTheShippedMode
   EXPECT_EQ(r.num_test, 4 * held_out + Sum(CapturesPerDomain(courbevoie)));
   ASSERT_EQ(r.test_counts.size(), static_cast<size_t>(kNumDomains));
   EXPECT_EQ(Sum(r.test_counts), r.num_test);
-  EXPECT_DOUBLE_EQ(r.chance, static_cast<double>(*std::max_element(r.test_counts.begin(), r.test_counts.end())) / r.num_test);
-  const double train_majority = static_cast<double>(*std::max_element(train_counts.begin(), train_counts.end())) / r.num_train;
+  EXPECT_DOUBLE_EQ(r.chance,
+                   static_cast<double>(*std::max_element(r.test_counts.begin(), r.test_counts.end())) / r.num_test);
+  const double train_majority =
+      static_cast<double>(*std::max_element(train_counts.begin(), train_counts.end())) / r.num_train;
   EXPECT_GT(r.train_accuracy, train_majority + 0.15) << "largest class " << train_majority;
   const DomainProbeResult adapted = RunDomainProbe(SmallProbe(shipped, photos, chamonix, courbevoie));
   EXPECT_LT(adapted.train_accuracy, r.train_accuracy - 0.1) << "twin " << r.train_accuracy;

@@ -60,8 +60,8 @@ TEST(Epipolar, NceLossRewardsDescriptorsOnTheLineOnly) {
   const FundamentalMatrix F{0, 0, 0, 0, 0, -1, 0, 1, 0};
   const int C = 32, h = 6, w = 8, cell = 16;
   torch::manual_seed(3);
-  auto dB = torch::nn::functional::normalize(torch::randn({C, h, w}),
-                                             torch::nn::functional::NormalizeFuncOptions().dim(0));
+  auto dB =
+      torch::nn::functional::normalize(torch::randn({C, h, w}), torch::nn::functional::NormalizeFuncOptions().dim(0));
   // A query at the centre of row 2 whose descriptor equals B's cell (5, 2): on its line.
   const float row_y = 2 * cell + 7.5f;
   const auto on_line = dB.index({torch::indexing::Slice(), 2, 5}).reshape({1, C});

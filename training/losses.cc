@@ -52,7 +52,8 @@ torch::Tensor DetectorTargets(const std::vector<float>& keypoints_xy, int H, int
   torch::Tensor t = torch::full({H / 8, W / 8}, 64, torch::kLong);
   auto a = t.accessor<int64_t, 2>();
   for (size_t i = 0; i + 1 < keypoints_xy.size(); i += 2) {
-    const int x = static_cast<int>(std::lround(keypoints_xy[i])), y = static_cast<int>(std::lround(keypoints_xy[i + 1]));
+    const int x = static_cast<int>(std::lround(keypoints_xy[i])),
+              y = static_cast<int>(std::lround(keypoints_xy[i + 1]));
     if (x < 0 || y < 0 || x >= W || y >= H) continue;
     if (a[y / 8][x / 8] != 64) continue;
     a[y / 8][x / 8] = (y % 8) * 8 + (x % 8);
@@ -116,7 +117,7 @@ torch::Tensor DescriptorHingeLoss(const torch::Tensor& dA, const torch::Tensor& 
   const int64_t C = dA.size(0), h = dA.size(1), w = dA.size(2);
   torch::Tensor centres, warped;  // pixel centres at integers: cell c covers pixels c*cell .. c*cell+cell-1
   CellCentres(h, w, cell, H, &centres, &warped);
-  const auto dist = torch::cdist(warped, centres);                       // [nA, nB]
+  const auto dist = torch::cdist(warped, centres);  // [nA, nB]
   const auto positive = (dist <= static_cast<double>(cell)).to(torch::kFloat).to(dA.device());
   const auto dot = torch::mm(dA.reshape({C, h * w}).t(), dB.reshape({C, h * w}));  // [nA, nB]
   if (lambda_d <= 0) lambda_d = h * w / 5.0;
@@ -136,8 +137,9 @@ torch::Tensor DescriptorNceLoss(const torch::Tensor& dA, const torch::Tensor& dB
                 CellNceDirection(dB, dA, Inverse(H), cell, valid_b_cells, valid_a, temperature));
 }
 
-torch::Tensor KeypointNceLoss(const torch::Tensor& fA, const torch::Tensor& fB, const std::vector<float>& keypoints_a_xy,
-                              const Homography& Hab, const torch::Tensor& valid_b, double temperature) {
+torch::Tensor KeypointNceLoss(const torch::Tensor& fA, const torch::Tensor& fB,
+                              const std::vector<float>& keypoints_a_xy, const Homography& Hab,
+                              const torch::Tensor& valid_b, double temperature) {
   CheckShape(fA, {-1, -1, -1}, "KeypointNceLoss fA");
   CheckShape(fB, {fA.size(0), fA.size(1), fA.size(2)}, "KeypointNceLoss fB");
   CheckShape(valid_b, {-1, -1}, "KeypointNceLoss valid_b");
@@ -159,7 +161,8 @@ torch::Tensor KeypointNceLoss(const torch::Tensor& fA, const torch::Tensor& fB, 
   if (n < 2) return torch::zeros({}, fA.options());
   namespace F = torch::nn::functional;
   // Sampled exactly as the matcher samples its merge descriptors.
-  const auto da = SampleUnitDescriptors(fA.unsqueeze(0), xy_a, W, H), db = SampleUnitDescriptors(fB.unsqueeze(0), xy_b, W, H);
+  const auto da = SampleUnitDescriptors(fA.unsqueeze(0), xy_a, W, H),
+             db = SampleUnitDescriptors(fB.unsqueeze(0), xy_b, W, H);
   const auto logits = torch::mm(da, db.t()) / temperature;  // [n, n]
   const auto target = torch::arange(n, torch::TensorOptions().dtype(torch::kLong).device(fA.device()));
   return 0.5 * (F::cross_entropy(logits, target) + F::cross_entropy(logits.t(), target));
@@ -217,8 +220,9 @@ torch::Tensor CellEpipolarNceLoss(const torch::Tensor& dA, const torch::Tensor& 
 }
 
 torch::Tensor KeypointEpipolarNceLoss(const torch::Tensor& fA, const torch::Tensor& fB,
-                                      const std::vector<float>& keypoints_a_xy, const std::vector<float>& keypoints_b_xy,
-                                      const FundamentalMatrix& F, int W, int H, double temperature) {
+                                      const std::vector<float>& keypoints_a_xy,
+                                      const std::vector<float>& keypoints_b_xy, const FundamentalMatrix& F, int W,
+                                      int H, double temperature) {
   CheckShape(fA, {-1, -1, -1}, "KeypointEpipolarNceLoss fA");
   CheckShape(fB, {fA.size(0), fA.size(1), fA.size(2)}, "KeypointEpipolarNceLoss fB");
   const int cell = W / static_cast<int>(fA.size(2));

@@ -59,8 +59,9 @@ torch::Tensor DescriptorNceLoss(const torch::Tensor& dA, const torch::Tensor& dB
 // pick its own image among all of them (both directions). keypoints_a_xy: [N, 2] flattened. Keypoints that leave B
 // or land on invalid B pixels (valid_b [H, W] float, on the CPU) are skipped; fewer than 2 left gives 0. This trains
 // the merge descriptor at the pixel, where the cell hinge loss only asks for +-`cell` px.
-torch::Tensor KeypointNceLoss(const torch::Tensor& fA, const torch::Tensor& fB, const std::vector<float>& keypoints_a_xy,
-                              const Homography& Hab, const torch::Tensor& valid_b, double temperature);
+torch::Tensor KeypointNceLoss(const torch::Tensor& fA, const torch::Tensor& fB,
+                              const std::vector<float>& keypoints_a_xy, const Homography& Hab,
+                              const torch::Tensor& valid_b, double temperature);
 
 // Supervision from relative pose alone (real viewpoint change, where no homography holds): InfoNCE whose positive
 // set is the epipolar line, the contrastive form of CAPS's epipolar loss (Wang et al. 2020). Each query of A
@@ -83,7 +84,8 @@ torch::Tensor CellEpipolarNceLoss(const torch::Tensor& dA, const torch::Tensor& 
 // against B's 1/8 grid (unit-normalised fB, band 0.75 cells), and B's keypoints against A's grid under F^T; the mean
 // of the two. Images of W x H pixels; keypoints [N, 2] flattened.
 torch::Tensor KeypointEpipolarNceLoss(const torch::Tensor& fA, const torch::Tensor& fB,
-                                      const std::vector<float>& keypoints_a_xy, const std::vector<float>& keypoints_b_xy,
-                                      const FundamentalMatrix& F, int W, int H, double temperature);
+                                      const std::vector<float>& keypoints_a_xy,
+                                      const std::vector<float>& keypoints_b_xy, const FundamentalMatrix& F, int W,
+                                      int H, double temperature);
 
 }  // namespace superncn

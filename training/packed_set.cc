@@ -21,7 +21,8 @@ std::vector<float> CropKeypoints(const PackedTrainingSet& set, int64_t index, in
   for (int64_t i = 0; i < n; ++i) {
     double x = ka[i][0] - x0, y = ka[i][1] - y0;
     if (warp && !ApplyHomography(*warp, x, y, &x, &y)) continue;
-    if (x >= 0 && y >= 0 && x <= w - 1 && y <= h - 1) xy.insert(xy.end(), {static_cast<float>(x), static_cast<float>(y)});
+    if (x >= 0 && y >= 0 && x <= w - 1 && y <= h - 1)
+      xy.insert(xy.end(), {static_cast<float>(x), static_cast<float>(y)});
   }
   return xy;
 }
@@ -47,7 +48,8 @@ void PackedTrainingSet::Check() const {
       keypoints.scalar_type() != torch::kInt16) {
     throw std::invalid_argument("PackedTrainingSet: keypoints must be [N, K, 2] int16");
   }
-  for (const auto& [t, what] : {std::pair{num_keypoints, "num_keypoints"}, {domains, "domains"}, {cameras, "cameras"}}) {
+  for (const auto& [t, what] :
+       {std::pair{num_keypoints, "num_keypoints"}, {domains, "domains"}, {cameras, "cameras"}}) {
     if (!t.defined() || t.dim() != 1 || t.size(0) != n || t.scalar_type() != torch::kLong) {
       throw std::invalid_argument(std::string("PackedTrainingSet: ") + what + " must be [N] int64");
     }
@@ -86,10 +88,13 @@ PackedTrainingSet LoadPackedTrainingSet(const std::string& path) {
     throw std::runtime_error(path + ": not a SuperNCN packed training set (format superncn-packed-training-set-1)");
   }
   PackedTrainingSet set;
-  if (archive.try_read("description", description) && description.isString()) set.description = description.toStringRef();
-  for (auto& [name, tensor] : std::map<std::string, torch::Tensor*>{{"images", &set.images}, {"keypoints", &set.keypoints},
-                                                                   {"num_keypoints", &set.num_keypoints},
-                                                                   {"domains", &set.domains}, {"cameras", &set.cameras}}) {
+  if (archive.try_read("description", description) && description.isString())
+    set.description = description.toStringRef();
+  for (auto& [name, tensor] : std::map<std::string, torch::Tensor*>{{"images", &set.images},
+                                                                    {"keypoints", &set.keypoints},
+                                                                    {"num_keypoints", &set.num_keypoints},
+                                                                    {"domains", &set.domains},
+                                                                    {"cameras", &set.cameras}}) {
     if (!archive.try_read(name, *tensor)) throw std::runtime_error(path + ": tensor '" + name + "' is missing");
   }
   try {
@@ -106,18 +111,22 @@ PackedSampler::PackedSampler(PackedTrainingSet set, const DatasetOptions& option
   if (options.crop_width > set_.images.size(2) || options.crop_height > set_.images.size(1)) {
     throw std::invalid_argument("PackedSampler: the crop (" + std::to_string(options.crop_width) + " x " +
                                 std::to_string(options.crop_height) + ") is larger than the packed images (" +
-                                std::to_string(set_.images.size(2)) + " x " + std::to_string(set_.images.size(1)) + ")");
+                                std::to_string(set_.images.size(2)) + " x " + std::to_string(set_.images.size(1)) +
+                                ")");
   }
   std::map<int64_t, std::vector<int64_t>> by_camera;
   for (int64_t i = 0; i < set_.size(); ++i) {
     const int64_t c = set_.cameras[i].item<int64_t>();
-    if (c < 0) photos_.push_back(i);
-    else by_camera[c].push_back(i);
+    if (c < 0)
+      photos_.push_back(i);
+    else
+      by_camera[c].push_back(i);
   }
   for (auto& [c, indices] : by_camera) {
     if (indices.size() >= 2) cameras_.push_back(indices);
   }
-  if (photos_.empty() && cameras_.empty()) throw std::invalid_argument("PackedSampler: no photo and no camera with 2 captures");
+  if (photos_.empty() && cameras_.empty())
+    throw std::invalid_argument("PackedSampler: no photo and no camera with 2 captures");
 }
 
 Stage1Pair PackedSampler::PhotoPair(int64_t index, std::mt19937* rng) const {

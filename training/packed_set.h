@@ -14,8 +14,8 @@
 namespace superncn {
 
 struct PackedTrainingSet {
-  torch::Tensor images;         // [N, H, W] uint8 gray
-  torch::Tensor keypoints;      // [N, K, 2] int16 teacher keypoints (pixel centres at integers); rows past the count unused
+  torch::Tensor images;     // [N, H, W] uint8 gray
+  torch::Tensor keypoints;  // [N, K, 2] int16 teacher keypoints (pixel centres at integers); rows past the count unused
   torch::Tensor num_keypoints;  // [N] int64
   torch::Tensor domains;        // [N] int64 (Domain)
   torch::Tensor cameras;        // [N] int64: webcam folder index, -1 for photos

@@ -4,9 +4,9 @@
 
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 
 #include "matcher/superncn_model.h"
 #include "tests/test_support.h"
@@ -48,7 +48,8 @@ TEST(TensorAugment, WarpMatchesOpenCvsWarpPerspectiveOnARealImage) {
   const Homography H = RandomHomography(&rng, 320, 240, HomographyOptions{});
   cv::Mat expected, expected_valid;
   cv::warpPerspective(gray, expected, ToMatx(H), gray.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
-  cv::warpPerspective(cv::Mat(gray.size(), CV_32F, cv::Scalar(1)), expected_valid, ToMatx(H), gray.size(), cv::INTER_NEAREST);
+  cv::warpPerspective(cv::Mat(gray.size(), CV_32F, cv::Scalar(1)), expected_valid, ToMatx(H), gray.size(),
+                      cv::INTER_NEAREST);
   torch::Tensor valid;
   const auto warped = WarpImage(ToTensorGray(gray), H, &valid);
   const auto want = ToTensorGray(expected);
@@ -68,7 +69,8 @@ TEST(TensorAugment, DistortionsAreSeededAndDoWhatTheySay) {
   std::mt19937 a(9), b(9);
   EXPECT_TRUE(torch::equal(PhotometricDistortionGray(image, &a), PhotometricDistortionGray(image, &b)));
   torch::rand({3});  // torch's global generator moving must not change a seeded draw
-  EXPECT_TRUE(torch::equal(SyntheticDomainGray(image, Domain::kNight, &a), SyntheticDomainGray(image, Domain::kNight, &b)));
+  EXPECT_TRUE(
+      torch::equal(SyntheticDomainGray(image, Domain::kNight, &a), SyntheticDomainGray(image, Domain::kNight, &b)));
   std::mt19937 rng(3);
   const auto night = SyntheticDomainGray(image, Domain::kNight, &rng);
   const auto fog = SyntheticDomainGray(image, Domain::kFog, &rng);
@@ -207,8 +209,10 @@ TEST_F(PackedSetTest, DetectorOnlyPhaseTrainsTheDetectorAlone) {
   o.steps = 4;
   RunStage1(o, draw);
   const auto after = LoadCheckpoint(dir_.File("run/stage1.pt")).model->named_parameters();
-  EXPECT_TRUE(torch::equal(before["features.descriptor_decoder.conv_b.weight"], after["features.descriptor_decoder.conv_b.weight"]));
-  EXPECT_FALSE(torch::equal(before["features.keypoint_decoder.conv_b.weight"], after["features.keypoint_decoder.conv_b.weight"]));
+  EXPECT_TRUE(torch::equal(before["features.descriptor_decoder.conv_b.weight"],
+                           after["features.descriptor_decoder.conv_b.weight"]));
+  EXPECT_FALSE(torch::equal(before["features.keypoint_decoder.conv_b.weight"],
+                            after["features.keypoint_decoder.conv_b.weight"]));
   std::ifstream csv(dir_.File("run/log.csv"));
   std::string line;
   std::getline(csv, line);
@@ -248,8 +252,10 @@ TEST_F(PackedSetTest, InitModelStartsANewRunFromAModelFile) {
   EXPECT_EQ(RunStage1(fine, draw), 2);
   const auto tuned = LoadCheckpoint(dir_.File("fine/stage1.pt")).model;
   auto init_params = init->named_parameters(), tuned_params = tuned->named_parameters();
-  EXPECT_TRUE(torch::equal(init_params["features.descriptor_decoder.conv_b.weight"], tuned_params["features.descriptor_decoder.conv_b.weight"]));
-  EXPECT_FALSE(torch::equal(init_params["features.keypoint_decoder.conv_b.weight"], tuned_params["features.keypoint_decoder.conv_b.weight"]));
+  EXPECT_TRUE(torch::equal(init_params["features.descriptor_decoder.conv_b.weight"],
+                           tuned_params["features.descriptor_decoder.conv_b.weight"]));
+  EXPECT_FALSE(torch::equal(init_params["features.keypoint_decoder.conv_b.weight"],
+                            tuned_params["features.keypoint_decoder.conv_b.weight"]));
   auto init_buffers = init->named_buffers(), tuned_buffers = tuned->named_buffers();
   int statistics = 0;
   for (const auto& b : init_buffers) {
@@ -265,7 +271,8 @@ TEST_F(PackedSetTest, InitModelStartsANewRunFromAModelFile) {
     RunStage1(other, draw);
     ADD_FAILURE() << "an init_model of another stem width was accepted";
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("run/stage1.pt: init_model has stem_channels 8"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("run/stage1.pt: init_model has stem_channels 8"), std::string::npos)
+        << e.what();
   }
 }
 
@@ -356,7 +363,8 @@ TEST(PackedTraining, FullSizeCheckpointFilesAreEachUnder16MB) {
   o.run_dir = dir.File("run");
   const PackedSampler sampler(set, o.data);
   RunStage1(o, [&sampler](int pairs, std::mt19937* rng) { return sampler.Sample(pairs, rng); });
-  for (const std::string name : {"stage1.pt", "stage1_adam_a.pt", "stage1_adam_b.pt", "domain_classifier.pt", "domain_optimizer.pt"}) {
+  for (const std::string name :
+       {"stage1.pt", "stage1_adam_a.pt", "stage1_adam_b.pt", "domain_classifier.pt", "domain_optimizer.pt"}) {
     ASSERT_TRUE(fs::exists(dir.File("run/" + name))) << name;
     EXPECT_LT(fs::file_size(dir.File("run/" + name)), 16u * 1000 * 1000) << name;
   }

@@ -1,8 +1,8 @@
 #include "training/stage1.h"
 
 #include <chrono>
-#include <deque>
 #include <cmath>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -30,7 +30,8 @@ double ReversalRamp(double progress) { return 2.0 / (1.0 + std::exp(-10.0 * prog
 
 // The parameters in two runs of about equal size. Adam works per parameter, so two Adams over the halves are one
 // Adam, whose state is saved as two files of half the size.
-std::pair<std::vector<torch::Tensor>, std::vector<torch::Tensor>> SplitInHalves(const std::vector<torch::Tensor>& params) {
+std::pair<std::vector<torch::Tensor>, std::vector<torch::Tensor>> SplitInHalves(
+    const std::vector<torch::Tensor>& params) {
   int64_t total = 0, seen = 0;
   for (const auto& p : params) total += p.numel();
   std::pair<std::vector<torch::Tensor>, std::vector<torch::Tensor>> halves;
@@ -62,23 +63,28 @@ std::string DomainObjectiveName(DomainObjective objective) {
 }
 
 const ChoiceTable<DescriptorLoss>& DescriptorLossChoices() {
-  static const ChoiceTable<DescriptorLoss> kChoices = {{"nce", DescriptorLoss::kNce}, {"hinge", DescriptorLoss::kHinge}};
+  static const ChoiceTable<DescriptorLoss> kChoices = {{"nce", DescriptorLoss::kNce},
+                                                       {"hinge", DescriptorLoss::kHinge}};
   return kChoices;
 }
 DescriptorLoss ParseDescriptorLoss(const std::string& name) {
   return ParseChoice(DescriptorLossChoices(), "--descriptor_loss", name);
 }
-std::string DescriptorLossName(DescriptorLoss loss) { return ChoiceName(DescriptorLossChoices(), "--descriptor_loss", loss); }
+std::string DescriptorLossName(DescriptorLoss loss) {
+  return ChoiceName(DescriptorLossChoices(), "--descriptor_loss", loss);
+}
 
 void Stage1Options::Check() const {
   if (data.crop_width % 16 || data.crop_height % 16 || data.crop_width < 64 || data.crop_height < 64) {
     throw std::invalid_argument("Stage1Options: the crop size must be multiples of 16, >= 64");
   }
-  if (steps < 1 || batch_pairs < 1 || checkpoint_every < 1) throw std::invalid_argument("Stage1Options: steps, batch_pairs, checkpoint_every must be >= 1");
+  if (steps < 1 || batch_pairs < 1 || checkpoint_every < 1)
+    throw std::invalid_argument("Stage1Options: steps, batch_pairs, checkpoint_every must be >= 1");
   if (!(learning_rate > 0)) throw std::invalid_argument("Stage1Options::learning_rate must be > 0");
   if (!(epipolar_weight >= 0)) throw std::invalid_argument("Stage1Options::epipolar_weight must be >= 0");
   if (!(detector_weight >= 0) || !(descriptor_weight >= 0) || !(fine_descriptor_weight >= 0)) {
-    throw std::invalid_argument("Stage1Options: detector_weight, descriptor_weight and fine_descriptor_weight must be >= 0");
+    throw std::invalid_argument(
+        "Stage1Options: detector_weight, descriptor_weight and fine_descriptor_weight must be >= 0");
   }
   if (run_dir.empty()) throw std::invalid_argument("Stage1Options::run_dir is required");
   if (!(nce_temperature > 0)) throw std::invalid_argument("Stage1Options::nce_temperature must be > 0");
@@ -98,8 +104,9 @@ void Stage1Options::Check() const {
     throw std::invalid_argument("Stage1Options::freeze_batch_norm needs batch_norm");
   }
   if (train_keypoint_decoder_only && (descriptor_weight > 0 || fine_descriptor_weight > 0 || domain_adaptation)) {
-    throw std::invalid_argument("Stage1Options::train_keypoint_decoder_only freezes the encoder: it needs "
-                                "descriptor_weight 0, fine_descriptor_weight 0 and domain_adaptation off");
+    throw std::invalid_argument(
+        "Stage1Options::train_keypoint_decoder_only freezes the encoder: it needs "
+        "descriptor_weight 0, fine_descriptor_weight 0 and domain_adaptation off");
   }
   if (device != "cpu" && device != "cuda") throw std::invalid_argument("Stage1Options::device must be cpu or cuda");
 }
@@ -190,16 +197,19 @@ int CheckStage1Resume(const Stage1Options& o) {
                                 DescriptorLossName(o.descriptor_loss));
   }
   if (step > 0 && state.value("train_keypoint_decoder_only", false) != o.train_keypoint_decoder_only) {
-    throw std::invalid_argument(state_path + ": the run to resume " +
-                                (o.train_keypoint_decoder_only ? "trained the whole network" : "trained the keypoint decoder alone") +
-                                "; its optimiser state cannot continue the other way");
+    throw std::invalid_argument(
+        state_path + ": the run to resume " +
+        (o.train_keypoint_decoder_only ? "trained the whole network" : "trained the keypoint decoder alone") +
+        "; its optimiser state cannot continue the other way");
   }
   if (o.train_keypoint_decoder_only && step == 0 && o.init_model.empty()) {
-    throw std::invalid_argument(o.run_dir + ": train_keypoint_decoder_only trains the detector of a trained encoder; "
+    throw std::invalid_argument(o.run_dir +
+                                ": train_keypoint_decoder_only trains the detector of a trained encoder; "
                                 "this run has none yet (step 0) and no init_model");
   }
   if (o.freeze_batch_norm && step == 0 && o.init_model.empty()) {
-    throw std::invalid_argument(o.run_dir + ": freeze_batch_norm keeps a trained run's BatchNorm statistics; this run "
+    throw std::invalid_argument(o.run_dir +
+                                ": freeze_batch_norm keeps a trained run's BatchNorm statistics; this run "
                                 "has none yet (step 0) and no init_model");
   }
   return step;
@@ -223,14 +233,20 @@ SuperNCNModel LoadStage1Model(const std::string& path, const std::string& role, 
 // The files of a run folder.
 struct Stage1RunFiles {
   explicit Stage1RunFiles(const std::string& dir)
-      : model(dir + "/stage1.pt"), legacy_optimizer(dir + "/stage1_optimizer.pt"), adam_a(dir + "/stage1_adam_a.pt"),
-        adam_b(dir + "/stage1_adam_b.pt"), domain_classifier(dir + "/domain_classifier.pt"),
-        domain_optimizer(dir + "/domain_optimizer.pt"), state(dir + "/state.json"), log(dir + "/log.csv") {}
+      : model(dir + "/stage1.pt"),
+        legacy_optimizer(dir + "/stage1_optimizer.pt"),
+        adam_a(dir + "/stage1_adam_a.pt"),
+        adam_b(dir + "/stage1_adam_b.pt"),
+        domain_classifier(dir + "/domain_classifier.pt"),
+        domain_optimizer(dir + "/domain_optimizer.pt"),
+        state(dir + "/state.json"),
+        log(dir + "/log.csv") {}
   std::string model, legacy_optimizer, adam_a, adam_b, domain_classifier, domain_optimizer, state, log;
 };
 
 // What the optimiser trains: the keypoint decoder alone, or the feature network and the domain classifier.
-std::vector<torch::Tensor> TrainedParameters(SuperNCNModel& model, DomainClassifier& classifier, const Stage1Options& o) {
+std::vector<torch::Tensor> TrainedParameters(SuperNCNModel& model, DomainClassifier& classifier,
+                                             const Stage1Options& o) {
   std::vector<torch::Tensor> params;
   if (o.train_keypoint_decoder_only) {
     for (const auto& p : model->features->named_parameters()) {
@@ -249,7 +265,8 @@ void SetTrainingModes(SuperNCNModel& model, const Stage1Options& o) {
   model->features->train();
   for (const auto& module : model->features->named_modules("", /*include_self=*/false)) {
     const bool frozen_encoder = o.train_keypoint_decoder_only && module.key().rfind("encoder.", 0) == 0;
-    if (auto* bn = module.value()->as<torch::nn::BatchNorm2d>(); bn && (o.freeze_batch_norm || frozen_encoder)) bn->eval();
+    if (auto* bn = module.value()->as<torch::nn::BatchNorm2d>(); bn && (o.freeze_batch_norm || frozen_encoder))
+      bn->eval();
   }
 }
 
@@ -281,22 +298,23 @@ DescriptorLosses ComputeDescriptorLosses(const FeatureNetworkOutput& out, const 
       }
       if (fine_loss) {
         desc8 = desc8 + o.epipolar_weight * KeypointEpipolarNceLoss(out.features_8[i], out.features_8[P + i],
-                                                                    batch.keypoints_a[i], batch.keypoints_b[i], F, W,
-                                                                    H, o.nce_temperature);
+                                                                    batch.keypoints_a[i], batch.keypoints_b[i], F, W, H,
+                                                                    o.nce_temperature);
       }
       continue;
     }
     if (o.descriptor_loss == DescriptorLoss::kNce) {
       if (coarse) {
-        desc16 = desc16 + DescriptorNceLoss(out.descriptors[i], out.descriptors[P + i], Hab, 16, valid16[i],
-                                            o.nce_temperature);
+        desc16 = desc16 +
+                 DescriptorNceLoss(out.descriptors[i], out.descriptors[P + i], Hab, 16, valid16[i], o.nce_temperature);
       }
       if (fine_loss) {
         desc8 = desc8 + KeypointNceLoss(out.features_8[i], out.features_8[P + i], batch.keypoints_a[i], Hab,
                                         batch.valid_b[i], o.nce_temperature);
       }
     } else {
-      if (coarse) desc16 = desc16 + DescriptorHingeLoss(out.descriptors[i], out.descriptors[P + i], Hab, 16, valid16[i]);
+      if (coarse)
+        desc16 = desc16 + DescriptorHingeLoss(out.descriptors[i], out.descriptors[P + i], Hab, 16, valid16[i]);
       if (fine_loss) {
         desc8 = desc8 + DescriptorHingeLoss(fine[i], fine[P + i], Hab, 8,
                                             ValidCells(batch.valid_b.slice(0, i, i + 1), 8)[0].to(device));
@@ -334,7 +352,7 @@ void ResumeAdam(const std::string& run_dir, const Stage1RunFiles& files, const t
     torch::load(*adam_b, files.adam_b, device);
   } else {
     Log(LogLevel::kWarning) << "stage 1: " << run_dir << " has no split Adam state (" << files.legacy_optimizer
-              << " is from before the split): the Adam moments restart\n";
+                            << " is from before the split): the Adam moments restart\n";
   }
 }
 
@@ -344,7 +362,9 @@ void ResumeAdam(const std::string& run_dir, const Stage1RunFiles& files, const t
 class DomainAdversary {
  public:
   DomainAdversary(DomainClassifier classifier, const Stage1Options& o)
-      : classifier_(std::move(classifier)), o_(o), counts_(kNumDomains, 1.0),
+      : classifier_(std::move(classifier)),
+        o_(o),
+        counts_(kNumDomains, 1.0),
         optimizer_(classifier_->parameters(), torch::optim::AdamOptions(o.domain_learning_rate)) {}
 
   struct Terms {
@@ -421,18 +441,20 @@ class DomainAdversary {
   std::vector<double> counts_;  // running label counts (Laplace prior) for the balance
   torch::optim::Adam optimizer_;
   torch::nn::functional::CrossEntropyFuncOptions cross_entropy_;
-  torch::Tensor labels_;  // the step's
+  torch::Tensor labels_;                                        // the step's
   std::deque<std::pair<torch::Tensor, torch::Tensor>> replay_;  // recent (features_16, labels)
 };
 
 // The model checkpoint and, last, the run state that names its step.
 void SaveStage1State(const Stage1Options& o, const Stage1RunFiles& files, SuperNCNModel& model, int step) {
   SaveCheckpoint(files.model, model, {"stage 1 checkpoint", "", "", "step " + std::to_string(step)}, false);
-  WriteRunState(files.state, step, {{"domain_adaptation", o.domain_adaptation}, {"stem_channels", o.stem_channels},
-                                    {"batch_norm", o.batch_norm},
-                                    {"train_keypoint_decoder_only", o.train_keypoint_decoder_only},
-                                    {"descriptor_loss", DescriptorLossName(o.descriptor_loss)},
-                                    {"domain_objective", DomainObjectiveName(o.domain_objective)}});
+  WriteRunState(files.state, step,
+                {{"domain_adaptation", o.domain_adaptation},
+                 {"stem_channels", o.stem_channels},
+                 {"batch_norm", o.batch_norm},
+                 {"train_keypoint_decoder_only", o.train_keypoint_decoder_only},
+                 {"descriptor_loss", DescriptorLossName(o.descriptor_loss)},
+                 {"domain_objective", DomainObjectiveName(o.domain_objective)}});
 }
 
 // One row of the CSV log per step; every 10th step also to stderr (and the log flushed).
@@ -442,9 +464,9 @@ void LogStep(int step, int steps, double loss, double detector, const Descriptor
        << "," << domain.cross_entropy << "," << domain.accuracy << "," << domain.weight << "," << seconds << "\n";
   if (step % 10 == 0) {
     log->flush();
-    Log(LogLevel::kInfo) << "stage 1 step " << step << "/" << steps << " loss " << loss << " det " << detector << " d16 "
-              << desc.coarse.item<double>() << " d8 " << desc.fine.item<double>() << " dom " << domain.cross_entropy
-              << " (" << elapsed << " s)\n";
+    Log(LogLevel::kInfo) << "stage 1 step " << step << "/" << steps << " loss " << loss << " det " << detector
+                         << " d16 " << desc.coarse.item<double>() << " d8 " << desc.fine.item<double>() << " dom "
+                         << domain.cross_entropy << " (" << elapsed << " s)\n";
   }
 }
 
@@ -475,7 +497,8 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
 
   std::mt19937 rng(o.seed * 7919u + static_cast<unsigned>(step));
   std::ofstream log(files.log, std::ios::app);
-  // The column "reversal" is the ramped domain weight (either objective); its name is kept for the logs of earlier runs.
+  // The column "reversal" is the ramped domain weight (either objective); its name is kept for the logs of earlier
+  // runs.
   if (step == 0) log << "step,loss,detector,descriptor16,descriptor8,domain,domain_accuracy,reversal,seconds\n";
   SetTrainingModes(model, o);
   const int H = o.data.crop_height, W = o.data.crop_width;
@@ -497,9 +520,11 @@ int RunStage1(const Stage1Options& o, const Stage1Sampler& sampler) {
     } else {
       out = model->features->forward(x);
     }
-    const auto det = DetectorLoss(out.keypoint_logits, batch.detector_targets.to(device), batch.detector_valid.to(device));
+    const auto det =
+        DetectorLoss(out.keypoint_logits, batch.detector_targets.to(device), batch.detector_valid.to(device));
     const DescriptorLosses desc = ComputeDescriptorLosses(out, batch, o, device);
-    torch::Tensor loss = o.detector_weight * det + o.descriptor_weight * desc.coarse + o.fine_descriptor_weight * desc.fine;
+    torch::Tensor loss =
+        o.detector_weight * det + o.descriptor_weight * desc.coarse + o.fine_descriptor_weight * desc.fine;
     DomainAdversary::Terms domain;
     if (o.domain_adaptation) {
       domain = adversary.StepLoss(out.features_16, batch.domains.to(device), step, o.steps);

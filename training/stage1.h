@@ -16,8 +16,8 @@
 #include "training/dataset_options.h"
 #include "training/domain.h"
 #include "training/epipolar.h"
-#include "util/homography.h"
 #include "util/choices.h"
+#include "util/homography.h"
 
 namespace superncn {
 
@@ -136,7 +136,7 @@ struct Stage1Batch {
   // P: set for a multi-view pair (B another view of A's scene, its homography the identity and unused): the
   // descriptor losses are then the epipolar ones.
   std::vector<std::optional<FundamentalMatrix>> fundamentals;
-  torch::Tensor domains;                        // [2P] int64 (Domain)
+  torch::Tensor domains;  // [2P] int64 (Domain)
 
   int pairs() const { return static_cast<int>(homographies.size()); }
   // Throws std::invalid_argument naming the first tensor whose shape does not fit.

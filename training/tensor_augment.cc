@@ -36,11 +36,13 @@ torch::Tensor WarpImage(const torch::Tensor& image, const Homography& H, torch::
     *valid = ((x >= -0.5) & (x < w - 0.5) & (y >= -0.5) & (y < h - 0.5) & (den > 0)).to(torch::kFloat);
   }
   // grid_sample's normalised coordinates with align_corners: -1 and 1 are the centres of the first and last pixel.
-  const auto grid = torch::stack({2.0 * x / std::max<int64_t>(1, w - 1) - 1.0, 2.0 * y / std::max<int64_t>(1, h - 1) - 1.0}, 2)
-                        .to(torch::kFloat)
-                        .unsqueeze(0);  // [1, h, w, 2]
-  const auto out = F::grid_sample(image.to(torch::kFloat).view({1, 1, h, w}), grid,
-                                  F::GridSampleFuncOptions().mode(torch::kBilinear).padding_mode(torch::kZeros).align_corners(true));
+  const auto grid =
+      torch::stack({2.0 * x / std::max<int64_t>(1, w - 1) - 1.0, 2.0 * y / std::max<int64_t>(1, h - 1) - 1.0}, 2)
+          .to(torch::kFloat)
+          .unsqueeze(0);  // [1, h, w, 2]
+  const auto out =
+      F::grid_sample(image.to(torch::kFloat).view({1, 1, h, w}), grid,
+                     F::GridSampleFuncOptions().mode(torch::kBilinear).padding_mode(torch::kZeros).align_corners(true));
   return out.view({h, w});
 }
 
@@ -52,7 +54,8 @@ torch::Tensor GaussianBlurGray(const torch::Tensor& image, double sigma) {
   k = k / k.sum();
   const int64_t h = image.size(0), w = image.size(1);
   auto x = image.to(torch::kFloat).view({1, 1, h, w});
-  const int pad_x = std::min<int>(radius, static_cast<int>(w) - 1), pad_y = std::min<int>(radius, static_cast<int>(h) - 1);
+  const int pad_x = std::min<int>(radius, static_cast<int>(w) - 1),
+            pad_y = std::min<int>(radius, static_cast<int>(h) - 1);
   x = F::pad(x, F::PadFuncOptions({pad_x, pad_x, pad_y, pad_y}).mode(torch::kReflect));
   x = F::conv2d(x, k.narrow(0, radius - pad_x, 2 * pad_x + 1).view({1, 1, 1, -1}));
   x = F::conv2d(x, k.narrow(0, radius - pad_y, 2 * pad_y + 1).view({1, 1, -1, 1}));

@@ -50,7 +50,8 @@ void AddPackFlags(CLI::App* sub, PackCommand* pack) {
   sub->add_option("--width", pack->width, "Packed image width")->capture_default_str();
   sub->add_option("--height", pack->height, "Packed image height")->capture_default_str();
   sub->add_option("--max_keypoints", pack->max_keypoints, "Teacher keypoints per packed image")->capture_default_str();
-  sub->add_option("--num_threads", pack->num_threads, "libtorch threads (a teacher model's passes)")->capture_default_str();
+  sub->add_option("--num_threads", pack->num_threads, "libtorch threads (a teacher model's passes)")
+      ->capture_default_str();
 }
 
 void AddNcFlags(CLI::App* sub, NcOptions* nc) {
@@ -138,7 +139,8 @@ int RunTrainCommand(int argc, char** argv) {
   AddDatasetFlags(nc_cmd, &data);
   AddNcFlags(nc_cmd, &nc);
   DomainProbeOptions probe;
-  CLI::App* probe_cmd = app.add_subcommand("probe", "Domain probe: a fresh domain classifier on frozen encoder features");
+  CLI::App* probe_cmd =
+      app.add_subcommand("probe", "Domain probe: a fresh domain classifier on frozen encoder features");
   AddProbeFlags(probe_cmd, &probe);
   try {
     app.parse(argc, argv);

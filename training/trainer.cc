@@ -29,7 +29,8 @@ std::vector<float> FlatXY(const std::vector<cv::Point2f>& points) {
 Stage1Batch ToStage1Batch(const std::vector<PairSample>& samples, int height, int width) {
   std::vector<Stage1Pair> pairs;
   for (const auto& s : samples) {
-    if (s.gray_a.rows != height || s.gray_a.cols != width) throw std::invalid_argument("ToStage1Batch: a sample is not the crop size");
+    if (s.gray_a.rows != height || s.gray_a.cols != width)
+      throw std::invalid_argument("ToStage1Batch: a sample is not the crop size");
     Stage1Pair p;
     p.a = ToTensor(s.gray_a).view({height, width});
     p.b = ToTensor(s.gray_b).view({height, width});
@@ -49,7 +50,8 @@ void NcOptions::Check() const {
   data.Check();
   nc.Check();
   if (features_checkpoint.empty()) throw std::invalid_argument("NcOptions::features_checkpoint is required");
-  if (run_dir.empty() || output_model.empty()) throw std::invalid_argument("NcOptions: run_dir and output_model are required");
+  if (run_dir.empty() || output_model.empty())
+    throw std::invalid_argument("NcOptions: run_dir and output_model are required");
   if (batch < 2) throw std::invalid_argument("NcOptions::batch must be >= 2 (negatives roll the batch)");
   if (sparse_neighbours < 1) throw std::invalid_argument("NcOptions::sparse_neighbours must be >= 1");
 }
@@ -60,14 +62,15 @@ void TrainStage1(const Stage1Options& o) {
   // A command that cannot resume fails, and one whose run is done returns, before minutes of loading and labelling.
   const int saved_step = CheckStage1Resume(o);
   if (saved_step >= o.steps) {
-    Log(LogLevel::kInfo) << "stage 1: " << o.run_dir << " is at step " << saved_step << " of " << o.steps << ": nothing to do\n";
+    Log(LogLevel::kInfo) << "stage 1: " << o.run_dir << " is at step " << saved_step << " of " << o.steps
+                         << ": nothing to do\n";
     return;
   }
   at::set_num_threads(o.num_threads);  // a teacher model labels the images with the network
   Log(LogLevel::kInfo) << "stage 1: loading images and teacher keypoints...\n";
   const TrainingSet data(o.data);
-  Log(LogLevel::kInfo) << "stage 1: " << data.num_photos() << " photos, " << data.num_webcam_images() << " webcam images, "
-            << data.validation_photos().size() << " photos held out\n";
+  Log(LogLevel::kInfo) << "stage 1: " << data.num_photos() << " photos, " << data.num_webcam_images()
+                       << " webcam images, " << data.validation_photos().size() << " photos held out\n";
   fs::create_directories(o.run_dir);
   {
     std::ofstream split(o.run_dir + "/validation_photos.txt");

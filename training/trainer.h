@@ -1,7 +1,8 @@
 // The two training stages of SuperNCN (paper section 4), resumable from checkpoints, logging to CSV.
 //  Stage 1 ("features"): Siamese pairs (image + random warp + photometric / synthetic-domain distortion; webcam
-//    captures across conditions), detector cross-entropy against teacher keypoints, descriptor losses (InfoNCE by default, hinge as an option) at 1/16
-//    (the NC input) and 1/8 (the merge descriptor), and a domain classifier behind a gradient reversal layer.
+//    captures across conditions), detector cross-entropy against teacher keypoints, descriptor losses (InfoNCE by
+//    default, hinge as an option) at 1/16 (the NC input) and 1/8 (the merge descriptor), and a domain classifier behind
+//    a gradient reversal layer.
 //  Stage 2 ("nc"): stage 1 frozen, its descriptors precomputed once; NCNet's weakly supervised loss
 //    score(negatives) - score(positives), negatives by rolling the batch.
 #pragma once

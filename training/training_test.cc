@@ -110,7 +110,8 @@ TEST(Losses, ConfusionLossMovesTheFeaturesNotTheClassifier) {
 
 TEST(Losses, DescriptorLossPrefersCorrespondingCells) {
   torch::manual_seed(0);
-  const auto d = torch::nn::functional::normalize(torch::randn({16, 3, 4}), torch::nn::functional::NormalizeFuncOptions().dim(0));
+  const auto d =
+      torch::nn::functional::normalize(torch::randn({16, 3, 4}), torch::nn::functional::NormalizeFuncOptions().dim(0));
   const auto valid = torch::ones({3, 4});
   const double same = DescriptorHingeLoss(d, d, IdentityHomography(), 16, valid).item<double>();
   const double shuffled = DescriptorHingeLoss(d, d.flip(2), IdentityHomography(), 16, valid).item<double>();
@@ -208,7 +209,8 @@ TEST(Training, LearningRateIsConstantUntilTheDecayThenFollowsACosineToItsFinalFr
   EXPECT_DOUBLE_EQ(LearningRateAt(60, 100, 1e-3, 60, 0.1), 1e-3);
   EXPECT_NEAR(LearningRateAt(80, 100, 1e-3, 60, 0.1), 0.55e-3, 1e-12);  // half way: the mean of start and end
   EXPECT_NEAR(LearningRateAt(100, 100, 1e-3, 60, 0.1), 1e-4, 1e-12);
-  for (int s = 60; s < 100; ++s) EXPECT_LT(LearningRateAt(s + 1, 100, 1e-3, 60, 0.1), LearningRateAt(s, 100, 1e-3, 60, 0.1));
+  for (int s = 60; s < 100; ++s)
+    EXPECT_LT(LearningRateAt(s + 1, 100, 1e-3, 60, 0.1), LearningRateAt(s, 100, 1e-3, 60, 0.1));
 }
 
 // The model teacher: the strongest maxima of the model's adapted keypoint map (the matcher's KeypointProbabilityMap),
@@ -360,7 +362,8 @@ TEST(Training, SmokeStage1And2LossesAreFiniteAndDecrease) {
   // Stage 1's BatchNorm statistics travel into the final model with its weights.
   const auto stage1_buffers = stage1.model->named_buffers(), final_buffers = m.model->named_buffers();
   ASSERT_EQ(final_buffers.size(), stage1_buffers.size());
-  for (const auto& item : stage1_buffers) EXPECT_TRUE(torch::equal(item.value(), final_buffers[item.key()])) << item.key();
+  for (const auto& item : stage1_buffers)
+    EXPECT_TRUE(torch::equal(item.value(), final_buffers[item.key()])) << item.key();
 
   // The same stage 2 in sparse mode (the matcher's default path) learns as well.
   nc.sparse = true;

@@ -31,10 +31,8 @@ CLI::Option* AddChoiceFlag(CLI::App* app, const std::string& flag, Enum* value, 
         return std::string();
       },
       "");
-  CLI::Option* option = app->add_option(flag, *value, help)
-                            ->transform(by_name)
-                            ->type_name("{" + names + "}")
-                            ->default_str(default_name);
+  CLI::Option* option =
+      app->add_option(flag, *value, help)->transform(by_name)->type_name("{" + names + "}")->default_str(default_name);
   if (!group.empty()) option->group(group);
   return option;
 }

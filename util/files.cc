@@ -1,8 +1,9 @@
 #include "util/files.h"
 
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstdio>
-#include <unistd.h>
 
 namespace superncn {
 

@@ -19,8 +19,8 @@ Homography Multiply(const Homography& a, const Homography& b) {
 }
 
 Homography Inverse(const Homography& m) {
-  const double det = m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) +
-                     m[2] * (m[3] * m[7] - m[4] * m[6]);
+  const double det =
+      m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) + m[2] * (m[3] * m[7] - m[4] * m[6]);
   if (!(std::abs(det) > 1e-12)) throw std::invalid_argument("Inverse: singular homography");
   const double s = 1.0 / det;
   return {s * (m[4] * m[8] - m[5] * m[7]), s * (m[2] * m[7] - m[1] * m[8]), s * (m[1] * m[5] - m[2] * m[4]),
@@ -73,8 +73,15 @@ Homography RandomHomography(std::mt19937* rng, int width, int height, const Homo
   const double angle = u(*rng) * o.max_rotation_deg * M_PI / 180.0;
   const double scale = std::exp(u(*rng) * std::log(o.max_scale));
   const Homography to_centre{1, 0, -cx, 0, 1, -cy, 0, 0, 1}, from_centre{1, 0, cx, 0, 1, cy, 0, 0, 1};
-  const Homography rot{scale * std::cos(angle), -scale * std::sin(angle), 0, scale * std::sin(angle),
-                       scale * std::cos(angle), 0, 0, 0, 1};
+  const Homography rot{scale * std::cos(angle),
+                       -scale * std::sin(angle),
+                       0,
+                       scale * std::sin(angle),
+                       scale * std::cos(angle),
+                       0,
+                       0,
+                       0,
+                       1};
   // Perspective: move the four corners independently, then fit. The corners are rounded to float, as the OpenCV
   // version of this generator did, so seeded evaluation pairs stay the same.
   const double w = width, h = height;

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cctype>
-#include <filesystem>
 #include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <map>
@@ -38,7 +38,8 @@ std::string FileFingerprint(const std::string& path) {
   uint64_t h = 1469598103934665603ull;
   char buffer[1 << 16];
   while (in.read(buffer, sizeof buffer) || in.gcount() > 0) {
-    for (std::streamsize i = 0; i < in.gcount(); ++i) h = (h ^ static_cast<unsigned char>(buffer[i])) * 1099511628211ull;
+    for (std::streamsize i = 0; i < in.gcount(); ++i)
+      h = (h ^ static_cast<unsigned char>(buffer[i])) * 1099511628211ull;
   }
   std::ostringstream ss;
   ss << std::hex << std::setw(16) << std::setfill('0') << h;
@@ -57,7 +58,8 @@ std::vector<std::string> ReadImageList(const std::string& list_path) {
     while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t')) line.pop_back();
     if (line.empty() || line[0] == '#') continue;
     const std::string where = list_path + ":" + std::to_string(line_no);
-    if (line.find_first_of(" \t") != std::string::npos) throw std::invalid_argument(where + ": image names cannot contain spaces");
+    if (line.find_first_of(" \t") != std::string::npos)
+      throw std::invalid_argument(where + ": image names cannot contain spaces");
     const auto [it, first] = first_line.emplace(line, line_no);
     if (!first) {
       throw std::invalid_argument(where + ": image '" + line + "' is listed again (first on line " +

@@ -10,7 +10,8 @@ namespace superncn {
 
 inline void AddLogLevelFlags(CLI::App* app, const std::string& group = "Output") {
   app->add_option_function<std::string>(
-         "--log_level", [](const std::string& name) { SetLogLevel(ParseChoice(LogLevelChoices(), "--log_level", name)); },
+         "--log_level",
+         [](const std::string& name) { SetLogLevel(ParseChoice(LogLevelChoices(), "--log_level", name)); },
          "Messages below this level are not shown (" + ChoiceNames(LogLevelChoices(), " | ") + "; default info)")
       ->check([](const std::string& name) {
         try {
@@ -21,7 +22,8 @@ inline void AddLogLevelFlags(CLI::App* app, const std::string& group = "Output")
         }
       })
       ->group(group);
-  app->add_flag_callback("--quiet", [] { SetLogLevel(LogLevel::kWarning); }, "Warnings and errors only (--log_level warning)")
+  app->add_flag_callback(
+         "--quiet", [] { SetLogLevel(LogLevel::kWarning); }, "Warnings and errors only (--log_level warning)")
       ->group(group);
 }
 

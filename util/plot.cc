@@ -45,7 +45,8 @@ void WritePlot(const std::string& path, const std::vector<PlotPanel>& panels) {
     for (size_t p = 0; p < panels.size(); ++p) {
       const PlotPanel& panel = panels[p];
       for (const PlotSeries& s : panel.series) {
-        if (s.x.size() != s.y.size()) throw std::invalid_argument(path + ": series '" + s.label + "' has x and y of other lengths");
+        if (s.x.size() != s.y.size())
+          throw std::invalid_argument(path + ": series '" + s.label + "' has x and y of other lengths");
         for (size_t i = 0; i < s.x.size(); ++i) {
           out << p << ',' << Quoted(panel.title) << ',' << Quoted(panel.x_label) << ',' << Quoted(panel.y_label) << ','
               << panel.y_min << ',' << panel.y_max << ',' << Quoted(s.label) << ',' << s.x[i] << ',' << s.y[i] << '\n';

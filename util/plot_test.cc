@@ -37,7 +37,8 @@ TEST(Plot, DrawsThePanelsFromTheCsvItWritesBesideThePng) {
   const std::string csv = testing::ReadFileBytes(dir.File("two.plot.csv"));
   EXPECT_EQ(csv.rfind("panel,title,x_label,y_label,y_min,y_max,series,x,y\n", 0), 0u);
   EXPECT_NE(csv.find("1,\"pose, 5 deg\",\"distance\",\"success ratio\",0,1,\"method \"\"6\"\", v9\",3,0.6"),
-            std::string::npos) << csv;
+            std::string::npos)
+      << csv;
   EXPECT_THROW(WritePlot(dir.File("none.png"), {}), std::invalid_argument);
   PlotPanel uneven = panel;
   uneven.series[0].y.pop_back();

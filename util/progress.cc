@@ -1,7 +1,8 @@
 #include "util/progress.h"
 
-#include <cstdio>
 #include <unistd.h>
+
+#include <cstdio>
 
 #include "util/logging.h"
 

@@ -7,8 +7,8 @@
 namespace superncn {
 
 struct ProcessResult {
-  int exit_code = -1;   // exit status, or 128 + signal when killed
-  std::string output;   // stdout and stderr, interleaved as written
+  int exit_code = -1;  // exit status, or 128 + signal when killed
+  std::string output;  // stdout and stderr, interleaved as written
   // The last `n` lines of output, for error messages.
   std::string Tail(int n) const;
 };

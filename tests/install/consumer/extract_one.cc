@@ -2,8 +2,8 @@
 // and prints the model and the keypoint count.
 #include <cstdlib>
 #include <iostream>
-#include <stdexcept>
 #include <opencv2/imgcodecs.hpp>
+#include <stdexcept>
 
 #include "matcher/superncn_matcher.h"
 
