@@ -5,7 +5,8 @@ superncn_add_library(NAME superncn_bench
 
 superncn_add_executable(NAME superncn_opencv_features SRCS opencv_export_main.cc LINK superncn_bench CLI11::CLI11)
 superncn_add_executable(NAME superncn_pair_benchmark SRCS pair_benchmark_main.cc LINK superncn_colmap_plugin superncn_matcher CLI11::CLI11)
-superncn_add_executable(NAME superncn_consensus_agreement SRCS consensus_agreement_main.cc LINK superncn_matcher CLI11::CLI11)
+superncn_add_executable(NAME superncn_consensus_agreement SRCS consensus_agreement_main.cc
+  LINK superncn_matcher superncn_colmap_db CLI11::CLI11)
 superncn_add_executable(NAME superncn_homography_eval SRCS homography_eval_main.cc LINK superncn_bench CLI11::CLI11)
 superncn_add_executable(NAME superncn_eval SRCS eval_main.cc LINK superncn_bench CLI11::CLI11)
 superncn_add_executable(NAME superncn_retrieval_eval SRCS retrieval_eval_main.cc LINK superncn_bench CLI11::CLI11)

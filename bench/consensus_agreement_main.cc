@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "colmap_db/image_integrity.h"
 #include "matcher/sparse_consensus.h"
 #include "matcher/superncn_matcher.h"
 #include "matcher/superncn_model.h"
@@ -20,8 +21,7 @@ namespace {
 
 // The NC input of one image: [1, C, H/16, W/16].
 torch::Tensor Descriptors16(SuperNCNMatcher& matcher, const std::string& path) {
-  const cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
-  if (gray.empty()) throw std::runtime_error(path + ": cannot decode image");
+  const cv::Mat gray = DecodeImage(path, ImageColour::kGray);
   FeatureArrays f = SuperNCNMatcher::ToArrays(matcher.Extract(gray));
   return torch::from_blob(f.descriptors_16.data(), {1, f.descriptor_channels, f.cells_h, f.cells_w}, torch::kFloat)
       .clone();

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "bench/data_lines.h"
+#include "colmap_db/image_integrity.h"
 #include "training/augment.h"
 #include "util/image_files.h"
 
@@ -57,8 +58,7 @@ std::vector<HomographyPair> DrawPairs(const std::vector<std::pair<std::string, c
 }  // namespace
 
 cv::Mat LoadGray(const std::string& path, int max_size, cv::Size* original_size) {
-  cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
-  if (img.empty()) throw std::runtime_error(path + ": cannot decode image");
+  cv::Mat img = DecodeImage(path, ImageColour::kGray);
   if (original_size) *original_size = img.size();
   const double s = std::min(1.0, static_cast<double>(max_size) / std::max(img.cols, img.rows));
   if (s < 1.0) cv::resize(img, img, cv::Size(), s, s, cv::INTER_AREA);
@@ -155,8 +155,7 @@ std::vector<HomographyPair> MakePhotoWarpPairs(const std::vector<std::string>& p
   std::mt19937 rng(o.seed);
   std::vector<HomographyPair> pairs;
   for (const auto& path : photo_paths) {
-    cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
-    if (bgr.empty()) throw std::runtime_error(path + ": cannot decode image");
+    cv::Mat bgr = DecodeImage(path, ImageColour::kBgr);
     const double s = std::min(1.0, static_cast<double>(o.max_image_size) / std::max(bgr.cols, bgr.rows));
     if (s < 1.0) cv::resize(bgr, bgr, cv::Size(), s, s, cv::INTER_AREA);
     cv::Mat night = bgr.clone();

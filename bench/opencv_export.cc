@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
+#include "colmap_db/image_integrity.h"
 #include "formats/colmap_text_format.h"
 #include "formats/hloc_h5_format.h"
 #include "util/image_files.h"
@@ -29,8 +30,7 @@ OpenCVExportSummary RunOpenCVExport(const OpenCVExportOptions& o) {
   std::vector<std::pair<int, int>> sizes;
   for (const auto& name : names) {
     const std::string path = (fs::path(o.image_path) / name).string();
-    cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
-    if (gray.empty()) throw std::runtime_error(path + ": cannot decode image");
+    cv::Mat gray = DecodeImage(path, ImageColour::kGray);
     sizes.emplace_back(gray.cols, gray.rows);
     double scale = 1.0;
     if (o.max_image_size > 0 && std::max(gray.cols, gray.rows) > o.max_image_size) {

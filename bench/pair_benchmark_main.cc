@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "colmap_db/colmap_runner.h"
+#include "colmap_db/image_integrity.h"
 #include "matcher/superncn_matcher.h"
 #include "matcher/superncn_model.h"
 #include "util/choice_flag.h"
@@ -45,7 +46,7 @@ SiftSeconds ColmapSift(const std::string& a, const std::string& b, int size, con
   fs::remove_all(work);
   fs::create_directories(work + "/images");
   for (const auto& [src, name] : {std::make_pair(a, "a.png"), std::make_pair(b, "b.png")}) {
-    cv::Mat img = cv::imread(src, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
+    cv::Mat img = DecodeImage(src, ImageColour::kBgr);
     const double s = std::min(1.0, static_cast<double>(size) / std::max(img.cols, img.rows));
     cv::resize(img, img, cv::Size(), s, s, cv::INTER_AREA);
     cv::imwrite(work + "/images/" + name, img);
@@ -178,9 +179,8 @@ int Run(int argc, char** argv) {
     o.sift_max_features = sift_features;
     SuperNCNMatcher matcher(o, weights.empty() ? DefaultWeightsPath() : weights, allow_untrained);
     const double t0 = Now();
-    const cv::Mat a = cv::imread(image_a, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
-    const cv::Mat b = cv::imread(image_b, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);
-    if (a.empty() || b.empty()) throw std::runtime_error("cannot decode " + image_a + " or " + image_b);
+    const cv::Mat a = DecodeImage(image_a, ImageColour::kGray);
+    const cv::Mat b = DecodeImage(image_b, ImageColour::kGray);
     const double decode = Now() - t0;
     const ExtractedFeatures fa = matcher.Extract(a), fb = matcher.Extract(b);
     const StageTimes extracted = matcher.stage_times();

@@ -11,7 +11,7 @@ endif()
 
 superncn_add_library(NAME superncn_training
   SRCS augment.cc dataset.cc trainer.cc domain_probe.cc
-  PUBLIC_LINK superncn_training_core superncn_matcher ${OpenCV_LIBS}
+  PUBLIC_LINK superncn_training_core superncn_matcher superncn_colmap_db ${OpenCV_LIBS}
   PRIVATE_LINK nlohmann_json::nlohmann_json)
 
 superncn_add_executable(NAME superncn_train SRCS train_main.cc LINK superncn_training CLI11::CLI11)

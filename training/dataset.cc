@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
+#include "colmap_db/image_integrity.h"
 #include "matcher/coordinates.h"
 #include "matcher/corner_map.h"
 #include "matcher/keypoint_adaptation.h"
@@ -30,11 +31,7 @@ cv::Mat ShrinkToMaxSide(const cv::Mat& image, int max_side) {
   return out;
 }
 
-cv::Mat LoadColour(const std::string& path) {
-  cv::Mat img = cv::imread(path, cv::IMREAD_COLOR | cv::IMREAD_IGNORE_ORIENTATION);
-  if (img.empty()) throw std::runtime_error(path + ": cannot decode image");
-  return img;
-}
+cv::Mat LoadColour(const std::string& path) { return DecodeImage(path, ImageColour::kBgr); }
 
 cv::Mat LoadResized(const std::string& path, int max_side) { return ShrinkToMaxSide(LoadColour(path), max_side); }
 
