@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "bench/eval_flags.h"
 #include "colmap_db/image_integrity.h"
 #include "matcher/sparse_consensus.h"
 #include "matcher/superncn_matcher.h"
@@ -49,10 +50,10 @@ int Run(int argc, char** argv) {
   std::vector<int> neighbours = {10};
   CLI::App app{"Sparse vs dense neighbourhood consensus: agreement of the mutual cell matches on consecutive pairs."};
   app.add_option("--images", images, "Images; pairs are consecutive ones")->required();
-  app.add_option("--weights", weights, "Checkpoint (default: the shipped model)");
+  AddWeightsFlag(&app, &weights);
   app.add_option("--max_image_size", size)->capture_default_str();
   app.add_option("--consensus_neighbours", neighbours, "k values of the sparse path")->capture_default_str();
-  app.add_option("--num_threads", threads)->capture_default_str();
+  AddThreadsFlag(&app, &threads);
   CLI11_PARSE(app, argc, argv);
   if (images.size() < 2) throw std::invalid_argument("--images needs at least two images");
   if (weights.empty()) weights = DefaultWeightsPath();

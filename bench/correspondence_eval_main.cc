@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "bench/correspondence_eval.h"
+#include "bench/eval_flags.h"
 #include "bench/eval_method.h"
 #include "colmap_plugin/match_pipeline_flags.h"
 #include "colmap_plugin/matcher_flags.h"
@@ -52,10 +53,10 @@ int Run(int argc, char** argv) {
   app.add_option("--methods", o.methods,
                  "superncn_<preset> (colmap_plugin/presets.h) | sift | akaze | orb_gms | colmap_sift")
       ->capture_default_str();
-  app.add_option("--weights", o.weights, "SuperNCN checkpoints (each evaluated; default: the installed model)");
+  AddWeightsFlag(&app, &o.weights);
   app.add_option("--csv", o.csv_path, "Write a row per pair and method here");
   app.add_option("--work_dir", o.work_dir, "Work folder of colmap_sift")->capture_default_str();
-  app.add_flag("--allow_untrained", o.allow_untrained, "Random weights when none are given (tests only)");
+  AddAllowUntrainedFlag(&app, &o.allow_untrained);
   AddMatcherFlags(&app, &o.base);
   AddKeypointRefinementFlags(&app, &o.refinement);
   CLI11_PARSE(app, argc, argv);

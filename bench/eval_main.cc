@@ -17,6 +17,7 @@
 #include <sstream>
 #include <thread>
 
+#include "bench/eval_flags.h"
 #include "bench/eval_method.h"
 #include "bench/homography_eval.h"
 #include "bench/pose_eval.h"
@@ -260,7 +261,7 @@ void AddEvalFlags(CLI::App* app, EvalOptions* o) {
   app->add_option("--data_dir", o->data_dir, "shared data folder (eval/, sfm/)")->capture_default_str();
   app->add_option("--output_dir", o->output_dir, "report folder")->required();
   app->add_option("--work_dir", o->work_dir, "scratch folder")->capture_default_str();
-  app->add_option("--weights", o->weights, "SuperNCN checkpoint (default: the installed model)");
+  AddWeightsFlag(app, &o->weights);
   app->add_option("--weights_noda", o->weights_noda, "the no-domain-adaptation ablation checkpoint (optional)");
   app->add_option("--max_image_size", o->max_image_size, "long side, pose + homography")->capture_default_str();
   app->add_option("--reconstruction_image_size", o->reconstruction_image_size)->capture_default_str();
@@ -271,7 +272,7 @@ void AddEvalFlags(CLI::App* app, EvalOptions* o) {
   for (const std::string& name : ReportMethodNames()) names += " " + name;
   app->add_option("--methods", o->methods,
                   "default:" + names + "; also any superncn_<preset> (colmap_plugin/presets.h), with _refined");
-  app->add_option("--num_threads", o->num_threads)->capture_default_str();
+  AddThreadsFlag(app, &o->num_threads);
   app->add_option("--collections", o->collections,
                   "subset of the reconstruction collections (sfm/<name>, strecha/<scene>)");
 }

@@ -7,6 +7,7 @@
 #include <iostream>
 
 #include "bench/classical_features.h"
+#include "bench/eval_flags.h"
 #include "bench/eval_method.h"
 #include "bench/homography_eval.h"
 #include "colmap_plugin/match_pipeline_flags.h"
@@ -30,7 +31,7 @@ int Run(int argc, char** argv) {
                  "own warp)")
       ->required();
   app.add_option("--methods", methods)->capture_default_str();
-  app.add_option("--weights", weights_list, "SuperNCN checkpoints (each evaluated; default: the installed model)");
+  AddWeightsFlag(&app, &weights_list);
   SuperNCNMatcherOptions base;  // the SuperNCN methods' options; --max_image_size also sizes the pairs
   base.max_image_size = pairs_options.max_image_size;
   AddMatcherFlags(&app, &base);
@@ -39,7 +40,7 @@ int Run(int argc, char** argv) {
   AddKeypointRefinementFlags(&app, &refinement);
   app.add_option("--max_pairs", pairs_options.max_pairs)->capture_default_str();
   app.add_option("--seed", pairs_options.seed)->capture_default_str();
-  app.add_flag("--allow_untrained", allow_untrained);
+  AddAllowUntrainedFlag(&app, &allow_untrained);
   bool print_pairs = false;
   app.add_flag("--print_pairs", print_pairs, "a line per pair (SuperNCN methods)");
   CLI11_PARSE(app, argc, argv);

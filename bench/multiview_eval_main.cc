@@ -9,6 +9,7 @@
 #include <iostream>
 
 #include "bench/classical_features.h"
+#include "bench/eval_flags.h"
 #include "bench/eval_method.h"
 #include "bench/pose_eval.h"
 #include "bench/reconstruction_eval.h"
@@ -89,10 +90,10 @@ void AddMultiviewEvalFlags(CLI::App* app, MultiviewEvalOptions* o) {
       ->capture_default_str();
   app->add_option("--methods", o->methods, "superncn_<preset> (colmap_plugin/presets.h) | sift | akaze | orb_gms")
       ->capture_default_str();
-  app->add_option("--weights", o->weights, "SuperNCN checkpoints (each evaluated; default: the installed model)");
+  AddWeightsFlag(app, &o->weights);
   app->add_option("--ransac_px", o->ransac_px, "Essential-matrix RANSAC threshold, evaluated pixels")
       ->capture_default_str();
-  app->add_flag("--allow_untrained", o->allow_untrained);
+  AddAllowUntrainedFlag(app, &o->allow_untrained);
   AddMatcherFlags(app, &o->base);
   AddKeypointRefinementFlags(app, &o->refinement);
   app->add_option("--reconstruct_dir", o->reconstruct_dir,

@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "bench/eval_flags.h"
 #include "colmap_db/colmap_runner.h"
 #include "colmap_db/image_integrity.h"
 #include "matcher/superncn_matcher.h"
@@ -138,9 +139,9 @@ int Run(int argc, char** argv) {
   app.add_option("--image_a", image_a)->required();
   app.add_option("--image_b", image_b)->required();
   app.add_option("--sizes", sizes)->capture_default_str();
-  app.add_option("--weights", weights);
-  app.add_flag("--allow_untrained", allow_untrained);
-  app.add_option("--num_threads", threads)->capture_default_str();
+  AddWeightsFlag(&app, &weights);
+  AddAllowUntrainedFlag(&app, &allow_untrained);
+  AddThreadsFlag(&app, &threads);
   app.add_option("--keypoint_adaptation_warps", adaptation_warps, "0: off")->capture_default_str();
   KeypointDetector detector = SuperNCNMatcherOptions{}.keypoint_detector;
   AddChoiceFlag(&app, "--keypoint_detector", &detector, KeypointDetectorChoices(), "Keypoint map", "");

@@ -43,14 +43,37 @@ ImagePairNames RetrievalPairs(const std::vector<std::string>& names, const std::
   return pairs;
 }
 
+namespace {
+
+// Collects pairs in order, each once (a pair and its reverse are one), refusing an image paired with itself and a
+// name not among the known ones (none known: any name).
+class PairCollector {
+ public:
+  explicit PairCollector(const std::vector<std::string>& known_names)
+      : known_(known_names.begin(), known_names.end()) {}
+  void Add(const std::string& a, const std::string& b, const std::string& where) {
+    if (a == b) throw std::invalid_argument(where + ": image '" + a + "' is paired with itself");
+    for (const auto& name : {a, b}) {
+      if (!known_.empty() && !known_.count(name)) throw std::invalid_argument(where + ": unknown image '" + name + "'");
+    }
+    if (seen_.insert(a < b ? std::make_pair(a, b) : std::make_pair(b, a)).second) pairs_.emplace_back(a, b);
+  }
+  const ImagePairNames& pairs() const { return pairs_; }
+
+ private:
+  std::set<std::string> known_;
+  std::set<std::pair<std::string, std::string>> seen_;
+  ImagePairNames pairs_;
+};
+
+}  // namespace
+
 ImagePairNames ReadPairsFile(const std::string& path, const std::vector<std::string>& known_names) {
   // A folder opens as an empty stream: it would read as no pairs and the run would match nothing.
   if (std::filesystem::is_directory(path)) throw std::invalid_argument(path + ": is a folder, not a pairs file");
   std::ifstream in(path);
   if (!in) throw std::invalid_argument(path + ": cannot open pairs file");
-  const std::set<std::string> known(known_names.begin(), known_names.end());
-  std::set<std::pair<std::string, std::string>> seen;
-  ImagePairNames pairs;
+  PairCollector pairs(known_names);
   std::string line;
   int line_no = 0;
   while (std::getline(in, line)) {
@@ -60,14 +83,15 @@ ImagePairNames ReadPairsFile(const std::string& path, const std::vector<std::str
     if (!(ss >> a) || a[0] == '#') continue;
     const std::string where = path + ":" + std::to_string(line_no);
     if (!(ss >> b) || (ss >> extra)) throw std::invalid_argument(where + ": expected 'name1 name2'");
-    if (a == b) throw std::invalid_argument(where + ": image '" + a + "' is paired with itself");
-    for (const auto& name : {a, b}) {
-      if (!known.empty() && !known.count(name)) throw std::invalid_argument(where + ": unknown image '" + name + "'");
-    }
-    const auto key = a < b ? std::make_pair(a, b) : std::make_pair(b, a);
-    if (seen.insert(key).second) pairs.emplace_back(a, b);
+    pairs.Add(a, b, where);
   }
-  return pairs;
+  return pairs.pairs();
+}
+
+ImagePairNames CheckPairList(const ImagePairNames& list, const std::vector<std::string>& known_names) {
+  PairCollector pairs(known_names);
+  for (size_t i = 0; i < list.size(); ++i) pairs.Add(list[i].first, list[i].second, "pairs[" + std::to_string(i) + "]");
+  return pairs.pairs();
 }
 
 const ChoiceTable<ImagePairing>& ImagePairingChoices() {

@@ -29,5 +29,8 @@ ImagePairNames RetrievalPairs(const std::vector<std::string>& names, const std::
 // naming file and line for a malformed line, a self pair or a name not in `known_names` (when not empty).
 // Duplicates (in either order) are dropped.
 ImagePairNames ReadPairsFile(const std::string& path, const std::vector<std::string>& known_names);
+// Pairs given in memory (the Python module's list), checked as a pairs file's lines are, each named "pairs[i]" in
+// errors; duplicates (in either order) are dropped.
+ImagePairNames CheckPairList(const ImagePairNames& pairs, const std::vector<std::string>& known_names);
 
 }  // namespace superncn

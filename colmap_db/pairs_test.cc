@@ -38,5 +38,20 @@ TEST(Pairs, ReadsAPairsFileAndNamesBadLines) {
             dir.File("folder") + ": is a folder, not a pairs file");
 }
 
+// A list in memory is checked as a file's lines are, each pair named by its index.
+TEST(Pairs, AListInMemoryIsCheckedAsAFileIs) {
+  EXPECT_EQ(CheckPairList({{"a", "b"}, {"b", "a"}, {"c", "d"}}, {"a", "b", "c", "d"}),
+            (ImagePairNames{{"a", "b"}, {"c", "d"}}));
+  EXPECT_EQ(CheckPairList({}, {"a", "b"}), ImagePairNames{});
+  EXPECT_EQ(testing::ErrorOf<std::invalid_argument>([] {
+              CheckPairList({{"a", "b"}, {"a", "x"}}, {"a", "b"});
+            }),
+            "pairs[1]: unknown image 'x'");
+  EXPECT_EQ(testing::ErrorOf<std::invalid_argument>([] {
+              CheckPairList({{"a", "a"}}, {"a", "b"});
+            }),
+            "pairs[0]: image 'a' is paired with itself");
+}
+
 }  // namespace
 }  // namespace superncn

@@ -98,17 +98,18 @@ void WalkEntries(hid_t group, const std::string& prefix, bool writable, h5::Visi
                  const std::function<void(const std::string&)>& on_complete) {
   visited->Enter(group);
   for (const auto& child : h5::ChildNames(group)) {
-    if (!h5::IsGroup(group, child)) continue;
+    if (!h5::IsGroupOrThrow(group, child)) continue;
     const std::string name = prefix.empty() ? child : prefix + "/" + child;
     bool remove = false;
     {
       const h5::Handle g(H5Gopen2(group, child.c_str(), H5P_DEFAULT), H5Gclose);
+      if (!g.ok()) throw InputFileError(h5::ChildPath(group, child) + ": cannot be opened (a damaged file)");
       if (IsComplete(g.get())) {
         on_complete(name);
         continue;
       }
       bool has_dataset = false;
-      for (const auto& c : h5::ChildNames(g.get())) has_dataset |= !h5::IsGroup(g.get(), c);
+      for (const auto& c : h5::ChildNames(g.get())) has_dataset |= !h5::IsGroupOrThrow(g.get(), c);
       if (!has_dataset) WalkEntries(g.get(), name, writable, visited, on_complete);
       remove = has_dataset || h5::ChildNames(g.get()).empty();
     }

@@ -172,6 +172,35 @@ TEST_F(FeatureFilesTest, ALinkCycleOrASoftLinkIsRefusedAndTheFileLeftAsItWas) {
             std::string::npos);
 }
 
+// A file whose bytes were damaged (a disk or copy error: 4 KiB zeroed, as in issue 36's repro) is refused as
+// damaged, by every stage and every mode, and left byte-identical: never "repaired" by deleting what cannot be read.
+TEST_F(FeatureFilesTest, ADamagedFileIsRefusedAndNeverWrittenInto) {
+  const std::string path = dir_.File("features.h5");
+  const FeatureArrays arrays = SuperNCNMatcher::ToArrays(matcher_.Extract(Texture(3, 96, 64)));
+  {
+    FeaturesFile file(path, ExtractionStamp(), true);
+    for (const std::string name : {"a.png", "b.png", "c.png"}) file.Write(name, arrays);
+  }
+  std::string bytes = testing::ReadFileBytes(path);
+  ASSERT_GT(bytes.size(), 6144u);
+  std::fill(bytes.begin() + 2048, bytes.begin() + 6144, '\0');
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
+  for (bool writable : {false, true}) {
+    // The stages' open: listing (and, writable, dropping unfinished entries) must not take a damaged entry for an
+    // unfinished one; it refuses the file, or lists every entry and leaves the bytes as they were.
+    const std::string error = testing::ErrorOf([&] {
+      FeaturesFile file(path, ExtractionStamp(), writable);
+      EXPECT_EQ(testing::ReadFileBytes(path), bytes) << "writable " << writable;
+      for (const std::string name : {"a.png", "b.png", "c.png"}) {
+        EXPECT_TRUE(file.Contains(name)) << name << ", writable " << writable;
+      }
+      for (const std::string name : {"a.png", "b.png", "c.png"}) file.Read(name);
+    });
+    EXPECT_NE(error.find(path), std::string::npos) << "writable " << writable << ": " << error;
+    EXPECT_EQ(testing::ReadFileBytes(path), bytes) << "writable " << writable;
+  }
+}
+
 }  // namespace
 }  // namespace superncn
 

@@ -94,6 +94,8 @@ RunInputs ReadRunInputs(const MatchPipelineOptions& o) {
   }
   if (!o.pairs_path.empty()) {
     in.pairs = ReadPairsFile(o.pairs_path, in.names);
+  } else if (o.pairs) {
+    in.pairs = CheckPairList(*o.pairs, in.names);
   } else if (o.pairing == ImagePairing::kSequential) {
     in.pairs = SequentialPairs(in.names, o.sequential_overlap);
   } else if (o.pairing == ImagePairing::kExhaustive) {
@@ -234,7 +236,7 @@ void ExtractImages(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& s
 }
 
 bool UsesRetrieval(const MatchPipelineOptions& o) {
-  return o.pairs_path.empty() && o.pairing == ImagePairing::kRetrieval;
+  return o.pairs_path.empty() && !o.pairs && o.pairing == ImagePairing::kRetrieval;
 }
 
 // Retrieval pairs from the extracted features: a deterministic function of the features, so every stage and shard
@@ -427,6 +429,7 @@ std::string MatchPipelineOptions::RefinedFeaturesPath() const {
 }
 
 void MatchPipelineOptions::Check() const {
+  if (pairs && !pairs_path.empty()) throw std::invalid_argument("pairs and --pairs_path: give one of them");
   if (num_neighbours < 1) throw std::invalid_argument("--num_neighbours must be >= 1");
   if (retrieval_sequential_overlap < 0) throw std::invalid_argument("--retrieval_sequential_overlap must be >= 0");
   if (sequential_overlap < 1) throw std::invalid_argument("--sequential_overlap must be >= 1");

@@ -49,8 +49,10 @@ struct MatchPipelineOptions {
   // The network sees each photo upright as its EXIF orientation tag says; the keypoints stay in the stored pixel
   // grid, which is what COLMAP reads (it ignores the tag). false: the stored pixels as they are.
   bool apply_exif_orientation = true;
-  // Optional `name1 name2` pairs file; else `pairing`.
+  // Optional `name1 name2` pairs file; else `pairs`, else `pairing`.
   std::string pairs_path;
+  // Pairs given in memory (the Python module's list; no flag), instead of a pairs file; else `pairing`.
+  std::optional<ImagePairNames> pairs;
   // Pairs when there is no pairs file.
   ImagePairing pairing = ImagePairing::kExhaustive;
   // Neighbours per image for sequential pairing.

@@ -41,12 +41,27 @@ std::string ObjectPath(hid_t object) {
   return file + ":" + (path.empty() ? "/" : path);
 }
 
+std::string ChildPath(hid_t parent, const std::string& name) {
+  std::string where = ObjectPath(parent);
+  if (where.back() != '/') where += "/";
+  return where + name;
+}
+
+bool IsGroupOrThrow(hid_t parent, const std::string& name) {
+  H5O_info_t info;
+  if (H5Oget_info_by_name2(parent, name.c_str(), &info, H5O_INFO_BASIC, H5P_DEFAULT) < 0) {
+    throw InputFileError(ChildPath(parent, name) +
+                         ": cannot be read (a damaged file: restore it or delete it to start again)");
+  }
+  return info.type == H5O_TYPE_GROUP;
+}
+
 std::vector<std::string> ChildNames(hid_t group) {
   struct Walk {
     std::vector<std::string> names;
     std::string foreign;  // the first soft or external link
   } walk;
-  H5Literate(
+  const herr_t status = H5Literate(
       group, H5_INDEX_NAME, H5_ITER_INC, nullptr,
       [](hid_t, const char* name, const H5L_info_t* info, void* out) -> herr_t {
         auto* w = static_cast<Walk*>(out);
@@ -58,11 +73,13 @@ std::vector<std::string> ChildNames(hid_t group) {
         return 0;
       },
       &walk);
+  if (status < 0) {
+    throw InputFileError(ObjectPath(group) +
+                         ": its entries cannot be read (a damaged file: restore it or delete it to start again)");
+  }
   if (!walk.foreign.empty()) {
-    std::string where = ObjectPath(group);
-    if (where.back() != '/') where += "/";
     throw InputFileError(
-        where + walk.foreign +
+        ChildPath(group, walk.foreign) +
         ": a soft or external link; these files hold only groups and datasets (refused, not followed)");
   }
   return walk.names;

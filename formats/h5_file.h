@@ -43,10 +43,16 @@ Handle CreateFile(const std::string& path);
 bool HasLink(hid_t group, const std::string& name);
 bool IsGroup(hid_t parent, const std::string& name);
 // The names of a group's links. Stage and hloc files hold only hard links: a soft or external link (which could
-// point anywhere, a loop or another file among them) throws InputFileError naming the file and the link.
+// point anywhere, a loop or another file among them) throws InputFileError naming the file and the link; so does a
+// group whose links cannot be read (a damaged file), which is refused, never partly listed.
 std::vector<std::string> ChildNames(hid_t group);
+// Whether the named child is a group (false: a dataset); throws InputFileError naming it when its object header
+// cannot be read (a damaged file).
+bool IsGroupOrThrow(hid_t parent, const std::string& name);
 // "file:/path" of an open object, for messages.
 std::string ObjectPath(hid_t object);
+// "file:/path/name" of a link of an open group, for messages.
+std::string ChildPath(hid_t parent, const std::string& name);
 
 // The groups a recursive walk has entered, by object identity, so that a hard-link cycle (or a second link to one
 // group) is refused instead of walked forever.

@@ -2,7 +2,8 @@
 // and pair groups, dataset names, ranks, shapes, element types, values), which is written and then imported and
 // validated as superncn_import --format hloc_h5 does. Raw-byte fuzzing of HDF5 would only exercise libhdf5's own
 // parser; this reaches ours: every shape, type and index check. Any input gives data or an InputFileError, never a
-// crash, a sanitizer report or a wrapped index.
+// crash, a sanitizer report or a wrapped index. Links too: hard links (a group under itself is a cycle), soft links
+// (dangling, or a loop) and external links (to the other file, or to a file that is not HDF5).
 #include <fuzzer/FuzzedDataProvider.h>
 #include <hdf5.h>
 
@@ -70,6 +71,41 @@ hid_t CreateGroups(hid_t file, const std::string& path) {
   return g;
 }
 
+// Up to 3 links in `file`, at the root or inside a group the layout may have made, to the root, a group, a missing
+// path or themselves (soft), or into `other_file` or a file that is not HDF5 (external).
+void AddLinks(FuzzedDataProvider* in, hid_t file, const std::string& other_file, const std::string& not_hdf5) {
+  const int links = in->ConsumeIntegralInRange<int>(0, 3);
+  for (int i = 0; i < links; ++i) {
+    const std::string parent = in->ConsumeBool() ? "" : std::string(kNames[in->ConsumeIntegralInRange<int>(0, 3)]);
+    const std::string name = (parent.empty() ? "" : parent + "/") + "link" + std::to_string(i);
+    std::string target;
+    switch (in->ConsumeIntegralInRange<int>(0, 3)) {
+      case 0:
+        target = "/";
+        break;
+      case 1:
+        target = "/" + std::string(kNames[in->ConsumeIntegralInRange<int>(0, 3)]);
+        break;
+      case 2:
+        target = "/missing";
+        break;
+      default:
+        target = "/" + name;  // a soft link to itself
+    }
+    switch (in->ConsumeIntegralInRange<int>(0, 2)) {
+      case 0:
+        H5Lcreate_hard(file, target.c_str(), file, name.c_str(), H5P_DEFAULT, H5P_DEFAULT);
+        break;
+      case 1:
+        H5Lcreate_soft(target.c_str(), file, name.c_str(), H5P_DEFAULT, H5P_DEFAULT);
+        break;
+      default:
+        H5Lcreate_external((in->ConsumeBool() ? other_file : not_hdf5).c_str(), target.c_str(), file, name.c_str(),
+                           H5P_DEFAULT, H5P_DEFAULT);
+    }
+  }
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -77,6 +113,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   FuzzedDataProvider in(data, size);
   const std::string features = superncn::fuzz::WriteInputFile("features.h5", nullptr, 0);
   const std::string matches = superncn::fuzz::WriteInputFile("matches.h5", nullptr, 0);
+  static const char kText[] = "not an HDF5 file\n";
+  const std::string not_hdf5 =
+      superncn::fuzz::WriteInputFile("text.h5", reinterpret_cast<const uint8_t*>(kText), sizeof(kText) - 1);
   {
     const hid_t file = H5Fcreate(features.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
     const int images = in.ConsumeIntegralInRange<int>(0, 4);
@@ -88,6 +127,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       if (in.ConsumeBool()) WriteDataset(&in, g, "scores");
       H5Gclose(g);
     }
+    AddLinks(&in, file, matches, not_hdf5);
     H5Fclose(file);
   }
   {
@@ -105,6 +145,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       if (in.ConsumeBool()) WriteDataset(&in, g, "matching_scores0");
       H5Gclose(g);
     }
+    AddLinks(&in, file, features, not_hdf5);
     H5Fclose(file);
   }
   try {

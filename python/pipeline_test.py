@@ -62,8 +62,11 @@ def test_pairs_as_a_list_and_bad_input(images, tmp_path):
                                         **OPTIONS)
     assert summary["num_pairs"] == 1 and summary["pairs_matched"] == 1
     before = database.read_bytes()
-    with pytest.raises(ValueError, match="white space"):
+    # The list goes to the pipeline as it is (no pairs file): a name that is not an image of the folder is refused.
+    with pytest.raises(ValueError, match=r"pairs\[0\]: unknown image 'a b.jpg'"):
         superncn.match_collection(database, images, pairs=[(IMAGES[0], "a b.jpg")], **OPTIONS)
+    with pytest.raises(ValueError, match=r"pairs\[1\]: image '.*' is paired with itself"):
+        superncn.match_collection(database, images, pairs=[(IMAGES[0], IMAGES[1]), (IMAGES[2], IMAGES[2])], **OPTIONS)
     with pytest.raises(ValueError, match="nope.jpg"):
         superncn.match_collection(database, images, pairs=[(IMAGES[0], "nope.jpg")], **OPTIONS)
     (images / "broken.jpg").write_bytes(b"truncated")

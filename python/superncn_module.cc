@@ -6,13 +6,9 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
-#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
-#include <atomic>
-#include <filesystem>
-#include <fstream>
 #include <mutex>
 #include <opencv2/imgproc.hpp>
 #include <optional>
@@ -183,36 +179,6 @@ class PyMatcher {
   std::mutex mutex_;  // SuperNCNMatcher is not thread-safe, and the GIL is released while it runs
 };
 
-// A pairs file for a list of (name, name) pairs, removed when it goes out of scope.
-class TemporaryPairsFile {
- public:
-  explicit TemporaryPairsFile(const std::vector<std::pair<std::string, std::string>>& pairs) {
-    static std::atomic<int> counter{0};
-    path_ = (std::filesystem::temp_directory_path() /
-             ("superncn_pairs_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + ".txt"))
-                .string();
-    std::ofstream out(path_);
-    for (const auto& [a, b] : pairs) {
-      for (const std::string& name : {a, b}) {
-        if (name.empty() || name.find_first_of(" \t\r\n") != std::string::npos) {
-          std::filesystem::remove(path_);
-          throw std::invalid_argument("pairs: image name '" + name + "' is empty or has white space");
-        }
-      }
-      out << a << ' ' << b << '\n';
-    }
-    if (!out.flush()) throw std::runtime_error(path_ + ": cannot write the pairs");
-  }
-  ~TemporaryPairsFile() {
-    std::error_code ignored;
-    std::filesystem::remove(path_, ignored);
-  }
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
-
 py::dict SummaryDict(const MatchPipelineSummary& s) {
   py::dict d;
   d["num_images"] = s.num_images;
@@ -245,7 +211,7 @@ py::dict MatchCollection(const py::object& database_path, const py::object& imag
                          const py::kwargs& flags) {
   std::vector<std::string> arguments = {"--database_path=" + PathText(database_path),
                                         "--image_path=" + PathText(image_path)};
-  std::optional<TemporaryPairsFile> pairs_file;
+  std::optional<ImagePairNames> pair_list;
   if (!pairs.is_none()) {
     if (IsPath(pairs)) {
       arguments.push_back("--pairs_path=" + PathText(pairs));
@@ -257,8 +223,7 @@ py::dict MatchCollection(const py::object& database_path, const py::object& imag
         throw py::type_error("pairs: expected None, a path or a list of (name, name), got " +
                              py::str(py::type::of(pairs)).cast<std::string>());
       }
-      pairs_file.emplace(list);
-      arguments.push_back("--pairs_path=" + pairs_file->path());
+      pair_list = std::move(list);
     }
   }
   const std::vector<std::string> keyword = KeywordFlags(flags);
@@ -267,6 +232,7 @@ py::dict MatchCollection(const py::object& database_path, const py::object& imag
   CLI::App app;
   AddMatchPipelineFlags(&app, &options);
   ParseFlags(&app, arguments, "superncn.match_collection", ParseMatchPipelineArguments);
+  options.pairs = std::move(pair_list);  // checked by RunMatchPipeline with the rest
   MatchPipelineSummary summary;
   {
     py::gil_scoped_release release;
