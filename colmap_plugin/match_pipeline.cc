@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "colmap_db/database.h"
 #include "colmap_db/image_integrity.h"
 #include "colmap_db/pairs.h"
 #include "colmap_db/writer_lock.h"
@@ -487,6 +488,30 @@ void RefuseForeignFiles(const MatchPipelineOptions& o, const FileStamp& feature_
   }
 }
 
+// Keypoints that the database holds already stay only where this run's files hold the same ones (the import
+// compares them exactly). An image that no features or refined file of this run holds got its keypoints elsewhere
+// (COLMAP's SIFT, another tool or model): the import would refuse it after the extraction, so it is refused now,
+// before the first file is written, unless --overwrite.
+void RefuseForeignKeypoints(const MatchPipelineOptions& o, const RunInputs& in, const FeatureFileSet& features,
+                            const FileStamp& refined_stamp) {
+  const std::string& path = o.import.database_path;
+  if (o.import.overwrite || !std::filesystem::is_regular_file(path)) return;
+  std::optional<FeaturesFile> refined;
+  if (o.refinement.enabled && std::filesystem::exists(o.RefinedFeaturesPath())) {
+    refined.emplace(o.RefinedFeaturesPath(), refined_stamp, /*writable=*/false);
+  }
+  const Database database = Database::Open(path, Database::Mode::kReadOnly);
+  for (const auto& name : in.names) {
+    const std::optional<Image> image = database.ReadImageWithName(name);
+    if (!image || !database.ExistsKeypoints(image->image_id)) continue;
+    if (features.Find(name) || (refined && refined->Contains(name))) continue;
+    throw DatabaseError(path + ": image '" + name + "' already has " +
+                        std::to_string(database.ReadKeypoints(image->image_id).rows()) +
+                        " keypoints that no features file of this run holds (another tool's, e.g. COLMAP's SIFT); "
+                        "pass --overwrite to replace them and their matches, or another --database_path");
+  }
+}
+
 // The import stage: every pair matched, every image's features (refined, with refinement on) whole, then the one
 // database writer.
 ImportSummary ImportStage(const MatchPipelineOptions& o, const RunInputs& in, const FileStamp& feature_stamp,
@@ -547,6 +572,10 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   const Shard extracting = extract ? shard : Shard{}, matching = match ? shard : Shard{};
   RefuseForeignFiles(o, feature_stamp, match_stamp, extracting, matching);
   RefuseStaleEntries(in, FeatureFileSet(summary.features_path, feature_stamp, extracting));
+  if (import) {
+    RefuseForeignKeypoints(o, in, FeatureFileSet(summary.features_path, feature_stamp, extracting),
+                           RefinedStamp(feature_stamp, match_stamp, o));
+  }
   if (extract) {
     const DatabaseWriterLock lock(own_features);
     FeaturesFile file(own_features, feature_stamp, /*writable=*/true);

@@ -188,5 +188,27 @@ TEST_F(BadInput, AnUnwritableDatabaseIsRefusedBeforeEncoding) {
   EXPECT_EQ(r.output.find("extracting images"), std::string::npos) << "it encoded before refusing: " << r.output;
 }
 
+// Issue 36: a database with COLMAP's SIFT keypoints of the same images, without --overwrite, was refused only at
+// import, after extraction, matching and refinement had written their files. Refused before the first file now;
+// with --overwrite the run replaces them.
+TEST_F(BadInput, KeypointsOfAnotherToolAreRefusedBeforeTheFirstFileUnlessOverwrite) {
+  CopyTwoPhotos();
+  const std::string db = dir_.File("sift.db");
+  const ProcessResult sift = RunProcess({"colmap", "feature_extractor", "--database_path", db, "--image_path", images_,
+                                         "--SiftExtraction.use_gpu", "0", "--SiftExtraction.max_image_size", "320",
+                                         "--SiftExtraction.num_threads", "1"});
+  ASSERT_EQ(sift.exit_code, 0) << sift.Tail(20);
+  ASSERT_EQ(testing::CountRows(db, "keypoints"), 2);
+  ExpectRefused(Args(db, images_), db, "image 'a.jpg' already has");
+  for (const std::string file : {"sift.features.h5", "sift.matches.h5", "sift.refined.h5"}) {
+    EXPECT_FALSE(fs::exists(dir_.File(file))) << file << " was written before the refusal";
+  }
+  auto overwrite = Args(db, images_);
+  overwrite.insert(overwrite.end(), {"--overwrite", "--skip_verification"});
+  const ProcessResult replaced = RunProcess(overwrite);
+  EXPECT_EQ(replaced.exit_code, 0) << replaced.Tail(20);
+  EXPECT_EQ(testing::CountRows(db, "matches"), 1);
+}
+
 }  // namespace
 }  // namespace superncn
