@@ -303,6 +303,19 @@ std::vector<std::pair<int64_t, std::string>> ReadModelImagesText(const std::stri
   return images;
 }
 
+// `command` and its own flags, then the bundle adjustment's and the threads' flags that the mapper and the image
+// registrator share; abs_pose_min_num_inliers > 0 replaces COLMAP's default.
+std::vector<std::string> MapperArguments(std::vector<std::string> command, const MapperOptions& options,
+                                         int abs_pose_min_num_inliers) {
+  command.insert(command.end(), {"--Mapper.ba_refine_focal_length", options.refine_focal_length ? "1" : "0",
+                                 "--Mapper.ba_refine_extra_params", options.refine_extra_params ? "1" : "0",
+                                 "--Mapper.num_threads", std::to_string(options.num_threads)});
+  if (abs_pose_min_num_inliers > 0) {
+    command.insert(command.end(), {"--Mapper.abs_pose_min_num_inliers", std::to_string(abs_pose_min_num_inliers)});
+  }
+  return command;
+}
+
 }  // namespace
 
 std::vector<std::pair<int64_t, std::string>> ReadModelImages(const std::string& model_path) {
@@ -316,24 +329,9 @@ ReconstructionSummary ColmapRunner::Register(const std::string& database_path, c
   options.Check();
   if (!IsColmapModel(input_model)) throw std::invalid_argument(input_model + ": not a COLMAP model");
   fs::create_directories(output_path);
-  std::vector<std::string> args = {"image_registrator",
-                                   "--database_path",
-                                   database_path,
-                                   "--input_path",
-                                   input_model,
-                                   "--output_path",
-                                   output_path,
-                                   "--Mapper.ba_refine_focal_length",
-                                   options.refine_focal_length ? "1" : "0",
-                                   "--Mapper.ba_refine_extra_params",
-                                   options.refine_extra_params ? "1" : "0",
-                                   "--Mapper.num_threads",
-                                   std::to_string(options.num_threads)};
-  if (options.relaxed_abs_pose_min_num_inliers > 0) {
-    args.insert(args.end(),
-                {"--Mapper.abs_pose_min_num_inliers", std::to_string(options.relaxed_abs_pose_min_num_inliers)});
-  }
-  Run(args);
+  Run(MapperArguments({"image_registrator", "--database_path", database_path, "--input_path", input_model,
+                       "--output_path", output_path},
+                      options, options.relaxed_abs_pose_min_num_inliers));
   Run({"bundle_adjuster", "--input_path", output_path, "--output_path", output_path,
        "--BundleAdjustment.refine_focal_length", options.refine_focal_length ? "1" : "0",
        "--BundleAdjustment.refine_extra_params", options.refine_extra_params ? "1" : "0"});
@@ -345,25 +343,9 @@ ReconstructionSummary ColmapRunner::Map(const std::string& database_path, const 
   options.Check();
   fs::create_directories(output_path);
   auto run_mapper = [&](int min_model_size, int abs_pose_min_num_inliers) {
-    std::vector<std::string> args = {"mapper",
-                                     "--database_path",
-                                     database_path,
-                                     "--image_path",
-                                     image_path,
-                                     "--output_path",
-                                     output_path,
-                                     "--Mapper.ba_refine_focal_length",
-                                     options.refine_focal_length ? "1" : "0",
-                                     "--Mapper.ba_refine_extra_params",
-                                     options.refine_extra_params ? "1" : "0",
-                                     "--Mapper.min_model_size",
-                                     std::to_string(min_model_size),
-                                     "--Mapper.num_threads",
-                                     std::to_string(options.num_threads)};
-    if (abs_pose_min_num_inliers > 0) {
-      args.insert(args.end(), {"--Mapper.abs_pose_min_num_inliers", std::to_string(abs_pose_min_num_inliers)});
-    }
-    Run(args);
+    Run(MapperArguments({"mapper", "--database_path", database_path, "--image_path", image_path, "--output_path",
+                         output_path, "--Mapper.min_model_size", std::to_string(min_model_size)},
+                        options, abs_pose_min_num_inliers));
   };
   // COLMAP exits 1 when it keeps no model; then the next attempt, if any. Anything else is the error itself.
   struct Attempt {
