@@ -137,6 +137,40 @@ FeaturesFile::FeaturesFile(std::string path, FileStamp stamp, bool writable)
   WalkEntries(file.get(), "", writable, &visited, [&](const std::string& name) { names_.insert(name); });
 }
 
+namespace {
+
+// The datasets of an entry's keypoints: hloc's keypoints (pixel centres at integers) and scores, the image and network
+// sizes, the network's positions and cells.
+void WriteKeypointDatasets(hid_t g, const FeatureArrays& f) {
+  const hsize_t n_all = f.scores.size(), n = f.cell.size();
+  std::vector<float> hloc_xy = f.keypoints;
+  for (float& v : hloc_xy) v -= 0.5f;
+  h5::WriteDataset(g, "keypoints", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {n_all, 2}, hloc_xy.data());
+  h5::WriteDataset(g, "scores", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {n_all}, f.scores.data());
+  const int64_t size[2] = {f.transform.original_width, f.transform.original_height};
+  h5::WriteDataset(g, "image_size", H5T_STD_I64LE, H5T_NATIVE_INT64, {2}, size);
+  const int64_t net_size[2] = {f.transform.net_width, f.transform.net_height};
+  h5::WriteDataset(g, "superncn_network_size", H5T_STD_I64LE, H5T_NATIVE_INT64, {2}, net_size);
+  h5::WriteDataset(g, "superncn_network_xy", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {n, 2}, f.network_xy.data());
+  h5::WriteDataset(g, "superncn_cells", H5T_STD_I32LE, H5T_NATIVE_INT32, {n}, f.cell.data());
+}
+
+void ReadKeypointDatasets(hid_t g, const std::string& where, FeatureArrays* f) {
+  std::vector<hsize_t> dims;
+  f->keypoints = h5::ReadDataset<float>(g, "keypoints", H5T_NATIVE_FLOAT, where, &dims);
+  for (float& v : f->keypoints) v += 0.5f;
+  f->scores = h5::ReadDataset<float>(g, "scores", H5T_NATIVE_FLOAT, where, &dims);
+  const auto size = h5::ReadDataset<int64_t>(g, "image_size", H5T_NATIVE_INT64, where, &dims);
+  const auto net_size = h5::ReadDataset<int64_t>(g, "superncn_network_size", H5T_NATIVE_INT64, where, &dims);
+  if (size.size() != 2 || net_size.size() != 2) throw InputFileError(where + ": image sizes must hold (w, h)");
+  f->transform = {static_cast<int>(size[0]), static_cast<int>(size[1]), static_cast<int>(net_size[0]),
+                  static_cast<int>(net_size[1])};
+  f->network_xy = h5::ReadDataset<float>(g, "superncn_network_xy", H5T_NATIVE_FLOAT, where, &dims);
+  f->cell = h5::ReadDataset<int32_t>(g, "superncn_cells", H5T_NATIVE_INT32, where, &dims);
+}
+
+}  // namespace
+
 void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const std::string& mask) {
   h5::SilenceErrors silence;
   f.Check(path_ + ":/" + name);
@@ -145,10 +179,7 @@ void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const 
   {
     const h5::Handle g = h5::OpenOrCreateGroups(file.get(), name);
     const hsize_t n_all = f.scores.size(), n = f.cell.size();
-    std::vector<float> hloc_xy = f.keypoints;  // hloc: pixel centres at integers
-    for (float& v : hloc_xy) v -= 0.5f;
-    h5::WriteDataset(g.get(), "keypoints", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {n_all, 2}, hloc_xy.data());
-    h5::WriteDataset(g.get(), "scores", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {n_all}, f.scores.data());
+    WriteKeypointDatasets(g.get(), f);
     if (n_all > n) {
       h5::WriteDataset(g.get(), "superncn_sift_descriptors", H5T_STD_U8LE, H5T_NATIVE_UINT8,
                        {n_all - n, static_cast<hsize_t>(kSiftDimension)}, f.sift_descriptors.data());
@@ -160,17 +191,25 @@ void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const 
     }
     h5::WriteDataset(g.get(), n_all > n ? kNetworkDescriptors : "descriptors", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {d, n},
                      transposed.data());
-    const int64_t size[2] = {f.transform.original_width, f.transform.original_height};
-    h5::WriteDataset(g.get(), "image_size", H5T_STD_I64LE, H5T_NATIVE_INT64, {2}, size);
-    const int64_t net_size[2] = {f.transform.net_width, f.transform.net_height};
-    h5::WriteDataset(g.get(), "superncn_network_size", H5T_STD_I64LE, H5T_NATIVE_INT64, {2}, net_size);
-    h5::WriteDataset(g.get(), "superncn_network_xy", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {n, 2}, f.network_xy.data());
-    h5::WriteDataset(g.get(), "superncn_cells", H5T_STD_I32LE, H5T_NATIVE_INT32, {n}, f.cell.data());
     h5::WriteDataset(
         g.get(), "superncn_descriptors_16", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT,
         {static_cast<hsize_t>(f.descriptor_channels), static_cast<hsize_t>(f.cells_h), static_cast<hsize_t>(f.cells_w)},
         f.descriptors_16.data());
     if (!mask.empty()) h5::WriteStringAttribute(g.get(), kMaskAttribute, mask);
+    MarkComplete(g.get());
+  }
+  if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw InputFileError(path_ + ": cannot flush (disk full?)");
+  names_.insert(name);
+}
+
+void FeaturesFile::WriteKeypoints(const std::string& name, const FeatureArrays& f) {
+  h5::SilenceErrors silence;
+  f.CheckKeypoints(path_ + ":/" + name);
+  if (Contains(name)) throw InputFileError(path_ + ":/" + name + ": already written");
+  const h5::Handle file = OpenForWrite(path_, kFeaturesFormat, stamp_);
+  {
+    const h5::Handle g = h5::OpenOrCreateGroups(file.get(), name);
+    WriteKeypointDatasets(g.get(), f);
     MarkComplete(g.get());
   }
   if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw InputFileError(path_ + ": cannot flush (disk full?)");
@@ -204,9 +243,10 @@ FeatureArrays FeaturesFile::Read(const std::string& name) const {
   return ReadImageGroup(path_, Contains(name), name, [](hid_t g, const std::string& where) {
     FeatureArrays f;
     std::vector<hsize_t> dims;
-    f.keypoints = h5::ReadDataset<float>(g, "keypoints", H5T_NATIVE_FLOAT, where, &dims);
-    for (float& v : f.keypoints) v += 0.5f;
-    f.scores = h5::ReadDataset<float>(g, "scores", H5T_NATIVE_FLOAT, where, &dims);
+    if (!h5::HasLink(g, "superncn_descriptors_16")) {
+      throw InputFileError(where + ": holds the keypoints alone (a refined file's entry), not the features");
+    }
+    ReadKeypointDatasets(g, where, &f);
     const char* descriptors = h5::HasLink(g, kNetworkDescriptors) ? kNetworkDescriptors : "descriptors";
     const std::vector<float> transposed = h5::ReadDataset<float>(g, descriptors, H5T_NATIVE_FLOAT, where, &dims);
     if (dims.size() != 2 || dims[1] > f.scores.size()) {
@@ -219,13 +259,6 @@ FeatureArrays FeaturesFile::Read(const std::string& name) const {
     for (size_t i = 0; i < n; ++i) {
       for (size_t j = 0; j < d; ++j) f.merge_descriptors[i * d + j] = transposed[j * n + i];
     }
-    const auto size = h5::ReadDataset<int64_t>(g, "image_size", H5T_NATIVE_INT64, where, &dims);
-    const auto net_size = h5::ReadDataset<int64_t>(g, "superncn_network_size", H5T_NATIVE_INT64, where, &dims);
-    if (size.size() != 2 || net_size.size() != 2) throw InputFileError(where + ": image sizes must hold (w, h)");
-    f.transform = {static_cast<int>(size[0]), static_cast<int>(size[1]), static_cast<int>(net_size[0]),
-                   static_cast<int>(net_size[1])};
-    f.network_xy = h5::ReadDataset<float>(g, "superncn_network_xy", H5T_NATIVE_FLOAT, where, &dims);
-    f.cell = h5::ReadDataset<int32_t>(g, "superncn_cells", H5T_NATIVE_INT32, where, &dims);
     if (h5::HasLink(g, "superncn_sift_descriptors")) {
       f.sift_descriptors = h5::ReadDataset<uint8_t>(g, "superncn_sift_descriptors", H5T_NATIVE_UINT8, where, &dims);
       if (dims.size() != 2 || dims[1] != static_cast<hsize_t>(kSiftDimension)) {
@@ -238,6 +271,19 @@ FeatureArrays FeaturesFile::Read(const std::string& name) const {
     f.cells_w = static_cast<int>(dims[2]);
     try {
       f.Check(where);
+    } catch (const std::invalid_argument& e) {
+      throw InputFileError(e.what());
+    }
+    return f;
+  });
+}
+
+FeatureArrays FeaturesFile::ReadKeypoints(const std::string& name) const {
+  return ReadImageGroup(path_, Contains(name), name, [](hid_t g, const std::string& where) {
+    FeatureArrays f;
+    ReadKeypointDatasets(g, where, &f);
+    try {
+      f.CheckKeypoints(where);
     } catch (const std::invalid_argument& e) {
       throw InputFileError(e.what());
     }

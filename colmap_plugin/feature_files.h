@@ -51,8 +51,15 @@ class FeaturesFile {
     std::string mask;
   };
   Origin ReadOrigin(const std::string& name) const;
-  // Throws InputFileError naming the file and the image when it is absent or its datasets disagree.
+  // The keypoints alone (keypoints, scores, the network's positions and cells, the image and network sizes): a
+  // refined file's entry, which the import and the refine stage read; the maps and descriptors stay in the features
+  // file, so the refined file is not a second copy of it.
+  void WriteKeypoints(const std::string& name, const FeatureArrays& features);
+  // Throws InputFileError naming the file and the image when it is absent, holds the keypoints alone
+  // (WriteKeypoints) or its datasets disagree.
   FeatureArrays Read(const std::string& name) const;
+  // The keypoints alone of any entry (FeatureArrays' maps and descriptors left empty); throws as Read.
+  FeatureArrays ReadKeypoints(const std::string& name) const;
   // Only the 1/16 descriptor map [C, H/16, W/16] (retrieval needs no more): values, and the shape in `dims`.
   std::vector<float> ReadDescriptorMap(const std::string& name, std::vector<int>* dims) const;
 

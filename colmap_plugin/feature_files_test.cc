@@ -120,6 +120,35 @@ TEST_F(FeatureFilesTest, AFileOfAnotherModelOrOtherOptionsIsRefused) {
             std::string::npos);
 }
 
+// A refined file's entry holds the keypoints alone: they read back as written, from it and from a full entry, and
+// asking it for the features says what it is.
+TEST_F(FeatureFilesTest, AKeypointsEntryHoldsTheKeypointsAlone) {
+  const FeatureArrays arrays = SuperNCNMatcher::ToArrays(matcher_.Extract(Texture(4, 96, 64)));
+  const std::string full_path = dir_.File("features.h5"), path = dir_.File("refined.h5");
+  FeaturesFile(full_path, ExtractionStamp(), true).Write("a.png", arrays);
+  const FeatureArrays from_full = FeaturesFile(full_path, ExtractionStamp(), false).ReadKeypoints("a.png");
+  FeaturesFile(path, ExtractionStamp(), true).WriteKeypoints("a.png", from_full);
+  const FeaturesFile refined(path, ExtractionStamp(), false);
+  const FeatureArrays back = refined.ReadKeypoints("a.png");
+  for (const FeatureArrays* f : {&from_full, &back}) {
+    EXPECT_EQ(f->keypoints, arrays.keypoints);
+    EXPECT_EQ(f->scores, arrays.scores);
+    EXPECT_EQ(f->network_xy, arrays.network_xy);
+    EXPECT_EQ(f->cell, arrays.cell);
+    EXPECT_EQ(f->transform.net_width, arrays.transform.net_width);
+    EXPECT_TRUE(f->descriptors_16.empty() && f->merge_descriptors.empty());
+  }
+  EXPECT_NE(testing::ErrorOf([&] { refined.Read("a.png"); }).find("refined.h5:/a.png: holds the keypoints alone"),
+            std::string::npos);
+  EXPECT_LT(std::filesystem::file_size(path), std::filesystem::file_size(full_path) / 2);
+  FeatureArrays outside = back;
+  outside.keypoints[0] = -5.0f;
+  EXPECT_NE(testing::ErrorOf([&] {
+              FeaturesFile(path, ExtractionStamp(), true).WriteKeypoints("b.png", outside);
+            }).find("refined.h5:/b.png: keypoint 0"),
+            std::string::npos);
+}
+
 TEST_F(FeatureFilesTest, AnEntryAKilledRunLeftUnfinishedIsDroppedAndWrittenAgain) {
   const std::string path = dir_.File("features.h5");
   const FeatureArrays arrays = SuperNCNMatcher::ToArrays(matcher_.Extract(Texture(3, 96, 64)));

@@ -362,18 +362,14 @@ void RefineImages(SuperNCNMatcher& matcher, const MatchPipelineOptions& o, const
     for (const auto& fm : p.matches) m.matches.emplace_back(fm.idx1, fm.idx2);
     pairs.push_back(std::move(m));
   }
-  // Only what refinement needs stays in memory: the 1/16 maps and merge descriptors are read again to write.
-  std::vector<FeatureArrays> light(in.names.size());
+  // The keypoints alone: the refinement reads no maps or descriptors, and the refined file holds none.
+  std::vector<FeatureArrays> keypoints(in.names.size());
   std::vector<int> orientation(in.names.size());
   std::vector<bool> fixed(in.names.size());
   for (size_t i = 0; i < in.names.size(); ++i) {
     fixed[i] = file.Contains(in.names[i]);
-    FeatureArrays full = fixed[i] ? file.Read(in.names[i])
-                                  : features.Require(in.names[i], "run --stage extract first").Read(in.names[i]);
-    light[i].transform = full.transform;
-    light[i].keypoints = std::move(full.keypoints);
-    light[i].scores = std::move(full.scores);
-    light[i].network_xy = std::move(full.network_xy);
+    keypoints[i] = fixed[i] ? file.ReadKeypoints(in.names[i])
+                            : features.Require(in.names[i], "run --stage extract first").ReadKeypoints(in.names[i]);
     orientation[i] = in.files[i].exif_orientation;
   }
   ProgressLine progress("refining keypoints", 2 * static_cast<int>(in.names.size()));
@@ -385,18 +381,15 @@ void RefineImages(SuperNCNMatcher& matcher, const MatchPipelineOptions& o, const
         return matcher.ExtractDenseFeatures(DecodeImage(in.files[i].path, ImageColour::kGray), orientation[i],
                                             o.refinement.feature_stride);
       },
-      &light, fixed);
+      &keypoints, fixed);
   progress.Finish();
   s->num_tracks = summary.num_tracks;
   s->mean_refinement_shift = summary.mean_shift;
   s->seconds_refine += SecondsSince(t0);
   for (size_t i = 0; i < in.names.size(); ++i) {
     if (file.Contains(in.names[i])) continue;
-    FeatureArrays full = features.Require(in.names[i], "run --stage extract first").Read(in.names[i]);
-    full.keypoints = std::move(light[i].keypoints);
-    full.network_xy = std::move(light[i].network_xy);
     const auto t1 = Clock::now();
-    file.Write(in.names[i], full);
+    file.WriteKeypoints(in.names[i], keypoints[i]);
     s->seconds_write += SecondsSince(t1);
     ++s->images_refined;
   }

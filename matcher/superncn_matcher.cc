@@ -186,15 +186,11 @@ std::string SuperNCNMatcherOptions::MatchingStamp() const {
   return ss.str();
 }
 
-void FeatureArrays::Check(const std::string& where) const {
+void FeatureArrays::CheckKeypoints(const std::string& where) const {
   auto fail = [&](const std::string& what) { throw std::invalid_argument(where + ": " + what); };
   const size_t n_all = scores.size(), n = cell.size();
   if (keypoints.size() != 2 * n_all || network_xy.size() != 2 * n || n > n_all) {
     fail("keypoints, scores, network positions and cells disagree on the number of keypoints");
-  }
-  if (sift_descriptors.size() != (n_all - n) * kSiftDimension) {
-    fail("the " + std::to_string(n_all - n) + " keypoints after the network's " + std::to_string(n) + " have " +
-         std::to_string(sift_descriptors.size() / kSiftDimension) + " SIFT descriptors");
   }
   for (size_t i = 0; i < n_all; ++i) {  // COLMAP's convention: the image covers [0, w] x [0, h]
     const float x = keypoints[2 * i], y = keypoints[2 * i + 1];
@@ -215,6 +211,16 @@ void FeatureArrays::Check(const std::string& where) const {
   if (transform.net_width % 16 != 0 || transform.net_height % 16 != 0 || transform.net_width <= 0 ||
       transform.net_height <= 0 || transform.original_width <= 0 || transform.original_height <= 0) {
     fail("invalid image / network size");
+  }
+}
+
+void FeatureArrays::Check(const std::string& where) const {
+  auto fail = [&](const std::string& what) { throw std::invalid_argument(where + ": " + what); };
+  CheckKeypoints(where);
+  const size_t n_all = scores.size(), n = cell.size();
+  if (sift_descriptors.size() != (n_all - n) * kSiftDimension) {
+    fail("the " + std::to_string(n_all - n) + " keypoints after the network's " + std::to_string(n) + " have " +
+         std::to_string(sift_descriptors.size() / kSiftDimension) + " SIFT descriptors");
   }
   if (cells_h != transform.net_height / 16 || cells_w != transform.net_width / 16) {
     fail("descriptor grid " + std::to_string(cells_h) + "x" + std::to_string(cells_w) +

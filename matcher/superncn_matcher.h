@@ -151,6 +151,9 @@ struct FeatureArrays {
   int num_network_keypoints() const { return static_cast<int>(network_xy.size() / 2); }
   // Throws std::invalid_argument naming `where` when the sizes disagree with each other or with the transform.
   void Check(const std::string& where) const;
+  // Check's part for the keypoints alone (keypoints, scores, network positions, cells, the transform): what a
+  // refined file's entry holds.
+  void CheckKeypoints(const std::string& where) const;
 };
 
 // The features without the keypoints whose pixel is 0 in `mask` (8-bit, the original image's size), as COLMAP's
