@@ -1,7 +1,8 @@
 superncn_add_library(NAME superncn_bench
   SRCS classical_features.cc gms.cc opencv_export.cc homography_eval.cc pose_eval.cc eval_method.cc
        reconstruction_eval.cc retrieval_eval.cc correspondence_eval.cc
-  PUBLIC_LINK superncn_importer superncn_training superncn_matcher superncn_colmap_plugin superncn_refinement Eigen3::Eigen ${OpenCV_LIBS})
+  PUBLIC_LINK superncn_importer superncn_matcher superncn_colmap_plugin superncn_refinement superncn_examples
+  Eigen3::Eigen ${OpenCV_LIBS})
 
 superncn_add_executable(NAME superncn_opencv_features SRCS opencv_export_main.cc LINK superncn_bench CLI11::CLI11)
 superncn_add_executable(NAME superncn_pair_benchmark SRCS pair_benchmark_main.cc LINK superncn_colmap_plugin superncn_matcher CLI11::CLI11)

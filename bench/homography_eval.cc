@@ -14,7 +14,7 @@
 
 #include "bench/data_lines.h"
 #include "colmap_db/image_integrity.h"
-#include "training/augment.h"
+#include "examples/synthetic_conditions.h"
 #include "util/image_files.h"
 
 namespace superncn {

@@ -13,7 +13,7 @@
 #include "bench/data_lines.h"
 #include "bench/homography_eval.h"
 #include "colmap_db/image_reader.h"
-#include "training/dataset.h"
+#include "formats/strecha_cameras.h"
 
 namespace superncn {
 namespace fs = std::filesystem;

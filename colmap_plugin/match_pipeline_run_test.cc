@@ -152,6 +152,33 @@ TEST_F(MatchPipelineRun, ADatabaseTheImportWouldRefuseIsRefusedBeforeAnyStageFil
   EXPECT_EQ(ReadFileBytes(dir_.File("db.db")), database);
 }
 
+// Issue 36's other cases of a database the import would refuse: a truncated one, and --single_camera with two image
+// sizes; each refused before the first stage file, the database as it was.
+TEST_F(MatchPipelineRun, ATruncatedDatabaseOrOneCameraForTwoSizesIsRefusedBeforeAnyStageFile) {
+  RunMatchPipeline(Options(2));
+  const std::string whole = ReadFileBytes(dir_.File("db.db"));
+  const std::string truncated = dir_.File("truncated.db");
+  std::ofstream(truncated, std::ios::binary) << whole.substr(0, whole.size() / 2);
+  MatchPipelineOptions o = Options(3);
+  o.import.database_path = truncated;
+  o.features_path = dir_.File("t.features.h5");
+  EXPECT_NE(testing::ErrorOf([&] { RunMatchPipeline(o); }).find(truncated), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(o.features_path));
+  EXPECT_EQ(ReadFileBytes(truncated), whole.substr(0, whole.size() / 2));
+  const cv::Mat image = cv::imread(dir_.File("images/" + names_[2]));
+  cv::Mat smaller;
+  cv::resize(image, smaller, cv::Size(image.cols / 2, image.rows / 2));
+  cv::imwrite(dir_.File("images/smaller.png"), smaller);
+  MatchPipelineOptions one_camera = Options(2);
+  one_camera.import.database_path = dir_.File("one_camera.db");
+  one_camera.import.image_names.push_back("smaller.png");
+  one_camera.import.camera.single_camera = true;
+  EXPECT_NE(testing::ErrorOf([&] { RunMatchPipeline(one_camera); }).find("single_camera needs one image size"),
+            std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(one_camera.FeaturesPath()));
+  EXPECT_FALSE(std::filesystem::exists(one_camera.import.database_path));
+}
+
 // "sub/x.png" and "sub-x.png" share hloc's pair keys: refused before the first stage file, naming both.
 TEST_F(MatchPipelineRun, NamesThatShareHlocsPairKeyAreRefusedBeforeAnyStageFile) {
   std::filesystem::create_directories(dir_.File("images/sub"));

@@ -1,8 +1,8 @@
 # superncn_formats: the file formats that the importer and the staged pipeline both stand on: the HDF5 layer,
-# hloc's features / matches layout, COLMAP's text files, the shard files' names, and the in-memory data they fill
-# (import_data.h). Over the database layer's types only.
+# hloc's features / matches layout, COLMAP's text files, the shard files' names, strecha's camera files, and the
+# in-memory data they fill (import_data.h). Over the database layer's types only.
 superncn_add_library(NAME superncn_formats
-  SRCS import_data.cc h5_file.cc colmap_text_format.cc hloc_h5_format.cc shards.cc
+  SRCS import_data.cc h5_file.cc colmap_text_format.cc hloc_h5_format.cc shards.cc strecha_cameras.cc
   PUBLIC_LINK superncn_colmap_db ${HDF5_C_LIBRARIES})
 target_include_directories(superncn_formats PUBLIC ${HDF5_C_INCLUDE_DIRS})
 

@@ -1,7 +1,7 @@
 # superncn_training_core needs libtorch only (the GPU trainer builds just this); superncn_training adds the OpenCV
 # data pipeline, the NC stage and the domain probe.
 superncn_add_library(NAME superncn_training_core
-  SRCS epipolar.cc domain.cc dataset_options.cc losses.cc stage1.cc stage1_flags.cc tensor_augment.cc
+  SRCS dataset_options.cc losses.cc stage1.cc stage1_flags.cc tensor_augment.cc
        packed_set.cc
   PUBLIC_LINK superncn_network nlohmann_json::nlohmann_json CLI11::CLI11)
 superncn_add_executable(NAME superncn_train_packed SRCS train_packed_main.cc LINK superncn_training_core)
@@ -10,8 +10,8 @@ if(SUPERNCN_TORCH_ONLY)
 endif()
 
 superncn_add_library(NAME superncn_training
-  SRCS augment.cc dataset.cc trainer.cc domain_probe.cc
-  PUBLIC_LINK superncn_training_core superncn_matcher superncn_colmap_db ${OpenCV_LIBS}
+  SRCS dataset.cc trainer.cc domain_probe.cc
+  PUBLIC_LINK superncn_training_core superncn_matcher superncn_formats superncn_examples ${OpenCV_LIBS}
   PRIVATE_LINK nlohmann_json::nlohmann_json)
 
 superncn_add_executable(NAME superncn_train SRCS train_main.cc LINK superncn_training CLI11::CLI11)

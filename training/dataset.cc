@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "colmap_db/image_integrity.h"
+#include "formats/strecha_cameras.h"
 #include "matcher/coordinates.h"
 #include "matcher/corner_map.h"
 #include "matcher/keypoint_adaptation.h"
@@ -204,29 +205,6 @@ PackedTrainingSet PackTrainingSet(const DatasetOptions& options, int width, int 
   for (const auto& d : options.photo_dirs) set.description += " photos:" + d;
   for (const auto& d : options.webcam_dirs) set.description += " webcam:" + d;
   return set;
-}
-
-std::vector<std::pair<std::string, StrechaCameraPose>> ReadStrechaScene(const std::string& scene_dir,
-                                                                        const std::string& cameras_folder,
-                                                                        const std::string& images_folder) {
-  std::vector<std::pair<std::string, StrechaCameraPose>> views;
-  for (const auto& name : ListImageNames((fs::path(scene_dir) / images_folder).string())) {
-    const std::string path = (fs::path(scene_dir) / cameras_folder / (name + ".camera")).string();
-    std::ifstream in(path);
-    if (!in) throw std::runtime_error(path + ": cannot open the camera of image " + name);
-    std::array<double, 26> v{};
-    for (double& x : v) {
-      if (!(in >> x)) throw std::runtime_error(path + ": expected 26 numbers (K, 3 zeros, R, C, w h)");
-    }
-    StrechaCameraPose c;
-    std::copy(v.begin(), v.begin() + 9, c.K.begin());
-    std::copy(v.begin() + 12, v.begin() + 21, c.camera_to_world.begin());
-    std::copy(v.begin() + 21, v.begin() + 24, c.centre.begin());
-    views.emplace_back((fs::path(scene_dir) / images_folder / name).string(), c);
-  }
-  if (views.size() < 2)
-    throw std::runtime_error(scene_dir + ": a multi-view scene needs at least 2 images with cameras");
-  return views;
 }
 
 TrainingSet::TrainingSet(const DatasetOptions& options) : options_(options) {

@@ -10,11 +10,11 @@
 #include <string>
 #include <vector>
 
+#include "examples/synthetic_conditions.h"
 #include "matcher/feature_network.h"
-#include "training/augment.h"
 #include "training/dataset_options.h"
-#include "training/epipolar.h"
 #include "training/packed_set.h"
+#include "util/epipolar.h"
 
 namespace superncn {
 
@@ -73,14 +73,6 @@ struct TrainingImageEntry {
 };
 // The training images of options; the held-out photos' paths go to *validation (optional).
 std::vector<TrainingImageEntry> ListTrainingImages(const DatasetOptions& options, std::vector<std::string>* validation);
-
-// The views of a strecha-layout scene (images/NNNN.jpg, <cameras_folder>/NNNN.jpg.camera: K, 3 zeros, R
-// camera-to-world, C, w h) as (image path, camera), sorted by name; the one reader of that format (training and
-// bench). eval/strecha names the folder gt_dense_cameras, train/multiview's copies name it cameras. Throws naming
-// the file that is missing or short. images_folder: images_2048 holds entry-P10's full-resolution views.
-std::vector<std::pair<std::string, StrechaCameraPose>> ReadStrechaScene(const std::string& scene_dir,
-                                                                        const std::string& cameras_folder = "cameras",
-                                                                        const std::string& images_folder = "images");
 
 // An image resized to cover width x height and centre-cropped to it (8-bit BGR). Throws naming the file.
 cv::Mat LoadCentreCrop(const std::string& path, int width, int height);

@@ -10,8 +10,8 @@
 #include <random>
 #include <stdexcept>
 
+#include "examples/synthetic_conditions.h"
 #include "matcher/superncn_model.h"
-#include "training/augment.h"
 #include "training/dataset.h"
 #include "training/losses.h"
 #include "util/image_files.h"

@@ -1,4 +1,4 @@
-#include "training/epipolar.h"
+#include "util/epipolar.h"
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>

@@ -5,7 +5,7 @@
 
 #include <vector>
 
-#include "training/epipolar.h"
+#include "util/epipolar.h"
 #include "util/homography.h"
 
 namespace superncn {

@@ -8,9 +8,9 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
+#include "examples/synthetic_conditions.h"
 #include "matcher/superncn_model.h"
 #include "tests/test_support.h"
-#include "training/augment.h"
 #include "training/dataset.h"
 #include "training/packed_set.h"
 #include "training/stage1.h"

@@ -8,8 +8,8 @@
 #include <stdexcept>
 
 #include "matcher/superncn_model.h"
-#include "training/domain.h"
 #include "training/losses.h"
+#include "util/domain.h"
 #include "util/logging.h"
 
 namespace superncn {

@@ -14,9 +14,9 @@
 #include <vector>
 
 #include "training/dataset_options.h"
-#include "training/domain.h"
-#include "training/epipolar.h"
 #include "util/choices.h"
+#include "util/domain.h"
+#include "util/epipolar.h"
 #include "util/homography.h"
 
 namespace superncn {

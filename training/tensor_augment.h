@@ -7,7 +7,7 @@
 
 #include <random>
 
-#include "training/domain.h"
+#include "util/domain.h"
 #include "util/homography.h"
 
 namespace superncn {

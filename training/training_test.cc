@@ -8,9 +8,9 @@
 #include <random>
 #include <sstream>
 
+#include "examples/synthetic_conditions.h"
 #include "matcher/keypoint_map.h"
 #include "tests/test_support.h"
-#include "training/augment.h"
 #include "training/dataset.h"
 #include "training/losses.h"
 #include "training/trainer.h"

@@ -1,7 +1,8 @@
 # superncn_util: the helpers every folder uses (the executables' main, whole-file writes, image lists, threads,
-# memory, subprocesses, progress, timers, plots); depends on nothing of the project, so every build (torch-only, torch-free, full) has it.
+# memory, subprocesses, progress, timers, plots, the plain geometry of homographies and camera pairs, the capture
+# conditions); depends on nothing of the project, so every build (torch-only, torch-free, full) has it.
 superncn_add_library(NAME superncn_util
-  SRCS command_main.cc files.cc homography.cc image_files.cc logging.cc parallel.cc plot.cc process_memory.cc progress.cc subprocess.cc
+  SRCS command_main.cc domain.cc epipolar.cc files.cc homography.cc image_files.cc logging.cc parallel.cc plot.cc process_memory.cc progress.cc subprocess.cc
   PUBLIC_LINK Threads::Threads)
 target_compile_definitions(superncn_util PRIVATE SUPERNCN_SOURCE_PLOT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/plot_csv.py")
 install(PROGRAMS plot_csv.py DESTINATION share/superncn)

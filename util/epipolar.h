@@ -1,5 +1,5 @@
-// Two-view epipolar geometry for training on real viewpoint change (train/multiview): plain 3x3 matrices, no OpenCV,
-// so the libtorch-only trainer can read them too.
+// Two-view epipolar geometry of calibrated cameras (training on real viewpoint change, the evaluation's poses):
+// plain 3x3 matrices as util/homography.h, no OpenCV, so the libtorch-only trainer has it too.
 #pragma once
 
 #include <array>

@@ -1,4 +1,4 @@
-#include "training/augment.h"
+#include "examples/synthetic_conditions.h"
 
 #include <cmath>
 #include <opencv2/imgproc.hpp>

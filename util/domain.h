@@ -1,5 +1,6 @@
-// The domains the domain classifier predicts: real ones from capture times and synthetic ones applied to photos.
-// No OpenCV and no libtorch: shared by the OpenCV data pipeline and the libtorch-only trainer.
+// Capture conditions (the domains the trainer's domain classifier predicts): real ones from capture times and
+// synthetic ones applied to photos (examples/synthetic_conditions.h). No OpenCV and no libtorch: shared by the
+// libtorch-only trainer, the OpenCV data pipeline and the evaluation.
 #pragma once
 
 #include <string>

@@ -1,4 +1,4 @@
-#include "training/epipolar.h"
+#include "util/epipolar.h"
 
 #include <cmath>
 #include <stdexcept>

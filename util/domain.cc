@@ -1,4 +1,4 @@
-#include "training/domain.h"
+#include "util/domain.h"
 
 #include <cctype>
 

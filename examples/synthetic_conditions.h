@@ -1,12 +1,12 @@
-// Photometric / synthetic-domain distortions on 8-bit BGR images (OpenCV), shared by the trainer and the evaluation
-// (bench/ uses RandomHomography with its own seed, so training and evaluation draw from one generator).
+// Synthetic conditions and photometric distortions on 8-bit BGR photos (OpenCV), shared by the trainer and the
+// evaluation, so both draw from one generator (bench/ with its own seed).
 #pragma once
 
 #include <opencv2/core.hpp>
 #include <random>
 #include <string>
 
-#include "training/domain.h"
+#include "util/domain.h"
 #include "util/homography.h"
 
 namespace superncn {
