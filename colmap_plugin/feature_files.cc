@@ -92,13 +92,26 @@ bool IsComplete(hid_t group) { return H5Aexists(group, kComplete) > 0; }
 
 void MarkComplete(hid_t group) { h5::WriteStringAttribute(group, kComplete, "1"); }
 
+// Writes one entry whole: its group `key` in the file at `path` (created with its stamp when missing), the datasets
+// `write` puts there, its completion mark, then a flush. An entry without the mark is a killed run's (WalkEntries).
+void WriteCompleteEntry(const std::string& path, const char* format, const FileStamp& stamp, const std::string& key,
+                        const std::function<void(hid_t group)>& write) {
+  const h5::Handle file = OpenForWrite(path, format, stamp);
+  {
+    const h5::Handle g = h5::OpenOrCreateGroups(file.get(), key);
+    write(g.get());
+    MarkComplete(g.get());
+  }
+  if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw InputFileError(path + ": cannot flush (disk full?)");
+}
+
 // Walks the groups under `group`: complete ones are reported (with their path) and not entered; unfinished ones
 // (datasets but no mark: a run killed while writing them) and empty ones are deleted when `writable`.
 void WalkEntries(hid_t group, const std::string& prefix, bool writable, h5::VisitedGroups* visited,
                  const std::function<void(const std::string&)>& on_complete) {
   visited->Enter(group);
   for (const auto& child : h5::ChildNames(group)) {
-    if (!h5::IsGroupOrThrow(group, child)) continue;
+    if (!h5::IsGroup(group, child)) continue;
     const std::string name = prefix.empty() ? child : prefix + "/" + child;
     bool remove = false;
     {
@@ -108,10 +121,11 @@ void WalkEntries(hid_t group, const std::string& prefix, bool writable, h5::Visi
         on_complete(name);
         continue;
       }
+      const std::vector<std::string> children = h5::ChildNames(g.get());
       bool has_dataset = false;
-      for (const auto& c : h5::ChildNames(g.get())) has_dataset |= !h5::IsGroupOrThrow(g.get(), c);
+      for (const auto& c : children) has_dataset |= !h5::IsGroup(g.get(), c);
       if (!has_dataset) WalkEntries(g.get(), name, writable, visited, on_complete);
-      remove = has_dataset || h5::ChildNames(g.get()).empty();
+      remove = has_dataset || children.empty();
     }
     if (remove && writable) H5Ldelete(group, child.c_str(), H5P_DEFAULT);
   }
@@ -175,13 +189,11 @@ void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const 
   h5::SilenceErrors silence;
   f.Check(path_ + ":/" + name);
   if (Contains(name)) throw InputFileError(path_ + ":/" + name + ": already written");
-  const h5::Handle file = OpenForWrite(path_, kFeaturesFormat, stamp_);
-  {
-    const h5::Handle g = h5::OpenOrCreateGroups(file.get(), name);
+  WriteCompleteEntry(path_, kFeaturesFormat, stamp_, name, [&](hid_t g) {
     const hsize_t n_all = f.scores.size(), n = f.cell.size();
-    WriteKeypointDatasets(g.get(), f);
+    WriteKeypointDatasets(g, f);
     if (n_all > n) {
-      h5::WriteDataset(g.get(), "superncn_sift_descriptors", H5T_STD_U8LE, H5T_NATIVE_UINT8,
+      h5::WriteDataset(g, "superncn_sift_descriptors", H5T_STD_U8LE, H5T_NATIVE_UINT8,
                        {n_all - n, static_cast<hsize_t>(kSiftDimension)}, f.sift_descriptors.data());
     }
     std::vector<float> transposed(f.merge_descriptors.size());  // hloc: [D, N]
@@ -189,16 +201,14 @@ void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const 
     for (size_t i = 0; i < n; ++i) {
       for (size_t j = 0; j < d; ++j) transposed[j * n + i] = f.merge_descriptors[i * d + j];
     }
-    h5::WriteDataset(g.get(), n_all > n ? kNetworkDescriptors : "descriptors", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {d, n},
+    h5::WriteDataset(g, n_all > n ? kNetworkDescriptors : "descriptors", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {d, n},
                      transposed.data());
     h5::WriteDataset(
-        g.get(), "superncn_descriptors_16", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT,
+        g, "superncn_descriptors_16", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT,
         {static_cast<hsize_t>(f.descriptor_channels), static_cast<hsize_t>(f.cells_h), static_cast<hsize_t>(f.cells_w)},
         f.descriptors_16.data());
-    if (!mask.empty()) h5::WriteStringAttribute(g.get(), kMaskAttribute, mask);
-    MarkComplete(g.get());
-  }
-  if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw InputFileError(path_ + ": cannot flush (disk full?)");
+    if (!mask.empty()) h5::WriteStringAttribute(g, kMaskAttribute, mask);
+  });
   names_.insert(name);
 }
 
@@ -206,13 +216,7 @@ void FeaturesFile::WriteKeypoints(const std::string& name, const FeatureArrays& 
   h5::SilenceErrors silence;
   f.CheckKeypoints(path_ + ":/" + name);
   if (Contains(name)) throw InputFileError(path_ + ":/" + name + ": already written");
-  const h5::Handle file = OpenForWrite(path_, kFeaturesFormat, stamp_);
-  {
-    const h5::Handle g = h5::OpenOrCreateGroups(file.get(), name);
-    WriteKeypointDatasets(g.get(), f);
-    MarkComplete(g.get());
-  }
-  if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw InputFileError(path_ + ": cannot flush (disk full?)");
+  WriteCompleteEntry(path_, kFeaturesFormat, stamp_, name, [&](hid_t g) { WriteKeypointDatasets(g, f); });
   names_.insert(name);
 }
 
@@ -335,14 +339,10 @@ void MatchesFile::Write(const std::string& name0, const std::string& name1, int 
     matches0[a] = static_cast<int32_t>(b);
     scores0[a] = m.scores.empty() ? 1.0f : m.scores[i];
   }
-  const h5::Handle file = OpenForWrite(path_, kMatchesFormat, stamp_);
-  {
-    const h5::Handle g = h5::OpenOrCreateGroups(file.get(), key);
-    h5::WriteDataset(g.get(), "matches0", H5T_STD_I32LE, H5T_NATIVE_INT32, {matches0.size()}, matches0.data());
-    h5::WriteDataset(g.get(), "matching_scores0", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {scores0.size()}, scores0.data());
-    MarkComplete(g.get());
-  }
-  if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw InputFileError(path_ + ": cannot flush (disk full?)");
+  WriteCompleteEntry(path_, kMatchesFormat, stamp_, key, [&](hid_t g) {
+    h5::WriteDataset(g, "matches0", H5T_STD_I32LE, H5T_NATIVE_INT32, {matches0.size()}, matches0.data());
+    h5::WriteDataset(g, "matching_scores0", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {scores0.size()}, scores0.data());
+  });
   pair_keys_.insert(key);
 }
 

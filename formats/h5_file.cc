@@ -27,12 +27,6 @@ Handle CreateFile(const std::string& path) {
 
 bool HasLink(hid_t group, const std::string& name) { return H5Lexists(group, name.c_str(), H5P_DEFAULT) > 0; }
 
-bool IsGroup(hid_t parent, const std::string& name) {
-  H5O_info_t info;
-  if (H5Oget_info_by_name2(parent, name.c_str(), &info, H5O_INFO_BASIC, H5P_DEFAULT) < 0) return false;
-  return info.type == H5O_TYPE_GROUP;
-}
-
 std::string ObjectPath(hid_t object) {
   std::string file(static_cast<size_t>(std::max<ssize_t>(H5Fget_name(object, nullptr, 0), 0)), '\0');
   if (!file.empty()) H5Fget_name(object, file.data(), file.size() + 1);
@@ -47,7 +41,7 @@ std::string ChildPath(hid_t parent, const std::string& name) {
   return where + name;
 }
 
-bool IsGroupOrThrow(hid_t parent, const std::string& name) {
+bool IsGroup(hid_t parent, const std::string& name) {
   H5O_info_t info;
   if (H5Oget_info_by_name2(parent, name.c_str(), &info, H5O_INFO_BASIC, H5P_DEFAULT) < 0) {
     throw InputFileError(ChildPath(parent, name) +

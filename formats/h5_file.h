@@ -41,14 +41,13 @@ Handle OpenFile(const std::string& path, bool writable);
 Handle CreateFile(const std::string& path);
 
 bool HasLink(hid_t group, const std::string& name);
+// Whether the existing link `name` is a group (false: a dataset); throws InputFileError naming it when its object
+// header cannot be read (a damaged file), so no walk skips what it cannot read.
 bool IsGroup(hid_t parent, const std::string& name);
 // The names of a group's links. Stage and hloc files hold only hard links: a soft or external link (which could
 // point anywhere, a loop or another file among them) throws InputFileError naming the file and the link; so does a
 // group whose links cannot be read (a damaged file), which is refused, never partly listed.
 std::vector<std::string> ChildNames(hid_t group);
-// Whether the named child is a group (false: a dataset); throws InputFileError naming it when its object header
-// cannot be read (a damaged file).
-bool IsGroupOrThrow(hid_t parent, const std::string& name);
 // "file:/path" of an open object, for messages.
 std::string ObjectPath(hid_t object);
 // "file:/path/name" of a link of an open group, for messages.
