@@ -465,39 +465,38 @@ std::string MatchPipelineSummary::ToString() const {
 
 namespace {
 
-// Files of other models or options are refused before the first write, not after hours of extraction; a shard
+// The stage files as the run finds them, each opened once at start-up, read-only: opening checks a file's stamp, so
+// files of other models or options are refused before the first write, not after hours of extraction. A shard
 // leaves out the files that the shards beside it are writing (each of those checks its own).
-void RefuseForeignFiles(const MatchPipelineOptions& o, const FileStamp& feature_stamp, const FileStamp& match_stamp,
-                        const Shard& extracting, const Shard& matching) {
-  for (const auto& path : FilesWithShardsExceptSiblings(o.FeaturesPath(), extracting)) {
-    FeaturesFile(path, feature_stamp, /*writable=*/false);
-  }
+struct ExistingFiles {
+  FeatureFileSet features;
+  std::optional<FeaturesFile> refined;  // with refinement on and the file there
+};
+
+ExistingFiles OpenExistingFiles(const MatchPipelineOptions& o, const FileStamp& feature_stamp,
+                                const FileStamp& match_stamp, const Shard& extracting, const Shard& matching) {
+  ExistingFiles files{FeatureFileSet(o.FeaturesPath(), feature_stamp, extracting), std::nullopt};
   for (const auto& path : FilesWithShardsExceptSiblings(o.MatchesPath(), matching)) {
     MatchesFile(path, match_stamp, /*writable=*/false);
   }
-  const std::string refined_path = o.RefinedFeaturesPath();
-  if (o.refinement.enabled && std::filesystem::exists(refined_path)) {
-    FeaturesFile(refined_path, RefinedStamp(feature_stamp, match_stamp, o), /*writable=*/false);
+  if (o.refinement.enabled && std::filesystem::exists(o.RefinedFeaturesPath())) {
+    files.refined.emplace(o.RefinedFeaturesPath(), RefinedStamp(feature_stamp, match_stamp, o), /*writable=*/false);
   }
+  return files;
 }
 
 // Keypoints that the database holds already stay only where this run's files hold the same ones (the import
 // compares them exactly). An image that no features or refined file of this run holds got its keypoints elsewhere
 // (COLMAP's SIFT, another tool or model): the import would refuse it after the extraction, so it is refused now,
 // before the first file is written, unless --overwrite.
-void RefuseForeignKeypoints(const MatchPipelineOptions& o, const RunInputs& in, const FeatureFileSet& features,
-                            const FileStamp& refined_stamp) {
+void RefuseForeignKeypoints(const MatchPipelineOptions& o, const RunInputs& in, const ExistingFiles& files) {
   const std::string& path = o.import.database_path;
   if (o.import.overwrite || !std::filesystem::is_regular_file(path)) return;
-  std::optional<FeaturesFile> refined;
-  if (o.refinement.enabled && std::filesystem::exists(o.RefinedFeaturesPath())) {
-    refined.emplace(o.RefinedFeaturesPath(), refined_stamp, /*writable=*/false);
-  }
   const Database database = Database::Open(path, Database::Mode::kReadOnly);
   for (const auto& name : in.names) {
     const std::optional<Image> image = database.ReadImageWithName(name);
     if (!image || !database.ExistsKeypoints(image->image_id)) continue;
-    if (features.Find(name) || (refined && refined->Contains(name))) continue;
+    if (files.features.Find(name) || (files.refined && files.refined->Contains(name))) continue;
     throw DatabaseError(path + ": image '" + name + "' already has " +
                         std::to_string(database.ReadKeypoints(image->image_id).rows()) +
                         " keypoints that no features file of this run holds (another tool's, e.g. COLMAP's SIFT); "
@@ -563,11 +562,10 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   const std::string own_features = ShardPath(summary.features_path, shard);
   const std::string own_matches = ShardPath(summary.matches_path, shard);
   const Shard extracting = extract ? shard : Shard{}, matching = match ? shard : Shard{};
-  RefuseForeignFiles(o, feature_stamp, match_stamp, extracting, matching);
-  RefuseStaleEntries(in, FeatureFileSet(summary.features_path, feature_stamp, extracting));
-  if (import) {
-    RefuseForeignKeypoints(o, in, FeatureFileSet(summary.features_path, feature_stamp, extracting),
-                           RefinedStamp(feature_stamp, match_stamp, o));
+  {
+    const ExistingFiles existing = OpenExistingFiles(o, feature_stamp, match_stamp, extracting, matching);
+    RefuseStaleEntries(in, existing.features);
+    if (import) RefuseForeignKeypoints(o, in, existing);
   }
   if (extract) {
     const DatabaseWriterLock lock(own_features);
