@@ -22,7 +22,7 @@ namespace fs = std::filesystem;
 struct CorrespondenceEvalOptions {
   // magsac_pairs folder (fundamental/, homography/).
   std::string dir;
-  // superncn_<preset> (with _refined), sift, akaze, orb_gms, colmap_sift.
+  // superncn_<preset> (with _refined or _search), sift, akaze, orb_gms, colmap_sift.
   std::vector<std::string> methods = {"superncn", "superncn_network", "sift", "colmap_sift"};
   // SuperNCN checkpoints, each evaluated (empty: the installed model).
   std::vector<std::string> weights;

@@ -119,6 +119,10 @@ class SuperNCNMethod : public CachingMethod<ExtractedFeatures> {
     return true;
   }
 
+ protected:
+  SuperNCNMatcher& matcher() { return matcher_; }
+  bool use_nc() const { return use_nc_; }
+
  private:
   ExtractedFeatures Compute(const cv::Mat& gray) override { return matcher_.Extract(gray); }
   const DenseFeatures& DenseOf(const EvalView& v) {
@@ -132,6 +136,57 @@ class SuperNCNMethod : public CachingMethod<ExtractedFeatures> {
   bool use_nc_;
   KeypointAdjustmentOptions refinement_;
   std::map<std::string, DenseFeatures> dense_;
+};
+
+// The test-time search over views (ViewSearchCandidates): each pair is matched at every candidate and the one with
+// the most matches is kept, its points mapped back to the images. Refinement is not searched.
+class ViewSearchMethod : public SuperNCNMethod {
+ public:
+  ViewSearchMethod(bool wide, std::string label, const std::string& weights, const SuperNCNMatcherOptions& options,
+                   bool use_nc, bool allow_untrained)
+      : SuperNCNMethod(std::move(label), weights, options, use_nc, allow_untrained, NoRefinement()),
+        candidates_(ViewSearchCandidates(wide)) {}
+  void Match(const EvalView& a, const EvalView& b, std::vector<cv::Point2f>* pa,
+             std::vector<cv::Point2f>* pb) override {
+    size_t best = 0;
+    MatchedKeypoints best_matches;
+    const auto& candidates = candidates_;
+    for (size_t c = 0; c < candidates.size(); ++c) {
+      const ExtractedFeatures& fa = ViewFeatures(a, candidates[c].first);
+      const ExtractedFeatures& fb = ViewFeatures(b, candidates[c].second);
+      const auto t0 = Clock::now();
+      MatchedKeypoints m = use_nc() ? matcher().Match(fa, fb) : matcher().MatchMutualNearest(fa, fb);
+      times_.matching += SecondsSince(t0);
+      if (c == 0 || m.matches.size() > best_matches.matches.size()) best = c, best_matches = std::move(m);
+    }
+    const auto& [ta, tb] = candidates[best];
+    const ExtractedFeatures& fa = ViewFeatures(a, ta);
+    const ExtractedFeatures& fb = ViewFeatures(b, tb);
+    for (const auto& [ia, ib] : best_matches.matches) {
+      const cv::Point2d p = ViewToImage(ta, a.gray.cols, a.gray.rows, {fa.keypoints[2 * ia], fa.keypoints[2 * ia + 1]});
+      const cv::Point2d q = ViewToImage(tb, b.gray.cols, b.gray.rows, {fb.keypoints[2 * ib], fb.keypoints[2 * ib + 1]});
+      pa->emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
+      pb->emplace_back(static_cast<float>(q.x), static_cast<float>(q.y));
+    }
+    std::fprintf(stderr, "view search: %s | %s: %s (%zu matches)\n", a.key.c_str(), b.key.c_str(),
+                 ViewPairName(ta, tb).c_str(), best_matches.matches.size());
+    ++times_.pairs;
+  }
+
+ private:
+  const ExtractedFeatures& ViewFeatures(const EvalView& v, const ViewTransform& t) {
+    const std::string key = v.key + "|" + ViewName(t);
+    auto it = views_.find(key);
+    if (it == views_.end()) {
+      const auto t0 = Clock::now();
+      it = views_.emplace(key, matcher().Extract(ApplyViewTransform(v.gray, t))).first;
+      times_.features += SecondsSince(t0);
+      ++times_.images;
+    }
+    return it->second;
+  }
+  std::vector<std::pair<ViewTransform, ViewTransform>> candidates_;
+  std::map<std::string, ExtractedFeatures> views_;
 };
 
 class ColmapSiftMethod : public EvalMethod {
@@ -217,6 +272,28 @@ std::unique_ptr<EvalMethod> MakeSuperNCNMethod(const std::string& label, const s
                                                const KeypointAdjustmentOptions& refinement) {
   return std::make_unique<SuperNCNMethod>(label, weights, options, use_nc, allow_untrained, refinement);
 }
+std::vector<std::pair<ViewTransform, ViewTransform>> ViewSearchCandidates(bool wide) {
+  std::vector<std::pair<ViewTransform, ViewTransform>> out;
+  const std::vector<double> scales = wide ? std::vector<double>{0.5, 0.25, 0.125} : std::vector<double>{0.5, 0.25};
+  for (int turns = 0; turns < 4; ++turns) {
+    out.push_back({{}, {turns, 1.0}});
+    if (turns > 0 && !wide) continue;
+    for (const double scale : scales) {
+      out.push_back({{}, {turns, scale}});
+      out.push_back({{0, scale}, {turns, 1.0}});
+    }
+  }
+  return out;
+}
+
+std::string ViewName(const ViewTransform& t) {
+  char name[48];
+  std::snprintf(name, sizeof(name), "%dx90/%.3g", t.quarter_turns, t.scale);
+  return name;
+}
+
+std::string ViewPairName(const ViewTransform& a, const ViewTransform& b) { return ViewName(a) + " " + ViewName(b); }
+
 std::unique_ptr<EvalMethod> MakeColmapSiftMethod(const std::string& work_dir, int num_threads) {
   return std::make_unique<ColmapSiftMethod>(work_dir, num_threads);
 }
@@ -228,8 +305,7 @@ std::unique_ptr<EvalMethod> MakeBaselineMethod(const std::string& name, const st
   return MakeClassicalMethod(classical);
 }
 
-bool StripRefinedSuffix(std::string* name) {
-  const std::string suffix = "_refined";
+bool StripSuffix(const std::string& suffix, std::string* name) {
   if (name->size() <= suffix.size() || name->compare(name->size() - suffix.size(), suffix.size(), suffix) != 0) {
     return false;
   }
@@ -241,10 +317,17 @@ std::unique_ptr<EvalMethod> MakeNamedSuperNCNMethod(const std::string& method, c
                                                     const std::string& weights, SuperNCNMatcherOptions options,
                                                     KeypointAdjustmentOptions refinement, bool allow_untrained) {
   std::string variant = method;
-  refinement.enabled = StripRefinedSuffix(&variant) || refinement.enabled;
+  const bool wide_search = StripSuffix("_search_wide", &variant);
+  const bool search = wide_search || StripSuffix("_search", &variant);
+  refinement.enabled = StripSuffix("_refined", &variant) || refinement.enabled;
   const MatchPreset preset = PresetOfMethodName(variant);
   ApplyMatchPreset(preset, &options, &refinement);
   if (weights.empty() && !allow_untrained) throw std::invalid_argument("no trained weights (pass --weights)");
+  if (search) {
+    if (refinement.enabled) throw std::invalid_argument(method + ": the view search is not refined");
+    return std::make_unique<ViewSearchMethod>(wide_search, label, weights, options, preset.neighbourhood_consensus,
+                                              allow_untrained);
+  }
   return MakeSuperNCNMethod(label, weights, options, preset.neighbourhood_consensus, allow_untrained, refinement);
 }
 

@@ -67,12 +67,19 @@ std::unique_ptr<EvalMethod> MakeSuperNCNMethod(const std::string& label, const s
                                                const SuperNCNMatcherOptions& options, bool use_nc,
                                                bool allow_untrained = false,
                                                const KeypointAdjustmentOptions& refinement = NoRefinement());
-// A variant name with the suffix "_refined" (e.g. superncn_refined: that variant with the keypoint refinement):
-// the suffix removed, true. Else false.
-bool StripRefinedSuffix(std::string* name);
+// A name ending in `suffix` (e.g. superncn_refined with "_refined"): the suffix removed, true. Else false.
+bool StripSuffix(const std::string& suffix, std::string* name);
+// The views of a pair that the "_search" variants match (matcher/coordinates.h), the pair as it is first: either
+// image at 1/2 or 1/4 of its size; the second turned by 90, 180 or 270 degrees. wide ("_search_wide"): also 1/8,
+// and every scale with every turn (28 views).
+std::vector<std::pair<ViewTransform, ViewTransform>> ViewSearchCandidates(bool wide);
+// "1x90/0.5": a view's turns and scale, for logs.
+std::string ViewName(const ViewTransform& t);
+std::string ViewPairName(const ViewTransform& a, const ViewTransform& b);
 // The method a --methods name asks for: superncn_<preset> (colmap_plugin/presets.h; superncn: the defaults), with
-// "_refined" the keypoint refinement, on the user's options and refinement. Throws std::invalid_argument for an unknown
-// name, or for no weights unless allow_untrained.
+// "_refined" the keypoint refinement, with "_search" / "_search_wide" the test-time view search (each pair matched
+// at every ViewSearchCandidates() pair of views, the one with the most matches kept), on the user's options and
+// refinement. Throws std::invalid_argument for an unknown name, or for no weights unless allow_untrained.
 std::unique_ptr<EvalMethod> MakeNamedSuperNCNMethod(const std::string& method, const std::string& label,
                                                     const std::string& weights, SuperNCNMatcherOptions options,
                                                     KeypointAdjustmentOptions refinement, bool allow_untrained);

@@ -151,7 +151,7 @@ void ReconstructScene(const MultiviewEvalOptions& o, const std::string& scene, c
     ro.matcher = o.base;
     std::string variant = method;
     ro.refinement = o.refinement;
-    ro.refinement.enabled = StripRefinedSuffix(&variant) || o.refinement.enabled;
+    ro.refinement.enabled = StripSuffix("_refined", &variant) || o.refinement.enabled;
     if (variant != "superncn" && variant != "sift") continue;  // the pipeline has one superncn variant
     const std::string dir = o.reconstruct_dir + "/" + scene_name + "_" + method;
     const ReconstructionResult r =

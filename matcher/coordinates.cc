@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <utility>
 
@@ -98,6 +99,46 @@ cv::Point2d NetworkToStored(const ResizeTransform& stored_transform, int exif_or
   }
   return UprightToStored(exif_orientation, stored_transform.original_width, stored_transform.original_height,
                          NetworkToColmap(upright, p));
+}
+
+namespace {
+
+// The EXIF orientation whose upright image is the image turned clockwise by `quarter_turns` quarters.
+int OrientationOfQuarterTurns(int quarter_turns) {
+  static constexpr int kOrientation[4] = {1, 6, 3, 8};
+  return kOrientation[quarter_turns];
+}
+
+cv::Size ViewSize(const ViewTransform& t, int width, int height) {
+  if (t.quarter_turns % 2 == 1) std::swap(width, height);
+  return {std::max(16, static_cast<int>(std::lround(width * t.scale))),
+          std::max(16, static_cast<int>(std::lround(height * t.scale)))};
+}
+
+}  // namespace
+
+void ViewTransform::Check() const {
+  if (quarter_turns < 0 || quarter_turns > 3) throw std::invalid_argument("ViewTransform::quarter_turns must be 0-3");
+  if (!(scale > 0 && scale <= 1)) throw std::invalid_argument("ViewTransform::scale must be in (0, 1]");
+}
+
+cv::Mat ApplyViewTransform(const cv::Mat& image, const ViewTransform& t) {
+  t.Check();
+  const cv::Mat turned = t.quarter_turns == 0 ? image : ToUpright(image, OrientationOfQuarterTurns(t.quarter_turns));
+  const cv::Size size = ViewSize(t, image.cols, image.rows);
+  if (size == turned.size()) return turned;
+  cv::Mat out;
+  cv::resize(turned, out, size, 0, 0, cv::INTER_AREA);
+  return out;
+}
+
+cv::Point2d ViewToImage(const ViewTransform& t, int width, int height, const cv::Point2d& p) {
+  t.Check();
+  const cv::Size size = ViewSize(t, width, height);
+  const int turned_width = t.quarter_turns % 2 == 1 ? height : width;
+  const int turned_height = t.quarter_turns % 2 == 1 ? width : height;
+  const cv::Point2d turned(p.x * turned_width / size.width, p.y * turned_height / size.height);
+  return UprightToStored(OrientationOfQuarterTurns(t.quarter_turns), width, height, turned);
 }
 
 }  // namespace superncn

@@ -36,4 +36,17 @@ cv::Point2d UprightToStored(int exif_orientation, int stored_width, int stored_h
 cv::Point2d NetworkToStored(const ResizeTransform& stored_transform, int exif_orientation,
                             const cv::Point2d& network_pixel);
 
+// A view of an image for a test-time search over the scales and in-plane rotations the network was not trained for:
+// the image turned clockwise by quarter_turns x 90 degrees, then downscaled by `scale` (area interpolation).
+struct ViewTransform {
+  int quarter_turns = 0;  // 0-3, clockwise
+  double scale = 1.0;     // (0, 1]: the view is never larger than the image
+  // Throws std::invalid_argument naming the field.
+  void Check() const;
+};
+// The view of `image` (each side at least 16 px).
+cv::Mat ApplyViewTransform(const cv::Mat& image, const ViewTransform& t);
+// A point of the view of a width x height image back in the image, both in COLMAP's convention.
+cv::Point2d ViewToImage(const ViewTransform& t, int width, int height, const cv::Point2d& view_xy);
+
 }  // namespace superncn

@@ -91,5 +91,38 @@ TEST(ExifOrientation, UprightToStoredFindsEachPixelsSource) {
   }
 }
 
+TEST(ViewTransform, EveryViewPixelMapsBackToItsSourceAndBlocksKeepTheirCentre) {
+  const int w = 96, h = 64;
+  for (int turns = 0; turns < 4; ++turns) {
+    // At full scale each view pixel's centre maps to the centre of the image pixel it shows.
+    const cv::Mat image = RandomImage(w, h);
+    const ViewTransform turn{turns, 1.0};
+    const cv::Mat view = ApplyViewTransform(image, turn);
+    ASSERT_EQ(view.cols, turns % 2 ? h : w);
+    for (int v = 0; v < view.rows; ++v) {
+      for (int u = 0; u < view.cols; ++u) {
+        const cv::Point2d p = ViewToImage(turn, w, h, {u + 0.5, v + 0.5});
+        const int x = static_cast<int>(std::floor(p.x)), y = static_cast<int>(std::floor(p.y));
+        ASSERT_TRUE(x >= 0 && x < w && y >= 0 && y < h) << turns;
+        ASSERT_EQ(image.at<uchar>(y, x), view.at<uchar>(v, u)) << turns << " at " << u << "," << v;
+        ASSERT_DOUBLE_EQ(p.x - x, 0.5);
+      }
+    }
+    // Downscaled by 4: a bright 4x4 block becomes one view pixel, whose centre maps to the block's centre.
+    cv::Mat block(h, w, CV_8U, cv::Scalar(0));
+    block(cv::Rect(20, 8, 4, 4)).setTo(255);
+    const ViewTransform small{turns, 0.25};
+    const cv::Mat view_small = ApplyViewTransform(block, small);
+    ASSERT_EQ(view_small.size(), cv::Size(turns % 2 ? h / 4 : w / 4, turns % 2 ? w / 4 : h / 4));
+    cv::Point peak;
+    cv::minMaxLoc(view_small, nullptr, nullptr, nullptr, &peak);
+    const cv::Point2d centre = ViewToImage(small, w, h, {peak.x + 0.5, peak.y + 0.5});
+    EXPECT_NEAR(centre.x, 22.0, 1e-9) << turns;
+    EXPECT_NEAR(centre.y, 10.0, 1e-9) << turns;
+  }
+  EXPECT_THROW(ApplyViewTransform(RandomImage(w, h), ViewTransform{4, 1.0}), std::invalid_argument);
+  EXPECT_THROW(ViewToImage(ViewTransform{0, 1.5}, w, h, {0, 0}), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace superncn
