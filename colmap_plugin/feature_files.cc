@@ -201,12 +201,12 @@ void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const 
     for (size_t i = 0; i < n; ++i) {
       for (size_t j = 0; j < d; ++j) transposed[j * n + i] = f.merge_descriptors[i * d + j];
     }
-    h5::WriteDataset(g, n_all > n ? kNetworkDescriptors : "descriptors", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {d, n},
-                     transposed.data());
-    h5::WriteDataset(
-        g, "superncn_descriptors_16", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT,
+    // Half-precision descriptors (DescriptorPrecision::kFloat16) take half the bytes, losslessly.
+    h5::WriteFloatDataset(g, n_all > n ? kNetworkDescriptors : "descriptors", {d, n}, transposed);
+    h5::WriteFloatDataset(
+        g, "superncn_descriptors_16",
         {static_cast<hsize_t>(f.descriptor_channels), static_cast<hsize_t>(f.cells_h), static_cast<hsize_t>(f.cells_w)},
-        f.descriptors_16.data());
+        f.descriptors_16);
     if (!mask.empty()) h5::WriteStringAttribute(g, kMaskAttribute, mask);
   });
   names_.insert(name);

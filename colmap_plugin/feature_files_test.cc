@@ -87,6 +87,29 @@ TEST_F(FeatureFilesTest, MatchingFeaturesReadBackGivesTheInMemoryMatches) {
   EXPECT_EQ(read, expected);
 }
 
+// The descriptors take two bytes a value in half precision and four in float32 (the default); both read back exactly.
+TEST_F(FeatureFilesTest, DescriptorsAreStoredInTheirPrecisionAndReadBackExactly) {
+  for (const DescriptorPrecision precision : {DescriptorPrecision::kFloat16, DescriptorPrecision::kFloat32}) {
+    SuperNCNMatcherOptions o = SmallOptions();
+    o.descriptor_precision = precision;
+    SuperNCNMatcher matcher(o, "", /*allow_untrained=*/true);
+    const FeatureArrays written = SuperNCNMatcher::ToArrays(matcher.Extract(Texture(5, 160, 120)));
+    ASSERT_GT(written.num_network_keypoints(), 0);
+    const std::string path = dir_.File(DescriptorPrecisionName(precision) + ".h5");
+    const FileStamp stamp{matcher.ModelFingerprint(), o.ExtractionStamp()};
+    FeaturesFile(path, stamp, /*writable=*/true).Write("a.png", written);
+    const FeatureArrays read = FeaturesFile(path, stamp, /*writable=*/false).Read("a.png");
+    EXPECT_EQ(read.merge_descriptors, written.merge_descriptors);
+    EXPECT_EQ(read.descriptors_16, written.descriptors_16);
+    const h5::Handle file = h5::OpenFile(path, false);
+    for (const char* name : {"a.png/superncn_merge_descriptors", "a.png/superncn_descriptors_16"}) {
+      const h5::Handle ds(H5Dopen2(file.get(), name, H5P_DEFAULT), H5Dclose);
+      const h5::Handle type(H5Dget_type(ds.get()), H5Tclose);
+      EXPECT_EQ(H5Tget_size(type.get()), precision == DescriptorPrecision::kFloat16 ? 2u : 4u) << name;
+    }
+  }
+}
+
 TEST_F(FeatureFilesTest, AFileOfAnotherModelOrOtherOptionsIsRefused) {
   const std::string path = dir_.File("features.h5");
   FeaturesFile(path, ExtractionStamp(), true)

@@ -92,7 +92,10 @@ void AddMatcherFlags(CLI::App* app, SuperNCNMatcherOptions* o) {
                   "better_model: inlier distance from the epipolar line, original pixels")
       ->capture_default_str()
       ->group(tuning);
-  app->add_option("--num_threads", o->num_threads, "Threads of the network's kernels (libtorch)")
+  AddChoiceFlag(app, "--descriptor_precision", &o->descriptor_precision, DescriptorPrecisionChoices(),
+                "Descriptors rounded to half precision (the features file in half the bytes) or kept in float32",
+                tuning);
+  app->add_option("--num_threads", o->num_threads, "Threads of the network's kernels (libtorch; -1: all cores)")
       ->capture_default_str()
       ->group(user);
   app->add_option("--device", o->device, "cpu | cuda")->capture_default_str()->group(user);

@@ -12,4 +12,5 @@ superncn_add_test(FOLDER formats NAME hloc_h5_format_test SRCS hloc_h5_format_te
 if(TARGET formats_hloc_h5_format_test)
   target_include_directories(formats_hloc_h5_format_test PRIVATE ${HDF5_C_INCLUDE_DIRS})
 endif()
+superncn_add_test(FOLDER formats NAME h5_file_test SRCS h5_file_test.cc LINK superncn_formats ${HDF5_C_LIBRARIES})
 superncn_add_test(FOLDER formats NAME shards_test SRCS shards_test.cc LINK superncn_formats TIMEOUT 60)

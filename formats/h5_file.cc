@@ -3,6 +3,7 @@
 #include <sys/types.h>
 
 #include <algorithm>
+#include <cstring>
 #include <filesystem>
 
 namespace superncn::h5 {
@@ -185,6 +186,32 @@ Handle HalfFloatType() {
   H5Tset_size(half.get(), 2);
   H5Tset_ebias(half.get(), 15);
   return half;
+}
+
+bool ExactInHalfPrecision(const std::vector<float>& values) {
+  for (const float v : values) {
+    uint32_t bits;
+    std::memcpy(&bits, &v, sizeof(bits));
+    const uint32_t magnitude = bits & 0x7FFFFFFFu;
+    if (magnitude == 0) continue;
+    const int exponent = static_cast<int>(magnitude >> 23) - 127;
+    const uint32_t significand = (magnitude & 0x7FFFFFu) | 0x800000u;  // 24 bits, value = significand x 2^(e - 23)
+    if (exponent > 15 || exponent < -24) return false;                 // beyond 65504 (or inf, NaN), below 2^-24
+    // Half keeps 10 bits after the leading one when normal (exponent >= -14), down to the bit of 2^-24 below.
+    const int dropped = exponent >= -14 ? 13 : -1 - exponent;
+    if ((significand & ((1u << dropped) - 1)) != 0) return false;
+  }
+  return true;
+}
+
+void WriteFloatDataset(hid_t group, const std::string& name, const std::vector<hsize_t>& dims,
+                       const std::vector<float>& values) {
+  if (ExactInHalfPrecision(values)) {
+    const Handle half = HalfFloatType();
+    WriteDataset(group, name, half.get(), H5T_NATIVE_FLOAT, dims, values.data());
+  } else {
+    WriteDataset(group, name, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, dims, values.data());
+  }
 }
 
 }  // namespace superncn::h5

@@ -101,5 +101,12 @@ std::string ReadStringAttribute(hid_t object, const std::string& name, const std
 
 // IEEE half precision, as numpy's float16 is stored by h5py.
 Handle HalfFloatType();
+// Whether every value is exactly an IEEE half-precision number (normal, subnormal or zero): such values are written
+// in half precision and read back bit for bit (WriteFloatDataset).
+bool ExactInHalfPrecision(const std::vector<float>& values);
+// A float dataset of `dims`, in half precision when ExactInHalfPrecision(values), else float32: reading it back as
+// NATIVE_FLOAT gives `values` exactly either way.
+void WriteFloatDataset(hid_t group, const std::string& name, const std::vector<hsize_t>& dims,
+                       const std::vector<float>& values);
 
 }  // namespace superncn::h5

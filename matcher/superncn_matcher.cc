@@ -75,6 +75,18 @@ std::string SiftCombinationName(SiftCombination combination) {
   return ChoiceName(SiftCombinationChoices(), "SIFT combination", combination);
 }
 
+const ChoiceTable<DescriptorPrecision>& DescriptorPrecisionChoices() {
+  static const ChoiceTable<DescriptorPrecision> kChoices = {{"float32", DescriptorPrecision::kFloat32},
+                                                            {"float16", DescriptorPrecision::kFloat16}};
+  return kChoices;
+}
+DescriptorPrecision ParseDescriptorPrecision(const std::string& name) {
+  return ParseChoice(DescriptorPrecisionChoices(), "descriptor precision", name);
+}
+std::string DescriptorPrecisionName(DescriptorPrecision precision) {
+  return ChoiceName(DescriptorPrecisionChoices(), "descriptor precision", precision);
+}
+
 const ChoiceTable<MergeDescriptor>& MergeDescriptorChoices() {
   static const ChoiceTable<MergeDescriptor> kChoices = {{"fine", MergeDescriptor::kFine},
                                                         {"coarse", MergeDescriptor::kCoarse}};
@@ -131,9 +143,9 @@ void SuperNCNMatcherOptions::Check() const {
   local_consistency.Check();
   if (!(guided_min_similarity >= -1))
     throw std::invalid_argument("SuperNCNMatcherOptions::guided_min_similarity must be >= -1 (> 1: off)");
-  if (num_threads < 1 || num_threads > kMaxThreads) {
-    throw std::invalid_argument("SuperNCNMatcherOptions::num_threads must be in [1, " + std::to_string(kMaxThreads) +
-                                "]");
+  if (num_threads != kAllCores && (num_threads < 1 || num_threads > kMaxThreads)) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::num_threads must be -1 (all cores) or in [1, " +
+                                std::to_string(kMaxThreads) + "]");
   }
   if (sift_max_features < 0 || sift_max_features > kMaxSiftFeatures) {
     throw std::invalid_argument("SuperNCNMatcherOptions::sift_max_features must be in [0, " +
@@ -141,6 +153,9 @@ void SuperNCNMatcherOptions::Check() const {
   }
   if (!(sift_max_ratio > 0 && sift_max_ratio <= 1)) {
     throw std::invalid_argument("SuperNCNMatcherOptions::sift_max_ratio must be in (0, 1]");
+  }
+  if (descriptor_precision != DescriptorPrecision::kFloat32 && descriptor_precision != DescriptorPrecision::kFloat16) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::descriptor_precision must be float32 or float16");
   }
   if (sift_combination != SiftCombination::kUnion && sift_combination != SiftCombination::kBetterModel) {
     throw std::invalid_argument("SuperNCNMatcherOptions::sift_combination must be union or better_model");
@@ -163,6 +178,9 @@ std::string SuperNCNMatcherOptions::ExtractionStamp() const {
      << "\nkeypoint_mode=" << KeypointModeName(keypoint_mode)
      << "\nmerge_descriptor=" << MergeDescriptorName(merge_descriptor) << "\n";
   if (sift_max_features > 0) ss << "sift_max_features=" << sift_max_features << "\n";  // older files stay valid
+  if (descriptor_precision != DescriptorPrecision::kFloat32) {  // float32's (older) files stay valid
+    ss << "descriptor_precision=" << DescriptorPrecisionName(descriptor_precision) << "\n";
+  }
   return ss.str();
 }
 
@@ -372,7 +390,7 @@ SuperNCNMatcher::SuperNCNMatcher(const SuperNCNMatcherOptions& options, const st
                                  bool allow_untrained)
     : options_(options), impl_(std::make_unique<Impl>()) {
   options.Check();
-  at::set_num_threads(options.num_threads);  // Debian's libtorch starts with 1 thread
+  at::set_num_threads(ResolveThreads(options.num_threads));  // Debian's libtorch starts with 1 thread
   if (options.device == "cuda") {
     if (!torch::cuda::is_available())
       throw std::invalid_argument("device cuda requested but this libtorch has no CUDA device");
@@ -430,6 +448,12 @@ NetworkInput MakeNetworkInput(const cv::Mat& gray, const ResizeTransform& t, con
   return in;
 }
 
+// Descriptors rounded to `precision` (IEEE round to nearest, ties to even), still float32 tensors.
+torch::Tensor InPrecision(const torch::Tensor& descriptors, DescriptorPrecision precision) {
+  if (precision == DescriptorPrecision::kFloat32) return descriptors;
+  return descriptors.to(torch::kHalf).to(torch::kFloat);
+}
+
 }  // namespace
 
 ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
@@ -448,7 +472,7 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   t0 = std::chrono::steady_clock::now();
   const FeatureNetworkOutput net = impl_->model->features->forward(image);
   auto internal = std::make_shared<ExtractedFeatures::Internal>();
-  internal->descriptors_16 = net.descriptors;  // [1, 256, H/16, W/16]
+  internal->descriptors_16 = InPrecision(net.descriptors, options_.descriptor_precision);  // [1, 256, H/16, W/16]
   CellKeypoints& k = internal->keypoints;
   if (options_.keypoint_mode == KeypointMode::kCellCentres) {
     k = CellCentreKeypoints(H / 16, W / 16);
@@ -463,7 +487,8 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
       options_.merge_descriptor == MergeDescriptor::kFine && options_.keypoint_mode == KeypointMode::kKeypoints
           ? net.features_8
           : net.descriptors;
-  const torch::Tensor d = SampleUnitDescriptors(source, k.xy, W, H).contiguous().cpu();
+  const torch::Tensor d =
+      InPrecision(SampleUnitDescriptors(source, k.xy, W, H), options_.descriptor_precision).contiguous().cpu();
   k.dim = static_cast<int>(d.size(1));
   k.descriptors.assign(d.data_ptr<float>(), d.data_ptr<float>() + d.numel());
   times_.encoder += SecondsSince(t0);
@@ -609,7 +634,7 @@ void SuperNCNMatcher::KeepLocallyConsistent(const CellKeypoints& ka, const CellK
                                             MatchedKeypoints* matches) const {
   if (!options_.local_consistency.enabled()) return;
   LocalConsistencyOptions consistency = options_.local_consistency;
-  consistency.num_threads = options_.num_threads;
+  consistency.num_threads = ResolveThreads(options_.num_threads);
   std::vector<float> xy_a, xy_b;  // [N, 2] network grid
   for (const auto& [ia, ib] : matches->matches) {
     xy_a.insert(xy_a.end(), {ka.xy[2 * ia], ka.xy[2 * ia + 1]});

@@ -14,6 +14,7 @@
 #include "matcher/corner_map.h"
 #include "matcher/local_consistency.h"
 #include "util/choices.h"
+#include "util/parallel.h"
 
 namespace superncn {
 
@@ -46,6 +47,15 @@ enum class SiftCombination { kUnion, kBetterModel };
 const ChoiceTable<SiftCombination>& SiftCombinationChoices();
 SiftCombination ParseSiftCombination(const std::string& name);
 std::string SiftCombinationName(SiftCombination combination);
+
+// The precision of the descriptors Extract() returns (the 1/16 map NC reads and the merge's descriptors): kFloat16
+// rounds them to IEEE half precision, and the features file stores them in half the bytes, losslessly; the
+// computation stays in float32.
+enum class DescriptorPrecision { kFloat32, kFloat16 };
+// Its names: "float32" / "float16". Parse throws std::invalid_argument listing them.
+const ChoiceTable<DescriptorPrecision>& DescriptorPrecisionChoices();
+DescriptorPrecision ParseDescriptorPrecision(const std::string& name);
+std::string DescriptorPrecisionName(DescriptorPrecision precision);
 
 // The merge's descriptor. kFine: the encoder's 1/8 features, sampled bilinearly; kCoarse: the 1/16 descriptor map.
 enum class MergeDescriptor { kFine, kCoarse };
@@ -111,8 +121,10 @@ struct SuperNCNMatcherOptions {
   // kBetterModel: a match is an inlier within this many pixels of the original image from its epipolar line
   // (COLMAP's verification: 4).
   float sift_combination_max_error = 4.0f;
-  // Threads of libtorch's kernels.
-  int num_threads = 2;
+  // Precision of the descriptors (and of the features file's copy of them).
+  DescriptorPrecision descriptor_precision = DescriptorPrecision::kFloat32;
+  // Threads of libtorch's kernels and of the match filter (kAllCores: every core, as COLMAP's -1).
+  int num_threads = kAllCores;
   // "cpu" or "cuda" (a CUDA build of libtorch).
   std::string device = "cpu";
 

@@ -1,5 +1,6 @@
 #include "matcher/superncn_matcher.h"
 
+#include <c10/util/Half.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <set>
+#include <utility>
 
 #include "matcher/sift_features.h"
 #include "tests/test_support.h"
@@ -38,6 +40,45 @@ TEST(SuperNCNMatcher, ABlankImageHasNoKeypoints) {
   o.min_keypoint_contrast = 0;
   SuperNCNMatcher without_floor(o, DefaultWeightsPath(), false);
   EXPECT_GT(without_floor.Extract(blank).scores.size(), 100u);
+}
+
+// Half precision rounds the descriptors and nothing else: the keypoints are the same, each descriptor value is the
+// float32 one's nearest half, and the matches of an image with its blurred copy barely move.
+TEST(SuperNCNMatcher, HalfPrecisionDescriptorsAreTheNearestHalvesOfTheFloat32Ones) {
+  SuperNCNMatcherOptions o;
+  o.max_image_size = 320;
+  o.keypoint_adaptation_warps = 0;
+  o.sift_max_features = 0;
+  o.descriptor_precision = DescriptorPrecision::kFloat32;
+  SuperNCNMatcher full(o, DefaultWeightsPath(), false);
+  o.descriptor_precision = DescriptorPrecision::kFloat16;
+  SuperNCNMatcher half(o, DefaultWeightsPath(), false);
+  EXPECT_NE(full.options().ExtractionStamp(), half.options().ExtractionStamp());
+  const cv::Mat image = Textured(320, 240);
+  cv::Mat blurred;
+  cv::GaussianBlur(image, blurred, cv::Size(3, 3), 0.8);
+  const FeatureArrays f32 = SuperNCNMatcher::ToArrays(full.Extract(image));
+  const FeatureArrays f16 = SuperNCNMatcher::ToArrays(half.Extract(image));
+  EXPECT_EQ(f16.keypoints, f32.keypoints);
+  EXPECT_EQ(f16.cell, f32.cell);
+  ASSERT_EQ(f16.merge_descriptors.size(), f32.merge_descriptors.size());
+  ASSERT_EQ(f16.descriptors_16.size(), f32.descriptors_16.size());
+  size_t rounded = 0;
+  for (const auto& [a, b] : {std::make_pair(&f32.merge_descriptors, &f16.merge_descriptors),
+                             std::make_pair(&f32.descriptors_16, &f16.descriptors_16)}) {
+    for (size_t i = 0; i < a->size(); ++i) {
+      ASSERT_EQ((*b)[i], static_cast<float>(c10::Half((*a)[i]))) << i;
+      rounded += (*b)[i] != (*a)[i];
+    }
+  }
+  EXPECT_GT(rounded, f32.descriptors_16.size() / 2);  // the values did change
+  const auto m32 = full.Match(full.Extract(image), full.Extract(blurred)).matches;
+  const auto m16 = half.Match(half.Extract(image), half.Extract(blurred)).matches;
+  const std::set<std::pair<uint32_t, uint32_t>> s32(m32.begin(), m32.end());
+  size_t same = 0;
+  for (const auto& m : m16) same += s32.count(m);
+  ASSERT_GT(m32.size(), 100u);
+  EXPECT_GT(static_cast<double>(same), 0.97 * static_cast<double>(m32.size()));
 }
 
 TEST(SuperNCNMatcher, RefusesAnUntrainedModelUnlessAllowed) {

@@ -98,7 +98,7 @@ std::vector<float> RefineOf(const DenseFeatureMap& map, const std::vector<float>
       }
     }
   };
-  ParallelFor(static_cast<int64_t>(n), options.num_threads, 64, solve);
+  ParallelFor(static_cast<int64_t>(n), ResolveThreads(options.num_threads), 64, solve);
   return refined;
 }
 
@@ -122,8 +122,8 @@ void FeaturemetricOptions::Check() const {
   if (!(max_shift > 0 && max_shift <= 16))
     throw std::invalid_argument("FeaturemetricOptions::max_shift must be in (0, 16]");
   if (!(loss_scale > 0)) throw std::invalid_argument("FeaturemetricOptions::loss_scale must be > 0");
-  if (num_threads < 1 || num_threads > 256)
-    throw std::invalid_argument("FeaturemetricOptions::num_threads must be in [1, 256]");
+  if (num_threads != kAllCores && (num_threads < 1 || num_threads > 256))
+    throw std::invalid_argument("FeaturemetricOptions::num_threads must be -1 (all cores) or in [1, 256]");
   if (max_iterations < 1 || max_iterations > 1000) {
     throw std::invalid_argument("FeaturemetricOptions::max_iterations must be in [1, 1000]");
   }

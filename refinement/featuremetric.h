@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "util/parallel.h"
+
 namespace superncn {
 
 // Whether refinement takes maps of this many channels (32, 64 or 128: the encoder's conv1, conv2 and conv3 widths).
@@ -29,8 +31,9 @@ struct FeaturemetricOptions {
   double loss_scale = 0.25;
   // Solver (Levenberg-Marquardt) iterations per keypoint.
   int max_iterations = 20;
-  // Threads solving keypoints in parallel (each keypoint is its own problem; the results do not depend on it).
-  int num_threads = 2;
+  // Threads solving keypoints in parallel (kAllCores: every core; each keypoint is its own problem, so the results
+  // do not depend on it).
+  int num_threads = kAllCores;
   // Throws std::invalid_argument naming the field.
   void Check() const;
 };

@@ -169,7 +169,8 @@ TEST_F(BadInput, ImpossibleValuesAreRefusedBeforeWriting) {
   ExpectRefused(with({"--camera_model", "SIMPLE_RADIAL", "--camera_params", "-500,100,100,0"}), db,
                 "focal length -500");
   ExpectRefused(with({"--camera_model", "SIMPLE_RADIAL", "--camera_params", "500,100000,100,0"}), db, "lies outside");
-  ExpectRefused(with({"--num_threads", "100000"}), db, "num_threads must be in [1, 256]");
+  ExpectRefused(with({"--num_threads", "100000"}), db, "num_threads must be -1 (all cores) or in [1, 256]");
+  ExpectRefused(with({"--num_threads", "0"}), db, "num_threads must be -1 (all cores) or in [1, 256]");
   std::ofstream(dir_.File("list.txt")) << "a.jpg\n../images/b.jpg\n";
   ExpectRefused(with({"--image_list_path", dir_.File("list.txt")}), db,
                 "image name '../images/b.jpg' is not a name inside the image folder");

@@ -1,5 +1,7 @@
 #include "util/parallel.h"
 
+#include <sched.h>
+
 #include <algorithm>
 #include <atomic>
 #include <exception>
@@ -9,6 +11,15 @@
 #include <vector>
 
 namespace superncn {
+
+int ResolveThreads(int num_threads) {
+  if (num_threads != kAllCores) return num_threads;
+  // The cores this process may run on (a Slurm task's or taskset's share of the machine), else the machine's.
+  cpu_set_t allowed;
+  CPU_ZERO(&allowed);
+  if (sched_getaffinity(0, sizeof(allowed), &allowed) == 0 && CPU_COUNT(&allowed) > 0) return CPU_COUNT(&allowed);
+  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
 
 void ParallelFor(int64_t n, int num_threads, int64_t grain, const std::function<void(int64_t, int64_t)>& body) {
   if (num_threads < 1) throw std::invalid_argument("ParallelFor: num_threads must be >= 1");

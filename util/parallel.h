@@ -14,4 +14,9 @@ namespace superncn {
 void ParallelFor(int64_t n, int num_threads, int64_t grain,
                  const std::function<void(int64_t begin, int64_t end)>& body);
 
+// A thread-count option's meaning: kAllCores (as COLMAP's -1) is every core this process may run on (its CPU
+// affinity: a Slurm task's or taskset's cores), any other value itself.
+inline constexpr int kAllCores = -1;
+int ResolveThreads(int num_threads);
+
 }  // namespace superncn

@@ -1,7 +1,9 @@
 #include "util/parallel.h"
 
 #include <gtest/gtest.h>
+#include <sched.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <mutex>
@@ -62,6 +64,28 @@ TEST(ParallelFor, RethrowsTheFirstErrorAndStopsHandingOutChunks) {
   EXPECT_LT(started.load(), 500);
   EXPECT_THROW(ParallelFor(10, 0, 1, [](int64_t, int64_t) {}), std::invalid_argument);
   EXPECT_THROW(ParallelFor(10, 2, 0, [](int64_t, int64_t) {}), std::invalid_argument);
+}
+
+TEST(ResolveThreads, AllCoresIsTheCoresThisProcessMayRunOnAndAnyOtherValueItself) {
+  cpu_set_t allowed;
+  CPU_ZERO(&allowed);
+  ASSERT_EQ(sched_getaffinity(0, sizeof(allowed), &allowed), 0);
+  EXPECT_EQ(ResolveThreads(kAllCores), CPU_COUNT(&allowed));
+  EXPECT_LE(ResolveThreads(kAllCores), std::max(1, static_cast<int>(std::thread::hardware_concurrency())));
+  // Pinned to one core (as taskset or a one-CPU Slurm task would), all cores is one.
+  cpu_set_t one;
+  CPU_ZERO(&one);
+  for (int cpu = 0; cpu < CPU_SETSIZE; ++cpu) {
+    if (CPU_ISSET(cpu, &allowed)) {
+      CPU_SET(cpu, &one);
+      break;
+    }
+  }
+  ASSERT_EQ(sched_setaffinity(0, sizeof(one), &one), 0);
+  EXPECT_EQ(ResolveThreads(kAllCores), 1);
+  ASSERT_EQ(sched_setaffinity(0, sizeof(allowed), &allowed), 0);
+  EXPECT_EQ(ResolveThreads(1), 1);
+  EXPECT_EQ(ResolveThreads(7), 7);
 }
 
 }  // namespace
