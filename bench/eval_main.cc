@@ -264,14 +264,16 @@ void AddEvalFlags(CLI::App* app, EvalOptions* o) {
   AddWeightsFlag(app, &o->weights);
   app->add_option("--weights_noda", o->weights_noda, "the no-domain-adaptation ablation checkpoint (optional)");
   app->add_option("--max_image_size", o->max_image_size, "long side, pose + homography")->capture_default_str();
-  app->add_option("--reconstruction_image_size", o->reconstruction_image_size)->capture_default_str();
-  app->add_option("--frankfurt_pairs", o->frankfurt_pairs)->capture_default_str();
-  app->add_option("--seed", o->seed)->capture_default_str();
-  app->add_option("--protocols", o->protocols)->capture_default_str();
+  app->add_option("--reconstruction_image_size", o->reconstruction_image_size, "long side, reconstructions")
+      ->capture_default_str();
+  app->add_option("--frankfurt_pairs", o->frankfurt_pairs, "webcam_frankfurt day x night pairs drawn (seeded)")
+      ->capture_default_str();
+  app->add_option("--seed", o->seed, "seed of the drawn pairs and warps")->capture_default_str();
+  app->add_option("--protocols", o->protocols, "any of pose, homography, reconstruction")->capture_default_str();
   std::string names;
   for (const std::string& name : ReportMethodNames()) names += " " + name;
   app->add_option("--methods", o->methods,
-                  "default:" + names + "; also any superncn_<preset> (colmap_plugin/presets.h), with _refined");
+                  "default:" + names + "; also any superncn_<preset> (colmap_plugin/presets.h), with _refined or _search");
   AddThreadsFlag(app, &o->num_threads);
   app->add_option("--collections", o->collections,
                   "subset of the reconstruction collections (sfm/<name>, strecha/<scene>)");

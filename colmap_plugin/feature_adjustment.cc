@@ -11,7 +11,8 @@ KeypointAdjustmentSummary AdjustTrackedKeypoints(const KeypointAdjustmentOptions
                                                  const std::vector<int>& exif_orientation,
                                                  const std::function<DenseFeatures(int image)>& dense_of,
                                                  std::vector<FeatureArrays>* features,
-                                                 const std::vector<bool>& fixed_images) {
+                                                 const std::vector<bool>& fixed_images,
+                                                 const std::vector<bool>& refine_images) {
   options.Check();
   if (exif_orientation.size() != features->size()) {
     throw std::invalid_argument("AdjustTrackedKeypoints: one EXIF orientation per image");
@@ -37,6 +38,7 @@ KeypointAdjustmentSummary AdjustTrackedKeypoints(const KeypointAdjustmentOptions
     input.pairs.push_back(std::move(p));
   }
   input.fixed_images = fixed_images;
+  input.refine_images = refine_images;
   auto map_of = [&](int i) {
     DenseFeatures d = dense_of(i);
     const ResizeTransform& t = (*features)[i].transform;

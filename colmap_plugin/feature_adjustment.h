@@ -12,7 +12,8 @@
 namespace superncn {
 
 // Moves the tracked keypoints of `features` (keypoints and network_xy, in place), except those of the images
-// marked in fixed_images (empty: none), which anchor their tracks. exif_orientation[i]: how image i was extracted
+// marked in fixed_images (empty: none), which anchor their tracks, and of the images not marked in refine_images
+// (empty: all; KeypointAdjustmentInput::refine_images). exif_orientation[i]: how image i was extracted
 // (1: as stored). dense_of(i): image i's dense features at options.feature_stride
 // (SuperNCNMatcher::ExtractDenseFeatures), asked for at most twice per image. Throws std::invalid_argument when a
 // map's grid does not fit its image's features.
@@ -21,6 +22,7 @@ KeypointAdjustmentSummary AdjustTrackedKeypoints(const KeypointAdjustmentOptions
                                                  const std::vector<int>& exif_orientation,
                                                  const std::function<DenseFeatures(int image)>& dense_of,
                                                  std::vector<FeatureArrays>* features,
-                                                 const std::vector<bool>& fixed_images = {});
+                                                 const std::vector<bool>& fixed_images = {},
+                                                 const std::vector<bool>& refine_images = {});
 
 }  // namespace superncn

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <list>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -160,12 +161,14 @@ bool AnyHoldsPair(const std::vector<MatchesFile>& files, const std::string& a, c
 
 // Throws InputFileError naming the matches file unless it or its shards hold every pair. Opening each file writable
 // drops an entry a killed stage left unfinished, which the importer's reader would refuse; the locks refuse files
-// that a stage is still writing.
-void RequireEveryPairMatched(const std::string& matches_path, const FileStamp& stamp, const ImagePairNames& pairs) {
+// that a stage is still writing. A refine shard opens them read-only: its siblings read them at the same time.
+void RequireEveryPairMatched(const std::string& matches_path, const FileStamp& stamp, const ImagePairNames& pairs,
+                             bool writable = true) {
   std::vector<MatchesFile> matches;
   for (const auto& path : FilesWithShards(matches_path)) {
-    const DatabaseWriterLock lock(path);
-    matches.emplace_back(path, stamp, /*writable=*/true);
+    std::optional<DatabaseWriterLock> lock;
+    if (writable) lock.emplace(path);
+    matches.emplace_back(path, stamp, writable);
   }
   for (const auto& [a, b] : pairs) {
     if (!AnyHoldsPair(matches, a, b)) {
@@ -338,14 +341,15 @@ FileStamp RefinedStamp(const FileStamp& features, const FileStamp& matches, cons
   return {features.model, features.options + matches.options + o.refinement.Stamp()};
 }
 
-// Refines every tracked keypoint of the run's images over the run's pairs and writes the images `file` lacks. The
-// images already in `file` (an earlier run's, whose keypoints a database may hold) keep their refined keypoints and
-// anchor the tracks they are in, so adding images or pairs later refines only the new images.
-void RefineImages(SuperNCNMatcher& matcher, const MatchPipelineOptions& o, const RunInputs& in,
+// Refines the tracked keypoints of the shard's images over the run's pairs (tracks and references from all of them,
+// so that the shards give one process's result) and writes those that no refined file holds into `file`. The
+// images in the refined files (`done`: an earlier run's, whose keypoints a database may hold) keep their refined
+// keypoints and anchor the tracks they are in, so adding images or pairs later refines only the new images.
+void RefineImages(SuperNCNMatcher& matcher, const MatchPipelineOptions& o, const RunInputs& in, const Shard& shard,
                   const FeatureFileSet& features, const std::string& features_path, const std::string& matches_path,
-                  FeaturesFile& file, MatchPipelineSummary* s) {
+                  const FeatureFileSet& done, FeaturesFile& file, MatchPipelineSummary* s) {
   bool all_done = true;
-  for (const auto& name : in.names) all_done = all_done && file.Contains(name);
+  for (size_t i = 0; i < in.names.size(); ++i) all_done = all_done && (!shard.Contains(i) || done.Find(in.names[i]));
   if (all_done) return;
   const auto t0 = Clock::now();
   // The matches of exactly the run's pairs, by the importer's reader (no descriptors).
@@ -365,10 +369,12 @@ void RefineImages(SuperNCNMatcher& matcher, const MatchPipelineOptions& o, const
   // The keypoints alone: the refinement reads no maps or descriptors, and the refined file holds none.
   std::vector<FeatureArrays> keypoints(in.names.size());
   std::vector<int> orientation(in.names.size());
-  std::vector<bool> fixed(in.names.size());
+  std::vector<bool> fixed(in.names.size()), refine(in.names.size());
   for (size_t i = 0; i < in.names.size(); ++i) {
-    fixed[i] = file.Contains(in.names[i]);
-    keypoints[i] = fixed[i] ? file.ReadKeypoints(in.names[i])
+    const FeaturesFile* refined = done.Find(in.names[i]);
+    fixed[i] = refined != nullptr;
+    refine[i] = shard.Contains(i);
+    keypoints[i] = fixed[i] ? refined->ReadKeypoints(in.names[i])
                             : features.Require(in.names[i], "run --stage extract first").ReadKeypoints(in.names[i]);
     orientation[i] = in.files[i].exif_orientation;
   }
@@ -381,13 +387,13 @@ void RefineImages(SuperNCNMatcher& matcher, const MatchPipelineOptions& o, const
         return matcher.ExtractDenseFeatures(DecodeImage(in.files[i].path, ImageColour::kGray), orientation[i],
                                             o.refinement.feature_stride);
       },
-      &keypoints, fixed);
+      &keypoints, fixed, refine);
   progress.Finish();
   s->num_tracks = summary.num_tracks;
   s->mean_refinement_shift = summary.mean_shift;
   s->seconds_refine += SecondsSince(t0);
   for (size_t i = 0; i < in.names.size(); ++i) {
-    if (file.Contains(in.names[i])) continue;
+    if (fixed[i] || !refine[i]) continue;
     const auto t1 = Clock::now();
     file.WriteKeypoints(in.names[i], keypoints[i]);
     s->seconds_write += SecondsSince(t1);
@@ -428,8 +434,9 @@ void MatchPipelineOptions::Check() const {
   if (retrieval_sequential_overlap < 0) throw std::invalid_argument("--retrieval_sequential_overlap must be >= 0");
   if (sequential_overlap < 1) throw std::invalid_argument("--sequential_overlap must be >= 1");
   const Shard parsed = ParseShard(shard);
-  if (parsed.sharded() && stage != PipelineStage::kExtract && stage != PipelineStage::kMatch) {
-    throw std::invalid_argument("--shard needs --stage extract or match (the import reads every shard file)");
+  if (parsed.sharded() && stage != PipelineStage::kExtract && stage != PipelineStage::kMatch &&
+      stage != PipelineStage::kRefine) {
+    throw std::invalid_argument("--shard needs --stage extract, match or refine (the import reads every shard file)");
   }
   if (feature_cache_size < 2)
     throw std::invalid_argument("--feature_cache_size must be >= 2 (the two images of a pair)");
@@ -470,17 +477,18 @@ namespace {
 // leaves out the files that the shards beside it are writing (each of those checks its own).
 struct ExistingFiles {
   FeatureFileSet features;
-  std::optional<FeaturesFile> refined;  // with refinement on and the file there
+  std::optional<FeatureFileSet> refined;  // with refinement on
 };
 
 ExistingFiles OpenExistingFiles(const MatchPipelineOptions& o, const FileStamp& feature_stamp,
-                                const FileStamp& match_stamp, const Shard& extracting, const Shard& matching) {
+                                const FileStamp& match_stamp, const Shard& extracting, const Shard& matching,
+                                const Shard& refining) {
   ExistingFiles files{FeatureFileSet(o.FeaturesPath(), feature_stamp, extracting), std::nullopt};
   for (const auto& path : FilesWithShardsExceptSiblings(o.MatchesPath(), matching)) {
     MatchesFile(path, match_stamp, /*writable=*/false);
   }
-  if (o.refinement.enabled && std::filesystem::exists(o.RefinedFeaturesPath())) {
-    files.refined.emplace(o.RefinedFeaturesPath(), RefinedStamp(feature_stamp, match_stamp, o), /*writable=*/false);
+  if (o.refinement.enabled) {
+    files.refined.emplace(o.RefinedFeaturesPath(), RefinedStamp(feature_stamp, match_stamp, o), refining);
   }
   return files;
 }
@@ -496,7 +504,7 @@ void RefuseForeignKeypoints(const MatchPipelineOptions& o, const RunInputs& in, 
   for (const auto& name : in.names) {
     const std::optional<Image> image = database.ReadImageWithName(name);
     if (!image || !database.ExistsKeypoints(image->image_id)) continue;
-    if (files.features.Find(name) || (files.refined && files.refined->Contains(name))) continue;
+    if (files.features.Find(name) || (files.refined && files.refined->Find(name))) continue;
     throw DatabaseError(path + ": image '" + name + "' already has " +
                         std::to_string(database.ReadKeypoints(image->image_id).rows()) +
                         " keypoints that no features file of this run holds (another tool's, e.g. COLMAP's SIFT); "
@@ -516,16 +524,15 @@ ImportSummary ImportStage(const MatchPipelineOptions& o, const RunInputs& in, co
   }
   if (o.refinement.enabled) {
     const std::string refined_path = o.RefinedFeaturesPath();
-    if (!std::filesystem::exists(refined_path)) {
-      throw InputFileError(refined_path + ": no refined features (run --stage refine first)");
+    const FileStamp stamp = RefinedStamp(feature_stamp, match_stamp, o);
+    const std::vector<std::string> paths = FilesWithShards(refined_path);
+    if (paths.empty()) throw InputFileError(refined_path + ": no refined features (run --stage refine first)");
+    for (const auto& path : paths) {
+      const DatabaseWriterLock lock(path);
+      FeaturesFile(path, stamp, /*writable=*/true);
     }
-    const DatabaseWriterLock lock(refined_path);
-    const FeaturesFile refined(refined_path, RefinedStamp(feature_stamp, match_stamp, o), /*writable=*/true);
-    for (const auto& name : in.names) {
-      if (!refined.Contains(name)) {
-        throw InputFileError(refined_path + ": no refined features for image '" + name + "' (run --stage refine)");
-      }
-    }
+    const FeatureFileSet refined(refined_path, stamp);
+    for (const auto& name : in.names) refined.Require(name, "run --stage refine");
   }
   return RunImport(ImportOptionsOf(o, &in));
 }
@@ -562,8 +569,9 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   const std::string own_features = ShardPath(summary.features_path, shard);
   const std::string own_matches = ShardPath(summary.matches_path, shard);
   const Shard extracting = extract ? shard : Shard{}, matching = match ? shard : Shard{};
+  const Shard refining = refine ? shard : Shard{};
   {
-    const ExistingFiles existing = OpenExistingFiles(o, feature_stamp, match_stamp, extracting, matching);
+    const ExistingFiles existing = OpenExistingFiles(o, feature_stamp, match_stamp, extracting, matching, refining);
     RefuseStaleEntries(in, existing.features);
     if (import) RefuseForeignKeypoints(o, in, existing);
   }
@@ -592,10 +600,13 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
     if (refine) {
       const FileStamp stamp = RefinedStamp(feature_stamp, match_stamp, o);
       for (const auto& name : in.names) features.Require(name, "run --stage extract first");
-      RequireEveryPairMatched(summary.matches_path, match_stamp, in.pairs);
-      const DatabaseWriterLock lock(refined_path);
-      FeaturesFile file(refined_path, stamp, /*writable=*/true);
-      RefineImages(matcher, o, in, features, summary.features_path, summary.matches_path, file, &summary);
+      RequireEveryPairMatched(summary.matches_path, match_stamp, in.pairs, /*writable=*/!refining.sharded());
+      const std::string own_refined = ShardPath(refined_path, refining);
+      const DatabaseWriterLock lock(own_refined);
+      FeaturesFile file(own_refined, stamp, /*writable=*/true);
+      const FeatureFileSet done(refined_path, stamp, refining);
+      RefineImages(matcher, o, in, refining, features, summary.features_path, summary.matches_path, done, file,
+                   &summary);
     }
   }
   const StageTimes& st = matcher.stage_times();

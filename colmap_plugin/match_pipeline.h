@@ -8,7 +8,7 @@
 // Each stage can run alone over the files of the earlier ones. Everything that can be checked (images, pairs,
 // weights, the database, the files' stamps) is checked before the first write of any stage. Resumable: images and
 // pairs already in the files are skipped, and the import skips what the database already holds. Sharded (--shard
-// K/N), extract and match run as N independent processes (examples/slurm/), each into its own file.
+// K/N), extract, match and refine run as N independent processes (examples/slurm/), each into its own file.
 #pragma once
 
 #include <optional>
@@ -72,8 +72,8 @@ struct MatchPipelineOptions {
   SuperNCNMatcherOptions matcher;
   // Images whose features the match stage keeps in memory (least recently used go).
   int feature_cache_size = 8;
-  // "K/N": the extract or match stage takes every N-th image or pair from the K-th on, into its own shard file
-  // (formats/shards.h); the match and import stages read every shard file. "": all.
+  // "K/N": the extract, match or refine stage takes every N-th image (pair, for match) from the K-th on, into its
+  // own shard file (formats/shards.h); the later stages read every shard file. "": all.
   std::string shard;
 
   // Throws std::invalid_argument naming the field.

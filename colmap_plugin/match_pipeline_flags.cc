@@ -31,7 +31,8 @@ void AddKeypointRefinementFlags(CLI::App* app, KeypointAdjustmentOptions* o) {
   app->add_option("--refinement_max_iterations", o->featuremetric.max_iterations, "Solver iterations per keypoint")
       ->capture_default_str()
       ->group("Advanced");
-  app->add_option("--refinement_threads", o->featuremetric.num_threads, "Threads solving keypoints in parallel")
+  app->add_option("--refinement_threads", o->featuremetric.num_threads,
+                  "Threads solving keypoints in parallel (-1: all cores)")
       ->capture_default_str()
       ->group("Advanced");
 }
@@ -54,7 +55,8 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
   app->add_option("--refined_features_path", o->refined_features_path,
                   "Refined features file (default: <database stem>.refined.h5)")
       ->group(pipeline);
-  app->add_option("--shard", o->shard, "K/N: this process extracts or matches every N-th image or pair from the K-th")
+  app->add_option("--shard", o->shard,
+                  "K/N: this process extracts, matches or refines every N-th image (or pair) from the K-th")
       ->group(pipeline);
   app->add_option("--pairs_path", o->pairs_path, "Pairs file ('name1 name2' lines)")->group(pipeline);
   AddChoiceFlag(app, "--pairing", &o->pairing, ImagePairingChoices(), "Pairs without --pairs_path", pipeline);

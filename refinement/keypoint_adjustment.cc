@@ -46,20 +46,25 @@ std::vector<int> KeypointCounts(const KeypointAdjustmentInput& input) {
   return num_keypoints;
 }
 
-ImageWork AssignObservations(const std::vector<Track>& tracks, size_t num_images, const std::vector<bool>& fixed) {
+// Each track's observations to refine (in refine_images, not fixed, not the reference) and, for the tracks that
+// have any, the image of its reference.
+ImageWork AssignObservations(const std::vector<Track>& tracks, size_t num_images, const std::vector<bool>& fixed,
+                             const std::vector<bool>& refine_images) {
   ImageWork work;
   work.references_in.resize(num_images);
   work.refine_in.resize(num_images);
   for (size_t t = 0; t < tracks.size(); ++t) {
     const Track& track = tracks[t];
+    bool refined = false;
     for (size_t o = 0; o < track.observations.size(); ++o) {
       const Observation& obs = track.observations[o];
-      if (static_cast<int>(o) == track.reference) {
-        work.references_in[obs.image].push_back(static_cast<int>(t));
-      } else if (fixed.empty() || !fixed[obs.image]) {
+      const bool movable = (fixed.empty() || !fixed[obs.image]) && (refine_images.empty() || refine_images[obs.image]);
+      if (static_cast<int>(o) != track.reference && movable) {
         work.refine_in[obs.image].push_back({obs.keypoint, static_cast<int>(t)});
+        refined = true;
       }
     }
+    if (refined) work.references_in[track.observations[track.reference].image].push_back(static_cast<int>(t));
   }
   return work;
 }
@@ -73,7 +78,10 @@ std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& i
   options.Check();
   const size_t num_images = input.network_xy.size();
   const std::vector<Track> tracks = BuildTracks(KeypointCounts(input), input.scores, input.pairs, input.fixed_images);
-  const ImageWork work = AssignObservations(tracks, num_images, input.fixed_images);
+  if (!input.refine_images.empty() && input.refine_images.size() != num_images) {
+    throw std::invalid_argument("AdjustKeypoints: one refine_images flag per image");
+  }
+  const ImageWork work = AssignObservations(tracks, num_images, input.fixed_images, input.refine_images);
   const auto& references_in = work.references_in;
   const auto& refine_in = work.refine_in;
   // Pass 1: each track's reference feature, [tracks, C]; every map has the first one's C channels.

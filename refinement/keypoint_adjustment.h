@@ -31,6 +31,9 @@ struct KeypointAdjustmentInput {
   std::vector<std::vector<float>> scores;      // per image [N_i]
   std::vector<PairKeypointMatches> pairs;      // indices into the images above
   std::vector<bool> fixed_images;              // per image (empty: none): never moved, they anchor the tracks
+  // Per image (empty: all): whose observations this call refines. The others are neither moved nor preferred as
+  // references, so that refining a collection in parts (the refine stage's shards) gives the whole run's result.
+  std::vector<bool> refine_images;
 };
 
 struct KeypointAdjustmentSummary {
@@ -39,9 +42,9 @@ struct KeypointAdjustmentSummary {
   double mean_shift = 0;  // mean move of the refined observations, network pixels
 };
 
-// The refined network_xy per image (untracked keypoints, references and fixed images unchanged). map_of(i) returns
-// image i's map; it is called at most twice per image (references first, then refinement) and never for an image
-// without tracks.
+// The refined network_xy per image (untracked keypoints, references, fixed images and those outside refine_images
+// unchanged). map_of(i) returns image i's map; it is called at most twice per image (references first, then
+// refinement) and only for an image holding an observation to refine or the reference of its track.
 std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& input,
                                                 const std::function<DenseFeatureMap(int image)>& map_of,
                                                 const FeaturemetricOptions& options,

@@ -62,6 +62,28 @@ TEST(AdjustKeypoints, MovesEveryObservationOntoItsReference) {
       input, [&](int i) { return maps[i]; }, FeaturemetricOptions{});
   EXPECT_EQ(anchored[1], input.network_xy[1]);
   EXPECT_NE(anchored[0], input.network_xy[0]);
+
+  // In parts (the refine stage's shards): each part refines its images as the whole run does, and needs the maps of
+  // its own images and of the references only.
+  input.fixed_images.clear();
+  for (const std::vector<bool>& part : {std::vector<bool>{true, false, false}, std::vector<bool>{false, true, true},
+                                        std::vector<bool>{false, false, true}}) {
+    input.refine_images = part;
+    std::map<int, int> part_calls;
+    const auto in_part = AdjustKeypoints(
+        input,
+        [&](int i) {
+          ++part_calls[i];
+          return maps[i];
+        },
+        FeaturemetricOptions{});
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(in_part[i], part[i] ? refined[i] : input.network_xy[i]) << "view " << i;
+    for (const auto& [image, count] : part_calls) EXPECT_TRUE(image == 0 || part[image]) << "image " << image;
+  }
+  input.refine_images = {true};
+  EXPECT_THROW(AdjustKeypoints(
+                   input, [&](int i) { return maps[i]; }, FeaturemetricOptions{}),
+               std::invalid_argument);
 }
 
 TEST(AdjustKeypoints, LeavesUntrackedImagesAlone) {

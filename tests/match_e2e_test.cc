@@ -246,12 +246,12 @@ TEST_F(MatchCommand, ShardedStagesGiveTheDatabaseOfOneRun) {
   const std::string one_run = dir_.File("one.db");
   ASSERT_EQ(RunProcess(Args(one_run)).exit_code, 0);
   const std::string sharded = dir_.File("sharded.db");
-  for (const std::string stage : {"extract", "match"}) {
+  for (const std::string stage : {"extract", "match", "refine"}) {
     for (const std::string shard : {"2/2", "1/2"}) {
       auto args = Args(sharded);
       args.insert(args.end(), {"--stage", stage, "--shard", shard});
-      const std::string beside =
-          dir_.File(std::string("sharded.") + (stage == "extract" ? "features" : "matches") + ".shard-2-of-2.h5");
+      const std::string file = stage == "extract" ? "features" : stage == "match" ? "matches" : "refined";
+      const std::string beside = dir_.File("sharded." + file + ".shard-2-of-2.h5");
       const int fd = shard == "1/2" ? open(beside.c_str(), O_RDONLY) : -1;
       if (shard == "1/2") {
         ASSERT_TRUE(fd >= 0 && flock(fd, LOCK_EX | LOCK_NB) == 0) << beside;
@@ -261,17 +261,18 @@ TEST_F(MatchCommand, ShardedStagesGiveTheDatabaseOfOneRun) {
       ASSERT_EQ(r.exit_code, 0) << stage << " " << shard << ": " << r.Tail(20);
     }
   }
-  for (const std::string file : {"sharded.features.shard-1-of-2.h5", "sharded.features.shard-2-of-2.h5",
-                                 "sharded.matches.shard-1-of-2.h5", "sharded.matches.shard-2-of-2.h5"}) {
-    EXPECT_TRUE(std::filesystem::exists(dir_.File(file))) << file;
+  for (const std::string file : {"features", "matches", "refined"}) {
+    for (const std::string shard : {"1-of-2", "2-of-2"}) {
+      EXPECT_TRUE(std::filesystem::exists(dir_.File("sharded." + file + ".shard-" + shard + ".h5"))) << file << shard;
+    }
   }
-  // The refinement reads every shard's matches in one process, then the one import.
-  for (const std::string stage : {"refine", "import"}) {
-    auto args = Args(sharded);
-    args.insert(args.end(), {"--stage", stage});
-    const ProcessResult r = RunProcess(args);
-    ASSERT_EQ(r.exit_code, 0) << stage << ": " << r.Tail(20);
-  }
+  EXPECT_FALSE(std::filesystem::exists(dir_.File("sharded.refined.h5")));
+  // The one import reads every shard file; the refined keypoints are the one run's (tracks and references come
+  // from every pair in each shard).
+  auto import = Args(sharded);
+  import.insert(import.end(), {"--stage", "import"});
+  const ProcessResult imported = RunProcess(import);
+  ASSERT_EQ(imported.exit_code, 0) << imported.Tail(20);
   EXPECT_EQ(KeypointsByName(sharded), KeypointsByName(one_run));
   EXPECT_EQ(MatchesByNames(sharded), MatchesByNames(one_run));
   EXPECT_EQ(CountRows(sharded, "two_view_geometries"), 3);
@@ -280,7 +281,7 @@ TEST_F(MatchCommand, ShardedStagesGiveTheDatabaseOfOneRun) {
   sharded_import.insert(sharded_import.end(), {"--stage", "import", "--shard", "1/2"});
   const ProcessResult refused = RunProcess(sharded_import);
   EXPECT_NE(refused.exit_code, 0);
-  EXPECT_NE(refused.output.find("--shard needs --stage extract or match"), std::string::npos) << refused.output;
+  EXPECT_NE(refused.output.find("--shard needs --stage extract, match or refine"), std::string::npos) << refused.output;
 }
 
 // A kill while the features file is being written (after its first image, likely inside the second's write): the

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# One task of a staged SuperNCN run under Slurm (submit.sh submits it): extract or match shard
-# $SLURM_ARRAY_TASK_ID of NUM_SHARDS, or the import (no array), which first runs the keypoint refinement over all
-# the shards' matches unless the flags say --refine_keypoints 0. Arguments: STAGE NUM_SHARDS BINARY FLAGS...
+# One task of a staged SuperNCN run under Slurm (submit.sh submits it): extract, match or refine shard
+# $SLURM_ARRAY_TASK_ID of NUM_SHARDS, or the import (no array). A refine task does nothing when the flags say
+# --refine_keypoints 0. Arguments: STAGE NUM_SHARDS BINARY FLAGS...
 #SBATCH --job-name=superncn
 set -euo pipefail
 stage=$1
@@ -17,15 +17,14 @@ for flag in "$@"; do
   [ "$flag" = --num_threads ] && threads=()
 done
 echo "superncn $stage ${shard[*]} on $(hostname), ${SLURM_CPUS_PER_TASK:-1} CPUs"
-if [ "$stage" = import ]; then
-  refine=1
+if [ "$stage" = refine ]; then
   previous=
   for flag in "$@"; do
-    { [ "$previous" = --refine_keypoints ] && [ "$flag" = 0 ]; } && refine=0
-    [ "$flag" = --refine_keypoints=0 ] && refine=0
+    if { [ "$previous" = --refine_keypoints ] && [ "$flag" = 0 ]; } || [ "$flag" = --refine_keypoints=0 ]; then
+      echo "superncn refine: off (--refine_keypoints 0)"
+      exit 0
+    fi
     previous=$flag
   done
-  # The refinement builds tracks from every pair, so it runs once, here, before the one database writer.
-  [ "$refine" = 0 ] || "$binary" --stage refine "${threads[@]}" "$@"
 fi
 exec "$binary" --stage "$stage" "${shard[@]}" "${threads[@]}" "$@"

@@ -47,9 +47,11 @@ extract=$(sbatch "${common[@]}" --job-name=superncn-extract --array=1-"$shards" 
   --output="$log_dir/extract-%a.log" "$here/stage.sbatch" extract "$shards" "$binary" "$@")
 match=$(sbatch "${common[@]}" --job-name=superncn-match --array=1-"$shards" --dependency=afterok:"$extract" \
   --kill-on-invalid-dep=yes --output="$log_dir/match-%a.log" "$here/stage.sbatch" match "$shards" "$binary" "$@")
-import_flags=(--job-name=superncn-import --dependency=afterok:"$match" --kill-on-invalid-dep=yes
+refine=$(sbatch "${common[@]}" --job-name=superncn-refine --array=1-"$shards" --dependency=afterok:"$match" \
+  --kill-on-invalid-dep=yes --output="$log_dir/refine-%a.log" "$here/stage.sbatch" refine "$shards" "$binary" "$@")
+import_flags=(--job-name=superncn-import --dependency=afterok:"$refine" --kill-on-invalid-dep=yes
               --output="$log_dir/import.log")
-echo "submit.sh: extract $extract, match $match (logs in $log_dir)"
+echo "submit.sh: extract $extract, match $match, refine $refine (logs in $log_dir)"
 rm -f "$log_dir/import.log"  # its presence tells that the import ran
 if [ "$wait" -eq 1 ]; then
   set +e
@@ -57,8 +59,8 @@ if [ "$wait" -eq 1 ]; then
   rc=$?
   # Slurm cancels the import when a task it depends on fails, and sbatch --wait then exits 0.
   if [ "$rc" -eq 0 ] && [ ! -f "$log_dir/import.log" ]; then
-    echo "submit.sh: the import never ran: an extract or match task failed (see $log_dir/extract-*.log and" \
-      "match-*.log); fix it and submit again, which keeps what the tasks finished" >&2
+    echo "submit.sh: the import never ran: an extract, match or refine task failed (see $log_dir/extract-*.log," \
+      "match-*.log and refine-*.log); fix it and submit again, which keeps what the tasks finished" >&2
     exit 1
   fi
   echo "submit.sh: import ended with exit code $rc"

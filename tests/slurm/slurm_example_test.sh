@@ -30,7 +30,8 @@ timeout 300 "$source/examples/slurm/submit.sh" --shards 3 --cpus 1 --mem 2G --wa
 
 ls "$work/sharded"
 shard_files=$(ls "$work/sharded" | grep -c 'shard-[123]-of-3\.h5$' || true)
-[ "$shard_files" -eq 6 ] || { echo "FAIL: expected 3 features and 3 matches shard files, found $shard_files"; exit 1; }
+[ "$shard_files" -eq 9 ] ||
+  { echo "FAIL: expected 3 features, 3 matches and 3 refined shard files, found $shard_files"; exit 1; }
 dump() {
   sqlite3 "$1" "SELECT name, camera_id FROM images ORDER BY name;
                 SELECT i.name, k.rows, hex(k.data) FROM keypoints k JOIN images i USING (image_id) ORDER BY i.name;
