@@ -272,8 +272,9 @@ void AddEvalFlags(CLI::App* app, EvalOptions* o) {
   app->add_option("--protocols", o->protocols, "any of pose, homography, reconstruction")->capture_default_str();
   std::string names;
   for (const std::string& name : ReportMethodNames()) names += " " + name;
-  app->add_option("--methods", o->methods,
-                  "default:" + names + "; also any superncn_<preset> (colmap_plugin/presets.h), with _refined or _search");
+  app->add_option(
+      "--methods", o->methods,
+      "default:" + names + "; also any superncn_<preset> (colmap_plugin/presets.h), with _refined or _search");
   AddThreadsFlag(app, &o->num_threads);
   app->add_option("--collections", o->collections,
                   "subset of the reconstruction collections (sfm/<name>, strecha/<scene>)");
