@@ -38,10 +38,14 @@ template <typename Features>
 class CachingMethod : public EvalMethod {
  protected:
   const Features& FeaturesOf(const EvalView& v) {
-    auto it = cache_.find(v.key);
+    return FeaturesOf(v.key, [&] { return v.gray; });
+  }
+  // The features of the image that image() makes, cached under `key`; image() runs only when they are not cached.
+  const Features& FeaturesOf(const std::string& key, const std::function<cv::Mat()>& image) {
+    auto it = cache_.find(key);
     if (it == cache_.end()) {
       const auto t0 = Clock::now();
-      it = cache_.emplace(v.key, Compute(v.gray)).first;
+      it = cache_.emplace(key, Compute(image())).first;
       times_.features += SecondsSince(t0);
       ++times_.images;
     }
@@ -150,16 +154,15 @@ class ViewSearchMethod : public SuperNCNMethod {
              std::vector<cv::Point2f>* pb) override {
     size_t best = 0;
     MatchedKeypoints best_matches;
-    const auto& candidates = candidates_;
-    for (size_t c = 0; c < candidates.size(); ++c) {
-      const ExtractedFeatures& fa = ViewFeatures(a, candidates[c].first);
-      const ExtractedFeatures& fb = ViewFeatures(b, candidates[c].second);
+    for (size_t c = 0; c < candidates_.size(); ++c) {
+      const ExtractedFeatures& fa = ViewFeatures(a, candidates_[c].first);
+      const ExtractedFeatures& fb = ViewFeatures(b, candidates_[c].second);
       const auto t0 = Clock::now();
       MatchedKeypoints m = use_nc() ? matcher().Match(fa, fb) : matcher().MatchMutualNearest(fa, fb);
       times_.matching += SecondsSince(t0);
       if (c == 0 || m.matches.size() > best_matches.matches.size()) best = c, best_matches = std::move(m);
     }
-    const auto& [ta, tb] = candidates[best];
+    const auto& [ta, tb] = candidates_[best];
     const ExtractedFeatures& fa = ViewFeatures(a, ta);
     const ExtractedFeatures& fb = ViewFeatures(b, tb);
     for (const auto& [ia, ib] : best_matches.matches) {
@@ -175,18 +178,9 @@ class ViewSearchMethod : public SuperNCNMethod {
 
  private:
   const ExtractedFeatures& ViewFeatures(const EvalView& v, const ViewTransform& t) {
-    const std::string key = v.key + "|" + ViewName(t);
-    auto it = views_.find(key);
-    if (it == views_.end()) {
-      const auto t0 = Clock::now();
-      it = views_.emplace(key, matcher().Extract(ApplyViewTransform(v.gray, t))).first;
-      times_.features += SecondsSince(t0);
-      ++times_.images;
-    }
-    return it->second;
+    return FeaturesOf(v.key + "|" + ViewName(t), [&] { return ApplyViewTransform(v.gray, t); });
   }
   std::vector<std::pair<ViewTransform, ViewTransform>> candidates_;
-  std::map<std::string, ExtractedFeatures> views_;
 };
 
 class ColmapSiftMethod : public EvalMethod {

@@ -512,24 +512,28 @@ void RefuseForeignKeypoints(const MatchPipelineOptions& o, const RunInputs& in, 
   }
 }
 
+// As for the matches (RequireEveryPairMatched): opening a features file and its shards writable, under their locks,
+// drops the entries a killed stage left unfinished. Returns the files' paths.
+std::vector<std::string> DropUnfinishedEntries(const std::string& path, const FileStamp& stamp) {
+  const std::vector<std::string> paths = FilesWithShards(path);
+  for (const auto& file : paths) {
+    const DatabaseWriterLock lock(file);
+    FeaturesFile(file, stamp, /*writable=*/true);
+  }
+  return paths;
+}
+
 // The import stage: every pair matched, every image's features (refined, with refinement on) whole, then the one
 // database writer.
 ImportSummary ImportStage(const MatchPipelineOptions& o, const RunInputs& in, const FileStamp& feature_stamp,
                           const FileStamp& match_stamp) {
-  // As for the matches (RequireEveryPairMatched), opening the features files writable drops unfinished entries.
   RequireEveryPairMatched(o.MatchesPath(), match_stamp, in.pairs);
-  for (const auto& path : FilesWithShards(o.FeaturesPath())) {
-    const DatabaseWriterLock lock(path);
-    FeaturesFile(path, feature_stamp, /*writable=*/true);
-  }
+  DropUnfinishedEntries(o.FeaturesPath(), feature_stamp);
   if (o.refinement.enabled) {
     const std::string refined_path = o.RefinedFeaturesPath();
     const FileStamp stamp = RefinedStamp(feature_stamp, match_stamp, o);
-    const std::vector<std::string> paths = FilesWithShards(refined_path);
-    if (paths.empty()) throw InputFileError(refined_path + ": no refined features (run --stage refine first)");
-    for (const auto& path : paths) {
-      const DatabaseWriterLock lock(path);
-      FeaturesFile(path, stamp, /*writable=*/true);
+    if (DropUnfinishedEntries(refined_path, stamp).empty()) {
+      throw InputFileError(refined_path + ": no refined features (run --stage refine first)");
     }
     const FeatureFileSet refined(refined_path, stamp);
     for (const auto& name : in.names) refined.Require(name, "run --stage refine");
