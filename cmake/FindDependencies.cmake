@@ -38,6 +38,11 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBEXIF REQUIRED IMPORTED_TARGET libexif)
+# The torch executables' allocator (util/process_memory.cc configures it); not under the sanitizers, which bring their
+# own.
+if(NOT SUPERNCN_TORCH_FREE)
+  find_library(SUPERNCN_JEMALLOC_LIBRARY NAMES jemalloc REQUIRED)
+endif()
 # libjpeg itself: OpenCV hides the decoder's corrupt-data warnings, which a broken JPEG produces.
 find_package(JPEG REQUIRED)
 if(SUPERNCN_BUILD_TESTS)

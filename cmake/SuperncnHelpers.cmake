@@ -17,7 +17,7 @@ function(superncn_add_executable)
   cmake_parse_arguments(ARG "" "NAME" "SRCS;LINK" ${ARGN})
   add_executable(${ARG_NAME} ${ARG_SRCS})
   target_compile_options(${ARG_NAME} PRIVATE ${SUPERNCN_WARNINGS})
-  target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LINK})
+  target_link_libraries(${ARG_NAME} PRIVATE ${ARG_LINK} ${SUPERNCN_JEMALLOC_LIBRARY})
   install(TARGETS ${ARG_NAME} RUNTIME DESTINATION bin)
 endfunction()
 

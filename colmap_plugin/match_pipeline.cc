@@ -384,8 +384,11 @@ void RefineImages(SuperNCNMatcher& matcher, const MatchPipelineOptions& o, const
       o.refinement, pairs, orientation,
       [&](int i) {
         progress.Update(++maps);
-        return matcher.ExtractDenseFeatures(DecodeImage(in.files[i].path, ImageColour::kGray), orientation[i],
-                                            o.refinement.feature_stride);
+        const auto t1 = Clock::now();
+        DenseFeatures map = matcher.ExtractDenseFeatures(DecodeImage(in.files[i].path, ImageColour::kGray),
+                                                         orientation[i], o.refinement.feature_stride);
+        s->seconds_refine_maps += SecondsSince(t1);
+        return map;
       },
       &keypoints, fixed, refine);
   progress.Finish();
@@ -461,7 +464,8 @@ std::string MatchPipelineSummary::ToString() const {
      << "  matches per pair:  " << (pairs_matched ? static_cast<double>(num_matches) / pairs_matched : 0.0) << "\n";
   if (images_refined > 0) {
     ss << "  refinement:        " << images_refined << " images written, " << num_tracks << " tracks, mean shift "
-       << mean_refinement_shift << " network px, " << seconds_refine << " s\n";
+       << mean_refinement_shift << " network px, " << seconds_refine << " s (of which the images' maps "
+       << seconds_refine_maps << " s)\n";
   }
   ss << "  time per stage:    decode " << seconds_decode << " s, encoder " << seconds_encoder << " s, read "
      << seconds_read << " s, NC " << seconds_nc << " s, merge " << seconds_merge << " s, SIFT " << seconds_sift

@@ -90,7 +90,7 @@ struct MatchPipelineSummary {
   double mean_refinement_shift = 0;        // network pixels, over the moved observations
   size_t num_matches = 0;
   double seconds_decode = 0, seconds_encoder = 0, seconds_read = 0, seconds_nc = 0, seconds_merge = 0, seconds_sift = 0,
-         seconds_refine = 0, seconds_write = 0;
+         seconds_refine = 0, seconds_refine_maps = 0, seconds_write = 0;  // refine_maps: within refine
   std::string model, features_path, matches_path;
   std::string refined_features_path;    // with refinement: the features file the import reads (hloc's layout)
   std::optional<ImportSummary> import;  // when the import stage ran

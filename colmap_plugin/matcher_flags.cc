@@ -32,6 +32,10 @@ void AddMatcherFlags(CLI::App* app, SuperNCNMatcherOptions* o) {
                   "Average the keypoint map over this many seeded warps of the image (0: off)")
       ->capture_default_str()
       ->group(user);
+  app->add_option("--keypoint_adaptation_scale", o->keypoint_adaptation_scale,
+                  "Render the adaptation warps at this share of the image's sides (in (0, 1]; each costs its square)")
+      ->capture_default_str()
+      ->group(user);
   AddChoiceFlag(app, "--consensus", &o->consensus, ConsensusModeChoices(),
                 "Neighbourhood consensus: k-NN sites or the full 4D volume", tuning);
   app->add_option("--consensus_neighbours", o->consensus_neighbours,

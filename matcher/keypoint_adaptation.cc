@@ -25,32 +25,44 @@ std::vector<cv::Matx33d> DrawAdaptationHomographies(std::mt19937* rng, int num_w
   return out;
 }
 
+cv::Matx33d GridScaling(cv::Size from, cv::Size to) {
+  if (from.width < 1 || from.height < 1 || to.width < 1 || to.height < 1) {
+    throw std::invalid_argument("GridScaling needs non-empty sizes");
+  }
+  const double sx = static_cast<double>(to.width) / from.width, sy = static_cast<double>(to.height) / from.height;
+  // x' + 0.5 = sx (x + 0.5): the corner -0.5 stays the corner.
+  return {sx, 0, 0.5 * (sx - 1), 0, sy, 0.5 * (sy - 1), 0, 0, 1};
+}
+
 cv::Mat AdaptedMap(const cv::Mat& image, const cv::Mat& map, const std::vector<cv::Matx33d>& homographies,
-                   const std::function<cv::Mat(const cv::Mat&)>& map_of, AdaptationBorder border) {
+                   const std::function<cv::Mat(const cv::Mat&)>& map_of, AdaptationBorder border, cv::Size warp_size) {
   if (image.empty() || image.type() != CV_32F) throw std::invalid_argument("AdaptedMap needs a CV_32F image");
-  const auto checked = [&](const cv::Mat& map) {
-    if (map.type() != CV_32F || map.size() != image.size()) {
-      throw std::invalid_argument("AdaptedMap: the maps must be CV_32F of the image's size");
+  if (warp_size.empty()) warp_size = image.size();
+  const auto checked = [](const cv::Mat& m, cv::Size size) {
+    if (m.type() != CV_32F || m.size() != size) {
+      throw std::invalid_argument("AdaptedMap: the map must be CV_32F of the image's size, a warp's of the warp's");
     }
-    return map;
+    return m;
   };
-  cv::Mat sum = checked(map).clone();
+  cv::Mat sum = checked(map, image.size()).clone();
   cv::Mat count(image.size(), CV_32F, cv::Scalar(1));
   // Pixels of a warp that count: inside it with a margin of 8 px, since the network sees the black border as an edge.
-  cv::Mat inside(image.size(), CV_32F, cv::Scalar(0));
-  const int m = std::min({8, image.cols / 4, image.rows / 4});
-  inside(cv::Rect(m, m, image.cols - 2 * m, image.rows - 2 * m)).setTo(1);
+  cv::Mat inside(warp_size, CV_32F, cv::Scalar(0));
+  const int m = std::min({8, warp_size.width / 4, warp_size.height / 4});
+  inside(cv::Rect(m, m, warp_size.width - 2 * m, warp_size.height - 2 * m)).setTo(1);
+  const cv::Matx33d scaling = GridScaling(image.size(), warp_size);
   for (const auto& H : homographies) {
+    const cv::Matx33d to_warp = scaling * H;
     cv::Mat warped, back, seen;
-    cv::warpPerspective(image, warped, H, image.size(), cv::INTER_LINEAR,
+    cv::warpPerspective(image, warped, to_warp, warp_size, cv::INTER_LINEAR,
                         border == AdaptationBorder::kBlack ? cv::BORDER_CONSTANT : cv::BORDER_REFLECT, cv::Scalar(0));
-    const cv::Mat warped_map = checked(map_of(warped));
-    // back(x) = warped_map(H x): WARP_INVERSE_MAP samples the source at H applied to each destination pixel.
-    cv::warpPerspective(warped_map, back, H, image.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT,
-                        cv::Scalar(0));
+    const cv::Mat warped_map = checked(map_of(warped), warp_size);
+    // back(x) = warped_map(to_warp x): WARP_INVERSE_MAP samples the source at the matrix applied to each destination.
+    cv::warpPerspective(warped_map, back, to_warp, image.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                        cv::BORDER_CONSTANT, cv::Scalar(0));
     // The image pixels whose warped position counts.
-    cv::warpPerspective(inside, seen, H, image.size(), cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT,
-                        cv::Scalar(0));
+    cv::warpPerspective(inside, seen, to_warp, image.size(), cv::INTER_NEAREST | cv::WARP_INVERSE_MAP,
+                        cv::BORDER_CONSTANT, cv::Scalar(0));
     sum += back.mul(seen);
     count += seen;
   }

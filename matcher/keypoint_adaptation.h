@@ -28,10 +28,14 @@ std::vector<cv::Matx33d> AdaptationHomographies(int num_warps, int width, int he
 std::vector<cv::Matx33d> DrawAdaptationHomographies(std::mt19937* rng, int num_warps, int width, int height);
 
 // The mean of map (map_of(image), which the caller has already computed) and of map_of(warp of image by H), warped
-// back, for each H (image pixel -> warped pixel), over the warps that see each pixel. image, map and what map_of
-// returns: CV_32F of the image's size.
+// back, for each H (image pixel -> warped pixel), over the warps that see each pixel. image and map: CV_32F of the
+// image's size. warp_size (empty: the image's) is the size each warp is rendered at: H is followed by the scaling of
+// the image's grid onto it (pixel corners onto pixel corners), and map_of returns CV_32F of that size.
 cv::Mat AdaptedMap(const cv::Mat& image, const cv::Mat& map, const std::vector<cv::Matx33d>& homographies,
                    const std::function<cv::Mat(const cv::Mat&)>& map_of,
-                   AdaptationBorder border = AdaptationBorder::kBlack);
+                   AdaptationBorder border = AdaptationBorder::kBlack, cv::Size warp_size = {});
+
+// The scaling of a from-sized grid onto a to-sized one with pixel centres at integers: corners onto corners.
+cv::Matx33d GridScaling(cv::Size from, cv::Size to);
 
 }  // namespace superncn

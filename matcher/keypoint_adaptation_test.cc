@@ -76,6 +76,41 @@ TEST(KeypointAdaptation, AnEquivariantMapIsKeptAndWarpsAreUndoneExactly) {
   EXPECT_GT(cv::norm(forward_sum(interior) / 9.0 - image(interior), cv::NORM_INF), 0.1);
 }
 
+TEST(KeypointAdaptation, WarpsAtASmallerSizeAreUndoneOntoTheImage) {
+  // The same equivariant map with every warp rendered at half the image's sides: each comes back onto the image's
+  // grid (the blobs are smooth, so half the resolution keeps them), and map_of sees the warp's size.
+  const cv::Mat image = Blobs(160, 120);
+  const cv::Mat adapted = AdaptedMap(
+      image, image, AdaptationHomographies(8, 160, 120, 0),
+      [&](const cv::Mat& warped) {
+        EXPECT_EQ(warped.size(), cv::Size(80, 60));
+        return warped.clone();
+      },
+      AdaptationBorder::kBlack, cv::Size(80, 60));
+  const cv::Rect interior(30, 25, 100, 70);
+  EXPECT_LT(cv::norm(adapted(interior) - image(interior), cv::NORM_INF), 0.03);
+  EXPECT_THROW(AdaptedMap(
+                   image, image, AdaptationHomographies(1, 160, 120, 0),
+                   [](const cv::Mat& warped) { return cv::Mat(warped.rows * 2, warped.cols * 2, CV_32F); },
+                   AdaptationBorder::kBlack, cv::Size(80, 60)),
+               std::invalid_argument);
+}
+
+TEST(KeypointAdaptation, GridScalingMapsCornersOntoCornersAndCentresOntoCentres) {
+  const cv::Matx33d S = GridScaling({160, 120}, {80, 60});
+  const auto apply = [&](double x, double y) {
+    const cv::Vec3d p = S * cv::Vec3d(x, y, 1);
+    return cv::Point2d(p[0] / p[2], p[1] / p[2]);
+  };
+  // The image's corners (-0.5 and 159.5 / 119.5) onto the small grid's; the 2x2 block of pixels 0..1 onto pixel 0.
+  EXPECT_NEAR(apply(-0.5, -0.5).x, -0.5, 1e-12);
+  EXPECT_NEAR(apply(159.5, 119.5).x, 79.5, 1e-12);
+  EXPECT_NEAR(apply(159.5, 119.5).y, 59.5, 1e-12);
+  EXPECT_NEAR(apply(0.5, 0.5).x, 0.0, 1e-12);
+  EXPECT_EQ(cv::norm(GridScaling({160, 120}, {160, 120}) - cv::Matx33d::eye()), 0.0);
+  EXPECT_THROW(GridScaling({0, 120}, {80, 60}), std::invalid_argument);
+}
+
 TEST(KeypointAdaptation, AMapTiedToTheImageGridIsAveragedAway) {
   // A map that marks the same pixel whatever the image shows (a product of the grid, not the scene) is diluted by
   // the warps, which move it.

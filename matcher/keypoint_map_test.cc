@@ -54,6 +54,21 @@ TEST(KeypointMap, AdaptedMapIsSeeded) {
   EXPECT_GT(cv::norm(a, KeypointProbabilityMap(net, image, 0, 5)), 1e-4);
 }
 
+// Smaller warps are a different map of the image's size; scale 1 is the full-size warps' map exactly.
+TEST(KeypointMap, WarpScaleRendersTheWarpsSmaller) {
+  FeatureNetwork net = SmallNetwork();
+  const cv::Mat image = RandomImage(160, 96);
+  const cv::Mat full = KeypointProbabilityMap(net, image, 2, 5);
+  EXPECT_EQ(cv::norm(full, KeypointProbabilityMap(net, image, 2, 5, {}, 1.0)), 0.0);
+  const cv::Mat half = KeypointProbabilityMap(net, image, 2, 5, {}, 0.5);
+  ASSERT_EQ(half.size(), image.size());
+  EXPECT_GT(cv::norm(full, half), 1e-4);
+  EXPECT_EQ(WarpSizeOf(1600, 1072, 0.5), cv::Size(800, 544));  // 536 rounds to the encoder's 16
+  EXPECT_EQ(WarpSizeOf(160, 96, 0.05), cv::Size(16, 16));
+  EXPECT_THROW(WarpSizeOf(160, 96, 0.0), std::invalid_argument);
+  EXPECT_THROW(WarpSizeOf(160, 96, 1.5), std::invalid_argument);
+}
+
 TEST(KeypointMap, RefusesImagesTheEncoderCannotTake) {
   FeatureNetwork net = SmallNetwork();
   EXPECT_THROW(KeypointProbabilityMap(net, RandomImage(64, 40), 0, 0), std::invalid_argument);

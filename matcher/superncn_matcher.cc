@@ -129,6 +129,9 @@ void SuperNCNMatcherOptions::Check() const {
     throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_adaptation_warps must be in [0, " +
                                 std::to_string(kMaxKeypointAdaptationWarps) + "]");
   }
+  if (!(keypoint_adaptation_scale > 0 && keypoint_adaptation_scale <= 1)) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_adaptation_scale must be in (0, 1]");
+  }
   if (consensus != ConsensusMode::kSparse && consensus != ConsensusMode::kDense) {
     throw std::invalid_argument("SuperNCNMatcherOptions::consensus must be sparse or dense");
   }
@@ -177,6 +180,9 @@ std::string SuperNCNMatcherOptions::ExtractionStamp() const {
      << "\nkeypoint_adaptation_warps=" << keypoint_adaptation_warps
      << "\nkeypoint_mode=" << KeypointModeName(keypoint_mode)
      << "\nmerge_descriptor=" << MergeDescriptorName(merge_descriptor) << "\n";
+  if (keypoint_adaptation_scale != 1.0 && keypoint_adaptation_warps > 0) {  // full-size warps' files stay valid
+    ss << "keypoint_adaptation_scale=" << keypoint_adaptation_scale << "\n";
+  }
   if (sift_max_features > 0) ss << "sift_max_features=" << sift_max_features << "\n";  // older files stay valid
   if (descriptor_precision != DescriptorPrecision::kFloat32) {  // float32's (older) files stay valid
     ss << "descriptor_precision=" << DescriptorPrecisionName(descriptor_precision) << "\n";
@@ -478,7 +484,8 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
     k = CellCentreKeypoints(H / 16, W / 16);
   } else {
     cv::Mat prob = DetectorKeypointMap(impl_->model->features, resized, options_.keypoint_detector,
-                                       options_.keypoint_adaptation_warps, net.keypoint_logits);
+                                       options_.keypoint_adaptation_warps, net.keypoint_logits,
+                                       options_.keypoint_adaptation_scale);
     SuppressFlatRegions(resized, options_.min_keypoint_contrast, &prob);
     k = SelectCellKeypoints(std::vector<float>(prob.ptr<float>(), prob.ptr<float>() + H * W), H, W,
                             options_.keypoint_threshold, options_.keypoint_subpixel, options_.keypoint_nms_radius);

@@ -86,6 +86,8 @@ struct SuperNCNMatcherOptions {
   // first three blocks. With radius 3: the best validation score among the settings that pass both acceptance tests
   // (models/MODEL_CARD.md, "How the inference defaults were chosen").
   int keypoint_adaptation_warps = 8;
+  // The adaptation warps are rendered at this share of the network image's sides (each pass costs its square).
+  double keypoint_adaptation_scale = 1.0;
   // Sparse or dense neighbourhood consensus.
   ConsensusMode consensus = ConsensusMode::kSparse;
   // Sparse consensus: each cell keeps this many most similar cells of the other image (Sparse-NCNet's k).

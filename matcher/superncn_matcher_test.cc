@@ -92,6 +92,23 @@ TEST(SuperNCNMatcher, RefusesAnUntrainedModelUnlessAllowed) {
   bad = SuperNCNMatcherOptions{};
   bad.guided_min_similarity = std::nanf("");
   EXPECT_THROW(SuperNCNMatcher(bad, "", true), std::invalid_argument);
+  bad = SuperNCNMatcherOptions{};
+  bad.keypoint_adaptation_scale = 0;
+  EXPECT_EQ(testing::ErrorOf([&] { bad.Check(); }),
+            "SuperNCNMatcherOptions::keypoint_adaptation_scale must be in (0, 1]");
+}
+
+// Smaller warps give other keypoints, so their features files carry it in the stamp; full-size warps' stamps (older
+// files) stay as they were, and without warps the scale changes nothing.
+TEST(SuperNCNMatcher, TheAdaptationScaleIsStampedWhereItChangesTheKeypoints) {
+  SuperNCNMatcherOptions half;
+  half.keypoint_adaptation_scale = 0.5;
+  EXPECT_NE(half.ExtractionStamp().find("\nkeypoint_adaptation_scale=0.5\n"), std::string::npos);
+  EXPECT_EQ(SuperNCNMatcherOptions().ExtractionStamp().find("keypoint_adaptation_scale"), std::string::npos);
+  half.keypoint_adaptation_warps = 0;
+  SuperNCNMatcherOptions none;
+  none.keypoint_adaptation_warps = 0;
+  EXPECT_EQ(half.ExtractionStamp(), none.ExtractionStamp());
 }
 
 // Each choice parses from its name and prints back to it (stamps and flags use the names); a typo names the choices.

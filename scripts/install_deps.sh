@@ -7,6 +7,7 @@ packages=(
   libopencv-dev libopencv-contrib-dev  # image I/O, warps, baselines (SIFT, AKAZE, ORB), RANSAC
   libceres-dev libeigen3-dev
   libsqlite3-dev sqlite3  # the COLMAP database
+  libjemalloc-dev         # the executables' allocator: the encoder's large buffers reused, not faulted in again
   libgtest-dev            # tests
   libhdf5-dev             # hloc's features.h5 / matches.h5
   libcli11-dev            # command-line flags

@@ -5,6 +5,14 @@
 #include <malloc.h>
 #endif
 
+// jemalloc's settings, read at its start in the executables linked with it (the torch ones): freed extents are kept
+// for reuse, never purged (dirty and muzzy decay off), so the encoder's buffers above glibc's 32 MiB limit are not
+// faulted in again at every pass. Elsewhere an unused symbol.
+extern "C" {
+extern const char* malloc_conf;
+const char* malloc_conf = "dirty_decay_ms:-1,muzzy_decay_ms:-1,retain:true";
+}
+
 namespace superncn {
 
 void KeepFreedMemoryForReuse() {

@@ -8,7 +8,8 @@ namespace superncn {
 // next pass faults them in again page by page. Measured on the 2-core machine, same results bit for bit: matching at
 // 640 px 5.6 -> 1.0 s per pair (4 courbevoie pairs; system time 17.1 -> 1.4 s), a stage-1 training step 0.96 -> 0.70 s.
 // The cost: the process keeps its peak memory resident. Buffers above 32 MiB (glibc's limit) are still mapped
-// separately. A no-op where the C library is not glibc.
+// separately; the torch executables are linked with jemalloc, configured (process_memory.cc) to keep those too
+// (bench/results/2026-12-23-collection). A no-op where the C library is not glibc.
 void KeepFreedMemoryForReuse();
 
 }  // namespace superncn
