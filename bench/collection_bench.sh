@@ -21,7 +21,15 @@ for dir in "$@"; do
   done
 done
 n=$(ls "$out/images" | wc -l)
-seconds() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.0f", b - a }'; }
+declare -A t
+# timed NAME LOG COMMAND...: runs COMMAND with its output in LOG, its wall seconds in t[NAME].
+timed() {
+  local name=$1 log=$2 start
+  shift 2
+  start=$(date +%s.%N)
+  "$@" > "$log" 2>&1
+  t[$name]=$(awk -v a="$start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.0f", b - a }')
+}
 # Over the models of a mapper output folder: how many, the images registered and the points in all of them, and the
 # largest model's mean reprojection error.
 models() {
@@ -37,30 +45,18 @@ models() {
 }
 flags=(--database_path "$out/superncn/db.db" --image_path "$out/images" --pairing retrieval --num_neighbours 10
        --colmap_threads -1 --output_path "$out/superncn/model" --reconstruct)
-declare -A t
-for stage in extract match refine; do
-  start=$(date +%s.%N)
-  "$match" "${flags[@]}" --stage "$stage" > "$out/superncn/$stage.log" 2>&1
-  t[$stage]=$(seconds "$start")
+for stage in extract match refine import; do
+  timed "$stage" "$out/superncn/$stage.log" "$match" "${flags[@]}" --stage "$stage"
 done
-start=$(date +%s.%N)
-"$match" "${flags[@]}" --stage import > "$out/superncn/import.log" 2>&1
-t[import]=$(seconds "$start")
 pairs=$(grep -E '^  pairs: ' "$out/superncn/match.log" | tail -1 | awk '{print $2}')
 read -r s_models s_reg s_pts s_err <<< "$(models "$out/superncn/model")"
 
 sdb=$out/sift/db.db
-start=$(date +%s.%N)
-colmap feature_extractor --database_path "$sdb" --image_path "$out/images" --SiftExtraction.use_gpu 0 \
-  --SiftExtraction.max_image_size 1600 --ImageReader.camera_model SIMPLE_RADIAL > "$out/sift/extract.log" 2>&1
-t[sift_extract]=$(seconds "$start")
-start=$(date +%s.%N)
-colmap exhaustive_matcher --database_path "$sdb" --SiftMatching.use_gpu 0 > "$out/sift/match.log" 2>&1
-t[sift_match]=$(seconds "$start")
-start=$(date +%s.%N)
-colmap mapper --database_path "$sdb" --image_path "$out/images" --output_path "$out/sift/model" \
-  > "$out/sift/mapper.log" 2>&1
-t[sift_map]=$(seconds "$start")
+timed sift_extract "$out/sift/extract.log" colmap feature_extractor --database_path "$sdb" --image_path "$out/images" \
+  --SiftExtraction.use_gpu 0 --SiftExtraction.max_image_size 1600 --ImageReader.camera_model SIMPLE_RADIAL
+timed sift_match "$out/sift/match.log" colmap exhaustive_matcher --database_path "$sdb" --SiftMatching.use_gpu 0
+timed sift_map "$out/sift/mapper.log" colmap mapper --database_path "$sdb" --image_path "$out/images" \
+  --output_path "$out/sift/model"
 read -r c_models c_reg c_pts c_err <<< "$(models "$out/sift/model")"
 
 total=$((t[extract] + t[match] + t[refine] + t[import]))

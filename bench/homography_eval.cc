@@ -15,6 +15,7 @@
 #include "bench/data_lines.h"
 #include "colmap_db/image_integrity.h"
 #include "examples/synthetic_conditions.h"
+#include "matcher/coordinates.h"
 #include "util/image_files.h"
 
 namespace superncn {
@@ -32,9 +33,6 @@ HomographyPair Warped(const std::string& name, const std::string& key_a, const c
   cv::warpPerspective(b0, p.b.gray, p.H, b0.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
   return p;
 }
-
-// Pixel-centre coordinates of an image resized by s: x' = s (x + 0.5) - 0.5.
-cv::Matx33d CentreScale(double sx, double sy) { return {sx, 0, 0.5 * sx - 0.5, 0, sy, 0.5 * sy - 0.5, 0, 0, 1}; }
 
 std::vector<HomographyPair> DrawPairs(const std::vector<std::pair<std::string, cv::Mat>>& day,
                                       const std::vector<std::pair<std::string, cv::Mat>>& night,
@@ -139,11 +137,7 @@ std::vector<HomographyPair> MakeEvdPairs(const std::string& folder, const Homogr
     p.name = stem;
     p.a = {path_a, LoadGray(path_a, o.max_image_size, &full_a)};
     p.b = {path_b, LoadGray(path_b, o.max_image_size, &full_b)};
-    const cv::Matx33d Sa = CentreScale(static_cast<double>(p.a.gray.cols) / full_a.width,
-                                       static_cast<double>(p.a.gray.rows) / full_a.height);
-    const cv::Matx33d Sb = CentreScale(static_cast<double>(p.b.gray.cols) / full_b.width,
-                                       static_cast<double>(p.b.gray.rows) / full_b.height);
-    p.H = Sb * H * Sa.inv();
+    p.H = GridScaling(full_b, p.b.gray.size()) * H * GridScaling(full_a, p.a.gray.size()).inv();
     pairs.push_back(p);
   }
   if (pairs.empty()) throw std::runtime_error(folder + "/1: no images");

@@ -36,6 +36,14 @@ cv::Point2d ColmapToNetwork(const ResizeTransform& t, const cv::Point2d& x) {
   return {x.x * t.scale_x() - 0.5, x.y * t.scale_y() - 0.5};
 }
 
+cv::Matx33d GridScaling(cv::Size from, cv::Size to) {
+  if (from.width < 1 || from.height < 1 || to.width < 1 || to.height < 1) {
+    throw std::invalid_argument("GridScaling needs non-empty sizes");
+  }
+  const double sx = static_cast<double>(to.width) / from.width, sy = static_cast<double>(to.height) / from.height;
+  return {sx, 0, 0.5 * sx - 0.5, 0, sy, 0.5 * sy - 0.5, 0, 0, 1};
+}
+
 cv::Mat ToUpright(const cv::Mat& stored, int exif_orientation) {
   cv::Mat out;
   switch (exif_orientation) {

@@ -24,6 +24,10 @@ ResizeTransform MakeResizeTransform(int width, int height, int max_image_size);
 
 cv::Point2d NetworkToColmap(const ResizeTransform& t, const cv::Point2d& network_pixel);
 cv::Point2d ColmapToNetwork(const ResizeTransform& t, const cv::Point2d& colmap_xy);
+// The homography that resizes a from-sized image to a to-sized one, on grids with pixel centres at integers (the
+// network's, OpenCV's warps): corners onto corners, x' = s (x + 0.5) - 0.5. Throws std::invalid_argument for an
+// empty size.
+cv::Matx33d GridScaling(cv::Size from, cv::Size to);
 
 // EXIF orientation (1-8; 1: the stored pixels are upright). COLMAP stores keypoints in the stored pixel grid and
 // ignores the tag; the network should see the photo upright. ToUpright turns the stored image upright as OpenCV's

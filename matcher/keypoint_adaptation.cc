@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "matcher/coordinates.h"
 #include "util/homography.h"
 
 namespace superncn {
@@ -23,15 +24,6 @@ std::vector<cv::Matx33d> DrawAdaptationHomographies(std::mt19937* rng, int num_w
     out.emplace_back(RandomHomography(rng, width, height, AdaptationHomographyOptions()).data());
   }
   return out;
-}
-
-cv::Matx33d GridScaling(cv::Size from, cv::Size to) {
-  if (from.width < 1 || from.height < 1 || to.width < 1 || to.height < 1) {
-    throw std::invalid_argument("GridScaling needs non-empty sizes");
-  }
-  const double sx = static_cast<double>(to.width) / from.width, sy = static_cast<double>(to.height) / from.height;
-  // x' + 0.5 = sx (x + 0.5): the corner -0.5 stays the corner.
-  return {sx, 0, 0.5 * (sx - 1), 0, sy, 0.5 * (sy - 1), 0, 0, 1};
 }
 
 cv::Mat AdaptedMap(const cv::Mat& image, const cv::Mat& map, const std::vector<cv::Matx33d>& homographies,

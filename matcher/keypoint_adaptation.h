@@ -35,7 +35,4 @@ cv::Mat AdaptedMap(const cv::Mat& image, const cv::Mat& map, const std::vector<c
                    const std::function<cv::Mat(const cv::Mat&)>& map_of,
                    AdaptationBorder border = AdaptationBorder::kBlack, cv::Size warp_size = {});
 
-// The scaling of a from-sized grid onto a to-sized one with pixel centres at integers: corners onto corners.
-cv::Matx33d GridScaling(cv::Size from, cv::Size to);
-
 }  // namespace superncn

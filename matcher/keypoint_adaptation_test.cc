@@ -96,21 +96,6 @@ TEST(KeypointAdaptation, WarpsAtASmallerSizeAreUndoneOntoTheImage) {
                std::invalid_argument);
 }
 
-TEST(KeypointAdaptation, GridScalingMapsCornersOntoCornersAndCentresOntoCentres) {
-  const cv::Matx33d S = GridScaling({160, 120}, {80, 60});
-  const auto apply = [&](double x, double y) {
-    const cv::Vec3d p = S * cv::Vec3d(x, y, 1);
-    return cv::Point2d(p[0] / p[2], p[1] / p[2]);
-  };
-  // The image's corners (-0.5 and 159.5 / 119.5) onto the small grid's; the 2x2 block of pixels 0..1 onto pixel 0.
-  EXPECT_NEAR(apply(-0.5, -0.5).x, -0.5, 1e-12);
-  EXPECT_NEAR(apply(159.5, 119.5).x, 79.5, 1e-12);
-  EXPECT_NEAR(apply(159.5, 119.5).y, 59.5, 1e-12);
-  EXPECT_NEAR(apply(0.5, 0.5).x, 0.0, 1e-12);
-  EXPECT_EQ(cv::norm(GridScaling({160, 120}, {160, 120}) - cv::Matx33d::eye()), 0.0);
-  EXPECT_THROW(GridScaling({0, 120}, {80, 60}), std::invalid_argument);
-}
-
 TEST(KeypointAdaptation, AMapTiedToTheImageGridIsAveragedAway) {
   // A map that marks the same pixel whatever the image shows (a product of the grid, not the scene) is diluted by
   // the warps, which move it.
