@@ -5,14 +5,39 @@
 #include <string>
 
 namespace superncn {
+namespace {
 
-KeypointAdjustmentSummary AdjustTrackedKeypoints(const KeypointAdjustmentOptions& options,
-                                                 const std::vector<PairKeypointMatches>& pairs,
-                                                 const std::vector<int>& exif_orientation,
-                                                 const std::function<DenseFeatures(int image)>& dense_of,
-                                                 std::vector<FeatureArrays>* features,
-                                                 const std::vector<bool>& fixed_images,
-                                                 const std::vector<bool>& refine_images) {
+// `d` as refinement's map, checked to cover the network grid of `t` at `stride`; `where` names the image.
+DenseFeatureMap RefinementMapOf(DenseFeatures d, const ResizeTransform& t, int stride, const std::string& where) {
+  // The transform's network grid is the upright image's (Extract(stored, orientation)), as is the map's.
+  if (d.stride != stride || d.width * d.stride != t.net_width || d.height * d.stride != t.net_height) {
+    throw std::invalid_argument(where + "'s dense features (" + std::to_string(d.width) + "x" +
+                                std::to_string(d.height) + ", stride " + std::to_string(d.stride) +
+                                ") do not cover its network grid " + std::to_string(t.net_width) + "x" +
+                                std::to_string(t.net_height));
+  }
+  DenseFeatureMap map;
+  map.channels = d.channels;
+  map.height = d.height;
+  map.width = d.width;
+  map.stride = d.stride;
+  map.data = std::move(d.data);
+  return map;
+}
+
+}  // namespace
+
+KeypointFeatures KeypointFeaturesOf(DenseFeatures dense, const FeatureArrays& features) {
+  const int stride = dense.stride;
+  return SampleKeypointFeatures(RefinementMapOf(std::move(dense), features.transform, stride, "KeypointFeaturesOf"),
+                                features.network_xy);
+}
+
+KeypointAdjustmentSummary AdjustTrackedKeypoints(
+    const KeypointAdjustmentOptions& options, const std::vector<PairKeypointMatches>& pairs,
+    const std::vector<int>& exif_orientation, const std::function<DenseFeatures(int image)>& dense_of,
+    std::vector<FeatureArrays>* features, const std::vector<bool>& fixed_images, const std::vector<bool>& refine_images,
+    const std::function<KeypointFeatures(int image)>& keypoint_features_of) {
   options.Check();
   if (exif_orientation.size() != features->size()) {
     throw std::invalid_argument("AdjustTrackedKeypoints: one EXIF orientation per image");
@@ -40,26 +65,18 @@ KeypointAdjustmentSummary AdjustTrackedKeypoints(const KeypointAdjustmentOptions
   input.fixed_images = fixed_images;
   input.refine_images = refine_images;
   auto map_of = [&](int i) {
-    DenseFeatures d = dense_of(i);
-    const ResizeTransform& t = (*features)[i].transform;
-    // The transform's network grid is the upright image's (Extract(stored, orientation)), as is the map's.
-    if (d.stride != options.feature_stride || d.width * d.stride != t.net_width ||
-        d.height * d.stride != t.net_height) {
-      throw std::invalid_argument("AdjustTrackedKeypoints: image " + std::to_string(i) + "'s dense features (" +
-                                  std::to_string(d.width) + "x" + std::to_string(d.height) + ", stride " +
-                                  std::to_string(d.stride) + ") do not cover its network grid " +
-                                  std::to_string(t.net_width) + "x" + std::to_string(t.net_height));
-    }
-    DenseFeatureMap map;
-    map.channels = d.channels;
-    map.height = d.height;
-    map.width = d.width;
-    map.stride = d.stride;
-    map.data = std::move(d.data);
-    return map;
+    return RefinementMapOf(dense_of(i), (*features)[i].transform, options.feature_stride,
+                           "AdjustTrackedKeypoints: image " + std::to_string(i));
   };
+  std::function<KeypointFeatures(int)> sampled_of;
+  if (keypoint_features_of) {
+    sampled_of = [&](int i) {
+      KeypointFeatures f = keypoint_features_of(i);
+      return f.stride == options.feature_stride ? f : KeypointFeatures{};  // sampled for another refinement
+    };
+  }
   KeypointAdjustmentSummary summary;
-  const auto refined = AdjustKeypoints(input, map_of, options.featuremetric, &summary);
+  const auto refined = AdjustKeypoints(input, map_of, options.featuremetric, &summary, sampled_of);
   for (size_t i = 0; i < features->size(); ++i) {
     FeatureArrays& f = (*features)[i];
     for (size_t k = 0; k + 1 < refined[i].size(); k += 2) {

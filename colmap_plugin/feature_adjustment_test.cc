@@ -82,6 +82,36 @@ TEST_P(RefineKeypointsOnAShiftedPhoto, RecoversTheKnownSubpixelTranslation) {
   const double median = errors[errors.size() / 2], p90 = errors[errors.size() * 9 / 10];
   EXPECT_LT(median, median_bound) << "90th percentile " << p90;
   EXPECT_LT(p90, 0.6) << "median " << median;
+
+  // A's features sampled at extraction, from its one encoder pass: A (references only) needs no map, and B's
+  // keypoints land where the two maps put them. Features sampled at another stride are not used.
+  DenseFeatures dense_a;
+  const FeatureArrays fa_again = SuperNCNMatcher::ToArrays(matcher.Extract(a, 1, stride, &dense_a));
+  ASSERT_EQ(fa_again.network_xy, fa.network_xy);
+  const KeypointFeatures sampled_a = KeypointFeaturesOf(dense_a, fa);
+  EXPECT_EQ(sampled_a.values,
+            KeypointFeaturesOf(matcher.ExtractDenseFeatures(a, 1, options.feature_stride), fa).values);
+  for (const int sampled_stride : {stride, 4}) {
+    std::vector<FeatureArrays> again = {fa, fb};
+    std::vector<int> maps;
+    AdjustTrackedKeypoints(
+        options, {with_sift}, {1, 1},
+        [&](int i) {
+          maps.push_back(i);
+          return matcher.ExtractDenseFeatures(*images[i], 1, options.feature_stride);
+        },
+        &again, {}, {},
+        [&](int i) {
+          if (i != 0) return KeypointFeatures{};
+          KeypointFeatures f = sampled_a;
+          f.stride = sampled_stride;
+          return f;
+        });
+    EXPECT_EQ(again[1].network_xy, features[1].network_xy) << "sampled at stride " << sampled_stride;
+    EXPECT_EQ(maps, (sampled_stride == stride ? std::vector<int>{1} : std::vector<int>{0, 1}));
+  }
+  dense_a.width -= 1;
+  EXPECT_THROW(KeypointFeaturesOf(dense_a, fa), std::invalid_argument);
 }
 
 INSTANTIATE_TEST_SUITE_P(Strides, RefineKeypointsOnAShiftedPhoto,

@@ -22,6 +22,8 @@ constexpr const char* kComplete = "superncn_complete";
 // only, so they take their own name there (hloc's readers then see keypoints and matches, no descriptors).
 constexpr const char* kNetworkDescriptors = "superncn_merge_descriptors";
 constexpr const char* kMaskAttribute = "superncn_mask";
+constexpr const char* kRefinementFeatures = "superncn_refinement_features";
+constexpr const char* kRefinementStride = "superncn_refinement_stride";
 
 // The first line where two stamps differ, as "expected / found".
 std::string FirstDifference(const std::string& want, const std::string& have) {
@@ -185,9 +187,11 @@ void ReadKeypointDatasets(hid_t g, const std::string& where, FeatureArrays* f) {
 
 }  // namespace
 
-void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const std::string& mask) {
+void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const std::string& mask,
+                         const KeypointFeatures& keypoint_features) {
   h5::SilenceErrors silence;
   f.Check(path_ + ":/" + name);
+  keypoint_features.Check(path_ + ":/" + name, f.cell.size());
   if (Contains(name)) throw InputFileError(path_ + ":/" + name + ": already written");
   WriteCompleteEntry(path_, kFeaturesFormat, stamp_, name, [&](hid_t g) {
     const hsize_t n_all = f.scores.size(), n = f.cell.size();
@@ -207,6 +211,12 @@ void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const 
         g, "superncn_descriptors_16",
         {static_cast<hsize_t>(f.descriptor_channels), static_cast<hsize_t>(f.cells_h), static_cast<hsize_t>(f.cells_w)},
         f.descriptors_16);
+    if (!keypoint_features.empty()) {
+      h5::WriteDataset(g, kRefinementFeatures, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT,
+                       {n, static_cast<hsize_t>(keypoint_features.channels)}, keypoint_features.values.data());
+      const int64_t stride = keypoint_features.stride;
+      h5::WriteDataset(g, kRefinementStride, H5T_STD_I64LE, H5T_NATIVE_INT64, {1}, &stride);
+    }
     if (!mask.empty()) h5::WriteStringAttribute(g, kMaskAttribute, mask);
   });
   names_.insert(name);
@@ -292,6 +302,29 @@ FeatureArrays FeaturesFile::ReadKeypoints(const std::string& name) const {
       throw InputFileError(e.what());
     }
     return f;
+  });
+}
+
+KeypointFeatures FeaturesFile::ReadKeypointFeatures(const std::string& name) const {
+  return ReadImageGroup(path_, Contains(name), name, [](hid_t g, const std::string& where) {
+    KeypointFeatures out;
+    if (!h5::HasLink(g, kRefinementFeatures)) return out;
+    std::vector<hsize_t> dims;
+    const auto stride = h5::ReadDataset<int64_t>(g, kRefinementStride, H5T_NATIVE_INT64, where, &dims);
+    out.values = h5::ReadDataset<float>(g, kRefinementFeatures, H5T_NATIVE_FLOAT, where, &dims);
+    if (stride.size() != 1 || dims.size() != 2) {
+      throw InputFileError(where + "/" + kRefinementFeatures + ": expected [N, C] and one stride, got " +
+                           h5::ShapeString(dims));
+    }
+    out.stride = static_cast<int>(stride[0]);
+    out.channels = static_cast<int>(dims[1]);
+    const auto num_keypoints = h5::ReadDataset<int32_t>(g, "superncn_cells", H5T_NATIVE_INT32, where, &dims).size();
+    try {
+      out.Check(where, num_keypoints);
+    } catch (const std::invalid_argument& e) {
+      throw InputFileError(e.what());
+    }
+    return out;
   });
 }
 

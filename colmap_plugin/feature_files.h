@@ -7,12 +7,14 @@
 //    network's N keypoints then SIFT's M, the superncn_ datasets the first N (the merge descriptors as
 //    `superncn_merge_descriptors` [D, N] instead of hloc's `descriptors`, which would describe all N + M), and
 //    `superncn_sift_descriptors` [M, 128] (uint8 RootSIFT) the rest: matches index the one list, as COLMAP's do.
+//    With refinement, `superncn_refinement_features` [N, C] (float32) holds the encoder's dense features at the
+//    network's keypoints and `superncn_refinement_stride` [1] their map's stride (refinement/featuremetric.h).
 //  - matches: a group `<name0>/<name1>` ('/' in names -> '-') with `matches0` [N0] (int32, -1: unmatched) and
 //    `matching_scores0` [N0].
 // Each file is stamped (root attributes) with the model and the options that made it; opening it with another
 // stamp is refused, so a rerun never mixes two models' keypoints. Every image or pair is written by opening,
-// writing and closing the file, and marked complete last: a killed run leaves a file the next run opens, which
-// drops the one unfinished entry and goes on.
+// writing and closing the file (through a rollback journal, formats/h5_journal.h), and marked complete last: a
+// killed run leaves a file the next run opens as it was at its last close, and goes on.
 #pragma once
 
 #include <set>
@@ -21,6 +23,7 @@
 #include <vector>
 
 #include "matcher/superncn_matcher.h"
+#include "refinement/featuremetric.h"
 
 namespace superncn {
 
@@ -42,8 +45,10 @@ class FeaturesFile {
   const std::string& path() const { return path_; }
   bool Contains(const std::string& name) const { return names_.count(name) > 0; }
   const std::set<std::string>& names() const { return names_; }
-  // mask: what identifies the mask the keypoints were picked under ("": not recorded).
-  void Write(const std::string& name, const FeatureArrays& features, const std::string& mask = "");
+  // mask: what identifies the mask the keypoints were picked under ("": not recorded); keypoint_features: the dense
+  // features at the network's keypoints (empty: none), for the refine stage's references.
+  void Write(const std::string& name, const FeatureArrays& features, const std::string& mask = "",
+             const KeypointFeatures& keypoint_features = {});
   // What an image's entry was extracted from: the image's size and the `mask` it was written with ("" when none
   // was recorded, as in files from before 2026-12-23). Throws InputFileError naming the entry when unreadable.
   struct Origin {
@@ -60,6 +65,8 @@ class FeaturesFile {
   FeatureArrays Read(const std::string& name) const;
   // The keypoints alone of any entry (FeatureArrays' maps and descriptors left empty); throws as Read.
   FeatureArrays ReadKeypoints(const std::string& name) const;
+  // The dense features Write stored at the entry's network keypoints (empty when none were); throws as Read.
+  KeypointFeatures ReadKeypointFeatures(const std::string& name) const;
   // Only the 1/16 descriptor map [C, H/16, W/16] (retrieval needs no more): values, and the shape in `dims`.
   std::vector<float> ReadDescriptorMap(const std::string& name, std::vector<int>* dims) const;
 

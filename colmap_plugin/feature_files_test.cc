@@ -172,6 +172,32 @@ TEST_F(FeatureFilesTest, AKeypointsEntryHoldsTheKeypointsAlone) {
             std::string::npos);
 }
 
+TEST_F(FeatureFilesTest, KeypointFeaturesAreStoredBesideTheFeaturesAndRefusedWhenTheyDoNotFit) {
+  const FeatureArrays arrays = SuperNCNMatcher::ToArrays(matcher_.Extract(Texture(6, 96, 64)));
+  const std::string path = dir_.File("features.h5");
+  KeypointFeatures sampled;
+  sampled.stride = 2;
+  sampled.channels = 64;
+  for (size_t k = 0; k < arrays.cell.size() * 64; ++k) sampled.values.push_back(0.001f * static_cast<float>(k));
+  FeaturesFile(path, ExtractionStamp(), true).Write("a.png", arrays, "", sampled);
+  FeaturesFile(path, ExtractionStamp(), true).Write("b.png", arrays);
+  const FeaturesFile file(path, ExtractionStamp(), false);
+  const KeypointFeatures back = file.ReadKeypointFeatures("a.png");
+  EXPECT_EQ(back.stride, 2);
+  EXPECT_EQ(back.channels, 64);
+  EXPECT_EQ(back.values, sampled.values);
+  EXPECT_TRUE(file.ReadKeypointFeatures("b.png").empty());
+  EXPECT_EQ(file.Read("a.png").network_xy, arrays.network_xy);
+  // One value short: refused naming the entry, before anything is written.
+  sampled.values.pop_back();
+  const auto bytes = testing::ReadFileBytes(path);
+  EXPECT_NE(testing::ErrorOf([&] {
+              FeaturesFile(path, ExtractionStamp(), true).Write("c.png", arrays, "", sampled);
+            }).find("features.h5:/c.png: "),
+            std::string::npos);
+  EXPECT_EQ(testing::ReadFileBytes(path), bytes);
+}
+
 TEST_F(FeatureFilesTest, AnEntryAKilledRunLeftUnfinishedIsDroppedAndWrittenAgain) {
   const std::string path = dir_.File("features.h5");
   const FeatureArrays arrays = SuperNCNMatcher::ToArrays(matcher_.Extract(Texture(3, 96, 64)));

@@ -209,8 +209,11 @@ void RefuseStaleEntries(const RunInputs& in, const FeatureFileSet& files) {
   }
 }
 
+// Extracts the shard's images that no file holds. refinement_stride > 0: each entry also stores the encoder's dense
+// features at that stride sampled at its keypoints, from the same pass, so that the refine stage needs no map of an
+// image for its tracks' references.
 void ExtractImages(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& shard, const FeatureFileSet& done,
-                   FeaturesFile& file, MatchPipelineSummary* s) {
+                   int refinement_stride, FeaturesFile& file, MatchPipelineSummary* s) {
   std::vector<size_t> todo;
   for (size_t i = 0; i < in.files.size(); ++i) {
     if (!shard.Contains(i)) continue;
@@ -226,13 +229,17 @@ void ExtractImages(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& s
     auto t0 = Clock::now();
     const cv::Mat gray = DecodeImage(f.path, ImageColour::kGray);
     s->seconds_decode += SecondsSince(t0);
-    FeatureArrays features = SuperNCNMatcher::ToArrays(matcher.Extract(gray, f.exif_orientation));
+    DenseFeatures dense;
+    FeatureArrays features =
+        SuperNCNMatcher::ToArrays(matcher.Extract(gray, f.exif_orientation, refinement_stride, &dense));
     if (!in.mask_files[i].empty()) {
       features =
           KeepKeypointsInMask(std::move(features), DecodeImage(in.mask_files[i], ImageColour::kGray), in.mask_files[i]);
     }
+    const KeypointFeatures keypoint_features =
+        refinement_stride > 0 ? KeypointFeaturesOf(std::move(dense), features) : KeypointFeatures{};
     t0 = Clock::now();
-    file.Write(f.name, features, MaskFingerprintOf(in, i));
+    file.Write(f.name, features, MaskFingerprintOf(in, i), keypoint_features);
     s->seconds_write += SecondsSince(t0);
     progress.Update(++s->images_extracted);
   }
@@ -378,19 +385,29 @@ void RefineImages(SuperNCNMatcher& matcher, const MatchPipelineOptions& o, const
                             : features.Require(in.names[i], "run --stage extract first").ReadKeypoints(in.names[i]);
     orientation[i] = in.files[i].exif_orientation;
   }
+  // One step per image giving references (from the features file, or its map when it has no keypoint features:
+  // an earlier run's refined image), one per image refined.
   ProgressLine progress("refining keypoints", 2 * static_cast<int>(in.names.size()));
-  int maps = 0;
+  int steps = 0;
   const KeypointAdjustmentSummary summary = AdjustTrackedKeypoints(
       o.refinement, pairs, orientation,
       [&](int i) {
-        progress.Update(++maps);
+        progress.Update(++steps);
         const auto t1 = Clock::now();
         DenseFeatures map = matcher.ExtractDenseFeatures(DecodeImage(in.files[i].path, ImageColour::kGray),
                                                          orientation[i], o.refinement.feature_stride);
         s->seconds_refine_maps += SecondsSince(t1);
+        ++s->refinement_maps;
         return map;
       },
-      &keypoints, fixed, refine);
+      &keypoints, fixed, refine,
+      [&](int i) {
+        if (fixed[i]) return KeypointFeatures{};  // sampled at the keypoints before their refinement
+        KeypointFeatures f =
+            features.Require(in.names[i], "run --stage extract first").ReadKeypointFeatures(in.names[i]);
+        if (!f.empty()) progress.Update(++steps);
+        return f;
+      });
   progress.Finish();
   s->num_tracks = summary.num_tracks;
   s->mean_refinement_shift = summary.mean_shift;
@@ -464,8 +481,8 @@ std::string MatchPipelineSummary::ToString() const {
      << "  matches per pair:  " << (pairs_matched ? static_cast<double>(num_matches) / pairs_matched : 0.0) << "\n";
   if (images_refined > 0) {
     ss << "  refinement:        " << images_refined << " images written, " << num_tracks << " tracks, mean shift "
-       << mean_refinement_shift << " network px, " << seconds_refine << " s (of which the images' maps "
-       << seconds_refine_maps << " s)\n";
+       << mean_refinement_shift << " network px, " << seconds_refine << " s (of which " << refinement_maps
+       << " images' maps " << seconds_refine_maps << " s)\n";
   }
   ss << "  time per stage:    decode " << seconds_decode << " s, encoder " << seconds_encoder << " s, read "
      << seconds_read << " s, NC " << seconds_nc << " s, merge " << seconds_merge << " s, SIFT " << seconds_sift
@@ -587,7 +604,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
     const DatabaseWriterLock lock(own_features);
     FeaturesFile file(own_features, feature_stamp, /*writable=*/true);
     const FeatureFileSet done(summary.features_path, feature_stamp, extracting);
-    ExtractImages(matcher, in, shard, done, file, &summary);
+    ExtractImages(matcher, in, shard, done, o.refinement.enabled ? o.refinement.feature_stride : 0, file, &summary);
   }
   if (match || refine || (import && UsesRetrieval(o))) {
     const FeatureFileSet features(summary.features_path, feature_stamp);  // as extraction left them

@@ -87,6 +87,7 @@ struct MatchPipelineSummary {
   int num_images = 0, images_extracted = 0, images_in_file = 0;
   int num_pairs = 0, pairs_matched = 0, pairs_in_file = 0;
   int images_refined = 0, num_tracks = 0;  // refinement: images written, tracks refined
+  int refinement_maps = 0;                 // refinement: the images' dense maps computed (encoder passes)
   double mean_refinement_shift = 0;        // network pixels, over the moved observations
   size_t num_matches = 0;
   double seconds_decode = 0, seconds_encoder = 0, seconds_read = 0, seconds_nc = 0, seconds_merge = 0, seconds_sift = 0,

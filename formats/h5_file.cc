@@ -6,12 +6,16 @@
 #include <cstring>
 #include <filesystem>
 
+#include "formats/h5_journal.h"
+
 namespace superncn::h5 {
 
 Handle OpenFile(const std::string& path, bool writable) {
   if (!std::filesystem::exists(path)) throw InputFileError(path + ": no such file");
+  RollBackInterruptedWrite(path);  // a writer killed before it closed the file: back to its last close
   if (H5Fis_hdf5(path.c_str()) <= 0) throw InputFileError(path + ": not an HDF5 file");
-  Handle file(H5Fopen(path.c_str(), writable ? H5F_ACC_RDWR : H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose);
+  const Handle access(writable ? JournaledFileAccess() : H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+  Handle file(H5Fopen(path.c_str(), writable ? H5F_ACC_RDWR : H5F_ACC_RDONLY, access.get()), H5Fclose);
   if (!file.ok()) {
     throw InputFileError(path + (writable
                                      ? ": cannot open HDF5 file for writing (truncated, or open in another process?)"

@@ -35,7 +35,8 @@ struct SilenceErrors {
   SilenceErrors() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
 };
 
-// Opens an existing HDF5 file; throws InputFileError naming it when it is missing, not HDF5, or unreadable.
+// Opens an existing HDF5 file, first rolling back a killed writer's journal (h5_journal.h); writable, it writes
+// through the journal until it is closed. Throws InputFileError naming it when it is missing, not HDF5, or unreadable.
 Handle OpenFile(const std::string& path, bool writable);
 // Creates (truncates) a file.
 Handle CreateFile(const std::string& path);

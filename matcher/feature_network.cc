@@ -108,31 +108,43 @@ void EncoderImpl::FoldBatchNormForInference() {
 
 torch::Tensor EncoderImpl::features_8(const torch::Tensor& image) {
   namespace F = torch::nn::functional;
-  return F::max_pool2d(block_features(image, 4), F::MaxPool2dFuncOptions(2));  // [B,128,H/8,W/8]
+  return F::max_pool2d(Blocks(image, 4, 0, nullptr), F::MaxPool2dFuncOptions(2));  // [B,128,H/8,W/8]
 }
 
 torch::Tensor EncoderImpl::block_features(const torch::Tensor& image, int stride) {
   if (stride != 1 && stride != 2 && stride != 4) {
     throw std::invalid_argument("block_features: stride must be 1, 2 or 4, got " + std::to_string(stride));
   }
+  return Blocks(image, stride, 0, nullptr);
+}
+
+torch::Tensor EncoderImpl::Blocks(const torch::Tensor& image, int last_stride, int capture_stride,
+                                  torch::Tensor* captured) {
   CheckShape(image, {-1, 1, -1, -1}, "Encoder input");
   if (image.size(2) % 16 != 0 || image.size(3) % 16 != 0) {
     throw std::invalid_argument("Encoder input: H and W must be multiples of 16");
   }
   namespace F = torch::nn::functional;
   auto x = ConvRelu(conv1b, bn1b, ConvRelu(conv1a, bn1a, image));  // [B,s,H,W]
-  if (stride == 1) return x;
+  if (capture_stride == 1) *captured = x;
+  if (last_stride == 1) return x;
   x = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));
   x = ConvRelu(conv2b, bn2b, ConvRelu(conv2a, bn2a, x));  // [B,64,H/2,W/2]
-  if (stride == 2) return x;
+  if (capture_stride == 2) *captured = x;
+  if (last_stride == 2) return x;
   x = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));
-  return ConvRelu(conv3b, bn3b, ConvRelu(conv3a, bn3a, x));  // [B,128,H/4,W/4]
+  x = ConvRelu(conv3b, bn3b, ConvRelu(conv3a, bn3a, x));  // [B,128,H/4,W/4]
+  if (capture_stride == 4) *captured = x;
+  return x;
 }
 
-EncoderOutput EncoderImpl::forward(const torch::Tensor& image) {
+EncoderOutput EncoderImpl::forward(const torch::Tensor& image, int block_stride) {
+  if (block_stride != 0 && block_stride != 1 && block_stride != 2 && block_stride != 4) {
+    throw std::invalid_argument("Encoder: block_stride must be 0, 1, 2 or 4, got " + std::to_string(block_stride));
+  }
   namespace F = torch::nn::functional;
   EncoderOutput out;
-  out.features_8 = features_8(image);
+  out.features_8 = F::max_pool2d(Blocks(image, 4, block_stride, &out.block), F::MaxPool2dFuncOptions(2));
   const auto x = ConvRelu(conv4b, bn4b, ConvRelu(conv4a, bn4a, out.features_8));
   out.features_16 = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));  // [B,256,H/16,W/16]
   return out;
@@ -183,9 +195,14 @@ void FeatureNetworkImpl::FoldBatchNormForInference() {
   descriptor_decoder->FoldBatchNormForInference();
 }
 
-FeatureNetworkOutput FeatureNetworkImpl::forward(const torch::Tensor& image) {
-  const EncoderOutput e = encoder(image);
+FeatureNetworkOutput FeatureNetworkImpl::forward(const torch::Tensor& image, int dense_stride) {
+  if (dense_stride != 0 && dense_stride != 1 && dense_stride != 2 && dense_stride != 4 && dense_stride != 8) {
+    throw std::invalid_argument("FeatureNetwork: dense_stride must be 0, 1, 2, 4 or 8, got " +
+                                std::to_string(dense_stride));
+  }
+  const EncoderOutput e = encoder(image, dense_stride == 8 ? 0 : dense_stride);
   FeatureNetworkOutput out;
+  out.dense = dense_stride == 8 ? e.features_8 : e.block;
   out.features_8 = e.features_8;
   out.features_16 = e.features_16;
   out.keypoint_logits = keypoint_decoder(e.features_8);

@@ -23,13 +23,15 @@ struct FeatureNetworkOptions {
 struct EncoderOutput {
   torch::Tensor features_8;
   torch::Tensor features_16;
+  torch::Tensor block;  // block_features at forward's block_stride, from the same pass (undefined for 0)
 };
 
 class EncoderImpl : public torch::nn::Module {
  public:
   explicit EncoderImpl(const FeatureNetworkOptions& options);
-  // image: [B, 1, H, W] grey in [0, 1], H and W multiples of 16.
-  EncoderOutput forward(const torch::Tensor& image);
+  // image: [B, 1, H, W] grey in [0, 1], H and W multiples of 16; block_stride 1, 2 or 4 also returns that block's
+  // features (block_features), 0 none.
+  EncoderOutput forward(const torch::Tensor& image, int block_stride = 0);
   // features_8 alone (conv1-conv3: what the keypoint decoder needs), [B, 128, H/8, W/8].
   torch::Tensor features_8(const torch::Tensor& image);
   // The last conv of each block before its pool, the dense features of keypoint refinement: stride 1 (conv1b,
@@ -41,6 +43,10 @@ class EncoderImpl : public torch::nn::Module {
   void FoldBatchNormForInference();
 
  private:
+  // The blocks up to the one at `last_stride` (1, 2 or 4), its features returned; the block at capture_stride (0:
+  // none) also stored in *captured.
+  torch::Tensor Blocks(const torch::Tensor& image, int last_stride, int capture_stride, torch::Tensor* captured);
+
   torch::nn::Conv2d conv1a{nullptr}, conv1b{nullptr}, conv2a{nullptr}, conv2b{nullptr};
   torch::nn::Conv2d conv3a{nullptr}, conv3b{nullptr}, conv4a{nullptr}, conv4b{nullptr};
   // Empty holders without batch_norm.
@@ -91,6 +97,7 @@ struct FeatureNetworkOutput {
   torch::Tensor features_8;       // [B, 128, H/8, W/8] (encoder, for the domain classifier and fine matching)
   torch::Tensor features_16;      // [B, 256, H/16, W/16] (encoder output)
   torch::Tensor descriptors;      // [B, 256, H/16, W/16], unit norm
+  torch::Tensor dense;            // dense_features at forward's dense_stride (undefined for 0)
 };
 
 // With batch_norm, train() normalises by each batch's statistics and updates the running ones; eval() (inference, and
@@ -98,7 +105,8 @@ struct FeatureNetworkOutput {
 class FeatureNetworkImpl : public torch::nn::Module {
  public:
   explicit FeatureNetworkImpl(const FeatureNetworkOptions& options);
-  FeatureNetworkOutput forward(const torch::Tensor& image);  // image [B, 1, H, W]
+  // image [B, 1, H, W]; dense_stride 1, 2, 4 or 8 also returns dense_features at that stride from the same pass.
+  FeatureNetworkOutput forward(const torch::Tensor& image, int dense_stride = 0);
   // The keypoint logits alone, [B, 65, H/8, W/8], without the 1/16 layers (~30 % less compute): the extra passes of
   // homographic adaptation need nothing else.
   torch::Tensor keypoint_logits(const torch::Tensor& image);

@@ -31,6 +31,22 @@ TEST(FeatureNetwork, KeypointLogitsAloneEqualTheFullPass) {
   EXPECT_THROW(net->keypoint_logits(torch::rand({1, 1, 40, 64})), std::invalid_argument);
 }
 
+TEST(FeatureNetwork, DenseFeaturesOfTheFullPassEqualTheirOwnPass) {
+  torch::manual_seed(3);
+  FeatureNetworkOptions options;
+  options.batch_norm = true;
+  FeatureNetwork net(options);
+  net->eval();
+  const auto image = torch::rand({1, 1, 48, 64});
+  EXPECT_FALSE(net->forward(image).dense.defined());
+  for (const int stride : {1, 2, 4, 8}) {
+    const FeatureNetworkOutput out = net->forward(image, stride);
+    EXPECT_TRUE(torch::equal(out.dense, net->dense_features(image, stride))) << "stride " << stride;
+    EXPECT_TRUE(torch::equal(out.descriptors, net->forward(image).descriptors)) << "stride " << stride;
+  }
+  EXPECT_THROW(net->forward(image, 3), std::invalid_argument);
+}
+
 TEST(FeatureNetwork, PixelShuffleOrderMatchesTheCellLayout) {
   // Logit channel c of cell (0, 0) must land at pixel (c / 8, c % 8).
   auto logits = torch::full({1, 65, 1, 1}, -20.0);

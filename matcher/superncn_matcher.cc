@@ -460,9 +460,28 @@ torch::Tensor InPrecision(const torch::Tensor& descriptors, DescriptorPrecision 
   return descriptors.to(torch::kHalf).to(torch::kFloat);
 }
 
+// [1, C, H/stride, W/stride] -> [H/stride, W/stride, C], unit norm per pixel.
+DenseFeatures ToDenseFeatures(const torch::Tensor& map, int stride) {
+  CheckShape(map, {1, -1, -1, -1}, "dense features");
+  const torch::Tensor hwc =
+      torch::nn::functional::normalize(map, torch::nn::functional::NormalizeFuncOptions().dim(1))[0]
+          .permute({1, 2, 0})
+          .contiguous()
+          .cpu();
+  DenseFeatures out;
+  out.height = static_cast<int>(hwc.size(0));
+  out.width = static_cast<int>(hwc.size(1));
+  out.channels = static_cast<int>(hwc.size(2));
+  out.stride = stride;
+  out.data.assign(hwc.data_ptr<float>(), hwc.data_ptr<float>() + hwc.numel());
+  return out;
+}
+
 }  // namespace
 
-ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
+ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) { return ExtractUpright(gray, 0, nullptr); }
+
+ExtractedFeatures SuperNCNMatcher::ExtractUpright(const cv::Mat& gray, int dense_stride, DenseFeatures* dense) {
   if (gray.empty() || gray.type() != CV_8UC1)
     throw std::invalid_argument("Extract needs an 8-bit single-channel image");
   torch::NoGradGuard no_grad;
@@ -476,7 +495,8 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
   times_.resize += SecondsSince(t0);
 
   t0 = std::chrono::steady_clock::now();
-  const FeatureNetworkOutput net = impl_->model->features->forward(image);
+  const FeatureNetworkOutput net = impl_->model->features->forward(image, dense_stride);
+  if (dense_stride > 0) *dense = ToDenseFeatures(net.dense, dense_stride);
   auto internal = std::make_shared<ExtractedFeatures::Internal>();
   internal->descriptors_16 = InPrecision(net.descriptors, options_.descriptor_precision);  // [1, 256, H/16, W/16]
   CellKeypoints& k = internal->keypoints;
@@ -527,8 +547,14 @@ ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& gray) {
 }
 
 ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& stored, int exif_orientation) {
-  if (exif_orientation < 2 || exif_orientation > 8) return Extract(stored);
-  ExtractedFeatures f = Extract(ToUpright(stored, exif_orientation));
+  return Extract(stored, exif_orientation, 0, nullptr);
+}
+
+ExtractedFeatures SuperNCNMatcher::Extract(const cv::Mat& stored, int exif_orientation, int dense_stride,
+                                           DenseFeatures* dense) {
+  if (dense_stride != 0 && dense == nullptr) throw std::invalid_argument("Extract: dense_stride without an output");
+  if (exif_orientation < 2 || exif_orientation > 8) return ExtractUpright(stored, dense_stride, dense);
+  ExtractedFeatures f = ExtractUpright(ToUpright(stored, exif_orientation), dense_stride, dense);
   for (size_t i = 0; i + 1 < f.keypoints.size(); i += 2) {
     const cv::Point2d p =
         UprightToStored(exif_orientation, stored.cols, stored.rows, {f.keypoints[i], f.keypoints[i + 1]});
@@ -548,20 +574,7 @@ DenseFeatures SuperNCNMatcher::ExtractDenseFeatures(const cv::Mat& stored, int e
   const cv::Mat gray = exif_orientation >= 2 && exif_orientation <= 8 ? ToUpright(stored, exif_orientation) : stored;
   const ResizeTransform t = MakeResizeTransform(gray.cols, gray.rows, options_.max_image_size);
   const torch::Tensor image = MakeNetworkInput(gray, t, impl_->device).image;  // as Extract() sees it
-  // [1, C, H/stride, W/stride] -> [H/stride, W/stride, C], unit norm per pixel.
-  const torch::Tensor map = impl_->model->features->dense_features(image, stride);
-  const torch::Tensor hwc =
-      torch::nn::functional::normalize(map, torch::nn::functional::NormalizeFuncOptions().dim(1))[0]
-          .permute({1, 2, 0})
-          .contiguous()
-          .cpu();
-  DenseFeatures out;
-  out.height = static_cast<int>(hwc.size(0));
-  out.width = static_cast<int>(hwc.size(1));
-  out.channels = static_cast<int>(hwc.size(2));
-  out.stride = stride;
-  out.data.assign(hwc.data_ptr<float>(), hwc.data_ptr<float>() + hwc.numel());
-  return out;
+  return ToDenseFeatures(impl_->model->features->dense_features(image, stride), stride);
 }
 
 MatchedKeypoints SuperNCNMatcher::Match(const ExtractedFeatures& a, const ExtractedFeatures& b) {

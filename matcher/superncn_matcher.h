@@ -210,6 +210,8 @@ class SuperNCNMatcher {
   // gray as stored in its file, with the file's EXIF orientation (coordinates.h): the network sees it upright, the
   // keypoints are in the stored grid (COLMAP's) and transform's original size is the stored image's.
   ExtractedFeatures Extract(const cv::Mat& gray, int exif_orientation);
+  // The same, and *dense = ExtractDenseFeatures(gray, exif_orientation, dense_stride) from the same encoder pass.
+  ExtractedFeatures Extract(const cv::Mat& gray, int exif_orientation, int dense_stride, DenseFeatures* dense);
   MatchedKeypoints Match(const ExtractedFeatures& a, const ExtractedFeatures& b);
   // Dense features at `stride` 1, 2, 4 (the encoder's blocks before their pools) or 8 (the 1/8 encoder features),
   // with the image as Extract(stored, exif_orientation) sees it. Throws std::invalid_argument for another stride.
@@ -231,6 +233,8 @@ class SuperNCNMatcher {
   const std::string& ModelFingerprint() const;
 
  private:
+  // Extract() of an upright image; with dense_stride > 0 also its dense features (ExtractDenseFeatures).
+  ExtractedFeatures ExtractUpright(const cv::Mat& gray, int dense_stride, DenseFeatures* dense);
   // SIFT's matches (options_.sift_max_features), appended with their indices after the network's keypoints.
   void AppendSiftMatches(const ExtractedFeatures& a, const ExtractedFeatures& b, MatchedKeypoints* matches);
   // Inliers of the fundamental matrix of `matches` (indices into a's and b's keypoints).

@@ -141,6 +141,33 @@ std::vector<float> SampleFeature(const DenseFeatureMap& map, double x, double y)
   }
 }
 
+void KeypointFeatures::Check(const std::string& where, size_t num_keypoints) const {
+  if (empty() && values.empty()) return;
+  if (stride != 1 && stride != 2 && stride != 4 && stride != 8) {
+    throw std::invalid_argument(where + ": keypoint features at stride " + std::to_string(stride) +
+                                ", refinement takes 1, 2, 4 or 8");
+  }
+  if (!IsRefinementChannelCount(channels) || values.size() != num_keypoints * channels) {
+    throw std::invalid_argument(where + ": " + std::to_string(values.size()) + " keypoint feature values of " +
+                                std::to_string(channels) + " channels for " + std::to_string(num_keypoints) +
+                                " keypoints");
+  }
+}
+
+KeypointFeatures SampleKeypointFeatures(const DenseFeatureMap& map, const std::vector<float>& xy) {
+  map.Check("SampleKeypointFeatures");
+  if (xy.size() % 2 != 0) throw std::invalid_argument("SampleKeypointFeatures: an odd number of coordinates");
+  KeypointFeatures out;
+  out.stride = map.stride;
+  out.channels = map.channels;
+  out.values.reserve(xy.size() / 2 * map.channels);
+  for (size_t k = 0; k + 1 < xy.size(); k += 2) {
+    const std::vector<float> f = SampleFeature(map, xy[k], xy[k + 1]);
+    out.values.insert(out.values.end(), f.begin(), f.end());
+  }
+  return out;
+}
+
 std::vector<float> AdjustTowardsReferences(const DenseFeatureMap& map, const std::vector<float>& xy,
                                            const std::vector<float>& references, const FeaturemetricOptions& options) {
   map.Check("AdjustTowardsReferences");

@@ -41,6 +41,21 @@ struct FeaturemetricOptions {
 // Bicubic sample of `map` at network position (x, y) (clamped at the borders): [channels].
 std::vector<float> SampleFeature(const DenseFeatureMap& map, double x, double y);
 
+// A map's features at an image's keypoints, as a track's reference samples them: what refinement needs of an image
+// that holds references only. Sampled while the map exists (at extraction), they spare the map a second pass.
+struct KeypointFeatures {
+  int stride = 0;  // the map's (DenseFeatureMap::stride); 0: none sampled
+  int channels = 0;
+  std::vector<float> values;  // [N, channels]
+  bool empty() const { return stride == 0; }
+  // Throws std::invalid_argument naming `where` unless it is empty or holds num_keypoints x a refinement channel
+  // count (IsRefinementChannelCount) at a stride of 1, 2, 4 or 8.
+  void Check(const std::string& where, size_t num_keypoints) const;
+};
+
+// SampleFeature of `map` at each keypoint xy[2k], xy[2k+1] (network pixels).
+KeypointFeatures SampleKeypointFeatures(const DenseFeatureMap& map, const std::vector<float>& xy);
+
 // Each keypoint xy[2k], xy[2k+1] (network pixels, inside the map's image) moved within options.max_shift, and never
 // out of the image (width x height x stride network pixels), to minimise the robust distance
 // between `map` sampled there and references[k * channels ...] ([N, channels]). Returns the refined [N, 2]; a

@@ -71,10 +71,10 @@ ImageWork AssignObservations(const std::vector<Track>& tracks, size_t num_images
 
 }  // namespace
 
-std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& input,
-                                                const std::function<DenseFeatureMap(int image)>& map_of,
-                                                const FeaturemetricOptions& options,
-                                                KeypointAdjustmentSummary* summary) {
+std::vector<std::vector<float>> AdjustKeypoints(
+    const KeypointAdjustmentInput& input, const std::function<DenseFeatureMap(int image)>& map_of,
+    const FeaturemetricOptions& options, KeypointAdjustmentSummary* summary,
+    const std::function<KeypointFeatures(int image)>& keypoint_features_of) {
   options.Check();
   const size_t num_images = input.network_xy.size();
   const std::vector<Track> tracks = BuildTracks(KeypointCounts(input), input.scores, input.pairs, input.fixed_images);
@@ -86,24 +86,37 @@ std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& i
   const auto& refine_in = work.refine_in;
   // Pass 1: each track's reference feature, [tracks, C]; every map has the first one's C channels.
   int channels = 0;
-  auto check_channels = [&](const DenseFeatureMap& map, size_t i) {
-    if (channels == 0) channels = map.channels;
-    if (map.channels != channels) {
+  auto check_channels = [&](int map_channels, size_t i) {
+    if (channels == 0) channels = map_channels;
+    if (map_channels != channels) {
       throw std::invalid_argument("AdjustKeypoints: image " + std::to_string(i) + "'s map has " +
-                                  std::to_string(map.channels) + " channels, another's " + std::to_string(channels));
+                                  std::to_string(map_channels) + " channels, another's " + std::to_string(channels));
     }
   };
   std::vector<float> reference_features;
   for (size_t i = 0; i < num_images; ++i) {
     if (references_in[i].empty()) continue;
-    const DenseFeatureMap map = map_of(static_cast<int>(i));
-    check_channels(map, i);
+    const KeypointFeatures sampled =
+        keypoint_features_of ? keypoint_features_of(static_cast<int>(i)) : KeypointFeatures{};
+    DenseFeatureMap map;
+    if (!sampled.empty()) {
+      sampled.Check("AdjustKeypoints: image " + std::to_string(i), input.network_xy[i].size() / 2);
+    } else {
+      map = map_of(static_cast<int>(i));
+    }
+    check_channels(sampled.empty() ? map.channels : sampled.channels, i);
     reference_features.resize(tracks.size() * channels);
     for (const int t : references_in[i]) {
       const Observation& ref = tracks[t].observations[tracks[t].reference];
-      const std::vector<float> f =
-          SampleFeature(map, input.network_xy[i][2 * ref.keypoint], input.network_xy[i][2 * ref.keypoint + 1]);
-      std::copy(f.begin(), f.end(), reference_features.begin() + static_cast<size_t>(t) * channels);
+      auto out = reference_features.begin() + static_cast<size_t>(t) * channels;
+      if (!sampled.empty()) {
+        const auto begin = sampled.values.begin() + static_cast<size_t>(ref.keypoint) * channels;
+        std::copy(begin, begin + channels, out);
+      } else {
+        const std::vector<float> f =
+            SampleFeature(map, input.network_xy[i][2 * ref.keypoint], input.network_xy[i][2 * ref.keypoint + 1]);
+        std::copy(f.begin(), f.end(), out);
+      }
     }
   }
   // Pass 2: every other observation towards its track's reference.
@@ -114,7 +127,7 @@ std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& i
   for (size_t i = 0; i < num_images; ++i) {
     if (refine_in[i].empty()) continue;
     const DenseFeatureMap map = map_of(static_cast<int>(i));
-    check_channels(map, i);
+    check_channels(map.channels, i);
     std::vector<float> xy, references;
     for (const ToRefine& r : refine_in[i]) {
       xy.push_back(input.network_xy[i][2 * r.keypoint]);

@@ -80,6 +80,27 @@ TEST(AdjustKeypoints, MovesEveryObservationOntoItsReference) {
     for (int i = 0; i < 3; ++i) EXPECT_EQ(in_part[i], part[i] ? refined[i] : input.network_xy[i]) << "view " << i;
     for (const auto& [image, count] : part_calls) EXPECT_TRUE(image == 0 || part[image]) << "image " << image;
   }
+  input.refine_images.clear();
+
+  // The maps' features at the keypoints, sampled beforehand (at extraction): the same result, one map per image,
+  // none for view 0, which holds references only.
+  std::vector<KeypointFeatures> sampled;
+  for (int i = 0; i < 3; ++i) sampled.push_back(SampleKeypointFeatures(maps[i], input.network_xy[i]));
+  std::map<int, int> sampled_calls;
+  const auto count_maps = [&](int i) {
+    ++sampled_calls[i];
+    return maps[i];
+  };
+  const auto sampled_of = [&](int i) { return sampled[i]; };
+  EXPECT_EQ(AdjustKeypoints(input, count_maps, FeaturemetricOptions{}, nullptr, sampled_of), refined);
+  EXPECT_EQ(sampled_calls, (std::map<int, int>{{1, 1}, {2, 1}}));
+  // An image without them gives its references from its map.
+  EXPECT_EQ(AdjustKeypoints(input, count_maps, FeaturemetricOptions{}, nullptr,
+                            [&](int i) { return i == 0 ? KeypointFeatures{} : sampled[i]; }),
+            refined);
+  sampled[0].values.pop_back();  // view 0 holds the references
+  EXPECT_THROW(AdjustKeypoints(input, count_maps, FeaturemetricOptions{}, nullptr, sampled_of), std::invalid_argument);
+
   input.refine_images = {true};
   EXPECT_THROW(AdjustKeypoints(
                    input, [&](int i) { return maps[i]; }, FeaturemetricOptions{}),

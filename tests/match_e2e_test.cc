@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -128,6 +129,13 @@ std::map<std::string, std::vector<float>> KeypointsByName(const std::string& db_
   for (const auto& image : db.ReadAllImages()) out[image.name] = db.ReadKeypoints(image.image_id).data;
   return out;
 }
+// The images' maps the refine stage computed, from its summary ("(of which K images' maps"); -1 when absent.
+int RefinementMapsIn(const std::string& output) {
+  const std::string before = "(of which ";
+  const size_t at = output.find(before);
+  return at == std::string::npos ? -1 : std::atoi(output.c_str() + at + before.size());
+}
+
 std::map<std::pair<std::string, std::string>, FeatureMatches> MatchesByNames(const std::string& db_path) {
   const Database db = Database::Open(db_path, Database::Mode::kReadOnly);
   const auto images = db.ReadAllImages();
@@ -216,15 +224,24 @@ TEST_F(MatchCommand, RefinementMovesTrackedKeypointsWithinTheBound) {
   for (const auto& [pair, matches] : MatchesByNames(plain)) matched += matches.size();
   EXPECT_GT(moved, static_cast<int>(matched / 2)) << "of " << total << " keypoints, " << matched << " matches";
 
-  const std::string staged = dir_.File("staged.db");
-  for (const std::string stage : {"extract", "match", "refine", "import"}) {
-    auto args = Args(staged);
-    args.insert(args.end(),
-                {"--skip_verification", "--refine_keypoints", "1", "--sift_max_features", "0", "--stage", stage});
-    const ProcessResult s = RunProcess(args);
-    ASSERT_EQ(s.exit_code, 0) << stage << ": " << s.Tail(20);
+  // Staged, and staged from features extracted without refinement (as files from before 2026-12-24): the extract
+  // stage samples the references' features, so the refine stage computes fewer images' maps for the same keypoints.
+  std::map<std::string, int> refine_maps;
+  for (const std::string run : {"staged", "unsampled"}) {
+    const std::string db = dir_.File(run + ".db");
+    for (const std::string stage : {"extract", "match", "refine", "import"}) {
+      auto args = Args(db);
+      const std::string refine = run == "unsampled" && stage == "extract" ? "0" : "1";
+      args.insert(args.end(),
+                  {"--skip_verification", "--refine_keypoints", refine, "--sift_max_features", "0", "--stage", stage});
+      const ProcessResult s = RunProcess(args);
+      ASSERT_EQ(s.exit_code, 0) << stage << ": " << s.Tail(20);
+      if (stage == "refine") refine_maps[run] = RefinementMapsIn(s.output);
+    }
+    EXPECT_EQ(KeypointsByName(db), KeypointsByName(refined)) << run;
   }
-  EXPECT_EQ(KeypointsByName(staged), KeypointsByName(refined));
+  EXPECT_GT(refine_maps["staged"], 0);
+  EXPECT_LT(refine_maps["staged"], refine_maps["unsampled"]);
 
   // More pairs later: the images already refined keep their keypoints (the database holds them) and anchor the
   // tracks; the new pair's matches are added.

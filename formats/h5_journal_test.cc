@@ -1,0 +1,149 @@
+#include "formats/h5_journal.h"
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "formats/h5_file.h"
+#include "tests/test_support.h"
+
+namespace superncn::h5 {
+namespace {
+
+// Entry `name`: a group holding a dataset of `n` floats and, written last, a "complete" attribute.
+void WriteEntry(hid_t file, const std::string& name, size_t n) {
+  const Handle g = OpenOrCreateGroups(file, name);
+  std::vector<float> values(n);
+  for (size_t i = 0; i < n; ++i) values[i] = static_cast<float>(i);
+  WriteDataset(g.get(), "values", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {n}, values.data());
+  WriteStringAttribute(g.get(), "complete", "1");
+}
+
+std::string MakeFileWithOneEntry(const testing::TempDir& dir) {
+  const std::string path = dir.File("file.h5");
+  SilenceErrors silence;
+  const Handle file = CreateFile(path);
+  WriteEntry(file.get(), "a", 100);
+  return path;
+}
+
+// Every entry of the file, each read whole (its dataset and its mark): throws when the file or an entry is damaged.
+std::vector<std::string> ReadEveryEntry(const std::string& path) {
+  SilenceErrors silence;
+  const Handle file = OpenFile(path, /*writable=*/false);
+  std::vector<std::string> names;
+  for (const std::string& name : ChildNames(file.get())) {
+    const Handle g = OpenGroup(file.get(), name);
+    if (!g.ok()) throw InputFileError(path + ":/" + name + ": cannot be opened");
+    if (ReadStringAttribute(g.get(), "complete") != "1") continue;  // unfinished: the stages drop these
+    std::vector<hsize_t> dims;
+    ReadDataset<float>(g.get(), "values", H5T_NATIVE_FLOAT, path + ":/" + name, &dims);
+    names.push_back(name);
+  }
+  return names;
+}
+
+TEST(Journal, AWriterKilledAfterItsFlushIsRolledBackToItsLastClose) {
+  testing::TempDir dir;
+  const std::string path = MakeFileWithOneEntry(dir);
+  const std::string committed = testing::ReadFileBytes(path);
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {  // the writer: new entries flushed into the file, then killed before it closes it
+    SilenceErrors silence;
+    const Handle file = OpenFile(path, /*writable=*/true);
+    for (int i = 0; i < 20; ++i) WriteEntry(file.get(), "b/" + std::to_string(i), 5000);
+    H5Fflush(file.get(), H5F_SCOPE_GLOBAL);
+    raise(SIGKILL);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  ASSERT_TRUE(std::filesystem::exists(JournalPathOf(path)));
+  EXPECT_NE(testing::ReadFileBytes(path), committed) << "the flush changed the file";
+  EXPECT_EQ(ReadEveryEntry(path), std::vector<std::string>{"a"});
+  EXPECT_FALSE(std::filesystem::exists(JournalPathOf(path)));
+  EXPECT_EQ(testing::ReadFileBytes(path), committed);
+}
+
+TEST(Journal, ClosingCommitsAndLeavesNoJournal) {
+  testing::TempDir dir;
+  const std::string path = MakeFileWithOneEntry(dir);
+  const std::string before = testing::ReadFileBytes(path);
+  {
+    SilenceErrors silence;
+    const Handle file = OpenFile(path, /*writable=*/true);
+    WriteEntry(file.get(), "b", 100);
+    EXPECT_TRUE(std::filesystem::exists(JournalPathOf(path))) << "old bytes are journaled while the file is open";
+  }
+  EXPECT_FALSE(std::filesystem::exists(JournalPathOf(path)));
+  EXPECT_NE(testing::ReadFileBytes(path), before);
+  EXPECT_EQ(ReadEveryEntry(path), (std::vector<std::string>{"a", "b"}));
+}
+
+// A writer that adds entries one by one (open, write, flush, close: as the stages do), killed at random moments:
+// the file always opens and holds whole entries, a prefix of those written.
+TEST(Journal, KillsAtRandomMomentsAlwaysLeaveAFileThatOpensWithWholeEntries) {
+  std::mt19937 rng(5);
+  for (int round = 0; round < 12; ++round) {
+    testing::TempDir dir;
+    const std::string path = MakeFileWithOneEntry(dir);
+    const pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      SilenceErrors silence;
+      for (int i = 0; i < 100000; ++i) {
+        const Handle file = OpenFile(path, /*writable=*/true);
+        WriteEntry(file.get(), "e" + std::to_string(i), 2000 + 500 * (i % 7));
+        H5Fflush(file.get(), H5F_SCOPE_GLOBAL);
+      }
+      _exit(0);
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(std::uniform_int_distribution<int>(20000, 150000)(rng)));
+    kill(pid, SIGKILL);
+    waitpid(pid, nullptr, 0);
+    std::vector<std::string> names;
+    ASSERT_NO_THROW(names = ReadEveryEntry(path)) << "round " << round;
+    ASSERT_GE(names.size(), 1u);
+    size_t written = 0;
+    for (const auto& name : names) written += name != "a";
+    for (size_t i = 0; i < written; ++i) {
+      EXPECT_NE(std::find(names.begin(), names.end(), "e" + std::to_string(i)), names.end())
+          << "round " << round << ": entry " << i << " of " << written;
+    }
+  }
+}
+
+TEST(Journal, AJournalOfAFileItsWriterHoldsOrOfAnotherToolIsRefusedByName) {
+  testing::TempDir dir;
+  const std::string path = MakeFileWithOneEntry(dir);
+  std::ofstream(JournalPathOf(path)) << "SNCNJRN1";  // a header cut short: nothing was changed yet
+  const int fd = open(path.c_str(), O_RDONLY);
+  ASSERT_TRUE(fd >= 0 && flock(fd, LOCK_EX | LOCK_NB) == 0);
+  EXPECT_NE(testing::ErrorOf([&] { RollBackInterruptedWrite(path); }).find("being written by another process"),
+            std::string::npos);
+  close(fd);
+  EXPECT_TRUE(RollBackInterruptedWrite(path));
+  EXPECT_FALSE(std::filesystem::exists(JournalPathOf(path)));
+  EXPECT_FALSE(RollBackInterruptedWrite(path));
+  std::ofstream(JournalPathOf(path)) << "not a journal";
+  const std::string before = testing::ReadFileBytes(path);
+  EXPECT_NE(testing::ErrorOf([&] { OpenFile(path, false); }).find(JournalPathOf(path) + ") cannot be rolled back"),
+            std::string::npos);
+  EXPECT_EQ(testing::ReadFileBytes(path), before);
+}
+
+}  // namespace
+}  // namespace superncn::h5
