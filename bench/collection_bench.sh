@@ -72,7 +72,7 @@ sift_total=$((t[sift_extract] + t[sift_match] + t[sift_map]))
   echo "| pipeline | features | matching | refinement | import + verification + mapper | total | x COLMAP | models / registered / points / reprojection error |"
   echo "|---|---|---|---|---|---|---|---|"
   awk -v a="${t[extract]}" -v b="${t[match]}" -v c="${t[refine]}" -v d="${t[import]}" -v T="$total" -v S="$sift_total" \
-    -v r="$s_models / $s_reg/$n / $s_pts / $s_err" 'BEGIN { printf "| SuperNCN | %d | %d | %d | %d | %d | %.1f | %s |\n", a, b, c, d, T, T / S, r }'
+    -v r="$s_models / $s_reg/$n / $s_pts / $s_err" 'BEGIN { printf "| SuperNCN | %d | %d | %d | %d | %d | %.2f | %s |\n", a, b, c, d, T, T / S, r }'
   echo "| COLMAP SIFT | ${t[sift_extract]} | ${t[sift_match]} | - | ${t[sift_map]} | $sift_total | 1.0 | $c_models / $c_reg/$n / $c_pts / $c_err |"
 } > "$out/COLLECTION.md"
 cat "$out/COLLECTION.md"

@@ -20,23 +20,25 @@ TEST(FeatureNetwork, OutputShapesAndNormalisation) {
   EXPECT_LT(cell_sums.max().item<float>(), 1.0f + 1e-5f);
 }
 
-TEST(FeatureNetwork, KeypointLogitsAloneEqualTheFullPass) {
-  torch::manual_seed(2);
+// A random network with BatchNorm, in inference mode.
+FeatureNetwork EvalNetwork(int seed) {
+  torch::manual_seed(seed);
   FeatureNetworkOptions options;
   options.batch_norm = true;
   FeatureNetwork net(options);
   net->eval();
+  return net;
+}
+
+TEST(FeatureNetwork, KeypointLogitsAloneEqualTheFullPass) {
+  FeatureNetwork net = EvalNetwork(2);
   const auto image = torch::rand({1, 1, 48, 64});
   EXPECT_TRUE(torch::equal(net->keypoint_logits(image), net->forward(image).keypoint_logits));
   EXPECT_THROW(net->keypoint_logits(torch::rand({1, 1, 40, 64})), std::invalid_argument);
 }
 
 TEST(FeatureNetwork, DenseFeaturesOfTheFullPassEqualTheirOwnPass) {
-  torch::manual_seed(3);
-  FeatureNetworkOptions options;
-  options.batch_norm = true;
-  FeatureNetwork net(options);
-  net->eval();
+  FeatureNetwork net = EvalNetwork(3);
   const auto image = torch::rand({1, 1, 48, 64});
   EXPECT_FALSE(net->forward(image).dense.defined());
   for (const int stride : {1, 2, 4, 8}) {
