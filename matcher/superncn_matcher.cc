@@ -496,7 +496,6 @@ ExtractedFeatures SuperNCNMatcher::ExtractUpright(const cv::Mat& gray, int dense
 
   t0 = std::chrono::steady_clock::now();
   const FeatureNetworkOutput net = impl_->model->features->forward(image, dense_stride);
-  if (dense_stride > 0) *dense = ToDenseFeatures(net.dense, dense_stride);
   auto internal = std::make_shared<ExtractedFeatures::Internal>();
   internal->descriptors_16 = InPrecision(net.descriptors, options_.descriptor_precision);  // [1, 256, H/16, W/16]
   CellKeypoints& k = internal->keypoints;
@@ -518,6 +517,8 @@ ExtractedFeatures SuperNCNMatcher::ExtractUpright(const cv::Mat& gray, int dense
       InPrecision(SampleUnitDescriptors(source, k.xy, W, H), options_.descriptor_precision).contiguous().cpu();
   k.dim = static_cast<int>(d.size(1));
   k.descriptors.assign(d.data_ptr<float>(), d.data_ptr<float>() + d.numel());
+  // After the adaptation warps, so that the copy does not add to their peak memory.
+  if (dense_stride > 0) *dense = ToDenseFeatures(net.dense, dense_stride);
   times_.encoder += SecondsSince(t0);
 
   out.keypoints.reserve(k.xy.size());

@@ -106,6 +106,8 @@ std::vector<float> RefineOf(const DenseFeatureMap& map, const std::vector<float>
 
 bool IsRefinementChannelCount(int channels) { return channels == 32 || channels == 64 || channels == 128; }
 
+bool IsRefinementStride(int stride) { return stride == 1 || stride == 2 || stride == 4 || stride == 8; }
+
 void DenseFeatureMap::Check(const std::string& where) const {
   if (!IsRefinementChannelCount(channels)) {
     throw std::invalid_argument(where + ": feature map has " + std::to_string(channels) +
@@ -143,7 +145,7 @@ std::vector<float> SampleFeature(const DenseFeatureMap& map, double x, double y)
 
 void KeypointFeatures::Check(const std::string& where, size_t num_keypoints) const {
   if (empty() && values.empty()) return;
-  if (stride != 1 && stride != 2 && stride != 4 && stride != 8) {
+  if (!IsRefinementStride(stride)) {
     throw std::invalid_argument(where + ": keypoint features at stride " + std::to_string(stride) +
                                 ", refinement takes 1, 2, 4 or 8");
   }

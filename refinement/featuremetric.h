@@ -13,6 +13,8 @@ namespace superncn {
 
 // Whether refinement takes maps of this many channels (32, 64 or 128: the encoder's conv1, conv2 and conv3 widths).
 bool IsRefinementChannelCount(int channels);
+// Whether refinement takes maps of this stride (1, 2, 4: the encoder's blocks; 8: the 1/8 features).
+bool IsRefinementStride(int stride);
 
 // A feature map over an image of the network's pixel grid (pixel centres at integers).
 struct DenseFeatureMap {
@@ -49,7 +51,7 @@ struct KeypointFeatures {
   std::vector<float> values;  // [N, channels]
   bool empty() const { return stride == 0; }
   // Throws std::invalid_argument naming `where` unless it is empty or holds num_keypoints x a refinement channel
-  // count (IsRefinementChannelCount) at a stride of 1, 2, 4 or 8.
+  // count (IsRefinementChannelCount) at a refinement stride (IsRefinementStride).
   void Check(const std::string& where, size_t num_keypoints) const;
 };
 

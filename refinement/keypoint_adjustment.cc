@@ -8,7 +8,7 @@
 namespace superncn {
 
 void KeypointAdjustmentOptions::Check() const {
-  if (feature_stride != 1 && feature_stride != 2 && feature_stride != 4 && feature_stride != 8) {
+  if (!IsRefinementStride(feature_stride)) {
     throw std::invalid_argument("KeypointAdjustmentOptions::feature_stride must be 1, 2, 4 or 8");
   }
   featuremetric.Check();
