@@ -251,7 +251,8 @@ bool RollBackInterruptedWrite(const std::string& path) {
   close(jfd);
   if (!read) throw fail("the journal cannot be read");
   const bool whole_header = bytes.size() >= kHeaderSize;
-  if (std::memcmp(bytes.data(), kMagic, std::min<size_t>(8, bytes.size())) != 0) {
+  // An empty journal (cut right after its creation) has nothing to compare: memcmp may not see a null pointer.
+  if (!bytes.empty() && std::memcmp(bytes.data(), kMagic, std::min<size_t>(8, bytes.size())) != 0) {
     throw fail("the journal is not one of this project's");
   }
   // A journal short of its header was cut before the first committed byte changed: nothing to restore.
