@@ -37,7 +37,8 @@ KeypointAdjustmentSummary AdjustTrackedKeypoints(
     const KeypointAdjustmentOptions& options, const std::vector<PairKeypointMatches>& pairs,
     const std::vector<int>& exif_orientation, const std::function<DenseFeatures(int image)>& dense_of,
     std::vector<FeatureArrays>* features, const std::vector<bool>& fixed_images, const std::vector<bool>& refine_images,
-    const std::function<KeypointFeatures(int image)>& keypoint_features_of) {
+    const std::function<KeypointFeatures(int image)>& keypoint_features_of,
+    std::vector<MovedKeypointFeatures>* moved_features) {
   options.Check();
   if (exif_orientation.size() != features->size()) {
     throw std::invalid_argument("AdjustTrackedKeypoints: one EXIF orientation per image");
@@ -76,7 +77,12 @@ KeypointAdjustmentSummary AdjustTrackedKeypoints(
     };
   }
   KeypointAdjustmentSummary summary;
-  const auto refined = AdjustKeypoints(input, map_of, options.featuremetric, &summary, sampled_of);
+  const auto refined = AdjustKeypoints(input, map_of, options.featuremetric, &summary, sampled_of, moved_features);
+  for (size_t i = 0; moved_features && i < features->size(); ++i) {
+    // An image refined here whose map was not needed moved nothing.
+    const bool refined_here = (fixed_images.empty() || !fixed_images[i]) && (refine_images.empty() || refine_images[i]);
+    if (refined_here && !(*moved_features)[i].recorded()) (*moved_features)[i].stride = options.feature_stride;
+  }
   for (size_t i = 0; i < features->size(); ++i) {
     FeatureArrays& f = (*features)[i];
     for (size_t k = 0; k + 1 < refined[i].size(); k += 2) {

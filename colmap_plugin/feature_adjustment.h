@@ -17,13 +17,16 @@ namespace superncn {
 // (1: as stored). dense_of(i): image i's dense features at options.feature_stride
 // (SuperNCNMatcher::ExtractDenseFeatures), asked for at most twice per image. keypoint_features_of(i) (when set):
 // image i's KeypointFeaturesOf, or an empty one; those at options.feature_stride spare an image's map for its
-// references (AdjustKeypoints). Throws std::invalid_argument when a map's grid does not fit its image's features.
+// references (AdjustKeypoints). moved_features (when set): per image refined here (not fixed, in refine_images),
+// its map at the keypoints that moved (recorded, possibly none), for a later run's references; the others
+// unrecorded. Throws std::invalid_argument when a map's grid does not fit its image's features.
 KeypointAdjustmentSummary AdjustTrackedKeypoints(
     const KeypointAdjustmentOptions& options, const std::vector<PairKeypointMatches>& pairs,
     const std::vector<int>& exif_orientation, const std::function<DenseFeatures(int image)>& dense_of,
     std::vector<FeatureArrays>* features, const std::vector<bool>& fixed_images = {},
     const std::vector<bool>& refine_images = {},
-    const std::function<KeypointFeatures(int image)>& keypoint_features_of = nullptr);
+    const std::function<KeypointFeatures(int image)>& keypoint_features_of = nullptr,
+    std::vector<MovedKeypointFeatures>* moved_features = nullptr);
 
 // `dense` (from Extract(..., dense_stride, &dense) of the image of `features`) sampled at the network's keypoints
 // as the refinement samples a reference. Throws std::invalid_argument when its grid does not fit the features'.

@@ -1,10 +1,12 @@
 #include "colmap_plugin/feature_files.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <sstream>
 
 #include "formats/h5_file.h"
@@ -24,6 +26,8 @@ constexpr const char* kNetworkDescriptors = "superncn_merge_descriptors";
 constexpr const char* kMaskAttribute = "superncn_mask";
 constexpr const char* kRefinementFeatures = "superncn_refinement_features";
 constexpr const char* kRefinementStride = "superncn_refinement_stride";
+constexpr const char* kMovedKeypoints = "superncn_moved_keypoints";
+constexpr const char* kMovedFeatures = "superncn_moved_features";
 
 // The first line where two stamps differ, as "expected / found".
 std::string FirstDifference(const std::string& want, const std::string& have) {
@@ -222,11 +226,23 @@ void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const 
   names_.insert(name);
 }
 
-void FeaturesFile::WriteKeypoints(const std::string& name, const FeatureArrays& f) {
+void FeaturesFile::WriteKeypoints(const std::string& name, const FeatureArrays& f, const MovedKeypointFeatures& moved) {
   h5::SilenceErrors silence;
   f.CheckKeypoints(path_ + ":/" + name);
+  moved.Check(path_ + ":/" + name, f.cell.size());
   if (Contains(name)) throw InputFileError(path_ + ":/" + name + ": already written");
-  WriteCompleteEntry(path_, kFeaturesFormat, stamp_, name, [&](hid_t g) { WriteKeypointDatasets(g, f); });
+  WriteCompleteEntry(path_, kFeaturesFormat, stamp_, name, [&](hid_t g) {
+    WriteKeypointDatasets(g, f);
+    if (!moved.recorded()) return;
+    const int64_t stride = moved.stride;
+    h5::WriteDataset(g, kRefinementStride, H5T_STD_I64LE, H5T_NATIVE_INT64, {1}, &stride);
+    if (moved.keypoints.empty()) return;
+    const std::vector<int64_t> keypoints(moved.keypoints.begin(), moved.keypoints.end());
+    const auto m = static_cast<hsize_t>(keypoints.size());
+    h5::WriteDataset(g, kMovedKeypoints, H5T_STD_I64LE, H5T_NATIVE_INT64, {m}, keypoints.data());
+    h5::WriteDataset(g, kMovedFeatures, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, {m, static_cast<hsize_t>(moved.channels)},
+                     moved.values.data());
+  });
   names_.insert(name);
 }
 
@@ -318,6 +334,39 @@ KeypointFeatures FeaturesFile::ReadKeypointFeatures(const std::string& name) con
     }
     out.stride = static_cast<int>(stride[0]);
     out.channels = static_cast<int>(dims[1]);
+    const auto num_keypoints = h5::ReadDataset<int32_t>(g, "superncn_cells", H5T_NATIVE_INT32, where, &dims).size();
+    try {
+      out.Check(where, num_keypoints);
+    } catch (const std::invalid_argument& e) {
+      throw InputFileError(e.what());
+    }
+    return out;
+  });
+}
+
+MovedKeypointFeatures FeaturesFile::ReadMovedKeypointFeatures(const std::string& name) const {
+  return ReadImageGroup(path_, Contains(name), name, [](hid_t g, const std::string& where) {
+    MovedKeypointFeatures out;
+    // A features file's entry holds the stride too, beside its keypoints' features: not a refined entry.
+    if (!h5::HasLink(g, kRefinementStride) || h5::HasLink(g, kRefinementFeatures)) return out;
+    std::vector<hsize_t> dims;
+    const auto stride = h5::ReadDataset<int64_t>(g, kRefinementStride, H5T_NATIVE_INT64, where, &dims);
+    if (stride.size() != 1) throw InputFileError(where + "/" + kRefinementStride + ": expected one stride");
+    out.stride = static_cast<int>(stride[0]);
+    if (h5::HasLink(g, kMovedKeypoints) || h5::HasLink(g, kMovedFeatures)) {
+      const auto keypoints = h5::ReadDataset<int64_t>(g, kMovedKeypoints, H5T_NATIVE_INT64, where, &dims);
+      out.values = h5::ReadDataset<float>(g, kMovedFeatures, H5T_NATIVE_FLOAT, where, &dims);
+      if (dims.size() != 2 || dims[0] != keypoints.size()) {
+        throw InputFileError(where + "/" + kMovedFeatures + ": expected [" + std::to_string(keypoints.size()) +
+                             ", C], got " + h5::ShapeString(dims));
+      }
+      out.channels = static_cast<int>(dims[1]);
+      for (const int64_t k : keypoints) {
+        if (k < 0 || k > std::numeric_limits<uint32_t>::max())
+          throw InputFileError(where + "/" + kMovedKeypoints + ": index " + std::to_string(k));
+        out.keypoints.push_back(static_cast<uint32_t>(k));
+      }
+    }
     const auto num_keypoints = h5::ReadDataset<int32_t>(g, "superncn_cells", H5T_NATIVE_INT32, where, &dims).size();
     try {
       out.Check(where, num_keypoints);

@@ -9,6 +9,9 @@
 //    `superncn_sift_descriptors` [M, 128] (uint8 RootSIFT) the rest: matches index the one list, as COLMAP's do.
 //    With refinement, `superncn_refinement_features` [N, C] (float32) holds the encoder's dense features at the
 //    network's keypoints and `superncn_refinement_stride` [1] their map's stride (refinement/featuremetric.h).
+//  - refined features: the keypoints alone (hloc's `keypoints`, `scores`, the superncn_ positions and sizes) and
+//    the features at the keypoints the refinement moved (MovedKeypointFeatures): `superncn_refinement_stride` [1],
+//    `superncn_moved_keypoints` [M] (int64) and `superncn_moved_features` [M, C] (float32; both absent when none).
 //  - matches: a group `<name0>/<name1>` ('/' in names -> '-') with `matches0` [N0] (int32, -1: unmatched) and
 //    `matching_scores0` [N0].
 // Each file is stamped (root attributes) with the model and the options that made it; opening it with another
@@ -59,7 +62,8 @@ class FeaturesFile {
   // The keypoints alone (keypoints, scores, the network's positions and cells, the image and network sizes): a
   // refined file's entry, which the import and the refine stage read; the maps and descriptors stay in the features
   // file, so the refined file is not a second copy of it.
-  void WriteKeypoints(const std::string& name, const FeatureArrays& features);
+  // moved: the refinement's features at the keypoints it moved (unrecorded: none written).
+  void WriteKeypoints(const std::string& name, const FeatureArrays& features, const MovedKeypointFeatures& moved = {});
   // Throws InputFileError naming the file and the image when it is absent, holds the keypoints alone
   // (WriteKeypoints) or its datasets disagree.
   FeatureArrays Read(const std::string& name) const;
@@ -67,6 +71,8 @@ class FeaturesFile {
   FeatureArrays ReadKeypoints(const std::string& name) const;
   // The dense features Write stored at the entry's network keypoints (empty when none were); throws as Read.
   KeypointFeatures ReadKeypointFeatures(const std::string& name) const;
+  // What WriteKeypoints stored of the moved keypoints' features (unrecorded when nothing was); throws as Read.
+  MovedKeypointFeatures ReadMovedKeypointFeatures(const std::string& name) const;
   // Only the 1/16 descriptor map [C, H/16, W/16] (retrieval needs no more): values, and the shape in `dims`.
   std::vector<float> ReadDescriptorMap(const std::string& name, std::vector<int>* dims) const;
 

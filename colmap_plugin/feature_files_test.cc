@@ -172,6 +172,50 @@ TEST_F(FeatureFilesTest, AKeypointsEntryHoldsTheKeypointsAlone) {
             std::string::npos);
 }
 
+// A refined entry keeps the features at the keypoints the refinement moved: they read back as written, none moved
+// reads back recorded and empty, an entry without them (and a features file's entry) unrecorded, and indices that
+// do not fit are refused before anything is written.
+TEST_F(FeatureFilesTest, ARefinedEntryKeepsTheMovedKeypointsFeatures) {
+  const FeatureArrays arrays = SuperNCNMatcher::ToArrays(matcher_.Extract(Texture(5, 96, 64)));
+  ASSERT_GE(arrays.cell.size(), 3u);
+  const std::string path = dir_.File("refined.h5");
+  MovedKeypointFeatures moved;
+  moved.stride = 2;
+  moved.channels = 64;
+  moved.keypoints = {0, 2};
+  for (int k = 0; k < 2 * 64; ++k) moved.values.push_back(0.01f * static_cast<float>(k));
+  MovedKeypointFeatures none;
+  none.stride = 2;
+  FeaturesFile(path, ExtractionStamp(), true).WriteKeypoints("a.png", arrays, moved);
+  FeaturesFile(path, ExtractionStamp(), true).WriteKeypoints("b.png", arrays, none);
+  FeaturesFile(path, ExtractionStamp(), true).WriteKeypoints("c.png", arrays);
+  const FeaturesFile file(path, ExtractionStamp(), false);
+  const MovedKeypointFeatures back = file.ReadMovedKeypointFeatures("a.png");
+  EXPECT_EQ(back.stride, 2);
+  EXPECT_EQ(back.channels, 64);
+  EXPECT_EQ(back.keypoints, moved.keypoints);
+  EXPECT_EQ(back.values, moved.values);
+  EXPECT_TRUE(file.ReadMovedKeypointFeatures("b.png").recorded());
+  EXPECT_TRUE(file.ReadMovedKeypointFeatures("b.png").keypoints.empty());
+  EXPECT_FALSE(file.ReadMovedKeypointFeatures("c.png").recorded());
+  EXPECT_EQ(file.ReadKeypoints("a.png").network_xy, arrays.network_xy);
+  KeypointFeatures sampled;
+  sampled.stride = 2;
+  sampled.channels = 64;
+  sampled.values.assign(arrays.cell.size() * 64, 0.5f);
+  const std::string features = dir_.File("features.h5");
+  FeaturesFile(features, ExtractionStamp(), true).Write("a.png", arrays, "", sampled);
+  EXPECT_FALSE(FeaturesFile(features, ExtractionStamp(), false).ReadMovedKeypointFeatures("a.png").recorded());
+  // A keypoint beyond the entry's: refused naming the entry, the file as it was.
+  moved.keypoints.back() = static_cast<uint32_t>(arrays.cell.size());
+  const auto bytes = testing::ReadFileBytes(path);
+  EXPECT_NE(testing::ErrorOf([&] {
+              FeaturesFile(path, ExtractionStamp(), true).WriteKeypoints("d.png", arrays, moved);
+            }).find("refined.h5:/d.png: moved keypoint"),
+            std::string::npos);
+  EXPECT_EQ(testing::ReadFileBytes(path), bytes);
+}
+
 TEST_F(FeatureFilesTest, KeypointFeaturesAreStoredBesideTheFeaturesAndRefusedWhenTheyDoNotFit) {
   const FeatureArrays arrays = SuperNCNMatcher::ToArrays(matcher_.Extract(Texture(6, 96, 64)));
   const std::string path = dir_.File("features.h5");

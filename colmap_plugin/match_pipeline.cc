@@ -385,10 +385,11 @@ void RefineImages(SuperNCNMatcher& matcher, const MatchPipelineOptions& o, const
                             : features.Require(in.names[i], "run --stage extract first").ReadKeypoints(in.names[i]);
     orientation[i] = in.files[i].exif_orientation;
   }
-  // One step per image giving references (from the features file, or its map when it has no keypoint features:
-  // an earlier run's refined image), one per image refined.
+  // One step per image giving references (from the features file, with an earlier run's refined image's moved
+  // keypoints from its refined file; its map when they were not stored), one per image refined.
   ProgressLine progress("refining keypoints", 2 * static_cast<int>(in.names.size()));
   int steps = 0;
+  std::vector<MovedKeypointFeatures> moved;
   const KeypointAdjustmentSummary summary = AdjustTrackedKeypoints(
       o.refinement, pairs, orientation,
       [&](int i) {
@@ -402,12 +403,15 @@ void RefineImages(SuperNCNMatcher& matcher, const MatchPipelineOptions& o, const
       },
       &keypoints, fixed, refine,
       [&](int i) {
-        if (fixed[i]) return KeypointFeatures{};  // sampled at the keypoints before their refinement
-        KeypointFeatures f =
-            features.Require(in.names[i], "run --stage extract first").ReadKeypointFeatures(in.names[i]);
+        const std::string& name = in.names[i];
+        const FeaturesFile* extracted = features.Find(name);
+        KeypointFeatures f = extracted ? extracted->ReadKeypointFeatures(name) : KeypointFeatures{};
+        // An earlier run's refined image: sampled at the keypoints before their refinement, but for those it moved.
+        if (fixed[i]) f = ApplyMovedKeypointFeatures(std::move(f), done.Find(name)->ReadMovedKeypointFeatures(name));
         if (!f.empty()) progress.Update(++steps);
         return f;
-      });
+      },
+      &moved);
   progress.Finish();
   s->num_tracks = summary.num_tracks;
   s->mean_refinement_shift = summary.mean_shift;
@@ -415,7 +419,7 @@ void RefineImages(SuperNCNMatcher& matcher, const MatchPipelineOptions& o, const
   for (size_t i = 0; i < in.names.size(); ++i) {
     if (fixed[i] || !refine[i]) continue;
     const auto t1 = Clock::now();
-    file.WriteKeypoints(in.names[i], keypoints[i]);
+    file.WriteKeypoints(in.names[i], keypoints[i], moved[i]);
     s->seconds_write += SecondsSince(t1);
     ++s->images_refined;
   }

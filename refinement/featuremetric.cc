@@ -170,6 +170,44 @@ KeypointFeatures SampleKeypointFeatures(const DenseFeatureMap& map, const std::v
   return out;
 }
 
+void MovedKeypointFeatures::Check(const std::string& where, size_t num_keypoints) const {
+  if (!recorded()) return;
+  if (!IsRefinementStride(stride)) {
+    throw std::invalid_argument(where + ": moved keypoints' features at stride " + std::to_string(stride) +
+                                ", refinement takes 1, 2, 4 or 8");
+  }
+  if (!keypoints.empty() && !IsRefinementChannelCount(channels)) {
+    throw std::invalid_argument(where + ": moved keypoints' features of " + std::to_string(channels) + " channels");
+  }
+  if (values.size() != keypoints.size() * channels) {
+    throw std::invalid_argument(where + ": " + std::to_string(values.size()) + " feature values for " +
+                                std::to_string(keypoints.size()) + " moved keypoints of " + std::to_string(channels) +
+                                " channels");
+  }
+  for (size_t k = 0; k < keypoints.size(); ++k) {
+    if (keypoints[k] >= num_keypoints || (k > 0 && keypoints[k] <= keypoints[k - 1])) {
+      throw std::invalid_argument(where + ": moved keypoint " + std::to_string(keypoints[k]) +
+                                  " is not ascending below the " + std::to_string(num_keypoints) + " keypoints");
+    }
+  }
+}
+
+KeypointFeatures ApplyMovedKeypointFeatures(KeypointFeatures at_extraction, const MovedKeypointFeatures& moved) {
+  if (at_extraction.empty() || !moved.recorded() || at_extraction.stride != moved.stride) return {};
+  const size_t c = at_extraction.channels;
+  if (c == 0 || at_extraction.values.size() % c != 0) {
+    throw std::invalid_argument("ApplyMovedKeypointFeatures: " + std::to_string(at_extraction.values.size()) +
+                                " keypoint feature values of " + std::to_string(c) + " channels");
+  }
+  moved.Check("ApplyMovedKeypointFeatures", at_extraction.values.size() / c);
+  if (!moved.keypoints.empty() && static_cast<size_t>(moved.channels) != c) return {};
+  for (size_t k = 0; k < moved.keypoints.size(); ++k) {
+    std::copy(moved.values.begin() + k * c, moved.values.begin() + (k + 1) * c,
+              at_extraction.values.begin() + static_cast<size_t>(moved.keypoints[k]) * c);
+  }
+  return at_extraction;
+}
+
 std::vector<float> AdjustTowardsReferences(const DenseFeatureMap& map, const std::vector<float>& xy,
                                            const std::vector<float>& references, const FeaturemetricOptions& options) {
   map.Check("AdjustTowardsReferences");

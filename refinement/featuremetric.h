@@ -4,6 +4,7 @@
 // Thread-safety: free functions without shared state.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -57,6 +58,24 @@ struct KeypointFeatures {
 
 // SampleFeature of `map` at each keypoint xy[2k], xy[2k+1] (network pixels).
 KeypointFeatures SampleKeypointFeatures(const DenseFeatureMap& map, const std::vector<float>& xy);
+
+// The features of the keypoints a refinement moved, sampled at their refined positions while the image's map
+// existed. Over the image's KeypointFeatures (sampled at extraction, before the move) they give its features at
+// the refined keypoints, so that an image refined in one run gives later runs its references without its map.
+struct MovedKeypointFeatures {
+  int stride = 0;                   // the map's; 0: none recorded (the map is needed)
+  int channels = 0;                 // 0 when nothing moved
+  std::vector<uint32_t> keypoints;  // [M] the moved keypoints, ascending
+  std::vector<float> values;        // [M, channels]
+  bool recorded() const { return stride != 0; }
+  // Throws std::invalid_argument naming `where` unless it is unrecorded or holds M ascending keypoints below
+  // num_keypoints with M x a refinement channel count of values at a refinement stride.
+  void Check(const std::string& where, size_t num_keypoints) const;
+};
+
+// `at_extraction` with the rows of `moved` replaced: the features at the refined keypoints. Empty when either is
+// empty or they were sampled at different strides or channel counts (the map is needed then). Throws as Check.
+KeypointFeatures ApplyMovedKeypointFeatures(KeypointFeatures at_extraction, const MovedKeypointFeatures& moved);
 
 // Each keypoint xy[2k], xy[2k+1] (network pixels, inside the map's image) moved within options.max_shift, and never
 // out of the image (width x height x stride network pixels), to minimise the robust distance

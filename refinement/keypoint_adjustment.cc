@@ -69,14 +69,34 @@ ImageWork AssignObservations(const std::vector<Track>& tracks, size_t num_images
   return work;
 }
 
+// `map` sampled at the keypoints whose position differs between `before` and `after` ([N, 2] each).
+MovedKeypointFeatures SampleMovedKeypoints(const DenseFeatureMap& map, const std::vector<float>& before,
+                                           const std::vector<float>& after) {
+  MovedKeypointFeatures out;
+  out.stride = map.stride;
+  std::vector<float> xy;
+  for (size_t k = 0; 2 * k + 1 < after.size(); ++k) {
+    if (after[2 * k] == before[2 * k] && after[2 * k + 1] == before[2 * k + 1]) continue;
+    out.keypoints.push_back(static_cast<uint32_t>(k));
+    xy.insert(xy.end(), {after[2 * k], after[2 * k + 1]});
+  }
+  if (out.keypoints.empty()) return out;
+  KeypointFeatures sampled = SampleKeypointFeatures(map, xy);
+  out.channels = sampled.channels;
+  out.values = std::move(sampled.values);
+  return out;
+}
+
 }  // namespace
 
-std::vector<std::vector<float>> AdjustKeypoints(
-    const KeypointAdjustmentInput& input, const std::function<DenseFeatureMap(int image)>& map_of,
-    const FeaturemetricOptions& options, KeypointAdjustmentSummary* summary,
-    const std::function<KeypointFeatures(int image)>& keypoint_features_of) {
+std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& input,
+                                                const std::function<DenseFeatureMap(int image)>& map_of,
+                                                const FeaturemetricOptions& options, KeypointAdjustmentSummary* summary,
+                                                const std::function<KeypointFeatures(int image)>& keypoint_features_of,
+                                                std::vector<MovedKeypointFeatures>* moved_features) {
   options.Check();
   const size_t num_images = input.network_xy.size();
+  if (moved_features) moved_features->assign(num_images, MovedKeypointFeatures{});
   const std::vector<Track> tracks = BuildTracks(KeypointCounts(input), input.scores, input.pairs, input.fixed_images);
   if (!input.refine_images.empty() && input.refine_images.size() != num_images) {
     throw std::invalid_argument("AdjustKeypoints: one refine_images flag per image");
@@ -143,6 +163,7 @@ std::vector<std::vector<float>> AdjustKeypoints(
       total_shift += std::hypot(moved[2 * k] - xy[2 * k], moved[2 * k + 1] - xy[2 * k + 1]);
     }
     s.num_refined += static_cast<int>(refine_in[i].size());
+    if (moved_features) (*moved_features)[i] = SampleMovedKeypoints(map, input.network_xy[i], refined[i]);
   }
   s.mean_shift = s.num_refined ? total_shift / s.num_refined : 0.0;
   if (summary) *summary = s;

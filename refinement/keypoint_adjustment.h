@@ -46,11 +46,14 @@ struct KeypointAdjustmentSummary {
 // unchanged). map_of(i) returns image i's map; it is called at most twice per image (references first, then
 // refinement) and only for an image holding an observation to refine or the reference of its track.
 // keypoint_features_of(i) (when set) returns image i's map sampled at its network_xy (SampleKeypointFeatures, at
-// the maps' stride) or an empty one: an image that has them gives its references without its map. Throws
-// std::invalid_argument when the inputs' sizes or channel counts disagree.
+// the maps' stride) or an empty one: an image that has them gives its references without its map.
+// moved_features (when set) gets per image the map sampled at the keypoints that moved (MovedKeypointFeatures;
+// unrecorded for the images whose map was not needed for refinement). Throws std::invalid_argument when the
+// inputs' sizes or channel counts disagree.
 std::vector<std::vector<float>> AdjustKeypoints(
     const KeypointAdjustmentInput& input, const std::function<DenseFeatureMap(int image)>& map_of,
     const FeaturemetricOptions& options, KeypointAdjustmentSummary* summary = nullptr,
-    const std::function<KeypointFeatures(int image)>& keypoint_features_of = nullptr);
+    const std::function<KeypointFeatures(int image)>& keypoint_features_of = nullptr,
+    std::vector<MovedKeypointFeatures>* moved_features = nullptr);
 
 }  // namespace superncn

@@ -10,9 +10,16 @@
 namespace superncn {
 namespace {
 
-TEST(AdjustKeypoints, MovesEveryObservationOntoItsReference) {
-  // Three views of one smooth field, translated by t_i; keypoint k sits at p_k - t_i in view i, views 1 and 2 up to
-  // 2 px off. View 0 scores highest, so it holds the references and stays; the others land within 0.3 px.
+// Three views of one smooth field, translated by t_i; keypoint k sits at p_k - t_i in view i (`truth`), views 1
+// and 2 up to 2 px off. View 0 scores highest. All three pairs match every keypoint.
+struct ThreeViews {
+  std::vector<DenseFeatureMap> maps;
+  KeypointAdjustmentInput input;
+  std::vector<std::vector<float>> truth;
+  static constexpr int kKeypoints = 25;
+};
+
+ThreeViews MakeThreeViews() {
   const testing::SmoothField field(5);
   const std::vector<std::pair<double, double>> t = {{0, 0}, {1.6, -0.4}, {-0.9, 2.2}};
   std::vector<DenseFeatureMap> maps;
@@ -23,7 +30,7 @@ TEST(AdjustKeypoints, MovesEveryObservationOntoItsReference) {
   input.network_xy.resize(3);
   input.scores.resize(3);
   std::vector<std::vector<float>> truth(3);
-  const int n = 25;
+  const int n = ThreeViews::kKeypoints;
   for (int k = 0; k < n; ++k) {
     const double x = px(rng), y = py(rng);
     for (int i = 0; i < 3; ++i) {
@@ -39,6 +46,16 @@ TEST(AdjustKeypoints, MovesEveryObservationOntoItsReference) {
     for (int k = 0; k < n; ++k) p.matches.emplace_back(k, k);
     input.pairs.push_back(p);
   }
+  return {std::move(maps), std::move(input), std::move(truth)};
+}
+
+TEST(AdjustKeypoints, MovesEveryObservationOntoItsReference) {
+  // View 0 holds the references and stays; the others land within 0.3 px.
+  ThreeViews v = MakeThreeViews();
+  auto& maps = v.maps;
+  auto& truth = v.truth;
+  auto& input = v.input;
+  const int n = ThreeViews::kKeypoints;
   std::map<int, int> calls;
   KeypointAdjustmentSummary summary;
   const auto refined = AdjustKeypoints(
@@ -105,6 +122,74 @@ TEST(AdjustKeypoints, MovesEveryObservationOntoItsReference) {
   EXPECT_THROW(AdjustKeypoints(
                    input, [&](int i) { return maps[i]; }, FeaturemetricOptions{}),
                std::invalid_argument);
+}
+
+// A run refines view 1 against view 0; a later run adds view 2, matched with view 1 only, view 1 fixed at its
+// refined keypoints and holding the references. The features the first run sampled at the moved keypoints, over
+// those sampled at extraction, give the second run the references of the map: the same result, view 2's map only.
+TEST(AdjustKeypoints, MovedKeypointsFeaturesGiveALaterRunTheReferencesWithoutTheMap) {
+  ThreeViews v = MakeThreeViews();
+  const auto& maps = v.maps;
+  const auto& truth = v.truth;
+  const auto& views = v.input;
+  KeypointAdjustmentInput first;
+  first.network_xy = {views.network_xy[0], views.network_xy[1]};
+  first.scores = {views.scores[0], views.scores[1]};
+  first.pairs = {views.pairs[0]};  // (0, 1)
+  std::vector<MovedKeypointFeatures> moved;
+  const auto refined = AdjustKeypoints(
+      first, [&](int i) { return maps[i]; }, FeaturemetricOptions{}, nullptr, nullptr, &moved);
+  ASSERT_EQ(moved.size(), 2u);
+  EXPECT_FALSE(moved[0].recorded()) << "view 0 holds references only";
+  ASSERT_TRUE(moved[1].recorded());
+  EXPECT_EQ(moved[1].stride, 4);
+  size_t num_moved = 0;
+  for (size_t k = 0; k < refined[1].size() / 2; ++k) {
+    num_moved +=
+        refined[1][2 * k] != first.network_xy[1][2 * k] || refined[1][2 * k + 1] != first.network_xy[1][2 * k + 1];
+  }
+  EXPECT_GT(num_moved, 0u);
+  EXPECT_EQ(moved[1].keypoints.size(), num_moved);
+  EXPECT_NO_THROW(moved[1].Check("view 1", ThreeViews::kKeypoints));
+
+  KeypointAdjustmentInput second;
+  second.network_xy = {refined[1], views.network_xy[2]};
+  second.scores = {views.scores[1], views.scores[2]};
+  second.pairs = {views.pairs[1]};  // (1, 2), as (0, 1) of this call
+  second.pairs[0].image_a = 0;
+  second.pairs[0].image_b = 1;
+  second.fixed_images = {true, false};
+  const std::vector<DenseFeatureMap> second_maps = {maps[1], maps[2]};
+  std::map<int, int> calls;
+  const auto count_maps = [&](int i) {
+    ++calls[i];
+    return second_maps[i];
+  };
+  const auto with_map = AdjustKeypoints(second, count_maps, FeaturemetricOptions{});
+  EXPECT_EQ(calls, (std::map<int, int>{{0, 1}, {1, 1}}));
+  const KeypointFeatures at_extraction = SampleKeypointFeatures(maps[1], views.network_xy[1]);
+  const KeypointFeatures at_refined = ApplyMovedKeypointFeatures(at_extraction, moved[1]);
+  EXPECT_EQ(at_refined.values, SampleKeypointFeatures(maps[1], refined[1]).values);
+  calls.clear();
+  const auto without_map = AdjustKeypoints(second, count_maps, FeaturemetricOptions{}, nullptr,
+                                           [&](int i) { return i == 0 ? at_refined : KeypointFeatures{}; });
+  EXPECT_EQ(without_map, with_map);
+  EXPECT_EQ(calls, (std::map<int, int>{{1, 1}}));
+  for (size_t c = 0; c < truth[2].size(); ++c) EXPECT_NEAR(without_map[1][c], truth[2][c], 0.3);
+
+  // Unrecorded or of another stride: the map is needed. Out of order or out of range: refused.
+  EXPECT_TRUE(ApplyMovedKeypointFeatures(at_extraction, MovedKeypointFeatures{}).empty());
+  MovedKeypointFeatures other = moved[1];
+  other.stride = 2;
+  EXPECT_TRUE(ApplyMovedKeypointFeatures(at_extraction, other).empty());
+  MovedKeypointFeatures bad = moved[1];
+  bad.keypoints.back() = ThreeViews::kKeypoints;
+  EXPECT_THROW(ApplyMovedKeypointFeatures(at_extraction, bad), std::invalid_argument);
+  if (bad.keypoints.size() > 1) {
+    bad = moved[1];
+    std::swap(bad.keypoints[0], bad.keypoints[1]);
+    EXPECT_THROW(ApplyMovedKeypointFeatures(at_extraction, bad), std::invalid_argument);
+  }
 }
 
 TEST(AdjustKeypoints, LeavesUntrackedImagesAlone) {

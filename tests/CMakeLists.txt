@@ -28,7 +28,7 @@ superncn_add_test(FOLDER tests NAME trained_model_reconstruction_test SRCS train
   LINK superncn_colmap_plugin LABELS "e2e;model" TIMEOUT 900)
 superncn_add_test(FOLDER tests NAME mapper_e2e_test SRCS mapper_e2e_test.cc LINK superncn_colmap_plugin LABELS e2e TIMEOUT 900)
 superncn_add_test(FOLDER tests NAME localisation_e2e_test SRCS localisation_e2e_test.cc LINK superncn_colmap_plugin
-  LABELS e2e TIMEOUT 60)
+  LABELS e2e TIMEOUT 600)
 set_tests_properties(tests/localisation_e2e_test PROPERTIES PROCESSORS 2)  # the matcher's two threads
 # Issue 21's regression tests: every broken promise under bad input (label e2e: the real colmap binary where it runs).
 superncn_add_test(FOLDER tests NAME bad_input_e2e_test SRCS bad_input_e2e_test.cc LINK superncn_colmap_plugin

@@ -256,6 +256,42 @@ TEST_F(MatchCommand, RefinementMovesTrackedKeypointsWithinTheBound) {
   EXPECT_EQ(MatchesByNames(refined).size(), 3u);
 }
 
+// An image added to a refined database later is refined against the earlier images' refined keypoints without
+// their maps: the refined file keeps the features at the keypoints the refinement moved. The same keypoints as a
+// run over features extracted without refinement (each earlier image then gives its references from its map).
+TEST_F(MatchCommand, AnImageAddedLaterIsRefinedWithoutTheEarlierImagesMaps) {
+  const std::vector<std::string> first = {"02928139_3448003521.jpg", "03903474_1471484089.jpg",
+                                          "10265353_3838484249.jpg"};
+  std::map<std::string, int> maps_of_second_run;
+  std::map<std::string, std::map<std::string, std::vector<float>>> keypoints;
+  for (const std::string run : {"sampled", "unsampled"}) {
+    const std::string db = dir_.File(run + ".db");
+    for (const int images : {3, 4}) {
+      std::ofstream list(list_);
+      for (const auto& name : first) list << name << "\n";
+      if (images == 4) list << "17295357_9106075285.jpg\n";
+      list.close();
+      // Without samples: the extract stage with refinement off first, then the run over its features.
+      const std::vector<std::string> stages =
+          run == "unsampled" ? std::vector<std::string>{"extract", "all"} : std::vector<std::string>{"all"};
+      for (const std::string& stage : stages) {
+        auto args = Args(db);
+        const std::string refine = stage == "extract" ? "0" : "1";
+        args.insert(args.end(), {"--skip_verification", "--refine_keypoints", refine, "--sift_max_features", "0",
+                                 "--stage", stage});
+        const ProcessResult r = RunProcess(args);
+        ASSERT_EQ(r.exit_code, 0) << run << " " << images << " " << stage << ": " << r.Tail(20);
+        if (stage == "all" && images == 4) maps_of_second_run[run] = RefinementMapsIn(r.output);
+      }
+    }
+    keypoints[run] = KeypointsByName(db);
+  }
+  EXPECT_EQ(keypoints["sampled"], keypoints["unsampled"]);
+  // The new image's own map only; the run without samples also maps the earlier image it is matched with.
+  EXPECT_EQ(maps_of_second_run["sampled"], 1);
+  EXPECT_EQ(maps_of_second_run["unsampled"], 2);
+}
+
 // Two shards of each stage (as two Slurm array tasks would run them) and one import give one run's database. Shard
 // 1/2 runs while shard 2/2's file is locked, as HDF5 locks a file its writer has open: a shard never opens the
 // files of the shards beside it.
