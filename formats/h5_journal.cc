@@ -10,7 +10,11 @@
 #include <cerrno>
 #include <cstdint>
 #include <cstring>
+#include <iterator>
+#include <map>
 #include <mutex>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "formats/import_data.h"
@@ -18,9 +22,28 @@
 namespace superncn::h5 {
 namespace {
 
-// The journal: a header (magic, the file's size when it was opened), then records (offset, length, the old bytes).
-constexpr char kMagic[8] = {'S', 'N', 'C', 'N', 'J', 'R', 'N', '1'};
-constexpr size_t kHeaderSize = 16, kRecordHeaderSize = 16;
+// The journal: a header (magic, the file's size when it was opened), then records (offset, length, the old bytes,
+// a checksum of the three). Version 1 (2026-12-24, before the syncs) had no checksums.
+constexpr char kMagic[8] = {'S', 'N', 'C', 'N', 'J', 'R', 'N', '2'};
+constexpr char kMagicVersion1[8] = {'S', 'N', 'C', 'N', 'J', 'R', 'N', '1'};
+constexpr size_t kHeaderSize = 16, kRecordHeaderSize = 16, kChecksumSize = 8;
+
+// FNV-1a, 64 bits: a record a crash cut or never wrote (the journal's unsynced tail) fails it.
+uint64_t Checksum(const char* data, size_t size, uint64_t hash = 14695981039346656037ull) {
+  for (size_t i = 0; i < size; ++i) hash = (hash ^ static_cast<unsigned char>(data[i])) * 1099511628211ull;
+  return hash;
+}
+
+// fsync of the folder holding `path`: a new file's name survives a crash.
+bool SyncFolderOf(const std::string& path) {
+  const size_t slash = path.rfind('/');
+  const std::string folder = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
+  const int fd = open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return false;
+  const bool ok = fsync(fd) == 0;
+  close(fd);
+  return ok;
+}
 
 bool WriteAll(int fd, const void* data, size_t size, off_t offset) {
   const char* p = static_cast<const char*>(data);
@@ -56,14 +79,45 @@ struct JournaledFile {
   dev_t device = 0;
   ino_t inode = 0;
   haddr_t eoa = 0, eof = 0;
+  bool writable = false;
   haddr_t committed = 0;  // the size at open: bytes below it are journaled before they change
   int journal = -1;       // opened at the first change of a committed byte
   off_t journal_end = 0;
+  std::map<haddr_t, haddr_t> journaled;  // the committed ranges [begin, end) the journal holds, disjoint
 };
 
-// Appends the committed bytes of [begin, end) to the journal (created with its header on first use).
+// The part of [begin, end) that `ranges` leaves uncovered, from its first uncovered byte to its last (covered
+// bytes between them included): empty (begin >= end) when all of it is covered.
+std::pair<haddr_t, haddr_t> Uncovered(const std::map<haddr_t, haddr_t>& ranges, haddr_t begin, haddr_t end) {
+  // The range holding a byte, if any (merged ranges never touch, so one step clears a covered run).
+  const auto holding = [&](haddr_t byte) {
+    auto it = ranges.upper_bound(byte);
+    return it != ranges.begin() && std::prev(it)->second > byte ? std::prev(it) : ranges.end();
+  };
+  if (begin >= end) return {begin, begin};
+  if (auto it = holding(begin); it != ranges.end()) begin = it->second;
+  if (begin >= end) return {begin, begin};
+  if (auto it = holding(end - 1); it != ranges.end()) end = it->first;
+  return {begin, std::max(begin, end)};
+}
+
+// Adds [begin, end) to `ranges`, merging what overlaps or touches it.
+void AddRange(std::map<haddr_t, haddr_t>* ranges, haddr_t begin, haddr_t end) {
+  auto it = ranges->upper_bound(begin);
+  if (it != ranges->begin() && std::prev(it)->second >= begin) --it;
+  while (it != ranges->end() && it->first <= end) {
+    begin = std::min(begin, it->first);
+    end = std::max(end, it->second);
+    it = ranges->erase(it);
+  }
+  ranges->emplace(begin, end);
+}
+
+// Appends the committed bytes of [begin, end) to the journal (created with its header on first use), but for the
+// bytes it holds already: their oldest bytes are there, and a record and its sync fewer per rewrite of a range.
 bool JournalOldBytes(JournaledFile* f, haddr_t begin, haddr_t end) {
   end = std::min(end, f->committed);
+  std::tie(begin, end) = Uncovered(f->journaled, begin, end);
   if (begin >= end) return true;
   if (f->journal < 0) {
     f->journal = open(JournalPathOf(f->path).c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
@@ -72,18 +126,21 @@ bool JournalOldBytes(JournaledFile* f, haddr_t begin, haddr_t end) {
     std::memcpy(header, kMagic, 8);
     const uint64_t committed = f->committed;
     std::memcpy(header + 8, &committed, 8);
-    if (!WriteAll(f->journal, header, kHeaderSize, 0)) return false;
+    if (!WriteAll(f->journal, header, kHeaderSize, 0) || !SyncFolderOf(f->path)) return false;
     f->journal_end = kHeaderSize;
   }
   const uint64_t offset = begin, length = end - begin;
-  std::vector<char> record(kRecordHeaderSize + length);
+  std::vector<char> record(kRecordHeaderSize + length + kChecksumSize);
   std::memcpy(record.data(), &offset, 8);
   std::memcpy(record.data() + 8, &length, 8);
   if (!ReadAll(f->fd, record.data() + kRecordHeaderSize, length, static_cast<off_t>(begin))) return false;
-  // One write per record, finished before the file changes: a kill leaves the record whole or short, never the
-  // file changed without it.
-  if (!WriteAll(f->journal, record.data(), record.size(), f->journal_end)) return false;
+  const uint64_t checksum = Checksum(record.data(), kRecordHeaderSize + length);
+  std::memcpy(record.data() + kRecordHeaderSize + length, &checksum, kChecksumSize);
+  // Written and synced before the file changes: a kill or a crash leaves the record whole (its checksum holds) or
+  // never the file changed without it.
+  if (!WriteAll(f->journal, record.data(), record.size(), f->journal_end) || fsync(f->journal) != 0) return false;
   f->journal_end += static_cast<off_t>(record.size());
+  AddRange(&f->journaled, begin, end);
   return true;
 }
 
@@ -104,6 +161,7 @@ H5FD_t* Open(const char* name, unsigned flags, hid_t, haddr_t) {
   }
   auto* f = new JournaledFile();
   f->fd = fd;
+  f->writable = (flags & H5F_ACC_RDWR) != 0;
   f->path = name;
   f->device = st.st_dev;
   f->inode = st.st_ino;
@@ -111,12 +169,13 @@ H5FD_t* Open(const char* name, unsigned flags, hid_t, haddr_t) {
   return &f->base;
 }
 
-// Closing commits: every write of the file is done, so the journal goes.
+// Closing commits: every write of the file is done and synced, so the journal goes. (A crash that loses the
+// unlink leaves the journal, which rolls this close back: the file as at the close before, whole.)
 herr_t Close(H5FD_t* file) {
   JournaledFile* f = Of(file);
-  bool ok = true;
+  bool ok = !f->writable || fsync(f->fd) == 0;
   if (f->journal >= 0) {
-    ok = close(f->journal) == 0 && unlink(JournalPathOf(f->path).c_str()) == 0;
+    ok = close(f->journal) == 0 && ok && unlink(JournalPathOf(f->path).c_str()) == 0;
   }
   ok = close(f->fd) == 0 && ok;
   delete f;
@@ -252,9 +311,12 @@ bool RollBackInterruptedWrite(const std::string& path) {
   if (!read) throw fail("the journal cannot be read");
   const bool whole_header = bytes.size() >= kHeaderSize;
   // An empty journal (cut right after its creation) has nothing to compare: memcmp may not see a null pointer.
-  if (!bytes.empty() && std::memcmp(bytes.data(), kMagic, std::min<size_t>(8, bytes.size())) != 0) {
+  const size_t magic_bytes = std::min<size_t>(8, bytes.size());
+  const bool version1 = !bytes.empty() && std::memcmp(bytes.data(), kMagicVersion1, magic_bytes) == 0;
+  if (!bytes.empty() && !version1 && std::memcmp(bytes.data(), kMagic, magic_bytes) != 0) {
     throw fail("the journal is not one of this project's");
   }
+  const size_t checksum_size = version1 ? 0 : kChecksumSize;
   // A journal short of its header was cut before the first committed byte changed: nothing to restore.
   if (whole_header) {
     uint64_t committed;
@@ -268,10 +330,17 @@ bool RollBackInterruptedWrite(const std::string& path) {
       Record r;
       std::memcpy(&r.offset, bytes.data() + at, 8);
       std::memcpy(&r.length, bytes.data() + at + 8, 8);
-      if (r.length > bytes.size() - at - kRecordHeaderSize) break;  // cut short: its bytes were never changed
+      // Cut short or not whole (a crash's unsynced tail): its bytes were never changed, nor any after it.
+      const size_t remaining = bytes.size() - at - kRecordHeaderSize;
+      if (remaining < checksum_size || r.length > remaining - checksum_size) break;
       r.data = bytes.data() + at + kRecordHeaderSize;
+      if (!version1) {
+        uint64_t checksum;
+        std::memcpy(&checksum, r.data + r.length, kChecksumSize);
+        if (checksum != Checksum(bytes.data() + at, kRecordHeaderSize + r.length)) break;
+      }
       records.push_back(r);
-      at += kRecordHeaderSize + r.length;
+      at += kRecordHeaderSize + r.length + checksum_size;
     }
     if (ftruncate(fd, static_cast<off_t>(committed)) != 0) throw fail(std::strerror(errno));
     // Newest first, so that a range journaled twice ends with its oldest (committed) bytes.

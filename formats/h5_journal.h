@@ -4,7 +4,8 @@
 // the file held when it was opened, appends the old bytes to "<file>.journal" (as SQLite's rollback journal);
 // closing the file commits by removing the journal. A journal left over (its writer was killed) is rolled back at
 // the next open: the file is then byte for byte as its last writer closed it.
-// Process kills only: the journal is not synced, so a power cut can still leave a damaged file.
+// Each record is synced before its bytes change and the file before its journal goes (with a checksum per record,
+// so that a crash's unsynced tail is never applied): a process kill or a machine crash leaves the file as at a close.
 // Thread-safety: the driver is registered once per process; files are independent.
 #pragma once
 

@@ -126,6 +126,53 @@ TEST(Journal, KillsAtRandomMomentsAlwaysLeaveAFileThatOpensWithWholeEntries) {
   }
 }
 
+// A record appended for an overwrite, bytes and length plausible, whose checksum does not hold: what a machine crash
+// leaves of an append that was never synced (the overwrite it preceded never happened). The rollback stops there.
+// A version-1 journal (no checksums; left by a build of before the syncs) still rolls back.
+TEST(Journal, ACrashsUnsyncedTailIsNeverAppliedAndAnOlderJournalRollsBack) {
+  testing::TempDir dir;
+  const std::string path = MakeFileWithOneEntry(dir);
+  const std::string committed = testing::ReadFileBytes(path);
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    SilenceErrors silence;
+    const Handle file = OpenFile(path, /*writable=*/true);
+    for (int i = 0; i < 5; ++i) WriteEntry(file.get(), "b/" + std::to_string(i), 3000);
+    H5Fflush(file.get(), H5F_SCOPE_GLOBAL);
+    raise(SIGKILL);
+  }
+  waitpid(pid, nullptr, 0);
+  ASSERT_TRUE(std::filesystem::exists(JournalPathOf(path)));
+  // Aimed at entry a's values, which no overwrite touches (so no older record restores them after it).
+  const std::vector<float> values = {10, 11, 12, 13};
+  const size_t at = committed.find(std::string(reinterpret_cast<const char*>(values.data()), 16));
+  ASSERT_NE(at, std::string::npos);
+  {
+    std::ofstream tail(JournalPathOf(path), std::ios::binary | std::ios::app);
+    const uint64_t offset = at, length = 16, not_its_checksum = 12345;
+    tail.write(reinterpret_cast<const char*>(&offset), 8).write(reinterpret_cast<const char*>(&length), 8);
+    tail << std::string(length, 'X');
+    tail.write(reinterpret_cast<const char*>(&not_its_checksum), 8);
+  }
+  EXPECT_EQ(ReadEveryEntry(path), std::vector<std::string>{"a"});
+  EXPECT_EQ(testing::ReadFileBytes(path), committed);
+
+  std::string changed = committed;
+  std::fill(changed.begin(), changed.begin() + 32, 'Y');
+  std::ofstream(path, std::ios::binary) << changed;
+  {
+    std::ofstream journal(JournalPathOf(path), std::ios::binary);
+    const uint64_t size = committed.size(), offset = 0, length = 32;
+    journal << "SNCNJRN1";
+    journal.write(reinterpret_cast<const char*>(&size), 8);
+    journal.write(reinterpret_cast<const char*>(&offset), 8).write(reinterpret_cast<const char*>(&length), 8);
+    journal << committed.substr(0, 32);
+  }
+  EXPECT_TRUE(RollBackInterruptedWrite(path));
+  EXPECT_EQ(testing::ReadFileBytes(path), committed);
+}
+
 TEST(Journal, AJournalOfAFileItsWriterHoldsOrOfAnotherToolIsRefusedByName) {
   testing::TempDir dir;
   const std::string path = MakeFileWithOneEntry(dir);
