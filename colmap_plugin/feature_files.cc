@@ -260,6 +260,19 @@ auto ReadImageGroup(const std::string& path, bool contains, const std::string& n
   return read(g.get(), where);
 }
 
+// `sampled` (KeypointFeatures or MovedKeypointFeatures) checked against the group's network keypoints; throws
+// InputFileError naming `where` when they do not fit.
+template <typename Sampled>
+void CheckAgainstEntry(hid_t g, const std::string& where, const Sampled& sampled) {
+  std::vector<hsize_t> dims;
+  const auto num_keypoints = h5::ReadDataset<int32_t>(g, "superncn_cells", H5T_NATIVE_INT32, where, &dims).size();
+  try {
+    sampled.Check(where, num_keypoints);
+  } catch (const std::invalid_argument& e) {
+    throw InputFileError(e.what());
+  }
+}
+
 // The 1/16 descriptor map [C, H/16, W/16] of an image group; its shape in dims.
 std::vector<float> ReadDescriptorMapOf(hid_t g, const std::string& where, std::vector<hsize_t>* dims) {
   std::vector<float> map = h5::ReadDataset<float>(g, "superncn_descriptors_16", H5T_NATIVE_FLOAT, where, dims);
@@ -334,12 +347,7 @@ KeypointFeatures FeaturesFile::ReadKeypointFeatures(const std::string& name) con
     }
     out.stride = static_cast<int>(stride[0]);
     out.channels = static_cast<int>(dims[1]);
-    const auto num_keypoints = h5::ReadDataset<int32_t>(g, "superncn_cells", H5T_NATIVE_INT32, where, &dims).size();
-    try {
-      out.Check(where, num_keypoints);
-    } catch (const std::invalid_argument& e) {
-      throw InputFileError(e.what());
-    }
+    CheckAgainstEntry(g, where, out);
     return out;
   });
 }
@@ -362,17 +370,13 @@ MovedKeypointFeatures FeaturesFile::ReadMovedKeypointFeatures(const std::string&
       }
       out.channels = static_cast<int>(dims[1]);
       for (const int64_t k : keypoints) {
-        if (k < 0 || k > std::numeric_limits<uint32_t>::max())
+        if (k < 0 || k > std::numeric_limits<uint32_t>::max()) {
           throw InputFileError(where + "/" + kMovedKeypoints + ": index " + std::to_string(k));
+        }
         out.keypoints.push_back(static_cast<uint32_t>(k));
       }
     }
-    const auto num_keypoints = h5::ReadDataset<int32_t>(g, "superncn_cells", H5T_NATIVE_INT32, where, &dims).size();
-    try {
-      out.Check(where, num_keypoints);
-    } catch (const std::invalid_argument& e) {
-      throw InputFileError(e.what());
-    }
+    CheckAgainstEntry(g, where, out);
     return out;
   });
 }

@@ -55,22 +55,28 @@ std::vector<std::string> ReadEveryEntry(const std::string& path) {
   return names;
 }
 
-TEST(Journal, AWriterKilledAfterItsFlushIsRolledBackToItsLastClose) {
-  testing::TempDir dir;
-  const std::string path = MakeFileWithOneEntry(dir);
-  const std::string committed = testing::ReadFileBytes(path);
+// A writer in a child process: `entries` new entries of n floats flushed into the file, then killed before it
+// closes it. Returns whether it died by the kill.
+bool KillAWriterAfterItsFlush(const std::string& path, int entries, size_t n) {
   const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {  // the writer: new entries flushed into the file, then killed before it closes it
+  if (pid < 0) return false;
+  if (pid == 0) {
     SilenceErrors silence;
     const Handle file = OpenFile(path, /*writable=*/true);
-    for (int i = 0; i < 20; ++i) WriteEntry(file.get(), "b/" + std::to_string(i), 5000);
+    for (int i = 0; i < entries; ++i) WriteEntry(file.get(), "b/" + std::to_string(i), n);
     H5Fflush(file.get(), H5F_SCOPE_GLOBAL);
     raise(SIGKILL);
   }
   int status = 0;
   waitpid(pid, &status, 0);
-  ASSERT_TRUE(WIFSIGNALED(status));
+  return WIFSIGNALED(status);
+}
+
+TEST(Journal, AWriterKilledAfterItsFlushIsRolledBackToItsLastClose) {
+  testing::TempDir dir;
+  const std::string path = MakeFileWithOneEntry(dir);
+  const std::string committed = testing::ReadFileBytes(path);
+  ASSERT_TRUE(KillAWriterAfterItsFlush(path, 20, 5000));
   ASSERT_TRUE(std::filesystem::exists(JournalPathOf(path)));
   EXPECT_NE(testing::ReadFileBytes(path), committed) << "the flush changed the file";
   EXPECT_EQ(ReadEveryEntry(path), std::vector<std::string>{"a"});
@@ -133,16 +139,7 @@ TEST(Journal, ACrashsUnsyncedTailIsNeverAppliedAndAnOlderJournalRollsBack) {
   testing::TempDir dir;
   const std::string path = MakeFileWithOneEntry(dir);
   const std::string committed = testing::ReadFileBytes(path);
-  const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    SilenceErrors silence;
-    const Handle file = OpenFile(path, /*writable=*/true);
-    for (int i = 0; i < 5; ++i) WriteEntry(file.get(), "b/" + std::to_string(i), 3000);
-    H5Fflush(file.get(), H5F_SCOPE_GLOBAL);
-    raise(SIGKILL);
-  }
-  waitpid(pid, nullptr, 0);
+  ASSERT_TRUE(KillAWriterAfterItsFlush(path, 5, 3000));
   ASSERT_TRUE(std::filesystem::exists(JournalPathOf(path)));
   // Aimed at entry a's values, which no overwrite touches (so no older record restores them after it).
   const std::vector<float> values = {10, 11, 12, 13};
