@@ -6,7 +6,8 @@
 # <dir>/512px (SUPERNCN_EVAL_ABLATIONS=0 skips them).
 # Usage: bench/run_eval.sh [OUTPUT_DIR] [extra superncn_eval flags for both runs, e.g. --protocols pose]
 # Needs ../shared/data (or SUPERNCN_SHARED_DATA_DIR) and a build (made with scripts/build.sh when missing).
-# About 65 minutes on 2 cores at the shipped size, and 32 more for the 512 px run.
+# About 100 minutes on 2 cores at the shipped size (2026-12-24, with other jobs on the cores), and 32 more for the
+# 512 px run.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${SUPERNCN_BUILD_DIR:-$root/build}
