@@ -80,8 +80,8 @@ KeypointAdjustmentSummary AdjustTrackedKeypoints(
   const auto refined = AdjustKeypoints(input, map_of, options.featuremetric, &summary, sampled_of, moved_features);
   for (size_t i = 0; moved_features && i < features->size(); ++i) {
     // An image refined here whose map was not needed moved nothing.
-    const bool refined_here = (fixed_images.empty() || !fixed_images[i]) && (refine_images.empty() || refine_images[i]);
-    if (refined_here && !(*moved_features)[i].recorded()) (*moved_features)[i].stride = options.feature_stride;
+    if (RefinesImage(input, i) && !(*moved_features)[i].recorded())
+      (*moved_features)[i].stride = options.feature_stride;
   }
   for (size_t i = 0; i < features->size(); ++i) {
     FeatureArrays& f = (*features)[i];

@@ -23,6 +23,11 @@ std::string KeypointAdjustmentOptions::Stamp() const {
   return s.str();
 }
 
+bool RefinesImage(const KeypointAdjustmentInput& input, size_t image) {
+  return (input.fixed_images.empty() || !input.fixed_images[image]) &&
+         (input.refine_images.empty() || input.refine_images[image]);
+}
+
 namespace {
 
 struct ToRefine {
@@ -48,8 +53,8 @@ std::vector<int> KeypointCounts(const KeypointAdjustmentInput& input) {
 
 // Each track's observations to refine (in refine_images, not fixed, not the reference) and, for the tracks that
 // have any, the image of its reference.
-ImageWork AssignObservations(const std::vector<Track>& tracks, size_t num_images, const std::vector<bool>& fixed,
-                             const std::vector<bool>& refine_images) {
+ImageWork AssignObservations(const std::vector<Track>& tracks, const KeypointAdjustmentInput& input) {
+  const size_t num_images = input.network_xy.size();
   ImageWork work;
   work.references_in.resize(num_images);
   work.refine_in.resize(num_images);
@@ -58,8 +63,7 @@ ImageWork AssignObservations(const std::vector<Track>& tracks, size_t num_images
     bool refined = false;
     for (size_t o = 0; o < track.observations.size(); ++o) {
       const Observation& obs = track.observations[o];
-      const bool movable = (fixed.empty() || !fixed[obs.image]) && (refine_images.empty() || refine_images[obs.image]);
-      if (static_cast<int>(o) != track.reference && movable) {
+      if (static_cast<int>(o) != track.reference && RefinesImage(input, obs.image)) {
         work.refine_in[obs.image].push_back({obs.keypoint, static_cast<int>(t)});
         refined = true;
       }
@@ -101,7 +105,7 @@ std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& i
   if (!input.refine_images.empty() && input.refine_images.size() != num_images) {
     throw std::invalid_argument("AdjustKeypoints: one refine_images flag per image");
   }
-  const ImageWork work = AssignObservations(tracks, num_images, input.fixed_images, input.refine_images);
+  const ImageWork work = AssignObservations(tracks, input);
   const auto& references_in = work.references_in;
   const auto& refine_in = work.refine_in;
   // Pass 1: each track's reference feature, [tracks, C]; every map has the first one's C channels.

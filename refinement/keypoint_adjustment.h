@@ -36,6 +36,9 @@ struct KeypointAdjustmentInput {
   std::vector<bool> refine_images;
 };
 
+// Whether a call on `input` refines image `image`'s observations: not fixed, and in refine_images.
+bool RefinesImage(const KeypointAdjustmentInput& input, size_t image);
+
 struct KeypointAdjustmentSummary {
   int num_tracks = 0;
   int num_refined = 0;    // observations that were optimised (not references)
