@@ -3,13 +3,10 @@
 // tests/trained_model_test.cc.
 #include <fcntl.h>
 #include <gtest/gtest.h>
-#include <signal.h>
 #include <sys/file.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -19,7 +16,6 @@
 #include <opencv2/imgcodecs.hpp>
 #include <regex>
 #include <sstream>
-#include <thread>
 
 #include "colmap_db/database.h"
 #include "tests/test_support.h"
@@ -85,34 +81,14 @@ TEST_F(MatchCommand, WritesKeypointsAndMatchesThatColmapVerifiesAndARerunIsANoOp
   EXPECT_EQ(CountRows(db, "keypoints"), 4);
 }
 
-// Kills the run once `file` has grown by `growth` bytes past its first size; with `growth` above one entry's size
-// (an image about 2.5 MB at 640 px, a pair about 20 KB), at least one entry is complete and the next likely under
-// way. Returns whether it killed before the run ended on its own.
-bool KillWhenFileGrows(int pid, const std::string& file, uintmax_t growth) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(300);
-  uintmax_t first = 0;
-  while (std::chrono::steady_clock::now() < deadline) {
-    std::error_code ec;
-    const uintmax_t size = std::filesystem::file_size(file, ec);
-    if (!ec && first == 0) first = size;
-    if (!ec && first > 0 && size > first + growth) {
-      kill(pid, SIGKILL);
-      waitpid(pid, nullptr, 0);
-      return true;
-    }
-    if (waitpid(pid, nullptr, WNOHANG) == pid) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
-  return false;
-}
-
-// A kill in the match stage, right after its first pair (the database's own batches under a kill are tested where
-// the one writer is, tests/import_e2e_test.cc ImportKill): the rerun keeps the extracted images and the matched
-// pair and completes.
+// A kill in the match stage, inside a pair's write after at least one pair is committed (the database's own batches
+// under a kill are tested where the one writer is, tests/import_e2e_test.cc ImportKill): the rerun keeps the
+// extracted images and the committed pairs and completes.
 TEST_F(MatchCommand, ASigkilledMatchStageLeavesFilesTheRerunCompletes) {
   const std::string db = dir_.File("db.db");
   const int pid = testing::Spawn(Args(db));
-  ASSERT_TRUE(KillWhenFileGrows(pid, dir_.File("db.matches.h5"), 24 << 10)) << "the run ended before its first pair";
+  ASSERT_TRUE(testing::KillInsideAWriteAfterACommit(pid, dir_.File("db.matches.h5"), 1 << 10))
+      << "the run ended before its first pair";
   EXPECT_FALSE(std::filesystem::exists(db)) << "the database is written only by the import stage";
   const ProcessResult rerun = RunProcess(Args(db));
   ASSERT_EQ(rerun.exit_code, 0) << rerun.Tail(20);
@@ -337,12 +313,12 @@ TEST_F(MatchCommand, ShardedStagesGiveTheDatabaseOfOneRun) {
   EXPECT_NE(refused.output.find("--shard needs --stage extract, match or refine"), std::string::npos) << refused.output;
 }
 
-// A kill while the features file is being written (after its first image, likely inside the second's write): the
-// next run opens the file, drops an unfinished entry and completes.
+// A kill while the features file is being written (inside an image's write after at least one is committed): the
+// next run opens the file, drops the unfinished entry and completes.
 TEST_F(MatchCommand, ASigkilledExtractionLeavesAFeaturesFileTheRerunCompletes) {
   const std::string db = dir_.File("db.db"), features = dir_.File("db.features.h5");
   const int pid = testing::Spawn(Args(db));
-  ASSERT_TRUE(KillWhenFileGrows(pid, features, 4 << 20)) << "the run ended before its features file grew";
+  ASSERT_TRUE(testing::KillInsideAWriteAfterACommit(pid, features, 1 << 20)) << "the run ended before its first image";
   EXPECT_FALSE(std::filesystem::exists(db)) << "the database is written only by the import stage";
   const ProcessResult rerun = RunProcess(Args(db));
   ASSERT_EQ(rerun.exit_code, 0) << rerun.Tail(20);

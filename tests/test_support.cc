@@ -198,4 +198,54 @@ int KillWhenRowsReach(int pid, const std::string& db_path, const std::string& ta
   return rows_at_kill;
 }
 
+namespace {
+
+// Whether process pid holds a descriptor of `file` (compared by its canonical path).
+bool HoldsOpen(int pid, const fs::path& file) {
+  std::error_code ec;
+  for (const auto& fd : fs::directory_iterator("/proc/" + std::to_string(pid) + "/fd", ec)) {
+    std::error_code link_ec;
+    if (fs::read_symlink(fd.path(), link_ec) == file) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+bool KillInsideAWriteAfterACommit(int pid, const std::string& file, uintmax_t growth) {
+  // Looked at running, the file's size, its journal and the writer's descriptors change between the looks; stopped,
+  // they are one state, and the kill lands in exactly that state.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(300);
+  const std::string journal = file + ".journal";
+  uintmax_t closed_size = 0, committed_size = 0;
+  bool have_closed_size = false, committed = false;
+  while (std::chrono::steady_clock::now() < deadline) {
+    kill(pid, SIGSTOP);
+    int status = 0;
+    if (waitpid(pid, &status, WUNTRACED) != pid || !WIFSTOPPED(status)) return false;  // it ended
+    std::error_code ec;
+    const uintmax_t size = fs::file_size(file, ec);
+    if (!ec) {
+      const bool open = HoldsOpen(pid, fs::canonical(file, ec)) || fs::exists(journal);
+      if (committed && (open || size > committed_size)) {
+        kill(pid, SIGKILL);
+        waitpid(pid, &status, 0);
+        return true;
+      }
+      if (!open && !have_closed_size) {
+        closed_size = size;
+        have_closed_size = true;
+      } else if (!open && size > closed_size + growth) {
+        committed = true;
+        committed_size = size;
+      }
+    }
+    kill(pid, SIGCONT);
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+  return false;
+}
+
 }  // namespace superncn::testing

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -59,6 +60,12 @@ int Spawn(const std::vector<std::string>& args, int niceness = 0);
 // `table` under it; once it has >= min_rows rows, SIGKILLs pid with the lock held, reaps it and returns that count
 // (exactly what the kill leaves committed). Returns -1 when the process ended on its own first or 300 s passed.
 int KillWhenRowsReach(int pid, const std::string& db_path, const std::string& table, int min_rows);
+// For a writer that opens, writes and closes `file` per entry (the stage files): stops pid every couple of
+// milliseconds and looks at it stopped. Once a write has grown the file by more than `growth` bytes past its size at
+// the first look with the file closed, and that write has closed (the writer holds no descriptor of it, and no
+// journal is left), at least one entry is committed; the kill then comes at the next look that finds the file open
+// (inside the next entry's write) or another commit. Reaps pid; returns whether it killed before pid ended.
+bool KillInsideAWriteAfterACommit(int pid, const std::string& file, uintmax_t growth);
 
 }  // namespace superncn::testing
 
