@@ -222,6 +222,13 @@ torch::Tensor FeatureNetworkImpl::keypoint_logits(const torch::Tensor& image) {
   return keypoint_decoder(encoder->features_8(image));
 }
 
+torch::Tensor FeatureNetworkImpl::keypoint_logits_of_features_8(const torch::Tensor& features_8) {
+  CheckShape(features_8, {-1, kFineFeatureChannels, -1, -1}, "keypoint decoder input features_8");
+  return keypoint_decoder(features_8);
+}
+
+torch::Tensor FeatureNetworkImpl::features_8(const torch::Tensor& image) { return encoder->features_8(image); }
+
 torch::Tensor FeatureNetworkImpl::keypoint_logits_on_frozen_encoder(const torch::Tensor& image) {
   torch::Tensor features_8;
   {

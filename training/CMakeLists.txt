@@ -10,7 +10,7 @@ if(SUPERNCN_TORCH_ONLY)
 endif()
 
 superncn_add_library(NAME superncn_training
-  SRCS dataset.cc trainer.cc domain_probe.cc
+  SRCS dataset.cc trainer.cc domain_probe.cc keypoint_distillation.cc
   PUBLIC_LINK superncn_training_core superncn_matcher superncn_formats superncn_examples ${OpenCV_LIBS}
   PRIVATE_LINK nlohmann_json::nlohmann_json)
 
@@ -20,3 +20,5 @@ superncn_add_test(FOLDER training NAME training_test SRCS training_test.cc LINK 
 superncn_add_test(FOLDER training NAME domain_probe_test SRCS domain_probe_test.cc LINK superncn_training TIMEOUT 120)
 superncn_add_test(FOLDER training NAME epipolar_test SRCS epipolar_test.cc LINK superncn_training_core TIMEOUT 60)
 superncn_add_test(FOLDER training NAME packed_training_test SRCS packed_training_test.cc LINK superncn_training)
+superncn_add_test(FOLDER training NAME keypoint_distillation_test SRCS keypoint_distillation_test.cc
+  LINK superncn_training TIMEOUT 120)

@@ -1,10 +1,12 @@
 // superncn_train: the project's trainer. Sub-commands `features` (stage 1), `nc` (stage 2), `probe` (the
-// frozen-feature domain probe of the ablation) and `pack` (the training set for the libtorch-only GPU trainer).
+// frozen-feature domain probe of the ablation), `pack` (the training set for the libtorch-only GPU trainer) and
+// `distill` (the keypoint decoder learns the adapted map in one pass).
 #include <CLI/CLI.hpp>
 #include <cstdlib>
 #include <iostream>
 
 #include "training/domain_probe.h"
+#include "training/keypoint_distillation.h"
 #include "training/stage1_flags.h"
 #include "training/trainer.h"
 #include "util/command_main.h"
@@ -82,6 +84,46 @@ void AddProbeFlags(CLI::App* sub, DomainProbeOptions* probe) {
   sub->add_option("--seed", probe->seed)->capture_default_str();
 }
 
+void AddDistillFlags(CLI::App* sub, KeypointDistillationOptions* d) {
+  sub->add_option("--teacher_model", d->teacher_model, "The model whose adapted keypoint map the decoder learns")
+      ->required();
+  sub->add_option("--output_model", d->output_model, "The model written: the teacher with the decoder distilled")
+      ->required();
+  sub->add_option("--run_dir", d->run_dir, "Folder of the log")->required();
+  sub->add_option("--teacher_warps", d->teacher_warps, "Warps of the teacher's adaptation")->capture_default_str();
+  sub->add_option("--width", d->width, "Crop width (multiple of 16)")->capture_default_str();
+  sub->add_option("--height", d->height, "Crop height (multiple of 16)")->capture_default_str();
+  sub->add_option("--max_images", d->max_images, "Images used (0: all)")->capture_default_str();
+  sub->add_option("--degraded_copies", d->degraded_copies, "Degraded copies of each image that learn its target")
+      ->capture_default_str();
+  sub->add_option("--holdout_fraction", d->holdout_fraction, "Images held out to measure the agreement")
+      ->capture_default_str();
+  sub->add_option("--steps", d->steps)->capture_default_str();
+  sub->add_option("--batch", d->batch)->capture_default_str();
+  sub->add_option("--learning_rate", d->learning_rate)->capture_default_str();
+  sub->add_option("--lr_final_fraction", d->lr_final_fraction)->capture_default_str();
+  sub->add_option("--num_threads", d->num_threads)->capture_default_str();
+  sub->add_option("--seed", d->seed)->capture_default_str();
+}
+
+void PrintAgreement(const char* what, const DistillationAgreement& a) {
+  std::cout << "  " << what << ": argmax within 1 px " << a.argmax_within_1px << " of " << a.cells
+            << " strongest cells, cross-entropy " << a.cross_entropy << "\n";
+}
+
+void RunDistill(KeypointDistillationOptions d, const DatasetOptions& data, const std::string& command_line) {
+  d.data = data;
+  const KeypointDistillationResult r = DistillKeypointDecoder(d, command_line);
+  std::cout << "distilled the keypoint decoder of " << d.teacher_model << " on " << r.train_images << " images into "
+            << d.output_model << "; held out " << r.holdout_images << ":\n";
+  PrintAgreement("clean, before", r.before);
+  PrintAgreement("clean, after", r.after);
+  if (d.degraded_copies > 0) {
+    PrintAgreement("degraded, before", r.before_degraded);
+    PrintAgreement("degraded, after", r.after_degraded);
+  }
+}
+
 void RunProbe(const DomainProbeOptions& probe) {
   const DomainProbeResult r = RunDomainProbe(probe);
   std::cout << "domain probe of " << probe.model_path << ": train " << r.num_train << " images, accuracy "
@@ -142,6 +184,11 @@ int RunTrainCommand(int argc, char** argv) {
   CLI::App* probe_cmd =
       app.add_subcommand("probe", "Domain probe: a fresh domain classifier on frozen encoder features");
   AddProbeFlags(probe_cmd, &probe);
+  KeypointDistillationOptions distill;
+  CLI::App* distill_cmd = app.add_subcommand(
+      "distill", "The keypoint decoder learns the model's adapted map in one pass, over its frozen encoder");
+  AddDatasetFlags(distill_cmd, &data);
+  AddDistillFlags(distill_cmd, &distill);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -149,6 +196,8 @@ int RunTrainCommand(int argc, char** argv) {
   }
   if (probe_cmd->parsed()) {
     RunProbe(probe);
+  } else if (distill_cmd->parsed()) {
+    RunDistill(distill, data, command_line);
   } else if (pack_cmd->parsed()) {
     RunPack(pack, data);
   } else if (features->parsed()) {

@@ -1,0 +1,85 @@
+// Distils a model's keypoint map under homographic adaptation (the average over seeded warps that inference pays
+// one encoder pass a warp for, matcher/keypoint_map.h) into its keypoint decoder alone, so that one pass gives it.
+// The encoder and its BatchNorm statistics stay as they are (the descriptors, the domain invariance and NC with
+// them), so the encoder's features_8 of every training image are computed once and cached; the decoder learns the
+// adapted map's 65-way distribution per 8x8 cell (soft cross-entropy), from the clean image's features and from
+// those of photometrically or synthetically degraded copies of it (the adapted map of the clean image is the target
+// of both: the points that hold across warps, found also where the image is dark or foggy).
+#pragma once
+
+#include <torch/torch.h>
+
+#include <string>
+#include <vector>
+
+#include "training/dataset_options.h"
+
+namespace superncn {
+
+struct KeypointDistillationOptions {
+  // The training images (validation photos excluded; the webcam and multi-view folders as given).
+  DatasetOptions data;
+  // The model whose adapted map is the target and whose encoder stays frozen.
+  std::string teacher_model;
+  // The checkpoint written: the teacher with its keypoint decoder distilled.
+  std::string output_model;
+  // Folder of the log (distill_log.csv) and of the agreement summary.
+  std::string run_dir;
+  // Warps of the teacher's adaptation (inference's default).
+  int teacher_warps = 8;
+  // Size the images are centre-cropped to (multiples of 16).
+  int width = 480;
+  int height = 320;
+  // Images used (0: all), drawn with `seed`.
+  int max_images = 0;
+  // Degraded copies of each image whose features also learn the clean image's target.
+  int degraded_copies = 1;
+  // Share of the images held out of the distillation to measure the agreement with the target.
+  double holdout_fraction = 0.1;
+  // Adam steps and their batch of cached images.
+  int steps = 2000;
+  int batch = 16;
+  // Adam's learning rate, cosine-decayed to lr_final_fraction of it.
+  double learning_rate = 1e-3;
+  double lr_final_fraction = 0.05;
+  // libtorch threads.
+  int num_threads = 2;
+  // Seed of the image draw, the degradations and the batches.
+  unsigned seed = 0;
+
+  // Throws std::invalid_argument naming the first bad field.
+  void Check() const;
+};
+
+// How closely a keypoint decoder's one-pass map follows the adapted map on held-out images: over the cells where the
+// adapted map is strongest (its top quarter), the share whose argmax pixel is within 1 px of the adapted map's
+// (chebyshev), and the soft cross-entropy against it.
+struct DistillationAgreement {
+  double argmax_within_1px = 0;
+  double cross_entropy = 0;
+  int cells = 0;
+};
+
+struct KeypointDistillationResult {
+  DistillationAgreement before, after;    // the held-out clean images
+  DistillationAgreement before_degraded;  // their degraded copies
+  DistillationAgreement after_degraded;
+  int train_images = 0, holdout_images = 0;
+};
+
+// The 65-way target of each 8x8 cell of an adapted keypoint map [B, 1, H, W] (the map's 64 pixels, the dustbin the
+// rest of 1, renormalised where the average exceeds 1): [B, 65, H/8, W/8].
+torch::Tensor AdaptedMapCellTargets(const torch::Tensor& adapted_map);
+
+// Soft cross-entropy of logits [B, 65, h, w] against targets of the same shape, mean over cells.
+torch::Tensor SoftCellCrossEntropy(const torch::Tensor& logits, const torch::Tensor& targets);
+
+// Agreement of logits [B, 65, h, w] with targets (AdaptedMapCellTargets) of the same shape.
+DistillationAgreement MeasureAgreement(const torch::Tensor& logits, const torch::Tensor& targets);
+
+// Runs the distillation and writes output_model and run_dir/distill_log.csv. Throws std::invalid_argument for bad
+// options and CheckpointError / InputFileError naming a file that cannot be read.
+KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOptions& options,
+                                                  const std::string& command_line);
+
+}  // namespace superncn

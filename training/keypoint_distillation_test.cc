@@ -1,0 +1,119 @@
+#include "training/keypoint_distillation.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <stdexcept>
+
+#include "matcher/superncn_model.h"
+#include "tests/test_support.h"
+
+namespace superncn {
+namespace {
+
+// The targets undo the decoder's depth-to-space exactly: a map that one pass of logits gives back is their softmax
+// (its 64 pixels and, as the rest of 1, its dustbin).
+TEST(AdaptedMapCellTargets, AOnePassMapGivesBackTheSoftmaxOfItsLogits) {
+  torch::manual_seed(3);
+  const torch::Tensor logits = torch::randn({2, 65, 3, 5}) * 3;
+  const torch::Tensor targets = AdaptedMapCellTargets(KeypointLogitsToProbability(logits));
+  ASSERT_EQ(targets.sizes(), logits.sizes());
+  EXPECT_TRUE(torch::allclose(targets, torch::softmax(logits, 1), 1e-5, 1e-6));
+  const DistillationAgreement a = MeasureAgreement(logits, targets);
+  EXPECT_DOUBLE_EQ(a.argmax_within_1px, 1.0);
+  EXPECT_EQ(a.cells, 2 * 3 * 5 / 4);
+  const double entropy = -(targets * targets.clamp_min(1e-30).log()).sum(1).mean().item<double>();
+  EXPECT_NEAR(a.cross_entropy, entropy, 1e-5);
+}
+
+// An average over warps can put more than 1 in a cell: its dustbin is then 0 and the 64 pixels are renormalised.
+TEST(AdaptedMapCellTargets, ACellSummingAboveOneHasNoDustbin) {
+  torch::Tensor map = torch::zeros({1, 1, 8, 16});
+  map.index_put_({0, 0, 2, 3}, 0.9);
+  map.index_put_({0, 0, 5, 6}, 0.6);   // cell 0 sums to 1.5
+  map.index_put_({0, 0, 1, 9}, 0.25);  // cell 1: 0.25, dustbin 0.75
+  const torch::Tensor t = AdaptedMapCellTargets(map);
+  EXPECT_NEAR(t[0][2 * 8 + 3][0][0].item<float>(), 0.6f, 1e-6);
+  EXPECT_NEAR(t[0][5 * 8 + 6][0][0].item<float>(), 0.4f, 1e-6);
+  EXPECT_NEAR(t[0][64][0][0].item<float>(), 0.0f, 1e-6);
+  EXPECT_NEAR(t[0][1 * 8 + 1][0][1].item<float>(), 0.25f, 1e-6);
+  EXPECT_NEAR(t[0][64][0][1].item<float>(), 0.75f, 1e-6);
+  EXPECT_THROW(AdaptedMapCellTargets(torch::zeros({1, 1, 12, 16})), std::invalid_argument);
+}
+
+// Off by one pixel still agrees, off by two does not.
+TEST(MeasureAgreement, CountsArgmaxesWithinOnePixel) {
+  torch::Tensor targets = torch::zeros({1, 65, 1, 2});
+  targets.index_put_({0, 3 * 8 + 3, 0, 0}, 1.0);
+  targets.index_put_({0, 3 * 8 + 3, 0, 1}, 1.0);
+  torch::Tensor logits = torch::zeros({1, 65, 1, 2});
+  logits.index_put_({0, 4 * 8 + 4, 0, 0}, 10.0);  // (4, 4) against (3, 3): within 1 px
+  logits.index_put_({0, 3 * 8 + 5, 0, 1}, 10.0);  // (5, 3) against (3, 3): 2 px off
+  EXPECT_EQ(MeasureAgreement(logits.slice(3, 0, 1), targets.slice(3, 0, 1)).argmax_within_1px, 1.0);
+  EXPECT_EQ(MeasureAgreement(logits.slice(3, 1, 2), targets.slice(3, 1, 2)).argmax_within_1px, 0.0);
+}
+
+TEST(KeypointDistillationOptions, CheckNamesTheField) {
+  KeypointDistillationOptions o;
+  o.data.photo_dirs = {"photos"};
+  o.teacher_model = "t.pt";
+  o.output_model = "o.pt";
+  o.run_dir = "run";
+  EXPECT_NO_THROW(o.Check());
+  o.width = 100;
+  EXPECT_NE(testing::ErrorOf<std::invalid_argument>([&] { o.Check(); }).find("width"), std::string::npos);
+  o.width = 96;
+  o.teacher_warps = 0;
+  EXPECT_NE(testing::ErrorOf<std::invalid_argument>([&] { o.Check(); }).find("teacher_warps"), std::string::npos);
+}
+
+// On real photos: the written model is the teacher with its keypoint decoder changed, every other tensor (the
+// encoder, its BatchNorm statistics, the descriptor decoder, NC) bit for bit, and the decoder learnt the training
+// images' targets (the held-out cross-entropy falls).
+TEST(DistillKeypointDecoder, ChangesTheKeypointDecoderAloneAndItLearnsTheAdaptedMap) {
+  SUPERNCN_REQUIRE_SHARED_DATA(photos, "train/photos/debian/skimage");
+  testing::TempDir dir;
+  ModelArchitecture architecture;
+  architecture.features.batch_norm = true;
+  torch::manual_seed(0);
+  SuperNCNModel teacher(architecture);
+  teacher->eval();
+  SaveCheckpoint(dir.File("teacher.pt"), teacher, {}, /*trained=*/false);
+  KeypointDistillationOptions o;
+  o.data.photo_dirs = {photos};
+  o.teacher_model = dir.File("teacher.pt");
+  o.output_model = dir.File("distilled.pt");
+  o.run_dir = dir.File("run");
+  o.teacher_warps = 2;
+  o.width = 128;
+  o.height = 96;
+  o.holdout_fraction = 0.25;
+  o.steps = 150;
+  o.batch = 4;
+  o.learning_rate = 3e-3;
+  const KeypointDistillationResult r = DistillKeypointDecoder(o, "test");
+  EXPECT_GT(r.train_images, 0);
+  EXPECT_GT(r.holdout_images, 0);
+  EXPECT_LT(r.after.cross_entropy, r.before.cross_entropy);
+  EXPECT_TRUE(std::filesystem::exists(dir.File("run/distill_log.csv")));
+  const LoadedModel distilled = LoadCheckpoint(o.output_model);
+  const LoadedModel original = LoadCheckpoint(o.teacher_model);
+  const auto before = original.model->named_parameters(), after = distilled.model->named_parameters();
+  int decoder_changed = 0, others = 0;
+  for (const auto& p : before) {
+    const bool equal = torch::equal(p.value(), after[p.key()]);
+    if (p.key().find("keypoint_decoder.") != std::string::npos) {
+      decoder_changed += !equal;
+    } else {
+      EXPECT_TRUE(equal) << p.key();
+      ++others;
+    }
+  }
+  EXPECT_GT(decoder_changed, 0);
+  EXPECT_GT(others, 0);
+  const auto buffers_before = original.model->named_buffers(), buffers_after = distilled.model->named_buffers();
+  for (const auto& b : buffers_before) EXPECT_TRUE(torch::equal(b.value(), buffers_after[b.key()])) << b.key();
+}
+
+}  // namespace
+}  // namespace superncn
