@@ -47,10 +47,6 @@ void FeatureNetworkOptions::Check() const {
     throw std::invalid_argument("FeatureNetworkOptions::stem_channels = " + std::to_string(stem_channels) +
                                 " must be in [1, 256]");
   }
-  if (keypoint_decoder_extra_layers < 0 || keypoint_decoder_extra_layers > 4) {
-    throw std::invalid_argument("FeatureNetworkOptions::keypoint_decoder_extra_layers = " +
-                                std::to_string(keypoint_decoder_extra_layers) + " must be in [0, 4]");
-  }
 }
 
 torch::Tensor SampleUnitDescriptors(const torch::Tensor& map, const std::vector<float>& xy, int W, int H) {
@@ -154,26 +150,17 @@ EncoderOutput EncoderImpl::forward(const torch::Tensor& image, int block_stride)
   return out;
 }
 
-KeypointDecoderImpl::KeypointDecoderImpl(bool batch_norm, int extra_layers) {
-  for (int i = 0; i < extra_layers; ++i) {
-    extra_convs.push_back(register_module("conv_extra" + std::to_string(i), Conv(128, 128, 3)));
-    extra_bns.push_back(MaybeBatchNorm(this, "bn_extra" + std::to_string(i), 128, batch_norm));
-  }
+KeypointDecoderImpl::KeypointDecoderImpl(bool batch_norm) {
   conv_a = register_module("conv_a", Conv(128, 256, 3));
   conv_b = register_module("conv_b", Conv(256, 65, 1));
   bn_a = MaybeBatchNorm(this, "bn_a", 256, batch_norm);
 }
 
-void KeypointDecoderImpl::FoldBatchNormForInference() {
-  for (size_t i = 0; i < extra_convs.size(); ++i) FoldInto(extra_convs[i], extra_bns[i]);
-  FoldInto(conv_a, bn_a);
-}
+void KeypointDecoderImpl::FoldBatchNormForInference() { FoldInto(conv_a, bn_a); }
 
 torch::Tensor KeypointDecoderImpl::forward(const torch::Tensor& features_8) {
   CheckShape(features_8, {-1, 128, -1, -1}, "KeypointDecoder input");
-  torch::Tensor x = features_8;
-  for (size_t i = 0; i < extra_convs.size(); ++i) x = ConvRelu(extra_convs[i], extra_bns[i], x);
-  return conv_b(ConvRelu(conv_a, bn_a, x));
+  return conv_b(ConvRelu(conv_a, bn_a, features_8));
 }
 
 torch::Tensor KeypointLogitsToProbability(const torch::Tensor& logits) {
@@ -198,8 +185,7 @@ torch::Tensor DescriptorDecoderImpl::forward(const torch::Tensor& features_16) {
 
 FeatureNetworkImpl::FeatureNetworkImpl(const FeatureNetworkOptions& options) : options_(options) {
   encoder = register_module("encoder", Encoder(options));
-  keypoint_decoder =
-      register_module("keypoint_decoder", KeypointDecoder(options.batch_norm, options.keypoint_decoder_extra_layers));
+  keypoint_decoder = register_module("keypoint_decoder", KeypointDecoder(options.batch_norm));
   descriptor_decoder = register_module("descriptor_decoder", DescriptorDecoder(options.batch_norm));
 }
 

@@ -13,9 +13,6 @@ struct FeatureNetworkOptions {
   // SuperPoint's training: without it a detector trained from scratch does not localise (model card). Off in
   // checkpoints from before v7.
   bool batch_norm = false;
-  // 3x3 128->128 convs (+ BatchNorm) + ReLU on features_8 before the keypoint decoder's own (a distilled one-pass
-  // detector, training/keypoint_distillation.h); 0 in the checkpoints before 2026-12-24.
-  int keypoint_decoder_extra_layers = 0;
 
   void Check() const;
 };
@@ -58,19 +55,16 @@ class EncoderImpl : public torch::nn::Module {
 };
 TORCH_MODULE(Encoder);
 
-// From features_8 [B,128,H/8,W/8]: extra_layers x (conv 3x3 128->128 (+ BatchNorm) + ReLU), conv 3x3 128->256 (+
-// BatchNorm) + ReLU, conv 1x1 256->65.
+// From features_8 [B,128,H/8,W/8]: conv 3x3 128->256 (+ BatchNorm) + ReLU, conv 1x1 256->65.
 class KeypointDecoderImpl : public torch::nn::Module {
  public:
-  explicit KeypointDecoderImpl(bool batch_norm, int extra_layers = 0);
+  explicit KeypointDecoderImpl(bool batch_norm);
   // Logits over the 64 pixels of each 8x8 cell + dustbin: [B, 65, H/8, W/8].
   torch::Tensor forward(const torch::Tensor& features_8);
   // Folds its BatchNorms into their convs (EncoderImpl::FoldBatchNormForInference).
   void FoldBatchNormForInference();
 
  private:
-  std::vector<torch::nn::Conv2d> extra_convs;
-  std::vector<torch::nn::BatchNorm2d> extra_bns;  // empty holders without batch_norm
   torch::nn::Conv2d conv_a{nullptr}, conv_b{nullptr};
   torch::nn::BatchNorm2d bn_a{nullptr};
 };

@@ -43,9 +43,6 @@ void SaveCheckpoint(const std::string& path, SuperNCNModel& model, const ModelPr
         {"nc_channels", a.nc.channels},
         {"nc_symmetric", a.nc.symmetric}}},
       {"provenance", {{"command", p.command}, {"data", p.data}, {"commit", p.commit}, {"notes", p.notes}}}};
-  if (a.features.keypoint_decoder_extra_layers > 0) {  // absent otherwise: the files of v9 and before as they were
-    meta["architecture"]["keypoint_decoder_extra_layers"] = a.features.keypoint_decoder_extra_layers;
-  }
   torch::serialize::OutputArchive archive;
   archive.write("metadata", c10::IValue(meta.dump()));
   torch::NoGradGuard no_grad;
@@ -86,7 +83,6 @@ LoadedModel LoadCheckpoint(const std::string& path) {
     const auto& arch = meta.at("architecture");
     a.features.stem_channels = arch.at("stem_channels").get<int>();
     a.features.batch_norm = arch.value("batch_norm", false);  // absent in checkpoints from before v7
-    a.features.keypoint_decoder_extra_layers = arch.value("keypoint_decoder_extra_layers", 0);
     a.nc.kernel_sizes = arch.at("nc_kernel_sizes").get<std::vector<int>>();
     a.nc.channels = arch.at("nc_channels").get<std::vector<int>>();
     a.nc.symmetric = arch.at("nc_symmetric").get<bool>();

@@ -29,7 +29,6 @@ void KeypointDistillationOptions::Check() const {
   if (output_model.empty()) fail("output_model", "is required");
   if (run_dir.empty()) fail("run_dir", "is required");
   if (teacher_warps < 1) fail("teacher_warps", "must be >= 1 (the target is the adapted map)");
-  if (extra_decoder_layers < 0 || extra_decoder_layers > 4) fail("extra_decoder_layers", "must be in [0, 4]");
   if (width < 64 || width % 16) fail("width", "must be a multiple of 16, >= 64");
   if (height < 64 || height % 16) fail("height", "must be a multiple of 16, >= 64");
   if (max_images < 0) fail("max_images", "must be >= 0");
@@ -79,33 +78,6 @@ DistillationAgreement MeasureAgreement(const torch::Tensor& logits, const torch:
   return a;
 }
 
-SuperNCNModel DistillationStudent(SuperNCNModel& teacher, int extra_layers) {
-  if (extra_layers == 0) return teacher;
-  ModelArchitecture architecture = teacher->architecture();
-  architecture.features.keypoint_decoder_extra_layers += extra_layers;
-  SuperNCNModel student(architecture);
-  torch::NoGradGuard no_grad;
-  auto params = student->named_parameters(), buffers = student->named_buffers();
-  for (const auto& p : teacher->named_parameters()) params[p.key()].copy_(p.value());
-  for (const auto& b : teacher->named_buffers()) buffers[b.key()].copy_(b.value());
-  const int first = teacher->architecture().features.keypoint_decoder_extra_layers;
-  for (int i = first; i < first + extra_layers; ++i) {
-    const std::string conv = "features.keypoint_decoder.conv_extra" + std::to_string(i) + ".";
-    torch::Tensor weight = params[conv + "weight"];
-    weight.zero_();
-    for (int c = 0; c < kFineFeatureChannels; ++c) weight[c][c][1][1] = 1.0f;
-    if (params.contains(conv + "bias")) params[conv + "bias"].zero_();
-    const std::string bn = "features.keypoint_decoder.bn_extra" + std::to_string(i) + ".";
-    if (params.contains(bn + "weight")) {
-      params[bn + "weight"].fill_(1.0f);
-      params[bn + "bias"].zero_();
-      buffers[bn + "running_mean"].zero_();
-      buffers[bn + "running_var"].fill_(1.0f);
-    }
-  }
-  return student;
-}
-
 namespace {
 
 // A degraded copy of a [H, W] gray image in [0, 1]: a synthetic night, fog or snow half of the time, else the
@@ -142,8 +114,7 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
   torch::manual_seed(o.seed);
   fs::create_directories(o.run_dir);
   LoadedModel teacher = LoadCheckpoint(o.teacher_model);
-  SuperNCNModel student = DistillationStudent(teacher.model, o.extra_decoder_layers);
-  FeatureNetwork net = student->features;
+  FeatureNetwork net = teacher.model->features;
   net->eval();  // BatchNorm by its running statistics throughout: the encoder's, and the decoder's too
 
   std::vector<TrainingImageEntry> entries = ListTrainingImages(o.data, nullptr);
@@ -239,11 +210,10 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
                     " training images of the teacher's folders; the teacher: " + teacher.provenance.data;
   const ProcessResult git = RunProcess({"git", "rev-parse", "HEAD"});
   provenance.commit = git.exit_code == 0 ? git.output.substr(0, 40) : "unknown";
-  provenance.notes = "keypoint decoder (" + std::to_string(o.extra_decoder_layers) +
-                     " layers added) distilled from the adapted map (" + std::to_string(o.teacher_warps) +
+  provenance.notes = "keypoint decoder distilled from the adapted map (" + std::to_string(o.teacher_warps) +
                      " warps) of " + o.teacher_model + " over its frozen encoder, " + std::to_string(o.steps) +
                      " steps; the teacher: " + teacher.provenance.notes;
-  SaveCheckpoint(o.output_model, student, provenance, /*trained=*/true);
+  SaveCheckpoint(o.output_model, teacher.model, provenance, /*trained=*/true);
   return result;
 }
 

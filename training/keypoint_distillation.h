@@ -12,7 +12,6 @@
 #include <string>
 #include <vector>
 
-#include "matcher/superncn_model.h"
 #include "training/dataset_options.h"
 
 namespace superncn {
@@ -28,9 +27,6 @@ struct KeypointDistillationOptions {
   std::string run_dir;
   // Warps of the teacher's adaptation (inference's default).
   int teacher_warps = 8;
-  // 3x3 128->128 layers the student's decoder gets before the teacher's (FeatureNetworkOptions::
-  // keypoint_decoder_extra_layers), each starting as the identity, so the student starts as the teacher.
-  int extra_decoder_layers = 0;
   // Size the images are centre-cropped to (multiples of 16).
   int width = 480;
   int height = 320;
@@ -80,11 +76,6 @@ torch::Tensor SoftCellCrossEntropy(const torch::Tensor& logits, const torch::Ten
 
 // Agreement of logits [B, 65, h, w] with targets (AdaptedMapCellTargets) of the same shape.
 DistillationAgreement MeasureAgreement(const torch::Tensor& logits, const torch::Tensor& targets);
-
-// The teacher with `extra_layers` more keypoint decoder layers, each the identity (its 3x3 kernel's centre the
-// identity matrix, its BatchNorm the identity; its input is a ReLU's, so the ReLU after it changes nothing): the same
-// function, a new model (the teacher itself for 0).
-SuperNCNModel DistillationStudent(SuperNCNModel& teacher, int extra_layers);
 
 // Runs the distillation and writes output_model and run_dir/distill_log.csv. Throws std::invalid_argument for bad
 // options and CheckpointError / InputFileError naming a file that cannot be read.

@@ -53,30 +53,6 @@ TEST(MeasureAgreement, CountsArgmaxesWithinOnePixel) {
   EXPECT_EQ(MeasureAgreement(logits.slice(3, 1, 2), targets.slice(3, 1, 2)).argmax_within_1px, 0.0);
 }
 
-// The added layers start as the identity: the student's logits are the teacher's, and its checkpoint says so.
-TEST(DistillationStudent, StartsAsTheTeacher) {
-  ModelArchitecture architecture;
-  architecture.features.batch_norm = true;
-  torch::manual_seed(1);
-  SuperNCNModel teacher(architecture);
-  teacher->eval();
-  SuperNCNModel student = DistillationStudent(teacher, 2);
-  student->eval();
-  EXPECT_EQ(student->architecture().features.keypoint_decoder_extra_layers, 2);
-  const torch::Tensor image = torch::rand({1, 1, 64, 96});
-  torch::NoGradGuard no_grad;
-  const torch::Tensor expected = teacher->features->keypoint_logits(image);
-  EXPECT_TRUE(torch::allclose(student->features->keypoint_logits(image), expected, 1e-4, 1e-5));
-  testing::TempDir dir;
-  SaveCheckpoint(dir.File("student.pt"), student, {}, /*trained=*/false);
-  LoadedModel loaded = LoadCheckpoint(dir.File("student.pt"));
-  EXPECT_EQ(loaded.model->architecture().features.keypoint_decoder_extra_layers, 2);
-  loaded.model->eval();
-  EXPECT_TRUE(torch::allclose(loaded.model->features->keypoint_logits(image), expected, 1e-4, 1e-5));
-  loaded.model->features->FoldBatchNormForInference();
-  EXPECT_TRUE(torch::allclose(loaded.model->features->keypoint_logits(image), expected, 1e-4, 1e-5));
-}
-
 TEST(KeypointDistillationOptions, CheckNamesTheField) {
   KeypointDistillationOptions o;
   o.data.photo_dirs = {"photos"};

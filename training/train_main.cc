@@ -91,9 +91,6 @@ void AddDistillFlags(CLI::App* sub, KeypointDistillationOptions* d) {
       ->required();
   sub->add_option("--run_dir", d->run_dir, "Folder of the log")->required();
   sub->add_option("--teacher_warps", d->teacher_warps, "Warps of the teacher's adaptation")->capture_default_str();
-  sub->add_option("--extra_decoder_layers", d->extra_decoder_layers,
-                  "3x3 128->128 layers added before the decoder (each starts as the identity)")
-      ->capture_default_str();
   sub->add_option("--width", d->width, "Crop width (multiple of 16)")->capture_default_str();
   sub->add_option("--height", d->height, "Crop height (multiple of 16)")->capture_default_str();
   sub->add_option("--max_images", d->max_images, "Images used (0: all)")->capture_default_str();
