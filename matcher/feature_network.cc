@@ -227,8 +227,6 @@ torch::Tensor FeatureNetworkImpl::keypoint_logits_of_features_8(const torch::Ten
   return keypoint_decoder(features_8);
 }
 
-torch::Tensor FeatureNetworkImpl::features_8(const torch::Tensor& image) { return encoder->features_8(image); }
-
 torch::Tensor FeatureNetworkImpl::keypoint_logits_on_frozen_encoder(const torch::Tensor& image) {
   torch::Tensor features_8;
   {

@@ -114,8 +114,6 @@ class FeatureNetworkImpl : public torch::nn::Module {
   torch::Tensor keypoint_logits_on_frozen_encoder(const torch::Tensor& image);
   // The keypoint decoder alone on encoder features_8 [B, 128, H/8, W/8] computed before (a distillation's cache).
   torch::Tensor keypoint_logits_of_features_8(const torch::Tensor& features_8);
-  // The encoder's features_8 alone, [B, 128, H/8, W/8].
-  torch::Tensor features_8(const torch::Tensor& image);
   // The encoder's dense features at `stride` 1, 2, 4 (EncoderImpl::block_features) or 8 (features_8); throws
   // std::invalid_argument for another stride.
   torch::Tensor dense_features(const torch::Tensor& image, int stride);

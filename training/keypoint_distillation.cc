@@ -144,29 +144,33 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
       const torch::Tensor image = torch::from_blob(gray32.data, {o.height, o.width}, torch::kFloat).clone();
       for (int c = 0; c < copies; ++c) {
         const torch::Tensor input = c == 0 ? image : Degrade(image, &rng);
-        features[int64_t{i} * copies + c] = net->features_8(input.view({1, 1, o.height, o.width}))[0];
+        features[int64_t{i} * copies + c] = net->dense_features(input.view({1, 1, o.height, o.width}), 8)[0];
       }
       progress.Update(i + 1);
     }
     progress.Finish();
   }
-  const auto rows_of = [&](int first, int last, bool clean_only) {
+  // The held-out images' rows: their clean copies, or their degraded ones.
+  const auto held_out_rows = [&](bool clean) {
     std::vector<int64_t> rows;
-    for (int i = first; i < last; ++i) {
-      for (int c = clean_only ? 0 : 1; c < (clean_only ? 1 : copies); ++c) rows.push_back(int64_t{i} * copies + c);
+    for (int i = 0; i < holdout; ++i) {
+      for (int c = clean ? 0 : 1; c < (clean ? 1 : copies); ++c) rows.push_back(int64_t{i} * copies + c);
     }
     return torch::tensor(rows, torch::kLong);
   };
-  const torch::Tensor held_clean = rows_of(0, holdout, true), held_degraded = rows_of(0, holdout, false);
+  const torch::Tensor held_clean = held_out_rows(true), held_degraded = held_out_rows(false);
   const torch::Tensor held_targets = targets.slice(0, 0, holdout);
   const torch::Tensor held_degraded_targets = held_targets.repeat_interleave(o.degraded_copies, 0);
+  const auto measure_held_out = [&](DistillationAgreement* clean, DistillationAgreement* degraded) {
+    *clean = MeasureAgreement(LogitsOf(net, features, held_clean), held_targets);
+    if (o.degraded_copies > 0) {
+      *degraded = MeasureAgreement(LogitsOf(net, features, held_degraded), held_degraded_targets);
+    }
+  };
   KeypointDistillationResult result;
   result.train_images = n - holdout;
   result.holdout_images = holdout;
-  result.before = MeasureAgreement(LogitsOf(net, features, held_clean), held_targets);
-  if (o.degraded_copies > 0) {
-    result.before_degraded = MeasureAgreement(LogitsOf(net, features, held_degraded), held_degraded_targets);
-  }
+  measure_held_out(&result.before, &result.before_degraded);
 
   std::vector<torch::Tensor> parameters;
   for (auto& p : net->named_parameters()) {
@@ -199,17 +203,13 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
   }
   progress.Finish();
   for (auto& p : net->parameters()) p.set_requires_grad(true);
-  result.after = MeasureAgreement(LogitsOf(net, features, held_clean), held_targets);
-  if (o.degraded_copies > 0) {
-    result.after_degraded = MeasureAgreement(LogitsOf(net, features, held_degraded), held_degraded_targets);
-  }
+  measure_held_out(&result.after, &result.after_degraded);
 
   ModelProvenance provenance = teacher.provenance;
   provenance.command = command_line + " (the teacher's own: " + teacher.provenance.command + ")";
   provenance.data = "keypoint decoder distilled on " + std::to_string(result.train_images) +
                     " training images of the teacher's folders; the teacher: " + teacher.provenance.data;
-  const ProcessResult git = RunProcess({"git", "rev-parse", "HEAD"});
-  provenance.commit = git.exit_code == 0 ? git.output.substr(0, 40) : "unknown";
+  provenance.commit = GitHeadCommit();
   provenance.notes = "keypoint decoder distilled from the adapted map (" + std::to_string(o.teacher_warps) +
                      " warps) of " + o.teacher_model + " over its frozen encoder, " + std::to_string(o.steps) +
                      " steps; the teacher: " + teacher.provenance.notes;

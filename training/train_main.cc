@@ -151,8 +151,7 @@ void RunNc(NcOptions nc, const DatasetOptions& data, const std::string& command_
   for (const auto& d : data.webcam_dirs) folders += "webcam:" + d + " ";
   for (const auto& d : data.multiview_dirs) folders += "multiview:" + d + " ";
   nc.provenance.data = folders;
-  const ProcessResult git = RunProcess({"git", "rev-parse", "HEAD"});
-  nc.provenance.commit = git.exit_code == 0 ? git.output.substr(0, 40) : "unknown";
+  nc.provenance.commit = GitHeadCommit();
   TrainNeighbourhoodConsensus(nc);
 }
 

@@ -79,4 +79,9 @@ ProcessResult RunProcess(const std::vector<std::string>& argv, bool echo) {
   return result;
 }
 
+std::string GitHeadCommit() {
+  const ProcessResult git = RunProcess({"git", "rev-parse", "HEAD"});
+  return git.exit_code == 0 ? git.output.substr(0, 40) : "unknown";
+}
+
 }  // namespace superncn

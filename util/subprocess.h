@@ -19,6 +19,10 @@ struct ProcessResult {
 // process dies.
 ProcessResult RunProcess(const std::vector<std::string>& argv, bool echo = false);
 
+// The commit the current folder's git checkout is at (40 hex digits), or "unknown" outside one: what a trained
+// model records of the trainer that made it.
+std::string GitHeadCommit();
+
 // Full path of `program` found in PATH, or "" when absent.
 std::string FindInPath(const std::string& program);
 
