@@ -13,6 +13,7 @@
 #include "matcher/superncn_model.h"
 #include "training/dataset.h"
 #include "training/tensor_augment.h"
+#include "util/homography.h"
 #include "util/logging.h"
 #include "util/progress.h"
 #include "util/subprocess.h"
@@ -33,6 +34,7 @@ void KeypointDistillationOptions::Check() const {
   if (height < 64 || height % 16) fail("height", "must be a multiple of 16, >= 64");
   if (max_images < 0) fail("max_images", "must be >= 0");
   if (degraded_copies < 0) fail("degraded_copies", "must be >= 0");
+  if (warped_copies < 0) fail("warped_copies", "must be >= 0");
   if (!(holdout_fraction > 0 && holdout_fraction < 1)) fail("holdout_fraction", "must be in (0, 1)");
   if (steps < 1) fail("steps", "must be >= 1");
   if (batch < 1) fail("batch", "must be >= 1");
@@ -55,20 +57,40 @@ torch::Tensor AdaptedMapCellTargets(const torch::Tensor& adapted_map) {
   return all / all.sum(1, /*keepdim=*/true);
 }
 
-torch::Tensor SoftCellCrossEntropy(const torch::Tensor& logits, const torch::Tensor& targets) {
-  CheckShape(logits, {-1, 65, -1, -1}, "SoftCellCrossEntropy logits");
-  if (targets.sizes() != logits.sizes()) throw std::invalid_argument("SoftCellCrossEntropy: targets' shape differs");
-  return -(targets * torch::log_softmax(logits, 1)).sum(1).mean();
+namespace {
+
+void CheckValidCells(const torch::Tensor& valid, const torch::Tensor& logits, const char* what) {
+  if (!valid.defined()) return;
+  CheckShape(valid, {logits.size(0), 1, logits.size(2), logits.size(3)}, what);
 }
 
-DistillationAgreement MeasureAgreement(const torch::Tensor& logits, const torch::Tensor& targets) {
+}  // namespace
+
+torch::Tensor SoftCellCrossEntropy(const torch::Tensor& logits, const torch::Tensor& targets,
+                                   const torch::Tensor& valid) {
+  CheckShape(logits, {-1, 65, -1, -1}, "SoftCellCrossEntropy logits");
+  if (targets.sizes() != logits.sizes()) throw std::invalid_argument("SoftCellCrossEntropy: targets' shape differs");
+  CheckValidCells(valid, logits, "SoftCellCrossEntropy valid");
+  const torch::Tensor per_cell = -(targets * torch::log_softmax(logits, 1)).sum(1, /*keepdim=*/true);
+  if (!valid.defined()) return per_cell.mean();
+  return (per_cell * valid).sum() / valid.sum().clamp_min(1);
+}
+
+DistillationAgreement MeasureAgreement(const torch::Tensor& logits, const torch::Tensor& targets,
+                                       const torch::Tensor& valid) {
   torch::NoGradGuard no_grad;
+  CheckValidCells(valid, logits, "MeasureAgreement valid");
   DistillationAgreement a;
-  a.cross_entropy = SoftCellCrossEntropy(logits, targets).item<double>();
-  const torch::Tensor strength = std::get<0>(targets.slice(1, 0, 64).max(1)).flatten();
+  a.cross_entropy = SoftCellCrossEntropy(logits, targets, valid).item<double>();
+  torch::Tensor strength = std::get<0>(targets.slice(1, 0, 64).max(1)).flatten();
   const torch::Tensor target_at = std::get<1>(targets.slice(1, 0, 64).max(1)).flatten();
   const torch::Tensor student_at = std::get<1>(logits.slice(1, 0, 64).max(1)).flatten();
-  const int64_t n = strength.numel();
+  int64_t n = strength.numel();
+  if (valid.defined()) {
+    const torch::Tensor counts = valid.flatten() > 0.5;
+    n = counts.sum().item<int64_t>();
+    strength = torch::where(counts, strength, torch::full_like(strength, -1));  // below every valid cell's
+  }
   const int64_t k = std::max<int64_t>(1, n / 4);
   const torch::Tensor strongest = std::get<1>(strength.topk(k));
   const torch::Tensor t = target_at.index_select(0, strongest), s = student_at.index_select(0, strongest);
@@ -76,6 +98,19 @@ DistillationAgreement MeasureAgreement(const torch::Tensor& logits, const torch:
   a.argmax_within_1px = torch::logical_and(dx <= 1, dy <= 1).to(torch::kDouble).mean().item<double>();
   a.cells = static_cast<int>(k);
   return a;
+}
+
+torch::Tensor WarpedValidCells(const cv::Matx33d& H, int width, int height, int margin) {
+  if (width % 8 || height % 8 || width < 8 || height < 8) {
+    throw std::invalid_argument("WarpedValidCells needs sides that are positive multiples of 8");
+  }
+  if (margin < 0) throw std::invalid_argument("WarpedValidCells needs a margin >= 0");
+  cv::Mat inside(height, width, CV_32F, cv::Scalar(0)), warped;
+  const int m = std::min({margin, width / 4, height / 4});
+  inside(cv::Rect(m, m, width - 2 * m, height - 2 * m)).setTo(1);
+  cv::warpPerspective(inside, warped, H, inside.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
+  const torch::Tensor pixels = torch::from_blob(warped.ptr<float>(), {1, 1, height, width}).clone();
+  return -torch::max_pool2d(-pixels, 8);  // a cell counts when all its 64 pixels do
 }
 
 namespace {
@@ -122,14 +157,17 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
   std::mt19937 rng(o.seed);
   std::shuffle(entries.begin(), entries.end(), rng);
   if (o.max_images > 0 && static_cast<int>(entries.size()) > o.max_images) entries.resize(o.max_images);
-  const int n = static_cast<int>(entries.size()), copies = 1 + o.degraded_copies;
+  const int n = static_cast<int>(entries.size()), copies = 1 + o.degraded_copies + o.warped_copies;
   const int holdout = std::max(1, static_cast<int>(std::lround(n * o.holdout_fraction)));
   if (holdout >= n) throw std::invalid_argument("KeypointDistillationOptions: too few images to hold some out");
   const int h = o.height / 8, w = o.width / 8;
 
-  // The cache: image i's clean features at row i * copies, its degraded copies after it; its target at row i.
-  torch::Tensor features = torch::empty({int64_t{n} * copies, kFineFeatureChannels, h, w});
-  torch::Tensor targets = torch::empty({n, 65, h, w});
+  // The cache, a row per copy: image i's clean features at row i * copies, its degraded copies after it, then its
+  // warped ones; each row's target and the cells that count (all but the warped copies' border).
+  const int64_t rows_total = int64_t{n} * copies;
+  torch::Tensor features = torch::empty({rows_total, kFineFeatureChannels, h, w});
+  torch::Tensor targets = torch::empty({rows_total, 65, h, w});
+  torch::Tensor valid = torch::ones({rows_total, 1, h, w});
   {
     torch::NoGradGuard no_grad;
     ProgressLine progress("caching features and adapted maps", n);
@@ -138,39 +176,56 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
       cv::cvtColor(LoadCentreCrop(entries[i].path, o.width, o.height), gray, cv::COLOR_BGR2GRAY);
       gray.convertTo(gray32, CV_32F, 1.0 / 255);
       const cv::Mat adapted = KeypointProbabilityMap(net, gray32, o.teacher_warps, /*seed=*/0);
-      const torch::Tensor map =
-          torch::from_blob(const_cast<float*>(adapted.ptr<float>()), {1, 1, o.height, o.width}).clone();
-      targets[i] = AdaptedMapCellTargets(map)[0];
-      const torch::Tensor image = torch::from_blob(gray32.data, {o.height, o.width}, torch::kFloat).clone();
+      const auto as_tensor = [&](const cv::Mat& m) {
+        return torch::from_blob(const_cast<float*>(m.ptr<float>()), {1, 1, o.height, o.width}).clone();
+      };
+      const torch::Tensor target = AdaptedMapCellTargets(as_tensor(adapted))[0];
+      const torch::Tensor image = as_tensor(gray32)[0][0];
       for (int c = 0; c < copies; ++c) {
-        const torch::Tensor input = c == 0 ? image : Degrade(image, &rng);
-        features[int64_t{i} * copies + c] = net->dense_features(input.view({1, 1, o.height, o.width}), 8)[0];
+        const int64_t row = int64_t{i} * copies + c;
+        torch::Tensor input = c == 0 ? image : Degrade(image, &rng);
+        targets[row] = target;
+        if (c > o.degraded_copies) {  // a warped copy, degraded half of the time
+          const cv::Matx33d H(RandomHomography(&rng, o.width, o.height, HomographyOptions{}).data());
+          cv::Mat warped_image, warped_map;
+          cv::warpPerspective(gray32, warped_image, H, gray32.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+          cv::warpPerspective(adapted, warped_map, H, adapted.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
+          input = as_tensor(warped_image)[0][0];
+          if (std::uniform_real_distribution<double>(0, 1)(rng) < 0.5) input = Degrade(input, &rng);
+          targets[row] = AdaptedMapCellTargets(as_tensor(warped_map))[0];
+          valid[row] = WarpedValidCells(H, o.width, o.height, /*margin=*/8)[0];
+        }
+        features[row] = net->dense_features(input.view({1, 1, o.height, o.width}), 8)[0];
       }
       progress.Update(i + 1);
     }
     progress.Finish();
   }
-  // The held-out images' rows: their clean copies, or their degraded ones.
-  const auto held_out_rows = [&](bool clean) {
+  // The held-out images' rows of copies [first, last).
+  const auto held_out_rows = [&](int first, int last) {
     std::vector<int64_t> rows;
     for (int i = 0; i < holdout; ++i) {
-      for (int c = clean ? 0 : 1; c < (clean ? 1 : copies); ++c) rows.push_back(int64_t{i} * copies + c);
+      for (int c = first; c < last; ++c) rows.push_back(int64_t{i} * copies + c);
     }
     return torch::tensor(rows, torch::kLong);
   };
-  const torch::Tensor held_clean = held_out_rows(true), held_degraded = held_out_rows(false);
-  const torch::Tensor held_targets = targets.slice(0, 0, holdout);
-  const torch::Tensor held_degraded_targets = held_targets.repeat_interleave(o.degraded_copies, 0);
-  const auto measure_held_out = [&](DistillationAgreement* clean, DistillationAgreement* degraded) {
-    *clean = MeasureAgreement(LogitsOf(net, features, held_clean), held_targets);
-    if (o.degraded_copies > 0) {
-      *degraded = MeasureAgreement(LogitsOf(net, features, held_degraded), held_degraded_targets);
-    }
+  const int first_warped = 1 + o.degraded_copies;
+  const torch::Tensor held_clean = held_out_rows(0, 1), held_degraded = held_out_rows(1, first_warped),
+                      held_warped = held_out_rows(first_warped, copies);
+  const auto measure = [&](const torch::Tensor& rows, DistillationAgreement* a) {
+    if (rows.numel() == 0) return;
+    *a = MeasureAgreement(LogitsOf(net, features, rows), targets.index_select(0, rows), valid.index_select(0, rows));
+  };
+  const auto measure_held_out = [&](DistillationAgreement* clean, DistillationAgreement* degraded,
+                                    DistillationAgreement* warped) {
+    measure(held_clean, clean);
+    measure(held_degraded, degraded);
+    measure(held_warped, warped);
   };
   KeypointDistillationResult result;
   result.train_images = n - holdout;
   result.holdout_images = holdout;
-  measure_held_out(&result.before, &result.before_degraded);
+  measure_held_out(&result.before, &result.before_degraded, &result.before_warped);
 
   std::vector<torch::Tensor> parameters;
   for (auto& p : net->named_parameters()) {
@@ -190,7 +245,7 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
     }
     const torch::Tensor rows = torch::randint(train_rows, {o.batch}, torch::kLong) + first_train_row;
     const torch::Tensor loss = SoftCellCrossEntropy(net->keypoint_logits_of_features_8(features.index_select(0, rows)),
-                                                    targets.index_select(0, rows.div(copies, "floor")));
+                                                    targets.index_select(0, rows), valid.index_select(0, rows));
     adam.zero_grad();
     loss.backward();
     adam.step();
@@ -203,7 +258,7 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
   }
   progress.Finish();
   for (auto& p : net->parameters()) p.set_requires_grad(true);
-  measure_held_out(&result.after, &result.after_degraded);
+  measure_held_out(&result.after, &result.after_degraded, &result.after_warped);
 
   ModelProvenance provenance = teacher.provenance;
   provenance.command = command_line + " (the teacher's own: " + teacher.provenance.command + ")";
@@ -212,7 +267,9 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
   provenance.commit = GitHeadCommit();
   provenance.notes = "keypoint decoder distilled from the adapted map (" + std::to_string(o.teacher_warps) +
                      " warps) of " + o.teacher_model + " over its frozen encoder, " + std::to_string(o.steps) +
-                     " steps; the teacher: " + teacher.provenance.notes;
+                     " steps, " + std::to_string(o.degraded_copies) + " degraded and " +
+                     std::to_string(o.warped_copies) +
+                     " warped copies an image; the teacher: " + teacher.provenance.notes;
   SaveCheckpoint(o.output_model, teacher.model, provenance, /*trained=*/true);
   return result;
 }

@@ -9,6 +9,7 @@
 
 #include <torch/torch.h>
 
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,9 @@ struct KeypointDistillationOptions {
   int max_images = 0;
   // Degraded copies of each image whose features also learn the clean image's target.
   int degraded_copies = 1;
+  // Warped copies of each image (the project's random homography, util/homography.h, each degraded half of the
+  // time) whose features learn the clean image's target warped the same way: a one-pass map that follows the scene.
+  int warped_copies = 0;
   // Share of the images held out of the distillation to measure the agreement with the target.
   double holdout_fraction = 0.1;
   // Adam steps and their batch of cached images.
@@ -53,7 +57,8 @@ struct KeypointDistillationOptions {
 
 // How closely a keypoint decoder's one-pass map follows the adapted map on held-out images: over the cells where the
 // adapted map is strongest (its top quarter), the share whose argmax pixel is within 1 px of the adapted map's
-// (chebyshev), and the soft cross-entropy against it.
+// (chebyshev), and the soft cross-entropy against it; with `valid` ([B, 1, h, w], 1 where a cell counts), over the
+// valid cells only.
 struct DistillationAgreement {
   double argmax_within_1px = 0;
   double cross_entropy = 0;
@@ -64,6 +69,8 @@ struct KeypointDistillationResult {
   DistillationAgreement before, after;    // the held-out clean images
   DistillationAgreement before_degraded;  // their degraded copies
   DistillationAgreement after_degraded;
+  DistillationAgreement before_warped;  // their warped copies, over the cells the warp fills
+  DistillationAgreement after_warped;
   int train_images = 0, holdout_images = 0;
 };
 
@@ -71,11 +78,19 @@ struct KeypointDistillationResult {
 // rest of 1, renormalised where the average exceeds 1): [B, 65, H/8, W/8].
 torch::Tensor AdaptedMapCellTargets(const torch::Tensor& adapted_map);
 
-// Soft cross-entropy of logits [B, 65, h, w] against targets of the same shape, mean over cells.
-torch::Tensor SoftCellCrossEntropy(const torch::Tensor& logits, const torch::Tensor& targets);
+// Soft cross-entropy of logits [B, 65, h, w] against targets of the same shape, mean over cells; with `valid`
+// ([B, 1, h, w] of 0 / 1), the mean over the valid cells.
+torch::Tensor SoftCellCrossEntropy(const torch::Tensor& logits, const torch::Tensor& targets,
+                                   const torch::Tensor& valid = {});
 
-// Agreement of logits [B, 65, h, w] with targets (AdaptedMapCellTargets) of the same shape.
-DistillationAgreement MeasureAgreement(const torch::Tensor& logits, const torch::Tensor& targets);
+// Agreement of logits [B, 65, h, w] with targets (AdaptedMapCellTargets) of the same shape (valid: as above).
+DistillationAgreement MeasureAgreement(const torch::Tensor& logits, const torch::Tensor& targets,
+                                       const torch::Tensor& valid = {});
+
+// The cells of a width x height image that a warp by H (image pixel -> warped pixel, centres at integers) fills
+// with image content at least `margin` px from its border (the network sees the black border as an edge):
+// [1, 1, height / 8, width / 8] of 0 / 1.
+torch::Tensor WarpedValidCells(const cv::Matx33d& H, int width, int height, int margin);
 
 // Runs the distillation and writes output_model and run_dir/distill_log.csv. Throws std::invalid_argument for bad
 // options and CheckpointError / InputFileError naming a file that cannot be read.

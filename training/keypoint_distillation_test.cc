@@ -53,6 +53,38 @@ TEST(MeasureAgreement, CountsArgmaxesWithinOnePixel) {
   EXPECT_EQ(MeasureAgreement(logits.slice(3, 1, 2), targets.slice(3, 1, 2)).argmax_within_1px, 0.0);
 }
 
+// Cells outside `valid` neither count in the loss nor in the agreement.
+TEST(MeasureAgreement, CountsOnlyTheValidCells) {
+  torch::Tensor targets = torch::zeros({1, 65, 1, 2});
+  targets.index_put_({0, 3 * 8 + 3, 0, 0}, 0.8);
+  targets.index_put_({0, 64, 0, 0}, 0.2);
+  targets.index_put_({0, 3 * 8 + 3, 0, 1}, 1.0);  // the strongest cell
+  torch::Tensor logits = torch::zeros({1, 65, 1, 2});
+  logits.index_put_({0, 3 * 8 + 3, 0, 0}, 10.0);  // right
+  logits.index_put_({0, 0, 0, 1}, 10.0);          // wrong
+  torch::Tensor valid = torch::ones({1, 1, 1, 2});
+  EXPECT_EQ(MeasureAgreement(logits, targets, valid).argmax_within_1px, 0.0);  // the strongest quarter: cell 1
+  valid.index_put_({0, 0, 0, 1}, 0.0);
+  const DistillationAgreement only_first = MeasureAgreement(logits, targets, valid);
+  EXPECT_EQ(only_first.argmax_within_1px, 1.0);
+  EXPECT_NEAR(only_first.cross_entropy,
+              SoftCellCrossEntropy(logits.slice(3, 0, 1), targets.slice(3, 0, 1)).item<double>(), 1e-6);
+  EXPECT_THROW(SoftCellCrossEntropy(logits, targets, torch::ones({1, 1, 2, 2})), std::invalid_argument);
+}
+
+// The identity fills every cell but the margin's; a shift leaves the cells it uncovers out.
+TEST(WarpedValidCells, LeavesOutTheBorderAWarpUncovers) {
+  const torch::Tensor identity = WarpedValidCells(cv::Matx33d::eye(), 64, 32, /*margin=*/8);
+  ASSERT_EQ(identity.sizes(), (std::vector<int64_t>{1, 1, 4, 8}));
+  EXPECT_EQ(identity.sum().item<float>(), 2 * 6);  // the inner 2 x 6 cells
+  EXPECT_EQ(WarpedValidCells(cv::Matx33d::eye(), 64, 32, 0).sum().item<float>(), 32);
+  const cv::Matx33d right(1, 0, 16, 0, 1, 0, 0, 0, 1);  // content moves 16 px right: the first 2 columns are black
+  const torch::Tensor shifted = WarpedValidCells(right, 64, 32, 0);
+  EXPECT_EQ(shifted.sum().item<float>(), 4 * 6);
+  EXPECT_EQ(shifted.slice(3, 0, 2).sum().item<float>(), 0);
+  EXPECT_THROW(WarpedValidCells(right, 60, 32, 0), std::invalid_argument);
+}
+
 TEST(KeypointDistillationOptions, CheckNamesTheField) {
   KeypointDistillationOptions o;
   o.data.photo_dirs = {"photos"};
@@ -65,6 +97,9 @@ TEST(KeypointDistillationOptions, CheckNamesTheField) {
   o.width = 96;
   o.teacher_warps = 0;
   EXPECT_NE(testing::ErrorOf<std::invalid_argument>([&] { o.Check(); }).find("teacher_warps"), std::string::npos);
+  o.teacher_warps = 8;
+  o.warped_copies = -1;
+  EXPECT_NE(testing::ErrorOf<std::invalid_argument>([&] { o.Check(); }).find("warped_copies"), std::string::npos);
 }
 
 // On real photos: the written model is the teacher with its keypoint decoder changed, every other tensor (the
@@ -91,10 +126,13 @@ TEST(DistillKeypointDecoder, ChangesTheKeypointDecoderAloneAndItLearnsTheAdapted
   o.steps = 150;
   o.batch = 4;
   o.learning_rate = 3e-3;
+  o.warped_copies = 1;
   const KeypointDistillationResult r = DistillKeypointDecoder(o, "test");
   EXPECT_GT(r.train_images, 0);
   EXPECT_GT(r.holdout_images, 0);
   EXPECT_LT(r.after.cross_entropy, r.before.cross_entropy);
+  EXPECT_GT(r.after_warped.cells, 0);
+  EXPECT_LT(r.after_warped.cross_entropy, r.before_warped.cross_entropy);
   EXPECT_TRUE(std::filesystem::exists(dir.File("run/distill_log.csv")));
   const LoadedModel distilled = LoadCheckpoint(o.output_model);
   const LoadedModel original = LoadCheckpoint(o.teacher_model);

@@ -96,6 +96,9 @@ void AddDistillFlags(CLI::App* sub, KeypointDistillationOptions* d) {
   sub->add_option("--max_images", d->max_images, "Images used (0: all)")->capture_default_str();
   sub->add_option("--degraded_copies", d->degraded_copies, "Degraded copies of each image that learn its target")
       ->capture_default_str();
+  sub->add_option("--warped_copies", d->warped_copies,
+                  "Warped copies of each image that learn its target warped the same way")
+      ->capture_default_str();
   sub->add_option("--holdout_fraction", d->holdout_fraction, "Images held out to measure the agreement")
       ->capture_default_str();
   sub->add_option("--steps", d->steps)->capture_default_str();
@@ -121,6 +124,10 @@ void RunDistill(KeypointDistillationOptions d, const DatasetOptions& data, const
   if (d.degraded_copies > 0) {
     PrintAgreement("degraded, before", r.before_degraded);
     PrintAgreement("degraded, after", r.after_degraded);
+  }
+  if (d.warped_copies > 0) {
+    PrintAgreement("warped, before", r.before_warped);
+    PrintAgreement("warped, after", r.after_warped);
   }
 }
 
