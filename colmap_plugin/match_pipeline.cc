@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <list>
 #include <map>
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -19,6 +21,7 @@
 #include "formats/shards.h"
 #include "matcher/global_descriptor.h"
 #include "util/image_files.h"
+#include "util/parallel.h"
 #include "util/progress.h"
 #include "util/timer.h"
 
@@ -209,10 +212,53 @@ void RefuseStaleEntries(const RunInputs& in, const FeatureFileSet& files) {
   }
 }
 
+// The extract and match stages' workers: with one, the run's matcher on the calling thread; with more, each its own
+// matcher, built on its worker's thread (libtorch's thread count is the thread's) with its share of the threads.
+class StageWorkers {
+ public:
+  StageWorkers(SuperNCNMatcher& run_matcher, const MatchPipelineOptions& o, const std::string& weights)
+      : run_matcher_(run_matcher), options_(o.matcher), weights_(weights), allow_untrained_(o.allow_untrained) {
+    matchers_.resize(static_cast<size_t>(o.workers));
+    options_.num_threads = std::max(1, ResolveThreads(o.matcher.num_threads) / o.workers);
+  }
+  int count() const { return static_cast<int>(matchers_.size()); }
+  // On worker `worker`'s thread, before its first item.
+  SuperNCNMatcher& Start(int worker) {
+    if (count() == 1) return run_matcher_;
+    matchers_[worker] = std::make_unique<SuperNCNMatcher>(options_, weights_, allow_untrained_);
+    return *matchers_[worker];
+  }
+  // The stage times of the workers' own matchers (the run matcher keeps its own), once they have stopped.
+  StageTimes Times() const {
+    StageTimes t;
+    for (const auto& m : matchers_) {
+      if (m) t.Add(m->stage_times());
+    }
+    return t;
+  }
+
+ private:
+  SuperNCNMatcher& run_matcher_;
+  SuperNCNMatcherOptions options_;
+  std::string weights_;
+  bool allow_untrained_;
+  std::vector<std::unique_ptr<SuperNCNMatcher>> matchers_;
+};
+
+// Items a stage's workers may compute ahead of the writer.
+int64_t ItemsAhead(const StageWorkers& workers) { return 2 * int64_t{workers.count()}; }
+
+// An image's features file entry as its worker computed it.
+struct ExtractedEntry {
+  FeatureArrays features;
+  KeypointFeatures keypoint_features;
+  double seconds_decode = 0;
+};
+
 // Extracts the shard's images that no file holds. refinement_stride > 0: each entry also stores the encoder's dense
 // features at that stride sampled at its keypoints, from the same pass, so that the refine stage needs no map of an
 // image for its tracks' references.
-void ExtractImages(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& shard, const FeatureFileSet& done,
+void ExtractImages(StageWorkers& workers, const RunInputs& in, const Shard& shard, const FeatureFileSet& done,
                    int refinement_stride, FeaturesFile& file, MatchPipelineSummary* s) {
   std::vector<size_t> todo;
   for (size_t i = 0; i < in.files.size(); ++i) {
@@ -224,25 +270,35 @@ void ExtractImages(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& s
     }
   }
   ProgressLine progress("extracting images", static_cast<int>(todo.size()));
-  for (const size_t i : todo) {
-    const ImageFileInfo& f = in.files[i];
-    auto t0 = Clock::now();
-    const cv::Mat gray = DecodeImage(f.path, ImageColour::kGray);
-    s->seconds_decode += SecondsSince(t0);
-    DenseFeatures dense;
-    FeatureArrays features =
-        SuperNCNMatcher::ToArrays(matcher.Extract(gray, f.exif_orientation, refinement_stride, &dense));
-    if (!in.mask_files[i].empty()) {
-      features =
-          KeepKeypointsInMask(std::move(features), DecodeImage(in.mask_files[i], ImageColour::kGray), in.mask_files[i]);
-    }
-    const KeypointFeatures keypoint_features =
-        refinement_stride > 0 ? KeypointFeaturesOf(std::move(dense), features) : KeypointFeatures{};
-    t0 = Clock::now();
-    file.Write(f.name, features, MaskFingerprintOf(in, i), keypoint_features);
-    s->seconds_write += SecondsSince(t0);
-    progress.Update(++s->images_extracted);
-  }
+  const auto make_extractor = [&](int worker) -> std::function<ExtractedEntry(int64_t)> {
+    SuperNCNMatcher& matcher = workers.Start(worker);
+    return [&in, &todo, &matcher, refinement_stride](int64_t item) {
+      const size_t i = todo[item];
+      const ImageFileInfo& f = in.files[i];
+      ExtractedEntry e;
+      const auto t0 = Clock::now();
+      const cv::Mat gray = DecodeImage(f.path, ImageColour::kGray);
+      e.seconds_decode = SecondsSince(t0);
+      DenseFeatures dense;
+      e.features = SuperNCNMatcher::ToArrays(matcher.Extract(gray, f.exif_orientation, refinement_stride, &dense));
+      if (!in.mask_files[i].empty()) {
+        e.features = KeepKeypointsInMask(std::move(e.features), DecodeImage(in.mask_files[i], ImageColour::kGray),
+                                         in.mask_files[i]);
+      }
+      if (refinement_stride > 0) e.keypoint_features = KeypointFeaturesOf(std::move(dense), e.features);
+      return e;
+    };
+  };
+  ProduceInOrder<ExtractedEntry>(static_cast<int64_t>(todo.size()), workers.count(), ItemsAhead(workers),
+                                 make_extractor, [&](int64_t item, ExtractedEntry&& e) {
+                                   const size_t i = todo[item];
+                                   s->seconds_decode += e.seconds_decode;
+                                   const auto t0 = Clock::now();
+                                   file.Write(in.files[i].name, e.features, MaskFingerprintOf(in, i),
+                                              e.keypoint_features);
+                                   s->seconds_write += SecondsSince(t0);
+                                   progress.Update(++s->images_extracted);
+                                 });
   if (!todo.empty()) progress.Finish();
 }
 
@@ -273,8 +329,9 @@ ImagePairNames RetrievalPairsOf(const MatchPipelineOptions& o, const std::vector
 // The features of the images the match stage works on, read on demand; the least recently used leave first.
 class FeatureCache {
  public:
-  FeatureCache(const FeatureFileSet& files, const SuperNCNMatcher& matcher, int capacity)
-      : files_(files), matcher_(matcher), capacity_(capacity) {}
+  // file_mutex: held for each read (the writer's file access holds it too).
+  FeatureCache(const FeatureFileSet& files, const SuperNCNMatcher& matcher, int capacity, std::mutex* file_mutex)
+      : files_(files), matcher_(matcher), capacity_(capacity), file_mutex_(file_mutex) {}
   const ExtractedFeatures& Get(const std::string& name) {
     auto it = entries_.find(name);
     if (it != entries_.end()) {
@@ -290,7 +347,12 @@ class FeatureCache {
     Entry& e = entries_[name];
     const FeaturesFile& file = files_.Require(name, "run --stage extract first");
     try {
-      e.features = matcher_.FromArrays(file.Read(name));
+      FeatureArrays arrays;
+      {
+        const std::lock_guard<std::mutex> lock(*file_mutex_);
+        arrays = file.Read(name);
+      }
+      e.features = matcher_.FromArrays(std::move(arrays));
     } catch (const std::invalid_argument& error) {  // a shape this model cannot take: damage, named by its place
       entries_.erase(name);
       order_.pop_front();
@@ -310,12 +372,19 @@ class FeatureCache {
   const FeatureFileSet& files_;
   const SuperNCNMatcher& matcher_;
   int capacity_;
+  std::mutex* file_mutex_;
   std::list<std::string> order_;  // most recent first
   std::map<std::string, Entry> entries_;
   double seconds_read_ = 0;
 };
 
-void MatchPairs(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& shard, const FeatureFileSet& features,
+// A pair's matches as its worker computed them.
+struct MatchedPair {
+  int num_keypoints_a = 0;
+  MatchedKeypoints matches;
+};
+
+void MatchPairs(StageWorkers& workers, const RunInputs& in, const Shard& shard, const FeatureFileSet& features,
                 const std::vector<MatchesFile>& done, MatchesFile& file, int cache_size, MatchPipelineSummary* s) {
   ImagePairNames todo;
   for (size_t i = 0; i < in.pairs.size(); ++i) {
@@ -327,20 +396,36 @@ void MatchPairs(SuperNCNMatcher& matcher, const RunInputs& in, const Shard& shar
       todo.push_back(in.pairs[i]);
     }
   }
-  FeatureCache cache(features, matcher, cache_size);
+  std::mutex file_mutex;  // the stage files' readers (the workers' caches) and their writer, one at a time
+  std::vector<std::unique_ptr<FeatureCache>> caches(static_cast<size_t>(workers.count()));
   ProgressLine progress("matching pairs", static_cast<int>(todo.size()));
-  for (const auto& [a, b] : todo) {
-    const ExtractedFeatures& fa = cache.Get(a);
-    const ExtractedFeatures& fb = cache.Get(b);
-    const MatchedKeypoints m = matcher.Match(fa, fb);
-    const auto t0 = Clock::now();
-    file.Write(a, b, fa.num_keypoints(), m);
-    s->seconds_write += SecondsSince(t0);
-    s->num_matches += m.matches.size();
-    progress.Update(++s->pairs_matched);
-  }
+  const auto make_matcher = [&](int worker) -> std::function<MatchedPair(int64_t)> {
+    SuperNCNMatcher& matcher = workers.Start(worker);
+    caches[worker] = std::make_unique<FeatureCache>(features, matcher, cache_size, &file_mutex);
+    FeatureCache& cache = *caches[worker];
+    return [&todo, &matcher, &cache](int64_t item) {
+      const auto& [a, b] = todo[item];
+      const ExtractedFeatures& fa = cache.Get(a);
+      const ExtractedFeatures& fb = cache.Get(b);
+      return MatchedPair{fa.num_keypoints(), matcher.Match(fa, fb)};
+    };
+  };
+  ProduceInOrder<MatchedPair>(static_cast<int64_t>(todo.size()), workers.count(), ItemsAhead(workers), make_matcher,
+                              [&](int64_t item, MatchedPair&& m) {
+                                const auto& [a, b] = todo[item];
+                                const auto t0 = Clock::now();
+                                {
+                                  const std::lock_guard<std::mutex> lock(file_mutex);
+                                  file.Write(a, b, m.num_keypoints_a, m.matches);
+                                }
+                                s->seconds_write += SecondsSince(t0);
+                                s->num_matches += m.matches.matches.size();
+                                progress.Update(++s->pairs_matched);
+                              });
   if (!todo.empty()) progress.Finish();
-  s->seconds_read = cache.seconds_read();
+  for (const auto& cache : caches) {
+    if (cache) s->seconds_read += cache->seconds_read();
+  }
 }
 
 // The refined file's stamp: the features' and matches' stamps and the refinement's options.
@@ -464,6 +549,8 @@ void MatchPipelineOptions::Check() const {
   }
   if (feature_cache_size < 2)
     throw std::invalid_argument("--feature_cache_size must be >= 2 (the two images of a pair)");
+  if (workers < 1 || workers > kMaxWorkers)
+    throw std::invalid_argument("--workers must be in [1, " + std::to_string(kMaxWorkers) + "]");
   ImportOptionsOf(*this, nullptr).Check();
   if (FeaturesPath() == MatchesPath()) throw std::invalid_argument("--features_path and --matches_path must differ");
   if (RefinedFeaturesPath() == FeaturesPath() || RefinedFeaturesPath() == MatchesPath()) {
@@ -488,9 +575,10 @@ std::string MatchPipelineSummary::ToString() const {
        << mean_refinement_shift << " network px, " << seconds_refine << " s (of which " << refinement_maps
        << " images' maps " << seconds_refine_maps << " s)\n";
   }
-  ss << "  time per stage:    decode " << seconds_decode << " s, encoder " << seconds_encoder << " s, read "
-     << seconds_read << " s, NC " << seconds_nc << " s, merge " << seconds_merge << " s, SIFT " << seconds_sift
-     << " s, files " << seconds_write << " s\n";
+  ss << "  time per stage" << (workers > 1 ? " (summed over " + std::to_string(workers) + " workers)" : "")
+     << ":    decode " << seconds_decode << " s, encoder " << seconds_encoder << " s, read " << seconds_read
+     << " s, NC " << seconds_nc << " s, merge " << seconds_merge << " s, SIFT " << seconds_sift << " s, files "
+     << seconds_write << " s\n";
   if (import) ss << import->ToString();
   return ss.str();
 }
@@ -577,6 +665,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   const bool import = stage == PipelineStage::kAll || stage == PipelineStage::kImport;
   MatchPipelineSummary summary;
   summary.features_path = o.FeaturesPath();
+  summary.workers = o.workers;
   summary.matches_path = o.MatchesPath();
 
   // ---- Check everything before the first write: inputs, the database, weights, the files' stamps and locks.
@@ -599,6 +688,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   const std::string own_matches = ShardPath(summary.matches_path, shard);
   const Shard extracting = extract ? shard : Shard{}, matching = match ? shard : Shard{};
   const Shard refining = refine ? shard : Shard{};
+  StageTimes worker_times;  // of the stages' own workers' matchers (with more than one worker)
   {
     const ExistingFiles existing = OpenExistingFiles(o, feature_stamp, match_stamp, extracting, matching, refining);
     RefuseStaleEntries(in, existing.features);
@@ -608,7 +698,9 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
     const DatabaseWriterLock lock(own_features);
     FeaturesFile file(own_features, feature_stamp, /*writable=*/true);
     const FeatureFileSet done(summary.features_path, feature_stamp, extracting);
-    ExtractImages(matcher, in, shard, done, o.refinement.enabled ? o.refinement.feature_stride : 0, file, &summary);
+    StageWorkers workers(matcher, o, weights);
+    ExtractImages(workers, in, shard, done, o.refinement.enabled ? o.refinement.feature_stride : 0, file, &summary);
+    worker_times.Add(workers.Times());
   }
   if (match || refine || (import && UsesRetrieval(o))) {
     const FeatureFileSet features(summary.features_path, feature_stamp);  // as extraction left them
@@ -624,7 +716,9 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
       for (const auto& path : FilesWithShardsExceptSiblings(summary.matches_path, matching)) {
         if (path != own_matches) done.emplace_back(path, match_stamp, /*writable=*/false);
       }
-      MatchPairs(matcher, in, shard, features, done, file, o.feature_cache_size, &summary);
+      StageWorkers workers(matcher, o, weights);
+      MatchPairs(workers, in, shard, features, done, file, o.feature_cache_size, &summary);
+      worker_times.Add(workers.Times());
     }
     if (refine) {
       const FileStamp stamp = RefinedStamp(feature_stamp, match_stamp, o);
@@ -638,7 +732,8 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
                    &summary);
     }
   }
-  const StageTimes& st = matcher.stage_times();
+  StageTimes st = matcher.stage_times();
+  st.Add(worker_times);
   summary.seconds_decode += st.resize;
   summary.seconds_encoder = st.encoder;
   summary.seconds_nc = st.search + st.nc;

@@ -29,6 +29,9 @@ const ChoiceTable<PipelineStage>& PipelineStageChoices();
 PipelineStage ParsePipelineStage(const std::string& name);
 std::string PipelineStageName(PipelineStage stage);
 
+// The most workers MatchPipelineOptions::workers accepts.
+inline constexpr int kMaxWorkers = 256;
+
 struct MatchPipelineOptions {
   // All stages, or one.
   PipelineStage stage = PipelineStage::kAll;
@@ -70,8 +73,11 @@ struct MatchPipelineOptions {
   bool allow_untrained = false;
   // The network and merge.
   SuperNCNMatcherOptions matcher;
-  // Images whose features the match stage keeps in memory (least recently used go).
+  // Images whose features the match stage keeps in memory (least recently used go), per worker.
   int feature_cache_size = 8;
+  // Images (extract stage) and pairs (match stage) in flight at once, each worker with its own copy of the network
+  // on matcher.num_threads / workers libtorch threads (at least 1); the files get what one worker would write.
+  int workers = 1;
   // "K/N": the extract, match or refine stage takes every N-th image (pair, for match) from the K-th on, into its
   // own shard file (formats/shards.h); the later stages read every shard file. "": all.
   std::string shard;
@@ -90,6 +96,7 @@ struct MatchPipelineSummary {
   int refinement_maps = 0;                 // refinement: the images' dense maps computed (encoder passes)
   double mean_refinement_shift = 0;        // network pixels, over the moved observations
   size_t num_matches = 0;
+  int workers = 1;  // of the extract and match stages: their seconds below are summed over the workers
   double seconds_decode = 0, seconds_encoder = 0, seconds_read = 0, seconds_nc = 0, seconds_merge = 0, seconds_sift = 0,
          seconds_refine = 0, seconds_refine_maps = 0, seconds_write = 0;  // refine_maps: within refine
   std::string model, features_path, matches_path;

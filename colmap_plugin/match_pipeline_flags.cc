@@ -78,6 +78,11 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
   app->add_option("--feature_cache_size", o->feature_cache_size, "Images' features the match stage keeps in memory")
       ->capture_default_str()
       ->group("Advanced");
+  app->add_option("--workers", o->workers,
+                  "Images (extract) and pairs (match) at once, each on its own network with --num_threads / workers "
+                  "threads")
+      ->capture_default_str()
+      ->group(pipeline);
   app->add_option("--preset")
       ->description("A named configuration; the flags given win over its own:" + CommandPresetHelp())
       ->type_name("TEXT")

@@ -245,6 +245,38 @@ TEST_F(MatchPipelineRun, AnEntryOfAnImageOfAnotherSizeIsRefused) {
 // SIFT inside the pipeline: each image's rows are the network's keypoints then SIFT's, each pair's rows the network's
 // matches then SIFT's own mutual-ratio matches with both indices offset by the network's counts; a rerun writes
 // nothing; the stamp names SIFT; extraction in shards gives the same rows.
+// Images and pairs on three workers, each with its own network on one libtorch thread: every entry of the features
+// file and the database are those of one worker on one thread, and every image and pair is counted once.
+TEST_F(MatchPipelineRun, SeveralWorkersWriteWhatOneWorkerWrites) {
+  MatchPipelineOptions one = Options(4);
+  one.matcher.num_threads = 1;
+  const MatchPipelineSummary alone = RunMatchPipeline(one);
+  MatchPipelineOptions three = Options(4);
+  three.import.database_path = dir_.File("three.db");
+  three.matcher.num_threads = 3;  // a thread each
+  three.workers = 3;
+  const MatchPipelineSummary run = RunMatchPipeline(three);
+  EXPECT_EQ(run.images_extracted, 4);
+  EXPECT_EQ(run.pairs_matched, 6);
+  EXPECT_EQ(run.num_matches, alone.num_matches);
+  EXPECT_GT(run.seconds_encoder, 0);  // the workers' matchers' times are in the summary
+  EXPECT_EQ(ReadFileBytes(dir_.File("three.db")), ReadFileBytes(dir_.File("db.db")));
+  const FeaturesFile a(one.FeaturesPath(), ReadFileStamp(one.FeaturesPath()), /*writable=*/false);
+  const FeaturesFile b(three.FeaturesPath(), ReadFileStamp(three.FeaturesPath()), /*writable=*/false);
+  for (int i = 0; i < 4; ++i) {
+    const FeatureArrays x = a.Read(names_[i]), y = b.Read(names_[i]);
+    EXPECT_EQ(x.keypoints, y.keypoints) << names_[i];
+    EXPECT_EQ(x.scores, y.scores) << names_[i];
+    EXPECT_EQ(x.merge_descriptors, y.merge_descriptors) << names_[i];
+    EXPECT_EQ(x.descriptors_16, y.descriptors_16) << names_[i];
+    EXPECT_EQ(x.sift_descriptors, y.sift_descriptors) << names_[i];
+  }
+  // A rerun over the three workers' files finds everything in them.
+  const MatchPipelineSummary again = RunMatchPipeline(three);
+  EXPECT_EQ(again.images_extracted, 0);
+  EXPECT_EQ(again.pairs_matched, 0);
+}
+
 TEST_F(MatchPipelineRun, SiftRowsAreTheNetworksThenSiftsWithTheirIndicesOffset) {
   MatchPipelineOptions network_only = Options(3);
   network_only.matcher.sift_max_features = 0;

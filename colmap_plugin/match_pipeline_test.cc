@@ -64,6 +64,9 @@ TEST(MatchPipelineOptions, RefusesWhatItWouldIgnoreOrCannotRun) {
   o.feature_cache_size = 1;
   ExpectRefused(o, "--feature_cache_size");
   o = ValidOptions();
+  o.workers = 0;
+  ExpectRefused(o, "--workers must be in [1, 256]");
+  o = ValidOptions();
   o.matches_path = o.FeaturesPath();
   ExpectRefused(o, "must differ");
 }

@@ -194,6 +194,10 @@ struct DenseFeatures {
 // correlation counts as nc).
 struct StageTimes {
   double resize = 0, encoder = 0, search = 0, nc = 0, merge = 0, sift = 0;
+  void Add(const StageTimes& other) {
+    resize += other.resize, encoder += other.encoder, search += other.search, nc += other.nc;
+    merge += other.merge, sift += other.sift;
+  }
 };
 
 class SuperNCNMatcher {

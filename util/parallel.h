@@ -2,8 +2,16 @@
 // fits of the local-consistency filter, the per-keypoint refinement problems, the sparse convolutions' gathers).
 #pragma once
 
+#include <condition_variable>
 #include <cstdint>
+#include <exception>
 #include <functional>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <stdexcept>
+#include <thread>
+#include <vector>
 
 namespace superncn {
 
@@ -13,6 +21,101 @@ namespace superncn {
 // every thread has stopped; no chunk starts after it. Throws std::invalid_argument if num_threads or grain is < 1.
 void ParallelFor(int64_t n, int num_threads, int64_t grain,
                  const std::function<void(int64_t begin, int64_t end)>& body);
+
+// Items 0 .. count - 1 produced on num_workers threads and consumed on the calling thread in index order: a stage's
+// images or pairs computed in parallel and written by one writer, in the order one thread would write them.
+// make_producer(worker) runs on worker thread `worker` before its first item (it builds what the worker keeps,
+// e.g. its own network, whose thread settings are then that thread's) and returns produce(index). At most
+// `max_ahead` items wait for the writer, which bounds memory. With num_workers 1 everything runs on the calling
+// thread. The first error (of a producer, in index order, or of consume) stops the workers and is rethrown here once
+// they have stopped; no item is consumed after it. A make_producer's error is rethrown too, once seen. Throws
+// std::invalid_argument if num_workers or max_ahead is < 1.
+template <typename Result>
+void ProduceInOrder(int64_t count, int num_workers, int64_t max_ahead,
+                    const std::function<std::function<Result(int64_t index)>(int worker)>& make_producer,
+                    const std::function<void(int64_t index, Result&& result)>& consume) {
+  if (num_workers < 1) throw std::invalid_argument("ProduceInOrder: num_workers must be >= 1");
+  if (max_ahead < 1) throw std::invalid_argument("ProduceInOrder: max_ahead must be >= 1");
+  if (count <= 0) return;
+  if (num_workers == 1) {
+    const auto produce = make_producer(0);
+    for (int64_t i = 0; i < count; ++i) consume(i, produce(i));
+    return;
+  }
+  std::mutex mutex;
+  std::condition_variable changed;
+  std::map<int64_t, std::optional<Result>> ready;  // produced, not yet consumed
+  std::map<int64_t, std::exception_ptr> failed;    // by index
+  std::exception_ptr setup_error;                  // a make_producer's
+  int64_t next_to_produce = 0, next_to_consume = 0;
+  bool stop = false;
+  const auto work = [&](int worker) {
+    std::function<Result(int64_t)> produce;
+    try {
+      produce = make_producer(worker);
+    } catch (...) {
+      const std::lock_guard<std::mutex> lock(mutex);
+      if (!setup_error) setup_error = std::current_exception();
+      changed.notify_all();
+      return;
+    }
+    while (true) {
+      int64_t i = 0;
+      {
+        std::unique_lock<std::mutex> lock(mutex);
+        changed.wait(lock,
+                     [&] { return stop || next_to_produce >= count || next_to_produce < next_to_consume + max_ahead; });
+        if (stop || next_to_produce >= count) return;
+        i = next_to_produce++;
+      }
+      std::optional<Result> result;
+      std::exception_ptr error;
+      try {
+        result.emplace(produce(i));
+      } catch (...) {
+        error = std::current_exception();
+      }
+      const std::lock_guard<std::mutex> lock(mutex);
+      if (error) {
+        failed[i] = error;
+      } else {
+        ready[i] = std::move(result);
+      }
+      changed.notify_all();
+    }
+  };
+  std::vector<std::thread> workers;
+  for (int w = 0; w < num_workers; ++w) workers.emplace_back(work, w);
+  const auto stop_workers = [&] {
+    {
+      const std::lock_guard<std::mutex> lock(mutex);
+      stop = true;
+    }
+    changed.notify_all();
+    for (std::thread& t : workers) t.join();
+  };
+  try {
+    for (int64_t i = 0; i < count; ++i) {
+      std::optional<Result> result;
+      {
+        std::unique_lock<std::mutex> lock(mutex);
+        changed.wait(lock, [&] { return ready.count(i) || failed.count(i) || setup_error; });
+        if (setup_error) std::rethrow_exception(setup_error);
+        if (failed.count(i)) std::rethrow_exception(failed[i]);
+        result = std::move(ready[i]);
+        ready.erase(i);
+        next_to_consume = i + 1;
+      }
+      changed.notify_all();
+      consume(i, std::move(*result));
+    }
+  } catch (...) {
+    stop_workers();
+    throw;
+  }
+  stop_workers();
+  if (setup_error) std::rethrow_exception(setup_error);  // a worker that could not start fails the run too
+}
 
 // A thread-count option's meaning: kAllCores (as COLMAP's -1) is every core this process may run on (its CPU
 // affinity: a Slurm task's or taskset's cores), any other value itself.

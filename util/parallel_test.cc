@@ -66,6 +66,111 @@ TEST(ParallelFor, RethrowsTheFirstErrorAndStopsHandingOutChunks) {
   EXPECT_THROW(ParallelFor(10, 2, 0, [](int64_t, int64_t) {}), std::invalid_argument);
 }
 
+// Items finish out of order on several workers (later ones faster); the writer still sees 0, 1, 2, ... once each,
+// and no worker runs more than max_ahead items past the writer.
+TEST(ProduceInOrder, ConsumesEveryItemOnceInIndexOrderAndBoundsTheItemsAhead) {
+  for (const int workers : {1, 2, 4}) {
+    for (const int64_t count : {0, 1, 40}) {
+      std::atomic<int64_t> consumed{0};
+      std::atomic<bool> too_far_ahead{false};
+      std::vector<int64_t> order;
+      ProduceInOrder<int64_t>(
+          count, workers, /*max_ahead=*/3,
+          [&](int) {
+            return [&](int64_t i) {
+              // Beside the item the writer holds (taken, `consumed` not yet counting it), at most 3.
+              if (i > consumed + 3) too_far_ahead = true;
+              std::this_thread::sleep_for(std::chrono::microseconds(100 * ((40 - i) % 7)));
+              return i * i;
+            };
+          },
+          [&](int64_t i, int64_t&& square) {
+            EXPECT_EQ(square, i * i);
+            order.push_back(i);
+            ++consumed;
+          });
+      ASSERT_EQ(static_cast<int64_t>(order.size()), count) << workers << " workers";
+      for (int64_t i = 0; i < count; ++i) EXPECT_EQ(order[i], i);
+      EXPECT_FALSE(too_far_ahead) << workers << " workers";
+    }
+  }
+}
+
+// Each worker's setup runs on its own thread (what it builds there, e.g. a network's thread count, is that
+// thread's), and items run on those threads, not on the writer's.
+TEST(ProduceInOrder, SetsEachWorkerUpOnItsOwnThread) {
+  std::set<std::thread::id> setup_threads, item_threads;
+  std::mutex mutex;
+  std::atomic<int> waiting{0};
+  ProduceInOrder<int>(
+      8, 2, 8,
+      [&](int) {
+        {
+          const std::lock_guard<std::mutex> lock(mutex);
+          setup_threads.insert(std::this_thread::get_id());
+        }
+        // Both workers set up before either produces (bounded), so both take items.
+        ++waiting;
+        for (int spin = 0; spin < 2000 && waiting < 2; ++spin)
+          std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        return [&](int64_t) {
+          const std::lock_guard<std::mutex> lock(mutex);
+          item_threads.insert(std::this_thread::get_id());
+          return 0;
+        };
+      },
+      [](int64_t, int&&) {});
+  EXPECT_EQ(setup_threads.size(), 2u);
+  EXPECT_FALSE(setup_threads.count(std::this_thread::get_id()));
+  EXPECT_FALSE(item_threads.count(std::this_thread::get_id()));
+  for (const auto& id : item_threads) EXPECT_TRUE(setup_threads.count(id));
+}
+
+// A producer's error is rethrown when the writer reaches its item: the items before it are consumed, none after.
+TEST(ProduceInOrder, RethrowsAnErrorInIndexOrderAndConsumesNothingAfterIt) {
+  for (const int workers : {1, 3}) {
+    std::vector<int64_t> consumed;
+    EXPECT_THROW(ProduceInOrder<int64_t>(
+                     100, workers, 4,
+                     [](int) {
+                       return [](int64_t i) -> int64_t {
+                         if (i == 5) throw std::runtime_error("item 5");
+                         return i;
+                       };
+                     },
+                     [&](int64_t i, int64_t&&) { consumed.push_back(i); }),
+                 std::runtime_error);
+    EXPECT_EQ(consumed, (std::vector<int64_t>{0, 1, 2, 3, 4})) << workers << " workers";
+  }
+  // The writer's own error stops the workers too.
+  std::atomic<int64_t> produced{0};
+  EXPECT_THROW(ProduceInOrder<int>(
+                   1000, 2, 2,
+                   [&](int) {
+                     return [&](int64_t) {
+                       ++produced;
+                       return 0;
+                     };
+                   },
+                   [](int64_t i, int&&) {
+                     if (i == 2) throw std::runtime_error("write 2");
+                   }),
+               std::runtime_error);
+  EXPECT_LE(produced.load(), 2 + 2 + 2);  // 0 .. 2 consumed, at most max_ahead past it, one in each worker's hands
+  // A worker that cannot be set up (a model that does not load) fails the run.
+  EXPECT_THROW(ProduceInOrder<int>(
+                   10, 2, 2,
+                   [](int worker) -> std::function<int(int64_t)> {
+                     if (worker == 1) throw std::invalid_argument("no model");
+                     return [](int64_t) { return 0; };
+                   },
+                   [](int64_t, int&&) {}),
+               std::invalid_argument);
+  EXPECT_THROW(ProduceInOrder<int>(
+                   1, 0, 1, [](int) { return [](int64_t) { return 0; }; }, [](int64_t, int&&) {}),
+               std::invalid_argument);
+}
+
 TEST(ResolveThreads, AllCoresIsTheCoresThisProcessMayRunOnAndAnyOtherValueItself) {
   cpu_set_t allowed;
   CPU_ZERO(&allowed);
