@@ -1,6 +1,6 @@
 # The network alone (libtorch only: what the GPU trainer builds) and the matcher around it (OpenCV pre/post-processing).
 superncn_add_library(NAME superncn_network
-  SRCS feature_network.cc conv4d.cc neighbourhood_consensus.cc sparse_consensus.cc superncn_model.cc
+  SRCS feature_network.cc conv4d.cc neighbourhood_consensus.cc similarity.cc sparse_consensus.cc superncn_model.cc
   PUBLIC_LINK superncn_util ${TORCH_LIBRARIES}
   PRIVATE_LINK nlohmann_json::nlohmann_json)
 if(SUPERNCN_TORCH_ONLY)
@@ -20,6 +20,7 @@ superncn_add_test(FOLDER matcher NAME coordinates_test SRCS coordinates_test.cc 
 superncn_add_test(FOLDER matcher NAME feature_network_test SRCS feature_network_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME conv4d_test SRCS conv4d_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME neighbourhood_consensus_test SRCS neighbourhood_consensus_test.cc LINK superncn_matcher)
+superncn_add_test(FOLDER matcher NAME similarity_test SRCS similarity_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME sparse_consensus_test SRCS sparse_consensus_test.cc LINK superncn_matcher TIMEOUT 60)
 superncn_add_test(FOLDER matcher NAME local_consistency_test SRCS local_consistency_test.cc LINK superncn_matcher)
 superncn_add_test(FOLDER matcher NAME keypoint_adaptation_test SRCS keypoint_adaptation_test.cc LINK superncn_matcher)

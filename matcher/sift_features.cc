@@ -10,6 +10,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "matcher/similarity.h"
+
 namespace superncn {
 namespace {
 
@@ -85,14 +87,14 @@ std::vector<std::pair<uint32_t, uint32_t>> MatchSiftDescriptors(const std::vecto
                 nb = static_cast<int64_t>(b.size() / kSiftDimension);
   if (na == 0 || nb < 2) return matches;
   torch::NoGradGuard no_grad;
-  const torch::Tensor da = UnitRows(a), db = UnitRows(b);
+  const torch::Tensor da = UnitRows(a), db_columns = AsColumns(UnitRows(b));
   // In blocks of a's rows, so that memory holds [block, Nb] similarities, not [Na, Nb] (8192^2 floats: 256 MB).
   constexpr int64_t kBlock = 1024;
   std::vector<int64_t> best_ab(na), best_ba(nb, -1);
   std::vector<float> best_ab_sim(na), second_ab_sim(na), best_ba_sim(nb, -2.0f);
   for (int64_t start = 0; start < na; start += kBlock) {
     const int64_t end = std::min(na, start + kBlock);
-    const torch::Tensor sim = torch::matmul(da.slice(0, start, end), db.t()).contiguous();  // [block, Nb]
+    const torch::Tensor sim = Similarities(da.slice(0, start, end), db_columns);  // [block, Nb]
     const auto [top_sim, top_idx] = sim.topk(2, 1);
     const auto ts = top_sim.accessor<float, 2>();
     const auto ti = top_idx.accessor<int64_t, 2>();

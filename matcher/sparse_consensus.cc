@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "matcher/feature_network.h"
+#include "matcher/similarity.h"
 
 namespace superncn {
 namespace {
@@ -183,10 +184,7 @@ SparseVolume KnnCorrelation(const torch::Tensor& dA, const torch::Tensor& dB, co
   ColumnTopK columns(nB, ka);       // each B cell's best A cells among the rows so far
   for (int64_t r0 = 0; r0 < nA; r0 += options.block_rows) {
     const int64_t r1 = std::min(nA, r0 + options.block_rows);
-    // [r, nB], as a 1x1 convolution of dB with the block's rows as filters: libtorch's CPU convolutions run at 4-5x
-    // the throughput of its matrix product here (bench/results/2026-12-17-sparse/PAIR_BENCHMARK.md).
-    const torch::Tensor similarity =
-        torch::conv2d(dB, a.slice(0, r0, r1).reshape({r1 - r0, C, 1, 1})).view({r1 - r0, nB});
+    const torch::Tensor similarity = Similarities(a.slice(0, r0, r1), dB);  // [r, nB]
     const torch::Tensor row_columns = std::get<1>(similarity.topk(kb, 1));  // [r, kb]
     keys.push_back((torch::arange(r0, r1, index_options).unsqueeze(1) * nB + row_columns).reshape(-1));
     columns.Add(similarity, r0);
