@@ -107,7 +107,7 @@ void PrintThroughput(const std::string& weights, int size, int threads) {
   const double unfolded_s = MedianSeconds(3, [&] { net->forward(image); });
   net->FoldBatchNormForInference();  // as the matcher runs it
   const double network_s = MedianSeconds(3, [&] { net->forward(image); });
-  double conv_s = 0, gflop = 0;
+  double conv_s = 0, gflop = 0, stem_s = 0, stem_gflop = 0;
   for (const auto& item : net->named_modules("", false)) {
     const auto* conv = item.value()->as<torch::nn::Conv2d>();
     if (!conv) continue;
@@ -115,17 +115,21 @@ void PrintThroughput(const std::string& weights, int size, int threads) {
     const int s = ScaleOf(item.key());
     const torch::Tensor x = torch::rand({1, w.size(1), H / s, W / s});
     const int pad = static_cast<int>(w.size(2) / 2);
-    conv_s += MedianSeconds(3, [&] { torch::conv2d(x, w, conv->bias, 1, pad); });
-    gflop += 2.0 * w.numel() * (H / s) * (W / s) / 1e9;
+    const double seconds = MedianSeconds(3, [&] { torch::conv2d(x, w, conv->bias, 1, pad); });
+    const double conv_gflop = 2.0 * w.numel() * (H / s) * (W / s) / 1e9;
+    conv_s += seconds;
+    gflop += conv_gflop;
+    if (s == 1) stem_s += seconds, stem_gflop += conv_gflop;  // the full-resolution stem
   }
   const torch::Tensor m = torch::rand({2048, 2048});
   const double gemm = 2.0 * 2048 * 2048 * 2048 / 1e9 / MedianSeconds(3, [&] { m.mm(m); });
   const torch::Tensor x = torch::rand({1, 64, 480, 640}), w = torch::rand({64, 64, 3, 3});
   const double conv_ref =
       2.0 * 64 * 64 * 9 * 480 * 640 / 1e9 / MedianSeconds(3, [&] { torch::conv2d(x, w, {}, 1, 1); });
-  std::printf("| %lldx%lld | %.1f | %.2f | %.2f | %.1f | %.2f | %.1f | %.1f | %.1f | %.2f |\n",
+  std::printf("| %lldx%lld | %.1f | %.2f | %.2f | %.1f | %.2f | %.1f | %.1f | %.1f | %.2f | %.0f %% / %.0f %% |\n",
               static_cast<long long>(W), static_cast<long long>(H), gflop, unfolded_s, network_s, gflop / network_s,
-              conv_s, gflop / conv_s, conv_ref, gemm, gflop / network_s / conv_ref);
+              conv_s, gflop / conv_s, conv_ref, gemm, gflop / network_s / conv_ref, 100 * stem_gflop / gflop,
+              100 * stem_s / conv_s);
 }
 
 int Run(int argc, char** argv) {
@@ -157,8 +161,8 @@ int Run(int argc, char** argv) {
       std::printf(
           "| network input (3:2) | conv GFLOP | network s, BatchNorm unfolded | network s (no adaptation) | "
           "network GFLOP/s | its convs alone s | convs alone GFLOP/s | 3x3 conv 64-64 480x640 GFLOP/s | "
-          "GEMM 2048 GFLOP/s | network / conv reference |\n"
-          "|---|---|---|---|---|---|---|---|---|---|\n");
+          "GEMM 2048 GFLOP/s | network / conv reference | stem (conv1a/b): share of GFLOP / of the convs' time |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|\n");
     }
     for (int size : sizes) PrintThroughput(weights.empty() ? DefaultWeightsPath() : weights, size, threads);
     return EXIT_SUCCESS;
