@@ -242,9 +242,6 @@ TEST_F(MatchPipelineRun, AnEntryOfAnImageOfAnotherSizeIsRefused) {
   EXPECT_FALSE(std::filesystem::exists(dir_.File("db.db")));
 }
 
-// SIFT inside the pipeline: each image's rows are the network's keypoints then SIFT's, each pair's rows the network's
-// matches then SIFT's own mutual-ratio matches with both indices offset by the network's counts; a rerun writes
-// nothing; the stamp names SIFT; extraction in shards gives the same rows.
 // Images and pairs on three workers, each with its own network on one libtorch thread: every entry of the features
 // file and the database are those of one worker on one thread, and every image and pair is counted once.
 TEST_F(MatchPipelineRun, SeveralWorkersWriteWhatOneWorkerWrites) {
@@ -277,6 +274,9 @@ TEST_F(MatchPipelineRun, SeveralWorkersWriteWhatOneWorkerWrites) {
   EXPECT_EQ(again.pairs_matched, 0);
 }
 
+// SIFT inside the pipeline: each image's rows are the network's keypoints then SIFT's, each pair's rows the network's
+// matches then SIFT's own mutual-ratio matches with both indices offset by the network's counts; a rerun writes
+// nothing; the stamp names SIFT; extraction in shards gives the same rows.
 TEST_F(MatchPipelineRun, SiftRowsAreTheNetworksThenSiftsWithTheirIndicesOffset) {
   MatchPipelineOptions network_only = Options(3);
   network_only.matcher.sift_max_features = 0;
