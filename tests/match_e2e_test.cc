@@ -314,10 +314,13 @@ TEST_F(MatchCommand, ShardedStagesGiveTheDatabaseOfOneRun) {
 }
 
 // A kill while the features file is being written (inside an image's write after at least one is committed): the
-// next run opens the file, drops the unfinished entry and completes.
+// next run opens the file, drops the unfinished entry and completes. Extracted on two workers: their one writer
+// commits entry by entry as one worker's does.
 TEST_F(MatchCommand, ASigkilledExtractionLeavesAFeaturesFileTheRerunCompletes) {
   const std::string db = dir_.File("db.db"), features = dir_.File("db.features.h5");
-  const int pid = testing::Spawn(Args(db));
+  auto args = Args(db);
+  args.insert(args.end(), {"--workers", "2"});
+  const int pid = testing::Spawn(args);
   ASSERT_TRUE(testing::KillInsideAWriteAfterACommit(pid, features, 1 << 20)) << "the run ended before its first image";
   EXPECT_FALSE(std::filesystem::exists(db)) << "the database is written only by the import stage";
   const ProcessResult rerun = RunProcess(Args(db));
