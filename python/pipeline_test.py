@@ -1,5 +1,5 @@
 # superncn.match_collection: the database superncn_colmap_match writes, its hloc h5 files imported by superncn_import,
-# pairs as a list, and bad input raised as ValueError with the database untouched.
+# workers, pairs as a list, and bad input raised as ValueError with the database untouched.
 import shutil
 import sqlite3
 import subprocess
@@ -54,6 +54,15 @@ def test_match_collection_writes_the_commands_database_and_hloc_files(images, tm
         "--format", "hloc_h5", "--features_path", summary["features_path"], "--matches_path", summary["matches_path"],
         "--colmap_threads", 1)
     assert database_rows(tmp_path / "hloc.db") == expected
+
+
+def test_workers_write_what_one_worker_writes(images, tmp_path):
+    # Two workers of one thread each against the command on one thread: the same kernels, the same database.
+    run("colmap_plugin/superncn_colmap_match", "--database_path", tmp_path / "one.db", "--image_path", images,
+        "--max_image_size", 320, "--colmap_threads", 1, "--num_threads", 1)
+    summary = superncn.match_collection(tmp_path / "two.db", images, workers=2, num_threads=2, **OPTIONS)
+    assert summary["workers"] == 2 and summary["pairs_matched"] == 3
+    assert database_rows(tmp_path / "two.db") == database_rows(tmp_path / "one.db")
 
 
 def test_pairs_as_a_list_and_bad_input(images, tmp_path):

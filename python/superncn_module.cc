@@ -191,6 +191,7 @@ py::dict SummaryDict(const MatchPipelineSummary& s) {
   d["extracted_features_path"] = s.features_path;
   d["matches_path"] = s.matches_path;
   d["model"] = s.model;
+  d["workers"] = s.workers;  // the seconds below are summed over the extract and match stages' workers
   d["seconds_encoder"] = s.seconds_encoder;
   d["seconds_nc"] = s.seconds_nc;
   d["seconds_merge"] = s.seconds_merge;
