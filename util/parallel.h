@@ -1,5 +1,6 @@
 // Independent items on a few threads, for the loops that libtorch's own threading does not cover (the per-match
-// fits of the local-consistency filter, the per-keypoint refinement problems, the sparse convolutions' gathers).
+// fits of the local-consistency filter, the per-keypoint refinement problems, the sparse convolutions' gathers), and
+// a stage's images or pairs on workers with one writer in their order.
 #pragma once
 
 #include <condition_variable>
@@ -44,9 +45,9 @@ void ProduceInOrder(int64_t count, int num_workers, int64_t max_ahead,
   }
   std::mutex mutex;
   std::condition_variable changed;
-  std::map<int64_t, std::optional<Result>> ready;  // produced, not yet consumed
-  std::map<int64_t, std::exception_ptr> failed;    // by index
-  std::exception_ptr setup_error;                  // a make_producer's
+  std::map<int64_t, Result> ready;               // produced, not yet consumed
+  std::map<int64_t, std::exception_ptr> failed;  // by index
+  std::exception_ptr setup_error;                // a make_producer's
   int64_t next_to_produce = 0, next_to_consume = 0;
   bool stop = false;
   const auto work = [&](int worker) {
@@ -79,7 +80,7 @@ void ProduceInOrder(int64_t count, int num_workers, int64_t max_ahead,
       if (error) {
         failed[i] = error;
       } else {
-        ready[i] = std::move(result);
+        ready.emplace(i, std::move(*result));
       }
       changed.notify_all();
     }
@@ -96,18 +97,17 @@ void ProduceInOrder(int64_t count, int num_workers, int64_t max_ahead,
   };
   try {
     for (int64_t i = 0; i < count; ++i) {
-      std::optional<Result> result;
+      typename std::map<int64_t, Result>::node_type item;
       {
         std::unique_lock<std::mutex> lock(mutex);
         changed.wait(lock, [&] { return ready.count(i) || failed.count(i) || setup_error; });
         if (setup_error) std::rethrow_exception(setup_error);
         if (failed.count(i)) std::rethrow_exception(failed[i]);
-        result = std::move(ready[i]);
-        ready.erase(i);
+        item = ready.extract(i);
         next_to_consume = i + 1;
       }
       changed.notify_all();
-      consume(i, std::move(*result));
+      consume(i, std::move(item.mapped()));
     }
   } catch (...) {
     stop_workers();
