@@ -183,8 +183,7 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
       const torch::Tensor image = as_tensor(gray32)[0][0];
       for (int c = 0; c < copies; ++c) {
         const int64_t row = int64_t{i} * copies + c;
-        torch::Tensor input = c == 0 ? image : Degrade(image, &rng);
-        targets[row] = target;
+        torch::Tensor input = image, row_target = target;
         if (c > o.degraded_copies) {  // a warped copy, degraded half of the time
           const cv::Matx33d H(RandomHomography(&rng, o.width, o.height, HomographyOptions{}).data());
           cv::Mat warped_image, warped_map;
@@ -192,9 +191,12 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
           cv::warpPerspective(adapted, warped_map, H, adapted.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
           input = as_tensor(warped_image)[0][0];
           if (std::uniform_real_distribution<double>(0, 1)(rng) < 0.5) input = Degrade(input, &rng);
-          targets[row] = AdaptedMapCellTargets(as_tensor(warped_map))[0];
+          row_target = AdaptedMapCellTargets(as_tensor(warped_map))[0];
           valid[row] = WarpedValidCells(H, o.width, o.height, /*margin=*/8)[0];
+        } else if (c > 0) {
+          input = Degrade(image, &rng);
         }
+        targets[row] = row_target;
         features[row] = net->dense_features(input.view({1, 1, o.height, o.width}), 8)[0];
       }
       progress.Update(i + 1);
