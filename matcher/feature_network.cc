@@ -111,6 +111,13 @@ torch::Tensor EncoderImpl::features_8(const torch::Tensor& image) {
   return F::max_pool2d(Blocks(image, 4, 0, nullptr), F::MaxPool2dFuncOptions(2));  // [B,128,H/8,W/8]
 }
 
+torch::Tensor EncoderImpl::features_8_of_pooled_conv2(const torch::Tensor& pooled_conv2) {
+  CheckShape(pooled_conv2, {-1, 64, -1, -1}, "conv3 block input (conv2b pooled to 1/4)");
+  namespace F = torch::nn::functional;
+  const auto x = ConvRelu(conv3b, bn3b, ConvRelu(conv3a, bn3a, pooled_conv2));  // [B,128,H/4,W/4]
+  return F::max_pool2d(x, F::MaxPool2dFuncOptions(2));                          // [B,128,H/8,W/8]
+}
+
 torch::Tensor EncoderImpl::block_features(const torch::Tensor& image, int stride) {
   if (stride != 1 && stride != 2 && stride != 4) {
     throw std::invalid_argument("block_features: stride must be 1, 2 or 4, got " + std::to_string(stride));
@@ -119,7 +126,7 @@ torch::Tensor EncoderImpl::block_features(const torch::Tensor& image, int stride
 }
 
 torch::Tensor EncoderImpl::Blocks(const torch::Tensor& image, int last_stride, int capture_stride,
-                                  torch::Tensor* captured) {
+                                  torch::Tensor* captured, torch::Tensor* pooled_conv2) {
   CheckShape(image, {-1, 1, -1, -1}, "Encoder input");
   if (image.size(2) % 16 != 0 || image.size(3) % 16 != 0) {
     throw std::invalid_argument("Encoder input: H and W must be multiples of 16");
@@ -133,18 +140,21 @@ torch::Tensor EncoderImpl::Blocks(const torch::Tensor& image, int last_stride, i
   if (capture_stride == 2) *captured = x;
   if (last_stride == 2) return x;
   x = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));
+  if (pooled_conv2 != nullptr) *pooled_conv2 = x;
   x = ConvRelu(conv3b, bn3b, ConvRelu(conv3a, bn3a, x));  // [B,128,H/4,W/4]
   if (capture_stride == 4) *captured = x;
   return x;
 }
 
-EncoderOutput EncoderImpl::forward(const torch::Tensor& image, int block_stride) {
+EncoderOutput EncoderImpl::forward(const torch::Tensor& image, int block_stride, bool keep_pooled_conv2) {
   if (block_stride != 0 && block_stride != 1 && block_stride != 2 && block_stride != 4) {
     throw std::invalid_argument("Encoder: block_stride must be 0, 1, 2 or 4, got " + std::to_string(block_stride));
   }
   namespace F = torch::nn::functional;
   EncoderOutput out;
-  out.features_8 = F::max_pool2d(Blocks(image, 4, block_stride, &out.block), F::MaxPool2dFuncOptions(2));
+  out.features_8 =
+      F::max_pool2d(Blocks(image, 4, block_stride, &out.block, keep_pooled_conv2 ? &out.pooled_conv2 : nullptr),
+                    F::MaxPool2dFuncOptions(2));
   const auto x = ConvRelu(conv4b, bn4b, ConvRelu(conv4a, bn4a, out.features_8));
   out.features_16 = F::max_pool2d(x, F::MaxPool2dFuncOptions(2));  // [B,256,H/16,W/16]
   return out;
@@ -161,6 +171,21 @@ void KeypointDecoderImpl::FoldBatchNormForInference() { FoldInto(conv_a, bn_a); 
 torch::Tensor KeypointDecoderImpl::forward(const torch::Tensor& features_8) {
   CheckShape(features_8, {-1, 128, -1, -1}, "KeypointDecoder input");
   return conv_b(ConvRelu(conv_a, bn_a, features_8));
+}
+
+KeypointBranchImpl::KeypointBranchImpl(bool batch_norm) {
+  conv3a = register_module("conv3a", Conv(64, 128, 3));
+  conv3b = register_module("conv3b", Conv(128, 128, 3));
+  bn3a = MaybeBatchNorm(this, "bn3a", 128, batch_norm);
+  bn3b = MaybeBatchNorm(this, "bn3b", 128, batch_norm);
+}
+
+void KeypointBranchImpl::FoldBatchNormForInference() { FoldInto(conv3a, bn3a), FoldInto(conv3b, bn3b); }
+
+torch::Tensor KeypointBranchImpl::forward(const torch::Tensor& pooled_conv2) {
+  CheckShape(pooled_conv2, {-1, 64, -1, -1}, "KeypointBranch input (conv2b pooled to 1/4)");
+  const auto x = ConvRelu(conv3b, bn3b, ConvRelu(conv3a, bn3a, pooled_conv2));                  // [B,128,H/4,W/4]
+  return torch::nn::functional::max_pool2d(x, torch::nn::functional::MaxPool2dFuncOptions(2));  // [B,128,H/8,W/8]
 }
 
 torch::Tensor KeypointLogitsToProbability(const torch::Tensor& logits) {
@@ -187,12 +212,16 @@ FeatureNetworkImpl::FeatureNetworkImpl(const FeatureNetworkOptions& options) : o
   encoder = register_module("encoder", Encoder(options));
   keypoint_decoder = register_module("keypoint_decoder", KeypointDecoder(options.batch_norm));
   descriptor_decoder = register_module("descriptor_decoder", DescriptorDecoder(options.batch_norm));
+  if (options.keypoint_branch) {
+    keypoint_branch = register_module("keypoint_branch", KeypointBranch(options.batch_norm));
+  }
 }
 
 void FeatureNetworkImpl::FoldBatchNormForInference() {
   encoder->FoldBatchNormForInference();
   keypoint_decoder->FoldBatchNormForInference();
   descriptor_decoder->FoldBatchNormForInference();
+  if (keypoint_branch) keypoint_branch->FoldBatchNormForInference();
 }
 
 FeatureNetworkOutput FeatureNetworkImpl::forward(const torch::Tensor& image, int dense_stride) {
@@ -200,12 +229,13 @@ FeatureNetworkOutput FeatureNetworkImpl::forward(const torch::Tensor& image, int
     throw std::invalid_argument("FeatureNetwork: dense_stride must be 0, 1, 2, 4 or 8, got " +
                                 std::to_string(dense_stride));
   }
-  const EncoderOutput e = encoder(image, dense_stride == 8 ? 0 : dense_stride);
+  const EncoderOutput e =
+      encoder(image, dense_stride == 8 ? 0 : dense_stride, /*keep_pooled_conv2=*/!keypoint_branch.is_empty());
   FeatureNetworkOutput out;
   out.dense = dense_stride == 8 ? e.features_8 : e.block;
   out.features_8 = e.features_8;
   out.features_16 = e.features_16;
-  out.keypoint_logits = keypoint_decoder(e.features_8);
+  out.keypoint_logits = keypoint_decoder(keypoint_branch ? keypoint_branch(e.pooled_conv2) : e.features_8);
   out.descriptors = descriptor_decoder(e.features_16);
   return out;
 }
@@ -219,21 +249,37 @@ torch::Tensor FeatureNetworkImpl::dense_features(const torch::Tensor& image, int
 }
 
 torch::Tensor FeatureNetworkImpl::keypoint_logits(const torch::Tensor& image) {
+  if (keypoint_branch) return keypoint_logits_of_pooled_conv2(PooledConv2(image));
   return keypoint_decoder(encoder->features_8(image));
+}
+
+torch::Tensor FeatureNetworkImpl::PooledConv2(const torch::Tensor& image) {
+  return torch::nn::functional::max_pool2d(encoder->block_features(image, 2),
+                                           torch::nn::functional::MaxPool2dFuncOptions(2));  // [B,64,H/4,W/4]
 }
 
 torch::Tensor FeatureNetworkImpl::keypoint_logits_of_features_8(const torch::Tensor& features_8) {
   CheckShape(features_8, {-1, kFineFeatureChannels, -1, -1}, "keypoint decoder input features_8");
+  if (keypoint_branch) {
+    throw std::invalid_argument(
+        "keypoint_logits_of_features_8: this network's keypoint decoder reads its keypoint "
+        "branch, not the encoder's features_8");
+  }
   return keypoint_decoder(features_8);
 }
 
+torch::Tensor FeatureNetworkImpl::keypoint_logits_of_pooled_conv2(const torch::Tensor& pooled_conv2) {
+  return keypoint_decoder(keypoint_branch ? keypoint_branch(pooled_conv2)
+                                          : encoder->features_8_of_pooled_conv2(pooled_conv2));
+}
+
 torch::Tensor FeatureNetworkImpl::keypoint_logits_on_frozen_encoder(const torch::Tensor& image) {
-  torch::Tensor features_8;
+  torch::Tensor below;  // features_8, or with a keypoint branch conv2b pooled
   {
     torch::NoGradGuard no_grad;
-    features_8 = encoder->features_8(image);
+    below = keypoint_branch ? PooledConv2(image) : encoder->features_8(image);
   }
-  return keypoint_decoder(features_8);
+  return keypoint_branch ? keypoint_logits_of_pooled_conv2(below) : keypoint_decoder(below);
 }
 
 }  // namespace superncn

@@ -379,17 +379,33 @@ std::vector<std::filesystem::path> InstallModelDirsBesideBinary() {
 
 }  // namespace
 
-std::string DefaultWeightsPath() {
-  const char* env = std::getenv("SUPERNCN_WEIGHTS");
-  if (env && *env) return env;
+namespace {
+
+// The shipped model file `name` in the install's or the source tree's models folder, or "".
+std::string ShippedModelPath(const std::string& name) {
   std::vector<std::filesystem::path> dirs = InstallModelDirsBesideBinary();
   dirs.insert(dirs.end(), {SUPERNCN_MODEL_DIR, SUPERNCN_SOURCE_MODEL_DIR});
   for (const auto& dir : dirs) {
     if (dir.empty()) continue;
-    const auto p = dir / kDefaultModelFile;
+    const auto p = dir / name;
     if (std::filesystem::is_regular_file(p)) return std::filesystem::weakly_canonical(p).string();
   }
   return "";
+}
+
+}  // namespace
+
+std::string DefaultWeightsPath() {
+  const char* env = std::getenv("SUPERNCN_WEIGHTS");
+  if (env && *env) return env;
+  return ShippedModelPath(kDefaultModelFile);
+}
+
+std::string ResolveWeightsPath(const std::string& weights) {
+  const std::filesystem::path path(weights);
+  if (weights.empty() || std::filesystem::exists(path) || path.has_parent_path()) return weights;
+  const std::string shipped = ShippedModelPath(weights);
+  return shipped.empty() ? weights : shipped;
 }
 
 SuperNCNMatcher::SuperNCNMatcher(const SuperNCNMatcherOptions& options, const std::string& weights_path,
@@ -413,15 +429,15 @@ SuperNCNMatcher::SuperNCNMatcher(const SuperNCNMatcherOptions& options, const st
     impl_->model = SuperNCNModel(ModelArchitecture{});
     impl_->fingerprint = "untrained, seed 0";
   } else {
-    LoadedModel loaded = LoadCheckpoint(weights_path);
+    const std::string path = ResolveWeightsPath(weights_path);
+    LoadedModel loaded = LoadCheckpoint(path);
     if (!loaded.trained && !allow_untrained) {
-      throw CheckpointError(weights_path + ": these weights are marked untrained; pass --allow_untrained to use them");
+      throw CheckpointError(path + ": these weights are marked untrained; pass --allow_untrained to use them");
     }
     impl_->model = loaded.model;
     impl_->provenance = loaded.provenance;
     impl_->trained = loaded.trained;
-    impl_->fingerprint =
-        std::filesystem::path(weights_path).filename().string() + ", fnv1a64 " + FileFingerprint(weights_path);
+    impl_->fingerprint = std::filesystem::path(path).filename().string() + ", fnv1a64 " + FileFingerprint(path);
   }
   impl_->model->to(impl_->device);
   impl_->model->eval();

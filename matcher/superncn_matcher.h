@@ -258,5 +258,9 @@ inline constexpr const char* kDefaultModelFile = "superncn_v9.pt";
 // The default weights: $SUPERNCN_WEIGHTS, else <kDefaultModelFile> in share/superncn/models of the install that holds
 // the running binary (or of the configured prefix), else models/ of the source tree; "" if none.
 std::string DefaultWeightsPath();
+// A weights argument as given: an existing file as it is; a bare file name that is not a file here, the shipped
+// model of that name (share/superncn/models of the install, else models/ of the source tree) when there is one, so
+// `--weights superncn_v9_one_pass.pt` finds the shipped one-pass model; anything else unchanged (the load names it).
+std::string ResolveWeightsPath(const std::string& weights);
 
 }  // namespace superncn

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -96,6 +98,23 @@ TEST(SuperNCNMatcher, RefusesAnUntrainedModelUnlessAllowed) {
   bad.keypoint_adaptation_scale = 0;
   EXPECT_EQ(testing::ErrorOf([&] { bad.Check(); }),
             "SuperNCNMatcherOptions::keypoint_adaptation_scale must be in (0, 1]");
+}
+
+// A bare name that is no file here is the shipped model of that name; a path, or a file here, is left as it is.
+TEST(ResolveWeightsPath, ABareNameFindsTheShippedModel) {
+  const std::string shipped = ResolveWeightsPath("superncn_v9_one_pass.pt");
+  EXPECT_TRUE(std::filesystem::path(shipped).is_absolute()) << shipped;
+  EXPECT_TRUE(std::filesystem::is_regular_file(shipped)) << shipped;
+  EXPECT_EQ(std::filesystem::path(shipped).filename(), "superncn_v9_one_pass.pt");
+  EXPECT_EQ(ResolveWeightsPath("no_such_model.pt"), "no_such_model.pt");
+  EXPECT_EQ(ResolveWeightsPath("some/dir/superncn_v9.pt"), "some/dir/superncn_v9.pt");
+  EXPECT_EQ(ResolveWeightsPath(""), "");
+  testing::TempDir dir;
+  const std::filesystem::path before = std::filesystem::current_path();
+  std::filesystem::current_path(dir.path());
+  { std::ofstream(dir.File("superncn_v9.pt")) << "a local file"; }
+  EXPECT_EQ(ResolveWeightsPath("superncn_v9.pt"), "superncn_v9.pt");  // the file here wins
+  std::filesystem::current_path(before);
 }
 
 // Smaller warps give other keypoints, so their features files carry it in the stamp; full-size warps' stamps (older

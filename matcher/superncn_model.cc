@@ -43,6 +43,8 @@ void SaveCheckpoint(const std::string& path, SuperNCNModel& model, const ModelPr
         {"nc_channels", a.nc.channels},
         {"nc_symmetric", a.nc.symmetric}}},
       {"provenance", {{"command", p.command}, {"data", p.data}, {"commit", p.commit}, {"notes", p.notes}}}};
+  // Written only when on, so the files of networks without one keep their metadata.
+  if (a.features.keypoint_branch) meta["architecture"]["keypoint_branch"] = true;
   torch::serialize::OutputArchive archive;
   archive.write("metadata", c10::IValue(meta.dump()));
   torch::NoGradGuard no_grad;
@@ -83,6 +85,7 @@ LoadedModel LoadCheckpoint(const std::string& path) {
     const auto& arch = meta.at("architecture");
     a.features.stem_channels = arch.at("stem_channels").get<int>();
     a.features.batch_norm = arch.value("batch_norm", false);  // absent in checkpoints from before v7
+    a.features.keypoint_branch = arch.value("keypoint_branch", false);
     a.nc.kernel_sizes = arch.at("nc_kernel_sizes").get<std::vector<int>>();
     a.nc.channels = arch.at("nc_channels").get<std::vector<int>>();
     a.nc.symmetric = arch.at("nc_symmetric").get<bool>();

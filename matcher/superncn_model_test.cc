@@ -74,6 +74,29 @@ TEST(Checkpoint, RoundTripsBatchNormStatisticsAndReadsOldMetadata) {
   EXPECT_FALSE(LoadCheckpoint(dir.File("old.pt")).model->architecture().features.batch_norm);
 }
 
+// A keypoint branch is in the metadata and its tensors load back; a network without one writes no such key.
+TEST(Checkpoint, RoundTripsAKeypointBranch) {
+  testing::TempDir dir;
+  torch::manual_seed(6);
+  ModelArchitecture arch;
+  arch.features.batch_norm = true;
+  arch.features.keypoint_branch = true;
+  SuperNCNModel model(arch);
+  SaveCheckpoint(dir.File("branch.pt"), model, {}, true);
+  const LoadedModel loaded = LoadCheckpoint(dir.File("branch.pt"));
+  EXPECT_TRUE(loaded.model->architecture().features.keypoint_branch);
+  const auto p1 = model->named_parameters(), p2 = loaded.model->named_parameters();
+  ASSERT_EQ(p1.size(), p2.size());
+  EXPECT_TRUE(torch::equal(p1["features.keypoint_branch.conv3a.weight"], p2["features.keypoint_branch.conv3a.weight"]));
+  SuperNCNModel plain(ModelArchitecture{});
+  SaveCheckpoint(dir.File("plain.pt"), plain, {}, true);
+  torch::serialize::InputArchive archive;
+  archive.load_from(dir.File("plain.pt"));
+  c10::IValue meta;
+  ASSERT_TRUE(archive.try_read("metadata", meta));
+  EXPECT_FALSE(nlohmann::json::parse(meta.toStringRef()).at("architecture").contains("keypoint_branch"));
+}
+
 TEST(Checkpoint, SaysWhatIsWrong) {
   testing::TempDir dir;
   EXPECT_NE(ErrorOf(dir.File("missing.pt")).find("does not exist"), std::string::npos);

@@ -1,7 +1,7 @@
 // The shipped model's quality (issue 4's acceptance tests): these need the trained weights and fail on a model that
 // does not match well. (The other end-to-end tests use random weights, so they test the plumbing, not the model.)
 //  - Each of the first 5 held-out validation photos against a seeded homographic warp of itself: >= 200 matches,
-//    >= 60 % of them within 3 px of the true position.
+//    >= 60 % of them within 3 px of the true position; the shipped one-pass model the same in one pass.
 // (The reconstruction test is tests/trained_model_reconstruction_test.cc, in the default suite since it passes.)
 #include <gtest/gtest.h>
 
@@ -9,16 +9,15 @@
 
 #include "bench/eval_method.h"
 #include "bench/homography_eval.h"
+#include "matcher/superncn_model.h"
 #include "tests/test_support.h"
 #include "util/image_files.h"
 
 namespace superncn {
 namespace {
 
-TEST(TrainedModel, MatchesHeldOutPhotosAgainstTheirOwnWarpWithinThreePixels) {
-  SUPERNCN_REQUIRE_SHARED_DATA(photos, "train/photos");
-  const std::string weights = DefaultWeightsPath();
-  ASSERT_FALSE(weights.empty()) << "no shipped model found";
+// The warp test of `weights` with `warps` adaptation warps (the matcher's other defaults).
+void ExpectHeldOutPhotosMatchTheirOwnWarp(const std::string& photos, const std::string& weights, int warps) {
   // The held-out split is written by the trainer with paths relative to the repository root (../shared/data/...).
   const std::string prefix = "../shared/data/train/photos/";
   std::vector<std::string> paths;
@@ -32,6 +31,7 @@ TEST(TrainedModel, MatchesHeldOutPhotosAgainstTheirOwnWarpWithinThreePixels) {
   const auto pairs = MakePhotoWarpPairs(paths, pairs_options, /*with_night=*/false);
   SuperNCNMatcherOptions matcher;
   matcher.max_image_size = pairs_options.max_image_size;
+  matcher.keypoint_adaptation_warps = warps;
   auto method = MakeSuperNCNMethod("superncn", weights, matcher, /*use_nc=*/true);
   std::vector<HomographyPairResult> results;
   EvaluateHomography("validation photos vs warp", pairs, method.get(), &results);
@@ -42,6 +42,33 @@ TEST(TrainedModel, MatchesHeldOutPhotosAgainstTheirOwnWarpWithinThreePixels) {
     // The numbers behind the verdict, passing or not, for the log (the model card quotes them).
     std::cout << r.name << ": " << r.num_matches << " matches, " << r.precision_3 << " within 3 px\n";
   }
+}
+
+TEST(TrainedModel, MatchesHeldOutPhotosAgainstTheirOwnWarpWithinThreePixels) {
+  SUPERNCN_REQUIRE_SHARED_DATA(photos, "train/photos");
+  const std::string weights = DefaultWeightsPath();
+  ASSERT_FALSE(weights.empty()) << "no shipped model found";
+  ExpectHeldOutPhotosMatchTheirOwnWarp(photos, weights, SuperNCNMatcherOptions{}.keypoint_adaptation_warps);
+}
+
+// The shipped one-pass model passes the same test in one pass, and it is v9 with a keypoint branch: every tensor of
+// v9 but the keypoint decoder is the same (so its descriptors and NC are v9's).
+TEST(TrainedModel, TheOnePassModelIsV9WithABranchAndPassesTheWarpTestInOnePass) {
+  SUPERNCN_REQUIRE_SHARED_DATA(photos, "train/photos");
+  const std::string one_pass = ResolveWeightsPath("superncn_v9_one_pass.pt");
+  LoadedModel branch = LoadCheckpoint(one_pass), v9 = LoadCheckpoint(testing::SourceDir() + "/models/superncn_v9.pt");
+  ASSERT_TRUE(branch.model->architecture().features.keypoint_branch);
+  auto branch_tensors = branch.model->named_parameters();
+  for (const auto& t : v9.model->named_parameters()) {
+    if (t.key().find("keypoint_decoder.") != std::string::npos) continue;
+    EXPECT_TRUE(torch::equal(t.value(), branch_tensors[t.key()])) << t.key();
+  }
+  auto branch_buffers = branch.model->named_buffers();
+  for (const auto& t : v9.model->named_buffers()) {
+    if (t.key().find("keypoint_decoder.") != std::string::npos) continue;
+    EXPECT_TRUE(torch::equal(t.value(), branch_buffers[t.key()])) << t.key();
+  }
+  ExpectHeldOutPhotosMatchTheirOwnWarp(photos, one_pass, /*warps=*/0);
 }
 
 }  // namespace

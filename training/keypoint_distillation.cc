@@ -21,6 +21,12 @@
 namespace superncn {
 namespace fs = std::filesystem;
 
+DistillationStudent ParseDistillationStudent(const std::string& name) {
+  static const ChoiceTable<DistillationStudent> kChoices = {{"decoder", DistillationStudent::kDecoder},
+                                                            {"conv3", DistillationStudent::kConv3}};
+  return ParseChoice(kChoices, "distillation student", name);
+}
+
 void KeypointDistillationOptions::Check() const {
   data.Check();
   const auto fail = [](const std::string& field, const std::string& why) {
@@ -35,6 +41,7 @@ void KeypointDistillationOptions::Check() const {
   if (max_images < 0) fail("max_images", "must be >= 0");
   if (degraded_copies < 0) fail("degraded_copies", "must be >= 0");
   if (warped_copies < 0) fail("warped_copies", "must be >= 0");
+  if (!student_init.empty() && student != DistillationStudent::kConv3) fail("student_init", "needs student conv3");
   if (!(holdout_fraction > 0 && holdout_fraction < 1)) fail("holdout_fraction", "must be in (0, 1)");
   if (steps < 1) fail("steps", "must be >= 1");
   if (batch < 1) fail("batch", "must be >= 1");
@@ -129,15 +136,47 @@ double CosineRate(const KeypointDistillationOptions& o, int step) {
   return o.learning_rate * (f + (1 - f) * 0.5 * (1 + std::cos(M_PI * t)));
 }
 
-// Logits of the decoder on rows `rows` of the cache, in chunks (no gradient).
-torch::Tensor LogitsOf(FeatureNetwork& net, const torch::Tensor& features, const torch::Tensor& rows) {
+// The student's logits on cached rows (features_8, or conv2b pooled to 1/4 stored in half precision).
+torch::Tensor StudentLogits(FeatureNetwork& student, DistillationStudent kind, const torch::Tensor& cached) {
+  if (kind == DistillationStudent::kDecoder) return student->keypoint_logits_of_features_8(cached);
+  return student->keypoint_logits_of_pooled_conv2(cached.to(torch::kFloat));
+}
+
+// The student's logits on rows `rows` of the cache, in chunks (no gradient).
+torch::Tensor LogitsOf(FeatureNetwork& student, DistillationStudent kind, const torch::Tensor& cache,
+                       const torch::Tensor& rows) {
   torch::NoGradGuard no_grad;
   std::vector<torch::Tensor> parts;
   for (int64_t i = 0; i < rows.numel(); i += 32) {
-    parts.push_back(net->keypoint_logits_of_features_8(
-        features.index_select(0, rows.slice(0, i, std::min<int64_t>(i + 32, rows.numel())))));
+    parts.push_back(
+        StudentLogits(student, kind, cache.index_select(0, rows.slice(0, i, std::min<int64_t>(i + 32, rows.numel())))));
   }
   return torch::cat(parts);
+}
+
+// The teacher with a keypoint branch that starts as a copy of the teacher's own conv3 block: every tensor the
+// teacher's, so its map is the teacher's one-pass map until the branch trains.
+SuperNCNModel WithKeypointBranch(const SuperNCNModel& teacher) {
+  ModelArchitecture architecture = teacher->architecture();
+  architecture.features.keypoint_branch = true;
+  SuperNCNModel model(architecture);
+  model->eval();
+  torch::NoGradGuard no_grad;
+  const auto copy = [](const torch::OrderedDict<std::string, torch::Tensor>& from,
+                       torch::OrderedDict<std::string, torch::Tensor>& to) {
+    const std::string conv3 = "features.encoder.conv3", bn3 = "features.encoder.bn3";
+    for (const auto& t : from) {
+      const std::string& key = t.key();
+      to[key].copy_(t.value());
+      if (key.rfind(conv3, 0) == 0 || key.rfind(bn3, 0) == 0) {
+        to["features.keypoint_branch." + key.substr(std::string("features.encoder.").size())].copy_(t.value());
+      }
+    }
+  };
+  auto params = model->named_parameters(), buffers = model->named_buffers();
+  copy(teacher->named_parameters(), params);
+  copy(teacher->named_buffers(), buffers);
+  return model;
 }
 
 }  // namespace
@@ -145,12 +184,27 @@ torch::Tensor LogitsOf(FeatureNetwork& net, const torch::Tensor& features, const
 KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOptions& o,
                                                   const std::string& command_line) {
   o.Check();
+  torch::AutoGradMode grad_on(true);  // the steps need gradients, whatever the caller's mode
   at::set_num_threads(o.num_threads);
   torch::manual_seed(o.seed);
   fs::create_directories(o.run_dir);
   LoadedModel teacher = LoadCheckpoint(o.teacher_model);
   FeatureNetwork net = teacher.model->features;
   net->eval();  // BatchNorm by its running statistics throughout: the encoder's, and the decoder's too
+  const bool conv3 = o.student == DistillationStudent::kConv3;
+  // The student: the teacher's decoder itself, or the teacher with a keypoint branch (from student_init, or a copy of
+  // the teacher's conv3 block), whose branch and decoder train.
+  LoadedModel student_model = teacher;
+  if (conv3 && o.student_init.empty()) {
+    student_model.model = WithKeypointBranch(teacher.model);
+  } else if (conv3) {
+    student_model = LoadCheckpoint(o.student_init);
+    if (!student_model.model->architecture().features.keypoint_branch) {
+      throw CheckpointError(o.student_init + ": has no keypoint branch to go on training (--student conv3)");
+    }
+  }
+  FeatureNetwork student = student_model.model->features;
+  student->eval();
 
   std::vector<TrainingImageEntry> entries = ListTrainingImages(o.data, nullptr);
   if (entries.empty()) throw std::invalid_argument("KeypointDistillationOptions::data has no training images");
@@ -165,7 +219,8 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
   // The cache, a row per copy: image i's clean features at row i * copies, its degraded copies after it, then its
   // warped ones; each row's target and the cells that count (all but the warped copies' border).
   const int64_t rows_total = int64_t{n} * copies;
-  torch::Tensor features = torch::empty({rows_total, kFineFeatureChannels, h, w});
+  torch::Tensor features = conv3 ? torch::empty({rows_total, 64, o.height / 4, o.width / 4}, torch::kHalf)
+                                 : torch::empty({rows_total, kFineFeatureChannels, h, w});
   torch::Tensor targets = torch::empty({rows_total, 65, h, w});
   torch::Tensor valid = torch::ones({rows_total, 1, h, w});
   {
@@ -197,7 +252,9 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
           input = Degrade(image, &rng);
         }
         targets[row] = row_target;
-        features[row] = net->dense_features(input.view({1, 1, o.height, o.width}), 8)[0];
+        const torch::Tensor input_image = input.view({1, 1, o.height, o.width});
+        features[row] = conv3 ? torch::max_pool2d(net->dense_features(input_image, 2), 2)[0].to(torch::kHalf)
+                              : net->dense_features(input_image, 8)[0];
       }
       progress.Update(i + 1);
     }
@@ -216,7 +273,8 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
                       held_warped = held_out_rows(first_warped, copies);
   const auto measure = [&](const torch::Tensor& rows, DistillationAgreement* a) {
     if (rows.numel() == 0) return;
-    *a = MeasureAgreement(LogitsOf(net, features, rows), targets.index_select(0, rows), valid.index_select(0, rows));
+    *a = MeasureAgreement(LogitsOf(student, o.student, features, rows), targets.index_select(0, rows),
+                          valid.index_select(0, rows));
   };
   const auto measure_held_out = [&](DistillationAgreement* clean, DistillationAgreement* degraded,
                                     DistillationAgreement* warped) {
@@ -230,10 +288,11 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
   measure_held_out(&result.before, &result.before_degraded, &result.before_warped);
 
   std::vector<torch::Tensor> parameters;
-  for (auto& p : net->named_parameters()) {
-    const bool decoder = p.key().rfind("keypoint_decoder.", 0) == 0;
-    p.value().set_requires_grad(decoder);
-    if (decoder) parameters.push_back(p.value());
+  for (auto& p : student->named_parameters()) {
+    const std::string& key = p.key();
+    const bool trains = key.rfind("keypoint_decoder.", 0) == 0 || (conv3 && key.rfind("keypoint_branch.", 0) == 0);
+    p.value().set_requires_grad(trains);
+    if (trains) parameters.push_back(p.value());
   }
   torch::optim::Adam adam(parameters, torch::optim::AdamOptions(o.learning_rate));
   std::ofstream log(fs::path(o.run_dir) / "distill_log.csv");
@@ -246,7 +305,7 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
       static_cast<torch::optim::AdamOptions&>(group.options()).lr(CosineRate(o, step));
     }
     const torch::Tensor rows = torch::randint(train_rows, {o.batch}, torch::kLong) + first_train_row;
-    const torch::Tensor loss = SoftCellCrossEntropy(net->keypoint_logits_of_features_8(features.index_select(0, rows)),
+    const torch::Tensor loss = SoftCellCrossEntropy(StudentLogits(student, o.student, features.index_select(0, rows)),
                                                     targets.index_select(0, rows), valid.index_select(0, rows));
     adam.zero_grad();
     loss.backward();
@@ -259,7 +318,7 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
     progress.Update(step + 1);
   }
   progress.Finish();
-  for (auto& p : net->parameters()) p.set_requires_grad(true);
+  for (auto& p : student->parameters()) p.set_requires_grad(true);
   measure_held_out(&result.after, &result.after_degraded, &result.after_warped);
 
   ModelProvenance provenance = teacher.provenance;
@@ -267,12 +326,17 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
   provenance.data = "keypoint decoder distilled on " + std::to_string(result.train_images) +
                     " training images of the teacher's folders; the teacher: " + teacher.provenance.data;
   provenance.commit = GitHeadCommit();
-  provenance.notes = "keypoint decoder distilled from the adapted map (" + std::to_string(o.teacher_warps) +
-                     " warps) of " + o.teacher_model + " over its frozen encoder, " + std::to_string(o.steps) +
-                     " steps, " + std::to_string(o.degraded_copies) + " degraded and " +
-                     std::to_string(o.warped_copies) +
-                     " warped copies an image; the teacher: " + teacher.provenance.notes;
-  SaveCheckpoint(o.output_model, teacher.model, provenance, /*trained=*/true);
+  provenance.notes =
+      std::string(conv3 ? "a keypoint branch (a conv3 block of its own) and the keypoint decoder beside "
+                          "the teacher's descriptors"
+                        : "keypoint decoder") +
+      " distilled from the adapted map (" + std::to_string(o.teacher_warps) + " warps) of " + o.teacher_model +
+      " over its frozen encoder, " + std::to_string(o.steps) + " steps, " + std::to_string(o.degraded_copies) +
+      " degraded and " + std::to_string(o.warped_copies) + " warped copies an image" +
+      (o.student_init.empty() ? std::string()
+                              : ", going on from " + o.student_init + " (" + student_model.provenance.notes + ")") +
+      "; the teacher: " + teacher.provenance.notes;
+  SaveCheckpoint(o.output_model, student_model.model, provenance, /*trained=*/true);
   return result;
 }
 

@@ -14,15 +14,30 @@
 #include <vector>
 
 #include "training/dataset_options.h"
+#include "util/choices.h"
 
 namespace superncn {
+
+// What of the teacher the student trains.
+enum class DistillationStudent {
+  kDecoder,  // the keypoint decoder alone, over the frozen encoder's cached features_8
+  kConv3,    // the conv3 block and the keypoint decoder, over the frozen conv1-conv2 blocks' cached 1/4 features: a
+             // keypoint branch (inference runs the teacher's conv3 for the descriptors and the student's for the map)
+};
+// Its names: "decoder", "conv3". Parse throws std::invalid_argument listing them.
+DistillationStudent ParseDistillationStudent(const std::string& name);
 
 struct KeypointDistillationOptions {
   // The training images (validation photos excluded; the webcam and multi-view folders as given).
   DatasetOptions data;
   // The model whose adapted map is the target and whose encoder stays frozen.
   std::string teacher_model;
-  // The checkpoint written: the teacher with its keypoint decoder distilled.
+  // What trains (above).
+  DistillationStudent student = DistillationStudent::kDecoder;
+  // With kConv3: a model with a keypoint branch (an earlier run's output) whose branch goes on training; empty: the
+  // branch starts as a copy of the teacher's conv3 block.
+  std::string student_init;
+  // The checkpoint written: the teacher with its keypoint decoder (and with kConv3 its conv3 block) distilled.
   std::string output_model;
   // Folder of the log (distill_log.csv) and of the agreement summary.
   std::string run_dir;

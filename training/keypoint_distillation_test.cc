@@ -100,6 +100,50 @@ TEST(KeypointDistillationOptions, CheckNamesTheField) {
   o.teacher_warps = 8;
   o.warped_copies = -1;
   EXPECT_NE(testing::ErrorOf<std::invalid_argument>([&] { o.Check(); }).find("warped_copies"), std::string::npos);
+  o.warped_copies = 0;
+  o.student_init = "branch.pt";
+  EXPECT_NE(testing::ErrorOf<std::invalid_argument>([&] { o.Check(); }).find("student_init"), std::string::npos);
+  o.student = DistillationStudent::kConv3;
+  EXPECT_NO_THROW(o.Check());
+}
+
+// The parameters of `before`'s keypoint decoder that differ in `after`; every other parameter of `before` is expected
+// bit for bit in `after` (which may have more: a keypoint branch).
+int KeypointDecoderTensorsChanged(const SuperNCNModel& before, const SuperNCNModel& after) {
+  const auto after_parameters = after->named_parameters();
+  int changed = 0, others = 0;
+  for (const auto& p : before->named_parameters()) {
+    const bool equal = torch::equal(p.value(), after_parameters[p.key()]);
+    if (p.key().find("keypoint_decoder.") != std::string::npos) {
+      changed += !equal;
+    } else {
+      EXPECT_TRUE(equal) << p.key();
+      ++others;
+    }
+  }
+  EXPECT_GT(others, 0);
+  return changed;
+}
+
+// A small distillation of a random teacher (BatchNorm, torch seed `seed`, saved in dir as teacher.pt) on `photos`.
+KeypointDistillationOptions SmallDistillation(const std::string& photos, const testing::TempDir& dir, int seed) {
+  ModelArchitecture architecture;
+  architecture.features.batch_norm = true;
+  torch::manual_seed(seed);
+  SuperNCNModel teacher(architecture);
+  teacher->eval();
+  SaveCheckpoint(dir.File("teacher.pt"), teacher, {}, /*trained=*/false);
+  KeypointDistillationOptions o;
+  o.data.photo_dirs = {photos};
+  o.teacher_model = dir.File("teacher.pt");
+  o.run_dir = dir.File("run");
+  o.teacher_warps = 2;
+  o.width = 128;
+  o.height = 96;
+  o.holdout_fraction = 0.25;
+  o.batch = 4;
+  o.learning_rate = 3e-3;
+  return o;
 }
 
 // On real photos: the written model is the teacher with its keypoint decoder changed, every other tensor (the
@@ -108,24 +152,9 @@ TEST(KeypointDistillationOptions, CheckNamesTheField) {
 TEST(DistillKeypointDecoder, ChangesTheKeypointDecoderAloneAndItLearnsTheAdaptedMap) {
   SUPERNCN_REQUIRE_SHARED_DATA(photos, "train/photos/debian/skimage");
   testing::TempDir dir;
-  ModelArchitecture architecture;
-  architecture.features.batch_norm = true;
-  torch::manual_seed(0);
-  SuperNCNModel teacher(architecture);
-  teacher->eval();
-  SaveCheckpoint(dir.File("teacher.pt"), teacher, {}, /*trained=*/false);
-  KeypointDistillationOptions o;
-  o.data.photo_dirs = {photos};
-  o.teacher_model = dir.File("teacher.pt");
+  KeypointDistillationOptions o = SmallDistillation(photos, dir, /*seed=*/0);
   o.output_model = dir.File("distilled.pt");
-  o.run_dir = dir.File("run");
-  o.teacher_warps = 2;
-  o.width = 128;
-  o.height = 96;
-  o.holdout_fraction = 0.25;
   o.steps = 150;
-  o.batch = 4;
-  o.learning_rate = 3e-3;
   o.warped_copies = 1;
   const KeypointDistillationResult r = DistillKeypointDecoder(o, "test");
   EXPECT_GT(r.train_images, 0);
@@ -136,21 +165,49 @@ TEST(DistillKeypointDecoder, ChangesTheKeypointDecoderAloneAndItLearnsTheAdapted
   EXPECT_TRUE(std::filesystem::exists(dir.File("run/distill_log.csv")));
   const LoadedModel distilled = LoadCheckpoint(o.output_model);
   const LoadedModel original = LoadCheckpoint(o.teacher_model);
-  const auto before = original.model->named_parameters(), after = distilled.model->named_parameters();
-  int decoder_changed = 0, others = 0;
-  for (const auto& p : before) {
-    const bool equal = torch::equal(p.value(), after[p.key()]);
-    if (p.key().find("keypoint_decoder.") != std::string::npos) {
-      decoder_changed += !equal;
-    } else {
-      EXPECT_TRUE(equal) << p.key();
-      ++others;
-    }
-  }
-  EXPECT_GT(decoder_changed, 0);
-  EXPECT_GT(others, 0);
+  EXPECT_GT(KeypointDecoderTensorsChanged(original.model, distilled.model), 0);
   const auto buffers_before = original.model->named_buffers(), buffers_after = distilled.model->named_buffers();
   for (const auto& b : buffers_before) EXPECT_TRUE(torch::equal(b.value(), buffers_after[b.key()])) << b.key();
+}
+
+// The conv3 student writes the teacher with a keypoint branch: the descriptors, the encoder and NC bit for bit the
+// teacher's, the branch the student's conv3 block (moved off the teacher's), and the map it gives learnt the target.
+TEST(DistillKeypointDecoder, AConv3StudentWritesTheTeacherWithAKeypointBranch) {
+  SUPERNCN_REQUIRE_SHARED_DATA(photos, "train/photos/debian/skimage");
+  testing::TempDir dir;
+  KeypointDistillationOptions o = SmallDistillation(photos, dir, /*seed=*/1);
+  o.output_model = dir.File("branch.pt");
+  o.student = DistillationStudent::kConv3;
+  o.steps = 100;
+  const KeypointDistillationResult r = DistillKeypointDecoder(o, "test");
+  EXPECT_LT(r.after.cross_entropy, r.before.cross_entropy);
+  LoadedModel branch = LoadCheckpoint(o.output_model);
+  ASSERT_TRUE(branch.model->architecture().features.keypoint_branch);
+  LoadedModel original = LoadCheckpoint(o.teacher_model);
+  EXPECT_GT(KeypointDecoderTensorsChanged(original.model, branch.model), 0);
+  const auto before = original.model->named_parameters(), after = branch.model->named_parameters();
+  EXPECT_FALSE(torch::equal(after["features.keypoint_branch.conv3b.weight"], before["features.encoder.conv3b.weight"]));
+  branch.model->eval();
+  original.model->eval();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor image = torch::rand({1, 1, 96, 128});
+  const FeatureNetworkOutput a = original.model->features->forward(image), b = branch.model->features->forward(image);
+  EXPECT_TRUE(torch::equal(a.descriptors, b.descriptors));
+  EXPECT_TRUE(torch::equal(a.features_8, b.features_8));
+  EXPECT_FALSE(torch::equal(a.keypoint_logits, b.keypoint_logits));
+  EXPECT_TRUE(torch::allclose(b.keypoint_logits, branch.model->features->keypoint_logits(image)));
+  EXPECT_THROW(ParseDistillationStudent("encoder"), std::invalid_argument);
+
+  // Going on from the branch starts where it ended; a model without a branch is refused naming its file.
+  KeypointDistillationOptions more = o;
+  more.student_init = o.output_model;
+  more.output_model = dir.File("branch_more.pt");
+  more.steps = 20;
+  const KeypointDistillationResult r_more = DistillKeypointDecoder(more, "test");
+  EXPECT_NEAR(r_more.before.cross_entropy, r.after.cross_entropy, 1e-4);
+  more.student_init = o.teacher_model;
+  EXPECT_NE(testing::ErrorOf<CheckpointError>([&] { DistillKeypointDecoder(more, "test"); }).find("teacher.pt"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -90,6 +90,13 @@ void AddDistillFlags(CLI::App* sub, KeypointDistillationOptions* d) {
   sub->add_option("--output_model", d->output_model, "The model written: the teacher with the decoder distilled")
       ->required();
   sub->add_option("--run_dir", d->run_dir, "Folder of the log")->required();
+  sub->add_option_function<std::string>(
+         "--student", [d](const std::string& name) { d->student = ParseDistillationStudent(name); },
+         "What trains: decoder (the keypoint decoder over the frozen encoder) or conv3 (a keypoint branch: the conv3 "
+         "block and the decoder over the frozen conv1-conv2 blocks)")
+      ->default_str("decoder");
+  sub->add_option("--student_init", d->student_init,
+                  "With --student conv3: a model with a keypoint branch whose branch goes on training");
   sub->add_option("--teacher_warps", d->teacher_warps, "Warps of the teacher's adaptation")->capture_default_str();
   sub->add_option("--width", d->width, "Crop width (multiple of 16)")->capture_default_str();
   sub->add_option("--height", d->height, "Crop height (multiple of 16)")->capture_default_str();
