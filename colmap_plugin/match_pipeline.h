@@ -67,7 +67,7 @@ struct MatchPipelineOptions {
   GlobalPooling retrieval_pooling = GlobalPooling::kGem;
   // Retrieval pairing: also each image with its next this many images (0: retrieval alone).
   int retrieval_sequential_overlap = 0;
-  // SuperNCN checkpoint ("" = the installed default model).
+  // SuperNCN checkpoint: a file or a shipped model's name (ResolveWeightsPath); "" = the installed default model.
   std::string weights;
   // Run with random weights when none are given (tests only).
   bool allow_untrained = false;

@@ -72,7 +72,10 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
   app->add_option("--sequential_overlap", o->sequential_overlap, "Neighbours per image (sequential)")
       ->capture_default_str()
       ->group(pipeline);
-  app->add_option("--weights", o->weights, "SuperNCN checkpoint (default: the installed model)")->group(pipeline);
+  app->add_option("--weights", o->weights,
+                  "SuperNCN checkpoint: a file or a shipped model's name, e.g. superncn_v9_one_pass.pt (default: the "
+                  "installed model)")
+      ->group(pipeline);
   app->add_flag("--allow_untrained", o->allow_untrained, "Run with random weights when none are found (tests only)")
       ->group("Advanced");
   app->add_option("--feature_cache_size", o->feature_cache_size, "Images' features the match stage keeps in memory")

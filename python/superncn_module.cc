@@ -286,10 +286,12 @@ PYBIND11_MODULE(superncn, m) {
                std::to_string(f.width) + "x" + std::to_string(f.height) + " image>";
       });
 
-  py::class_<PyMatcher>(m, "Matcher",
-                        "SuperNCN matcher. weights: a checkpoint (None: the installed model or $SUPERNCN_WEIGHTS);\n"
-                        "allow_untrained: random weights when none are found (tests only); other keywords: the\n"
-                        "matcher's flags of superncn_colmap_match (see matcher_defaults()).")
+  py::class_<PyMatcher>(
+      m, "Matcher",
+      "SuperNCN matcher. weights: a checkpoint file or a shipped model's name such as superncn_v9_one_pass.pt\n"
+      "(None: the installed model or $SUPERNCN_WEIGHTS);\n"
+      "allow_untrained: random weights when none are found (tests only); other keywords: the\n"
+      "matcher's flags of superncn_colmap_match (see matcher_defaults()).")
       .def(py::init<const std::optional<std::string>&, bool, const py::kwargs&>(), py::arg("weights") = py::none(),
            py::arg("allow_untrained") = false)
       .def("extract", &PyMatcher::Extract, py::arg("image"), py::arg("mask") = py::none(),
