@@ -111,13 +111,6 @@ torch::Tensor EncoderImpl::features_8(const torch::Tensor& image) {
   return F::max_pool2d(Blocks(image, 4, 0, nullptr), F::MaxPool2dFuncOptions(2));  // [B,128,H/8,W/8]
 }
 
-torch::Tensor EncoderImpl::features_8_of_pooled_conv2(const torch::Tensor& pooled_conv2) {
-  CheckShape(pooled_conv2, {-1, 64, -1, -1}, "conv3 block input (conv2b pooled to 1/4)");
-  namespace F = torch::nn::functional;
-  const auto x = ConvRelu(conv3b, bn3b, ConvRelu(conv3a, bn3a, pooled_conv2));  // [B,128,H/4,W/4]
-  return F::max_pool2d(x, F::MaxPool2dFuncOptions(2));                          // [B,128,H/8,W/8]
-}
-
 torch::Tensor EncoderImpl::block_features(const torch::Tensor& image, int stride) {
   if (stride != 1 && stride != 2 && stride != 4) {
     throw std::invalid_argument("block_features: stride must be 1, 2 or 4, got " + std::to_string(stride));
@@ -269,8 +262,12 @@ torch::Tensor FeatureNetworkImpl::keypoint_logits_of_features_8(const torch::Ten
 }
 
 torch::Tensor FeatureNetworkImpl::keypoint_logits_of_pooled_conv2(const torch::Tensor& pooled_conv2) {
-  return keypoint_decoder(keypoint_branch ? keypoint_branch(pooled_conv2)
-                                          : encoder->features_8_of_pooled_conv2(pooled_conv2));
+  if (!keypoint_branch) {
+    throw std::invalid_argument(
+        "keypoint_logits_of_pooled_conv2: this network has no keypoint branch (its keypoint decoder reads the "
+        "encoder's features_8)");
+  }
+  return keypoint_decoder(keypoint_branch(pooled_conv2));
 }
 
 torch::Tensor FeatureNetworkImpl::keypoint_logits_on_frozen_encoder(const torch::Tensor& image) {

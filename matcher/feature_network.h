@@ -41,9 +41,6 @@ class EncoderImpl : public torch::nn::Module {
   // The last conv of each block before its pool, the dense features of keypoint refinement: stride 1 (conv1b,
   // [B, s, H, W]), 2 (conv2b, [B, 64, H/2, W/2]) or 4 (conv3b, [B, 128, H/4, W/4]).
   torch::Tensor block_features(const torch::Tensor& image, int stride);
-  // The conv3 block and its pool alone, from conv2b's features pooled to 1/4 ([B, 64, H/4, W/4]) -> features_8
-  // [B, 128, H/8, W/8]: a keypoint student that trains its own conv3 over a cache of the frozen blocks below.
-  torch::Tensor features_8_of_pooled_conv2(const torch::Tensor& pooled_conv2);
   // Inference only: folds each BatchNorm's running statistics and affine into the conv before it and drops it from
   // the forward pass (the same function as eval(), one pass over each activation fewer). The registered BatchNorms
   // keep their old values, so the module no longer matches its parameters: never train or save it afterwards.
@@ -140,8 +137,8 @@ class FeatureNetworkImpl : public torch::nn::Module {
   // The keypoint decoder alone on encoder features_8 [B, 128, H/8, W/8] computed before (a distillation's cache);
   // throws std::invalid_argument for a network with a keypoint branch (its decoder does not read features_8).
   torch::Tensor keypoint_logits_of_features_8(const torch::Tensor& features_8);
-  // The conv3 block (the keypoint branch's, else the encoder's) and the keypoint decoder on conv2b's features
-  // pooled to 1/4, [B, 64, H/4, W/4] (a cache of the frozen blocks below) -> [B, 65, H/8, W/8].
+  // The keypoint branch and the keypoint decoder on conv2b's features pooled to 1/4, [B, 64, H/4, W/4] (a cache of
+  // the frozen blocks below) -> [B, 65, H/8, W/8]; throws std::invalid_argument without a branch.
   torch::Tensor keypoint_logits_of_pooled_conv2(const torch::Tensor& pooled_conv2);
   // The encoder's dense features at `stride` 1, 2, 4 (EncoderImpl::block_features) or 8 (features_8); throws
   // std::invalid_argument for another stride.

@@ -49,15 +49,6 @@ TEST(FeatureNetwork, DenseFeaturesOfTheFullPassEqualTheirOwnPass) {
   EXPECT_THROW(net->forward(image, 3), std::invalid_argument);
 }
 
-// The conv3 block from a cache of the blocks below computes what the whole pass does.
-TEST(FeatureNetwork, KeypointLogitsOfPooledConv2EqualTheFullPass) {
-  FeatureNetwork net = EvalNetwork(4);
-  const auto image = torch::rand({2, 1, 48, 64});
-  const torch::Tensor pooled = torch::max_pool2d(net->dense_features(image, 2), 2);
-  EXPECT_TRUE(torch::allclose(net->keypoint_logits_of_pooled_conv2(pooled), net->keypoint_logits(image)));
-  EXPECT_THROW(net->keypoint_logits_of_pooled_conv2(torch::rand({1, 32, 12, 16})), std::invalid_argument);
-}
-
 // With a keypoint branch the keypoint logits come from it, every path alike; the descriptors do not read it.
 TEST(FeatureNetwork, AKeypointBranchFeedsTheKeypointDecoderOnEveryPath) {
   FeatureNetworkOptions options;
@@ -74,8 +65,10 @@ TEST(FeatureNetwork, AKeypointBranchFeedsTheKeypointDecoderOnEveryPath) {
   EXPECT_TRUE(torch::allclose(out.keypoint_logits, net->keypoint_logits_of_pooled_conv2(pooled)));
   EXPECT_TRUE(torch::allclose(out.keypoint_logits, net->keypoint_logits_on_frozen_encoder(image)));
   EXPECT_THROW(net->keypoint_logits_of_features_8(out.features_8), std::invalid_argument);
+  EXPECT_THROW(net->keypoint_logits_of_pooled_conv2(torch::rand({1, 32, 12, 16})), std::invalid_argument);
   FeatureNetworkOptions without = options;
   without.keypoint_branch = false;
+  EXPECT_THROW(FeatureNetwork(without)->keypoint_logits_of_pooled_conv2(pooled), std::invalid_argument);
   EXPECT_EQ(net->named_parameters().size(),
             FeatureNetwork(without)->named_parameters().size() + 8);  // conv3a/b, bn3a/b
   const FeatureNetworkOutput eval_out = net->forward(image);
