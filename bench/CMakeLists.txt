@@ -16,7 +16,7 @@ superncn_add_executable(NAME superncn_correspondence_eval SRCS correspondence_ev
 
 superncn_add_test(FOLDER bench NAME classical_features_test SRCS classical_features_test.cc LINK superncn_bench)
 superncn_add_test(FOLDER bench NAME correspondence_eval_test SRCS correspondence_eval_test.cc LINK superncn_bench superncn_test_support)
-superncn_add_test(FOLDER bench NAME homography_eval_test SRCS homography_eval_test.cc LINK superncn_bench)
+superncn_add_test(FOLDER bench NAME homography_eval_test SRCS homography_eval_test.cc LINK superncn_bench superncn_test_support)
 superncn_add_test(FOLDER bench NAME pose_eval_test SRCS pose_eval_test.cc LINK superncn_bench superncn_test_support)
 superncn_add_test(FOLDER bench NAME reconstruction_eval_test SRCS reconstruction_eval_test.cc LINK superncn_bench superncn_test_support)
 superncn_add_test(FOLDER bench NAME retrieval_eval_test SRCS retrieval_eval_test.cc LINK superncn_bench TIMEOUT 60)

@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 
 #include "bench/data_lines.h"
 #include "colmap_db/image_integrity.h"
@@ -146,21 +147,99 @@ std::vector<HomographyPair> MakeEvdPairs(const std::string& folder, const Homogr
 
 std::vector<HomographyPair> MakePhotoWarpPairs(const std::vector<std::string>& photo_paths,
                                                const HomographyPairsOptions& o, bool with_night) {
-  std::mt19937 rng(o.seed);
-  std::vector<HomographyPair> pairs;
+  o.Check();
+  // Draw by draw over the photos, so the first draw consumes the generator as the one-draw set always has.
+  std::vector<std::pair<std::string, cv::Mat>> photos;
   for (const auto& path : photo_paths) {
+    if (o.max_pairs > 0 && static_cast<int>(photos.size()) >= o.max_pairs) break;
     cv::Mat bgr = DecodeImage(path, ImageColour::kBgr);
     const double s = std::min(1.0, static_cast<double>(o.max_image_size) / std::max(bgr.cols, bgr.rows));
     if (s < 1.0) cv::resize(bgr, bgr, cv::Size(), s, s, cv::INTER_AREA);
-    cv::Mat night = bgr.clone();
-    if (with_night) ApplySyntheticDomain(&night, Domain::kNight, &rng);
-    cv::Mat a, b0;
-    cv::cvtColor(bgr, a, cv::COLOR_BGR2GRAY);
-    cv::cvtColor(night, b0, cv::COLOR_BGR2GRAY);
-    pairs.push_back(Warped(fs::path(path).filename().string(), path, a, b0, &rng));
-    if (o.max_pairs > 0 && static_cast<int>(pairs.size()) >= o.max_pairs) break;
+    photos.emplace_back(path, bgr);
+  }
+  std::mt19937 rng(o.seed);
+  std::vector<HomographyPair> pairs;
+  for (int draw = 1; draw <= o.draws; ++draw) {
+    for (const auto& [path, bgr] : photos) {
+      cv::Mat night = bgr.clone();
+      if (with_night) ApplySyntheticDomain(&night, Domain::kNight, &rng);
+      cv::Mat a, b0;
+      cv::cvtColor(bgr, a, cv::COLOR_BGR2GRAY);
+      cv::cvtColor(night, b0, cv::COLOR_BGR2GRAY);
+      const std::string name = fs::path(path).filename().string() + (draw > 1 ? "#" + std::to_string(draw) : "");
+      pairs.push_back(Warped(name, path, a, b0, &rng));
+    }
   }
   return pairs;
+}
+
+void HomographyPairsOptions::Check() const {
+  if (max_image_size <= 0) throw std::invalid_argument("HomographyPairsOptions::max_image_size must be > 0");
+  if (draws < 1) throw std::invalid_argument("HomographyPairsOptions::draws must be >= 1");
+}
+
+void WritePairResults(std::ostream& out, const std::string& set, const std::string& method, const std::string& label,
+                      const std::vector<HomographyPairResult>& results) {
+  for (const auto& r : results) {
+    out << set << '\t' << method << '\t' << label << '\t' << r.name << '\t' << r.corner_error << '\t' << r.num_matches
+        << '\t' << r.precision_3 << '\n';
+  }
+}
+
+std::map<PairResultsKey, std::vector<HomographyPairResult>> ReadPairResults(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  std::map<PairResultsKey, std::vector<HomographyPairResult>> out;
+  std::string line;
+  for (int line_no = 1; std::getline(in, line); ++line_no) {
+    std::vector<std::string> fields;
+    std::istringstream ss(line);
+    for (std::string f; std::getline(ss, f, '\t');) fields.push_back(f);
+    const std::string where = path + ":" + std::to_string(line_no);
+    if (fields.size() != 7) throw std::runtime_error(where + ": expected 7 tab-separated fields");
+    HomographyPairResult r;
+    r.name = fields[3];
+    try {
+      r.corner_error = std::stod(fields[4]);
+      r.num_matches = std::stoi(fields[5]);
+      r.precision_3 = std::stod(fields[6]);
+    } catch (const std::exception&) {
+      throw std::runtime_error(where + ": corner error, matches and precision must be numbers");
+    }
+    out[{fields[0], fields[1], fields[2]}].push_back(r);
+  }
+  return out;
+}
+
+double SignTestPValue(int a, int b) {
+  const int n = a + b, k = std::min(a, b);
+  if (n == 0) return 1.0;
+  // P(X <= k) for X ~ Binomial(n, 1/2), doubled: the terms C(n, i) / 2^n built in logs to stay finite.
+  double tail = 0;
+  for (int i = 0; i <= k; ++i) {
+    tail += std::exp(std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0) - n * std::log(2.0));
+  }
+  return std::min(1.0, 2 * tail);
+}
+
+PairedOutcome ComparePairs(const std::vector<HomographyPairResult>& baseline,
+                           const std::vector<HomographyPairResult>& candidate, double threshold) {
+  if (baseline.size() != candidate.size()) {
+    throw std::invalid_argument("ComparePairs: " + std::to_string(candidate.size()) + " candidate pairs against " +
+                                std::to_string(baseline.size()) + " baseline pairs");
+  }
+  PairedOutcome o;
+  for (size_t i = 0; i < candidate.size(); ++i) {
+    // By position: the sets are drawn in one order, and photos of several folders may share a file name.
+    if (candidate[i].name != baseline[i].name) {
+      throw std::invalid_argument("ComparePairs: pair " + std::to_string(i + 1) + " is " + candidate[i].name +
+                                  ", the baseline's " + baseline[i].name);
+    }
+    const bool b = baseline[i].corner_error < threshold, c = candidate[i].corner_error < threshold;
+    (b && c ? o.both : b ? o.only_baseline : c ? o.only_candidate : o.neither) += 1;
+  }
+  o.p_value = SignTestPValue(o.only_baseline, o.only_candidate);
+  return o;
 }
 
 double MeanCornerError(const cv::Matx33d& H_gt, const cv::Mat& H_est, const cv::Size& size) {

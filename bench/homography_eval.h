@@ -7,7 +7,9 @@
 
 #include <map>
 #include <opencv2/core.hpp>
+#include <ostream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "bench/eval_method.h"
@@ -46,10 +48,15 @@ class ScaledViewCache {
 struct HomographyPairsOptions {
   // Long side the images are resized to.
   int max_image_size = 640;
-  // Pairs drawn (seeded) from all (day, night) combinations; <= 0: all.
+  // Pairs drawn (seeded) from all (day, night) combinations, or photos taken from a list; <= 0: all.
   int max_pairs = 60;
+  // Independent draws (warp and synthetic night) of each photo of a list; the first draw is the one-draw set.
+  int draws = 1;
   // Seed of the draw and of the homographies.
   unsigned seed = 2024;
+
+  // Throws std::invalid_argument naming the first field out of range.
+  void Check() const;
 };
 
 // (day, night) pairs of a static-camera folder by brightness (day >= 120 > night < 85; a camera with fewer than 3
@@ -61,7 +68,8 @@ std::vector<HomographyPair> MakeConditionPairs(const std::string& folder, const 
                                                const HomographyPairsOptions& options);
 // EVD layout: 1/<name>, 2/<name>, h/<stem>.txt with x2 ~ H x1 (original pixels); H is rescaled to the resized images.
 std::vector<HomographyPair> MakeEvdPairs(const std::string& folder, const HomographyPairsOptions& options);
-// Each listed photo against its own seeded warp; with_night also gives the warp a synthetic night condition.
+// Each listed photo against its own seeded warp, options.draws times (pairs named `photo.jpg`, then `photo.jpg#2`,
+// ...); with_night also gives each warp a synthetic night condition.
 std::vector<HomographyPair> MakePhotoWarpPairs(const std::vector<std::string>& photo_paths,
                                                const HomographyPairsOptions& options, bool with_night);
 
@@ -90,6 +98,33 @@ struct HomographyPairResult {
   double precision_3 = 0;   // share of matches within 3 px
   int num_matches = 0;
 };
+
+// Per-pair results as tab-separated lines `set method label pair corner_error matches precision_3` (a run's file,
+// read back by another run to compare on the same pairs).
+void WritePairResults(std::ostream& out, const std::string& set, const std::string& method, const std::string& label,
+                      const std::vector<HomographyPairResult>& results);
+struct PairResultsKey {
+  std::string set, method, label;
+  bool operator<(const PairResultsKey& o) const {
+    return std::tie(set, method, label) < std::tie(o.set, o.method, o.label);
+  }
+};
+// Throws naming the file and line on a malformed line.
+std::map<PairResultsKey, std::vector<HomographyPairResult>> ReadPairResults(const std::string& path);
+
+// A candidate against a baseline on the same pairs: how many pairs each solves (corner error < threshold px).
+struct PairedOutcome {
+  int both = 0, only_baseline = 0, only_candidate = 0, neither = 0;
+  // Two-sided exact sign test over the pairs only one solves (McNemar's exact test): the chance of a split at least
+  // this uneven if neither were better. Small sets move by several pairs between near-identical detectors.
+  double p_value = 1;
+};
+// The same pairs in the same order (the sets are drawn deterministically); throws std::invalid_argument naming the
+// first pair whose name differs, or when the sets differ in size.
+PairedOutcome ComparePairs(const std::vector<HomographyPairResult>& baseline,
+                           const std::vector<HomographyPairResult>& candidate, double threshold);
+// The two-sided exact binomial (p = 1/2) p-value of `a` against `b` discordant outcomes.
+double SignTestPValue(int a, int b);
 
 // Runs the method on every pair (after method.Prepare(set_id, ...)); per-pair results appended to `per_pair` if given.
 HomographyMetrics EvaluateHomography(const std::string& set_id, const std::vector<HomographyPair>& pairs,

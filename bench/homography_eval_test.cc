@@ -2,8 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
 #include <limits>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+#include "tests/test_support.h"
 
 namespace superncn {
 namespace {
@@ -61,6 +67,99 @@ TEST(Repeatability, CountsKeypointsWithAPartnerWithinThresholdOverThoseThatLandI
   EXPECT_NEAR(Repeatability(ka, kb, right5, size, size, 3.0), 2.0 / 3.0, 1e-9);
   EXPECT_NEAR(Repeatability(ka, kb, right5, size, size, 0.4), 0.0, 1e-9);  // 0.5 px off: not within 0.4
   EXPECT_EQ(Repeatability({}, {}, right5, size, size, 3.0), 0.0);
+}
+
+}  // namespace
+}  // namespace superncn
+
+namespace superncn {
+namespace {
+
+// More draws add pairs after the one-draw set, which stays what it was (older numbers remain comparable).
+TEST(MakePhotoWarpPairs, FurtherDrawsFollowTheFirstDrawUnchanged) {
+  testing::TempDir temp;
+  std::vector<std::string> paths;
+  for (int i = 0; i < 3; ++i) {
+    cv::Mat bgr(60, 80, CV_8UC3);
+    cv::randu(bgr, cv::Scalar::all(0), cv::Scalar::all(255));
+    paths.push_back(temp.File("p" + std::to_string(i) + ".png"));
+    cv::imwrite(paths.back(), bgr);
+  }
+  HomographyPairsOptions o;
+  o.max_image_size = 80;
+  const auto one = MakePhotoWarpPairs(paths, o, /*with_night=*/true);
+  o.draws = 3;
+  const auto three = MakePhotoWarpPairs(paths, o, /*with_night=*/true);
+  ASSERT_EQ(one.size(), 3u);
+  ASSERT_EQ(three.size(), 9u);
+  for (size_t i = 0; i < one.size(); ++i) {
+    EXPECT_EQ(three[i].name, one[i].name);
+    EXPECT_EQ(three[i].H, one[i].H);
+    EXPECT_EQ(cv::norm(three[i].b.gray, one[i].b.gray, cv::NORM_INF), 0);
+  }
+  EXPECT_EQ(three[3].name, "p0.png#2");
+  EXPECT_EQ(three[8].name, "p2.png#3");
+  EXPECT_EQ(three[3].a.key, three[0].a.key);  // the photo's features are computed once
+  EXPECT_NE(three[3].b.key, three[0].b.key);
+  EXPECT_NE(three[3].H, three[0].H);
+  o.max_pairs = 2;  // photos taken from the list, each drawn `draws` times
+  EXPECT_EQ(MakePhotoWarpPairs(paths, o, false).size(), 6u);
+  o.draws = 0;
+  EXPECT_THROW(MakePhotoWarpPairs(paths, o, false), std::invalid_argument);
+}
+
+TEST(SignTestPValue, KnownAnswers) {
+  EXPECT_DOUBLE_EQ(SignTestPValue(0, 0), 1.0);
+  EXPECT_NEAR(SignTestPValue(5, 0), 2.0 / 32, 1e-12);
+  EXPECT_NEAR(SignTestPValue(2, 10), 2.0 * (1 + 12 + 66) / 4096, 1e-12);
+  EXPECT_DOUBLE_EQ(SignTestPValue(10, 2), SignTestPValue(2, 10));
+  EXPECT_DOUBLE_EQ(SignTestPValue(3, 3), 1.0);
+}
+
+TEST(ComparePairs, CountsThePairsEachSolvesPairByPair) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::vector<HomographyPairResult> baseline = {{"a", 1.0}, {"b", 2.0}, {"c", 8.0}, {"d", inf}, {"e", 0.5}};
+  const std::vector<HomographyPairResult> candidate = {{"a", 3.0}, {"b", 1.0}, {"c", inf}, {"d", 2.9}, {"e", 9.0}};
+  const PairedOutcome o = ComparePairs(baseline, candidate, 3.0);
+  EXPECT_EQ(o.both, 1);            // b
+  EXPECT_EQ(o.only_baseline, 2);   // a (3.0 is not below 3), e
+  EXPECT_EQ(o.only_candidate, 1);  // d
+  EXPECT_EQ(o.neither, 1);         // c
+  EXPECT_DOUBLE_EQ(o.p_value, 1.0);
+  std::vector<HomographyPairResult> other = candidate;
+  std::swap(other[0], other[1]);  // pairs are compared in place: another order is another set
+  EXPECT_THROW(ComparePairs(baseline, other, 3.0), std::invalid_argument);
+  std::swap(other[0], other[1]);
+  other.pop_back();
+  EXPECT_THROW(ComparePairs(baseline, other, 3.0), std::invalid_argument);
+}
+
+TEST(PairResults, RoundTripAndNameTheLineOfABadOne) {
+  testing::TempDir temp;
+  const std::string path = temp.File("pairs.tsv");
+  const std::vector<HomographyPairResult> results = {{"x.jpg|y.jpg", 1.25, 0.5, 40},
+                                                     {"z.jpg#2", std::numeric_limits<double>::infinity(), 0, 0}};
+  {
+    std::ofstream out(path);
+    WritePairResults(out, "photos:list.txt", "superncn", "superncn (w.pt)", results);
+    WritePairResults(out, "photos:list.txt", "sift", "sift", {results[0]});
+  }
+  const auto read = ReadPairResults(path);
+  ASSERT_EQ(read.size(), 2u);
+  const auto& back = read.at({"photos:list.txt", "superncn", "superncn (w.pt)"});
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[0].name, "x.jpg|y.jpg");
+  EXPECT_DOUBLE_EQ(back[0].corner_error, 1.25);
+  EXPECT_EQ(back[0].num_matches, 40);
+  EXPECT_DOUBLE_EQ(back[0].precision_3, 0.5);
+  EXPECT_EQ(back[1].corner_error, std::numeric_limits<double>::infinity());
+  std::ofstream(path, std::ios::app) << "set\tsift\tsift\tp\tnot-a-number\t3\t0.1\n";
+  try {
+    ReadPairResults(path);
+    ADD_FAILURE() << "a malformed line was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("pairs.tsv:4"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
