@@ -2,7 +2,7 @@
 # Per image at the shipped size beside COLMAP SIFT (issue 35's per-image table): strecha_entry-P10's first VIEWS
 # views of images_2048 (2048x1365, so both see 1600 px), back to back on the same cores: `superncn_colmap_match
 # --stage extract` at the shipped defaults (8 adaptation warps, SIFT, the refinement's conv2 samples), the same in one
-# pass (`--keypoint_adaptation_warps 0`), and COLMAP's CPU `feature_extractor` at 1600 px. Wall seconds and peak RSS
+# pass (`--preset one_pass`), and COLMAP's CPU `feature_extractor` at 1600 px. Wall seconds and peak RSS
 # (/usr/bin/time); with ONE_PASS_WEIGHTS, also one pass with that model (a keypoint branch, say). Validation data
 # only. Writes OUT_DIR/PER_IMAGE.md.
 # Usage: bench/per_image_bench.sh BUILD_DIR OUT_DIR [VIEWS] [ONE_PASS_WEIGHTS]
@@ -29,11 +29,11 @@ measure() {
 measure superncn "$build/colmap_plugin/superncn_colmap_match" --database_path "$out/db_shipped.db" \
   --image_path "$out/images" --stage extract
 measure one_pass "$build/colmap_plugin/superncn_colmap_match" --database_path "$out/db_one_pass.db" \
-  --image_path "$out/images" --stage extract --keypoint_adaptation_warps 0
+  --image_path "$out/images" --stage extract --preset one_pass
 rows="superncn one_pass"
 if [[ -n $one_pass_weights ]]; then
   measure one_pass_model "$build/colmap_plugin/superncn_colmap_match" --database_path "$out/db_one_pass_model.db" \
-    --image_path "$out/images" --stage extract --keypoint_adaptation_warps 0 --weights "$one_pass_weights"
+    --image_path "$out/images" --stage extract --preset one_pass --weights "$one_pass_weights"
   rows="$rows one_pass_model"
 fi
 measure colmap colmap feature_extractor --database_path "$out/sift.db" --image_path "$out/images" \
@@ -50,7 +50,7 @@ measure colmap colmap feature_extractor --database_path "$out/sift.db" --image_p
   for name in $rows colmap; do
     case $name in
       superncn) label="\`superncn_colmap_match --stage extract\` (shipped: 8 adaptation warps, SIFT, conv2 samples)" ;;
-      one_pass) label="the same, \`--keypoint_adaptation_warps 0\` (one pass)" ;;
+      one_pass) label="the same, \`--preset one_pass\` (one pass)" ;;
       one_pass_model) label="one pass with \`--weights $(basename "$one_pass_weights")\`" ;;
       colmap) label="\`colmap feature_extractor\` (CPU, 1600 px)" ;;
     esac

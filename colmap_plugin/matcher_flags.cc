@@ -36,6 +36,10 @@ void AddMatcherFlags(CLI::App* app, SuperNCNMatcherOptions* o) {
                   "Render the adaptation warps at this share of the image's sides (in (0, 1]; each costs its square)")
       ->capture_default_str()
       ->group(user);
+  app->add_option("--keypoint_map_blur", o->keypoint_map_blur,
+                  "Smooth the keypoint map by a Gaussian of this sigma in pixels before picking keypoints (0: off)")
+      ->capture_default_str()
+      ->group(tuning);
   AddChoiceFlag(app, "--consensus", &o->consensus, ConsensusModeChoices(),
                 "Neighbourhood consensus: k-NN sites or the full 4D volume", tuning);
   app->add_option("--consensus_neighbours", o->consensus_neighbours,

@@ -31,8 +31,9 @@ std::vector<MatchPreset> MatchPresets() {
        "keypoint NMS of radius 4 without homographic adaptation",
        {"--keypoint_adaptation_warps=0", "--keypoint_nms_radius=4"}},
       {"one_pass",
-       "the network's keypoint map in one pass, no homographic adaptation",
-       {"--keypoint_adaptation_warps=0"}},
+       "the network's keypoint map in one pass, smoothed (1.5 px), no homographic adaptation: with --weights "
+       "superncn_v9_one_pass.pt the fast setting",
+       {"--keypoint_adaptation_warps=0", "--keypoint_map_blur=1.5"}},
       {"shi_tomasi",
        "keypoints from the Shi-Tomasi teacher's map (one pass, no encoder pass for them)",
        {"--keypoint_detector=shi_tomasi", "--keypoint_adaptation_warps=0"}},

@@ -132,6 +132,9 @@ void SuperNCNMatcherOptions::Check() const {
   if (!(keypoint_adaptation_scale > 0 && keypoint_adaptation_scale <= 1)) {
     throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_adaptation_scale must be in (0, 1]");
   }
+  if (!(keypoint_map_blur >= 0 && keypoint_map_blur <= 8)) {
+    throw std::invalid_argument("SuperNCNMatcherOptions::keypoint_map_blur must be in [0, 8]");
+  }
   if (consensus != ConsensusMode::kSparse && consensus != ConsensusMode::kDense) {
     throw std::invalid_argument("SuperNCNMatcherOptions::consensus must be sparse or dense");
   }
@@ -183,6 +186,7 @@ std::string SuperNCNMatcherOptions::ExtractionStamp() const {
   if (keypoint_adaptation_scale != 1.0 && keypoint_adaptation_warps > 0) {  // full-size warps' files stay valid
     ss << "keypoint_adaptation_scale=" << keypoint_adaptation_scale << "\n";
   }
+  if (keypoint_map_blur > 0) ss << "keypoint_map_blur=" << keypoint_map_blur << "\n";  // older files stay valid
   if (sift_max_features > 0) ss << "sift_max_features=" << sift_max_features << "\n";  // older files stay valid
   if (descriptor_precision != DescriptorPrecision::kFloat32) {  // float32's (older) files stay valid
     ss << "descriptor_precision=" << DescriptorPrecisionName(descriptor_precision) << "\n";
@@ -521,6 +525,10 @@ ExtractedFeatures SuperNCNMatcher::ExtractUpright(const cv::Mat& gray, int dense
     cv::Mat prob = DetectorKeypointMap(impl_->model->features, resized, options_.keypoint_detector,
                                        options_.keypoint_adaptation_warps, net.keypoint_logits,
                                        options_.keypoint_adaptation_scale);
+    if (options_.keypoint_map_blur > 0) {
+      cv::GaussianBlur(prob, prob, cv::Size(), options_.keypoint_map_blur, options_.keypoint_map_blur,
+                       cv::BORDER_REFLECT);
+    }
     SuppressFlatRegions(resized, options_.min_keypoint_contrast, &prob);
     k = SelectCellKeypoints(std::vector<float>(prob.ptr<float>(), prob.ptr<float>() + H * W), H, W,
                             options_.keypoint_threshold, options_.keypoint_subpixel, options_.keypoint_nms_radius);

@@ -88,6 +88,9 @@ struct SuperNCNMatcherOptions {
   int keypoint_adaptation_warps = 8;
   // The adaptation warps are rendered at this share of the network image's sides (each pass costs its square).
   double keypoint_adaptation_scale = 1.0;
+  // Sigma in pixels of a Gaussian that smooths the keypoint map before the keypoints are picked (0: off), as the
+  // adaptation's resampled warps smooth their average.
+  float keypoint_map_blur = 0.0f;
   // Sparse or dense neighbourhood consensus.
   ConsensusMode consensus = ConsensusMode::kSparse;
   // Sparse consensus: each cell keeps this many most similar cells of the other image (Sparse-NCNet's k).

@@ -130,6 +130,27 @@ TEST(SuperNCNMatcher, TheAdaptationScaleIsStampedWhereItChangesTheKeypoints) {
   EXPECT_EQ(half.ExtractionStamp(), none.ExtractionStamp());
 }
 
+// A smoothed keypoint map moves the keypoints, so its features files say so; an unsmoothed one's stamp (older files)
+// is as it was, and a sigma out of range is refused naming the field.
+TEST(SuperNCNMatcher, TheKeypointMapBlurMovesTheKeypointsAndIsStamped) {
+  SuperNCNMatcherOptions sharp;
+  sharp.max_image_size = 160;
+  sharp.keypoint_adaptation_warps = 0;
+  sharp.sift_max_features = 0;
+  SuperNCNMatcherOptions smooth = sharp;
+  smooth.keypoint_map_blur = 1.5f;
+  EXPECT_EQ(smooth.ExtractionStamp(), sharp.ExtractionStamp() + "keypoint_map_blur=1.5\n");
+  EXPECT_EQ(SuperNCNMatcherOptions().ExtractionStamp().find("keypoint_map_blur"), std::string::npos);
+  SuperNCNMatcher sharp_matcher(sharp, "", true), smooth_matcher(smooth, "", true);
+  const cv::Mat img = Textured(200, 150);
+  const ExtractedFeatures a = sharp_matcher.Extract(img), b = smooth_matcher.Extract(img);
+  ASSERT_GT(a.num_keypoints(), 0);
+  ASSERT_GT(b.num_keypoints(), 0);
+  EXPECT_NE(a.keypoints, b.keypoints);  // both models are seeded alike: only the map's smoothing differs
+  smooth.keypoint_map_blur = -1;
+  EXPECT_EQ(testing::ErrorOf([&] { smooth.Check(); }), "SuperNCNMatcherOptions::keypoint_map_blur must be in [0, 8]");
+}
+
 // Each choice parses from its name and prints back to it (stamps and flags use the names); a typo names the choices.
 TEST(SuperNCNMatcher, ChoicesParseFromTheirNamesAndPrintBack) {
   for (const KeypointMode mode : {KeypointMode::kKeypoints, KeypointMode::kCellCentres}) {

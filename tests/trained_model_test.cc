@@ -1,7 +1,7 @@
 // The shipped model's quality (issue 4's acceptance tests): these need the trained weights and fail on a model that
 // does not match well. (The other end-to-end tests use random weights, so they test the plumbing, not the model.)
 //  - Each of the first 5 held-out validation photos against a seeded homographic warp of itself: >= 200 matches,
-//    >= 60 % of them within 3 px of the true position; the shipped one-pass model the same in one pass.
+//    >= 60 % of them within 3 px of the true position; the shipped one-pass model the same with --preset one_pass.
 // (The reconstruction test is tests/trained_model_reconstruction_test.cc, in the default suite since it passes.)
 #include <gtest/gtest.h>
 
@@ -9,6 +9,7 @@
 
 #include "bench/eval_method.h"
 #include "bench/homography_eval.h"
+#include "colmap_plugin/presets.h"
 #include "matcher/superncn_model.h"
 #include "tests/test_support.h"
 #include "util/image_files.h"
@@ -16,8 +17,9 @@
 namespace superncn {
 namespace {
 
-// The warp test of `weights` with `warps` adaptation warps (the matcher's other defaults).
-void ExpectHeldOutPhotosMatchTheirOwnWarp(const std::string& photos, const std::string& weights, int warps) {
+// The warp test of `weights` with the matcher's defaults, or those of the preset named.
+void ExpectHeldOutPhotosMatchTheirOwnWarp(const std::string& photos, const std::string& weights,
+                                          const std::string& preset = "default") {
   // The held-out split is written by the trainer with paths relative to the repository root (../shared/data/...).
   const std::string prefix = "../shared/data/train/photos/";
   std::vector<std::string> paths;
@@ -30,8 +32,9 @@ void ExpectHeldOutPhotosMatchTheirOwnWarp(const std::string& photos, const std::
   HomographyPairsOptions pairs_options;  // 640 px, seeded homographies
   const auto pairs = MakePhotoWarpPairs(paths, pairs_options, /*with_night=*/false);
   SuperNCNMatcherOptions matcher;
+  KeypointAdjustmentOptions unused_refinement;
+  ApplyMatchPreset(FindMatchPreset(preset), &matcher, &unused_refinement);
   matcher.max_image_size = pairs_options.max_image_size;
-  matcher.keypoint_adaptation_warps = warps;
   auto method = MakeSuperNCNMethod("superncn", weights, matcher, /*use_nc=*/true);
   std::vector<HomographyPairResult> results;
   EvaluateHomography("validation photos vs warp", pairs, method.get(), &results);
@@ -48,11 +51,11 @@ TEST(TrainedModel, MatchesHeldOutPhotosAgainstTheirOwnWarpWithinThreePixels) {
   SUPERNCN_REQUIRE_SHARED_DATA(photos, "train/photos");
   const std::string weights = DefaultWeightsPath();
   ASSERT_FALSE(weights.empty()) << "no shipped model found";
-  ExpectHeldOutPhotosMatchTheirOwnWarp(photos, weights, SuperNCNMatcherOptions{}.keypoint_adaptation_warps);
+  ExpectHeldOutPhotosMatchTheirOwnWarp(photos, weights);
 }
 
-// The shipped one-pass model passes the same test in one pass, and it is v9 with a keypoint branch: every tensor of
-// v9 but the keypoint decoder is the same (so its descriptors and NC are v9's).
+// The shipped one-pass model passes the same test in one pass (--preset one_pass, the fast setting), and it is v9
+// with a keypoint branch: every tensor of v9 but the keypoint decoder is the same (so its descriptors and NC are v9's).
 TEST(TrainedModel, TheOnePassModelIsV9WithABranchAndPassesTheWarpTestInOnePass) {
   SUPERNCN_REQUIRE_SHARED_DATA(photos, "train/photos");
   const std::string one_pass = ResolveWeightsPath("superncn_v9_one_pass.pt");
@@ -68,7 +71,7 @@ TEST(TrainedModel, TheOnePassModelIsV9WithABranchAndPassesTheWarpTestInOnePass) 
     if (t.key().find("keypoint_decoder.") != std::string::npos) continue;
     EXPECT_TRUE(torch::equal(t.value(), branch_buffers[t.key()])) << t.key();
   }
-  ExpectHeldOutPhotosMatchTheirOwnWarp(photos, one_pass, /*warps=*/0);
+  ExpectHeldOutPhotosMatchTheirOwnWarp(photos, one_pass, "one_pass");
 }
 
 }  // namespace
