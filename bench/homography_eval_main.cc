@@ -82,8 +82,9 @@ int Run(int argc, char** argv) {
       return EXIT_FAILURE;
     }
     for (const auto& [key, base_pairs] : baseline) {  // before the first pair is matched
-      bool same = key.set != set || base_pairs.size() == pairs.size();
-      for (size_t i = 0; same && key.set == set && i < pairs.size(); ++i) same = base_pairs[i].name == pairs[i].name;
+      if (key.set != set) continue;
+      bool same = base_pairs.size() == pairs.size();
+      for (size_t i = 0; same && i < pairs.size(); ++i) same = base_pairs[i].name == pairs[i].name;
       if (!same) {
         throw std::runtime_error(baseline_pairs_tsv + ": " + key.label + " on " + set +
                                  " has other pairs than this run (another --max_pairs, --draws or --seed?)");
