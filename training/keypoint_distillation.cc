@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -41,6 +42,7 @@ void KeypointDistillationOptions::Check() const {
   if (max_images < 0) fail("max_images", "must be >= 0");
   if (degraded_copies < 0) fail("degraded_copies", "must be >= 0");
   if (warped_copies < 0) fail("warped_copies", "must be >= 0");
+  if (!(webcam_mean_weight >= 0 && webcam_mean_weight <= 1)) fail("webcam_mean_weight", "must be in [0, 1]");
   if (!student_init.empty() && student != DistillationStudent::kConv3) fail("student_init", "needs student conv3");
   if (!(holdout_fraction > 0 && holdout_fraction < 1)) fail("holdout_fraction", "must be in (0, 1)");
   if (steps < 1) fail("steps", "must be >= 1");
@@ -105,6 +107,38 @@ DistillationAgreement MeasureAgreement(const torch::Tensor& logits, const torch:
   a.argmax_within_1px = torch::logical_and(dx <= 1, dy <= 1).to(torch::kDouble).mean().item<double>();
   a.cells = static_cast<int>(k);
   return a;
+}
+
+std::vector<cv::Mat> BlendWithCameraMeans(const std::vector<cv::Mat>& maps, const std::vector<int>& cameras,
+                                          const std::vector<bool>& counts, double weight) {
+  if (cameras.size() != maps.size() || counts.size() != maps.size()) {
+    throw std::invalid_argument("BlendWithCameraMeans needs a camera and a count flag per map");
+  }
+  if (!(weight >= 0 && weight <= 1)) throw std::invalid_argument("BlendWithCameraMeans needs a weight in [0, 1]");
+  for (const cv::Mat& m : maps) {
+    if (m.type() != CV_32F || m.size() != maps.front().size()) {
+      throw std::invalid_argument("BlendWithCameraMeans needs CV_32F maps of one size");
+    }
+  }
+  std::map<int, std::pair<cv::Mat, int>> sums;  // camera -> (sum of its counted maps, how many)
+  for (size_t i = 0; i < maps.size(); ++i) {
+    if (cameras[i] < 0 || !counts[i]) continue;
+    auto& [sum, how_many] = sums[cameras[i]];
+    if (sum.empty()) sum = cv::Mat::zeros(maps[i].size(), CV_32F);
+    sum += maps[i];
+    ++how_many;
+  }
+  std::vector<cv::Mat> blended(maps.size());
+  for (size_t i = 0; i < maps.size(); ++i) {
+    const auto found = cameras[i] < 0 ? sums.end() : sums.find(cameras[i]);
+    if (found == sums.end()) {
+      blended[i] = maps[i].clone();
+      continue;
+    }
+    const auto& [sum, how_many] = found->second;
+    cv::addWeighted(sum, weight / how_many, maps[i], 1 - weight, 0, blended[i]);
+  }
+  return blended;
 }
 
 torch::Tensor WarpedValidCells(const cv::Matx33d& H, int width, int height, int margin) {
@@ -225,12 +259,27 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
   torch::Tensor valid = torch::ones({rows_total, 1, h, w});
   {
     torch::NoGradGuard no_grad;
-    ProgressLine progress("caching features and adapted maps", n);
+    // The teacher's adapted maps first: a webcam image's target may take its whole folder's.
+    std::vector<cv::Mat> images(n), maps(n);
+    std::vector<int> cameras(n);
+    std::vector<bool> trains(n);
+    {
+      ProgressLine progress("the teacher's adapted maps", n);
+      for (int i = 0; i < n; ++i) {
+        cv::Mat gray;
+        cv::cvtColor(LoadCentreCrop(entries[i].path, o.width, o.height), gray, cv::COLOR_BGR2GRAY);
+        gray.convertTo(images[i], CV_32F, 1.0 / 255);
+        maps[i] = KeypointProbabilityMap(net, images[i], o.teacher_warps, /*seed=*/0);
+        cameras[i] = entries[i].camera;
+        trains[i] = i >= holdout;
+        progress.Update(i + 1);
+      }
+      progress.Finish();
+    }
+    if (o.webcam_mean_weight > 0) maps = BlendWithCameraMeans(maps, cameras, trains, o.webcam_mean_weight);
+    ProgressLine progress("caching features", n);
     for (int i = 0; i < n; ++i) {
-      cv::Mat gray, gray32;
-      cv::cvtColor(LoadCentreCrop(entries[i].path, o.width, o.height), gray, cv::COLOR_BGR2GRAY);
-      gray.convertTo(gray32, CV_32F, 1.0 / 255);
-      const cv::Mat adapted = KeypointProbabilityMap(net, gray32, o.teacher_warps, /*seed=*/0);
+      const cv::Mat &gray32 = images[i], &adapted = maps[i];
       const auto as_tensor = [&](const cv::Mat& m) {
         return torch::from_blob(const_cast<float*>(m.ptr<float>()), {1, 1, o.height, o.width}).clone();
       };
@@ -333,6 +382,9 @@ KeypointDistillationResult DistillKeypointDecoder(const KeypointDistillationOpti
       " distilled from the adapted map (" + std::to_string(o.teacher_warps) + " warps) of " + o.teacher_model +
       " over its frozen encoder, " + std::to_string(o.steps) + " steps, " + std::to_string(o.degraded_copies) +
       " degraded and " + std::to_string(o.warped_copies) + " warped copies an image" +
+      (o.webcam_mean_weight > 0
+           ? ", webcam targets " + std::to_string(o.webcam_mean_weight) + " their folder's mean adapted map"
+           : std::string()) +
       (o.student_init.empty() ? std::string()
                               : ", going on from " + o.student_init + " (" + student_model.provenance.notes + ")") +
       "; the teacher: " + teacher.provenance.notes;

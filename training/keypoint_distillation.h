@@ -53,6 +53,10 @@ struct KeypointDistillationOptions {
   // Warped copies of each image (the project's random homography, util/homography.h, each degraded half of the
   // time) whose features learn the clean image's target warped the same way: a one-pass map that follows the scene.
   int warped_copies = 0;
+  // Weight in [0, 1] of a webcam image's folder in its target: the target is this share of the mean of the adapted
+  // maps of the folder's training images (a static camera: the points that hold across times and weather) and the
+  // rest its own adapted map; photos keep their own. 0: every image its own.
+  double webcam_mean_weight = 0;
   // Share of the images held out of the distillation to measure the agreement with the target.
   double holdout_fraction = 0.1;
   // Adam steps and their batch of cached images.
@@ -101,6 +105,13 @@ torch::Tensor SoftCellCrossEntropy(const torch::Tensor& logits, const torch::Ten
 // Agreement of logits [B, 65, h, w] with targets (AdaptedMapCellTargets) of the same shape (valid: as above).
 DistillationAgreement MeasureAgreement(const torch::Tensor& logits, const torch::Tensor& targets,
                                        const torch::Tensor& valid = {});
+
+// Each map blended with the mean map of its camera: weight * the mean of maps[j] over the j with cameras[j] ==
+// cameras[i] and counts[j] (the training images; none: no blend) + (1 - weight) * maps[i]; cameras[i] < 0 (a photo)
+// keeps maps[i]. All maps CV_32F of one size. Throws std::invalid_argument for mismatched sizes or a weight
+// outside [0, 1].
+std::vector<cv::Mat> BlendWithCameraMeans(const std::vector<cv::Mat>& maps, const std::vector<int>& cameras,
+                                          const std::vector<bool>& counts, double weight);
 
 // The cells of a width x height image that a warp by H (image pixel -> warped pixel, centres at integers) fills
 // with image content at least `margin` px from its border (the network sees the black border as an edge):

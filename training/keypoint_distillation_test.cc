@@ -85,6 +85,29 @@ TEST(WarpedValidCells, LeavesOutTheBorderAWarpUncovers) {
   EXPECT_THROW(WarpedValidCells(right, 60, 32, 0), std::invalid_argument);
 }
 
+// A webcam's maps take the mean of its counted maps, by the weight; photos and a camera without counted maps keep
+// their own.
+TEST(BlendWithCameraMeans, BlendsEachWebcamMapWithItsFolderMeanOfTheCountedMaps) {
+  const auto constant = [](float v) { return cv::Mat(2, 3, CV_32F, cv::Scalar(v)); };
+  const std::vector<cv::Mat> maps = {constant(1), constant(2), constant(4), constant(8), constant(16), constant(32)};
+  const std::vector<int> cameras = {0, 0, 0, -1, 1, 2};
+  const std::vector<bool> counts = {false, true, true, true, true, false};  // image 0 and camera 2 held out
+  const std::vector<cv::Mat> mean = BlendWithCameraMeans(maps, cameras, counts, 1);
+  const std::vector<float> expected_mean = {3, 3, 3, 8, 16, 32};
+  const std::vector<cv::Mat> half = BlendWithCameraMeans(maps, cameras, counts, 0.5);
+  const std::vector<float> expected_half = {2, 2.5, 3.5, 8, 16, 32};
+  for (size_t i = 0; i < maps.size(); ++i) {
+    EXPECT_FLOAT_EQ(mean[i].at<float>(1, 2), expected_mean[i]) << i;
+    EXPECT_FLOAT_EQ(half[i].at<float>(0, 0), expected_half[i]) << i;
+  }
+  EXPECT_FLOAT_EQ(maps[0].at<float>(0, 0), 1);  // the input is left alone
+  EXPECT_THROW(BlendWithCameraMeans(maps, cameras, counts, 1.5), std::invalid_argument);
+  EXPECT_THROW(BlendWithCameraMeans(maps, {0, 0}, counts, 1), std::invalid_argument);
+  std::vector<cv::Mat> mixed = maps;
+  mixed[1] = cv::Mat(3, 3, CV_32F, cv::Scalar(2));
+  EXPECT_THROW(BlendWithCameraMeans(mixed, cameras, counts, 1), std::invalid_argument);
+}
+
 TEST(KeypointDistillationOptions, CheckNamesTheField) {
   KeypointDistillationOptions o;
   o.data.photo_dirs = {"photos"};
@@ -101,6 +124,9 @@ TEST(KeypointDistillationOptions, CheckNamesTheField) {
   o.warped_copies = -1;
   EXPECT_NE(testing::ErrorOf<std::invalid_argument>([&] { o.Check(); }).find("warped_copies"), std::string::npos);
   o.warped_copies = 0;
+  o.webcam_mean_weight = 1.5;
+  EXPECT_NE(testing::ErrorOf<std::invalid_argument>([&] { o.Check(); }).find("webcam_mean_weight"), std::string::npos);
+  o.webcam_mean_weight = 1;
   o.student_init = "branch.pt";
   EXPECT_NE(testing::ErrorOf<std::invalid_argument>([&] { o.Check(); }).find("student_init"), std::string::npos);
   o.student = DistillationStudent::kConv3;
@@ -151,8 +177,12 @@ KeypointDistillationOptions SmallDistillation(const std::string& photos, const t
 // images' targets (the held-out cross-entropy falls).
 TEST(DistillKeypointDecoder, ChangesTheKeypointDecoderAloneAndItLearnsTheAdaptedMap) {
   SUPERNCN_REQUIRE_SHARED_DATA(photos, "train/photos/debian/skimage");
+  SUPERNCN_REQUIRE_SHARED_DATA(webcam, "train/webcam/chamonix");
   testing::TempDir dir;
   KeypointDistillationOptions o = SmallDistillation(photos, dir, /*seed=*/0);
+  o.data.webcam_dirs = {webcam};  // the webcam images learn their folder's mean map
+  o.webcam_mean_weight = 1;
+  o.max_images = 30;
   o.output_model = dir.File("distilled.pt");
   o.steps = 150;
   o.warped_copies = 1;

@@ -106,6 +106,9 @@ void AddDistillFlags(CLI::App* sub, KeypointDistillationOptions* d) {
   sub->add_option("--warped_copies", d->warped_copies,
                   "Warped copies of each image that learn its target warped the same way")
       ->capture_default_str();
+  sub->add_option("--webcam_mean_weight", d->webcam_mean_weight,
+                  "Share of a webcam image's target that is its folder's mean adapted map (0: its own)")
+      ->capture_default_str();
   sub->add_option("--holdout_fraction", d->holdout_fraction, "Images held out to measure the agreement")
       ->capture_default_str();
   sub->add_option("--steps", d->steps)->capture_default_str();
