@@ -15,6 +15,8 @@
 #include <map>
 #include <memory>
 #include <sstream>
+#include <stdexcept>
+#include <string>
 #include <thread>
 
 #include "bench/eval_flags.h"
@@ -23,6 +25,7 @@
 #include "bench/pose_eval.h"
 #include "bench/reconstruction_eval.h"
 #include "colmap_db/colmap_runner.h"
+#include "colmap_plugin/presets.h"
 #include "util/command_main.h"
 #include "util/plot.h"
 #include "util/timer.h"
@@ -40,6 +43,8 @@ struct EvalOptions {
   std::string work_dir = "build/eval_work";
   // The shipped model ("" = installed default) and the no-domain-adaptation ablation ("" = skip).
   std::string weights, weights_noda;
+  // Preset every SuperNCN method and reconstruction starts from, under its own (colmap_plugin/presets.h).
+  std::string base_preset = "default";
   // Long side of every image in the pose and homography protocols (all methods, intrinsics rescaled).
   int max_image_size = 512;
   // Long side both reconstruction pipelines extract at.
@@ -63,6 +68,11 @@ struct EvalOptions {
     if (output_dir.empty()) throw std::invalid_argument("--output_dir is required");
     if (max_image_size < 64 || reconstruction_image_size < 64) throw std::invalid_argument("image sizes must be >= 64");
     if (num_threads < 1) throw std::invalid_argument("--num_threads must be >= 1");
+    try {
+      FindMatchPreset(base_preset);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("--base_preset: ") + e.what());
+    }
     for (const auto& p : protocols) {
       if (p != "pose" && p != "homography" && p != "reconstruction") {
         throw std::invalid_argument("--protocols: unknown protocol " + p);
@@ -96,9 +106,17 @@ std::vector<std::string> ReportMethodNames() {
           "colmap_sift"};
 }
 
+// The matcher options every SuperNCN method of o starts from: the base preset's.
+SuperNCNMatcherOptions BaseMatcherOptions(const EvalOptions& o) {
+  SuperNCNMatcherOptions m;
+  KeypointAdjustmentOptions unused_refinement;
+  ApplyMatchPreset(FindMatchPreset(o.base_preset), &m, &unused_refinement);
+  return m;
+}
+
 std::unique_ptr<EvalMethod> MakeMethod(const EvalOptions& o, const std::string& name) {
   if (name.rfind("superncn", 0) != 0) return MakeBaselineMethod(name, o.work_dir, o.num_threads);
-  SuperNCNMatcherOptions m;
+  SuperNCNMatcherOptions m = BaseMatcherOptions(o);
   m.max_image_size = o.max_image_size;
   m.num_threads = o.num_threads;
   if (name == "superncn_no_da") {
@@ -263,6 +281,9 @@ void AddEvalFlags(CLI::App* app, EvalOptions* o) {
   app->add_option("--work_dir", o->work_dir, "scratch folder")->capture_default_str();
   AddWeightsFlag(app, &o->weights);
   app->add_option("--weights_noda", o->weights_noda, "the no-domain-adaptation ablation checkpoint (optional)");
+  app->add_option("--base_preset", o->base_preset,
+                  "preset every SuperNCN method starts from, e.g. adapted (8 warps) for v9")
+      ->capture_default_str();
   app->add_option("--max_image_size", o->max_image_size, "long side, pose + homography")->capture_default_str();
   app->add_option("--reconstruction_image_size", o->reconstruction_image_size, "long side, reconstructions")
       ->capture_default_str();
@@ -292,6 +313,7 @@ void WriteReportHead(const EvalOptions& o, const SuperNCNMatcher& probe, std::os
       << "Model: `" << fs::path(o.weights.empty() ? DefaultWeightsPath() : o.weights).filename().string() << "` ("
       << probe.ModelDescription() << ")"
       << (o.weights_noda.empty() ? "" : "; no-DA ablation: `" + fs::path(o.weights_noda).filename().string() + "`")
+      << (o.base_preset == "default" ? "" : "; every SuperNCN method on top of preset `" + o.base_preset + "`")
       << ".\n\n"
       << "Methods: `superncn` (the shipped model and defaults through SuperNCNMatcher, the code path of "
          "superncn_colmap_match: the network's matches and SIFT's in one keypoint list), "
@@ -440,6 +462,7 @@ void ReportReconstructions(const EvalOptions& o, const std::string& eval, const 
   ro.max_image_size = o.reconstruction_image_size;
   ro.weights = o.weights;
   ro.num_threads = o.num_threads;
+  ro.matcher = BaseMatcherOptions(o);
   report
       << "## 3. Reconstruction\n\n"
       << "Each collection through `superncn_colmap_match` (RunMatchPipeline: SuperNCN matches + COLMAP "

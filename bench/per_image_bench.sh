@@ -1,16 +1,16 @@
 #!/usr/bin/env bash
 # Per image at the shipped size beside COLMAP SIFT (issue 35's per-image table): strecha_entry-P10's first VIEWS
 # views of images_2048 (2048x1365, so both see 1600 px), back to back on the same cores: `superncn_colmap_match
-# --stage extract` at the shipped defaults (8 adaptation warps, SIFT, the refinement's conv2 samples), the same in one
-# pass (`--preset one_pass`), and COLMAP's CPU `feature_extractor` at 1600 px. Wall seconds and peak RSS
-# (/usr/bin/time); with ONE_PASS_WEIGHTS, also one pass with that model (a keypoint branch, say). Validation data
-# only. Writes OUT_DIR/PER_IMAGE.md.
-# Usage: bench/per_image_bench.sh BUILD_DIR OUT_DIR [VIEWS] [ONE_PASS_WEIGHTS]
+# --stage extract` at the shipped defaults (the one-pass model, SIFT, the refinement's conv2 samples), v9 with its 8
+# adaptation warps (`--weights superncn_v9.pt --preset adapted`, the earlier defaults), and COLMAP's CPU
+# `feature_extractor` at 1600 px. Wall seconds and peak RSS (/usr/bin/time); with OTHER_WEIGHTS, also the defaults
+# with that model (another keypoint branch, say). Validation data only. Writes OUT_DIR/PER_IMAGE.md.
+# Usage: bench/per_image_bench.sh BUILD_DIR OUT_DIR [VIEWS] [OTHER_WEIGHTS]
 set -euo pipefail
 build=$1
 out=$2
 views=${3:-7}
-one_pass_weights=${4:-}
+other_weights=${4:-}
 data=$(cd "$(dirname "$0")/../../shared/data" && pwd)
 rm -rf "$out/images" "$out"/db_* "$out"/sift.db
 mkdir -p "$out/images"
@@ -28,13 +28,13 @@ measure() {
 }
 measure superncn "$build/colmap_plugin/superncn_colmap_match" --database_path "$out/db_shipped.db" \
   --image_path "$out/images" --stage extract
-measure one_pass "$build/colmap_plugin/superncn_colmap_match" --database_path "$out/db_one_pass.db" \
-  --image_path "$out/images" --stage extract --preset one_pass
-rows="superncn one_pass"
-if [[ -n $one_pass_weights ]]; then
-  measure one_pass_model "$build/colmap_plugin/superncn_colmap_match" --database_path "$out/db_one_pass_model.db" \
-    --image_path "$out/images" --stage extract --preset one_pass --weights "$one_pass_weights"
-  rows="$rows one_pass_model"
+measure adapted "$build/colmap_plugin/superncn_colmap_match" --database_path "$out/db_adapted.db" \
+  --image_path "$out/images" --stage extract --weights superncn_v9.pt --preset adapted
+rows="superncn adapted"
+if [[ -n $other_weights ]]; then
+  measure other "$build/colmap_plugin/superncn_colmap_match" --database_path "$out/db_other.db" \
+    --image_path "$out/images" --stage extract --weights "$other_weights"
+  rows="$rows other"
 fi
 measure colmap colmap feature_extractor --database_path "$out/sift.db" --image_path "$out/images" \
   --SiftExtraction.use_gpu 0 --SiftExtraction.max_image_size 1600
@@ -43,15 +43,15 @@ measure colmap colmap feature_extractor --database_path "$out/sift.db" --image_p
   echo
   echo "strecha_entry-P10, $views views of images_2048 (2048x1365), each extracted at 1600 px, back to back; wall"
   echo "seconds include the process start, the model load, decoding and the file writes. Command:"
-  echo "\`bench/per_image_bench.sh build OUT $views${one_pass_weights:+ $one_pass_weights}\`."
+  echo "\`bench/per_image_bench.sh build OUT $views${other_weights:+ $other_weights}\`."
   echo
   echo "| | wall ($views images) | per image | against COLMAP SIFT | peak RSS GB |"
   echo "|---|---|---|---|---|"
   for name in $rows colmap; do
     case $name in
-      superncn) label="\`superncn_colmap_match --stage extract\` (shipped: 8 adaptation warps, SIFT, conv2 samples)" ;;
-      one_pass) label="the same, \`--preset one_pass\` (one pass)" ;;
-      one_pass_model) label="one pass with \`--weights $(basename "$one_pass_weights")\`" ;;
+      superncn) label="\`superncn_colmap_match --stage extract\` (shipped: the one-pass model, SIFT, conv2 samples)" ;;
+      adapted) label="the same, \`--weights superncn_v9.pt --preset adapted\` (8 adaptation warps)" ;;
+      other) label="the defaults with \`--weights $(basename "$other_weights")\`" ;;
       colmap) label="\`colmap feature_extractor\` (CPU, 1600 px)" ;;
     esac
     awk -v l="$label" -v w="${wall[$name]}" -v c="${wall[colmap]}" -v n="$views" -v r="${rss[$name]}" \

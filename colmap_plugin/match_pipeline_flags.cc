@@ -73,7 +73,7 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
       ->capture_default_str()
       ->group(pipeline);
   app->add_option("--weights", o->weights,
-                  "SuperNCN checkpoint: a file or a shipped model's name, e.g. superncn_v9_one_pass.pt (default: the "
+                  "SuperNCN checkpoint: a file or a shipped model's name, e.g. superncn_v9.pt (default: the "
                   "installed model)")
       ->group(pipeline);
   app->add_flag("--allow_untrained", o->allow_untrained, "Run with random weights when none are found (tests only)")

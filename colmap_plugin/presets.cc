@@ -12,8 +12,11 @@ namespace superncn {
 std::vector<MatchPreset> MatchPresets() {
   const std::string paper_merge = "--local_consistency_px=0";
   const std::string no_sift = "--sift_max_features=0";
+  const std::string sharp_map = "--keypoint_map_blur=0";
   return {
-      {"default", "the shipped defaults: the network's matches and SIFT's in one keypoint list", {}},
+      {"default",
+       "the shipped defaults: the network's matches and SIFT's in one keypoint list, keypoints in one pass",
+       {}},
       {"network", "the network alone, no SIFT (the paper's method)", {no_sift}},
       {"no_lc",
        "the paper's merge: no local-consistency filter, so no guided matching (more matches, lower precision)",
@@ -26,23 +29,26 @@ std::vector<MatchPreset> MatchPresets() {
        {"--sift_combination=better_model", paper_merge}},
       {"no_ha",
        "the paper's keypoints: quadrant argmax, no homographic adaptation (one detector pass, not nine)",
-       {"--keypoint_adaptation_warps=0", "--keypoint_nms_radius=0"}},
+       {"--keypoint_adaptation_warps=0", "--keypoint_nms_radius=0", sharp_map}},
       {"nms4",
-       "keypoint NMS of radius 4 without homographic adaptation",
-       {"--keypoint_adaptation_warps=0", "--keypoint_nms_radius=4"}},
+       "keypoint NMS of radius 4 without homographic adaptation, unsmoothed",
+       {"--keypoint_adaptation_warps=0", "--keypoint_nms_radius=4", sharp_map}},
+      {"adapted",
+       "the keypoint map averaged over 8 seeded warps, unsmoothed: with --weights superncn_v9.pt the earlier defaults "
+       "(about 4.5x the extraction)",
+       {"--keypoint_adaptation_warps=8", sharp_map}},
       {"one_pass",
-       "the network's keypoint map in one pass, smoothed (1.5 px), no homographic adaptation: with --weights "
-       "superncn_v9_one_pass.pt the fast setting",
+       "the network's keypoint map in one pass, smoothed (1.5 px), no homographic adaptation (the defaults' keypoints)",
        {"--keypoint_adaptation_warps=0", "--keypoint_map_blur=1.5"}},
       {"shi_tomasi",
        "keypoints from the Shi-Tomasi teacher's map (one pass, no encoder pass for them)",
-       {"--keypoint_detector=shi_tomasi", "--keypoint_adaptation_warps=0"}},
+       {"--keypoint_detector=shi_tomasi", "--keypoint_adaptation_warps=0", sharp_map}},
       {"shi_tomasi_ha",
        "keypoints from the Shi-Tomasi teacher's map averaged over 8 warps (milliseconds a warp)",
-       {"--keypoint_detector=shi_tomasi", "--keypoint_adaptation_warps=8"}},
+       {"--keypoint_detector=shi_tomasi", "--keypoint_adaptation_warps=8", sharp_map}},
       {"net_x_st",
        "keypoints from the product of the network's and Shi-Tomasi's maps, one pass",
-       {"--keypoint_detector=network_x_shi_tomasi", "--keypoint_adaptation_warps=0"}},
+       {"--keypoint_detector=network_x_shi_tomasi", "--keypoint_adaptation_warps=0", sharp_map}},
       // The network's ablations: the network alone, one part changed.
       {"cell_centres",
        "NC's cell matches at the cell centres, no keypoints (coarse; no SIFT)",

@@ -46,10 +46,16 @@ TEST(MatchPresets, APresetSetsItsFlagsOnTopOfTheGivenOptions) {
   ApplyMatchPreset(FindMatchPreset("no_ha"), &matcher, &refinement);
   EXPECT_EQ(matcher.keypoint_adaptation_warps, 0);
   EXPECT_EQ(matcher.keypoint_nms_radius, 0);
+  EXPECT_EQ(matcher.keypoint_map_blur, 0);  // the paper's keypoints: the one-pass map unsmoothed
   EXPECT_EQ(matcher.max_image_size, 512);
   EXPECT_EQ(matcher.local_consistency.max_residual, SuperNCNMatcherOptions{}.local_consistency.max_residual);
   ApplyMatchPreset(FindMatchPreset("no_lc"), &matcher, &refinement);
   EXPECT_EQ(matcher.local_consistency.max_residual, 0);
+  SuperNCNMatcherOptions adapted;
+  ApplyMatchPreset(FindMatchPreset("adapted"), &adapted, &refinement);
+  EXPECT_EQ(adapted.keypoint_adaptation_warps, 8);  // the earlier defaults, against the defaults' one pass
+  EXPECT_EQ(adapted.keypoint_map_blur, 0);
+  EXPECT_EQ(SuperNCNMatcherOptions{}.keypoint_adaptation_warps, 0);
   EXPECT_FALSE(FindMatchPreset("no_nc").neighbourhood_consensus);
   EXPECT_TRUE(FindMatchPreset("no_lc").neighbourhood_consensus);
 }

@@ -83,14 +83,14 @@ struct SuperNCNMatcherOptions {
   KeypointDetector keypoint_detector = KeypointDetector::kNetwork;
   // Homographic adaptation of the keypoint map (keypoint_adaptation.h): the map is averaged over the image and this
   // many seeded warps of it before the keypoints are picked (0: off). Each warp is one more pass of the encoder's
-  // first three blocks. With radius 3: the best validation score among the settings that pass both acceptance tests
+  // first three blocks. Off: the default model's keypoint branch learnt the adapted map of 8 warps in one pass
   // (models/MODEL_CARD.md, "How the inference defaults were chosen").
-  int keypoint_adaptation_warps = 8;
+  int keypoint_adaptation_warps = 0;
   // The adaptation warps are rendered at this share of the network image's sides (each pass costs its square).
   double keypoint_adaptation_scale = 1.0;
   // Sigma in pixels of a Gaussian that smooths the keypoint map before the keypoints are picked (0: off), as the
-  // adaptation's resampled warps smooth their average.
-  float keypoint_map_blur = 0.0f;
+  // adaptation's resampled warps smooth their average: one pass's map is peaky.
+  float keypoint_map_blur = 1.5f;
   // Sparse or dense neighbourhood consensus.
   ConsensusMode consensus = ConsensusMode::kSparse;
   // Sparse consensus: each cell keeps this many most similar cells of the other image (Sparse-NCNet's k).
@@ -257,13 +257,13 @@ class SuperNCNMatcher {
 };
 
 // File name of the shipped default model (models/ of the install or source tree).
-inline constexpr const char* kDefaultModelFile = "superncn_v9.pt";
+inline constexpr const char* kDefaultModelFile = "superncn_v9_one_pass_v2.pt";
 // The default weights: $SUPERNCN_WEIGHTS, else <kDefaultModelFile> in share/superncn/models of the install that holds
 // the running binary (or of the configured prefix), else models/ of the source tree; "" if none.
 std::string DefaultWeightsPath();
 // A weights argument as given: an existing file as it is; a bare file name that is not a file here, the shipped
 // model of that name (share/superncn/models of the install, else models/ of the source tree) when there is one, so
-// `--weights superncn_v9_one_pass.pt` finds the shipped one-pass model; anything else unchanged (the load names it).
+// `--weights superncn_v9.pt` finds the shipped 8-warp model; anything else unchanged (the load names it).
 std::string ResolveWeightsPath(const std::string& weights);
 
 }  // namespace superncn

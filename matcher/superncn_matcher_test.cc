@@ -102,10 +102,10 @@ TEST(SuperNCNMatcher, RefusesAnUntrainedModelUnlessAllowed) {
 
 // A bare name that is no file here is the shipped model of that name; a path, or a file here, is left as it is.
 TEST(ResolveWeightsPath, ABareNameFindsTheShippedModel) {
-  const std::string shipped = ResolveWeightsPath("superncn_v9_one_pass.pt");
+  const std::string shipped = ResolveWeightsPath("superncn_v9.pt");
   EXPECT_TRUE(std::filesystem::path(shipped).is_absolute()) << shipped;
   EXPECT_TRUE(std::filesystem::is_regular_file(shipped)) << shipped;
-  EXPECT_EQ(std::filesystem::path(shipped).filename(), "superncn_v9_one_pass.pt");
+  EXPECT_EQ(std::filesystem::path(shipped).filename(), "superncn_v9.pt");
   EXPECT_EQ(ResolveWeightsPath("no_such_model.pt"), "no_such_model.pt");
   EXPECT_EQ(ResolveWeightsPath("some/dir/superncn_v9.pt"), "some/dir/superncn_v9.pt");
   EXPECT_EQ(ResolveWeightsPath(""), "");
@@ -121,26 +121,30 @@ TEST(ResolveWeightsPath, ABareNameFindsTheShippedModel) {
 // files) stay as they were, and without warps the scale changes nothing.
 TEST(SuperNCNMatcher, TheAdaptationScaleIsStampedWhereItChangesTheKeypoints) {
   SuperNCNMatcherOptions half;
+  half.keypoint_adaptation_warps = 8;
   half.keypoint_adaptation_scale = 0.5;
   EXPECT_NE(half.ExtractionStamp().find("\nkeypoint_adaptation_scale=0.5\n"), std::string::npos);
-  EXPECT_EQ(SuperNCNMatcherOptions().ExtractionStamp().find("keypoint_adaptation_scale"), std::string::npos);
+  SuperNCNMatcherOptions full = half;
+  full.keypoint_adaptation_scale = 1;
+  EXPECT_EQ(full.ExtractionStamp().find("keypoint_adaptation_scale"), std::string::npos);
   half.keypoint_adaptation_warps = 0;
   SuperNCNMatcherOptions none;
   none.keypoint_adaptation_warps = 0;
   EXPECT_EQ(half.ExtractionStamp(), none.ExtractionStamp());
 }
 
-// A smoothed keypoint map moves the keypoints, so its features files say so; an unsmoothed one's stamp (older files)
-// is as it was, and a sigma out of range is refused naming the field.
+// A smoothed keypoint map (the default's) moves the keypoints, so its features files say so; an unsmoothed one's
+// stamp (older files) is as it was, and a sigma out of range is refused naming the field.
 TEST(SuperNCNMatcher, TheKeypointMapBlurMovesTheKeypointsAndIsStamped) {
   SuperNCNMatcherOptions sharp;
   sharp.max_image_size = 160;
-  sharp.keypoint_adaptation_warps = 0;
+  sharp.keypoint_map_blur = 0;
   sharp.sift_max_features = 0;
   SuperNCNMatcherOptions smooth = sharp;
   smooth.keypoint_map_blur = 1.5f;
   EXPECT_EQ(smooth.ExtractionStamp(), sharp.ExtractionStamp() + "keypoint_map_blur=1.5\n");
-  EXPECT_EQ(SuperNCNMatcherOptions().ExtractionStamp().find("keypoint_map_blur"), std::string::npos);
+  EXPECT_EQ(sharp.ExtractionStamp().find("keypoint_map_blur"), std::string::npos);
+  EXPECT_NE(SuperNCNMatcherOptions().ExtractionStamp().find("\nkeypoint_map_blur=1.5\n"), std::string::npos);
   SuperNCNMatcher sharp_matcher(sharp, "", true), smooth_matcher(smooth, "", true);
   const cv::Mat img = Textured(200, 150);
   const ExtractedFeatures a = sharp_matcher.Extract(img), b = smooth_matcher.Extract(img);
@@ -196,15 +200,16 @@ TEST(SuperNCNMatcher, ConsensusModesParseStampAndBothRun) {
 TEST(SuperNCNMatcher, ExtractsAFixedKeypointSetInColmapCoordinatesAndMatchesOneToOne) {
   SuperNCNMatcherOptions o;
   o.max_image_size = 160;
+  o.sift_max_features = 0;
   SuperNCNMatcher matcher(o, "", true);
   const cv::Mat img = Textured(200, 150);
   const ExtractedFeatures a = matcher.Extract(img), again = matcher.Extract(img);
   EXPECT_EQ(a.transform.net_width, 160);
   EXPECT_EQ(a.transform.net_height, 128);
-  // The defaults (homographic adaptation, NMS radius 3) keep at most the paper's 4 per 16x16 cell.
+  // The defaults (NMS radius 3) keep at most the paper's 4 per 16x16 cell (SIFT off: its keypoints would follow).
   EXPECT_GT(a.num_keypoints(), 0);
   EXPECT_LE(a.num_keypoints(), 4 * 10 * 8);
-  EXPECT_EQ(a.keypoints, again.keypoints);  // deterministic (seeded warps): the same for every pair
+  EXPECT_EQ(a.keypoints, again.keypoints);  // deterministic: the same for every pair
   for (int i = 0; i < a.num_keypoints(); ++i) {
     EXPECT_GE(a.keypoints[2 * i], 0);
     EXPECT_LE(a.keypoints[2 * i], 200);

@@ -288,7 +288,7 @@ PYBIND11_MODULE(superncn, m) {
 
   py::class_<PyMatcher>(
       m, "Matcher",
-      "SuperNCN matcher. weights: a checkpoint file or a shipped model's name such as superncn_v9_one_pass.pt\n"
+      "SuperNCN matcher. weights: a checkpoint file or a shipped model's name such as superncn_v9.pt\n"
       "(None: the installed model or $SUPERNCN_WEIGHTS);\n"
       "allow_untrained: random weights when none are found (tests only); other keywords: the\n"
       "matcher's flags of superncn_colmap_match (see matcher_defaults()).")

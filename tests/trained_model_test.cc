@@ -1,7 +1,7 @@
 // The shipped model's quality (issue 4's acceptance tests): these need the trained weights and fail on a model that
 // does not match well. (The other end-to-end tests use random weights, so they test the plumbing, not the model.)
 //  - Each of the first 5 held-out validation photos against a seeded homographic warp of itself: >= 200 matches,
-//    >= 60 % of them within 3 px of the true position; the shipped one-pass model the same with --preset one_pass.
+//    >= 60 % of them within 3 px of the true position (the default model in one pass); v9 the same with 8 warps.
 // (The reconstruction test is tests/trained_model_reconstruction_test.cc, in the default suite since it passes.)
 #include <gtest/gtest.h>
 
@@ -54,12 +54,12 @@ TEST(TrainedModel, MatchesHeldOutPhotosAgainstTheirOwnWarpWithinThreePixels) {
   ExpectHeldOutPhotosMatchTheirOwnWarp(photos, weights);
 }
 
-// The shipped one-pass model passes the same test in one pass (--preset one_pass, the fast setting), and it is v9
-// with a keypoint branch: every tensor of v9 but the keypoint decoder is the same (so its descriptors and NC are v9's).
-TEST(TrainedModel, TheOnePassModelIsV9WithABranchAndPassesTheWarpTestInOnePass) {
+// The default model is v9 with a keypoint branch: every tensor of v9 but the keypoint decoder is the same (so its
+// descriptors and NC are v9's); v9 itself passes the warp test with the earlier defaults (--preset adapted).
+TEST(TrainedModel, TheDefaultModelIsV9WithABranchAndV9PassesTheWarpTestAdapted) {
   SUPERNCN_REQUIRE_SHARED_DATA(photos, "train/photos");
-  const std::string one_pass = ResolveWeightsPath("superncn_v9_one_pass.pt");
-  LoadedModel branch = LoadCheckpoint(one_pass), v9 = LoadCheckpoint(testing::SourceDir() + "/models/superncn_v9.pt");
+  const std::string v9_path = ResolveWeightsPath("superncn_v9.pt");
+  LoadedModel branch = LoadCheckpoint(DefaultWeightsPath()), v9 = LoadCheckpoint(v9_path);
   ASSERT_TRUE(branch.model->architecture().features.keypoint_branch);
   auto branch_tensors = branch.model->named_parameters();
   for (const auto& t : v9.model->named_parameters()) {
@@ -71,7 +71,7 @@ TEST(TrainedModel, TheOnePassModelIsV9WithABranchAndPassesTheWarpTestInOnePass) 
     if (t.key().find("keypoint_decoder.") != std::string::npos) continue;
     EXPECT_TRUE(torch::equal(t.value(), branch_buffers[t.key()])) << t.key();
   }
-  ExpectHeldOutPhotosMatchTheirOwnWarp(photos, one_pass, "one_pass");
+  ExpectHeldOutPhotosMatchTheirOwnWarp(photos, v9_path, "adapted");
 }
 
 }  // namespace

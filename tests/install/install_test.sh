@@ -14,7 +14,8 @@ trap 'rm -rf "$work"' EXIT
 prefix=$work/prefix
 cmake --install "$build" --prefix "$prefix" > "$work/install.log"
 for f in bin/superncn_colmap_match bin/superncn_import bin/superncn_show_matches share/superncn/models/superncn_v9.pt \
-         share/superncn/models/MODEL_CARD.md include/superncn/matcher/superncn_matcher.h \
+         share/superncn/models/superncn_v9_one_pass_v2.pt share/superncn/models/MODEL_CARD.md \
+         include/superncn/matcher/superncn_matcher.h \
          lib/cmake/superncn/superncnConfig.cmake share/superncn/plot_csv.py; do
   [ -e "$prefix/$f" ] || { echo "not installed: $f"; exit 1; }
 done
@@ -36,6 +37,7 @@ if [ -n "$python" ]; then
     "import superncn; print(superncn.__file__); print(superncn.default_weights())")
   echo "$weights"
   grep -q "^$prefix/lib/python3.*/superncn" <<< "$weights" || { echo "python imported another superncn"; exit 1; }
-  grep -q "^$prefix/share/superncn/models/superncn_v9.pt$" <<< "$weights" || { echo "python found another model"; exit 1; }
+  grep -q "^$prefix/share/superncn/models/superncn_v9_one_pass_v2.pt$" <<< "$weights" ||
+    { echo "python found another model"; exit 1; }
 fi
 echo "install test: passed"
