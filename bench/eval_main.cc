@@ -68,10 +68,8 @@ struct EvalOptions {
     if (output_dir.empty()) throw std::invalid_argument("--output_dir is required");
     if (max_image_size < 64 || reconstruction_image_size < 64) throw std::invalid_argument("image sizes must be >= 64");
     if (num_threads < 1) throw std::invalid_argument("--num_threads must be >= 1");
-    try {
-      FindMatchPreset(base_preset);
-    } catch (const std::invalid_argument& e) {
-      throw std::invalid_argument(std::string("--base_preset: ") + e.what());
+    if (const std::string problem = CommandPresetProblem(base_preset); !problem.empty()) {
+      throw std::invalid_argument("--base_preset: " + problem);  // an ablation without NC would not turn NC off here
     }
     for (const auto& p : protocols) {
       if (p != "pose" && p != "homography" && p != "reconstruction") {

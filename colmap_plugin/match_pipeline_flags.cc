@@ -89,14 +89,7 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
   app->add_option("--preset")
       ->description("A named configuration; the flags given win over its own:" + CommandPresetHelp())
       ->type_name("TEXT")
-      ->check([](const std::string& name) {
-        try {
-          return FindMatchPreset(name).neighbourhood_consensus ? std::string()
-                                                               : "preset " + name + " is an evaluation ablation";
-        } catch (const std::invalid_argument& e) {
-          return std::string(e.what());
-        }
-      })
+      ->check([](const std::string& name) { return CommandPresetProblem(name); })
       ->group("Matcher");
   AddMatcherFlags(app, &o->matcher);
   AddKeypointRefinementFlags(app, &o->refinement);

@@ -80,6 +80,15 @@ MatchPreset FindMatchPreset(const std::string& name) {
   throw std::invalid_argument("preset '" + name + "': expected one of " + names);
 }
 
+std::string CommandPresetProblem(const std::string& name) {
+  try {
+    return FindMatchPreset(name).neighbourhood_consensus ? std::string()
+                                                         : "preset " + name + " is an evaluation ablation";
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+}
+
 std::string CommandPresetHelp() {
   std::string help;
   for (const MatchPreset& preset : MatchPresets()) {

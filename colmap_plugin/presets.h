@@ -25,6 +25,9 @@ struct MatchPreset {
 std::vector<MatchPreset> MatchPresets();
 // Throws std::invalid_argument naming the presets.
 MatchPreset FindMatchPreset(const std::string& name);
+// "" for a preset the command takes (one with neighbourhood consensus), else why not (an unknown name lists the
+// presets).
+std::string CommandPresetProblem(const std::string& name);
 // The presets the command takes, "name: summary" a line each (--help).
 std::string CommandPresetHelp();
 // The evaluation's method name of a preset: "superncn" or "superncn_<name>".

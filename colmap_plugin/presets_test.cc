@@ -75,6 +75,15 @@ TEST(MatchPresets, TheCommandsFlagsWinOverItsPresetWhereverTheyStand) {
   }
 }
 
+// The command's (and the evaluation's base preset's) one check: presets with NC pass, the ablations without it and
+// unknown names say why.
+TEST(MatchPresets, CommandPresetProblemPassesThePresetsWithNCAlone) {
+  EXPECT_EQ(CommandPresetProblem("default"), "");
+  EXPECT_EQ(CommandPresetProblem("adapted"), "");
+  EXPECT_EQ(CommandPresetProblem("no_nc"), "preset no_nc is an evaluation ablation");
+  EXPECT_NE(CommandPresetProblem("fastest").find("expected one of default"), std::string::npos);
+}
+
 TEST(MatchPresets, TheCommandRefusesAnUnknownPresetAndTheAblationsWithoutNC) {
   for (const std::string name : {"fastest", "no_nc", "no_nc_lc"}) {
     try {
