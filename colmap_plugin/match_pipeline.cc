@@ -678,7 +678,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
   }
   const std::string weights = o.weights.empty() ? DefaultWeightsPath() : o.weights;
   SuperNCNMatcher matcher(o.matcher, weights, o.allow_untrained);
-  summary.model = matcher.ModelDescription();
+  summary.model = matcher.ModelFingerprint();
   const FileStamp feature_stamp{matcher.ModelFingerprint(), o.matcher.ExtractionStamp() + PipelineStamp(o)};
   const FileStamp match_stamp{matcher.ModelFingerprint(), o.matcher.MatchingStamp() + PipelineStamp(o)};
   const std::string refined_path = o.RefinedFeaturesPath();

@@ -99,7 +99,8 @@ struct MatchPipelineSummary {
   int workers = 1;  // of the extract and match stages: their seconds below are summed over the workers
   double seconds_decode = 0, seconds_encoder = 0, seconds_read = 0, seconds_nc = 0, seconds_merge = 0, seconds_sift = 0,
          seconds_refine = 0, seconds_refine_maps = 0, seconds_write = 0;  // refine_maps: within refine
-  std::string model, features_path, matches_path;
+  std::string model;  // the weights' file name and hash (SuperNCNMatcher::ModelFingerprint)
+  std::string features_path, matches_path;
   std::string refined_features_path;    // with refinement: the features file the import reads (hloc's layout)
   std::optional<ImportSummary> import;  // when the import stage ran
   std::string ToString() const;

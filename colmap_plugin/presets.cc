@@ -35,7 +35,7 @@ std::vector<MatchPreset> MatchPresets() {
        {"--keypoint_adaptation_warps=0", "--keypoint_nms_radius=4", sharp_map}},
       {"adapted",
        "the keypoint map averaged over 8 seeded warps, unsmoothed: with --weights superncn_v9.pt the earlier defaults "
-       "(about 4.5x the extraction)",
+       "(about 5x the extraction)",
        {"--keypoint_adaptation_warps=8", sharp_map}},
       {"one_pass",
        "the network's keypoint map in one pass, smoothed (1.5 px), no homographic adaptation (the defaults' keypoints)",

@@ -1,7 +1,8 @@
 #include "refinement/featuremetric.h"
 
-#include <ceres/ceres.h>
 #include <ceres/cubic_interpolation.h>
+#include <ceres/tiny_solver.h>
+#include <ceres/tiny_solver_autodiff_function.h>
 
 #include <algorithm>
 #include <cmath>
@@ -48,6 +49,41 @@ class FeatureResidual {
   const float* reference_;
 };
 
+// The same residual inside the keypoint's box (a point outside it is evaluated at its projection, so the solver
+// sees a flat cost there) and scaled so that its squared norm is the Cauchy-robust rho(|r|^2): one residual block,
+// so this is the robust cost itself, as a plain least-squares problem for ceres::TinySolver.
+template <int C>
+class RobustBoxedFeatureResidual {
+ public:
+  enum { NUM_RESIDUALS = C, NUM_PARAMETERS = 2 };
+  RobustBoxedFeatureResidual(const FeatureResidual<C>& residual, const double* lower, const double* upper,
+                             double loss_scale)
+      : residual_(residual), lower_(lower), upper_(upper), b_(loss_scale * loss_scale) {}
+  template <typename T>
+  bool operator()(const T* xy, T* residual) const {
+    T inside[2];
+    for (int axis = 0; axis < 2; ++axis) {
+      inside[axis] = xy[axis] < T(lower_[axis])   ? T(lower_[axis])
+                     : xy[axis] > T(upper_[axis]) ? T(upper_[axis])
+                                                  : xy[axis];
+    }
+    residual_(inside, residual);
+    T squared(0.0);
+    for (int c = 0; c < C; ++c) squared += residual[c] * residual[c];
+    // ceres::CauchyLoss(a): rho(s) = b log(1 + s / b) with b = a^2; the scale sqrt(rho(s) / s) tends to 1 at 0.
+    if (squared < T(1e-12)) return true;
+    const T scale = sqrt(T(b_) * log(T(1.0) + squared / T(b_)) / squared);
+    for (int c = 0; c < C; ++c) residual[c] *= scale;
+    return true;
+  }
+
+ private:
+  const FeatureResidual<C>& residual_;
+  const double* lower_;
+  const double* upper_;
+  double b_;
+};
+
 template <int C>
 std::vector<float> SampleFeatureOf(const DenseFeatureMap& map, double x, double y) {
   const FeatureGrid<C> grid(map.data.data(), 0, map.height, 0, map.width);
@@ -67,35 +103,28 @@ std::vector<float> RefineOf(const DenseFeatureMap& map, const std::vector<float>
   std::vector<float> refined = xy;
   const size_t n = xy.size() / 2;
   const double extent[2] = {static_cast<double>(map.width) * map.stride, static_cast<double>(map.height) * map.stride};
-  // Keypoints are independent problems.
+  // Keypoints are independent problems of 2 parameters: ceres::TinySolver (Levenberg-Marquardt on fixed-size
+  // matrices, no allocation per problem).
   const auto solve = [&](int64_t begin, int64_t end) {
-    ceres::Solver::Options solver;
-    solver.linear_solver_type = ceres::DENSE_QR;
-    solver.max_num_iterations = options.max_iterations;
-    solver.logging_type = ceres::SILENT;
-    solver.num_threads = 1;
-    ceres::CauchyLoss loss(options.loss_scale);
-    ceres::Problem::Options problem_options;
-    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    using Function = ceres::TinySolverAutoDiffFunction<RobustBoxedFeatureResidual<C>, C, 2>;
+    ceres::TinySolver<Function> solver;
+    solver.options.max_num_iterations = options.max_iterations + 1;  // its count includes the first evaluation
     for (int64_t k = begin; k < end; ++k) {
-      double p[2] = {xy[2 * k], xy[2 * k + 1]};
-      ceres::Problem problem(problem_options);
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<FeatureResidual<C>, C, 2>(
-                                   new FeatureResidual<C>(map, interpolator, &references[k * C])),
-                               &loss, p);
       // The box: max_shift around the start, inside the image (pixel edges at -0.5 and size - 0.5, a hair inside
       // so that COLMAP's bounds check holds after the conversion).
+      double lower[2], upper[2];
       for (int axis = 0; axis < 2; ++axis) {
-        problem.SetParameterLowerBound(p, axis, std::max(xy[2 * k + axis] - options.max_shift, -0.5 + kInside));
-        problem.SetParameterUpperBound(p, axis,
-                                       std::min(xy[2 * k + axis] + options.max_shift, extent[axis] - 0.5 - kInside));
+        lower[axis] = std::max(xy[2 * k + axis] - options.max_shift, -0.5 + kInside);
+        upper[axis] = std::min(xy[2 * k + axis] + options.max_shift, extent[axis] - 0.5 - kInside);
       }
-      ceres::Solver::Summary summary;
-      ceres::Solve(solver, &problem, &summary);
-      if (summary.IsSolutionUsable() && std::isfinite(p[0]) && std::isfinite(p[1])) {
-        refined[2 * k] = static_cast<float>(p[0]);
-        refined[2 * k + 1] = static_cast<float>(p[1]);
-      }
+      const FeatureResidual<C> residual(map, interpolator, &references[k * C]);
+      const RobustBoxedFeatureResidual<C> robust(residual, lower, upper, options.loss_scale);
+      Eigen::Vector2d p(xy[2 * k], xy[2 * k + 1]);
+      const Function function(robust);
+      solver.Solve(function, &p);
+      if (!std::isfinite(p[0]) || !std::isfinite(p[1])) continue;
+      refined[2 * k] = static_cast<float>(std::clamp(p[0], lower[0], upper[0]));
+      refined[2 * k + 1] = static_cast<float>(std::clamp(p[1], lower[1], upper[1]));
     }
   };
   ParallelFor(static_cast<int64_t>(n), ResolveThreads(options.num_threads), 64, solve);

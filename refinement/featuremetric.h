@@ -1,7 +1,7 @@
 // Featuremetric keypoint refinement: Pixel-Perfect SfM's keypoint adjustment (Lindenberger et al., ICCV 2021) with
-// Ceres. A keypoint is moved, by at most a few pixels, to where the dense feature map of its image agrees best with
-// a reference feature (the fixed observation of its track, tracks.h). Torch-free: maps are plain arrays.
-// Thread-safety: free functions without shared state.
+// Ceres (its TinySolver: a keypoint is a problem of 2 parameters). A keypoint is moved, by at most a few pixels, to
+// where the dense feature map of its image agrees best with a reference feature (the fixed observation of its track,
+// tracks.h). Torch-free: maps are plain arrays. Thread-safety: free functions without shared state.
 #pragma once
 
 #include <cstdint>

@@ -70,6 +70,16 @@ TEST(Featuremetric, NeverLeavesTheImage) {
   }
 }
 
+TEST(Featuremetric, AKeypointOnItsReferenceStaysThere) {
+  // Zero residual: the robust cost's scale at 0 must not turn into NaN and move the keypoint.
+  const SmoothField field(5);
+  const DenseFeatureMap map = field.Map(32, 32, 2, 0, 0);
+  const std::vector<float> start = {30.3f, 20.7f};
+  const std::vector<float> refined = AdjustTowardsReferences(map, start, SampleFeature(map, 30.3, 20.7), {});
+  EXPECT_NEAR(refined[0], start[0], 1e-3);
+  EXPECT_NEAR(refined[1], start[1], 1e-3);
+}
+
 TEST(Featuremetric, RefusesBadInput) {
   const SmoothField field(1);
   DenseFeatureMap map = field.Map(8, 8, 4, 0, 0);
