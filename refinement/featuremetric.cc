@@ -62,11 +62,7 @@ class RobustBoxedFeatureResidual {
   template <typename T>
   bool operator()(const T* xy, T* residual) const {
     T inside[2];
-    for (int axis = 0; axis < 2; ++axis) {
-      inside[axis] = xy[axis] < T(lower_[axis])   ? T(lower_[axis])
-                     : xy[axis] > T(upper_[axis]) ? T(upper_[axis])
-                                                  : xy[axis];
-    }
+    for (int axis = 0; axis < 2; ++axis) inside[axis] = std::clamp(xy[axis], T(lower_[axis]), T(upper_[axis]));
     residual_(inside, residual);
     T squared(0.0);
     for (int c = 0; c < C; ++c) squared += residual[c] * residual[c];
