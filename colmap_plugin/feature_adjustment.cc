@@ -27,10 +27,21 @@ DenseFeatureMap RefinementMapOf(DenseFeatures d, const ResizeTransform& t, int s
 
 }  // namespace
 
-KeypointFeatures KeypointFeaturesOf(DenseFeatures dense, const FeatureArrays& features) {
-  const int stride = dense.stride;
-  return SampleKeypointFeatures(RefinementMapOf(std::move(dense), features.transform, stride, "KeypointFeaturesOf"),
-                                features.network_xy);
+RefinementSamples RefinementSamplesOf(DenseFeatures dense, const FeatureArrays& features,
+                                      const KeypointAdjustmentOptions& options) {
+  options.Check();
+  DenseFeatureMap map =
+      RefinementMapOf(std::move(dense), features.transform, options.feature_stride, "RefinementSamplesOf");
+  RefinementSamples out;
+  if (options.store_patches) {
+    // The windows round to half precision as they are cut, and give the rounded map's samples: one rounding.
+    out.patches = CutKeypointPatches(map, features.network_xy, options.featuremetric.max_shift);
+    out.keypoint_features = SampleKeypointFeatures(out.patches, features.network_xy);
+  } else {
+    RoundToHalfPrecision(&map);
+    out.keypoint_features = SampleKeypointFeatures(map, features.network_xy);
+  }
+  return out;
 }
 
 KeypointAdjustmentSummary AdjustTrackedKeypoints(
@@ -38,7 +49,7 @@ KeypointAdjustmentSummary AdjustTrackedKeypoints(
     const std::vector<int>& exif_orientation, const std::function<DenseFeatures(int image)>& dense_of,
     std::vector<FeatureArrays>* features, const std::vector<bool>& fixed_images, const std::vector<bool>& refine_images,
     const std::function<KeypointFeatures(int image)>& keypoint_features_of,
-    std::vector<MovedKeypointFeatures>* moved_features) {
+    std::vector<MovedKeypointFeatures>* moved_features, const std::function<KeypointPatches(int image)>& patches_of) {
   options.Check();
   if (exif_orientation.size() != features->size()) {
     throw std::invalid_argument("AdjustTrackedKeypoints: one EXIF orientation per image");
@@ -66,8 +77,10 @@ KeypointAdjustmentSummary AdjustTrackedKeypoints(
   input.fixed_images = fixed_images;
   input.refine_images = refine_images;
   auto map_of = [&](int i) {
-    return RefinementMapOf(dense_of(i), (*features)[i].transform, options.feature_stride,
-                           "AdjustTrackedKeypoints: image " + std::to_string(i));
+    DenseFeatureMap map = RefinementMapOf(dense_of(i), (*features)[i].transform, options.feature_stride,
+                                          "AdjustTrackedKeypoints: image " + std::to_string(i));
+    RoundToHalfPrecision(&map);  // as the features file stores its windows: either gives the same refinement
+    return map;
   };
   std::function<KeypointFeatures(int)> sampled_of;
   if (keypoint_features_of) {
@@ -76,8 +89,16 @@ KeypointAdjustmentSummary AdjustTrackedKeypoints(
       return f.stride == options.feature_stride ? f : KeypointFeatures{};  // sampled for another refinement
     };
   }
+  std::function<KeypointPatches(int)> windows_of;
+  if (patches_of) {
+    windows_of = [&](int i) {
+      KeypointPatches p = patches_of(i);
+      return p.Cover(options.feature_stride, options.featuremetric.max_shift) ? p : KeypointPatches{};
+    };
+  }
   KeypointAdjustmentSummary summary;
-  const auto refined = AdjustKeypoints(input, map_of, options.featuremetric, &summary, sampled_of, moved_features);
+  const auto refined =
+      AdjustKeypoints(input, map_of, options.featuremetric, &summary, sampled_of, moved_features, windows_of);
   for (size_t i = 0; moved_features && i < features->size(); ++i) {
     // An image refined here whose map was not needed moved nothing.
     if (RefinesImage(input, i) && !(*moved_features)[i].recorded())

@@ -88,9 +88,30 @@ TEST_P(RefineKeypointsOnAShiftedPhoto, RecoversTheKnownSubpixelTranslation) {
   DenseFeatures dense_a;
   const FeatureArrays fa_again = SuperNCNMatcher::ToArrays(matcher.Extract(a, 1, stride, &dense_a));
   ASSERT_EQ(fa_again.network_xy, fa.network_xy);
-  const KeypointFeatures sampled_a = KeypointFeaturesOf(dense_a, fa);
+  const RefinementSamples samples_a = RefinementSamplesOf(dense_a, fa, options);
+  const KeypointFeatures& sampled_a = samples_a.keypoint_features;
+  ASSERT_EQ(samples_a.patches.size(), fa.cell.size());
+  // The same samples from the map alone (without windows) and from the refine stage's own encoder pass.
+  KeypointAdjustmentOptions without_patches = options;
+  without_patches.store_patches = false;
+  const RefinementSamples map_only = RefinementSamplesOf(dense_a, fa, without_patches);
+  EXPECT_TRUE(map_only.patches.empty());
+  EXPECT_EQ(sampled_a.values, map_only.keypoint_features.values);
   EXPECT_EQ(sampled_a.values,
-            KeypointFeaturesOf(matcher.ExtractDenseFeatures(a, 1, options.feature_stride), fa).values);
+            RefinementSamplesOf(matcher.ExtractDenseFeatures(a, 1, options.feature_stride), fa, options)
+                .keypoint_features.values);
+  // B's windows stored at its extraction: the same refinement without any map.
+  DenseFeatures dense_b;
+  SuperNCNMatcher::ToArrays(matcher.Extract(b, 1, stride, &dense_b));
+  const RefinementSamples samples_b = RefinementSamplesOf(dense_b, fb, options);
+  {
+    std::vector<FeatureArrays> from_windows = {fa, fb};
+    AdjustTrackedKeypoints(
+        options, {with_sift}, {1, 1}, [&](int) -> DenseFeatures { throw std::logic_error("no map needed"); },
+        &from_windows, {}, {}, [&](int i) { return i == 0 ? sampled_a : samples_b.keypoint_features; }, nullptr,
+        [&](int i) { return i == 0 ? samples_a.patches : samples_b.patches; });
+    EXPECT_EQ(from_windows[1].network_xy, features[1].network_xy);
+  }
   for (const int sampled_stride : {stride, 4}) {
     std::vector<FeatureArrays> again = {fa, fb};
     std::vector<int> maps;
@@ -111,7 +132,7 @@ TEST_P(RefineKeypointsOnAShiftedPhoto, RecoversTheKnownSubpixelTranslation) {
     EXPECT_EQ(maps, (sampled_stride == stride ? std::vector<int>{1} : std::vector<int>{0, 1}));
   }
   dense_a.width -= 1;
-  EXPECT_THROW(KeypointFeaturesOf(dense_a, fa), std::invalid_argument);
+  EXPECT_THROW(RefinementSamplesOf(dense_a, fa, options), std::invalid_argument);
 }
 
 INSTANTIATE_TEST_SUITE_P(Strides, RefineKeypointsOnAShiftedPhoto,

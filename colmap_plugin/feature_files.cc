@@ -26,6 +26,9 @@ constexpr const char* kNetworkDescriptors = "superncn_merge_descriptors";
 constexpr const char* kMaskAttribute = "superncn_mask";
 constexpr const char* kRefinementFeatures = "superncn_refinement_features";
 constexpr const char* kRefinementStride = "superncn_refinement_stride";
+constexpr const char* kRefinementPatches = "superncn_refinement_patches";
+constexpr const char* kPatchOrigins = "superncn_refinement_patch_origins";
+constexpr const char* kPatchMaxShift = "superncn_refinement_patch_max_shift";
 constexpr const char* kMovedKeypoints = "superncn_moved_keypoints";
 constexpr const char* kMovedFeatures = "superncn_moved_features";
 
@@ -192,10 +195,17 @@ void ReadKeypointDatasets(hid_t g, const std::string& where, FeatureArrays* f) {
 }  // namespace
 
 void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const std::string& mask,
-                         const KeypointFeatures& keypoint_features) {
+                         const KeypointFeatures& keypoint_features, const KeypointPatches& patches) {
   h5::SilenceErrors silence;
   f.Check(path_ + ":/" + name);
   keypoint_features.Check(path_ + ":/" + name, f.cell.size());
+  patches.Check(path_ + ":/" + name, f.cell.size());
+  if (!patches.empty() && (keypoint_features.empty() || patches.stride != keypoint_features.stride ||
+                           patches.map_width * patches.stride != f.transform.net_width ||
+                           patches.map_height * patches.stride != f.transform.net_height)) {
+    throw std::invalid_argument(path_ + ":/" + name +
+                                ": keypoint windows need the keypoint features of their stride and map");
+  }
   if (Contains(name)) throw InputFileError(path_ + ":/" + name + ": already written");
   WriteCompleteEntry(path_, kFeaturesFormat, stamp_, name, [&](hid_t g) {
     const hsize_t n_all = f.scores.size(), n = f.cell.size();
@@ -220,6 +230,15 @@ void FeaturesFile::Write(const std::string& name, const FeatureArrays& f, const 
                        {n, static_cast<hsize_t>(keypoint_features.channels)}, keypoint_features.values.data());
       const int64_t stride = keypoint_features.stride;
       h5::WriteDataset(g, kRefinementStride, H5T_STD_I64LE, H5T_NATIVE_INT64, {1}, &stride);
+    }
+    if (!patches.empty()) {
+      const h5::Handle half = h5::HalfFloatType();
+      h5::WriteDataset(g, kRefinementPatches, half.get(), half.get(),
+                       {n, static_cast<hsize_t>(patches.window_height), static_cast<hsize_t>(patches.window_width),
+                        static_cast<hsize_t>(patches.channels)},
+                       patches.half_values.data());
+      h5::WriteDataset(g, kPatchOrigins, H5T_STD_I32LE, H5T_NATIVE_INT32, {n, 2}, patches.origins.data());
+      h5::WriteDataset(g, kPatchMaxShift, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {1}, &patches.max_shift);
     }
     if (!mask.empty()) h5::WriteStringAttribute(g, kMaskAttribute, mask);
   });
@@ -347,6 +366,33 @@ KeypointFeatures FeaturesFile::ReadKeypointFeatures(const std::string& name) con
     }
     out.stride = static_cast<int>(stride[0]);
     out.channels = static_cast<int>(dims[1]);
+    CheckAgainstEntry(g, where, out);
+    return out;
+  });
+}
+
+KeypointPatches FeaturesFile::ReadKeypointPatches(const std::string& name) const {
+  return ReadImageGroup(path_, Contains(name), name, [](hid_t g, const std::string& where) {
+    KeypointPatches out;
+    if (!h5::HasLink(g, kRefinementPatches)) return out;
+    std::vector<hsize_t> dims;
+    const auto stride = h5::ReadDataset<int64_t>(g, kRefinementStride, H5T_NATIVE_INT64, where, &dims);
+    const auto max_shift = h5::ReadDataset<double>(g, kPatchMaxShift, H5T_NATIVE_DOUBLE, where, &dims);
+    const auto net_size = h5::ReadDataset<int64_t>(g, "superncn_network_size", H5T_NATIVE_INT64, where, &dims);
+    out.origins = h5::ReadDataset<int32_t>(g, kPatchOrigins, H5T_NATIVE_INT32, where, &dims);
+    const h5::Handle half = h5::HalfFloatType();
+    out.half_values = h5::ReadDataset<uint16_t>(g, kRefinementPatches, half.get(), where, &dims);
+    if (stride.size() != 1 || max_shift.size() != 1 || net_size.size() != 2 || dims.size() != 4 || stride[0] < 1) {
+      throw InputFileError(where + "/" + kRefinementPatches +
+                           ": expected [N, h, w, C] with one stride and max_shift, got " + h5::ShapeString(dims));
+    }
+    out.stride = static_cast<int>(stride[0]);
+    out.max_shift = max_shift[0];
+    out.map_width = static_cast<int>(net_size[0] / stride[0]);
+    out.map_height = static_cast<int>(net_size[1] / stride[0]);
+    out.window_height = static_cast<int>(dims[1]);
+    out.window_width = static_cast<int>(dims[2]);
+    out.channels = static_cast<int>(dims[3]);
     CheckAgainstEntry(g, where, out);
     return out;
   });

@@ -8,7 +8,10 @@
 //    `superncn_merge_descriptors` [D, N] instead of hloc's `descriptors`, which would describe all N + M), and
 //    `superncn_sift_descriptors` [M, 128] (uint8 RootSIFT) the rest: matches index the one list, as COLMAP's do.
 //    With refinement, `superncn_refinement_features` [N, C] (float32) holds the encoder's dense features at the
-//    network's keypoints and `superncn_refinement_stride` [1] their map's stride (refinement/featuremetric.h).
+//    network's keypoints and `superncn_refinement_stride` [1] their map's stride (refinement/featuremetric.h); and
+//    the windows of that map around them, which the refine stage reads instead of the map (KeypointPatches):
+//    `superncn_refinement_patches` [N, h, w, C] (float16), `superncn_refinement_patch_origins` [N, 2] (int32: the
+//    map cell, column and row, of each window's top-left corner) and `superncn_refinement_patch_max_shift` [1].
 //  - refined features: the keypoints alone (hloc's `keypoints`, `scores`, the superncn_ positions and sizes) and
 //    the features at the keypoints the refinement moved (MovedKeypointFeatures): `superncn_refinement_stride` [1],
 //    `superncn_moved_keypoints` [M] (int64) and `superncn_moved_features` [M, C] (float32; both absent when none).
@@ -49,9 +52,10 @@ class FeaturesFile {
   bool Contains(const std::string& name) const { return names_.count(name) > 0; }
   const std::set<std::string>& names() const { return names_; }
   // mask: what identifies the mask the keypoints were picked under ("": not recorded); keypoint_features: the dense
-  // features at the network's keypoints (empty: none), for the refine stage's references.
+  // features at the network's keypoints (empty: none), for the refine stage's references; patches: the map's windows
+  // around them at the same stride (empty: none), for the refine stage's solve.
   void Write(const std::string& name, const FeatureArrays& features, const std::string& mask = "",
-             const KeypointFeatures& keypoint_features = {});
+             const KeypointFeatures& keypoint_features = {}, const KeypointPatches& patches = {});
   // What an image's entry was extracted from: the image's size and the `mask` it was written with ("" when none
   // was recorded, as in files from before 2026-12-23). Throws InputFileError naming the entry when unreadable.
   struct Origin {
@@ -71,6 +75,8 @@ class FeaturesFile {
   FeatureArrays ReadKeypoints(const std::string& name) const;
   // The dense features Write stored at the entry's network keypoints (empty when none were); throws as Read.
   KeypointFeatures ReadKeypointFeatures(const std::string& name) const;
+  // The windows Write stored around the entry's network keypoints (empty when none were); throws as Read.
+  KeypointPatches ReadKeypointPatches(const std::string& name) const;
   // What WriteKeypoints stored of the moved keypoints' features (unrecorded when nothing was); throws as Read.
   MovedKeypointFeatures ReadMovedKeypointFeatures(const std::string& name) const;
   // Only the 1/16 descriptor map [C, H/16, W/16] (retrieval needs no more): values, and the shape in `dims`.

@@ -11,6 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "colmap_plugin/feature_adjustment.h"
 #include "formats/h5_file.h"
 #include "formats/hloc_h5_format.h"
 #include "tests/test_support.h"
@@ -239,6 +240,51 @@ TEST_F(FeatureFilesTest, KeypointFeaturesAreStoredBesideTheFeaturesAndRefusedWhe
               FeaturesFile(path, ExtractionStamp(), true).Write("c.png", arrays, "", sampled);
             }).find("features.h5:/c.png: "),
             std::string::npos);
+  EXPECT_EQ(testing::ReadFileBytes(path), bytes);
+}
+
+TEST_F(FeatureFilesTest, KeypointWindowsAreStoredInHalfPrecisionAndReadBackExactly) {
+  DenseFeatures dense;
+  const FeatureArrays arrays =
+      SuperNCNMatcher::ToArrays(matcher_.Extract(Texture(7, 96, 64), 1, /*dense_stride=*/2, &dense));
+  const KeypointAdjustmentOptions refinement;
+  const RefinementSamples samples = RefinementSamplesOf(dense, arrays, refinement);
+  const KeypointPatches& windows = samples.patches;
+  const KeypointFeatures& sampled = samples.keypoint_features;
+  ASSERT_EQ(windows.size(), arrays.cell.size());
+  const std::string path = dir_.File("features.h5");
+  FeaturesFile(path, ExtractionStamp(), true).Write("a.png", arrays, "", sampled, windows);
+  FeaturesFile(path, ExtractionStamp(), true).Write("b.png", arrays, "", sampled);
+  const FeaturesFile file(path, ExtractionStamp(), false);
+  const KeypointPatches back = file.ReadKeypointPatches("a.png");
+  EXPECT_EQ(back.stride, windows.stride);
+  EXPECT_EQ(back.channels, windows.channels);
+  EXPECT_EQ(back.max_shift, windows.max_shift);
+  EXPECT_EQ(back.map_width, windows.map_width);
+  EXPECT_EQ(back.map_height, windows.map_height);
+  EXPECT_EQ(back.window_width, windows.window_width);
+  EXPECT_EQ(back.window_height, windows.window_height);
+  EXPECT_EQ(back.origins, windows.origins);
+  EXPECT_EQ(back.half_values, windows.half_values);
+  EXPECT_TRUE(back.Cover(refinement.feature_stride, refinement.featuremetric.max_shift));
+  EXPECT_TRUE(file.ReadKeypointPatches("b.png").empty());
+  {  // Two bytes a value of a window: half precision.
+    const h5::Handle h = h5::OpenFile(path, false);
+    const h5::Handle ds(H5Dopen2(h.get(), "a.png/superncn_refinement_patches", H5P_DEFAULT), H5Dclose);
+    const h5::Handle type(H5Dget_type(ds.get()), H5Tclose);
+    EXPECT_EQ(H5Tget_size(type.get()), 2u);
+  }
+  // Windows without the keypoint features of their stride, or of another map, are refused before anything is
+  // written.
+  const auto bytes = testing::ReadFileBytes(path);
+  EXPECT_NE(testing::ErrorOf([&] {
+              FeaturesFile(path, ExtractionStamp(), true).Write("c.png", arrays, "", {}, windows);
+            }).find("features.h5:/c.png: keypoint windows need"),
+            std::string::npos);
+  KeypointPatches other_map = windows;
+  other_map.map_width += 1;
+  EXPECT_THROW(FeaturesFile(path, ExtractionStamp(), true).Write("c.png", arrays, "", sampled, other_map),
+               std::invalid_argument);
   EXPECT_EQ(testing::ReadFileBytes(path), bytes);
 }
 

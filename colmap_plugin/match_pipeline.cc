@@ -252,14 +252,16 @@ int64_t ItemsAhead(const StageWorkers& workers) { return 2 * int64_t{workers.cou
 struct ExtractedEntry {
   FeatureArrays features;
   KeypointFeatures keypoint_features;
+  KeypointPatches patches;
   double seconds_decode = 0;
 };
 
-// Extracts the shard's images that no file holds. refinement_stride > 0: each entry also stores the encoder's dense
-// features at that stride sampled at its keypoints, from the same pass, so that the refine stage needs no map of an
-// image for its tracks' references.
+// Extracts the shard's images that no file holds. With refinement each entry also stores the encoder's dense
+// features at its stride sampled at its keypoints, from the same pass, so that the refine stage needs no map of an
+// image for its tracks' references, and (store_patches) their windows, so that it needs no map at all.
 void ExtractImages(StageWorkers& workers, const RunInputs& in, const Shard& shard, const FeatureFileSet& done,
-                   int refinement_stride, FeaturesFile& file, MatchPipelineSummary* s) {
+                   const KeypointAdjustmentOptions& refinement, FeaturesFile& file, MatchPipelineSummary* s) {
+  const int refinement_stride = refinement.enabled ? refinement.feature_stride : 0;
   std::vector<size_t> todo;
   for (size_t i = 0; i < in.files.size(); ++i) {
     if (!shard.Contains(i)) continue;
@@ -272,7 +274,7 @@ void ExtractImages(StageWorkers& workers, const RunInputs& in, const Shard& shar
   ProgressLine progress("extracting images", static_cast<int>(todo.size()));
   const auto make_extractor = [&](int worker) -> std::function<ExtractedEntry(int64_t)> {
     SuperNCNMatcher& matcher = workers.Start(worker);
-    return [&in, &todo, &matcher, refinement_stride](int64_t item) {
+    return [&in, &todo, &matcher, &refinement, refinement_stride](int64_t item) {
       const size_t i = todo[item];
       const ImageFileInfo& f = in.files[i];
       ExtractedEntry e;
@@ -285,7 +287,11 @@ void ExtractImages(StageWorkers& workers, const RunInputs& in, const Shard& shar
         e.features = KeepKeypointsInMask(std::move(e.features), DecodeImage(in.mask_files[i], ImageColour::kGray),
                                          in.mask_files[i]);
       }
-      if (refinement_stride > 0) e.keypoint_features = KeypointFeaturesOf(std::move(dense), e.features);
+      if (refinement_stride > 0) {
+        RefinementSamples samples = RefinementSamplesOf(std::move(dense), e.features, refinement);
+        e.keypoint_features = std::move(samples.keypoint_features);
+        e.patches = std::move(samples.patches);
+      }
       return e;
     };
   };
@@ -295,7 +301,7 @@ void ExtractImages(StageWorkers& workers, const RunInputs& in, const Shard& shar
                                    s->seconds_decode += e.seconds_decode;
                                    const auto t0 = Clock::now();
                                    file.Write(in.files[i].name, e.features, MaskFingerprintOf(in, i),
-                                              e.keypoint_features);
+                                              e.keypoint_features, e.patches);
                                    s->seconds_write += SecondsSince(t0);
                                    progress.Update(++s->images_extracted);
                                  });
@@ -496,7 +502,19 @@ void RefineImages(SuperNCNMatcher& matcher, const MatchPipelineOptions& o, const
         if (!f.empty()) progress.Update(++steps);
         return f;
       },
-      &moved);
+      &moved,
+      [&](int i) {
+        const std::string& name = in.names[i];
+        const FeaturesFile* extracted = features.Find(name);
+        const auto t1 = Clock::now();
+        KeypointPatches p = extracted ? extracted->ReadKeypointPatches(name) : KeypointPatches{};
+        if (p.Cover(o.refinement.feature_stride, o.refinement.featuremetric.max_shift)) {
+          progress.Update(++steps);
+          s->seconds_refine_patches += SecondsSince(t1);
+          ++s->refinement_patches;
+        }
+        return p;
+      });
   progress.Finish();
   s->num_tracks = summary.num_tracks;
   s->mean_refinement_shift = summary.mean_shift;
@@ -573,7 +591,8 @@ std::string MatchPipelineSummary::ToString() const {
   if (images_refined > 0) {
     ss << "  refinement:        " << images_refined << " images written, " << num_tracks << " tracks, mean shift "
        << mean_refinement_shift << " network px, " << seconds_refine << " s (of which " << refinement_maps
-       << " images' maps " << seconds_refine_maps << " s)\n";
+       << " images' maps " << seconds_refine_maps << " s, " << refinement_patches << " images' stored windows "
+       << seconds_refine_patches << " s)\n";
   }
   ss << "  time per stage" << (workers > 1 ? " (summed over " + std::to_string(workers) + " workers)" : "")
      << ":    decode " << seconds_decode << " s, encoder " << seconds_encoder << " s, read " << seconds_read
@@ -699,7 +718,7 @@ MatchPipelineSummary RunMatchPipeline(const MatchPipelineOptions& o) {
     FeaturesFile file(own_features, feature_stamp, /*writable=*/true);
     const FeatureFileSet done(summary.features_path, feature_stamp, extracting);
     StageWorkers workers(matcher, o, weights);
-    ExtractImages(workers, in, shard, done, o.refinement.enabled ? o.refinement.feature_stride : 0, file, &summary);
+    ExtractImages(workers, in, shard, done, o.refinement, file, &summary);
     worker_times.Add(workers.Times());
   }
   if (match || refine || (import && UsesRetrieval(o))) {

@@ -94,12 +94,14 @@ struct MatchPipelineSummary {
   int num_pairs = 0, pairs_matched = 0, pairs_in_file = 0;
   int images_refined = 0, num_tracks = 0;  // refinement: images written, tracks refined
   int refinement_maps = 0;                 // refinement: the images' dense maps computed (encoder passes)
+  int refinement_patches = 0;              // refinement: the images whose stored windows it read instead
   double mean_refinement_shift = 0;        // network pixels, over the moved observations
   size_t num_matches = 0;
   int workers = 1;  // of the extract and match stages: their seconds below are summed over the workers
   double seconds_decode = 0, seconds_encoder = 0, seconds_read = 0, seconds_nc = 0, seconds_merge = 0, seconds_sift = 0,
-         seconds_refine = 0, seconds_refine_maps = 0, seconds_write = 0;  // refine_maps: within refine
-  std::string model;  // the weights' file name and hash (SuperNCNMatcher::ModelFingerprint)
+         seconds_refine = 0, seconds_refine_maps = 0, seconds_refine_patches = 0,
+         seconds_write = 0;  // refine_maps and refine_patches: within refine
+  std::string model;         // the weights' file name and hash (SuperNCNMatcher::ModelFingerprint)
   std::string features_path, matches_path;
   std::string refined_features_path;    // with refinement: the features file the import reads (hloc's layout)
   std::optional<ImportSummary> import;  // when the import stage ran

@@ -77,11 +77,53 @@ struct MovedKeypointFeatures {
 // empty or they were sampled at different strides or channel counts (the map is needed then). Throws as Check.
 KeypointFeatures ApplyMovedKeypointFeatures(KeypointFeatures at_extraction, const MovedKeypointFeatures& moved);
 
+// Windows of an image's map around its keypoints, in half precision: every cell a keypoint's solve within
+// max_shift can read (its box and the bicubic's support), so that the refine stage reads these, cut from the map at
+// extraction, instead of running the encoder again. Sampling a window within its keypoint's box gives the map's own
+// value (at half precision).
+struct KeypointPatches {
+  int stride = 0;  // the map's (DenseFeatureMap::stride); 0: none cut
+  int channels = 0;
+  double max_shift = 0;                     // the box they cover: a refinement with a larger max_shift needs the map
+  int map_width = 0, map_height = 0;        // the map's size (the image: map size x stride network pixels)
+  int window_width = 0, window_height = 0;  // cells of each window
+  std::vector<int32_t> origins;             // [N, 2] (column, row): the map cell at each window's top-left corner
+  std::vector<uint16_t> half_values;        // [N, window_height, window_width, channels], IEEE half-precision bits
+  bool empty() const { return stride == 0; }
+  size_t size() const { return origins.size() / 2; }
+  // Whether refinement at this stride and max_shift can read these instead of the map.
+  bool Cover(int refinement_stride, double refinement_max_shift) const;
+  // Throws std::invalid_argument naming `where` unless it is empty or holds num_keypoints windows of a refinement
+  // channel count (IsRefinementChannelCount) at a refinement stride (IsRefinementStride), inside the map.
+  void Check(const std::string& where, size_t num_keypoints) const;
+};
+
+// Rounds `map` to the half precision that KeypointPatches store: sampling it then gives what its windows give, bit
+// for bit, so that a refinement from the map and one from stored windows agree.
+void RoundToHalfPrecision(DenseFeatureMap* map);
+
+// The windows of `map` around each keypoint xy[2k], xy[2k+1] (network pixels) that a solve within max_shift reads.
+KeypointPatches CutKeypointPatches(const DenseFeatureMap& map, const std::vector<float>& xy, double max_shift);
+
+// The windows of `keypoints` (indices into patches) alone, in that order. Throws std::out_of_range past the end.
+KeypointPatches SelectKeypointPatches(const KeypointPatches& patches, const std::vector<int>& keypoints);
+
+// SampleFeature of the map at (x, y), from window `k` (exact within the keypoint's box): [channels].
+std::vector<float> SamplePatchFeature(const KeypointPatches& patches, size_t k, double x, double y);
+
+// SamplePatchFeature of each window k at xy[2k], xy[2k+1]: the map's KeypointFeatures at its half precision.
+KeypointFeatures SampleKeypointFeatures(const KeypointPatches& patches, const std::vector<float>& xy);
+
 // Each keypoint xy[2k], xy[2k+1] (network pixels, inside the map's image) moved within options.max_shift, and never
 // out of the image (width x height x stride network pixels), to minimise the robust distance
 // between `map` sampled there and references[k * channels ...] ([N, channels]). Returns the refined [N, 2]; a
 // keypoint whose solve does not converge to a usable point keeps its position.
 std::vector<float> AdjustTowardsReferences(const DenseFeatureMap& map, const std::vector<float>& xy,
+                                           const std::vector<float>& references, const FeaturemetricOptions& options);
+// The same from windows (patches[k] around xy[2k], xy[2k+1], cut for at least options.max_shift), the one solver:
+// the map's overload cuts the map's windows (at half precision) and calls this. Throws std::invalid_argument when a
+// window does not hold every cell its keypoint's solve reads.
+std::vector<float> AdjustTowardsReferences(const KeypointPatches& patches, const std::vector<float>& xy,
                                            const std::vector<float>& references, const FeaturemetricOptions& options);
 
 }  // namespace superncn

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -78,6 +79,88 @@ TEST(Featuremetric, AKeypointOnItsReferenceStaysThere) {
   const std::vector<float> refined = AdjustTowardsReferences(map, start, SampleFeature(map, 30.3, 20.7), {});
   EXPECT_NEAR(refined[0], start[0], 1e-3);
   EXPECT_NEAR(refined[1], start[1], 1e-3);
+}
+
+TEST(Featuremetric, WindowsGiveTheMapsOwnSamplesAndRefinement) {
+  // A map at half precision (as the features file stores it) and its windows around keypoints inside, on the edges
+  // and in the corners: every sample within a keypoint's box is the map's, bit for bit, and so is the refinement.
+  const SmoothField field(17);
+  for (const int stride : {1, 2, 4, 8}) {
+    DenseFeatureMap map = field.Map(24, 20, stride, 0, 0);
+    RoundToHalfPrecision(&map);
+    const double w = 24.0 * stride, h = 20.0 * stride;
+    const std::vector<float> xy = {10.3f,
+                                   9.7f,
+                                   -0.4f,
+                                   5.0f,
+                                   static_cast<float>(w - 0.6),
+                                   static_cast<float>(h - 0.6),
+                                   static_cast<float>(w / 2),
+                                   -0.3f,
+                                   3.0f,
+                                   static_cast<float>(h - 1.2)};
+    const double max_shift = 2.0;
+    const KeypointPatches windows = CutKeypointPatches(map, xy, max_shift);
+    ASSERT_NO_THROW(windows.Check("windows", xy.size() / 2));
+    EXPECT_LE(windows.window_width, static_cast<int>(std::ceil(2 * max_shift / stride)) + 4);
+    for (size_t k = 0; k < xy.size() / 2; ++k) {
+      for (const double dx : {-2.0, -1.3, 0.0, 0.7, 2.0}) {
+        for (const double dy : {-2.0, -0.4, 0.0, 1.9}) {
+          const double x = std::clamp(xy[2 * k] + dx, -0.5, w - 0.5), y = std::clamp(xy[2 * k + 1] + dy, -0.5, h - 0.5);
+          ASSERT_EQ(SamplePatchFeature(windows, k, x, y), SampleFeature(map, x, y))
+              << "stride " << stride << " keypoint " << k << " at " << x << ", " << y;
+        }
+      }
+    }
+    // References from elsewhere pull the keypoints: the same refinement from the windows as from the map.
+    std::vector<float> references;
+    for (size_t k = 0; k < xy.size() / 2; ++k) {
+      const std::vector<float> f = SampleFeature(map, xy[2 * k] + 1.1, xy[2 * k + 1] - 0.8);
+      references.insert(references.end(), f.begin(), f.end());
+    }
+    FeaturemetricOptions options;
+    options.num_threads = 1;
+    const std::vector<float> from_windows = AdjustTowardsReferences(windows, xy, references, options);
+    EXPECT_EQ(from_windows, AdjustTowardsReferences(map, xy, references, options)) << "stride " << stride;
+    EXPECT_NE(from_windows, xy);
+    // A subset's windows refine it alone the same way.
+    const KeypointPatches two = SelectKeypointPatches(windows, {3, 0});
+    const std::vector<float> xy_two = {xy[6], xy[7], xy[0], xy[1]};
+    const std::vector<float> refs_two(references.begin() + 3 * map.channels, references.begin() + 4 * map.channels);
+    std::vector<float> refs = refs_two;
+    refs.insert(refs.end(), references.begin(), references.begin() + map.channels);
+    EXPECT_EQ(AdjustTowardsReferences(two, xy_two, refs, options),
+              (std::vector<float>{from_windows[6], from_windows[7], from_windows[0], from_windows[1]}));
+    // Windows cut for a smaller box, or around other positions, do not cover the solve: refused.
+    options.max_shift = 3;
+    EXPECT_THROW(AdjustTowardsReferences(windows, xy, references, options), std::invalid_argument);
+    options.max_shift = 2;
+    std::vector<float> elsewhere = xy;
+    elsewhere[0] += 6 * stride;
+    EXPECT_THROW(AdjustTowardsReferences(windows, elsewhere, references, options), std::invalid_argument);
+    EXPECT_THROW(SelectKeypointPatches(windows, {5}), std::out_of_range);
+  }
+}
+
+TEST(Featuremetric, RefusesWindowsThatDoNotFit) {
+  const SmoothField field(3);
+  const DenseFeatureMap map = field.Map(16, 16, 2, 0, 0);
+  const std::vector<float> xy = {10, 10, 20, 12};
+  KeypointPatches windows = CutKeypointPatches(map, xy, 2.0);
+  EXPECT_TRUE(windows.Cover(2, 2.0));
+  EXPECT_TRUE(windows.Cover(2, 1.0));
+  EXPECT_FALSE(windows.Cover(2, 2.5));
+  EXPECT_FALSE(windows.Cover(4, 2.0));
+  EXPECT_FALSE(KeypointPatches{}.Cover(2, 2.0));
+  EXPECT_THROW(windows.Check("w", 3), std::invalid_argument);
+  KeypointPatches outside = windows;
+  outside.origins[0] = 15;
+  EXPECT_THROW(outside.Check("w", 2), std::invalid_argument);
+  KeypointPatches short_values = windows;
+  short_values.half_values.pop_back();
+  EXPECT_THROW(short_values.Check("w", 2), std::invalid_argument);
+  EXPECT_THROW(CutKeypointPatches(map, {1, 2, 3}, 2.0), std::invalid_argument);
+  EXPECT_THROW(CutKeypointPatches(map, xy, 0.0), std::invalid_argument);
 }
 
 TEST(Featuremetric, RefusesBadInput) {

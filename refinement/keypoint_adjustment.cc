@@ -1,6 +1,8 @@
 #include "refinement/keypoint_adjustment.h"
 
+#include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -73,22 +75,36 @@ ImageWork AssignObservations(const std::vector<Track>& tracks, const KeypointAdj
   return work;
 }
 
-// `map` sampled at the keypoints whose position differs between `before` and `after` ([N, 2] each).
-MovedKeypointFeatures SampleMovedKeypoints(const DenseFeatureMap& map, const std::vector<float>& before,
-                                           const std::vector<float>& after) {
+// sample(k, x, y) (the k-th of `keypoints`, at network position x, y) at those of `keypoints` whose position differs
+// between `before` and `after` ([N, 2] each), in ascending keypoint order.
+MovedKeypointFeatures SampleMovedKeypoints(
+    int stride, const std::vector<float>& before, const std::vector<float>& after, const std::vector<int>& keypoints,
+    const std::function<std::vector<float>(size_t k, double x, double y)>& sample) {
+  std::vector<size_t> order(keypoints.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return keypoints[a] < keypoints[b]; });
   MovedKeypointFeatures out;
-  out.stride = map.stride;
-  std::vector<float> xy;
-  for (size_t k = 0; 2 * k + 1 < after.size(); ++k) {
-    if (after[2 * k] == before[2 * k] && after[2 * k + 1] == before[2 * k + 1]) continue;
-    out.keypoints.push_back(static_cast<uint32_t>(k));
-    xy.insert(xy.end(), {after[2 * k], after[2 * k + 1]});
+  out.stride = stride;
+  for (const size_t k : order) {
+    const int kp = keypoints[k];
+    if (after[2 * kp] == before[2 * kp] && after[2 * kp + 1] == before[2 * kp + 1]) continue;
+    out.keypoints.push_back(static_cast<uint32_t>(kp));
+    const std::vector<float> f = sample(k, after[2 * kp], after[2 * kp + 1]);
+    out.channels = static_cast<int>(f.size());
+    out.values.insert(out.values.end(), f.begin(), f.end());
   }
-  if (out.keypoints.empty()) return out;
-  KeypointFeatures sampled = SampleKeypointFeatures(map, xy);
-  out.channels = sampled.channels;
-  out.values = std::move(sampled.values);
   return out;
+}
+
+// Image i's stored windows around `keypoints` when patches_of gives windows covering `options`, else empty ones.
+KeypointPatches StoredWindowsOf(size_t i, const std::vector<int>& keypoints, const KeypointAdjustmentInput& input,
+                                const std::function<KeypointPatches(int image)>& patches_of,
+                                const FeaturemetricOptions& options) {
+  if (!patches_of) return {};
+  KeypointPatches all = patches_of(static_cast<int>(i));
+  all.Check("AdjustKeypoints: image " + std::to_string(i), all.empty() ? 0 : input.network_xy[i].size() / 2);
+  if (all.empty() || all.max_shift < options.max_shift) return {};
+  return SelectKeypointPatches(all, keypoints);
 }
 
 }  // namespace
@@ -97,7 +113,8 @@ std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& i
                                                 const std::function<DenseFeatureMap(int image)>& map_of,
                                                 const FeaturemetricOptions& options, KeypointAdjustmentSummary* summary,
                                                 const std::function<KeypointFeatures(int image)>& keypoint_features_of,
-                                                std::vector<MovedKeypointFeatures>* moved_features) {
+                                                std::vector<MovedKeypointFeatures>* moved_features,
+                                                const std::function<KeypointPatches(int image)>& patches_of) {
   options.Check();
   const size_t num_images = input.network_xy.size();
   if (moved_features) moved_features->assign(num_images, MovedKeypointFeatures{});
@@ -122,23 +139,27 @@ std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& i
     if (references_in[i].empty()) continue;
     const KeypointFeatures sampled =
         keypoint_features_of ? keypoint_features_of(static_cast<int>(i)) : KeypointFeatures{};
+    std::vector<int> keypoints;
+    for (const int t : references_in[i]) keypoints.push_back(tracks[t].observations[tracks[t].reference].keypoint);
+    KeypointPatches windows;
     DenseFeatureMap map;
     if (!sampled.empty()) {
       sampled.Check("AdjustKeypoints: image " + std::to_string(i), input.network_xy[i].size() / 2);
     } else {
-      map = map_of(static_cast<int>(i));
+      windows = StoredWindowsOf(i, keypoints, input, patches_of, options);
+      if (windows.empty()) map = map_of(static_cast<int>(i));
     }
-    check_channels(sampled.empty() ? map.channels : sampled.channels, i);
+    check_channels(!sampled.empty() ? sampled.channels : !windows.empty() ? windows.channels : map.channels, i);
     reference_features.resize(tracks.size() * channels);
-    for (const int t : references_in[i]) {
-      const Observation& ref = tracks[t].observations[tracks[t].reference];
-      auto out = reference_features.begin() + static_cast<size_t>(t) * channels;
+    for (size_t r = 0; r < keypoints.size(); ++r) {
+      const int kp = keypoints[r];
+      auto out = reference_features.begin() + static_cast<size_t>(references_in[i][r]) * channels;
       if (!sampled.empty()) {
-        const auto begin = sampled.values.begin() + static_cast<size_t>(ref.keypoint) * channels;
+        const auto begin = sampled.values.begin() + static_cast<size_t>(kp) * channels;
         std::copy(begin, begin + channels, out);
       } else {
-        const std::vector<float> f =
-            SampleFeature(map, input.network_xy[i][2 * ref.keypoint], input.network_xy[i][2 * ref.keypoint + 1]);
+        const double x = input.network_xy[i][2 * kp], y = input.network_xy[i][2 * kp + 1];
+        const std::vector<float> f = windows.empty() ? SampleFeature(map, x, y) : SamplePatchFeature(windows, r, x, y);
         std::copy(f.begin(), f.end(), out);
       }
     }
@@ -150,16 +171,24 @@ std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& i
   double total_shift = 0;
   for (size_t i = 0; i < num_images; ++i) {
     if (refine_in[i].empty()) continue;
-    const DenseFeatureMap map = map_of(static_cast<int>(i));
-    check_channels(map.channels, i);
+    std::vector<int> keypoints;
     std::vector<float> xy, references;
     for (const ToRefine& r : refine_in[i]) {
+      keypoints.push_back(r.keypoint);
       xy.push_back(input.network_xy[i][2 * r.keypoint]);
       xy.push_back(input.network_xy[i][2 * r.keypoint + 1]);
       const auto begin = reference_features.begin() + static_cast<size_t>(r.track) * channels;
       references.insert(references.end(), begin, begin + channels);
     }
-    const std::vector<float> moved = AdjustTowardsReferences(map, xy, references, options);
+    // The stored windows, or those of the map (then also what samples the moved keypoints).
+    KeypointPatches windows = StoredWindowsOf(i, keypoints, input, patches_of, options);
+    DenseFeatureMap map;
+    if (windows.empty()) {
+      map = map_of(static_cast<int>(i));
+      windows = CutKeypointPatches(map, xy, options.max_shift);
+    }
+    check_channels(windows.channels, i);
+    const std::vector<float> moved = AdjustTowardsReferences(windows, xy, references, options);
     for (size_t k = 0; k < refine_in[i].size(); ++k) {
       const int kp = refine_in[i][k].keypoint;
       refined[i][2 * kp] = moved[2 * k];
@@ -167,7 +196,12 @@ std::vector<std::vector<float>> AdjustKeypoints(const KeypointAdjustmentInput& i
       total_shift += std::hypot(moved[2 * k] - xy[2 * k], moved[2 * k + 1] - xy[2 * k + 1]);
     }
     s.num_refined += static_cast<int>(refine_in[i].size());
-    if (moved_features) (*moved_features)[i] = SampleMovedKeypoints(map, input.network_xy[i], refined[i]);
+    if (moved_features) {
+      (*moved_features)[i] = SampleMovedKeypoints(
+          windows.stride, input.network_xy[i], refined[i], keypoints, [&](size_t k, double x, double y) {
+            return map.data.empty() ? SamplePatchFeature(windows, k, x, y) : SampleFeature(map, x, y);
+          });
+    }
   }
   s.mean_shift = s.num_refined ? total_shift / s.num_refined : 0.0;
   if (summary) *summary = s;

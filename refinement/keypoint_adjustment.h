@@ -20,6 +20,9 @@ struct KeypointAdjustmentOptions {
   int feature_stride = 2;
   // The per-keypoint solve.
   FeaturemetricOptions featuremetric;
+  // Store at extraction the map's windows around each keypoint (KeypointPatches), so that the refine stage reads
+  // them instead of running the encoder again; false: smaller features files, the encoder runs again per image.
+  bool store_patches = true;
   // Throws std::invalid_argument naming the field.
   void Check() const;
   // "name=value" lines of the options that change the refined keypoints, for the refined file's stamp.
@@ -51,12 +54,15 @@ struct KeypointAdjustmentSummary {
 // keypoint_features_of(i) (when set) returns image i's map sampled at its network_xy (SampleKeypointFeatures, at
 // the maps' stride) or an empty one: an image that has them gives its references without its map.
 // moved_features (when set) gets per image the map sampled at the keypoints that moved (MovedKeypointFeatures;
-// unrecorded for the images whose map was not needed for refinement). Throws std::invalid_argument when the
-// inputs' sizes or channel counts disagree.
+// unrecorded for the images whose map was not needed for refinement). patches_of(i) (when set) returns image i's
+// windows around every network_xy (CutKeypointPatches, at the maps' stride, covering options.max_shift) or empty
+// ones: an image that has them is refined, and gives its references, without its map. Throws
+// std::invalid_argument when the inputs' sizes or channel counts disagree.
 std::vector<std::vector<float>> AdjustKeypoints(
     const KeypointAdjustmentInput& input, const std::function<DenseFeatureMap(int image)>& map_of,
     const FeaturemetricOptions& options, KeypointAdjustmentSummary* summary = nullptr,
     const std::function<KeypointFeatures(int image)>& keypoint_features_of = nullptr,
-    std::vector<MovedKeypointFeatures>* moved_features = nullptr);
+    std::vector<MovedKeypointFeatures>* moved_features = nullptr,
+    const std::function<KeypointPatches(int image)>& patches_of = nullptr);
 
 }  // namespace superncn

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <map>
 #include <random>
 
@@ -115,6 +116,46 @@ TEST(AdjustKeypoints, MovesEveryObservationOntoItsReference) {
   EXPECT_EQ(AdjustKeypoints(input, count_maps, FeaturemetricOptions{}, nullptr,
                             [&](int i) { return i == 0 ? KeypointFeatures{} : sampled[i]; }),
             refined);
+  // Each image's windows around its keypoints (stored at extraction): the same result without any map, from maps
+  // at half precision, as the pipeline gives them.
+  std::vector<DenseFeatureMap> half_maps = maps;
+  for (DenseFeatureMap& m : half_maps) RoundToHalfPrecision(&m);
+  const auto half_map_of = [&](int i) { return half_maps[i]; };
+  std::vector<KeypointPatches> windows;
+  for (int i = 0; i < 3; ++i) windows.push_back(CutKeypointPatches(half_maps[i], input.network_xy[i], 2.0));
+  const auto from_maps = AdjustKeypoints(input, half_map_of, FeaturemetricOptions{});
+  const auto no_map = [](int) -> DenseFeatureMap { throw std::logic_error("no map needed"); };
+  std::vector<MovedKeypointFeatures> moved_from_windows, moved_from_maps;
+  EXPECT_EQ(AdjustKeypoints(input, no_map, FeaturemetricOptions{}, nullptr, nullptr, &moved_from_windows,
+                            [&](int i) { return windows[i]; }),
+            from_maps);
+  AdjustKeypoints(input, half_map_of, FeaturemetricOptions{}, nullptr, nullptr, &moved_from_maps);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(moved_from_windows[i].keypoints, moved_from_maps[i].keypoints) << "view " << i;
+    EXPECT_EQ(moved_from_windows[i].values, moved_from_maps[i].values) << "view " << i;
+  }
+  // Tracks in another order than the keypoints': the moved keypoints are still recorded in ascending order.
+  KeypointAdjustmentInput reversed = input;
+  reversed.pairs = {{0, 1, {}}};  // view 0's keypoint k with view 1's n - 1 - k
+  for (int k = 0; k < n; ++k) reversed.pairs[0].matches.emplace_back(k, n - 1 - k);
+  std::vector<MovedKeypointFeatures> moved_reversed;
+  AdjustKeypoints(reversed, no_map, FeaturemetricOptions{}, nullptr, nullptr, &moved_reversed,
+                  [&](int i) { return windows[i]; });
+  ASSERT_GT(moved_reversed[1].keypoints.size(), 1u);
+  EXPECT_NO_THROW(moved_reversed[1].Check("view 1", ThreeViews::kKeypoints));
+  // Windows for a smaller box than the solve's are not used: the maps are.
+  std::map<int, int> half_calls;
+  EXPECT_EQ(AdjustKeypoints(
+                input,
+                [&](int i) {
+                  ++half_calls[i];
+                  return half_maps[i];
+                },
+                FeaturemetricOptions{}, nullptr, nullptr, nullptr,
+                [&](int i) { return CutKeypointPatches(half_maps[i], input.network_xy[i], 1.0); }),
+            from_maps);
+  EXPECT_EQ(half_calls.size(), 3u);
+
   sampled[0].values.pop_back();  // view 0 holds the references
   EXPECT_THROW(AdjustKeypoints(input, count_maps, FeaturemetricOptions{}, nullptr, sampled_of), std::invalid_argument);
 

@@ -200,24 +200,28 @@ TEST_F(MatchCommand, RefinementMovesTrackedKeypointsWithinTheBound) {
   for (const auto& [pair, matches] : MatchesByNames(plain)) matched += matches.size();
   EXPECT_GT(moved, static_cast<int>(matched / 2)) << "of " << total << " keypoints, " << matched << " matches";
 
-  // Staged, and staged from features extracted without refinement (as files from before 2026-12-24): the extract
-  // stage samples the references' features, so the refine stage computes fewer images' maps for the same keypoints.
+  // Staged; staged without the stored windows (--refinement_patches 0); staged from features extracted without
+  // refinement (as files from before 2026-12-24). The extract stage stores the windows around each keypoint, so the
+  // refine stage runs no encoder; without them it samples the references' features, so the refine stage computes
+  // the maps of the refined images alone; without either, of every image in a track. The same keypoints each way.
   std::map<std::string, int> refine_maps;
-  for (const std::string run : {"staged", "unsampled"}) {
+  for (const std::string run : {"staged", "no_patches", "unsampled"}) {
     const std::string db = dir_.File(run + ".db");
     for (const std::string stage : {"extract", "match", "refine", "import"}) {
       auto args = Args(db);
       const std::string refine = run == "unsampled" && stage == "extract" ? "0" : "1";
       args.insert(args.end(),
                   {"--skip_verification", "--refine_keypoints", refine, "--sift_max_features", "0", "--stage", stage});
+      if (run == "no_patches") args.insert(args.end(), {"--refinement_patches", "0"});
       const ProcessResult s = RunProcess(args);
       ASSERT_EQ(s.exit_code, 0) << stage << ": " << s.Tail(20);
       if (stage == "refine") refine_maps[run] = RefinementMapsIn(s.output);
     }
     EXPECT_EQ(KeypointsByName(db), KeypointsByName(refined)) << run;
   }
-  EXPECT_GT(refine_maps["staged"], 0);
-  EXPECT_LT(refine_maps["staged"], refine_maps["unsampled"]);
+  EXPECT_EQ(refine_maps["staged"], 0);
+  EXPECT_GT(refine_maps["no_patches"], 0);
+  EXPECT_LT(refine_maps["no_patches"], refine_maps["unsampled"]);
 
   // More pairs later: the images already refined keep their keypoints (the database holds them) and anchor the
   // tracks; the new pair's matches are added.
@@ -263,8 +267,9 @@ TEST_F(MatchCommand, AnImageAddedLaterIsRefinedWithoutTheEarlierImagesMaps) {
     keypoints[run] = KeypointsByName(db);
   }
   EXPECT_EQ(keypoints["sampled"], keypoints["unsampled"]);
-  // The new image's own map only; the run without samples also maps the earlier image it is matched with.
-  EXPECT_EQ(maps_of_second_run["sampled"], 1);
+  // No map: the new image's windows were stored at its extraction; the run without samples maps the new image and
+  // the earlier image it is matched with.
+  EXPECT_EQ(maps_of_second_run["sampled"], 0);
   EXPECT_EQ(maps_of_second_run["unsampled"], 2);
 }
 
