@@ -217,6 +217,13 @@ void FeatureNetworkImpl::FoldBatchNormForInference() {
   if (keypoint_branch) keypoint_branch->FoldBatchNormForInference();
 }
 
+void FeatureNetworkImpl::ToChannelsLastForInference() {
+  torch::NoGradGuard no_grad;
+  for (torch::Tensor& p : parameters()) {
+    if (p.dim() == 4) p.set_data(p.contiguous(torch::MemoryFormat::ChannelsLast));
+  }
+}
+
 FeatureNetworkOutput FeatureNetworkImpl::forward(const torch::Tensor& image, int dense_stride) {
   if (dense_stride != 0 && dense_stride != 1 && dense_stride != 2 && dense_stride != 4 && dense_stride != 8) {
     throw std::invalid_argument("FeatureNetwork: dense_stride must be 0, 1, 2, 4 or 8, got " +

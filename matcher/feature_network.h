@@ -145,6 +145,10 @@ class FeatureNetworkImpl : public torch::nn::Module {
   torch::Tensor dense_features(const torch::Tensor& image, int stride);
   // Folds every BatchNorm into its conv, inference only (EncoderImpl::FoldBatchNormForInference).
   void FoldBatchNormForInference();
+  // Stores every conv's weights channels-last ([O, I, k, k] in NHWC order), inference only: the CPU convolutions
+  // (oneDNN) then run in that layout and their outputs follow it; values equal up to float rounding. Code that reads
+  // an output's memory makes it contiguous first.
+  void ToChannelsLastForInference();
   const FeatureNetworkOptions& options() const { return options_; }
 
  private:

@@ -166,6 +166,32 @@ TEST(FeatureNetwork, FoldedBatchNormComputesTheSameAsEval) {
   EXPECT_TRUE(torch::equal(plain->forward(image).descriptors, plain_before));
 }
 
+TEST(FeatureNetwork, ChannelsLastWeightsComputeTheSame) {
+  // With a keypoint branch, so that every conv of every path is converted; outputs equal up to float rounding.
+  torch::manual_seed(6);
+  FeatureNetworkOptions options;
+  options.keypoint_branch = true;
+  FeatureNetwork net(options);
+  net->eval();
+  torch::NoGradGuard no_grad;
+  const auto image = torch::rand({1, 1, 64, 96});
+  const auto before = net->forward(image, 2);
+  const auto block = net->dense_features(image, 2);
+  net->ToChannelsLastForInference();
+  for (const auto& p : net->parameters()) {
+    if (p.dim() == 4) EXPECT_TRUE(p.is_contiguous(torch::MemoryFormat::ChannelsLast));
+  }
+  const auto after = net->forward(image, 2);
+  const auto scale = [](const torch::Tensor& t) { return t.abs().max().item<float>(); };
+  EXPECT_LT(scale(after.keypoint_logits - before.keypoint_logits), 1e-4f * scale(before.keypoint_logits));
+  EXPECT_LT(scale(after.descriptors - before.descriptors), 1e-4f);
+  EXPECT_LT(scale(after.dense - before.dense), 1e-4f * scale(before.dense));
+  EXPECT_LT(scale(net->dense_features(image, 2) - block), 1e-4f * scale(block));
+  // Read through contiguous(), the outputs are laid out as before.
+  EXPECT_EQ(after.descriptors.contiguous().sizes(), before.descriptors.sizes());
+  EXPECT_TRUE(after.descriptors.contiguous().is_contiguous());
+}
+
 TEST(FeatureNetwork, RejectsBadShapes) {
   FeatureNetwork net(FeatureNetworkOptions{});
   EXPECT_THROW(net->forward(torch::rand({1, 3, 64, 64})), std::invalid_argument);

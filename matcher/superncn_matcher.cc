@@ -446,6 +446,7 @@ SuperNCNMatcher::SuperNCNMatcher(const SuperNCNMatcherOptions& options, const st
   impl_->model->to(impl_->device);
   impl_->model->eval();
   impl_->model->features->FoldBatchNormForInference();  // the matcher never trains or saves its model
+  impl_->model->features->ToChannelsLastForInference();
 }
 
 SuperNCNMatcher::~SuperNCNMatcher() = default;
