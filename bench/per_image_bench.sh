@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Per image at the shipped size beside COLMAP SIFT (issue 35's per-image table): strecha_entry-P10's first VIEWS
 # views of images_2048 (2048x1365, so both see 1600 px), back to back on the same cores: `superncn_colmap_match
-# --stage extract` at the shipped defaults (the one-pass model, SIFT, the refinement's conv2 samples), v9 with its 8
-# adaptation warps (`--weights superncn_v9.pt --preset adapted`, the earlier defaults), and COLMAP's CPU
-# `feature_extractor` at 1600 px. Wall seconds and peak RSS (/usr/bin/time); with OTHER_WEIGHTS, also the defaults
-# with that model (another keypoint branch, say). Validation data only. Writes OUT_DIR/PER_IMAGE.md.
+# --stage extract` at the shipped defaults (the one-pass model, SIFT, the refinement's conv2 samples and windows),
+# the same without the windows (`--refinement_patches 0`), v9 with its 8 adaptation warps (`--weights
+# superncn_v9.pt --preset adapted`, the earlier defaults), and COLMAP's CPU `feature_extractor` at 1600 px. Wall
+# seconds and peak RSS (/usr/bin/time); with OTHER_WEIGHTS, also the defaults with that model (another keypoint
+# branch, say). Validation data only. Writes OUT_DIR/PER_IMAGE.md.
 # Usage: bench/per_image_bench.sh BUILD_DIR OUT_DIR [VIEWS] [OTHER_WEIGHTS]
 set -euo pipefail
 build=$1
@@ -28,9 +29,11 @@ measure() {
 }
 measure superncn "$build/colmap_plugin/superncn_colmap_match" --database_path "$out/db_shipped.db" \
   --image_path "$out/images" --stage extract
+measure no_windows "$build/colmap_plugin/superncn_colmap_match" --database_path "$out/db_no_windows.db" \
+  --image_path "$out/images" --stage extract --refinement_patches 0
 measure adapted "$build/colmap_plugin/superncn_colmap_match" --database_path "$out/db_adapted.db" \
   --image_path "$out/images" --stage extract --weights superncn_v9.pt --preset adapted
-rows="superncn adapted"
+rows="superncn no_windows adapted"
 if [[ -n $other_weights ]]; then
   measure other "$build/colmap_plugin/superncn_colmap_match" --database_path "$out/db_other.db" \
     --image_path "$out/images" --stage extract --weights "$other_weights"
@@ -49,7 +52,8 @@ measure colmap colmap feature_extractor --database_path "$out/sift.db" --image_p
   echo "|---|---|---|---|---|"
   for name in $rows colmap; do
     case $name in
-      superncn) label="\`superncn_colmap_match --stage extract\` (shipped: the one-pass model, SIFT, conv2 samples)" ;;
+      superncn) label="\`superncn_colmap_match --stage extract\` (shipped: the one-pass model, SIFT, conv2 samples and windows)" ;;
+      no_windows) label="the same, \`--refinement_patches 0\` (no windows)" ;;
       adapted) label="the same, \`--weights superncn_v9.pt --preset adapted\` (8 adaptation warps)" ;;
       other) label="the defaults with \`--weights $(basename "$other_weights")\`" ;;
       colmap) label="\`colmap feature_extractor\` (CPU, 1600 px)" ;;
