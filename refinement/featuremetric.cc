@@ -21,13 +21,21 @@ using FeatureGrid = ceres::Grid2D<float, C>;
 template <int C>
 using FeatureInterpolator = ceres::BiCubicInterpolator<FeatureGrid<C>>;
 
-// Map coordinates of a network position: map pixel u's centre is at network stride u + (stride - 1) / 2.
+// The map coordinate of a network coordinate: map pixel u's centre is at network stride u + (stride - 1) / 2.
+template <typename T>
+T NetworkToMapCoordinate(int stride, const T& v) {
+  return (v - 0.5 * (stride - 1)) / static_cast<double>(stride);
+}
+
+// Map coordinates (row, col) of network position (x, y).
 template <typename T>
 void NetworkToMap(int stride, const T& x, const T& y, T* row, T* col) {
-  const double offset = 0.5 * (stride - 1);
-  *col = (x - offset) / static_cast<double>(stride);
-  *row = (y - offset) / static_cast<double>(stride);
+  *col = NetworkToMapCoordinate(stride, x);
+  *row = NetworkToMapCoordinate(stride, y);
 }
+
+// Whether a box of this half-width (network pixels) is one refinement takes.
+bool IsRefinementMaxShift(double max_shift) { return max_shift > 0 && max_shift <= 16; }
 
 // A keypoint's box along one axis: max_shift around `start`, inside the image (pixel edges at -0.5 and extent - 0.5,
 // a hair inside so that COLMAP's bounds check holds after the conversion).
@@ -38,9 +46,8 @@ void BoxOf(double start, double extent, double max_shift, double* lower, double*
 
 // The map cells [first, last] along one axis that bicubic samples at network positions in [lower, upper] read.
 void CellsRead(double lower, double upper, int stride, int* first, int* last) {
-  const double offset = 0.5 * (stride - 1);
-  *first = static_cast<int>(std::floor((lower - offset) / stride)) - 1;
-  *last = static_cast<int>(std::floor((upper - offset) / stride)) + 2;
+  *first = static_cast<int>(std::floor(NetworkToMapCoordinate(stride, lower))) - 1;
+  *last = static_cast<int>(std::floor(NetworkToMapCoordinate(stride, upper))) + 2;
 }
 
 // Cells along each side of a window that covers every box of max_shift at `stride` (at most the map's).
@@ -201,7 +208,7 @@ void DenseFeatureMap::Check(const std::string& where) const {
 }
 
 void FeaturemetricOptions::Check() const {
-  if (!(max_shift > 0 && max_shift <= 16))
+  if (!IsRefinementMaxShift(max_shift))
     throw std::invalid_argument("FeaturemetricOptions::max_shift must be in (0, 16]");
   if (!(loss_scale > 0)) throw std::invalid_argument("FeaturemetricOptions::loss_scale must be > 0");
   if (num_threads != kAllCores && (num_threads < 1 || num_threads > 256))
@@ -297,7 +304,7 @@ void KeypointPatches::Check(const std::string& where, size_t num_keypoints) cons
   auto fail = [&](const std::string& what) { throw std::invalid_argument(where + ": keypoint windows " + what); };
   if (!IsRefinementStride(stride)) fail("at stride " + std::to_string(stride) + ", refinement takes 1, 2, 4 or 8");
   if (!IsRefinementChannelCount(channels)) fail("of " + std::to_string(channels) + " channels");
-  if (!(max_shift > 0 && max_shift <= 16)) fail("cover a max_shift of " + std::to_string(max_shift));
+  if (!IsRefinementMaxShift(max_shift)) fail("cover a max_shift of " + std::to_string(max_shift));
   if (map_width < 1 || map_height < 1 || window_width < 1 || window_height < 1 || window_width > map_width ||
       window_height > map_height) {
     fail("of " + std::to_string(window_width) + "x" + std::to_string(window_height) + " cells over a map of " +
@@ -323,7 +330,7 @@ void RoundToHalfPrecision(DenseFeatureMap* map) {
 KeypointPatches CutKeypointPatches(const DenseFeatureMap& map, const std::vector<float>& xy, double max_shift) {
   map.Check("CutKeypointPatches");
   if (xy.size() % 2 != 0) throw std::invalid_argument("CutKeypointPatches: an odd number of coordinates");
-  if (!(max_shift > 0 && max_shift <= 16)) throw std::invalid_argument("CutKeypointPatches: max_shift out of (0, 16]");
+  if (!IsRefinementMaxShift(max_shift)) throw std::invalid_argument("CutKeypointPatches: max_shift out of (0, 16]");
   KeypointPatches out;
   out.stride = map.stride;
   out.channels = map.channels;
