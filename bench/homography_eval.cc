@@ -186,6 +186,15 @@ void WritePairResults(std::ostream& out, const std::string& set, const std::stri
   }
 }
 
+std::string CanonicalSetName(const std::string& set) {
+  const size_t colon = set.find(':');
+  if (colon == std::string::npos || colon + 1 == set.size()) return set;
+  std::filesystem::path path = std::filesystem::weakly_canonical(std::filesystem::absolute(set.substr(colon + 1)));
+  std::string normal = path.lexically_normal().string();
+  while (normal.size() > 1 && normal.back() == '/') normal.pop_back();
+  return set.substr(0, colon + 1) + normal;
+}
+
 std::map<PairResultsKey, std::vector<HomographyPairResult>> ReadPairResults(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error(path + ": cannot open");
@@ -206,7 +215,7 @@ std::map<PairResultsKey, std::vector<HomographyPairResult>> ReadPairResults(cons
     } catch (const std::exception&) {
       throw std::runtime_error(where + ": corner error, matches and precision must be numbers");
     }
-    out[{fields[0], fields[1], fields[2]}].push_back(r);
+    out[{CanonicalSetName(fields[0]), fields[1], fields[2]}].push_back(r);
   }
   return out;
 }

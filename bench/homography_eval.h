@@ -99,8 +99,12 @@ struct HomographyPairResult {
   int num_matches = 0;
 };
 
+// A --set ("kind:path") with its path absolute and normal, so that two runs' files name a set the same way however
+// its path was spelled (relative to the working folder, "..", a trailing "/"). A set without a kind stays as it is.
+std::string CanonicalSetName(const std::string& set);
+
 // Per-pair results as tab-separated lines `set method label pair corner_error matches precision_3` (a run's file,
-// read back by another run to compare on the same pairs).
+// read back by another run to compare on the same pairs; ReadPairResults gives the sets' CanonicalSetName).
 void WritePairResults(std::ostream& out, const std::string& set, const std::string& method, const std::string& label,
                       const std::vector<HomographyPairResult>& results);
 struct PairResultsKey {

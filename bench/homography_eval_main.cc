@@ -70,6 +70,7 @@ int Run(int argc, char** argv) {
       "|\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& set : sets) {
+    const std::string set_name = CanonicalSetName(set);  // as the baseline's file names it
     std::vector<HomographyPair> pairs;
     if (set.rfind("webcam:", 0) == 0) {
       pairs = MakeWebcamDayNightPairs(set.substr(7), pairs_options);
@@ -82,7 +83,7 @@ int Run(int argc, char** argv) {
       return EXIT_FAILURE;
     }
     for (const auto& [key, base_pairs] : baseline) {  // before the first pair is matched
-      if (key.set != set) continue;
+      if (key.set != set_name) continue;
       bool same = base_pairs.size() == pairs.size();
       for (size_t i = 0; same && i < pairs.size(); ++i) same = base_pairs[i].name == pairs[i].name;
       if (!same) {
@@ -93,15 +94,21 @@ int Run(int argc, char** argv) {
     for (const auto& method : methods) {
       auto report = [&](const std::string& label, const HomographyMetrics& m,
                         const std::vector<HomographyPairResult>& per_pair) {
-        if (pairs_out.is_open()) WritePairResults(pairs_out, set, method, label, per_pair);
+        if (pairs_out.is_open()) WritePairResults(pairs_out, set_name, method, label, per_pair);
+        bool compared = false;
         for (const auto& [key, base_pairs] : baseline) {
-          if (key.set != set || key.method != method) continue;
+          if (key.set != set_name || key.method != method) continue;
+          compared = true;
           const PairedOutcome o = ComparePairs(base_pairs, per_pair, 3.0);
           char row[2048];
           std::snprintf(row, sizeof(row), "| %s | %s | %s | %d | %d -> %d | %d | %d | %d | %d | %.3f |\n", set.c_str(),
                         label.c_str(), key.label.c_str(), m.num_pairs, o.both + o.only_baseline,
                         o.both + o.only_candidate, o.both, o.only_baseline, o.only_candidate, o.neither, o.p_value);
           comparisons.push_back(row);
+        }
+        if (!baseline.empty() && !compared) {
+          std::cerr << "warning: " << baseline_pairs_tsv << " has no " << method << " on " << set_name
+                    << ": no paired row for it\n";
         }
         std::printf("| %s | %s | %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.0f | %.3f | %.2f |\n",
                     set.c_str(), label.c_str(), m.num_pairs, m.success_3, m.success_5, m.success_10, m.precision.at(1),

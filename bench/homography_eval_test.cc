@@ -52,6 +52,23 @@ TEST(HomographyEval, KnownAnswers) {
   EXPECT_EQ(MeanCornerError(p.H, cv::Mat(), p.a.gray.size()), std::numeric_limits<double>::infinity());
 }
 
+TEST(CanonicalSetName, NamesASetTheSameHoweverItsPathIsSpelled) {
+  testing::TempDir temp;
+  const std::filesystem::path folder = std::filesystem::canonical(temp.File(""));
+  std::filesystem::create_directories(folder / "webcam");
+  const std::string want = "webcam:" + (folder / "webcam").string();
+  EXPECT_EQ(CanonicalSetName("webcam:" + (folder / "webcam").string()), want);
+  EXPECT_EQ(CanonicalSetName("webcam:" + (folder / "webcam").string() + "/"), want);
+  EXPECT_EQ(CanonicalSetName("webcam:" + (folder / "webcam" / ".." / "webcam").string()), want);
+  const std::filesystem::path before = std::filesystem::current_path();
+  std::filesystem::current_path(folder / "webcam");
+  EXPECT_EQ(CanonicalSetName("webcam:../webcam"), want);  // relative to the working folder
+  EXPECT_EQ(CanonicalSetName("photos:list.txt"), "photos:" + (folder / "webcam" / "list.txt").string());
+  std::filesystem::current_path(before);
+  EXPECT_NE(CanonicalSetName("photos:" + (folder / "webcam").string()), want);  // another kind, another set
+  EXPECT_EQ(CanonicalSetName("nokind"), "nokind");
+}
+
 }  // namespace
 }  // namespace superncn
 
@@ -146,7 +163,7 @@ TEST(PairResults, RoundTripAndNameTheLineOfABadOne) {
   }
   const auto read = ReadPairResults(path);
   ASSERT_EQ(read.size(), 2u);
-  const auto& back = read.at({"photos:list.txt", "superncn", "superncn (w.pt)"});
+  const auto& back = read.at({CanonicalSetName("photos:list.txt"), "superncn", "superncn (w.pt)"});
   ASSERT_EQ(back.size(), 2u);
   EXPECT_EQ(back[0].name, "x.jpg|y.jpg");
   EXPECT_DOUBLE_EQ(back[0].corner_error, 1.25);
