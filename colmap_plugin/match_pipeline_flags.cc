@@ -31,11 +31,6 @@ void AddKeypointRefinementFlags(CLI::App* app, KeypointAdjustmentOptions* o) {
   app->add_option("--refinement_max_iterations", o->featuremetric.max_iterations, "Solver iterations per keypoint")
       ->capture_default_str()
       ->group("Advanced");
-  app->add_option("--refinement_patches", o->store_patches,
-                  "Store the features' windows around each keypoint at extraction, so that the refine stage runs "
-                  "no encoder (0: smaller features files, the encoder runs again per refined image)")
-      ->capture_default_str()
-      ->group(group);
   app->add_option("--refinement_threads", o->featuremetric.num_threads,
                   "Threads solving keypoints in parallel (-1: all cores)")
       ->capture_default_str()
@@ -98,6 +93,12 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* o) {
       ->group("Matcher");
   AddMatcherFlags(app, &o->matcher);
   AddKeypointRefinementFlags(app, &o->refinement);
+  // The pipeline's alone: the evaluation tools write no features file.
+  app->add_option("--refinement_patches", o->refinement.store_patches,
+                  "Store the features' windows around each keypoint at extraction, so that the refine stage runs "
+                  "no encoder (0: smaller features files, the encoder runs again per refined image)")
+      ->capture_default_str()
+      ->group("Refinement");
   AddLogLevelFlags(app, "Advanced");
 }
 

@@ -18,7 +18,8 @@ void AddMatchPipelineFlags(CLI::App* app, MatchPipelineOptions* options);
 // --preset's flags apply where the arguments do not give the same flag. Throws CLI::ParseError as CLI::App::parse
 // does (--help and an unknown preset included).
 void ParseMatchPipelineArguments(CLI::App* app, const std::vector<std::string>& arguments);
-// The keypoint refinement's flags (--refine_keypoints, --refinement_*), also used by the evaluation tools.
+// The keypoint refinement's flags (--refine_keypoints, --refinement_*), also used by the evaluation tools; the
+// pipeline adds --refinement_patches (its features file's windows) itself.
 void AddKeypointRefinementFlags(CLI::App* app, KeypointAdjustmentOptions* options);
 
 }  // namespace superncn
