@@ -295,16 +295,21 @@ void ExtractImages(StageWorkers& workers, const RunInputs& in, const Shard& shar
       return e;
     };
   };
-  ProduceInOrder<ExtractedEntry>(static_cast<int64_t>(todo.size()), workers.count(), ItemsAhead(workers),
-                                 make_extractor, [&](int64_t item, ExtractedEntry&& e) {
-                                   const size_t i = todo[item];
-                                   s->seconds_decode += e.seconds_decode;
-                                   const auto t0 = Clock::now();
-                                   file.Write(in.files[i].name, e.features, MaskFingerprintOf(in, i),
-                                              e.keypoint_features, e.patches);
-                                   s->seconds_write += SecondsSince(t0);
-                                   progress.Update(++s->images_extracted);
-                                 });
+  // The writes (each entry's flush waits on the disk) on a thread of their own, while the next image computes.
+  BackgroundQueue writes(/*max_pending=*/1);
+  ProduceInOrder<ExtractedEntry>(
+      static_cast<int64_t>(todo.size()), workers.count(), ItemsAhead(workers), make_extractor,
+      [&](int64_t item, ExtractedEntry&& e) {
+        s->seconds_decode += e.seconds_decode;
+        writes.Submit([&, i = todo[item], entry = std::make_shared<ExtractedEntry>(std::move(e))] {
+          const auto t0 = Clock::now();
+          file.Write(in.files[i].name, entry->features, MaskFingerprintOf(in, i), entry->keypoint_features,
+                     entry->patches);
+          s->seconds_write += SecondsSince(t0);
+          progress.Update(++s->images_extracted);
+        });
+      });
+  writes.Finish();
   if (!todo.empty()) progress.Finish();
 }
 

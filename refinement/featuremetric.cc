@@ -9,6 +9,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "refinement/half_precision.h"
 #include "util/parallel.h"
 
 namespace superncn {
@@ -55,17 +56,12 @@ int WindowCells(double max_shift, int stride, int map_cells) {
   return std::min(static_cast<int>(std::ceil(2 * max_shift / stride)) + 4, map_cells);
 }
 
-uint16_t ToHalfBits(float value) { return Eigen::numext::bit_cast<uint16_t>(Eigen::half(value)); }
-
-float FromHalfBits(uint16_t bits) { return static_cast<float>(Eigen::numext::bit_cast<Eigen::half>(bits)); }
-
 // Window k of `patches` as floats into `out`, and the grid over it in map cells.
 template <int C>
 FeatureGrid<C> WindowGrid(const KeypointPatches& patches, size_t k, std::vector<float>* out) {
   const size_t cells = static_cast<size_t>(patches.window_width) * patches.window_height * C;
   out->resize(cells);
-  const uint16_t* in = patches.half_values.data() + k * cells;
-  for (size_t v = 0; v < cells; ++v) (*out)[v] = FromHalfBits(in[v]);
+  HalvesToFloats(patches.half_values.data() + k * cells, cells, out->data());
   const int col = patches.origins[2 * k], row = patches.origins[2 * k + 1];
   return FeatureGrid<C>(out->data(), row, row + patches.window_height, col, col + patches.window_width);
 }
@@ -324,7 +320,13 @@ void KeypointPatches::Check(const std::string& where, size_t num_keypoints) cons
 }
 
 void RoundToHalfPrecision(DenseFeatureMap* map) {
-  for (float& v : map->data) v = FromHalfBits(ToHalfBits(v));
+  constexpr size_t kBlock = 4096;
+  uint16_t halves[kBlock];
+  for (size_t begin = 0; begin < map->data.size(); begin += kBlock) {
+    const size_t n = std::min(kBlock, map->data.size() - begin);
+    FloatsToHalves(map->data.data() + begin, n, halves);
+    HalvesToFloats(halves, n, map->data.data() + begin);
+  }
 }
 
 KeypointPatches CutKeypointPatches(const DenseFeatureMap& map, const std::vector<float>& xy, double max_shift) {
@@ -356,7 +358,8 @@ KeypointPatches CutKeypointPatches(const DenseFeatureMap& map, const std::vector
     const int col = out.origins[2 * k], row = out.origins[2 * k + 1];
     for (int r = row; r < row + out.window_height; ++r) {
       const float* from = map.data.data() + (static_cast<size_t>(r) * map.width + col) * c;
-      for (size_t v = 0; v < out.window_width * c; ++v) *to++ = ToHalfBits(from[v]);
+      FloatsToHalves(from, out.window_width * c, to);
+      to += out.window_width * c;
     }
   }
   return out;

@@ -53,4 +53,63 @@ void ParallelFor(int64_t n, int num_threads, int64_t grain, const std::function<
   if (first_error) std::rethrow_exception(first_error);
 }
 
+BackgroundQueue::BackgroundQueue(int max_pending) : max_pending_(max_pending) {
+  if (max_pending < 1) throw std::invalid_argument("BackgroundQueue: max_pending must be >= 1");
+  thread_ = std::thread([this] { Run(); });
+}
+
+BackgroundQueue::~BackgroundQueue() {
+  if (thread_.joinable()) Close();
+}
+
+void BackgroundQueue::Submit(std::function<void()> task) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (closing_) throw std::logic_error("BackgroundQueue::Submit after Finish");
+  changed_.wait(lock, [&] { return error_ || static_cast<int>(waiting_.size()) + running_ < max_pending_; });
+  if (error_) std::rethrow_exception(error_);
+  waiting_.push_back(std::move(task));
+  changed_.notify_all();
+}
+
+void BackgroundQueue::Finish() {
+  if (!thread_.joinable()) throw std::logic_error("BackgroundQueue::Finish twice");
+  if (const std::exception_ptr error = Close()) std::rethrow_exception(error);
+}
+
+std::exception_ptr BackgroundQueue::Close() {
+  {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    closing_ = true;
+  }
+  changed_.notify_all();
+  thread_.join();
+  return error_;
+}
+
+void BackgroundQueue::Run() {
+  while (true) {
+    std::function<void()> task;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      running_ = false;
+      changed_.notify_all();
+      changed_.wait(lock, [&] { return closing_ || !waiting_.empty(); });
+      if (waiting_.empty()) return;  // closing, and nothing left
+      task = std::move(waiting_.front());
+      waiting_.pop_front();
+      running_ = true;
+    }
+    try {
+      task();
+    } catch (...) {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      error_ = std::current_exception();
+      running_ = false;
+      waiting_.clear();
+      changed_.notify_all();
+      return;
+    }
+  }
+}
+
 }  // namespace superncn

@@ -5,6 +5,7 @@
 
 #include <condition_variable>
 #include <cstdint>
+#include <deque>
 #include <exception>
 #include <functional>
 #include <map>
@@ -116,6 +117,38 @@ void ProduceInOrder(int64_t count, int num_workers, int64_t max_ahead,
   stop_workers();
   if (setup_error) std::rethrow_exception(setup_error);  // a worker that could not start fails the run too
 }
+
+// Tasks run one at a time in submission order on one thread beside the caller's: a stage's file writes (whose
+// syncs wait on the disk) while the caller computes the next item. At most max_pending submitted tasks are
+// running or waiting; Submit blocks beyond that, which bounds memory. The first error a task throws discards the tasks
+// after it and is rethrown by the next Submit or by Finish. Destroyed without Finish (the caller is unwinding from its
+// own error), it runs the tasks already submitted (whole items, written) and drops any error of theirs.
+class BackgroundQueue {
+ public:
+  // Throws std::invalid_argument if max_pending is < 1.
+  explicit BackgroundQueue(int max_pending);
+  ~BackgroundQueue();
+  BackgroundQueue(const BackgroundQueue&) = delete;
+  BackgroundQueue& operator=(const BackgroundQueue&) = delete;
+  // Queues `task`; rethrows an earlier task's error instead. Throws std::logic_error after Finish.
+  void Submit(std::function<void()> task);
+  // Waits for every submitted task to finish and rethrows the first error; the queue takes no task after it.
+  void Finish();
+
+ private:
+  void Run();
+  // Stops the thread once the submitted tasks have run; returns the first error.
+  std::exception_ptr Close();
+
+  const int max_pending_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<std::function<void()>> waiting_;
+  std::exception_ptr error_;
+  bool running_ = false;  // a task
+  bool closing_ = false;
+  std::thread thread_;
+};
 
 // A thread-count option's meaning: kAllCores (as COLMAP's -1) is every core this process may run on (its CPU
 // affinity: a Slurm task's or taskset's cores), any other value itself.

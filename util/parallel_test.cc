@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <mutex>
 #include <set>
 #include <stdexcept>
@@ -169,6 +170,118 @@ TEST(ProduceInOrder, RethrowsAnErrorInIndexOrderAndConsumesNothingAfterIt) {
   EXPECT_THROW(ProduceInOrder<int>(
                    1, 0, 1, [](int) { return [](int64_t) { return 0; }; }, [](int64_t, int&&) {}),
                std::invalid_argument);
+}
+
+TEST(BackgroundQueue, RunsTasksInOrderOnAnotherThreadAndFinishWaitsForThem) {
+  std::vector<int> ran;
+  std::set<std::thread::id> threads;
+  BackgroundQueue queue(2);
+  for (int i = 0; i < 20; ++i) {
+    queue.Submit([&, i] {
+      std::this_thread::sleep_for(std::chrono::milliseconds(i % 3));
+      ran.push_back(i);  // one task at a time: no lock
+      threads.insert(std::this_thread::get_id());
+    });
+  }
+  queue.Finish();
+  std::vector<int> expected(20);
+  for (int i = 0; i < 20; ++i) expected[i] = i;
+  EXPECT_EQ(ran, expected);
+  ASSERT_EQ(threads.size(), 1u);
+  EXPECT_NE(*threads.begin(), std::this_thread::get_id());
+  EXPECT_THROW(queue.Submit([] {}), std::logic_error);
+  EXPECT_THROW(queue.Finish(), std::logic_error);
+  EXPECT_THROW(BackgroundQueue(0), std::invalid_argument);
+}
+
+TEST(BackgroundQueue, SubmitBlocksWhileMaxPendingTasksRunOrWait) {
+  std::mutex mutex;
+  std::condition_variable changed;
+  bool release = false, first_started = false;
+  std::atomic<bool> third_submitted{false};
+  BackgroundQueue queue(2);
+  queue.Submit([&] {
+    std::unique_lock<std::mutex> lock(mutex);
+    first_started = true;
+    changed.notify_all();
+    changed.wait(lock, [&] { return release; });
+  });
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    changed.wait(lock, [&] { return first_started; });
+  }
+  queue.Submit([] {});  // waits: the first runs, so two are pending
+  std::thread submitter([&] {
+    queue.Submit([] {});
+    third_submitted = true;
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_FALSE(third_submitted);  // blocked until the first task ends
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    release = true;
+  }
+  changed.notify_all();
+  submitter.join();
+  EXPECT_TRUE(third_submitted);
+  queue.Finish();
+}
+
+TEST(BackgroundQueue, AnErrorDropsTheTasksAfterItAndIsRethrown) {
+  std::vector<int> ran;
+  {
+    BackgroundQueue queue(4);
+    std::mutex mutex;
+    std::condition_variable changed;
+    bool release = false;
+    queue.Submit([&] {
+      std::unique_lock<std::mutex> lock(mutex);
+      changed.wait(lock, [&] { return release; });
+      ran.push_back(0);
+    });
+    queue.Submit([] { throw std::runtime_error("disk full"); });
+    queue.Submit([&] { ran.push_back(2); });  // queued behind the error: never runs
+    {
+      const std::lock_guard<std::mutex> lock(mutex);
+      release = true;
+    }
+    changed.notify_all();
+    try {
+      queue.Finish();
+      ADD_FAILURE() << "Finish did not rethrow";
+    } catch (const std::runtime_error& e) {
+      EXPECT_STREQ(e.what(), "disk full");
+    }
+  }
+  EXPECT_EQ(ran, std::vector<int>{0});
+  BackgroundQueue queue(1);
+  queue.Submit([] { throw std::runtime_error("first"); });
+  // The next Submit (once the error is seen) rethrows it instead of queuing.
+  bool threw = false;
+  for (int i = 0; i < 1000 && !threw; ++i) {
+    try {
+      queue.Submit([] {});
+    } catch (const std::runtime_error& e) {
+      EXPECT_STREQ(e.what(), "first");
+      threw = true;
+    }
+  }
+  EXPECT_TRUE(threw);
+}
+
+TEST(BackgroundQueue, DestroyedWithoutFinishItRunsTheSubmittedTasks) {
+  std::vector<int> ran;
+  {
+    BackgroundQueue queue(3);
+    for (int i = 0; i < 3; ++i) {
+      queue.Submit([&, i] {
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        ran.push_back(i);
+      });
+    }
+    queue.Submit([] { throw std::runtime_error("dropped"); });  // no Finish: its error goes nowhere
+  }
+  EXPECT_EQ(ran, (std::vector<int>{0, 1, 2}));
 }
 
 TEST(ResolveThreads, AllCoresIsTheCoresThisProcessMayRunOnAndAnyOtherValueItself) {
