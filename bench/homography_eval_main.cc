@@ -139,9 +139,6 @@ int Run(int argc, char** argv) {
       }
     }
   }
-  if (!baseline.empty() && comparisons.empty()) {
-    std::cerr << "warning: " << baseline_pairs_tsv << " has none of this run's sets and methods\n";
-  }
   if (!comparisons.empty()) {
     std::printf(
         "\n| set | method | baseline | pairs | H<3 baseline -> method | both | only baseline | only method | neither | "
